@@ -1,0 +1,370 @@
+//! Forward kinematics: `world_from_joint[i] = world_from_joint[parent] · L_i(q)` with the
+//! node's local transform `L(q) = T · R · J(q) · S` — the lecture's
+//! `M = T(parent) · R(θ) · T(−child)` generalised to glTF's TRS nodes: T places the joint on
+//! its parent body, J(q) is the joint motion, and the child body hangs off the joint origin.
+
+use glam::{DAffine3, DMat3, DVec3};
+
+use super::rig::{JointKind, Rig};
+use super::so3;
+
+#[inline]
+fn scale_cols(m: DMat3, s: DVec3) -> DMat3 {
+    DMat3::from_cols(m.x_axis * s.x, m.y_axis * s.y, m.z_axis * s.z)
+}
+
+/// Rotation by `angle` about a unit `axis`, with fast paths for the principal axes.
+#[inline]
+pub(crate) fn axis_rotation(axis: DVec3, angle: f64) -> DMat3 {
+    let (s, c) = angle.sin_cos();
+    if axis.y == 0.0 && axis.z == 0.0 {
+        let s = s * axis.x.signum();
+        DMat3::from_cols(DVec3::X, DVec3::new(0.0, c, s), DVec3::new(0.0, -s, c))
+    } else if axis.x == 0.0 && axis.z == 0.0 {
+        let s = s * axis.y.signum();
+        DMat3::from_cols(DVec3::new(c, 0.0, -s), DVec3::Y, DVec3::new(s, 0.0, c))
+    } else if axis.x == 0.0 && axis.y == 0.0 {
+        let s = s * axis.z.signum();
+        DMat3::from_cols(DVec3::new(c, s, 0.0), DVec3::new(-s, c, 0.0), DVec3::Z)
+    } else {
+        // Rodrigues: I + s [a]x + (1 - c) [a]x^2
+        let k = so3::hat(axis);
+        DMat3::IDENTITY + k * s + k * k * (1.0 - c)
+    }
+}
+
+/// Local transform `L(q) = T · R · J(q) · S` of joint `i` (its `parent_from_joint`), for the
+/// joint's own slice `qj` of the pose vector.
+#[must_use]
+pub fn local_transform(rig: &Rig, i: usize, qj: &[f64]) -> DAffine3 {
+    let j = rig.joint(i);
+    let r = rig.rest_rot[i];
+    let t = j.rest.translation;
+    let s = j.rest.scale;
+    match &j.kind {
+        JointKind::Fixed => DAffine3::from_mat3_translation(scale_cols(r, s), t),
+        JointKind::Revolute { axis, .. } => {
+            DAffine3::from_mat3_translation(scale_cols(r * axis_rotation(*axis, qj[0]), s), t)
+        }
+        JointKind::Prismatic { axis, .. } => {
+            DAffine3::from_mat3_translation(scale_cols(r, s), t + r * (*axis * qj[0]))
+        }
+        JointKind::Ball { .. } => {
+            let m = DMat3::from_quat(so3::exp(DVec3::new(qj[0], qj[1], qj[2])));
+            DAffine3::from_mat3_translation(scale_cols(r * m, s), t)
+        }
+        JointKind::Free => {
+            let tv = DVec3::new(qj[0], qj[1], qj[2]);
+            let m = DMat3::from_quat(so3::exp(DVec3::new(qj[3], qj[4], qj[5])));
+            DAffine3::from_mat3_translation(scale_cols(r * m, s), t + r * tv)
+        }
+    }
+}
+
+/// `m · Rot(axis, angle)` with fast paths for the principal axes (column combinations).
+#[inline]
+fn mul_axis_rotation(m: DMat3, axis: DVec3, angle: f64) -> DMat3 {
+    let (s, c) = angle.sin_cos();
+    if axis.y == 0.0 && axis.z == 0.0 {
+        let s = s * axis.x.signum();
+        DMat3::from_cols(
+            m.x_axis,
+            m.y_axis * c + m.z_axis * s,
+            m.z_axis * c - m.y_axis * s,
+        )
+    } else if axis.x == 0.0 && axis.z == 0.0 {
+        let s = s * axis.y.signum();
+        DMat3::from_cols(
+            m.x_axis * c - m.z_axis * s,
+            m.y_axis,
+            m.x_axis * s + m.z_axis * c,
+        )
+    } else if axis.x == 0.0 && axis.y == 0.0 {
+        let s = s * axis.z.signum();
+        DMat3::from_cols(
+            m.x_axis * c + m.y_axis * s,
+            m.y_axis * c - m.x_axis * s,
+            m.z_axis,
+        )
+    } else {
+        m * axis_rotation(axis, angle)
+    }
+}
+
+/// Evaluates joint `i`: `world[i] = world[parent] · L_i(q)`, and `frame[i]`, the linear part of
+/// the joint frame `world[parent] · T · R` (in which the joint's axes are expressed).
+#[inline]
+pub(crate) fn eval_joint(
+    rig: &Rig,
+    i: usize,
+    q: &[f64],
+    world: &mut [DAffine3],
+    frame: &mut [DMat3],
+) {
+    let j = rig.joint(i);
+    let t = j.rest.translation;
+    let (f, origin) = match j.parent {
+        Some(p) => {
+            let w = world[p];
+            let f = if rig.rest_rot_identity[i] {
+                w.matrix3
+            } else {
+                w.matrix3 * rig.rest_rot[i]
+            };
+            (f, w.matrix3 * t + w.translation)
+        }
+        None => (rig.rest_rot[i], t),
+    };
+    let d = rig.dof_range(i).start;
+    let (m, origin) = match &j.kind {
+        JointKind::Fixed => (f, origin),
+        JointKind::Revolute { axis, .. } => (mul_axis_rotation(f, *axis, q[d]), origin),
+        JointKind::Prismatic { axis, .. } => (f, origin + f * (*axis * q[d])),
+        JointKind::Ball { .. } => (
+            f * DMat3::from_quat(so3::exp(DVec3::new(q[d], q[d + 1], q[d + 2]))),
+            origin,
+        ),
+        JointKind::Free => {
+            let tv = DVec3::new(q[d], q[d + 1], q[d + 2]);
+            let r = DMat3::from_quat(so3::exp(DVec3::new(q[d + 3], q[d + 4], q[d + 5])));
+            (f * r, origin + f * tv)
+        }
+    };
+    let m = if rig.unit_scale[i] {
+        m
+    } else {
+        scale_cols(m, j.rest.scale)
+    };
+    world[i] = DAffine3::from_mat3_translation(m, origin);
+    frame[i] = f;
+}
+
+/// Computes `world_from_joint` for every joint at pose `q` into `out` (resized as needed).
+///
+/// # Panics
+/// If `q` is shorter than [`Rig::dof_count`].
+pub fn forward_kinematics(rig: &Rig, q: &[f64], out: &mut Vec<DAffine3>) {
+    let mut frames = Vec::new();
+    forward_kinematics_frames(rig, q, out, &mut frames);
+}
+
+/// [`forward_kinematics`] that also returns each joint's frame `world(parent) · T · R` (linear
+/// part), which [`super::JacobianPlan::fill`] needs.
+pub fn forward_kinematics_frames(
+    rig: &Rig,
+    q: &[f64],
+    world: &mut Vec<DAffine3>,
+    frames: &mut Vec<DMat3>,
+) {
+    world.resize(rig.len(), DAffine3::IDENTITY);
+    frames.resize(rig.len(), DMat3::IDENTITY);
+    for i in 0..rig.len() {
+        eval_joint(rig, i, q, world, frames);
+    }
+}
+
+/// Forward kinematics over an ancestor-closed, increasing list of joints only (the joints a
+/// goal set depends on); the other entries are left as they were.
+pub(crate) fn forward_subset(
+    rig: &Rig,
+    q: &[f64],
+    joints: &[usize],
+    world: &mut [DAffine3],
+    frames: &mut [DMat3],
+) {
+    for &i in joints {
+        eval_joint(rig, i, q, world, frames);
+    }
+}
+
+/// World transforms that follow a pose and recompute only the subtrees of joints whose values
+/// changed since the last update — what an interactive slider needs.
+#[derive(Clone, Debug, Default)]
+pub struct FkCache {
+    q: Vec<f64>,
+    world: Vec<DAffine3>,
+    frames: Vec<DMat3>,
+    dirty: Vec<bool>,
+    valid: bool,
+}
+
+impl FkCache {
+    /// An empty cache; the first [`FkCache::update`] computes everything.
+    #[must_use]
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Brings the world transforms up to date with `q`; returns how many joints were recomputed.
+    pub fn update(&mut self, rig: &Rig, q: &[f64]) -> usize {
+        let n = rig.len();
+        if !self.valid || self.world.len() != n || self.q.len() != q.len() {
+            self.q = q.to_vec();
+            forward_kinematics_frames(rig, q, &mut self.world, &mut self.frames);
+            self.dirty = vec![false; n];
+            self.valid = true;
+            return n;
+        }
+        let mut count = 0;
+        for i in 0..n {
+            let r = rig.dof_range(i);
+            let changed = self.q[r.clone()] != q[r.clone()];
+            let parent_dirty = rig.joint(i).parent.is_some_and(|p| self.dirty[p]);
+            self.dirty[i] = changed || parent_dirty;
+            if self.dirty[i] {
+                eval_joint(rig, i, q, &mut self.world, &mut self.frames);
+                count += 1;
+            }
+        }
+        self.q.copy_from_slice(q);
+        count
+    }
+
+    /// Forgets everything (after the rig itself was edited).
+    pub fn invalidate(&mut self) {
+        self.valid = false;
+    }
+
+    /// `world_from_joint` for every joint, as of the last update.
+    #[must_use]
+    pub fn world(&self) -> &[DAffine3] {
+        &self.world
+    }
+
+    /// Joint frames (see [`forward_kinematics_frames`]), as of the last update.
+    #[must_use]
+    pub fn frames(&self) -> &[DMat3] {
+        &self.frames
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::{Joint, Limits, Trs};
+    use glam::DQuat;
+    use std::f64::consts::FRAC_PI_2;
+
+    fn at(x: f64, y: f64, z: f64) -> Trs {
+        Trs {
+            translation: DVec3::new(x, y, z),
+            ..Trs::IDENTITY
+        }
+    }
+
+    /// The lecture's two-segment planar arm: p = (l1 cos θ1 + l2 cos(θ1+θ2), l1 sin θ1 + …).
+    #[test]
+    fn planar_two_link_matches_the_lecture() {
+        let pin = |lim| JointKind::Revolute {
+            axis: DVec3::Z,
+            limits: lim,
+        };
+        let rig = Rig::new(vec![
+            Joint::new("j1", None, Trs::IDENTITY, pin(None)),
+            Joint::new(
+                "j2",
+                Some(0),
+                at(1.0, 0.0, 0.0),
+                pin(Limits::new(-3.0, 3.0).ok()),
+            ),
+            Joint::new("tip", Some(1), at(0.7, 0.0, 0.0), JointKind::Fixed),
+        ])
+        .unwrap();
+        let mut w = Vec::new();
+        for (t1, t2) in [(0.3, 0.4), (-1.2, 2.0), (2.5, -0.7)] {
+            forward_kinematics(&rig, &[t1, t2], &mut w);
+            let p = w[2].translation;
+            let want = DVec3::new(
+                t1.cos() + 0.7 * (t1 + t2).cos(),
+                t1.sin() + 0.7 * (t1 + t2).sin(),
+                0.0,
+            );
+            assert!((p - want).length() < 1e-14, "{p} vs {want}");
+        }
+    }
+
+    /// The lecture's pin joint is T(parent) · R(θ) · T(−child): check the composition with the
+    /// child offset explicit.
+    #[test]
+    fn pin_joint_is_translate_rotate_translate() {
+        let t_parent = DVec3::new(0.2, -0.1, 0.5);
+        let t_child = DVec3::new(0.3, 0.0, 0.0);
+        let rig = Rig::new(vec![
+            Joint::new(
+                "pin",
+                None,
+                at(t_parent.x, t_parent.y, t_parent.z),
+                JointKind::Revolute {
+                    axis: DVec3::new(1.0, 1.0, 0.0),
+                    limits: None,
+                },
+            ),
+            // the child body's point x sits at -t_child from its inboard joint
+            Joint::new(
+                "body",
+                Some(0),
+                at(-t_child.x, -t_child.y, -t_child.z),
+                JointKind::Fixed,
+            ),
+        ])
+        .unwrap();
+        let theta = 0.83;
+        let mut w = Vec::new();
+        forward_kinematics(&rig, &[theta], &mut w);
+        let m = DAffine3::from_translation(t_parent)
+            * DAffine3::from_axis_angle(DVec3::new(1.0, 1.0, 0.0).normalize(), theta)
+            * DAffine3::from_translation(-t_child);
+        assert!(w[1].abs_diff_eq(m, 1e-14));
+    }
+
+    #[test]
+    fn prism_translates_along_the_rotated_axis() {
+        let rest = Trs {
+            translation: DVec3::new(0.0, 0.0, 1.0),
+            rotation: DQuat::from_rotation_x(FRAC_PI_2),
+            scale: DVec3::ONE,
+        };
+        let rig = Rig::new(vec![Joint::new(
+            "slide",
+            None,
+            rest,
+            JointKind::Prismatic {
+                axis: DVec3::Z,
+                limits: None,
+            },
+        )])
+        .unwrap();
+        let mut w = Vec::new();
+        forward_kinematics(&rig, &[0.25], &mut w);
+        // axis +z after Rx(90°) is world -y
+        assert!((w[0].translation - DVec3::new(0.0, -0.25, 1.0)).length() < 1e-14);
+    }
+
+    #[test]
+    fn cache_recomputes_only_the_changed_subtree() {
+        let pin = JointKind::Revolute {
+            axis: DVec3::Z,
+            limits: None,
+        };
+        // two branches from a root
+        let rig = Rig::new(vec![
+            Joint::new("root", None, Trs::IDENTITY, JointKind::Fixed),
+            Joint::new("a1", Some(0), at(1.0, 0.0, 0.0), pin.clone()),
+            Joint::new("a2", Some(1), at(1.0, 0.0, 0.0), pin.clone()),
+            Joint::new("b1", Some(0), at(-1.0, 0.0, 0.0), pin.clone()),
+            Joint::new("b2", Some(3), at(-1.0, 0.0, 0.0), pin),
+        ])
+        .unwrap();
+        let mut cache = FkCache::new();
+        let mut q = vec![0.1, 0.2, 0.3, 0.4];
+        assert_eq!(cache.update(&rig, &q), 5);
+        q[2] = -0.5; // b1
+        assert_eq!(cache.update(&rig, &q), 2);
+        let mut full = Vec::new();
+        forward_kinematics(&rig, &q, &mut full);
+        for (a, b) in cache.world().iter().zip(&full) {
+            assert!(a.abs_diff_eq(*b, 0.0));
+        }
+        assert_eq!(cache.update(&rig, &q), 0);
+    }
+}

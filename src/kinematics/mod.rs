@@ -1,0 +1,42 @@
+//! Plain f64 kinematics: the rig, forward kinematics and Jacobians, as the lecture builds them.
+//!
+//! Nothing here knows about glTF, wgpu or egui. Transforms are named by what they map:
+//! `world_from_joint[i]` maps joint `i`'s node frame to world.
+
+pub(crate) mod fk;
+mod jacobian;
+mod rig;
+pub mod so3;
+
+pub use fk::{forward_kinematics, forward_kinematics_frames, local_transform, FkCache};
+pub use jacobian::{jacobian, EffectorRows, JacobianPlan, JacobianSpace};
+pub use rig::{BallLimits, Joint, JointKind, Limits, Rig, Trs};
+
+/// Errors building or using a rig.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum KinematicsError {
+    #[error(
+        "joint '{joint}' (index {index}) lists parent {parent}, which does not come before it"
+    )]
+    ParentOrder {
+        joint: String,
+        index: usize,
+        parent: usize,
+    },
+    #[error("two joints are named '{0}'")]
+    DuplicateName(String),
+    #[error("joint '{joint}' has a non-finite {what}")]
+    NonFinite { joint: String, what: &'static str },
+    #[error("joint '{0}' has a zero scale")]
+    ZeroScale(String),
+    #[error("joint '{joint}' has an unusable axis {axis:?}")]
+    BadAxis { joint: String, axis: [f64; 3] },
+    #[error("bad limits [{lo}, {hi}]")]
+    BadLimits { lo: f64, hi: f64 },
+    #[error("no joint '{0}'")]
+    NoSuchJoint(String),
+    #[error("pose has {got} entries, the rig has {expected} DOFs")]
+    PoseLength { expected: usize, got: usize },
+    #[error("pose entry {0} is not finite")]
+    NonFinitePose(usize),
+}

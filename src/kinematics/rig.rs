@@ -1,0 +1,583 @@
+//! The rig: a tree of joints stored parents-before-children, with rest transforms, joint
+//! kinds, limits and the DOF layout of the pose vector.
+//!
+//! # DOF layout
+//!
+//! A pose is a flat `q: &[f64]` of [`Rig::dof_count`] entries. Joints own consecutive slices in
+//! joint order ([`Rig::dof_range`]):
+//!
+//! | kind | entries | meaning |
+//! |---|---|---|
+//! | [`JointKind::Fixed`] | 0 | — |
+//! | [`JointKind::Revolute`] (pin) | 1 | angle θ (rad) about `axis` |
+//! | [`JointKind::Prismatic`] (prism) | 1 | displacement d (rig units) along `axis` |
+//! | [`JointKind::Ball`] | 3 | rotation vector v (rad), `exp(v)` relative to rest, `|v| ≤ π` |
+//! | [`JointKind::Free`] | 6 | translation t (3) then rotation vector v (3) |
+//!
+//! Axes are expressed in the joint frame: the node frame *after* its rest rotation R and before
+//! its scale S, exactly as `ik-bench/1` defines them.
+
+use glam::{DMat3, DQuat, DVec3};
+use std::collections::HashMap;
+use std::ops::Range;
+
+use super::KinematicsError;
+
+/// An inclusive `[lo, hi]` range of joint values.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    pub lo: f64,
+    pub hi: f64,
+}
+
+impl Limits {
+    /// Builds a range, checking that both ends are ordered and not NaN.
+    pub fn new(lo: f64, hi: f64) -> Result<Self, KinematicsError> {
+        if lo.is_nan() || hi.is_nan() || lo > hi {
+            return Err(KinematicsError::BadLimits { lo, hi });
+        }
+        Ok(Self { lo, hi })
+    }
+
+    /// `v` clamped into the range.
+    #[must_use]
+    pub fn clamp(&self, v: f64) -> f64 {
+        v.clamp(self.lo, self.hi)
+    }
+
+    /// Whether `v` lies inside the range with `slack` to spare on both ends.
+    #[must_use]
+    pub fn contains(&self, v: f64, slack: f64) -> bool {
+        v >= self.lo - slack && v <= self.hi + slack
+    }
+}
+
+/// Limits of a ball joint, as a swing cone around `twist_axis` and a twist range about it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BallLimits {
+    /// Largest swing angle (rad) of the twist axis away from its rest direction; `None` = free.
+    pub swing: Option<f64>,
+    /// Twist range (rad) about the twist axis; `None` = free.
+    pub twist: Option<Limits>,
+    /// Unit twist axis in the joint frame; usually the bone direction (towards the first child).
+    pub twist_axis: DVec3,
+}
+
+impl BallLimits {
+    /// A ball joint with no limits.
+    pub const FREE: BallLimits = BallLimits {
+        swing: None,
+        twist: None,
+        twist_axis: DVec3::Y,
+    };
+
+    /// Whether the joint is limited at all.
+    #[must_use]
+    pub fn is_limited(&self) -> bool {
+        self.swing.is_some() || self.twist.is_some()
+    }
+}
+
+impl Default for BallLimits {
+    fn default() -> Self {
+        Self::FREE
+    }
+}
+
+/// What kind of motion a joint allows (the lecture's pin, prism and ball joints, plus fixed and
+/// a free 6-DOF root).
+#[derive(Clone, Debug, PartialEq)]
+pub enum JointKind {
+    /// No motion.
+    Fixed,
+    /// Pin: rotation by θ about the unit `axis`.
+    Revolute { axis: DVec3, limits: Option<Limits> },
+    /// Prism: translation by d along the unit `axis`.
+    Prismatic { axis: DVec3, limits: Option<Limits> },
+    /// Ball: any rotation, as a rotation vector relative to rest.
+    Ball { limits: BallLimits },
+    /// Free: translation plus rotation, for a floating root.
+    Free,
+}
+
+impl JointKind {
+    /// Number of entries of the pose vector the joint owns.
+    #[must_use]
+    pub fn dof_count(&self) -> usize {
+        match self {
+            JointKind::Fixed => 0,
+            JointKind::Revolute { .. } | JointKind::Prismatic { .. } => 1,
+            JointKind::Ball { .. } => 3,
+            JointKind::Free => 6,
+        }
+    }
+
+    /// A short lowercase name: `fixed`, `revolute`, `prismatic`, `ball`, `free`.
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        match self {
+            JointKind::Fixed => "fixed",
+            JointKind::Revolute { .. } => "revolute",
+            JointKind::Prismatic { .. } => "prismatic",
+            JointKind::Ball { .. } => "ball",
+            JointKind::Free => "free",
+        }
+    }
+
+    /// The axis of a pin or prism joint.
+    #[must_use]
+    pub fn axis(&self) -> Option<DVec3> {
+        match self {
+            JointKind::Revolute { axis, .. } | JointKind::Prismatic { axis, .. } => Some(*axis),
+            _ => None,
+        }
+    }
+
+    /// The `[lo, hi]` range of a pin or prism joint.
+    #[must_use]
+    pub fn limits(&self) -> Option<Limits> {
+        match self {
+            JointKind::Revolute { limits, .. } | JointKind::Prismatic { limits, .. } => *limits,
+            _ => None,
+        }
+    }
+}
+
+/// A rest transform `T · R · S` (glTF's translation, rotation, scale).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Trs {
+    pub translation: DVec3,
+    pub rotation: DQuat,
+    pub scale: DVec3,
+}
+
+impl Default for Trs {
+    fn default() -> Self {
+        Self::IDENTITY
+    }
+}
+
+impl Trs {
+    pub const IDENTITY: Trs = Trs {
+        translation: DVec3::ZERO,
+        rotation: DQuat::IDENTITY,
+        scale: DVec3::ONE,
+    };
+
+    /// The transform as an affine matrix.
+    #[must_use]
+    pub fn to_affine(&self) -> glam::DAffine3 {
+        glam::DAffine3::from_scale_rotation_translation(self.scale, self.rotation, self.translation)
+    }
+}
+
+/// One joint of a rig: a node of the source file with its rest transform and motion.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Joint {
+    pub name: String,
+    /// Index of the parent joint; always smaller than this joint's own index.
+    pub parent: Option<usize>,
+    pub rest: Trs,
+    pub kind: JointKind,
+    /// Index of the node in the source file, when the rig came from one.
+    pub source_node: Option<usize>,
+}
+
+impl Joint {
+    /// A joint with the given name, parent, rest transform and kind.
+    pub fn new(name: impl Into<String>, parent: Option<usize>, rest: Trs, kind: JointKind) -> Self {
+        Self {
+            name: name.into(),
+            parent,
+            rest,
+            kind,
+            source_node: None,
+        }
+    }
+}
+
+/// How a frame's linear part relates to a rotation: `s · σ · Q` with `Q` a rotation, when
+/// every scale above it is uniform in magnitude.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum FrameScale {
+    /// The linear part is `scale · sign · Q`, Q a rotation (sign = ±1 for mirrored frames).
+    Similar { scale: f64, sign: f64 },
+    /// A non-uniform scale somewhere above: linear part is a general matrix.
+    General,
+}
+
+impl FrameScale {
+    fn compose(self, s: DVec3) -> FrameScale {
+        let a = s.abs();
+        let uniform =
+            (a.x - a.y).abs() <= 1e-12 * a.x.max(1.0) && (a.x - a.z).abs() <= 1e-12 * a.x.max(1.0);
+        match self {
+            FrameScale::Similar { scale, sign } if uniform && a.x > 0.0 => FrameScale::Similar {
+                scale: scale * a.x,
+                sign: sign * (s.x * s.y * s.z).signum(),
+            },
+            _ => FrameScale::General,
+        }
+    }
+}
+
+/// An articulated rig: joints in parent-before-child order and everything derived from them.
+#[derive(Clone, Debug)]
+pub struct Rig {
+    /// Identity of this rig's contents, for caches (new on every construction or edit).
+    id: u64,
+    joints: Vec<Joint>,
+    dof_offset: Vec<usize>,
+    dof_count: usize,
+    children: Vec<Vec<usize>>,
+    by_name: HashMap<String, usize>,
+    /// R of each joint as a matrix.
+    pub(crate) rest_rot: Vec<DMat3>,
+    /// Whether R is the identity (FK skips the product).
+    pub(crate) rest_rot_identity: Vec<bool>,
+    /// Whether S is exactly 1 (FK skips the scaling).
+    pub(crate) unit_scale: Vec<bool>,
+    /// Linear part of the joint frame `world(parent) · T · R`.
+    pub(crate) frame_scale: Vec<FrameScale>,
+    /// Linear part of `world(joint)` itself (includes the joint's own scale).
+    pub(crate) world_scale: Vec<FrameScale>,
+}
+
+fn check_vec(v: DVec3, joint: &str, what: &'static str) -> Result<(), KinematicsError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(KinematicsError::NonFinite {
+            joint: joint.to_string(),
+            what,
+        })
+    }
+}
+
+fn unit_axis(axis: DVec3, joint: &str) -> Result<DVec3, KinematicsError> {
+    let len = axis.length();
+    if !len.is_finite() || len < 1e-12 {
+        return Err(KinematicsError::BadAxis {
+            joint: joint.to_string(),
+            axis: axis.to_array(),
+        });
+    }
+    Ok(axis / len)
+}
+
+impl Rig {
+    /// Builds a rig from joints listed parents before children.
+    ///
+    /// Axes are normalised; rotations are normalised; non-finite transforms, zero axes,
+    /// out-of-order parents, duplicate names and inverted limits are errors.
+    pub fn new(mut joints: Vec<Joint>) -> Result<Self, KinematicsError> {
+        let n = joints.len();
+        let mut by_name = HashMap::with_capacity(n);
+        for (i, j) in joints.iter_mut().enumerate() {
+            if let Some(p) = j.parent {
+                if p >= i {
+                    return Err(KinematicsError::ParentOrder {
+                        joint: j.name.clone(),
+                        index: i,
+                        parent: p,
+                    });
+                }
+            }
+            if by_name.insert(j.name.clone(), i).is_some() {
+                return Err(KinematicsError::DuplicateName(j.name.clone()));
+            }
+            check_vec(j.rest.translation, &j.name, "translation")?;
+            check_vec(j.rest.scale, &j.name, "scale")?;
+            let r = j.rest.rotation;
+            let rl = r.length();
+            if !rl.is_finite() || rl < 1e-12 {
+                return Err(KinematicsError::NonFinite {
+                    joint: j.name.clone(),
+                    what: "rotation",
+                });
+            }
+            j.rest.rotation = r / rl;
+            if j.rest.scale.abs().min_element() == 0.0 {
+                return Err(KinematicsError::ZeroScale(j.name.clone()));
+            }
+            match &mut j.kind {
+                JointKind::Revolute { axis, limits } | JointKind::Prismatic { axis, limits } => {
+                    *axis = unit_axis(*axis, &j.name)?;
+                    if let Some(l) = limits {
+                        *l = Limits::new(l.lo, l.hi)?;
+                    }
+                }
+                JointKind::Ball { limits } => {
+                    limits.twist_axis = unit_axis(limits.twist_axis, &j.name)?;
+                    if let Some(s) = limits.swing {
+                        if s.is_nan() || s < 0.0 {
+                            return Err(KinematicsError::BadLimits { lo: 0.0, hi: s });
+                        }
+                    }
+                    if let Some(t) = limits.twist {
+                        limits.twist = Some(Limits::new(t.lo, t.hi)?);
+                    }
+                }
+                JointKind::Fixed | JointKind::Free => {}
+            }
+        }
+        static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+        let mut rig = Rig {
+            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
+            joints,
+            dof_offset: Vec::new(),
+            dof_count: 0,
+            children: Vec::new(),
+            by_name,
+            rest_rot: Vec::new(),
+            rest_rot_identity: Vec::new(),
+            unit_scale: Vec::new(),
+            frame_scale: Vec::new(),
+            world_scale: Vec::new(),
+        };
+        rig.rebuild();
+        Ok(rig)
+    }
+
+    fn rebuild(&mut self) {
+        let n = self.joints.len();
+        self.dof_offset.clear();
+        self.children = vec![Vec::new(); n];
+        self.rest_rot.clear();
+        self.rest_rot_identity.clear();
+        self.unit_scale.clear();
+        self.frame_scale.clear();
+        self.world_scale.clear();
+        let mut k = 0;
+        for (i, j) in self.joints.iter().enumerate() {
+            self.dof_offset.push(k);
+            k += j.kind.dof_count();
+            if let Some(p) = j.parent {
+                self.children[p].push(i);
+            }
+            self.rest_rot.push(DMat3::from_quat(j.rest.rotation));
+            self.rest_rot_identity
+                .push(j.rest.rotation == DQuat::IDENTITY);
+            self.unit_scale.push(j.rest.scale == DVec3::ONE);
+            let above = match j.parent {
+                Some(p) => self.world_scale[p],
+                None => FrameScale::Similar {
+                    scale: 1.0,
+                    sign: 1.0,
+                },
+            };
+            self.frame_scale.push(above);
+            self.world_scale.push(above.compose(j.rest.scale));
+        }
+        self.dof_offset.push(k);
+        self.dof_count = k;
+    }
+
+    /// Replaces the kind of joint `index` (re-laying out the pose vector).
+    pub fn set_joint_kind(&mut self, index: usize, kind: JointKind) -> Result<(), KinematicsError> {
+        let mut joints = self.joints.clone();
+        let j = joints
+            .get_mut(index)
+            .ok_or(KinematicsError::NoSuchJoint(index.to_string()))?;
+        j.kind = kind;
+        *self = Rig::new(joints)?;
+        Ok(())
+    }
+
+    /// An identity for caches: equal ids mean equal contents.
+    #[must_use]
+    pub fn id(&self) -> u64 {
+        self.id
+    }
+
+    /// All joints, parents before children.
+    #[must_use]
+    pub fn joints(&self) -> &[Joint] {
+        &self.joints
+    }
+
+    /// Joint `i`.
+    #[must_use]
+    pub fn joint(&self, i: usize) -> &Joint {
+        &self.joints[i]
+    }
+
+    /// Number of joints.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Whether the rig has no joints.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.joints.is_empty()
+    }
+
+    /// Length of the pose vector.
+    #[must_use]
+    pub fn dof_count(&self) -> usize {
+        self.dof_count
+    }
+
+    /// The slice of the pose vector owned by joint `i`.
+    #[must_use]
+    pub fn dof_range(&self, i: usize) -> Range<usize> {
+        self.dof_offset[i]..self.dof_offset[i + 1]
+    }
+
+    /// The joint that owns pose entry `dof`.
+    #[must_use]
+    pub fn joint_of_dof(&self, dof: usize) -> Option<usize> {
+        if dof >= self.dof_count {
+            return None;
+        }
+        // dof_offset is non-decreasing: find the last joint whose offset <= dof with DOFs.
+        let i = self.dof_offset.partition_point(|&o| o <= dof) - 1;
+        Some(i)
+    }
+
+    /// Children of joint `i`, in order.
+    #[must_use]
+    pub fn children(&self, i: usize) -> &[usize] {
+        &self.children[i]
+    }
+
+    /// Joint index by name.
+    #[must_use]
+    pub fn find(&self, name: &str) -> Option<usize> {
+        self.by_name.get(name).copied()
+    }
+
+    /// Joints with no children: the natural end effectors.
+    #[must_use]
+    pub fn leaves(&self) -> Vec<usize> {
+        (0..self.len())
+            .filter(|&i| self.children[i].is_empty())
+            .collect()
+    }
+
+    /// Root joints (no parent).
+    #[must_use]
+    pub fn roots(&self) -> Vec<usize> {
+        (0..self.len())
+            .filter(|&i| self.joints[i].parent.is_none())
+            .collect()
+    }
+
+    /// Whether `ancestor` is `joint` or lies on its path to the root.
+    #[must_use]
+    pub fn is_ancestor_or_self(&self, ancestor: usize, joint: usize) -> bool {
+        let mut j = Some(joint);
+        while let Some(i) = j {
+            if i == ancestor {
+                return true;
+            }
+            if i < ancestor {
+                return false;
+            }
+            j = self.joints[i].parent;
+        }
+        false
+    }
+
+    /// The path from a root down to `joint` (inclusive), root first.
+    #[must_use]
+    pub fn path_to_root(&self, joint: usize) -> Vec<usize> {
+        let mut path = Vec::new();
+        let mut j = Some(joint);
+        while let Some(i) = j {
+            path.push(i);
+            j = self.joints[i].parent;
+        }
+        path.reverse();
+        path
+    }
+
+    /// A name for every pose entry: the joint name for 1-DOF joints, `name.x/.y/.z` for ball
+    /// joints (rotation-vector components), `name.tx … name.rz` for free joints.
+    #[must_use]
+    pub fn dof_names(&self) -> Vec<String> {
+        let mut names = Vec::with_capacity(self.dof_count);
+        for j in &self.joints {
+            match j.kind {
+                JointKind::Fixed => {}
+                JointKind::Revolute { .. } | JointKind::Prismatic { .. } => {
+                    names.push(j.name.clone())
+                }
+                JointKind::Ball { .. } => {
+                    for c in ["x", "y", "z"] {
+                        names.push(format!("{}.{c}", j.name));
+                    }
+                }
+                JointKind::Free => {
+                    for c in ["tx", "ty", "tz", "rx", "ry", "rz"] {
+                        names.push(format!("{}.{c}", j.name));
+                    }
+                }
+            }
+        }
+        names
+    }
+
+    /// The rest pose: every entry 0, pulled inside the limits of pin and prism joints.
+    #[must_use]
+    pub fn rest_pose(&self) -> Vec<f64> {
+        let mut q = vec![0.0; self.dof_count];
+        for (i, j) in self.joints.iter().enumerate() {
+            if let Some(l) = j.kind.limits() {
+                q[self.dof_offset[i]] = l.clamp(0.0);
+            }
+        }
+        q
+    }
+
+    /// Per-entry `[lo, hi]` bounds of the pose vector (±∞ for unlimited and ball entries).
+    #[must_use]
+    pub fn dof_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        let mut lo = vec![f64::NEG_INFINITY; self.dof_count];
+        let mut hi = vec![f64::INFINITY; self.dof_count];
+        for (i, j) in self.joints.iter().enumerate() {
+            if let Some(l) = j.kind.limits() {
+                lo[self.dof_offset[i]] = l.lo;
+                hi[self.dof_offset[i]] = l.hi;
+            }
+        }
+        (lo, hi)
+    }
+
+    /// Checks that `q` has the right length and only finite entries.
+    pub fn check_pose(&self, q: &[f64]) -> Result<(), KinematicsError> {
+        if q.len() != self.dof_count {
+            return Err(KinematicsError::PoseLength {
+                expected: self.dof_count,
+                got: q.len(),
+            });
+        }
+        if let Some(i) = q.iter().position(|v| !v.is_finite()) {
+            return Err(KinematicsError::NonFinitePose(i));
+        }
+        Ok(())
+    }
+
+    /// `(scale, sign)` when `world_from_joint[i]`'s linear part is `scale · sign · rotation`
+    /// (every scale on the path uniform in magnitude), `None` otherwise.
+    #[must_use]
+    pub fn similar_world(&self, i: usize) -> Option<(f64, f64)> {
+        match self.world_scale[i] {
+            FrameScale::Similar { scale, sign } => Some((scale, sign)),
+            FrameScale::General => None,
+        }
+    }
+
+    /// Direction from joint `i` towards its first child in the joint frame (after R, before
+    /// the joint motion), or +Y for leaves: the default twist axis of a ball joint.
+    #[must_use]
+    pub fn bone_direction(&self, i: usize) -> DVec3 {
+        self.children[i]
+            .first()
+            .map(|&c| self.joints[i].rest.scale * self.joints[c].rest.translation)
+            .and_then(|d| d.try_normalize())
+            .unwrap_or(DVec3::Y)
+    }
+}
