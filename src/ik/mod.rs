@@ -1,0 +1,32 @@
+//! Inverse kinematics: goals, solvers, joint limits, the per-frame step and solve-to-convergence.
+//!
+//! * [`step`] — a fixed iteration budget, for the per-frame chase: returns a pose at least as good
+//!   as the one it was given (after projecting it onto the limits), never NaN.
+//! * [`solve`] — iterate to convergence, optionally with random restarts inside a time budget.
+
+mod goal;
+pub mod limits;
+mod lm;
+mod solver;
+
+pub use goal::{Goal, Tolerance};
+pub use lm::{LevenbergMarquardt, LmSettings};
+pub use solver::{
+    evaluate, sample_pose, solve, solver_by_name, step, Problem, Residual, Restarts, SearchMode,
+    SolveOptions, SolveReport, Solver, StepReport, SOLVER_NAMES,
+};
+
+/// Errors from the IK layer (bad input, never numerical trouble: that is reported, not raised).
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum IkError {
+    #[error("goal {0} has a non-finite position, orientation or weight")]
+    NonFiniteGoal(usize),
+    #[error("goal {0} has a weight that is not positive")]
+    BadWeight(usize),
+    #[error("goal {goal} names effector {effector}, which the rig does not have")]
+    NoSuchEffector { goal: usize, effector: usize },
+    #[error(transparent)]
+    Pose(#[from] crate::kinematics::KinematicsError),
+    #[error("unknown solver '{0}' (known: {known})", known = SOLVER_NAMES.join(", "))]
+    UnknownSolver(String),
+}

@@ -1,0 +1,313 @@
+//! The solver interface, shared reports, and the restart driver.
+
+use std::time::{Duration, Instant};
+
+use glam::{DAffine3, DMat3, DQuat, DVec3};
+use rand::rngs::SmallRng;
+use rand::{Rng, SeedableRng};
+
+use super::goal::{Goal, Tolerance};
+use super::limits;
+use super::{IkError, LevenbergMarquardt};
+use crate::kinematics::{forward_kinematics, JointKind, Rig};
+
+/// Names accepted by [`solver_by_name`] (and `--solver`); the first is the default.
+pub const SOLVER_NAMES: &[&str] = &["lm"];
+
+/// The solver called `name`.
+pub fn solver_by_name(name: &str) -> Result<Box<dyn Solver>, IkError> {
+    match name {
+        "lm" => Ok(Box::new(LevenbergMarquardt::default())),
+        _ => Err(IkError::UnknownSolver(name.to_string())),
+    }
+}
+
+/// What to solve: a rig, its goals, which joints are locked, and when a goal counts as reached.
+#[derive(Clone, Copy, Debug)]
+pub struct Problem<'a> {
+    pub rig: &'a Rig,
+    pub goals: &'a [Goal],
+    /// Per joint: excluded from IK (held at its current value). Empty = none locked.
+    pub locked: &'a [bool],
+    pub tolerance: Tolerance,
+}
+
+impl<'a> Problem<'a> {
+    /// A problem with nothing locked and the default tolerance.
+    #[must_use]
+    pub fn new(rig: &'a Rig, goals: &'a [Goal]) -> Self {
+        Self {
+            rig,
+            goals,
+            locked: &[],
+            tolerance: Tolerance::default(),
+        }
+    }
+
+    /// Whether joint `j` is locked.
+    #[must_use]
+    pub fn is_locked(&self, j: usize) -> bool {
+        self.locked.get(j).copied().unwrap_or(false)
+    }
+
+    /// Checks goals and pose.
+    pub fn validate(&self, q: &[f64]) -> Result<(), IkError> {
+        self.rig.check_pose(q)?;
+        for (i, g) in self.goals.iter().enumerate() {
+            g.validate(self.rig, i)?;
+        }
+        Ok(())
+    }
+}
+
+/// How far a pose is from its goals.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Residual {
+    /// Largest position error over the goals.
+    pub position: f64,
+    /// Largest orientation error (rad) over the pose goals.
+    pub orientation: f64,
+    /// Weighted least-squares cost `½ Σ w (|Δp|² + (ow·|Δθ|)²)` the solver minimises.
+    pub cost: f64,
+}
+
+impl Residual {
+    /// Whether every goal is within tolerance.
+    #[must_use]
+    pub fn within(&self, tol: &Tolerance) -> bool {
+        self.position <= tol.position && self.orientation <= tol.orientation
+    }
+}
+
+/// What one call of [`Solver::search`] did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepReport {
+    /// Iterations used (each linearises once and evaluates one trial pose).
+    pub iterations: usize,
+    /// Residual of the returned pose.
+    pub residual: Residual,
+    /// Whether every goal is within tolerance.
+    pub converged: bool,
+    /// Whether the search stopped because it stopped making progress (a local minimum, or an
+    /// unreachable goal at its closest pose).
+    pub stalled: bool,
+}
+
+/// How [`Solver::search`] decides to stop (besides converging or using up its iterations).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SearchMode {
+    /// Use the whole budget: the per-frame chase (a stalled chase keeps trying next frame).
+    Budget,
+    /// Stop once no step can lower the cost (a local minimum, or the closest pose to an
+    /// unreachable goal).
+    Converge,
+    /// Also stop after this many iterations that fail to halve the cost: one attempt of a
+    /// restarted solve, where a slow search is better abandoned for a fresh start.
+    Patience(usize),
+}
+
+/// A numeric IK method.
+pub trait Solver {
+    /// The name `--solver` knows it by.
+    fn name(&self) -> &'static str;
+
+    /// Iterates from `q` (first projected onto the limits) for at most `max_iterations`,
+    /// leaving in `q` the best pose found — never worse than the projected start, never NaN.
+    fn search(
+        &mut self,
+        problem: &Problem,
+        q: &mut [f64],
+        max_iterations: usize,
+        mode: SearchMode,
+    ) -> Result<StepReport, IkError>;
+
+    /// Forgets warm-start state (damping), e.g. before a restart from an unrelated pose.
+    fn reset(&mut self);
+}
+
+/// One per-frame IK step: at most `iterations` iterations, warm-started from `q`.
+pub fn step(
+    solver: &mut dyn Solver,
+    problem: &Problem,
+    q: &mut [f64],
+    iterations: usize,
+) -> Result<StepReport, IkError> {
+    solver.search(problem, q, iterations, SearchMode::Budget)
+}
+
+/// Random restarts for [`solve`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Restarts {
+    /// Wall-clock budget for the whole solve, restarts included.
+    pub budget: Duration,
+    /// Seed of the restart sampler (the same seed gives the same restarts).
+    pub seed: u64,
+}
+
+/// Options for [`solve`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveOptions {
+    /// Iteration cap of each search.
+    pub max_iterations: usize,
+    /// Random restarts after a stalled search, `None` for a single search from the given pose.
+    pub restarts: Option<Restarts>,
+    /// With restarts: abandon a search after this many iterations without halving the cost.
+    pub patience: usize,
+}
+
+impl Default for SolveOptions {
+    fn default() -> Self {
+        Self {
+            max_iterations: 500,
+            restarts: None,
+            patience: 8,
+        }
+    }
+}
+
+/// What [`solve`] did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SolveReport {
+    /// Residual of the returned pose.
+    pub residual: Residual,
+    pub converged: bool,
+    /// Iterations over all searches.
+    pub iterations: usize,
+    /// Searches run (1 + restarts).
+    pub searches: usize,
+    pub elapsed: Duration,
+}
+
+/// Solves to convergence from `q`; with restarts, samples new start poses inside the limits after
+/// each stalled search until converged or the budget is spent. `q` receives the best pose found.
+pub fn solve(
+    solver: &mut dyn Solver,
+    problem: &Problem,
+    q: &mut [f64],
+    opts: &SolveOptions,
+) -> Result<SolveReport, IkError> {
+    let start = Instant::now();
+    problem.validate(q)?;
+    solver.reset();
+    let mode = if opts.restarts.is_some() {
+        SearchMode::Patience(opts.patience)
+    } else {
+        SearchMode::Converge
+    };
+    let mut report = solver.search(problem, q, opts.max_iterations, mode)?;
+    let mut out = SolveReport {
+        residual: report.residual,
+        converged: report.converged,
+        iterations: report.iterations,
+        searches: 1,
+        elapsed: start.elapsed(),
+    };
+    let Some(restarts) = opts.restarts else {
+        return Ok(out);
+    };
+    let mut rng = SmallRng::seed_from_u64(restarts.seed);
+    let mut best = q.to_vec();
+    let mut trial = q.to_vec();
+    while !out.converged && start.elapsed() < restarts.budget {
+        sample_pose(problem, &best, &mut rng, &mut trial);
+        solver.reset();
+        report = solver.search(problem, &mut trial, opts.max_iterations, mode)?;
+        out.iterations += report.iterations;
+        out.searches += 1;
+        if report.converged || report.residual.cost < out.residual.cost {
+            best.copy_from_slice(&trial);
+            out.residual = report.residual;
+            out.converged = report.converged;
+        }
+    }
+    q.copy_from_slice(&best);
+    out.elapsed = start.elapsed();
+    Ok(out)
+}
+
+/// A random pose inside the limits for the unlocked joints (locked joints keep `keep`'s values):
+/// limited pin and prism joints uniform in their range, unlimited pins uniform in `[-π, π]`,
+/// unlimited prisms within ±1 of `keep`, ball joints a rotation vector uniform in the ball of
+/// radius π/2 (then projected onto their limits), free joints keep their translation.
+pub fn sample_pose(problem: &Problem, keep: &[f64], rng: &mut SmallRng, out: &mut [f64]) {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    let rig = problem.rig;
+    out.copy_from_slice(keep);
+    for (i, j) in rig.joints().iter().enumerate() {
+        if problem.is_locked(i) {
+            continue;
+        }
+        let r = rig.dof_range(i);
+        let ball = |rng: &mut SmallRng| loop {
+            let v = DVec3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            );
+            if v.length_squared() <= 1.0 {
+                return v * FRAC_PI_2;
+            }
+        };
+        match &j.kind {
+            JointKind::Fixed => {}
+            JointKind::Revolute { limits, .. } => {
+                out[r.start] = match limits {
+                    Some(l) => rng.random_range(l.lo..=l.hi),
+                    None => rng.random_range(-PI..PI),
+                }
+            }
+            JointKind::Prismatic { limits, .. } => {
+                out[r.start] = match limits {
+                    Some(l) => rng.random_range(l.lo..=l.hi),
+                    None => keep[r.start] + rng.random_range(-1.0..1.0),
+                }
+            }
+            JointKind::Ball { limits } => {
+                let v = limits::limit_ball(ball(rng), limits);
+                out[r].copy_from_slice(&v.to_array());
+            }
+            JointKind::Free => {
+                let v = ball(rng);
+                out[r.start + 3..r.end].copy_from_slice(&v.to_array());
+            }
+        }
+    }
+}
+
+/// The proper rotation of a world frame: `σ · M / s` for a similarity (σ = ±1 makes mirrored
+/// frames proper), the orthonormalised columns otherwise.
+#[must_use]
+pub(crate) fn frame_rotation(m: DMat3, similar: Option<(f64, f64)>) -> DQuat {
+    let r = match similar {
+        Some((scale, sign)) => m * (sign / scale),
+        None => {
+            let x = m.x_axis.normalize_or_zero();
+            let y = (m.y_axis - x * x.dot(m.y_axis)).normalize_or_zero();
+            let z = x.cross(y);
+            DMat3::from_cols(x, y, z)
+        }
+    };
+    DQuat::from_mat3(&r).normalize()
+}
+
+/// Residual of pose `q` against the goals of `problem` (unweighted maxima and the weighted cost
+/// with orientation weight `orientation_weight`).
+#[must_use]
+pub fn evaluate(problem: &Problem, q: &[f64], orientation_weight: f64) -> Residual {
+    let mut world: Vec<DAffine3> = Vec::new();
+    forward_kinematics(problem.rig, q, &mut world);
+    let mut res = Residual::default();
+    for g in problem.goals {
+        let w = &world[g.effector];
+        let dp = (g.position - w.translation).length();
+        res.position = res.position.max(dp);
+        res.cost += 0.5 * g.weight * dp * dp;
+        if let Some(t) = g.orientation {
+            let r = frame_rotation(w.matrix3, problem.rig.similar_world(g.effector));
+            let a = crate::kinematics::so3::angle(t * r.inverse());
+            res.orientation = res.orientation.max(a);
+            res.cost += 0.5 * g.weight * (orientation_weight * a).powi(2);
+        }
+    }
+    res
+}
