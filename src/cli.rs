@@ -2,6 +2,7 @@
 //!
 //! Exit codes: 0 success, 1 error (one line on stderr), 2 usage error.
 
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -116,19 +117,32 @@ fn fmt_axis(a: glam::DVec3) -> String {
             return format!("-{name}");
         }
     }
-    format!("({:.4}, {:.4}, {:.4})", a.x, a.y, a.z)
+    format!("({}, {}, {})", num(a.x), num(a.y), num(a.z))
+}
+
+/// A number for the info table: at most 4 decimals, no trailing zeros.
+fn num(v: f64) -> String {
+    let s = format!("{v:.4}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.into()
+    }
 }
 
 fn kind_details(kind: &JointKind) -> (String, String) {
     match kind {
         JointKind::Revolute { axis, limits } | JointKind::Prismatic { axis, limits } => (
             fmt_axis(*axis),
-            limits.map_or("unlimited".into(), |l| format!("[{}, {}]", l.lo, l.hi)),
+            limits.map_or("unlimited".into(), |l| {
+                format!("[{}, {}]", num(l.lo), num(l.hi))
+            }),
         ),
         JointKind::Ball { limits } => {
             let mut parts = Vec::new();
             if let Some(s) = limits.swing {
-                parts.push(format!("swing ≤ {s}"));
+                parts.push(format!("swing ≤ {}", num(s)));
             }
             if let Some(t) = limits.twist {
                 parts.push(format!(
@@ -178,6 +192,7 @@ fn joint_json(rig: &Rig, i: usize) -> serde_json::Value {
 }
 
 fn info(a: &InfoArgs) -> Result<()> {
+    let mut out = std::io::stdout().lock();
     let file = load_rig(&a.rig)?;
     let rig = &file.rig;
     let leaves = rig.leaves();
@@ -193,7 +208,7 @@ fn info(a: &InfoArgs) -> Result<()> {
                 })
             })
             .collect();
-        let out = json!({
+        let doc = json!({
             "file": a.rig.display().to_string(),
             "joint_count": rig.len(),
             "dof_count": rig.dof_count(),
@@ -203,16 +218,17 @@ fn info(a: &InfoArgs) -> Result<()> {
             "effectors": leaves.iter().map(|&j| rig.joint(j).name.clone()).collect::<Vec<_>>(),
             "warnings": file.warnings,
         });
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        writeln!(out, "{}", serde_json::to_string_pretty(&doc)?)?;
         return Ok(());
     }
-    println!(
+    writeln!(
+        out,
         "{}: {} joints, {} DOFs, {} skin(s)",
         a.rig.display(),
         rig.len(),
         rig.dof_count(),
         file.skins.len()
-    );
+    )?;
     let width = rig
         .joints()
         .iter()
@@ -220,10 +236,11 @@ fn info(a: &InfoArgs) -> Result<()> {
         .max()
         .unwrap_or(4)
         .max(4);
-    println!(
-        "{:>4}  {:<width$}  {:<9}  {:>7}  {:<8}  {:<22}  parent",
+    writeln!(
+        out,
+        "{:>4}  {:<width$}  {:<9}  {:>7}  {:<8}  {:<40}  parent",
         "#", "name", "kind", "dofs", "axis", "limits"
-    );
+    )?;
     for (i, j) in rig.joints().iter().enumerate() {
         let r = rig.dof_range(i);
         let dofs = if r.is_empty() {
@@ -235,26 +252,28 @@ fn info(a: &InfoArgs) -> Result<()> {
         let parent = j
             .parent
             .map_or("-".to_string(), |p| rig.joint(p).name.clone());
-        println!(
-            "{i:>4}  {:<width$}  {:<9}  {dofs:>7}  {axis:<8}  {limits:<22}  {parent}",
+        writeln!(
+            out,
+            "{i:>4}  {:<width$}  {:<9}  {dofs:>7}  {axis:<8}  {limits:<40}  {parent}",
             j.name,
             j.kind.name()
-        );
+        )?;
     }
     for (k, s) in file.skins.iter().enumerate() {
         let skel = s
             .skeleton
             .map_or("-".to_string(), |j| rig.joint(j).name.clone());
-        println!(
+        writeln!(
+            out,
             "skin {k} '{}': {} joints, skeleton {skel}",
             s.name,
             s.joints.len()
-        );
+        )?;
     }
     let names: Vec<&str> = leaves.iter().map(|&j| rig.joint(j).name.as_str()).collect();
-    println!("candidate effectors (leaves): {}", names.join(", "));
+    writeln!(out, "candidate effectors (leaves): {}", names.join(", "))?;
     for w in &file.warnings {
-        println!("warning: {w}");
+        writeln!(out, "warning: {w}")?;
     }
     Ok(())
 }
@@ -303,6 +322,7 @@ fn run_bench(a: &BenchArgs) -> Result<()> {
         ..SolveOptions::default()
     };
     let budget = Duration::from_secs_f64((a.budget_ms.max(0.0)) / 1000.0);
+    let mut stdout = std::io::stdout().lock();
     let mut out = Solutions {
         solver: a.solver.clone(),
         cases_run: (n_cases < targets.cases.len()).then_some(n_cases),
@@ -339,7 +359,8 @@ fn run_bench(a: &BenchArgs) -> Result<()> {
         .targets
         .file_name()
         .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-    println!(
+    writeln!(
+        stdout,
         "{name}: {n_cases} cases, solver {}{}: {conv} converged ({:.1}%, own check), median {:.1} µs, p95 {:.1} µs, median {} iterations{}",
         a.solver,
         if a.restarts { format!(" with restarts ({} ms budget)", a.budget_ms) } else { String::new() },
@@ -348,7 +369,7 @@ fn run_bench(a: &BenchArgs) -> Result<()> {
         percentile(&out.times_us, 95.0),
         median(&iters),
         a.out.as_ref().map_or(String::new(), |p| format!(" -> {}", p.display())),
-    );
+    )?;
     if let Some(path) = &a.out {
         bench::write_json_atomic(path, &out)
             .with_context(|| format!("writing {}", path.display()))?;
@@ -375,6 +396,7 @@ fn run_track(a: &TrackArgs) -> Result<()> {
         .iter()
         .map(|&e| ik::Goal::position(e, glam::DVec3::ZERO))
         .collect();
+    let mut stdout = std::io::stdout().lock();
     let mut out = Frames {
         solver: a.solver.clone(),
         ..Default::default()
@@ -400,7 +422,8 @@ fn run_track(a: &TrackArgs) -> Result<()> {
         .track
         .file_name()
         .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-    println!(
+    writeln!(
+        stdout,
         "{name}: {} frames, solver {}, {} iterations/frame: median {:.2} µs/frame{}",
         out.frames.len(),
         a.solver,
@@ -409,7 +432,7 @@ fn run_track(a: &TrackArgs) -> Result<()> {
         a.out
             .as_ref()
             .map_or(String::new(), |p| format!(" -> {}", p.display())),
-    );
+    )?;
     if let Some(path) = &a.out {
         bench::write_json_atomic(path, &out)
             .with_context(|| format!("writing {}", path.display()))?;

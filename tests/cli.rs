@@ -1,0 +1,280 @@
+//! The command-line contract: subcommands, flags, output formats and exit codes
+//! (0 success, 1 error with one line on stderr, 2 usage error). Uses the project's own rigs in
+//! `assets/`; the checks against `../shared` run when it is present.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use glam::DVec3;
+use ik_playground::io::{builtin, load_rig};
+use ik_playground::kinematics::forward_kinematics;
+use serde_json::{json, Value};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_ik-playground"))
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("the binary runs")
+}
+
+fn asset(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets")
+        .join(format!("{name}.gltf"))
+        .display()
+        .to_string()
+}
+
+fn stderr_line(o: &Output) -> String {
+    let s = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_eq!(
+        s.trim_end().lines().count(),
+        1,
+        "stderr must be one line: {s:?}"
+    );
+    s
+}
+
+/// A tiny ik-bench/1 problem on the built-in planar arm, written into `dir`.
+fn planar_targets(dir: &Path, cases: usize) -> PathBuf {
+    let chain = dir.join("planar2.gltf");
+    std::fs::write(
+        &chain,
+        builtin::generate_gltf("planar2").expect("generator"),
+    )
+    .expect("write chain");
+    let rig = load_rig(&chain).expect("loads").rig;
+    let tip = rig.find("tip").expect("tip");
+    let mut world = Vec::new();
+    let mut out = Vec::new();
+    for i in 0..cases {
+        let sol = [-2.0 + 0.37 * i as f64, 1.9 - 0.3 * i as f64];
+        forward_kinematics(&rig, &sol, &mut world);
+        let p = world[tip].translation;
+        out.push(json!({"seed": [0.3, 0.2], "targets": [{"position": p.to_array(), "orientation": [0.0, 0.0, 0.0, 1.0]}], "solution": sol}));
+    }
+    let targets = json!({
+        "format": "ik-bench/1", "chain": "planar2.gltf", "effectors": ["tip"], "mode": "position",
+        "dofs": ["theta1", "theta2"], "tolerance": {"position": 1e-5, "orientation": 1e-4}, "cases": out,
+    });
+    let path = dir.join("planar2.targets.json");
+    std::fs::write(&path, targets.to_string()).expect("write targets");
+    path
+}
+
+#[test]
+fn info_prints_joints_and_effectors() {
+    let o = run(&["info", &asset("humanoid")]);
+    assert!(o.status.success(), "{o:?}");
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("24 joints, 46 DOFs"), "{text}");
+    assert!(text.contains("elbow_l") && text.contains("revolute") && text.contains("ball"));
+    assert!(
+        text.contains("candidate effectors (leaves): head, hand_l, hand_r, foot_l, foot_r"),
+        "{text}"
+    );
+}
+
+#[test]
+fn info_json_is_machine_readable() {
+    let o = run(&["info", &asset("lecture4"), "--json"]);
+    assert!(o.status.success(), "{o:?}");
+    let v: Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(v["dof_count"], 4);
+    assert_eq!(
+        v["dof_names"],
+        json!(["theta1", "d2a", "theta2b", "theta3"])
+    );
+    let prism = &v["joints"][2];
+    assert_eq!(prism["kind"], "prismatic");
+    assert_eq!(prism["limits"], json!([0.0, 0.4]));
+    assert_eq!(v["effectors"], json!(["tip"]));
+}
+
+#[test]
+fn errors_are_one_line_and_exit_1() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let missing = dir.path().join("nope.glb");
+    let o = run(&["info", &missing.display().to_string()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr_line(&o).contains("nope.glb"));
+
+    let garbage = dir.path().join("garbage.gltf");
+    std::fs::write(&garbage, "{ not json").expect("write");
+    let o = run(&["info", &garbage.display().to_string()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr_line(&o).contains("garbage.gltf"));
+
+    let targets = dir.path().join("t.json");
+    std::fs::write(&targets, r#"{"format": "something/else"}"#).expect("write");
+    let o = run(&["bench", &targets.display().to_string()]);
+    assert_eq!(o.status.code(), Some(1));
+    stderr_line(&o);
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    let a = asset("planar2");
+    for args in [
+        vec!["bench", "x.json", "--solver", "no-such-method"],
+        vec!["bench", "x.json", "--budget-ms", "3"],
+        vec!["track", "x.json"],
+        vec!["info"],
+        vec!["frobnicate", a.as_str()],
+    ] {
+        let o = run(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {o:?}");
+    }
+}
+
+#[test]
+fn bench_writes_verifiable_solutions() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let targets = planar_targets(dir.path(), 6);
+    let out = dir.path().join("solutions.json");
+    for extra in [&[][..], &["--restarts", "--budget-ms", "20"][..]] {
+        let mut args = vec![
+            "bench",
+            targets.to_str().expect("utf-8"),
+            "--out",
+            out.to_str().expect("utf-8"),
+        ];
+        args.extend_from_slice(extra);
+        let o = run(&args);
+        assert!(o.status.success(), "{o:?}");
+        let summary = String::from_utf8_lossy(&o.stdout);
+        assert_eq!(summary.lines().count(), 1, "{summary}");
+        assert!(summary.contains("6 cases"), "{summary}");
+        let v: Value =
+            serde_json::from_str(&std::fs::read_to_string(&out).expect("written")).expect("JSON");
+        let sols = v["solutions"].as_array().expect("solutions");
+        assert_eq!(sols.len(), 6);
+        assert_eq!(v["times_us"].as_array().map(Vec::len), Some(6));
+        assert_eq!(v["iterations"].as_array().map(Vec::len), Some(6));
+        // independent check: FK of each solution reaches its target
+        let t: Value =
+            serde_json::from_str(&std::fs::read_to_string(&targets).expect("read")).expect("JSON");
+        let rig = load_rig(&dir.path().join("planar2.gltf"))
+            .expect("loads")
+            .rig;
+        let tip = rig.find("tip").expect("tip");
+        let mut world = Vec::new();
+        for (s, case) in sols.iter().zip(t["cases"].as_array().expect("cases")) {
+            let q: Vec<f64> = serde_json::from_value(s.clone()).expect("a pose");
+            forward_kinematics(&rig, &q, &mut world);
+            let p = case["targets"][0]["position"].as_array().expect("position");
+            let target = DVec3::new(
+                p[0].as_f64().unwrap_or(0.0),
+                p[1].as_f64().unwrap_or(0.0),
+                p[2].as_f64().unwrap_or(0.0),
+            );
+            assert!((world[tip].translation - target).length() <= 1e-5, "{q:?}");
+        }
+    }
+    // a reduced run records how many cases it covered
+    let o = run(&[
+        "bench",
+        targets.to_str().expect("utf-8"),
+        "--cases",
+        "2",
+        "--out",
+        out.to_str().expect("utf-8"),
+    ]);
+    assert!(o.status.success());
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).expect("written")).expect("JSON");
+    assert_eq!(v["cases_run"], 2);
+}
+
+#[test]
+fn track_writes_one_pose_per_frame() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    std::fs::write(
+        dir.path().join("planar2.gltf"),
+        builtin::generate_gltf("planar2").expect("generator"),
+    )
+    .expect("write");
+    let frames: Vec<Value> = (0..30)
+        .map(|i| {
+            let a = 0.5 + 0.02 * i as f64;
+            json!([{"position": [1.2 * a.cos(), 0.1 + 1.2 * a.sin(), 0.0]}])
+        })
+        .collect();
+    let track = json!({
+        "format": "ik-bench-track/1", "chain": "planar2.gltf", "effectors": ["tip"], "mode": "position",
+        "dofs": ["theta1", "theta2"], "fps": 60, "start": [0.5, 1.0], "frames": frames,
+    });
+    let path = dir.path().join("t.track.json");
+    std::fs::write(&path, track.to_string()).expect("write");
+    let out = dir.path().join("frames.json");
+    let o = run(&[
+        "track",
+        path.to_str().expect("utf-8"),
+        "--iterations",
+        "4",
+        "--out",
+        out.to_str().expect("utf-8"),
+    ]);
+    assert!(o.status.success(), "{o:?}");
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).expect("written")).expect("JSON");
+    assert_eq!(v["frames"].as_array().map(Vec::len), Some(30));
+    assert_eq!(v["times_us"].as_array().map(Vec::len), Some(30));
+    assert!(v["iterations"]
+        .as_array()
+        .is_some_and(|its| its.iter().all(|i| i.as_u64().is_some_and(|n| n <= 4))));
+}
+
+#[test]
+fn info_opens_every_shared_rig() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/gltf");
+    if !dir.is_dir() {
+        eprintln!("skipped: {} not found", dir.display());
+        return;
+    }
+    let mut files = Vec::new();
+    for e in std::fs::read_dir(&dir).expect("readable").flatten() {
+        for f in std::fs::read_dir(e.path()).into_iter().flatten().flatten() {
+            let p = f.path();
+            if matches!(
+                p.extension().and_then(|x| x.to_str()),
+                Some("gltf" | "glb" | "vrm")
+            ) {
+                files.push(p);
+            }
+        }
+    }
+    assert_eq!(files.len(), 13, "{files:?}");
+    for f in files {
+        let o = run(&["info", f.to_str().expect("utf-8"), "--json"]);
+        assert!(
+            o.status.success(),
+            "{}: {}",
+            f.display(),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let v: Value = serde_json::from_slice(&o.stdout).expect("JSON");
+        assert!(
+            v["joint_count"].as_u64().is_some_and(|n| n > 0),
+            "{}",
+            f.display()
+        );
+    }
+}
+
+#[test]
+fn a_closed_stdout_is_not_a_crash() {
+    use std::process::Stdio;
+    let mut child = bin()
+        .args(["info", &asset("tentacle")])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawns");
+    drop(child.stdout.take()); // like `| head -0`
+    let o = child.wait_with_output().expect("exits");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(o.status.code(), Some(0), "{err}");
+}

@@ -1,0 +1,221 @@
+//! Solver invariants on seeded random rigs and goals: every joint kind with limits, position
+//! and pose goals, reachable and unreachable. The per-frame step never makes the pose worse,
+//! never returns NaN and never leaves the limits; solves with restarts reach reachable goals.
+
+use std::time::Duration;
+
+use glam::{DQuat, DVec3};
+use ik_playground::ik::{self, limits, Goal, LevenbergMarquardt, Problem, Restarts, SolveOptions};
+use ik_playground::kinematics::{
+    forward_kinematics, BallLimits, Joint, JointKind, Limits, Rig, Trs,
+};
+use rand::rngs::SmallRng;
+use rand::{Rng, SeedableRng};
+
+fn unit(rng: &mut SmallRng) -> DVec3 {
+    loop {
+        let v = DVec3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
+        if (0.1..1.0).contains(&v.length()) {
+            return v.normalize();
+        }
+    }
+}
+
+fn random_rig(rng: &mut SmallRng, n: usize) -> Rig {
+    let mut joints = Vec::new();
+    for i in 0..n {
+        let parent = (i > 0).then(|| rng.random_range(i.saturating_sub(2)..i));
+        let axis = if rng.random_bool(0.6) {
+            [DVec3::X, DVec3::Y, DVec3::Z, -DVec3::X][rng.random_range(0..4)]
+        } else {
+            unit(rng)
+        };
+        let lo = rng.random_range(-2.5..0.0);
+        let hi = rng.random_range(0.0..2.5);
+        let kind = match rng.random_range(0..6) {
+            0 => JointKind::Fixed,
+            1 | 2 => JointKind::Revolute {
+                axis,
+                limits: rng.random_bool(0.8).then_some(Limits { lo, hi }),
+            },
+            3 => JointKind::Prismatic {
+                axis,
+                limits: Some(Limits {
+                    lo: lo * 0.1,
+                    hi: hi * 0.1,
+                }),
+            },
+            4 => JointKind::Ball {
+                limits: BallLimits {
+                    swing: rng.random_bool(0.7).then(|| rng.random_range(0.2..2.0)),
+                    twist: rng.random_bool(0.7).then_some(Limits {
+                        lo: lo * 0.5,
+                        hi: hi * 0.5,
+                    }),
+                    twist_axis: unit(rng),
+                },
+            },
+            _ => JointKind::Ball {
+                limits: BallLimits::FREE,
+            },
+        };
+        let rest = Trs {
+            translation: unit(rng) * rng.random_range(0.1..0.4),
+            rotation: DQuat::from_axis_angle(unit(rng), rng.random_range(-1.0..1.0)),
+            scale: DVec3::ONE,
+        };
+        joints.push(Joint::new(format!("j{i}"), parent, rest, kind));
+    }
+    Rig::new(joints).expect("valid random rig")
+}
+
+fn random_pose(rng: &mut SmallRng, rig: &Rig) -> Vec<f64> {
+    let mut q: Vec<f64> = (0..rig.dof_count())
+        .map(|_| rng.random_range(-2.0..2.0))
+        .collect();
+    limits::project(rig, &mut q);
+    q
+}
+
+fn random_goals(rng: &mut SmallRng, rig: &Rig, reachable: bool) -> Vec<Goal> {
+    let q = random_pose(rng, rig);
+    let mut world = Vec::new();
+    forward_kinematics(rig, &q, &mut world);
+    let leaves = rig.leaves();
+    let count = rng.random_range(1..=leaves.len().min(3));
+    leaves[..count]
+        .iter()
+        .map(|&e| {
+            let mut p = world[e].translation;
+            if !reachable {
+                p += unit(rng) * 5.0;
+            }
+            let w = rng.random_range(0.5..2.0);
+            if rng.random_bool(0.3) {
+                let r = DQuat::from_mat3(&world[e].matrix3).normalize();
+                Goal::pose(e, p, r).with_weight(w)
+            } else {
+                Goal::position(e, p).with_weight(w)
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn step_is_monotone_finite_and_within_limits() {
+    let mut rng = SmallRng::seed_from_u64(0x1cab);
+    for trial in 0..60 {
+        let n = rng.random_range(3..14);
+        let rig = random_rig(&mut rng, n);
+        let goals = random_goals(&mut rng, &rig, trial % 3 != 0);
+        let problem = Problem::new(&rig, &goals);
+        let mut solver = LevenbergMarquardt::default();
+        let mut q = random_pose(&mut rng, &rig);
+        let mut prev = f64::INFINITY;
+        for frame in 0..40 {
+            let r = ik::step(&mut solver, &problem, &mut q, 1 + frame % 4).expect("valid input");
+            assert!(q.iter().all(|v| v.is_finite()), "trial {trial}: NaN pose");
+            assert!(r.residual.cost.is_finite());
+            assert!(
+                r.residual.cost <= prev * (1.0 + 1e-12) + 1e-300,
+                "trial {trial}: cost rose {prev} -> {}",
+                r.residual.cost
+            );
+            assert!(
+                limits::within_limits(&rig, &q, 1e-9),
+                "trial {trial}: limits violated: {q:?}"
+            );
+            prev = r.residual.cost;
+        }
+    }
+}
+
+#[test]
+fn unreachable_goals_settle() {
+    let mut rng = SmallRng::seed_from_u64(77);
+    for trial in 0..20 {
+        let n = rng.random_range(3..10);
+        let rig = random_rig(&mut rng, n);
+        let goals = random_goals(&mut rng, &rig, false);
+        let problem = Problem::new(&rig, &goals);
+        let mut solver = LevenbergMarquardt::default();
+        let mut q = random_pose(&mut rng, &rig);
+        let mut moves = Vec::new();
+        for _ in 0..300 {
+            let before = q.clone();
+            ik::step(&mut solver, &problem, &mut q, 4).expect("valid input");
+            moves.push(
+                before
+                    .iter()
+                    .zip(&q)
+                    .map(|(a, b)| (a - b).powi(2))
+                    .sum::<f64>()
+                    .sqrt(),
+            );
+        }
+        let late: f64 = moves[280..].iter().sum();
+        assert!(
+            late < 1e-3,
+            "trial {trial}: still moving {late} rad over the last 20 frames"
+        );
+    }
+}
+
+#[test]
+fn solve_with_restarts_reaches_reachable_goals() {
+    let mut rng = SmallRng::seed_from_u64(4242);
+    let (mut solved, mut total) = (0, 0);
+    for trial in 0..60 {
+        let n = rng.random_range(3..12);
+        let rig = random_rig(&mut rng, n);
+        let goals = random_goals(&mut rng, &rig, true);
+        let problem = Problem::new(&rig, &goals);
+        let mut q = random_pose(&mut rng, &rig);
+        let opts = SolveOptions {
+            restarts: Some(Restarts {
+                budget: Duration::from_millis(200),
+                seed: trial,
+            }),
+            ..SolveOptions::default()
+        };
+        let r = ik::solve(&mut LevenbergMarquardt::default(), &problem, &mut q, &opts)
+            .expect("valid input");
+        assert!(limits::within_limits(&rig, &q, 1e-9));
+        let check = ik::evaluate(&problem, &q, 1.0);
+        assert_eq!(
+            r.converged,
+            check.within(&problem.tolerance),
+            "trial {trial}: report disagrees with FK"
+        );
+        solved += usize::from(r.converged);
+        total += 1;
+    }
+    assert!(
+        solved * 100 >= total * 95,
+        "only {solved}/{total} reachable goal sets solved"
+    );
+}
+
+#[test]
+fn non_finite_goals_are_rejected_with_a_message() {
+    let mut rng = SmallRng::seed_from_u64(1);
+    let rig = random_rig(&mut rng, 5);
+    let leaf = rig.leaves()[0];
+    for bad in [
+        Goal::position(leaf, DVec3::new(f64::NAN, 0.0, 0.0)),
+        Goal::position(leaf, DVec3::new(0.0, f64::INFINITY, 0.0)),
+        Goal::pose(leaf, DVec3::ZERO, DQuat::from_xyzw(f64::NAN, 0.0, 0.0, 1.0)),
+        Goal::position(leaf, DVec3::ZERO).with_weight(f64::NAN),
+    ] {
+        let goals = [bad];
+        let problem = Problem::new(&rig, &goals);
+        let mut q = rig.rest_pose();
+        let err = ik::step(&mut LevenbergMarquardt::default(), &problem, &mut q, 4)
+            .expect_err("must reject");
+        assert!(err.to_string().contains("goal 0"), "{err}");
+    }
+}
