@@ -28,6 +28,10 @@ pub struct Cli {
     pub command: Option<Command>,
     /// A rig to open in the window (.gltf, .glb or .vrm).
     pub rig: Option<PathBuf>,
+    /// Window mode: write a JSON dump of the app state (pose, goals, effectors and where the
+    /// goals are on screen) to this file whenever it changes — for scripted tests.
+    #[arg(long, value_name = "PATH")]
+    pub dump_state: Option<PathBuf>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -38,6 +42,9 @@ pub enum Command {
     Bench(BenchArgs),
     /// Run the per-frame chase of an ik-bench-track/1 file.
     Track(TrackArgs),
+    /// Render a rig (solved towards --goal targets, if any) to a PNG, headless.
+    #[cfg(feature = "gui")]
+    Screenshot(crate::render::screenshot::ScreenshotArgs),
 }
 
 #[derive(Debug, Args)]
@@ -101,6 +108,8 @@ pub fn run(command: Command) -> Result<()> {
         Command::Info(a) => info(&a),
         Command::Bench(a) => run_bench(&a),
         Command::Track(a) => run_track(&a),
+        #[cfg(feature = "gui")]
+        Command::Screenshot(a) => crate::render::screenshot::run_screenshot(&a),
     }
 }
 
@@ -440,7 +449,24 @@ fn run_track(a: &TrackArgs) -> Result<()> {
     Ok(())
 }
 
-/// Opens the interactive window (the `gui` feature).
-pub fn open_window(_rig: Option<&Path>) -> Result<()> {
-    anyhow::bail!("this build has no window yet; run a subcommand (see --help)")
+/// Opens the interactive window on `rig` (or the default built-in rig).
+#[cfg(feature = "gui")]
+pub fn open_window(rig: Option<&Path>, dump_state: Option<&Path>, launched: Instant) -> Result<()> {
+    crate::app::run_window(crate::app::AppOptions {
+        rig: rig.map(Path::to_path_buf),
+        dump_state: dump_state.map(Path::to_path_buf),
+        launched: Some(launched),
+    })
+}
+
+/// Without the `gui` feature there is no window.
+#[cfg(not(feature = "gui"))]
+pub fn open_window(
+    _rig: Option<&Path>,
+    _dump_state: Option<&Path>,
+    _launched: Instant,
+) -> Result<()> {
+    anyhow::bail!(
+        "this build has no window (built without the `gui` feature); run a subcommand (see --help)"
+    )
 }

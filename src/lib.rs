@@ -5,7 +5,11 @@
 //! they map (`world_from_joint`); a pose is a flat `&[f64]` in the rig's DOF layout (see
 //! [`kinematics::Rig`]); rotations are right-handed, angles in radians.
 
+#[cfg(feature = "gui")]
+pub mod app;
 pub mod cli;
 pub mod ik;
 pub mod io;
 pub mod kinematics;
+#[cfg(feature = "gui")]
+pub mod render;

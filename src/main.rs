@@ -6,7 +6,11 @@ use clap::Parser;
 use ik_playground::cli::{self, Cli};
 
 fn main() -> ExitCode {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    let launched = std::time::Instant::now();
+    env_logger::Builder::from_env(
+        env_logger::Env::default().default_filter_or("warn,wgpu_hal=error"),
+    )
+    .init();
     let args = match Cli::try_parse() {
         Ok(a) => a,
         Err(e) => {
@@ -17,7 +21,7 @@ fn main() -> ExitCode {
     };
     let result = match args.command {
         Some(command) => cli::run(command),
-        None => cli::open_window(args.rig.as_deref()),
+        None => cli::open_window(args.rig.as_deref(), args.dump_state.as_deref(), launched),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

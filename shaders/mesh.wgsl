@@ -1,0 +1,135 @@
+// Instanced lit solids (bones, joint markers, goal handles) and translucent triangles (limit
+// fans and cones).
+//
+// Keep `Frame` in sync with `FrameUniforms` in src/render/renderer.rs (tests/shader_validation.rs
+// checks that the sizes agree), and the instance layout with `MeshInstance` in
+// src/render/scene.rs.
+struct Frame {
+    clip_from_world: mat4x4<f32>,
+    eye: vec4<f32>,
+    light_dir: vec4<f32>,
+    up: vec4<f32>,
+    viewport: vec4<f32>,
+    grid: vec4<f32>,
+    background_top: vec4<f32>,
+    background_bottom: vec4<f32>,
+    params: vec4<u32>,
+};
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+
+const FLAG_OVERLAY: u32 = 1u;
+const FLAG_UNLIT: u32 = 4u;
+// Scene geometry uses depths [SCENE_DEPTH_MIN, 1]; the overlay layer [0, SCENE_DEPTH_MIN], so
+// goal handles stay in front of the rig yet depth-test among themselves. Same in line.wgsl.
+const SCENE_DEPTH_MIN: f32 = 0.05;
+
+fn layered(clip: vec4<f32>, flags: u32) -> vec4<f32> {
+    var lo = SCENE_DEPTH_MIN;
+    var hi = 1.0;
+    if ((flags & FLAG_OVERLAY) != 0u) {
+        lo = 0.0;
+        hi = SCENE_DEPTH_MIN;
+    }
+    return vec4<f32>(clip.xy, lo * clip.w + (hi - lo) * clip.z, clip.w);
+}
+
+fn linear_from_srgb(c: vec3<f32>) -> vec3<f32> {
+    let lo = c / 12.92;
+    let hi = pow((c + 0.055) / 1.055, vec3<f32>(2.4));
+    return select(hi, lo, c <= vec3<f32>(0.04045));
+}
+
+fn srgb_from_linear(c: vec3<f32>) -> vec3<f32> {
+    let lo = c * 12.92;
+    let hi = 1.055 * pow(c, vec3<f32>(1.0 / 2.4)) - 0.055;
+    return select(hi, lo, c <= vec3<f32>(0.0031308));
+}
+
+// Straight-alpha linear colour to what the target stores.
+fn encode(c: vec4<f32>) -> vec4<f32> {
+    if (frame.params.x != 0u) {
+        return vec4<f32>(srgb_from_linear(clamp(c.rgb, vec3<f32>(0.0), vec3<f32>(1.0))), c.a);
+    }
+    return c;
+}
+
+struct SolidIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    // Rows of world_from_mesh (3x4).
+    @location(2) row0: vec4<f32>,
+    @location(3) row1: vec4<f32>,
+    @location(4) row2: vec4<f32>,
+    @location(5) colour: vec4<f32>,
+    @location(6) flags: u32,
+};
+
+struct SolidOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) colour: vec3<f32>,
+    @location(3) @interpolate(flat) flags: u32,
+};
+
+@vertex
+fn vs_solid(v: SolidIn) -> SolidOut {
+    var out: SolidOut;
+    let p = vec4<f32>(v.position, 1.0);
+    let world = vec3<f32>(dot(v.row0, p), dot(v.row1, p), dot(v.row2, p));
+    // Normals go through the inverse transpose, which is the cofactor matrix up to a positive
+    // factor: columns c1 x c2, c2 x c0, c0 x c1.
+    let c0 = vec3<f32>(v.row0.x, v.row1.x, v.row2.x);
+    let c1 = vec3<f32>(v.row0.y, v.row1.y, v.row2.y);
+    let c2 = vec3<f32>(v.row0.z, v.row1.z, v.row2.z);
+    out.normal = cross(c1, c2) * v.normal.x + cross(c2, c0) * v.normal.y + cross(c0, c1) * v.normal.z;
+    out.world = world;
+    out.clip = layered(frame.clip_from_world * vec4<f32>(world, 1.0), v.flags);
+    out.colour = linear_from_srgb(v.colour.rgb);
+    out.flags = v.flags;
+    return out;
+}
+
+@fragment
+fn fs_solid(in: SolidOut) -> @location(0) vec4<f32> {
+    let base = in.colour;
+    if ((in.flags & FLAG_UNLIT) != 0u) {
+        return encode(vec4<f32>(base, 1.0));
+    }
+    let n = normalize(in.normal);
+    let v = normalize(frame.eye.xyz - in.world);
+    let l = frame.light_dir.xyz;
+    let diffuse = max(dot(n, l), 0.0);
+    // Sky above, warm bounce below.
+    let hemi = 0.5 + 0.5 * dot(n, frame.up.xyz);
+    let ambient = mix(vec3<f32>(0.06, 0.055, 0.05), vec3<f32>(0.24, 0.26, 0.30), hemi);
+    let h = normalize(l + v);
+    let spec = pow(max(dot(n, h), 0.0), 48.0) * 0.30 * select(0.0, 1.0, diffuse > 0.0);
+    let rim = pow(1.0 - max(dot(n, v), 0.0), 3.0) * 0.18;
+    let c = base * (ambient + 0.85 * diffuse) + vec3<f32>(spec) + rim * vec3<f32>(0.55, 0.62, 0.75);
+    return encode(vec4<f32>(c, 1.0));
+}
+
+struct TriIn {
+    @location(0) position: vec3<f32>,
+    @location(1) colour: vec4<f32>,
+};
+
+struct TriOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) colour: vec4<f32>,
+};
+
+@vertex
+fn vs_tri(v: TriIn) -> TriOut {
+    var out: TriOut;
+    out.clip = layered(frame.clip_from_world * vec4<f32>(v.position, 1.0), 0u);
+    out.colour = vec4<f32>(linear_from_srgb(v.colour.rgb), v.colour.a);
+    return out;
+}
+
+@fragment
+fn fs_tri(in: TriOut) -> @location(0) vec4<f32> {
+    return encode(in.colour);
+}

@@ -1,0 +1,67 @@
+//! Everything the UI can ask for. Panels and the viewport return commands; the app applies
+//! them in one place (which is also where undo will live).
+
+use std::path::PathBuf;
+
+use glam::DVec3;
+
+use super::document::{GoalMode, Selection};
+use super::SolverSettings;
+use crate::kinematics::JointKind;
+
+/// A change requested by the UI.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Command {
+    Select(Selection),
+    /// Set one pose entry (a slider), moving the rig at once.
+    SetDof {
+        dof: usize,
+        value: f64,
+    },
+    /// Every joint back to its rest value.
+    ResetPose,
+    /// Change a joint's kind, axis or limits.
+    SetJointKind {
+        joint: usize,
+        kind: JointKind,
+    },
+    /// Lock or unlock a joint (locked joints are excluded from IK).
+    SetLocked {
+        joint: usize,
+        locked: bool,
+    },
+    /// Make a joint an effector: add a goal on it.
+    AddGoal {
+        effector: usize,
+    },
+    RemoveGoal(usize),
+    MoveGoal {
+        goal: usize,
+        position: DVec3,
+    },
+    SetGoalMode {
+        goal: usize,
+        mode: GoalMode,
+    },
+    SetGoalWeight {
+        goal: usize,
+        weight: f64,
+    },
+    SetGoalEnabled {
+        goal: usize,
+        enabled: bool,
+    },
+    /// Put the goal back on its effector's current frame.
+    SnapGoal(usize),
+    SetSolverSettings(SolverSettings),
+    SetPlaying(bool),
+    /// Run one IK step (one frame's budget) while paused.
+    StepOnce,
+    Open(PathBuf),
+    OpenBuiltin(String),
+    /// Show the native open dialog.
+    OpenDialog,
+    DismissError,
+    /// Fit the camera to the rig.
+    FrameCamera,
+}

@@ -1,0 +1,248 @@
+//! What the app edits: the loaded rig, its pose, locks, goals and the selection.
+
+use std::path::{Path, PathBuf};
+
+use glam::{DAffine3, DQuat, DVec3};
+
+use crate::ik::{Goal, Tolerance};
+use crate::io::{self, builtin, RigFile};
+use crate::kinematics::{FkCache, Rig};
+
+/// Where the rig came from.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Source {
+    /// One of [`builtin::BUILTINS`], by name.
+    Builtin(String),
+    /// A file the user opened.
+    File(PathBuf),
+}
+
+/// Whether a goal constrains the position only or the whole frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GoalMode {
+    Position,
+    Pose,
+}
+
+/// A goal as the user edits it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GoalEntry {
+    /// Joint whose origin chases the goal.
+    pub effector: usize,
+    /// Target position, world space.
+    pub position: DVec3,
+    /// Target orientation (used in [`GoalMode::Pose`]).
+    pub orientation: DQuat,
+    pub mode: GoalMode,
+    pub weight: f64,
+    pub enabled: bool,
+    /// Set after the solver stopped short of this goal (shown as unreachable).
+    pub unreachable: bool,
+}
+
+impl GoalEntry {
+    /// A position goal sitting exactly on the effector's current frame.
+    #[must_use]
+    pub fn at(effector: usize, world: &DAffine3) -> Self {
+        Self {
+            effector,
+            position: world.translation,
+            orientation: DQuat::from_mat3(&world.matrix3.orthonormalize_or_identity()).normalize(),
+            mode: GoalMode::Position,
+            weight: 1.0,
+            enabled: true,
+            unreachable: false,
+        }
+    }
+
+    /// The solver's view of this goal.
+    #[must_use]
+    pub fn to_goal(&self) -> Goal {
+        let g = match self.mode {
+            GoalMode::Position => Goal::position(self.effector, self.position),
+            GoalMode::Pose => Goal::pose(self.effector, self.position, self.orientation),
+        };
+        g.with_weight(self.weight)
+    }
+}
+
+trait Orthonormalize {
+    fn orthonormalize_or_identity(&self) -> glam::DMat3;
+}
+
+impl Orthonormalize for glam::DMat3 {
+    fn orthonormalize_or_identity(&self) -> glam::DMat3 {
+        let x = self.x_axis.normalize_or_zero();
+        let y = (self.y_axis - x * x.dot(self.y_axis)).normalize_or_zero();
+        let z = x.cross(y);
+        if z.length_squared() < 0.5 {
+            glam::DMat3::IDENTITY
+        } else {
+            glam::DMat3::from_cols(x, y, z)
+        }
+    }
+}
+
+/// What is selected in the outliner and the viewport.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Selection {
+    #[default]
+    None,
+    Joint(usize),
+    Goal(usize),
+}
+
+/// The loaded rig and everything the user did to it.
+#[derive(Debug)]
+pub struct Document {
+    pub name: String,
+    pub source: Source,
+    pub file: RigFile,
+    /// The pose, in the rig's DOF layout.
+    pub q: Vec<f64>,
+    /// Per joint: excluded from IK.
+    pub locked: Vec<bool>,
+    pub goals: Vec<GoalEntry>,
+    pub selection: Selection,
+    fk: FkCache,
+}
+
+impl Document {
+    /// A document for a loaded rig, at its rest pose, with default goals on the natural
+    /// effectors (`preferred` names first, else the deepest leaves), each on its effector.
+    #[must_use]
+    pub fn new(name: String, source: Source, file: RigFile, preferred: &[&str]) -> Self {
+        let q = file.rig.rest_pose();
+        let mut doc = Self {
+            name,
+            source,
+            locked: vec![false; file.rig.len()],
+            file,
+            q,
+            goals: Vec::new(),
+            selection: Selection::None,
+            fk: FkCache::new(),
+        };
+        doc.update_fk();
+        let effectors = default_effectors(doc.rig(), preferred);
+        for e in effectors {
+            doc.goals.push(GoalEntry::at(e, &doc.world()[e]));
+        }
+        doc
+    }
+
+    /// Loads a built-in rig.
+    pub fn builtin(name: &str) -> anyhow::Result<Self> {
+        let b = builtin::builtin(name)
+            .ok_or_else(|| anyhow::anyhow!("no built-in rig called '{name}'"))?;
+        let file = io::load_rig_from_slice(b.gltf.as_bytes(), None, b.name)?;
+        Ok(Self::new(
+            b.name.to_string(),
+            Source::Builtin(b.name.to_string()),
+            file,
+            builtin_effectors(b.name),
+        ))
+    }
+
+    /// Loads a rig file.
+    pub fn open(path: &Path) -> Result<Self, io::LoadError> {
+        let file = io::load_rig(path)?;
+        let name = path.file_name().map_or_else(
+            || path.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        Ok(Self::new(name, Source::File(path.to_path_buf()), file, &[]))
+    }
+
+    /// The rig.
+    #[must_use]
+    pub fn rig(&self) -> &Rig {
+        &self.file.rig
+    }
+
+    /// Brings the world transforms up to date with `q` (only changed subtrees are recomputed).
+    pub fn update_fk(&mut self) -> usize {
+        self.fk.update(&self.file.rig, &self.q)
+    }
+
+    /// Recomputes every world transform (after the rig itself was edited).
+    pub fn reset_fk(&mut self) {
+        self.fk.invalidate();
+        self.fk.update(&self.file.rig, &self.q);
+    }
+
+    /// `world_from_joint` of every joint at the current pose (after [`Self::update_fk`]).
+    #[must_use]
+    pub fn world(&self) -> &[DAffine3] {
+        self.fk.world()
+    }
+
+    /// Joint frames (`world(parent)·R`, the frame axes are expressed in).
+    #[must_use]
+    pub fn frames(&self) -> &[glam::DMat3] {
+        self.fk.frames()
+    }
+
+    /// The enabled goals as solver goals.
+    #[must_use]
+    pub fn solver_goals(&self) -> Vec<Goal> {
+        self.goals
+            .iter()
+            .filter(|g| g.enabled)
+            .map(GoalEntry::to_goal)
+            .collect()
+    }
+
+    /// Indices into `goals` of the enabled ones, in solver order.
+    #[must_use]
+    pub fn enabled_goal_indices(&self) -> Vec<usize> {
+        (0..self.goals.len())
+            .filter(|&i| self.goals[i].enabled)
+            .collect()
+    }
+
+    /// Whether every enabled goal is within `tol` of its effector at the current pose.
+    #[must_use]
+    pub fn goals_met(&self, tol: &Tolerance) -> bool {
+        let world = self.world();
+        self.goals.iter().filter(|g| g.enabled).all(|g| {
+            let w = &world[g.effector];
+            let dp = (w.translation - g.position).length();
+            dp <= tol.position
+        })
+    }
+}
+
+fn builtin_effectors(name: &str) -> &'static [&'static str] {
+    match name {
+        "humanoid" => &["hand_l", "hand_r", "foot_l", "foot_r"],
+        "arm7" => &["flange"],
+        _ => &["tip"],
+    }
+}
+
+/// Effectors for default goals: the `preferred` names that exist, else up to four of the
+/// deepest leaves that at least two DOF-bearing joints move.
+fn default_effectors(rig: &Rig, preferred: &[&str]) -> Vec<usize> {
+    let named: Vec<usize> = preferred.iter().filter_map(|n| rig.find(n)).collect();
+    if !named.is_empty() {
+        return named;
+    }
+    let mut leaves: Vec<(usize, usize)> = rig
+        .leaves()
+        .into_iter()
+        .map(|l| {
+            let movers = rig
+                .path_to_root(l)
+                .iter()
+                .filter(|&&j| rig.joint(j).kind.dof_count() > 0)
+                .count();
+            (movers, l)
+        })
+        .filter(|&(movers, _)| movers >= 2)
+        .collect();
+    leaves.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+    let mut out: Vec<usize> = leaves.into_iter().take(4).map(|(_, l)| l).collect();
+    out.sort_unstable();
+    out
+}

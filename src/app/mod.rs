@@ -1,0 +1,616 @@
+//! The eframe app: state, commands, the viewport widget and one file per panel.
+//!
+//! Data flows one way each frame: input → commands → goals → IK step (bounded budget) → FK →
+//! GPU upload → draw. Panels and the viewport return [`Command`]s; [`PlaygroundApp::apply`] is
+//! the one place that changes the document.
+
+pub mod command;
+pub mod document;
+pub mod panels;
+pub mod viewport;
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use glam::DVec3;
+
+pub use command::Command;
+pub use document::{Document, GoalEntry, GoalMode, Selection, Source};
+
+use crate::ik::{self, limits, LevenbergMarquardt, LmSettings, Problem, Solver, Tolerance};
+use crate::io::builtin::BUILTINS;
+
+/// Solver settings the user edits.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SolverSettings {
+    pub method: String,
+    pub iterations_per_frame: usize,
+    /// Initial damping, relative to the Jacobian's scale.
+    pub initial_damping: f64,
+    /// Position tolerance in millimetres (rig units are metres).
+    pub tolerance_mm: f64,
+    /// Whether IK chases the goals every frame.
+    pub playing: bool,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        Self {
+            method: ik::SOLVER_NAMES[0].to_string(),
+            iterations_per_frame: 8,
+            initial_damping: LmSettings::default().initial_damping,
+            tolerance_mm: 0.01,
+            playing: true,
+        }
+    }
+}
+
+impl SolverSettings {
+    fn tolerance(&self) -> Tolerance {
+        Tolerance {
+            position: self.tolerance_mm * 1e-3,
+            orientation: 1e-4,
+        }
+    }
+}
+
+/// What the status bar shows.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Stats {
+    pub residual_mm: f64,
+    pub iterations: usize,
+    pub ik_us: f64,
+    pub frame_cpu_ms: f64,
+    pub fps: f64,
+    pub converged: bool,
+    pub stalled: bool,
+    pub playing: bool,
+}
+
+/// How the window was asked to start.
+#[derive(Clone, Debug, Default)]
+pub struct AppOptions {
+    /// A rig file to open instead of the default built-in rig.
+    pub rig: Option<PathBuf>,
+    /// Write a JSON dump of the state here whenever it changes (for scripted tests).
+    pub dump_state: Option<PathBuf>,
+    /// When the process started (to log the time to the first frame).
+    pub launched: Option<Instant>,
+}
+
+const RECENT_KEY: &str = "ik-playground.recent";
+const MAX_RECENT: usize = 8;
+
+/// The playground window.
+pub struct PlaygroundApp {
+    pub doc: Document,
+    pub settings: SolverSettings,
+    pub stats: Stats,
+    /// The last load error, shown until dismissed.
+    pub error: Option<String>,
+    pub recent: Vec<PathBuf>,
+    pub viewport: viewport::Viewport,
+    solver: Box<dyn Solver>,
+    outliner: panels::outliner::OutlinerState,
+    /// Whether the solver still has work (else the app idles).
+    active: bool,
+    /// The joint whose slider is being dragged (held still for IK).
+    slider_joint: Option<usize>,
+    dump_state: Option<PathBuf>,
+    last_dump: String,
+    last_frame: Option<Instant>,
+    frame_number: u64,
+    launched: Option<Instant>,
+    /// CPU ms of our own work in recent frames (for the periodic log line).
+    recent_cpu_ms: Vec<f64>,
+}
+
+impl PlaygroundApp {
+    /// The app for eframe (or a test harness), opening `opts.rig` or the default built-in rig.
+    #[must_use]
+    pub fn new(cc: &eframe::CreationContext<'_>, opts: AppOptions) -> Self {
+        let recent: Vec<PathBuf> = cc
+            .storage
+            .and_then(|s| eframe::get_value::<Vec<PathBuf>>(s, RECENT_KEY))
+            .unwrap_or_default();
+        let mut app = Self::with_document(
+            default_document(),
+            recent,
+            viewport::Viewport::new(cc.wgpu_render_state.as_ref()),
+        );
+        app.dump_state = opts.dump_state;
+        app.launched = opts.launched;
+        if let Some(path) = opts.rig {
+            app.apply(Command::Open(path));
+        }
+        app
+    }
+
+    fn with_document(doc: Document, recent: Vec<PathBuf>, viewport: viewport::Viewport) -> Self {
+        let mut app = Self {
+            doc,
+            settings: SolverSettings::default(),
+            stats: Stats::default(),
+            error: None,
+            recent,
+            viewport,
+            solver: Box::new(LevenbergMarquardt::default()),
+            outliner: panels::outliner::OutlinerState::default(),
+            active: true,
+            slider_joint: None,
+            dump_state: None,
+            last_dump: String::new(),
+            last_frame: None,
+            frame_number: 0,
+            launched: None,
+            recent_cpu_ms: Vec::with_capacity(120),
+        };
+        app.viewport.frame_rig(&app.doc);
+        app
+    }
+
+    /// Applies one command.
+    pub fn apply(&mut self, cmd: Command) {
+        let doc = &mut self.doc;
+        match cmd {
+            Command::Select(s) => doc.selection = s,
+            Command::SetDof { dof, value } => {
+                if dof < doc.q.len() && value.is_finite() {
+                    doc.q[dof] = value;
+                    limits::project(&doc.file.rig, &mut doc.q);
+                    doc.update_fk();
+                    // Forward kinematics by hand: the goals of the effectors this joint moves
+                    // follow them, so IK does not pull the rig back.
+                    if let Some(joint) = doc.file.rig.joint_of_dof(dof) {
+                        for k in 0..doc.goals.len() {
+                            let e = doc.goals[k].effector;
+                            if doc.file.rig.is_ancestor_or_self(joint, e) {
+                                let snapped = GoalEntry::at(e, &doc.world()[e]);
+                                doc.goals[k].position = snapped.position;
+                                doc.goals[k].orientation = snapped.orientation;
+                                doc.goals[k].unreachable = false;
+                            }
+                        }
+                    }
+                    self.active = true;
+                }
+            }
+            Command::ResetPose => {
+                doc.q = doc.rig().rest_pose();
+                doc.update_fk();
+                self.active = true;
+            }
+            Command::SetJointKind { joint, kind } => {
+                let old = doc.rig().clone();
+                let mut rig = old.clone();
+                match rig.set_joint_kind(joint, kind) {
+                    Ok(()) => {
+                        // keep the values of every other joint
+                        let mut q = rig.rest_pose();
+                        for j in 0..rig.len() {
+                            if j != joint {
+                                let (a, b) = (old.dof_range(j), rig.dof_range(j));
+                                q[b].copy_from_slice(&doc.q[a]);
+                            }
+                        }
+                        limits::project(&rig, &mut q);
+                        doc.file.rig = rig;
+                        doc.q = q;
+                        doc.reset_fk();
+                        self.active = true;
+                    }
+                    Err(e) => self.error = Some(format!("joint edit refused: {e}")),
+                }
+            }
+            Command::SetLocked { joint, locked } => {
+                if let Some(l) = doc.locked.get_mut(joint) {
+                    *l = locked;
+                    self.active = true;
+                }
+            }
+            Command::AddGoal { effector } => {
+                if effector < doc.rig().len() {
+                    let g = GoalEntry::at(effector, &doc.world()[effector]);
+                    doc.goals.push(g);
+                    doc.selection = Selection::Goal(doc.goals.len() - 1);
+                }
+            }
+            Command::RemoveGoal(k) => {
+                if k < doc.goals.len() {
+                    doc.goals.remove(k);
+                    doc.selection = match doc.selection {
+                        Selection::Goal(s) if s == k => Selection::None,
+                        Selection::Goal(s) if s > k => Selection::Goal(s - 1),
+                        other => other,
+                    };
+                }
+            }
+            Command::MoveGoal { goal, position } => {
+                if let Some(g) = doc.goals.get_mut(goal) {
+                    if position.is_finite() {
+                        g.position = position;
+                        g.unreachable = false;
+                        self.active = true;
+                        log::info!(
+                            "goal {goal} ({}) moved to ({:.4}, {:.4}, {:.4})",
+                            doc.file.rig.joint(g.effector).name,
+                            position.x,
+                            position.y,
+                            position.z
+                        );
+                    }
+                }
+            }
+            Command::SetGoalMode { goal, mode } => {
+                if let Some(g) = doc.goals.get_mut(goal) {
+                    g.mode = mode;
+                    self.active = true;
+                }
+            }
+            Command::SetGoalWeight { goal, weight } => {
+                if let Some(g) = doc.goals.get_mut(goal) {
+                    if weight.is_finite() && weight > 0.0 {
+                        g.weight = weight;
+                        self.active = true;
+                    }
+                }
+            }
+            Command::SetGoalEnabled { goal, enabled } => {
+                if let Some(g) = doc.goals.get_mut(goal) {
+                    g.enabled = enabled;
+                    self.active = true;
+                }
+            }
+            Command::SnapGoal(k) => {
+                if let Some(e) = doc.goals.get(k).map(|g| g.effector) {
+                    let snapped = GoalEntry::at(e, &doc.world()[e]);
+                    let g = &mut doc.goals[k];
+                    g.position = snapped.position;
+                    g.orientation = snapped.orientation;
+                    g.unreachable = false;
+                }
+            }
+            Command::SetSolverSettings(s) => {
+                if s.method != self.settings.method {
+                    match ik::solver_by_name(&s.method) {
+                        Ok(solver) => self.solver = solver,
+                        Err(e) => self.error = Some(e.to_string()),
+                    }
+                }
+                if (s.initial_damping - self.settings.initial_damping).abs() > 0.0 {
+                    self.solver = Box::new(LevenbergMarquardt::new(LmSettings {
+                        initial_damping: s.initial_damping,
+                        ..LmSettings::default()
+                    }));
+                }
+                self.settings = s;
+                self.active = true;
+            }
+            Command::SetPlaying(p) => {
+                self.settings.playing = p;
+                self.active = p;
+            }
+            Command::StepOnce => {
+                self.ik_step();
+            }
+            Command::Open(path) => self.open(&path),
+            Command::OpenBuiltin(name) => match Document::builtin(&name) {
+                Ok(d) => self.replace_document(d),
+                Err(e) => self.error = Some(format!("{e:#}")),
+            },
+            Command::OpenDialog => {
+                let picked = rfd::FileDialog::new()
+                    .add_filter("glTF rigs", &["gltf", "glb", "vrm"])
+                    .pick_file();
+                if let Some(path) = picked {
+                    self.open(&path);
+                }
+            }
+            Command::DismissError => self.error = None,
+            Command::FrameCamera => self.viewport.frame_rig(&self.doc),
+        }
+    }
+
+    /// Opens a rig file; on error the current rig stays and the error is shown.
+    pub fn open(&mut self, path: &Path) {
+        match Document::open(path) {
+            Ok(doc) => {
+                self.recent.retain(|p| p != path);
+                self.recent.insert(0, path.to_path_buf());
+                self.recent.truncate(MAX_RECENT);
+                self.replace_document(doc);
+            }
+            Err(e) => {
+                log::warn!("{e}");
+                self.error = Some(e.to_string());
+            }
+        }
+    }
+
+    fn replace_document(&mut self, doc: Document) {
+        self.doc = doc;
+        self.solver.reset();
+        self.error = None;
+        self.active = true;
+        self.viewport.frame_rig(&self.doc);
+    }
+
+    /// One IK step with the frame's iteration budget; returns whether the pose moved.
+    fn ik_step(&mut self) -> bool {
+        let goals = self.doc.solver_goals();
+        if goals.is_empty() {
+            self.stats.converged = true;
+            self.stats.iterations = 0;
+            self.stats.residual_mm = 0.0;
+            return false;
+        }
+        let mut locked = self.doc.locked.clone();
+        if let Some(j) = self.slider_joint {
+            if let Some(l) = locked.get_mut(j) {
+                *l = true;
+            }
+        }
+        let problem = Problem {
+            rig: &self.doc.file.rig,
+            goals: &goals,
+            locked: &locked,
+            tolerance: self.settings.tolerance(),
+        };
+        let before = self.doc.q.clone();
+        let t0 = Instant::now();
+        let report = ik::step(
+            self.solver.as_mut(),
+            &problem,
+            &mut self.doc.q,
+            self.settings.iterations_per_frame,
+        );
+        self.stats.ik_us = t0.elapsed().as_secs_f64() * 1e6;
+        let report = match report {
+            Ok(r) => r,
+            Err(e) => {
+                self.error = Some(format!("IK refused the goals: {e}"));
+                self.settings.playing = false;
+                return false;
+            }
+        };
+        let moved = before
+            .iter()
+            .zip(&self.doc.q)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        self.doc.update_fk();
+        self.stats.iterations = report.iterations;
+        self.stats.residual_mm = report.residual.position * 1e3;
+        self.stats.converged = report.converged;
+        // settled: the step no longer moves the rig although a goal is not met
+        let settled = !report.converged && moved < 1e-9;
+        self.stats.stalled = settled || (report.stalled && !report.converged);
+        let tol = self.settings.tolerance().position;
+        let idx = self.doc.enabled_goal_indices();
+        let world = self.doc.world().to_vec();
+        for k in idx {
+            let g = &mut self.doc.goals[k];
+            g.unreachable =
+                self.stats.stalled && (world[g.effector].translation - g.position).length() > tol;
+        }
+        moved > 0.0
+    }
+
+    fn menu_bar(&mut self, ui: &mut egui::Ui, out: &mut Vec<Command>) {
+        egui::MenuBar::new().ui(ui, |ui| {
+            ui.menu_button("File", |ui| {
+                if ui.button("Open…").clicked() {
+                    out.push(Command::OpenDialog);
+                    ui.close();
+                }
+                ui.menu_button("Open recent", |ui| {
+                    if self.recent.is_empty() {
+                        ui.label("(none yet)");
+                    }
+                    for p in &self.recent {
+                        if ui.button(p.display().to_string()).clicked() {
+                            out.push(Command::Open(p.clone()));
+                            ui.close();
+                        }
+                    }
+                });
+            });
+            ui.menu_button("Rigs", |ui| {
+                for b in BUILTINS {
+                    if ui.button(b.name).on_hover_text(b.description).clicked() {
+                        out.push(Command::OpenBuiltin(b.name.to_string()));
+                        ui.close();
+                    }
+                }
+            });
+            ui.menu_button("View", |ui| {
+                if ui.button("Frame rig (F)").clicked() {
+                    out.push(Command::FrameCamera);
+                    ui.close();
+                }
+            });
+            ui.separator();
+            ui.label(egui::RichText::new(&self.doc.name).strong());
+            if let Source::File(p) = &self.doc.source {
+                ui.weak(p.display().to_string());
+            }
+        });
+    }
+
+    fn write_dump(&mut self) {
+        let Some(path) = self.dump_state.clone() else {
+            return;
+        };
+        let rig = self.doc.rig();
+        let world = self.doc.world();
+        let goals: Vec<serde_json::Value> = self
+            .doc
+            .goals
+            .iter()
+            .map(|g| {
+                let e = world[g.effector].translation;
+                serde_json::json!({
+                    "effector": rig.joint(g.effector).name,
+                    "goal": g.position.to_array(),
+                    "effector_position": e.to_array(),
+                    "error": (e - g.position).length(),
+                    "screen": self.viewport.screen_position(g.position),
+                    "unreachable": g.unreachable,
+                })
+            })
+            .collect();
+        let doc = serde_json::json!({
+            "rig": self.doc.name,
+            "q": self.doc.q,
+            "goals": goals,
+            "converged": self.stats.converged,
+        });
+        let text = doc.to_string();
+        if text != self.last_dump {
+            if let Err(e) = crate::io::bench::write_json_atomic(&path, &doc) {
+                log::warn!("state dump {}: {e}", path.display());
+            }
+            self.last_dump = text;
+        }
+    }
+
+    /// Moves a goal by `delta` (used by tests and scripted input).
+    pub fn nudge_goal(&mut self, goal: usize, delta: DVec3) {
+        if let Some(g) = self.doc.goals.get(goal) {
+            let position = g.position + delta;
+            self.apply(Command::MoveGoal { goal, position });
+        }
+    }
+}
+
+fn default_document() -> Document {
+    // The built-in rigs are generated and checked by tests; failing here is a bug.
+    match Document::builtin(BUILTINS[0].name) {
+        Ok(d) => d,
+        Err(e) => panic!("built-in rig '{}' does not load: {e:#}", BUILTINS[0].name),
+    }
+}
+
+impl eframe::App for PlaygroundApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let t0 = Instant::now();
+        self.frame_number += 1;
+        if let Some(prev) = self.last_frame.replace(t0) {
+            let dt = t0.duration_since(prev).as_secs_f64();
+            if dt > 0.0 {
+                self.stats.fps = 0.9 * self.stats.fps + 0.1 / dt;
+            }
+        }
+        let mut out = Vec::new();
+
+        // dropped files
+        let dropped: Vec<PathBuf> = ui.ctx().input(|i| {
+            i.raw
+                .dropped_files
+                .iter()
+                .map(|f| f.path().to_path_buf())
+                .collect()
+        });
+        for p in dropped {
+            out.push(Command::Open(p));
+        }
+
+        egui::Panel::top("menu").show(ui, |ui| {
+            self.menu_bar(ui, &mut out);
+            if let Some(err) = &self.error {
+                ui.horizontal(|ui| {
+                    ui.colored_label(
+                        egui::Color32::from_rgb(230, 90, 80),
+                        format!("Error: {err}"),
+                    );
+                    if ui.button("Dismiss").clicked() {
+                        out.push(Command::DismissError);
+                    }
+                });
+            }
+        });
+        egui::Panel::bottom("status").show(ui, |ui| panels::status::show(ui, &self.stats));
+        egui::Panel::left("outliner")
+            .resizable(true)
+            .default_size(220.0)
+            .show(ui, |ui| {
+                panels::outliner::show(ui, &self.doc, &mut self.outliner, &mut out)
+            });
+        let mut slider_joint = None;
+        egui::Panel::right("inspector")
+            .resizable(true)
+            .default_size(300.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    panels::inspector::show(ui, &self.doc, &mut out, &mut slider_joint);
+                    ui.separator();
+                    panels::goals::show(ui, &self.doc, &mut out);
+                    ui.separator();
+                    panels::solver::show(ui, &self.settings, &mut out);
+                });
+            });
+        self.slider_joint = slider_joint;
+        for cmd in out.drain(..) {
+            self.apply(cmd);
+        }
+
+        egui::CentralPanel::no_frame().show(ui, |ui| {
+            let mut input = self.viewport.input(ui, &self.doc);
+            for cmd in std::mem::take(&mut input.commands) {
+                self.apply(cmd);
+            }
+            if self.settings.playing && (self.active || input.dragging) {
+                let moved = self.ik_step();
+                self.active =
+                    moved || input.dragging || !(self.stats.converged || self.stats.stalled);
+            }
+            self.viewport.paint(ui, &self.doc, &input);
+            if self.active || input.animating {
+                ui.ctx().request_repaint();
+            }
+        });
+        self.stats.playing = self.settings.playing;
+        self.write_dump();
+        self.stats.frame_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
+        if let Some(launched) = self.launched.take() {
+            log::info!(
+                "first frame drawn {:.0} ms after launch",
+                launched.elapsed().as_secs_f64() * 1e3
+            );
+        }
+        self.recent_cpu_ms.push(self.stats.frame_cpu_ms);
+        if self.recent_cpu_ms.len() == 120 {
+            self.recent_cpu_ms.sort_by(f64::total_cmp);
+            log::info!(
+                "frame CPU (our work: input, IK, FK, upload, UI build) over 120 frames: median {:.3} ms, p95 {:.3} ms; last IK {:.1} µs",
+                self.recent_cpu_ms[60],
+                self.recent_cpu_ms[114],
+                self.stats.ik_us
+            );
+            self.recent_cpu_ms.clear();
+        }
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        eframe::set_value(storage, RECENT_KEY, &self.recent);
+    }
+}
+
+/// Opens the window (blocking until it is closed).
+pub fn run_window(opts: AppOptions) -> anyhow::Result<()> {
+    let native = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("ik-playground")
+            .with_inner_size([1280.0, 800.0])
+            .with_drag_and_drop(true),
+        renderer: eframe::Renderer::Wgpu,
+        depth_buffer: 24,
+        ..Default::default()
+    };
+    eframe::run_native(
+        "ik-playground",
+        native,
+        Box::new(move |cc| Ok(Box::new(PlaygroundApp::new(cc, opts)))),
+    )
+    .map_err(|e| anyhow::anyhow!("could not open the window: {e}"))
+}

@@ -1,0 +1,289 @@
+//! The joint inspector: kind, axis, limits and a slider per DOF with live FK.
+
+use glam::DVec3;
+
+use crate::app::command::Command;
+use crate::app::document::{Document, Selection};
+use crate::kinematics::{BallLimits, JointKind, Limits};
+
+const DEG: f64 = 180.0 / std::f64::consts::PI;
+
+fn axis_name(a: DVec3) -> &'static str {
+    if a == DVec3::X {
+        "+x"
+    } else if a == DVec3::Y {
+        "+y"
+    } else if a == DVec3::Z {
+        "+z"
+    } else if a == -DVec3::X {
+        "-x"
+    } else if a == -DVec3::Y {
+        "-y"
+    } else if a == -DVec3::Z {
+        "-z"
+    } else {
+        "custom"
+    }
+}
+
+/// Draws the inspector for the selected joint. `dragging` receives the joint whose slider is
+/// being dragged (the app holds it still for IK meanwhile).
+pub fn show(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    out: &mut Vec<Command>,
+    dragging: &mut Option<usize>,
+) {
+    ui.heading("Joint");
+    let Selection::Joint(i) = doc.selection else {
+        ui.label("Select a joint in the outliner or the viewport.");
+        if ui.button("Reset pose to rest").clicked() {
+            out.push(Command::ResetPose);
+        }
+        return;
+    };
+    let rig = doc.rig();
+    let joint = rig.joint(i);
+    ui.label(egui::RichText::new(&joint.name).strong());
+    if let Some(p) = joint.parent {
+        ui.label(format!("parent: {}", rig.joint(p).name));
+    }
+
+    // kind
+    let kind = joint.kind.clone();
+    let current_axis = kind.axis().unwrap_or(DVec3::Z);
+    let current_limits = kind.limits();
+    let mut chosen = kind.name();
+    egui::ComboBox::from_label("kind")
+        .selected_text(chosen)
+        .show_ui(ui, |ui| {
+            for k in ["fixed", "revolute", "prismatic", "ball", "free"] {
+                ui.selectable_value(&mut chosen, k, k);
+            }
+        });
+    if chosen != kind.name() {
+        let new = match chosen {
+            "revolute" => JointKind::Revolute {
+                axis: current_axis,
+                limits: None,
+            },
+            "prismatic" => JointKind::Prismatic {
+                axis: current_axis,
+                limits: None,
+            },
+            "ball" => JointKind::Ball {
+                limits: BallLimits {
+                    twist_axis: rig.bone_direction(i),
+                    ..BallLimits::FREE
+                },
+            },
+            "free" => JointKind::Free,
+            _ => JointKind::Fixed,
+        };
+        out.push(Command::SetJointKind {
+            joint: i,
+            kind: new,
+        });
+    }
+
+    // axis and limits of pins and prisms
+    if let JointKind::Revolute { axis, limits } | JointKind::Prismatic { axis, limits } = &kind {
+        let revolute = matches!(kind, JointKind::Revolute { .. });
+        let make = |axis: DVec3, limits: Option<Limits>| {
+            if revolute {
+                JointKind::Revolute { axis, limits }
+            } else {
+                JointKind::Prismatic { axis, limits }
+            }
+        };
+        ui.horizontal(|ui| {
+            ui.label("axis");
+            for (name, a) in [
+                ("x", DVec3::X),
+                ("y", DVec3::Y),
+                ("z", DVec3::Z),
+                ("-x", -DVec3::X),
+                ("-y", -DVec3::Y),
+                ("-z", -DVec3::Z),
+            ] {
+                if ui.selectable_label(*axis == a, name).clicked() && *axis != a {
+                    out.push(Command::SetJointKind {
+                        joint: i,
+                        kind: make(a, *limits),
+                    });
+                }
+            }
+        });
+        let mut custom = axis.to_array();
+        ui.horizontal(|ui| {
+            ui.label(if axis_name(*axis) == "custom" {
+                "custom"
+            } else {
+                "exact"
+            });
+            let mut changed = false;
+            for c in &mut custom {
+                changed |= ui
+                    .add(egui::DragValue::new(c).speed(0.01).range(-1.0..=1.0))
+                    .changed();
+            }
+            let v = DVec3::from_array(custom);
+            if changed && v.length() > 1e-6 {
+                out.push(Command::SetJointKind {
+                    joint: i,
+                    kind: make(v.normalize(), *limits),
+                });
+            }
+        });
+        let mut limited = limits.is_some();
+        let (scale, unit) = if revolute { (DEG, "°") } else { (1.0, "") };
+        if ui.checkbox(&mut limited, "limited").changed() {
+            let l = limited.then(|| {
+                if revolute {
+                    Limits {
+                        lo: -std::f64::consts::PI,
+                        hi: std::f64::consts::PI,
+                    }
+                } else {
+                    Limits { lo: -0.5, hi: 0.5 }
+                }
+            });
+            out.push(Command::SetJointKind {
+                joint: i,
+                kind: make(*axis, l),
+            });
+        }
+        if let Some(l) = current_limits {
+            let (mut lo, mut hi) = (l.lo * scale, l.hi * scale);
+            ui.horizontal(|ui| {
+                ui.label("limits");
+                let a = ui
+                    .add(egui::DragValue::new(&mut lo).speed(0.5).suffix(unit))
+                    .changed();
+                let b = ui
+                    .add(egui::DragValue::new(&mut hi).speed(0.5).suffix(unit))
+                    .changed();
+                if (a || b) && lo <= hi {
+                    out.push(Command::SetJointKind {
+                        joint: i,
+                        kind: make(
+                            *axis,
+                            Some(Limits {
+                                lo: lo / scale,
+                                hi: hi / scale,
+                            }),
+                        ),
+                    });
+                }
+            });
+        }
+    }
+    if let JointKind::Ball { limits } = &kind {
+        let mut l = *limits;
+        let mut changed = false;
+        let mut swing_on = l.swing.is_some();
+        ui.horizontal(|ui| {
+            changed |= ui.checkbox(&mut swing_on, "swing cone").changed();
+            let mut s = l.swing.unwrap_or(std::f64::consts::FRAC_PI_2) * DEG;
+            if swing_on {
+                changed |= ui
+                    .add(egui::DragValue::new(&mut s).range(0.0..=180.0).suffix("°"))
+                    .changed();
+            }
+            l.swing = swing_on.then_some(s / DEG);
+        });
+        let mut twist_on = l.twist.is_some();
+        ui.horizontal(|ui| {
+            changed |= ui.checkbox(&mut twist_on, "twist").changed();
+            let t = l.twist.unwrap_or(Limits { lo: -1.0, hi: 1.0 });
+            let (mut lo, mut hi) = (t.lo * DEG, t.hi * DEG);
+            if twist_on {
+                changed |= ui
+                    .add(
+                        egui::DragValue::new(&mut lo)
+                            .range(-180.0..=0.0)
+                            .suffix("°"),
+                    )
+                    .changed();
+                changed |= ui
+                    .add(egui::DragValue::new(&mut hi).range(0.0..=180.0).suffix("°"))
+                    .changed();
+            }
+            l.twist = twist_on.then_some(Limits {
+                lo: lo / DEG,
+                hi: hi / DEG,
+            });
+        });
+        ui.label(format!("twist axis {}", axis_name(l.twist_axis)));
+        if changed {
+            out.push(Command::SetJointKind {
+                joint: i,
+                kind: JointKind::Ball { limits: l },
+            });
+        }
+    }
+
+    // one slider per DOF
+    ui.separator();
+    let range = rig.dof_range(i);
+    if range.is_empty() {
+        ui.label("no degrees of freedom");
+    }
+    let labels: &[&str] = match kind {
+        JointKind::Ball { .. } => &["rot x", "rot y", "rot z"],
+        JointKind::Free => &["move x", "move y", "move z", "rot x", "rot y", "rot z"],
+        _ => &["value"],
+    };
+    for (k, dof) in range.clone().enumerate() {
+        let angular = match kind {
+            JointKind::Revolute { .. } | JointKind::Ball { .. } => true,
+            JointKind::Free => k >= 3,
+            _ => false,
+        };
+        let (lo, hi) = match (&kind, current_limits) {
+            (_, Some(l)) => (l.lo, l.hi),
+            (_, None) if angular => (-std::f64::consts::PI, std::f64::consts::PI),
+            _ => (-1.0, 1.0),
+        };
+        let scale = if angular { DEG } else { 1.0 };
+        let mut v = doc.q[dof] * scale;
+        let name = format!(
+            "{} {}",
+            joint.name,
+            labels.get(k).copied().unwrap_or("value")
+        );
+        let slider = egui::Slider::new(&mut v, lo * scale..=hi * scale)
+            .text(name)
+            .suffix(if angular { "°" } else { "" })
+            .clamping(egui::SliderClamping::Always);
+        let r = ui.add(slider);
+        if r.dragged() || r.has_focus() {
+            *dragging = Some(i);
+        }
+        if r.changed() {
+            out.push(Command::SetDof {
+                dof,
+                value: v / scale,
+            });
+        }
+    }
+    ui.horizontal(|ui| {
+        if ui.button("Reset pose to rest").clicked() {
+            out.push(Command::ResetPose);
+        }
+        let locked = doc.locked[i];
+        if ui.button(if locked { "Unlock" } else { "Lock" }).clicked() {
+            out.push(Command::SetLocked {
+                joint: i,
+                locked: !locked,
+            });
+        }
+        if ui
+            .button("Add goal")
+            .on_hover_text("make this joint an effector")
+            .clicked()
+        {
+            out.push(Command::AddGoal { effector: i });
+        }
+    });
+}

@@ -1,0 +1,28 @@
+//! The status bar: residual, iterations, IK time, frame CPU time, FPS.
+
+use crate::app::Stats;
+
+/// Draws the status bar.
+pub fn show(ui: &mut egui::Ui, stats: &Stats) {
+    ui.horizontal(|ui| {
+        ui.label(format!("residual {:.3} mm", stats.residual_mm));
+        ui.separator();
+        ui.label(format!("iterations {}", stats.iterations));
+        ui.separator();
+        ui.label(format!("IK {:.1} µs", stats.ik_us));
+        ui.separator();
+        ui.label(format!("frame CPU {:.2} ms", stats.frame_cpu_ms));
+        ui.separator();
+        ui.label(format!("{:.0} FPS", stats.fps));
+        ui.separator();
+        ui.label(if !stats.playing {
+            "paused"
+        } else if stats.converged {
+            "converged (idle)"
+        } else if stats.stalled {
+            "settled: a goal is out of reach"
+        } else {
+            "solving"
+        });
+    });
+}

@@ -1,0 +1,459 @@
+//! The 3D viewport: our wgpu renderer drawing into its own colour + depth texture, shown as an
+//! egui image; orbit / pan / zoom camera; picking; dragging goal handles.
+//!
+//! | input | action |
+//! |---|---|
+//! | left-drag on empty space | orbit |
+//! | middle-drag, or Shift + left-drag | pan |
+//! | wheel | zoom (while dragging a goal: move it in depth) |
+//! | left-drag a goal sphere | move it in the view plane |
+//! | left-drag a goal arrow, or hold X / Y / Z while dragging | move it along that world axis |
+//! | click | select a goal, a joint or a bone's joint (empty space clears) |
+//! | F | frame the rig |
+
+use glam::{DVec3, Vec2, Vec3};
+
+use super::command::Command;
+use super::document::{Document, Selection};
+use crate::render::{
+    guess_up, pick, Axis, Camera, GoalMarker, PickTarget, Renderer, SceneView,
+    Selection as SceneSelection, Up, ViewportTarget,
+};
+
+/// GPU resources of the viewport (absent when the app runs without wgpu).
+struct Gpu {
+    state: egui_wgpu::RenderState,
+    renderer: Renderer,
+    target: ViewportTarget,
+    texture: egui::TextureId,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Drag {
+    Orbit,
+    Pan,
+    Goal {
+        goal: usize,
+        /// Constraint from the grabbed arrow (keys X/Y/Z override it while held).
+        axis: Option<Axis>,
+        /// Goal position when the drag (or its current constraint) began.
+        start: Vec3,
+        /// The view plane the free drag moves in, through `start` (moved by the wheel).
+        plane_point: Vec3,
+        plane_normal: Vec3,
+        /// Offset from the grabbed point on the plane to the goal.
+        grab: Vec3,
+        /// Axis parameter of the grab point when an axis constraint began.
+        axis_grab: f32,
+        /// The constraint in force last frame (to re-anchor when it changes).
+        last_axis: Option<Axis>,
+    },
+}
+
+/// What the viewport's input produced this frame.
+#[derive(Debug, Default)]
+pub struct ViewportInput {
+    pub commands: Vec<Command>,
+    /// A goal is being dragged (IK keeps chasing).
+    pub dragging: bool,
+    /// The camera moved (one more frame to draw).
+    pub animating: bool,
+}
+
+/// The viewport widget's state.
+pub struct Viewport {
+    pub camera: Camera,
+    gpu: Option<Gpu>,
+    scene: SceneView,
+    markers: Vec<GoalMarker>,
+    /// Document goal index of each marker.
+    marker_goal: Vec<usize>,
+    drag: Option<Drag>,
+    hovered: Option<PickTarget>,
+    /// Where the viewport was drawn last (points).
+    rect: egui::Rect,
+}
+
+fn v3(d: DVec3) -> Vec3 {
+    d.as_vec3()
+}
+
+fn key_axis(i: &egui::InputState) -> Option<Axis> {
+    if i.key_down(egui::Key::X) {
+        Some(Axis::X)
+    } else if i.key_down(egui::Key::Y) {
+        Some(Axis::Y)
+    } else if i.key_down(egui::Key::Z) {
+        Some(Axis::Z)
+    } else {
+        None
+    }
+}
+
+impl Viewport {
+    /// A viewport drawing with `render_state`'s device (none: the 3D view stays empty).
+    #[must_use]
+    pub fn new(render_state: Option<&egui_wgpu::RenderState>) -> Self {
+        let gpu = render_state.map(|state| {
+            // MSAA where it is cheap: real GPUs. Software rasterisers pay for it on the CPU.
+            let samples = if state.adapter.get_info().device_type == wgpu::DeviceType::Cpu {
+                1
+            } else {
+                4
+            };
+            let renderer =
+                Renderer::with_samples(&state.device, ViewportTarget::COLOUR_FORMAT, samples);
+            let target = ViewportTarget::new(&state.device, [64, 64], samples);
+            let texture = state.renderer.write().register_native_texture(
+                &state.device,
+                target.colour_view(),
+                wgpu::FilterMode::Linear,
+            );
+            Gpu {
+                state: state.clone(),
+                renderer,
+                target,
+                texture,
+            }
+        });
+        Self {
+            camera: Camera::new(Up::Y),
+            gpu,
+            scene: SceneView::new(),
+            markers: Vec::new(),
+            marker_goal: Vec::new(),
+            drag: None,
+            hovered: None,
+            rect: egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1280.0, 720.0)),
+        }
+    }
+
+    /// Whether the viewport renders with a GPU.
+    #[must_use]
+    pub fn has_gpu(&self) -> bool {
+        self.gpu.is_some()
+    }
+
+    /// Points the camera at the whole rig (and picks its up axis).
+    pub fn frame_rig(&mut self, doc: &Document) {
+        let up = guess_up(doc.rig(), doc.world(), doc.frames());
+        if up != self.camera.up {
+            self.camera = Camera::new(up);
+        }
+        self.fill_scene(doc);
+        if let Some((lo, hi)) = self.scene.bounds {
+            let aspect = self.rect.width() / self.rect.height().max(1.0);
+            self.camera.frame_aspect(lo, hi, aspect);
+        }
+    }
+
+    fn size(&self) -> Vec2 {
+        Vec2::new(self.rect.width().max(1.0), self.rect.height().max(1.0))
+    }
+
+    /// The window position (points) of a world point, if it is in front of the camera.
+    #[must_use]
+    pub fn screen_position(&self, p: DVec3) -> Option<[f32; 2]> {
+        let s = self.camera.project(v3(p), self.size())?;
+        Some([self.rect.min.x + s.x, self.rect.min.y + s.y])
+    }
+
+    fn fill_scene(&mut self, doc: &Document) {
+        self.markers.clear();
+        self.marker_goal.clear();
+        for (k, g) in doc.goals.iter().enumerate() {
+            if g.enabled {
+                self.markers.push(GoalMarker {
+                    effector: g.effector,
+                    position: g.position,
+                    unreachable: g.unreachable,
+                });
+                self.marker_goal.push(k);
+            }
+        }
+        let to_marker = |goal: usize| self.marker_goal.iter().position(|&k| k == goal);
+        let remap = |t: PickTarget| -> PickTarget { t };
+        let active = match self.drag {
+            Some(Drag::Goal { goal, axis, .. }) => to_marker(goal).map(|m| match axis {
+                Some(axis) => PickTarget::GoalAxis { goal: m, axis },
+                None => PickTarget::Goal(m),
+            }),
+            _ => None,
+        };
+        let selection = SceneSelection {
+            joint: match doc.selection {
+                Selection::Joint(j) => Some(j),
+                _ => None,
+            },
+            hovered: self.hovered.map(remap),
+            active,
+        };
+        self.scene.options.up = self.camera.up;
+        self.scene.options.handle_radius = Some(9.0 * self.camera.world_per_pixel(self.size().y));
+        self.scene.fill_from_rig(
+            doc.rig(),
+            doc.world(),
+            doc.frames(),
+            &selection,
+            &self.markers,
+        );
+    }
+
+    fn ray_at(&self, pos: egui::Pos2) -> crate::render::Ray {
+        let local = pos - self.rect.min;
+        self.camera.ray(Vec2::new(local.x, local.y), self.size())
+    }
+
+    /// Reads the pointer and keys over the viewport; returns the commands they mean.
+    pub fn input(&mut self, ui: &mut egui::Ui, doc: &Document) -> ViewportInput {
+        let rect = ui.available_rect_before_wrap();
+        self.rect = rect;
+        let response = ui.interact(
+            rect,
+            ui.make_persistent_id("viewport"),
+            egui::Sense::click_and_drag(),
+        );
+        let mut out = ViewportInput::default();
+        self.fill_scene(doc);
+        let pointer = response
+            .hover_pos()
+            .or_else(|| response.interact_pointer_pos());
+
+        // hover (not while dragging: the dragged handle stays highlighted instead)
+        if self.drag.is_none() {
+            self.hovered =
+                pointer.and_then(|p| pick(&self.scene, self.ray_at(p)).map(|h| h.target));
+        }
+
+        let (shift, scroll, keys_axis, f_pressed) = ui.input(|i| {
+            (
+                i.modifiers.shift,
+                i.smooth_scroll_delta.y,
+                key_axis(i),
+                i.key_pressed(egui::Key::F),
+            )
+        });
+        let typing = ui.ctx().egui_wants_keyboard_input();
+
+        if response.drag_started() {
+            let middle = response.dragged_by(egui::PointerButton::Middle);
+            // pick where the button went down, not where the drag threshold was crossed
+            let origin = ui.input(|i| i.pointer.press_origin()).or(pointer);
+            let hit = origin.and_then(|p| pick(&self.scene, self.ray_at(p)));
+            self.drag = match hit.map(|h| h.target) {
+                Some(PickTarget::Goal(m) | PickTarget::GoalAxis { goal: m, .. })
+                    if !middle && !shift =>
+                {
+                    let goal = self.marker_goal[m];
+                    let axis = match hit.map(|h| h.target) {
+                        Some(PickTarget::GoalAxis { axis, .. }) => Some(axis),
+                        _ => None,
+                    };
+                    out.commands.push(Command::Select(Selection::Goal(goal)));
+                    let start = v3(doc.goals[goal].position);
+                    let normal = self.camera.backward();
+                    let on_plane = origin
+                        .and_then(|p| self.ray_at(p).hit_plane(start, normal))
+                        .unwrap_or(start);
+                    Some(Drag::Goal {
+                        goal,
+                        axis,
+                        start,
+                        plane_point: start,
+                        plane_normal: normal,
+                        grab: start - on_plane,
+                        axis_grab: 0.0,
+                        last_axis: None,
+                    })
+                }
+                _ if middle || shift => Some(Drag::Pan),
+                _ => Some(Drag::Orbit),
+            };
+        }
+
+        if response.dragged() {
+            let d = response.drag_delta();
+            match &mut self.drag {
+                Some(Drag::Orbit) => {
+                    self.camera.orbit(d.x, d.y);
+                    out.animating = true;
+                }
+                Some(Drag::Pan) => {
+                    self.camera
+                        .pan(d.x, d.y, Vec2::new(rect.width(), rect.height()));
+                    out.animating = true;
+                }
+                Some(Drag::Goal { .. }) => {
+                    if let Some(p) = pointer {
+                        let ray = self.ray_at(p);
+                        let world_per_pixel = self.camera.world_per_pixel(self.size().y);
+                        let backward = self.camera.backward();
+                        if let Some(Drag::Goal {
+                            goal,
+                            axis,
+                            start,
+                            plane_point,
+                            plane_normal,
+                            grab,
+                            axis_grab,
+                            last_axis,
+                        }) = &mut self.drag
+                        {
+                            let current = v3(doc.goals[*goal].position);
+                            let constraint = keys_axis.or(*axis);
+                            if constraint != *last_axis {
+                                // re-anchor at the goal's current place
+                                *start = current;
+                                *plane_point = current;
+                                *plane_normal = backward;
+                                let on_plane = ray.hit_plane(current, backward).unwrap_or(current);
+                                *grab = current - on_plane;
+                                if let Some(a) = constraint {
+                                    *axis_grab =
+                                        ray.closest_on_line(current, a.unit()).unwrap_or(0.0);
+                                }
+                                *last_axis = constraint;
+                            }
+                            // wheel while dragging: depth along the view direction
+                            if scroll != 0.0 && constraint.is_none() {
+                                *plane_point -= backward * scroll * world_per_pixel;
+                            }
+                            let new = match constraint {
+                                Some(a) => ray
+                                    .closest_on_line(*start, a.unit())
+                                    .map(|s| *start + a.unit() * (s - *axis_grab)),
+                                None => ray
+                                    .hit_plane(*plane_point, *plane_normal)
+                                    .map(|h| h + *grab),
+                            };
+                            if let Some(new) = new.filter(|v| v.is_finite()) {
+                                if new != current {
+                                    out.commands.push(Command::MoveGoal {
+                                        goal: *goal,
+                                        position: new.as_dvec3(),
+                                    });
+                                }
+                            }
+                        }
+                    }
+                    out.dragging = true;
+                }
+                None => {}
+            }
+        }
+        if response.drag_stopped() {
+            self.drag = None;
+        }
+
+        if response.clicked() {
+            let hit = pointer.and_then(|p| pick(&self.scene, self.ray_at(p)));
+            let sel = match hit.map(|h| h.target) {
+                Some(PickTarget::Goal(m) | PickTarget::GoalAxis { goal: m, .. }) => {
+                    Selection::Goal(self.marker_goal[m])
+                }
+                Some(PickTarget::Joint(j)) => Selection::Joint(j),
+                Some(PickTarget::Bone { parent, .. }) => Selection::Joint(parent),
+                None => Selection::None,
+            };
+            out.commands.push(Command::Select(sel));
+        }
+
+        if response.hovered() && scroll != 0.0 && !matches!(self.drag, Some(Drag::Goal { .. })) {
+            self.camera.zoom((scroll * 0.0025).exp());
+            out.animating = true;
+        }
+        if f_pressed && !typing {
+            out.commands.push(Command::FrameCamera);
+        }
+        if out.dragging {
+            out.animating = true;
+        }
+        out
+    }
+
+    /// Draws the scene (after the frame's IK step) into the rect [`Self::input`] reserved.
+    pub fn paint(&mut self, ui: &mut egui::Ui, doc: &Document, input: &ViewportInput) {
+        let rect = self.rect;
+        self.fill_scene(doc);
+        let painter = ui.painter_at(rect);
+        let ppp = ui.ctx().pixels_per_point();
+        if let Some(gpu) = &mut self.gpu {
+            let size = [
+                (rect.width() * ppp).round().max(1.0) as u32,
+                (rect.height() * ppp).round().max(1.0) as u32,
+            ];
+            let device = &gpu.state.device;
+            if gpu.target.resize(device, size) {
+                gpu.state
+                    .renderer
+                    .write()
+                    .update_egui_texture_from_wgpu_texture(
+                        device,
+                        gpu.target.colour_view(),
+                        wgpu::FilterMode::Linear,
+                        gpu.texture,
+                    );
+            }
+            gpu.renderer.prepare(
+                device,
+                &gpu.state.queue,
+                &self.scene,
+                &self.camera,
+                gpu.target.size(),
+            );
+            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("ik viewport"),
+            });
+            gpu.renderer.render_to_target(&mut encoder, &gpu.target);
+            gpu.state.queue.submit([encoder.finish()]);
+            painter.image(
+                gpu.texture,
+                rect,
+                egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
+                egui::Color32::WHITE,
+            );
+        } else {
+            painter.rect_filled(rect, 0.0, egui::Color32::from_gray(40));
+            painter.text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                "no GPU renderer available",
+                egui::FontId::proportional(16.0),
+                egui::Color32::GRAY,
+            );
+        }
+        // hints and the hovered item
+        let hint = if input.dragging {
+            "drag: view plane | X / Y / Z or an arrow: along that axis | wheel: depth"
+        } else {
+            "left-drag: orbit | Shift/middle-drag: pan | wheel: zoom | F: frame | drag a goal to move it"
+        };
+        painter.text(
+            rect.left_bottom() + egui::vec2(8.0, -8.0),
+            egui::Align2::LEFT_BOTTOM,
+            hint,
+            egui::FontId::proportional(12.0),
+            egui::Color32::from_gray(170),
+        );
+        let hovered = self.hovered.map(|t| match t {
+            PickTarget::Goal(m) | PickTarget::GoalAxis { goal: m, .. } => {
+                let g = &doc.goals[self.marker_goal[m]];
+                let state = if g.unreachable { " (unreachable)" } else { "" };
+                format!("goal: {}{state}", doc.rig().joint(g.effector).name)
+            }
+            PickTarget::Joint(j) | PickTarget::Bone { parent: j, .. } => {
+                let joint = doc.rig().joint(j);
+                format!("{} ({})", joint.name, joint.kind.name())
+            }
+        });
+        if let Some(text) = hovered {
+            painter.text(
+                rect.left_top() + egui::vec2(8.0, 8.0),
+                egui::Align2::LEFT_TOP,
+                text,
+                egui::FontId::proportional(14.0),
+                egui::Color32::WHITE,
+            );
+        }
+    }
+}

@@ -1,0 +1,613 @@
+//! The long-lived renderer (pipelines and GPU buffers) and the viewport's render target.
+
+use std::ops::Range;
+
+use bytemuck::{Pod, Zeroable};
+use glam::{Vec2, Vec3};
+use wgpu::util::DeviceExt;
+
+use super::camera::Camera;
+use super::mesh::{build_meshes, MeshKind, Vertex};
+use super::scene::{palette, LineInstance, MeshInstance, SceneView, Srgba, TriVertex};
+
+/// Depth format of every pass the renderer draws in.
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+/// Per-frame uniforms. Keep in sync with `struct Frame` in `shaders/*.wgsl` (the shader test
+/// checks that the sizes agree).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct FrameUniforms {
+    /// `clip_from_world` (column-major).
+    pub clip_from_world: [[f32; 4]; 4],
+    /// Eye position (xyz).
+    pub eye: [f32; 4],
+    /// Unit direction towards the key light (xyz, world).
+    pub light_dir: [f32; 4],
+    /// World up (xyz).
+    pub up: [f32; 4],
+    /// Viewport width, height, 1/width, 1/height (pixels).
+    pub viewport: [f32; 4],
+    /// Grid centre (xyz) and fade radius (w).
+    pub grid: [f32; 4],
+    /// Background gradient top colour (linear RGB).
+    pub background_top: [f32; 4],
+    /// Background gradient bottom colour (linear RGB).
+    pub background_bottom: [f32; 4],
+    /// x: 1 when the shader must encode sRGB itself (non-sRGB target).
+    pub params: [u32; 4],
+}
+
+fn linear(c: Srgba) -> [f32; 4] {
+    let f = |v: u8| {
+        let s = f32::from(v) / 255.0;
+        if s <= 0.04045 {
+            s / 12.92
+        } else {
+            ((s + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    [f(c[0]), f(c[1]), f(c[2]), f32::from(c[3]) / 255.0]
+}
+
+impl FrameUniforms {
+    /// The uniforms for `scene` seen by `camera` in a viewport of `size` pixels.
+    #[must_use]
+    pub fn new(scene: &SceneView, camera: &Camera, size: [u32; 2], encode_srgb: bool) -> Self {
+        let viewport = Vec2::new(size[0].max(1) as f32, size[1].max(1) as f32);
+        // The key light sits above and to the left of the eye, a little in front of it.
+        let light = (camera.right() * -0.55 + camera.screen_up() * 0.7 + camera.backward() * 0.45)
+            .normalize_or(Vec3::Y);
+        let v4 = |v: Vec3| [v.x, v.y, v.z, 0.0];
+        Self {
+            clip_from_world: camera.clip_from_world(viewport).to_cols_array_2d(),
+            eye: v4(camera.eye()),
+            light_dir: v4(light),
+            up: v4(camera.up.vector()),
+            viewport: [viewport.x, viewport.y, 1.0 / viewport.x, 1.0 / viewport.y],
+            grid: {
+                let c = scene.grid_centre;
+                [c.x, c.y, c.z, scene.grid_radius.max(1e-6)]
+            },
+            background_top: linear(palette::BACKGROUND_TOP),
+            background_bottom: linear(palette::BACKGROUND_BOTTOM),
+            params: [u32::from(encode_srgb), 0, 0, 0],
+        }
+    }
+}
+
+/// A vertex buffer that grows (to the next power of two) when the data outgrows it.
+struct GrowBuffer {
+    buffer: wgpu::Buffer,
+    label: &'static str,
+}
+
+impl GrowBuffer {
+    fn new(device: &wgpu::Device, label: &'static str, size: u64) -> Self {
+        Self {
+            buffer: Self::create(device, label, size),
+            label,
+        }
+    }
+
+    fn create(device: &wgpu::Device, label: &'static str, size: u64) -> wgpu::Buffer {
+        device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size,
+            usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        })
+    }
+
+    fn reserve(&mut self, device: &wgpu::Device, bytes: u64) {
+        if bytes > self.buffer.size() {
+            let size = bytes.next_power_of_two().max(4096);
+            self.buffer = Self::create(device, self.label, size);
+        }
+    }
+}
+
+/// Draws a [`SceneView`]: a background gradient, instanced lit solids, translucent triangles
+/// and thick anti-aliased lines. Create it once per device and target format; call
+/// [`Renderer::prepare`] each frame, then [`Renderer::render`] (inside your pass) or
+/// [`Renderer::render_to_target`].
+pub struct Renderer {
+    colour_format: wgpu::TextureFormat,
+    sample_count: u32,
+    frame_buffer: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+    background: wgpu::RenderPipeline,
+    solids: wgpu::RenderPipeline,
+    tris: wgpu::RenderPipeline,
+    lines: wgpu::RenderPipeline,
+    unit_meshes: wgpu::Buffer,
+    mesh_ranges: [Range<u32>; MeshKind::COUNT],
+    instances: GrowBuffer,
+    /// Per mesh kind: byte offset into `instances` and instance count.
+    instance_spans: [(u64, u32); MeshKind::COUNT],
+    line_buffer: GrowBuffer,
+    line_count: u32,
+    tri_buffer: GrowBuffer,
+    tri_vertex_count: u32,
+}
+
+const MESH_VERTEX_ATTRIBUTES: [wgpu::VertexAttribute; 2] =
+    wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
+const MESH_INSTANCE_ATTRIBUTES: [wgpu::VertexAttribute; 5] = wgpu::vertex_attr_array![
+    2 => Float32x4, 3 => Float32x4, 4 => Float32x4, 5 => Unorm8x4, 6 => Uint32
+];
+const LINE_ATTRIBUTES: [wgpu::VertexAttribute; 6] = wgpu::vertex_attr_array![
+    0 => Float32x3, 1 => Float32, 2 => Float32x3, 3 => Uint32, 4 => Unorm8x4, 5 => Float32
+];
+const TRI_ATTRIBUTES: [wgpu::VertexAttribute; 2] =
+    wgpu::vertex_attr_array![0 => Float32x3, 1 => Unorm8x4];
+
+/// Colour blending for translucent geometry; keeps the target's alpha at 1 over an opaque
+/// background.
+const BLEND: wgpu::BlendState = wgpu::BlendState {
+    color: wgpu::BlendComponent {
+        src_factor: wgpu::BlendFactor::SrcAlpha,
+        dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+        operation: wgpu::BlendOperation::Add,
+    },
+    alpha: wgpu::BlendComponent::OVER,
+};
+
+struct PipelineSpec<'a> {
+    label: &'static str,
+    module: &'a wgpu::ShaderModule,
+    vs: &'static str,
+    fs: &'static str,
+    buffers: &'a [Option<wgpu::VertexBufferLayout<'a>>],
+    cull: Option<wgpu::Face>,
+    depth_write: bool,
+    depth_compare: wgpu::CompareFunction,
+    blend: Option<wgpu::BlendState>,
+}
+
+impl Renderer {
+    /// A renderer drawing into `colour_format` targets without multisampling.
+    #[must_use]
+    pub fn new(device: &wgpu::Device, colour_format: wgpu::TextureFormat) -> Self {
+        Self::with_samples(device, colour_format, 1)
+    }
+
+    /// A renderer drawing into `colour_format` targets with `sample_count` samples (1 or 4;
+    /// the pass's depth attachment must have the same count).
+    #[must_use]
+    pub fn with_samples(
+        device: &wgpu::Device,
+        colour_format: wgpu::TextureFormat,
+        sample_count: u32,
+    ) -> Self {
+        let sample_count = sample_count.max(1);
+        let frame_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("ik frame uniforms"),
+            size: std::mem::size_of::<FrameUniforms>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("ik frame layout"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: wgpu::BufferSize::new(
+                        std::mem::size_of::<FrameUniforms>() as u64
+                    ),
+                },
+                count: None,
+            }],
+        });
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("ik frame bind group"),
+            layout: &layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: frame_buffer.as_entire_binding(),
+            }],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("ik pipeline layout"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let module = |label: &'static str, source: &'static str| {
+            device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(label),
+                source: wgpu::ShaderSource::Wgsl(source.into()),
+            })
+        };
+        let background_module = module("background.wgsl", super::BACKGROUND_WGSL);
+        let mesh_module = module("mesh.wgsl", super::MESH_WGSL);
+        let line_module = module("line.wgsl", super::LINE_WGSL);
+
+        let pipeline = |spec: PipelineSpec<'_>| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(spec.label),
+                layout: Some(&pipeline_layout),
+                vertex: wgpu::VertexState {
+                    module: spec.module,
+                    entry_point: Some(spec.vs),
+                    compilation_options: wgpu::PipelineCompilationOptions::default(),
+                    buffers: spec.buffers,
+                },
+                primitive: wgpu::PrimitiveState {
+                    topology: wgpu::PrimitiveTopology::TriangleList,
+                    strip_index_format: None,
+                    front_face: wgpu::FrontFace::Ccw,
+                    cull_mode: spec.cull,
+                    unclipped_depth: false,
+                    polygon_mode: wgpu::PolygonMode::Fill,
+                    conservative: false,
+                },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: DEPTH_FORMAT,
+                    depth_write_enabled: Some(spec.depth_write),
+                    depth_compare: Some(spec.depth_compare),
+                    stencil: wgpu::StencilState::default(),
+                    bias: wgpu::DepthBiasState::default(),
+                }),
+                multisample: wgpu::MultisampleState {
+                    count: sample_count,
+                    mask: !0,
+                    alpha_to_coverage_enabled: false,
+                },
+                fragment: Some(wgpu::FragmentState {
+                    module: spec.module,
+                    entry_point: Some(spec.fs),
+                    compilation_options: wgpu::PipelineCompilationOptions::default(),
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: colour_format,
+                        blend: spec.blend,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+
+        let background = pipeline(PipelineSpec {
+            label: "ik background",
+            module: &background_module,
+            vs: "vs_main",
+            fs: "fs_main",
+            buffers: &[],
+            cull: None,
+            depth_write: false,
+            depth_compare: wgpu::CompareFunction::Always,
+            blend: None,
+        });
+        let solids = pipeline(PipelineSpec {
+            label: "ik solids",
+            module: &mesh_module,
+            vs: "vs_solid",
+            fs: "fs_solid",
+            buffers: &[
+                Some(wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<Vertex>() as u64,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &MESH_VERTEX_ATTRIBUTES,
+                }),
+                Some(wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<MeshInstance>() as u64,
+                    step_mode: wgpu::VertexStepMode::Instance,
+                    attributes: &MESH_INSTANCE_ATTRIBUTES,
+                }),
+            ],
+            cull: Some(wgpu::Face::Back),
+            depth_write: true,
+            depth_compare: wgpu::CompareFunction::Less,
+            blend: None,
+        });
+        let tris = pipeline(PipelineSpec {
+            label: "ik translucent triangles",
+            module: &mesh_module,
+            vs: "vs_tri",
+            fs: "fs_tri",
+            buffers: &[Some(wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<TriVertex>() as u64,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &TRI_ATTRIBUTES,
+            })],
+            cull: None,
+            depth_write: false,
+            depth_compare: wgpu::CompareFunction::LessEqual,
+            blend: Some(BLEND),
+        });
+        let lines = pipeline(PipelineSpec {
+            label: "ik lines",
+            module: &line_module,
+            vs: "vs_line",
+            fs: "fs_line",
+            buffers: &[Some(wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<LineInstance>() as u64,
+                step_mode: wgpu::VertexStepMode::Instance,
+                attributes: &LINE_ATTRIBUTES,
+            })],
+            cull: None,
+            depth_write: false,
+            depth_compare: wgpu::CompareFunction::LessEqual,
+            blend: Some(BLEND),
+        });
+
+        let (vertices, mesh_ranges) = build_meshes();
+        let unit_meshes = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("ik unit meshes"),
+            contents: bytemuck::cast_slice(&vertices),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+
+        Self {
+            colour_format,
+            sample_count,
+            frame_buffer,
+            bind_group,
+            background,
+            solids,
+            tris,
+            lines,
+            unit_meshes,
+            mesh_ranges,
+            instances: GrowBuffer::new(device, "ik mesh instances", 64 * 256),
+            instance_spans: [(0, 0); MeshKind::COUNT],
+            line_buffer: GrowBuffer::new(device, "ik lines", 40 * 1024),
+            line_count: 0,
+            tri_buffer: GrowBuffer::new(device, "ik translucent triangles", 16 * 1024),
+            tri_vertex_count: 0,
+        }
+    }
+
+    /// The colour format the pipelines were built for.
+    #[must_use]
+    pub fn colour_format(&self) -> wgpu::TextureFormat {
+        self.colour_format
+    }
+
+    /// The sample count the pipelines were built for.
+    #[must_use]
+    pub fn sample_count(&self) -> u32 {
+        self.sample_count
+    }
+
+    /// Uploads `scene` and the camera for a viewport of `size` pixels. Buffers grow when the
+    /// scene does and are reused otherwise.
+    pub fn prepare(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        scene: &SceneView,
+        camera: &Camera,
+        size: [u32; 2],
+    ) {
+        let uniforms = FrameUniforms::new(scene, camera, size, !self.colour_format.is_srgb());
+        queue.write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(&uniforms));
+
+        let stride = std::mem::size_of::<MeshInstance>() as u64;
+        let total: usize = scene.meshes.iter().map(Vec::len).sum();
+        self.instances.reserve(device, total as u64 * stride);
+        let mut offset = 0u64;
+        for kind in MeshKind::ALL {
+            let list = &scene.meshes[kind.index()];
+            if !list.is_empty() {
+                queue.write_buffer(&self.instances.buffer, offset, bytemuck::cast_slice(list));
+            }
+            self.instance_spans[kind.index()] = (offset, list.len() as u32);
+            offset += list.len() as u64 * stride;
+        }
+
+        self.line_buffer
+            .reserve(device, std::mem::size_of_val(scene.lines.as_slice()) as u64);
+        if !scene.lines.is_empty() {
+            queue.write_buffer(
+                &self.line_buffer.buffer,
+                0,
+                bytemuck::cast_slice(&scene.lines),
+            );
+        }
+        self.line_count = scene.lines.len() as u32;
+
+        let tris = &scene.tris[..scene.tris.len() / 3 * 3];
+        self.tri_buffer
+            .reserve(device, std::mem::size_of_val(tris) as u64);
+        if !tris.is_empty() {
+            queue.write_buffer(&self.tri_buffer.buffer, 0, bytemuck::cast_slice(tris));
+        }
+        self.tri_vertex_count = tris.len() as u32;
+    }
+
+    /// Records the draws into `pass`, whose colour attachment has [`Renderer::colour_format`]
+    /// and whose depth attachment is [`DEPTH_FORMAT`] (both with [`Renderer::sample_count`]
+    /// samples). The background covers the whole target; clear depth to 1.
+    pub fn render(&self, pass: &mut wgpu::RenderPass<'_>) {
+        pass.set_bind_group(0, &self.bind_group, &[]);
+        pass.set_pipeline(&self.background);
+        pass.draw(0..3, 0..1);
+
+        pass.set_pipeline(&self.solids);
+        pass.set_vertex_buffer(0, self.unit_meshes.slice(..));
+        for kind in MeshKind::ALL {
+            let (offset, count) = self.instance_spans[kind.index()];
+            if count == 0 {
+                continue;
+            }
+            // Offsetting the binding instead of using first_instance keeps GLES happy.
+            pass.set_vertex_buffer(1, self.instances.buffer.slice(offset..));
+            pass.draw(self.mesh_ranges[kind.index()].clone(), 0..count);
+        }
+
+        if self.tri_vertex_count > 0 {
+            pass.set_pipeline(&self.tris);
+            pass.set_vertex_buffer(0, self.tri_buffer.buffer.slice(..));
+            pass.draw(0..self.tri_vertex_count, 0..1);
+        }
+
+        if self.line_count > 0 {
+            pass.set_pipeline(&self.lines);
+            pass.set_vertex_buffer(0, self.line_buffer.buffer.slice(..));
+            pass.draw(0..6, 0..self.line_count);
+        }
+    }
+
+    /// Begins a pass on `target` (clearing colour and depth), records [`Renderer::render`] and
+    /// ends it. The target's sample count must match the renderer's.
+    pub fn render_to_target(&self, encoder: &mut wgpu::CommandEncoder, target: &ViewportTarget) {
+        let clear = linear(palette::BACKGROUND_BOTTOM);
+        let (view, resolve) = match &target.msaa_view {
+            Some(msaa) => (msaa, Some(&target.colour_view)),
+            None => (&target.colour_view, None),
+        };
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("ik viewport"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target: resolve,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color {
+                        r: f64::from(clear[0]),
+                        g: f64::from(clear[1]),
+                        b: f64::from(clear[2]),
+                        a: 1.0,
+                    }),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &target.depth_view,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        self.render(&mut pass);
+    }
+}
+
+/// The viewport's own colour + depth textures: render the scene here, then show
+/// [`ViewportTarget::colour_view`] as an image (e.g. register it with egui-wgpu's
+/// `register_native_texture`, which wants [`ViewportTarget::COLOUR_FORMAT`]).
+pub struct ViewportTarget {
+    colour: wgpu::Texture,
+    colour_view: wgpu::TextureView,
+    msaa_view: Option<wgpu::TextureView>,
+    depth_view: wgpu::TextureView,
+    size: [u32; 2],
+    sample_count: u32,
+}
+
+impl ViewportTarget {
+    /// Colour format: plain `Rgba8Unorm` holding sRGB-encoded values (the renderer encodes),
+    /// which is what egui samples its textures as.
+    pub const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+
+    /// Textures of `size` pixels (each side clamped to `1..=max_texture_dimension_2d`), with
+    /// `sample_count` samples (1 = no MSAA; otherwise an MSAA colour texture resolves into
+    /// the sampled one).
+    #[must_use]
+    pub fn new(device: &wgpu::Device, size: [u32; 2], sample_count: u32) -> Self {
+        let max = device.limits().max_texture_dimension_2d.max(1);
+        let size = [size[0].clamp(1, max), size[1].clamp(1, max)];
+        let sample_count = sample_count.max(1);
+        let extent = wgpu::Extent3d {
+            width: size[0],
+            height: size[1],
+            depth_or_array_layers: 1,
+        };
+        let texture = |label: &'static str, format, samples, usage| {
+            device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: extent,
+                mip_level_count: 1,
+                sample_count: samples,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        let colour = texture(
+            "ik viewport colour",
+            Self::COLOUR_FORMAT,
+            1,
+            wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
+        );
+        let msaa_view = (sample_count > 1).then(|| {
+            texture(
+                "ik viewport colour (msaa)",
+                Self::COLOUR_FORMAT,
+                sample_count,
+                wgpu::TextureUsages::RENDER_ATTACHMENT,
+            )
+            .create_view(&wgpu::TextureViewDescriptor::default())
+        });
+        let depth = texture(
+            "ik viewport depth",
+            DEPTH_FORMAT,
+            sample_count,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        );
+        Self {
+            colour_view: colour.create_view(&wgpu::TextureViewDescriptor::default()),
+            colour,
+            msaa_view,
+            depth_view: depth.create_view(&wgpu::TextureViewDescriptor::default()),
+            size,
+            sample_count,
+        }
+    }
+
+    /// Recreates the textures when `size` (clamped as in [`ViewportTarget::new`]) differs from
+    /// the current one; returns whether it did (then re-register the colour view wherever it
+    /// is shown).
+    pub fn resize(&mut self, device: &wgpu::Device, size: [u32; 2]) -> bool {
+        let max = device.limits().max_texture_dimension_2d.max(1);
+        let size = [size[0].clamp(1, max), size[1].clamp(1, max)];
+        if size == self.size {
+            return false;
+        }
+        *self = Self::new(device, size, self.sample_count);
+        true
+    }
+
+    /// Size in pixels.
+    #[must_use]
+    pub fn size(&self) -> [u32; 2] {
+        self.size
+    }
+
+    /// Sample count of the colour attachment and the depth texture.
+    #[must_use]
+    pub fn sample_count(&self) -> u32 {
+        self.sample_count
+    }
+
+    /// The single-sample colour texture (the one to show or read back).
+    #[must_use]
+    pub fn texture(&self) -> &wgpu::Texture {
+        &self.colour
+    }
+
+    /// A view of [`ViewportTarget::texture`].
+    #[must_use]
+    pub fn colour_view(&self) -> &wgpu::TextureView {
+        &self.colour_view
+    }
+
+    /// The depth texture's view.
+    #[must_use]
+    pub fn depth_view(&self) -> &wgpu::TextureView {
+        &self.depth_view
+    }
+}

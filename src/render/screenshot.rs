@@ -1,0 +1,332 @@
+//! `ik-playground screenshot`: render a rig (optionally solved towards goals) to a PNG,
+//! headless, with the same renderer as the app.
+
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use clap::builder::PossibleValuesParser;
+use clap::{Args, ValueEnum};
+use glam::DVec3;
+use image::RgbaImage;
+
+use super::camera::{Camera, Up};
+use super::offscreen::{describe_adapter, AdapterPreference, OffscreenRenderer};
+use super::scene::{guess_up, GoalMarker, SceneView, Selection};
+use crate::ik::{self, Goal, Problem, SolveOptions, SOLVER_NAMES};
+use crate::io::load_rig;
+use crate::kinematics::forward_kinematics_frames;
+
+/// Image size `WIDTHxHEIGHT`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ImageSize {
+    /// Pixels across.
+    pub width: u32,
+    /// Pixels down.
+    pub height: u32,
+}
+
+/// Radius of a goal sphere in a 720-pixel-high screenshot.
+const HANDLE_PIXELS: f32 = 9.0;
+/// Smallest joint marker radius in a 720-pixel-high screenshot.
+const MIN_MARKER_PIXELS: f32 = 3.0;
+
+/// Largest side `--size` accepts.
+pub const MAX_SIDE: u32 = 16384;
+
+/// Parses `WIDTHxHEIGHT` (e.g. `1280x720`), each side `1..=16384`.
+pub fn parse_size(s: &str) -> Result<ImageSize, String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WIDTHxHEIGHT, e.g. 1280x720, got '{s}'"))?;
+    let side = |v: &str, what: &str| -> Result<u32, String> {
+        let n: u32 = v
+            .trim()
+            .parse()
+            .map_err(|_| format!("{what} '{v}' is not a whole number (expected WIDTHxHEIGHT)"))?;
+        if n == 0 || n > MAX_SIDE {
+            return Err(format!("{what} {n} is out of range 1..={MAX_SIDE}"));
+        }
+        Ok(n)
+    };
+    Ok(ImageSize {
+        width: side(w, "width")?,
+        height: side(h, "height")?,
+    })
+}
+
+/// A `--goal EFFECTOR=x,y,z` argument.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GoalArg {
+    /// Joint name of the effector.
+    pub effector: String,
+    /// Target position (world).
+    pub position: DVec3,
+}
+
+/// Parses `EFFECTOR=x,y,z` (the last `=` separates the name, so names may contain one).
+pub fn parse_goal(s: &str) -> Result<GoalArg, String> {
+    let (name, xyz) = s
+        .rsplit_once('=')
+        .ok_or_else(|| format!("expected EFFECTOR=x,y,z, got '{s}'"))?;
+    if name.is_empty() {
+        return Err(format!("'{s}' names no effector (expected EFFECTOR=x,y,z)"));
+    }
+    let parts: Vec<&str> = xyz.split(',').collect();
+    if parts.len() != 3 {
+        return Err(format!(
+            "'{xyz}' should be three comma-separated numbers x,y,z"
+        ));
+    }
+    let mut v = [0.0; 3];
+    for (slot, p) in v.iter_mut().zip(&parts) {
+        *slot = p
+            .trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("'{p}' in '{xyz}' is not a finite number"))?;
+    }
+    Ok(GoalArg {
+        effector: name.to_string(),
+        position: DVec3::from_array(v),
+    })
+}
+
+/// `--up` choices.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum UpArg {
+    /// From the rig: a base pin or prism about z means z-up (robot arms), else y-up.
+    Auto,
+    /// +Y up.
+    Y,
+    /// +Z up.
+    Z,
+}
+
+/// Arguments of `screenshot`.
+#[derive(Debug, Args)]
+pub struct ScreenshotArgs {
+    /// The rig file (.gltf, .glb, .vrm).
+    pub rig: PathBuf,
+    /// Where to write the PNG (written atomically).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Image size, WIDTHxHEIGHT.
+    #[arg(long, value_name = "WxH", default_value = "1280x720", value_parser = parse_size)]
+    pub size: ImageSize,
+    /// A position goal (repeatable): the rig is solved towards the goals from its rest pose.
+    #[arg(long = "goal", value_name = "EFFECTOR=X,Y,Z", value_parser = parse_goal)]
+    pub goals: Vec<GoalArg>,
+    /// IK method.
+    #[arg(long, value_parser = PossibleValuesParser::new(SOLVER_NAMES), default_value = SOLVER_NAMES[0])]
+    pub solver: String,
+    /// Up axis of the view and the ground grid.
+    #[arg(long, value_enum, default_value_t = UpArg::Auto)]
+    pub up: UpArg,
+    /// A joint to select: drawn highlighted with its axis and limits.
+    #[arg(long, value_name = "JOINT")]
+    pub select: Option<String>,
+}
+
+fn joint_index(rig: &crate::kinematics::Rig, name: &str, what: &str) -> Result<usize> {
+    rig.find(name).with_context(|| {
+        let mut names: Vec<&str> = rig
+            .joints()
+            .iter()
+            .map(|j| j.name.as_str())
+            .take(12)
+            .collect();
+        if rig.len() > 12 {
+            names.push("…");
+        }
+        format!(
+            "{what}: the rig has no joint '{}' (joints: {})",
+            name.escape_debug(),
+            names.join(", ")
+        )
+    })
+}
+
+/// Writes `image` as a PNG next to `path` and renames it into place, so readers never see a
+/// partial file.
+pub fn write_png_atomic(path: &Path, image: &RgbaImage) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+    let write = || -> Result<()> {
+        let file =
+            std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+        let mut w = BufWriter::new(file);
+        image
+            .write_to(&mut w, image::ImageFormat::Png)
+            .context("encoding the PNG")?;
+        w.flush()?;
+        w.get_ref().sync_all()?;
+        std::fs::rename(&tmp, path)?;
+        Ok(())
+    };
+    write().inspect_err(|_| {
+        let _ = std::fs::remove_file(&tmp);
+    })
+}
+
+/// Runs `screenshot`: load, solve towards the goals (if any), build the scene, frame it,
+/// render offscreen and write the PNG. Prints one summary line.
+pub fn run_screenshot(args: &ScreenshotArgs) -> Result<()> {
+    let file = load_rig(&args.rig)?;
+    let rig = &file.rig;
+    anyhow::ensure!(
+        !rig.is_empty(),
+        "{}: the rig has no joints",
+        args.rig.display()
+    );
+    let mut goals = Vec::with_capacity(args.goals.len());
+    for g in &args.goals {
+        let e = joint_index(rig, &g.effector, "--goal")?;
+        goals.push(Goal::position(e, g.position));
+    }
+    let selected = args
+        .select
+        .as_deref()
+        .map(|name| joint_index(rig, name, "--select"))
+        .transpose()?;
+
+    let mut q = rig.rest_pose();
+    let mut solved = String::new();
+    if !goals.is_empty() {
+        let mut solver = ik::solver_by_name(&args.solver)?;
+        let problem = Problem::new(rig, &goals);
+        let report = ik::solve(solver.as_mut(), &problem, &mut q, &SolveOptions::default())
+            .context("solving towards the goals")?;
+        solved = format!(
+            ", solver {}: {} after {} iterations",
+            args.solver,
+            if report.converged {
+                "converged"
+            } else {
+                "not converged"
+            },
+            report.iterations
+        );
+    }
+    let (mut world, mut frames) = (Vec::new(), Vec::new());
+    forward_kinematics_frames(rig, &q, &mut world, &mut frames);
+
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    for w in &world {
+        lo = lo.min(w.translation);
+        hi = hi.max(w.translation);
+    }
+    let reach_tol = 1e-3 * (hi - lo).length().max(1e-3);
+    let markers: Vec<GoalMarker> = goals
+        .iter()
+        .map(|g| GoalMarker {
+            unreachable: world[g.effector].translation.distance(g.position) > reach_tol,
+            ..GoalMarker::from(g)
+        })
+        .collect();
+    let up = match args.up {
+        UpArg::Auto => guess_up(rig, &world, &frames),
+        UpArg::Y => Up::Y,
+        UpArg::Z => Up::Z,
+    };
+    let mut scene = SceneView::new();
+    scene.options.up = up;
+    let selection = Selection {
+        joint: selected,
+        ..Selection::default()
+    };
+    scene.fill_from_rig(rig, &world, &frames, &selection, &markers);
+
+    // Frame, then size the goal handles (and, for huge rigs, the markers) in pixels and frame
+    // again with the final sizes.
+    let ImageSize { width, height } = args.size;
+    let aspect = width as f32 / height as f32;
+    let mut camera = Camera::new(up);
+    if let Some((lo, hi)) = scene.bounds {
+        camera.frame_aspect(lo, hi, aspect);
+        let px = camera.world_per_pixel(height as f32) * (height as f32 / 720.0).max(0.5);
+        scene.options.handle_radius = Some(HANDLE_PIXELS * px);
+        if scene.marker_radius < MIN_MARKER_PIXELS * px {
+            scene.options.marker_scale = MIN_MARKER_PIXELS * px / scene.marker_radius.max(1e-9);
+        }
+        scene.fill_from_rig(rig, &world, &frames, &selection, &markers);
+        if let Some((lo, hi)) = scene.bounds {
+            camera.frame_aspect(lo, hi, aspect);
+        }
+    }
+    let mut offscreen =
+        OffscreenRenderer::new(AdapterPreference::Hardware).context("opening a GPU device")?;
+    let image = offscreen
+        .render(&scene, &camera, width, height)
+        .context("rendering")?;
+    write_png_atomic(&args.out, &image)
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    let unreachable = markers.iter().filter(|m| m.unreachable).count();
+    println!(
+        "{}: {width}x{height}, {} joints, {} goal(s){}{} -> {} (adapter {})",
+        args.rig.display(),
+        rig.len(),
+        goals.len(),
+        if unreachable > 0 {
+            format!(" ({unreachable} unreachable)")
+        } else {
+            String::new()
+        },
+        solved,
+        args.out.display(),
+        describe_adapter(offscreen.adapter_info()),
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes() {
+        assert_eq!(
+            parse_size("1280x720"),
+            Ok(ImageSize {
+                width: 1280,
+                height: 720
+            })
+        );
+        assert_eq!(parse_size("64X48").map(|s| s.width), Ok(64));
+        for bad in [
+            "", "1280", "x720", "0x10", "10x0", "1.5x2", "-3x4", "99999x10", "axb",
+        ] {
+            assert!(parse_size(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn goals() {
+        let g = parse_goal("hand_l=0.5,1.0,-0.25").expect("parses");
+        assert_eq!(g.effector, "hand_l");
+        assert_eq!(g.position, DVec3::new(0.5, 1.0, -0.25));
+        assert_eq!(
+            parse_goal("a=b=1,2,3").map(|g| g.effector),
+            Ok("a=b".into())
+        );
+        for bad in [
+            "hand",
+            "=1,2,3",
+            "h=1,2",
+            "h=1,2,3,4",
+            "h=1,x,3",
+            "h=1,inf,3",
+            "h=nan,0,0",
+        ] {
+            assert!(parse_goal(bad).is_err(), "{bad}");
+        }
+    }
+}

@@ -1,0 +1,179 @@
+//! The real app driven through egui_kittest (headless, rendered with wgpu on whatever adapter
+//! is present — a CPU one in CI): select in the outliner, drag a DOF slider, drag a goal in the
+//! viewport, open a bad file.
+#![cfg(feature = "gui")]
+
+use egui_kittest::kittest::Queryable;
+use egui_kittest::Harness;
+use glam::DVec3;
+use ik_playground::app::{AppOptions, Command, PlaygroundApp, Selection};
+use ik_playground::kinematics::forward_kinematics;
+
+fn harness() -> Harness<'static, PlaygroundApp> {
+    Harness::builder()
+        .with_size(egui::vec2(1280.0, 720.0))
+        .wgpu()
+        .build_eframe(|cc| PlaygroundApp::new(cc, AppOptions::default()))
+}
+
+#[test]
+fn outliner_selects_a_joint() {
+    let mut h = harness();
+    h.run_steps(3);
+    assert!(
+        h.state().viewport.has_gpu(),
+        "the viewport must render with wgpu in tests"
+    );
+    h.get_by_label("elbow_l").click();
+    h.run_steps(3);
+    let elbow = h
+        .state()
+        .doc
+        .rig()
+        .find("elbow_l")
+        .expect("humanoid has elbow_l");
+    assert_eq!(h.state().doc.selection, Selection::Joint(elbow));
+    // the inspector now shows the joint's slider
+    let _ = h.get_by_role_and_label(egui::accesskit::Role::Slider, "elbow_l value");
+}
+
+#[test]
+fn dragging_a_dof_slider_moves_the_rig_as_fk_says() {
+    let mut h = harness();
+    h.run_steps(3);
+    h.get_by_label("elbow_l").click();
+    h.run_steps(3);
+    let rig = h.state().doc.rig().clone();
+    let elbow = rig.find("elbow_l").expect("elbow_l");
+    let hand = rig.find("hand_l").expect("hand_l");
+    let dof = rig.dof_range(elbow).start;
+    let before_q = h.state().doc.q[dof];
+    let before = h.state().doc.world()[hand].translation;
+
+    let slider = h
+        .get_by_role_and_label(egui::accesskit::Role::Slider, "elbow_l value")
+        .rect();
+    let y = slider.center().y;
+    // drag the handle from the left end (0°) to about two thirds of the track
+    h.drag_at(egui::pos2(slider.left() + 4.0, y));
+    h.run_steps(2);
+    for k in 1..=10 {
+        h.hover_at(egui::pos2(
+            slider.left() + 4.0 + k as f32 * 0.065 * slider.width(),
+            y,
+        ));
+        h.run_steps(1);
+    }
+    h.drop_at(egui::pos2(slider.left() + 0.65 * slider.width(), y));
+    h.run_steps(5);
+
+    let app = h.state();
+    let q = app.doc.q.clone();
+    assert!(
+        q[dof] > before_q + 0.5,
+        "the elbow did not bend: {} -> {}",
+        before_q,
+        q[dof]
+    );
+    // independent FK of the app's pose puts the hand where the app shows it
+    let mut world = Vec::new();
+    forward_kinematics(&rig, &q, &mut world);
+    let shown = app.doc.world()[hand].translation;
+    assert!((world[hand].translation - shown).length() < 1e-12);
+    assert!((shown - before).length() > 0.05, "the hand did not move");
+    // the hand's goal followed the hand (so IK does not pull it back)
+    let goal = app
+        .doc
+        .goals
+        .iter()
+        .find(|g| g.effector == hand)
+        .expect("hand goal");
+    assert!((goal.position - shown).length() < 1e-9);
+}
+
+#[test]
+fn dragging_a_goal_in_the_viewport_moves_it_and_the_effector_follows() {
+    let mut h = harness();
+    h.run_steps(5);
+    let hand = h.state().doc.rig().find("hand_l").expect("hand_l");
+    let k = h
+        .state()
+        .doc
+        .goals
+        .iter()
+        .position(|g| g.effector == hand)
+        .expect("goal on hand_l");
+    let start = h.state().doc.goals[k].position;
+    // towards the chest and down: reachable by bending the elbow
+    let wanted = start + DVec3::new(-0.25, -0.15, 0.0);
+    let screen = |p: DVec3| {
+        let s = h.state().viewport.screen_position(p).expect("on screen");
+        egui::pos2(s[0], s[1])
+    };
+    let (from, to) = (screen(start), screen(wanted));
+    h.drag_at(from);
+    h.run_steps(2);
+    for i in 1..=15 {
+        h.hover_at(from + (to - from) * (i as f32 / 15.0));
+        h.run_steps(1);
+    }
+    h.drop_at(to);
+    h.run_steps(60);
+
+    let app = h.state();
+    let goal = app.doc.goals[k];
+    assert!(
+        (goal.position - start).length() > 0.05,
+        "the goal did not move: {start} -> {}",
+        goal.position
+    );
+    let effector = app.doc.world()[hand].translation;
+    assert!(
+        (effector - goal.position).length() < 1e-4,
+        "the hand did not reach its goal: {effector} vs {}",
+        goal.position
+    );
+    assert_eq!(app.doc.selection, Selection::Goal(k));
+}
+
+#[test]
+fn a_bad_file_shows_an_error_and_keeps_the_rig() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let bad = dir.path().join("broken.glb");
+    std::fs::write(&bad, b"glTF\x02\x00\x00\x00garbage").expect("write");
+    let mut h = harness();
+    h.run_steps(3);
+    let before = h.state().doc.name.clone();
+    let joints = h.state().doc.rig().len();
+    h.state_mut().apply(Command::Open(bad.clone()));
+    h.run_steps(3);
+    let app = h.state();
+    assert_eq!(app.doc.name, before);
+    assert_eq!(app.doc.rig().len(), joints);
+    let err = app.error.clone().expect("an error is shown");
+    assert!(err.contains("broken.glb"), "{err}");
+    // it is on screen, and can be dismissed
+    let _ = h.get_by_label_contains("broken.glb");
+    h.get_by_label("Dismiss").click();
+    h.run_steps(3);
+    assert!(h.state().error.is_none());
+}
+
+#[test]
+fn goals_panel_adds_snaps_and_removes() {
+    let mut h = harness();
+    h.run_steps(3);
+    let n = h.state().doc.goals.len();
+    let head = h.state().doc.rig().find("head").expect("head");
+    h.state_mut().apply(Command::AddGoal { effector: head });
+    h.run_steps(3);
+    assert_eq!(h.state().doc.goals.len(), n + 1);
+    // nod: a spot the neck alone can reach
+    h.state_mut().nudge_goal(n, DVec3::new(0.0, -0.015, 0.04));
+    h.run_steps(40);
+    let app = h.state();
+    let g = app.doc.goals[n];
+    assert!((app.doc.world()[head].translation - g.position).length() < 1e-4);
+    let removes = h.query_all_by_label("remove").count();
+    assert_eq!(removes, n + 1);
+}
