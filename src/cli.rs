@@ -109,6 +109,8 @@ pub fn run(command: Command) -> Result<()> {
         Command::Bench(a) => run_bench(&a),
         Command::Track(a) => run_track(&a),
         #[cfg(feature = "gui")]
+        Command::Screenshot(a) if a.window => crate::app::screenshot::run_window_screenshot(&a),
+        #[cfg(feature = "gui")]
         Command::Screenshot(a) => crate::render::screenshot::run_screenshot(&a),
     }
 }

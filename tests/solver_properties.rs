@@ -158,6 +158,25 @@ fn unreachable_goals_settle() {
             );
         }
         let late: f64 = moves[280..].iter().sum();
+        if std::env::var("DBG").is_ok() && late >= 1e-3 {
+            eprintln!(
+                "trial {trial}: moves {:?}",
+                &moves[200..300]
+                    .iter()
+                    .map(|m| format!("{m:.1e}"))
+                    .collect::<Vec<_>>()
+            );
+            let r = ik::step(&mut solver, &problem, &mut q, 4).expect("valid input");
+            eprintln!(
+                "cost {:e} stalled {} rig {:?}",
+                r.residual.cost,
+                r.stalled,
+                rig.joints()
+                    .iter()
+                    .map(|j| j.kind.clone())
+                    .collect::<Vec<_>>()
+            );
+        }
         assert!(
             late < 1e-3,
             "trial {trial}: still moving {late} rad over the last 20 frames"
@@ -217,5 +236,38 @@ fn non_finite_goals_are_rejected_with_a_message() {
         let err = ik::step(&mut LevenbergMarquardt::default(), &problem, &mut q, 4)
             .expect_err("must reject");
         assert!(err.to_string().contains("goal 0"), "{err}");
+    }
+}
+
+/// Limited ball joints are an active set: a shoulder or clavicle sitting on its swing cone
+/// must not stop the rest of the arm from reaching (the built-in humanoid has cone and twist
+/// limits on every ball).
+#[test]
+fn limited_balls_do_not_stall_the_humanoid() {
+    let rig = ik_playground::io::builtin::generate("humanoid").expect("built-in humanoid");
+    let find = |n: &str| rig.find(n).expect("joint");
+    let cases = [
+        [(0.55, 1.25, 0.25), (-0.45, 1.6, 0.2)],
+        [(0.35, 1.65, 0.3), (-0.6, 1.2, 0.15)],
+        [(0.3, 1.1, 0.35), (-0.3, 1.1, 0.35)],
+    ];
+    for (i, [l, r]) in cases.into_iter().enumerate() {
+        let goals = [
+            Goal::position(find("hand_l"), DVec3::new(l.0, l.1, l.2)),
+            Goal::position(find("hand_r"), DVec3::new(r.0, r.1, r.2)),
+            Goal::position(find("foot_l"), DVec3::new(0.09, 0.04, 0.14)),
+            Goal::position(find("foot_r"), DVec3::new(-0.09, 0.04, 0.14)),
+        ];
+        let problem = Problem::new(&rig, &goals);
+        let mut q = rig.rest_pose();
+        let r = ik::solve(
+            &mut LevenbergMarquardt::default(),
+            &problem,
+            &mut q,
+            &SolveOptions::default(),
+        )
+        .expect("valid");
+        assert!(r.converged, "case {i}: {r:?}");
+        assert!(limits::within_limits(&rig, &q, 1e-9));
     }
 }

@@ -177,3 +177,48 @@ fn goals_panel_adds_snaps_and_removes() {
     let removes = h.query_all_by_label("remove").count();
     assert_eq!(removes, n + 1);
 }
+
+#[test]
+fn every_shared_rig_opens_in_the_window() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/gltf");
+    if !dir.is_dir() {
+        eprintln!("skipped: {} not found", dir.display());
+        return;
+    }
+    let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(&dir)
+        .expect("readable")
+        .flatten()
+        .flat_map(|e| std::fs::read_dir(e.path()).into_iter().flatten().flatten())
+        .map(|f| f.path())
+        .filter(|p| {
+            matches!(
+                p.extension().and_then(|x| x.to_str()),
+                Some("gltf" | "glb" | "vrm")
+            )
+        })
+        .collect();
+    files.sort();
+    assert_eq!(files.len(), 13);
+    let mut h = harness();
+    h.run_steps(2);
+    for f in files {
+        h.state_mut().apply(Command::Open(f.clone()));
+        h.run_steps(3);
+        let app = h.state();
+        assert!(app.error.is_none(), "{}: {:?}", f.display(), app.error);
+        let name = f.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+        assert_eq!(app.doc.name, name);
+        // drag the first goal a little, if the rig got one, and let IK run
+        if !app.doc.goals.is_empty() {
+            h.state_mut().nudge_goal(0, DVec3::new(0.01, 0.0, 0.0));
+            h.run_steps(5);
+            assert!(
+                h.state().doc.q.iter().all(|v| v.is_finite()),
+                "{}",
+                f.display()
+            );
+        }
+    }
+    // they all went into the recent-files list (newest first, at most 8)
+    assert_eq!(h.state().recent.len(), 8);
+}

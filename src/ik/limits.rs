@@ -35,16 +35,18 @@ pub fn limit_ball(v: DVec3, limits: &BallLimits) -> DVec3 {
     let q = so3::exp(v);
     let (mut swing, mut twist) = so3::swing_twist(q, limits.twist_axis);
     let mut changed = false;
+    // A hair of slack keeps the projection idempotent under rounding.
+    const SLACK: f64 = 1e-12;
     if let Some(max) = limits.swing {
         let a = so3::angle(swing);
-        if a > max {
+        if a > max + SLACK {
             let axis = so3::log(swing) / a;
             swing = DQuat::from_scaled_axis(axis * max);
             changed = true;
         }
     }
     if let Some(t) = limits.twist {
-        if twist < t.lo || twist > t.hi {
+        if twist < t.lo - SLACK || twist > t.hi + SLACK {
             twist = t.clamp(twist);
             changed = true;
         }

@@ -349,6 +349,65 @@ impl Workspace {
                 }
             }
         }
+        // Ball limits as an active set too: a ball sitting on its swing cone (or at a twist
+        // bound) whose descent direction points outwards loses that direction of motion: its
+        // three tangent columns are projected onto the plane the limit allows.
+        let m_rows = m;
+        for g in &self.groups {
+            let Some(lim) = &g.limits else { continue };
+            let v = DVec3::new(q[g.dof], q[g.dof + 1], q[g.dof + 2]);
+            let rot = so3::exp(v);
+            let tau = lim.twist_axis;
+            let bone = rot * tau;
+            let data = self.j.as_slice();
+            let col = |k: usize| &data[(g.col + k) * m_rows..(g.col + k + 1) * m_rows];
+            // descent direction of the group: its part of Jᵀe
+            let grad = DVec3::new(
+                col(0).iter().zip(&self.e).map(|(a, b)| a * b).sum(),
+                col(1).iter().zip(&self.e).map(|(a, b)| a * b).sum(),
+                col(2).iter().zip(&self.e).map(|(a, b)| a * b).sum(),
+            );
+            let mut blocked: [Option<DVec3>; 2] = [None, None];
+            if let Some(max) = lim.swing {
+                let (swing, _) = so3::swing_twist(rot, tau);
+                let outward = tau.cross(bone).normalize_or_zero();
+                if so3::angle(swing) >= max - 1e-9
+                    && outward != DVec3::ZERO
+                    && grad.dot(outward) > 0.0
+                {
+                    blocked[0] = Some(outward);
+                }
+            }
+            if let Some(t) = lim.twist {
+                let (_, twist) = so3::swing_twist(rot, tau);
+                let at_hi = twist >= t.hi - 1e-9 && grad.dot(bone) > 0.0;
+                let at_lo = twist <= t.lo + 1e-9 && grad.dot(bone) < 0.0;
+                if at_hi || at_lo {
+                    blocked[1] = Some(bone);
+                }
+            }
+            if blocked.iter().all(Option::is_none) {
+                continue;
+            }
+            // P = I − Σ n nᵀ over the blocked directions (orthogonal: τ×b ⊥ b)
+            let mut p = DMat3::IDENTITY;
+            for n in blocked.into_iter().flatten() {
+                p -= DMat3::from_cols(n * n.x, n * n.y, n * n.z);
+            }
+            let data = self.j.as_mut_slice();
+            for r in 0..m_rows {
+                let row = DVec3::new(
+                    data[g.col * m_rows + r],
+                    data[(g.col + 1) * m_rows + r],
+                    data[(g.col + 2) * m_rows + r],
+                );
+                // row of J_g times P (P symmetric)
+                let out = p * row;
+                data[g.col * m_rows + r] = out.x;
+                data[(g.col + 1) * m_rows + r] = out.y;
+                data[(g.col + 2) * m_rows + r] = out.z;
+            }
+        }
         // Weighted least norm (Chan & Dubey): a limited entry moving towards a bound is made
         // "heavier" by 1 + |∂H/∂q| of the limit-proximity H = Σ (hi−lo)² / (4 (hi−q)(q−lo)), so
         // redundant joints do the work and no joint runs into a bound it need not touch.
@@ -518,7 +577,13 @@ impl Workspace {
             let v = DVec3::new(q[g.dof], q[g.dof + 1], q[g.dof + 2]);
             let mut w = so3::log(so3::exp(delta) * so3::exp(v));
             if let Some(l) = &g.limits {
-                w = limit_ball(w, l);
+                let limited = limit_ball(w, l);
+                if limited != w {
+                    // the model sees the rotation the projection let through
+                    let through = so3::log(so3::exp(limited) * so3::exp(v).inverse());
+                    self.applied[g.col..g.col + 3].copy_from_slice(&through.to_array());
+                    w = limited;
+                }
             }
             self.q_trial[g.dof..g.dof + 3].copy_from_slice(&w.to_array());
         }

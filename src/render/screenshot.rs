@@ -127,6 +127,11 @@ pub struct ScreenshotArgs {
     /// A joint to select: drawn highlighted with its axis and limits.
     #[arg(long, value_name = "JOINT")]
     pub select: Option<String>,
+    /// Capture the whole window (panels included) instead of the 3D view alone: the app runs
+    /// headless and its frame is rendered with the same wgpu renderer. RIG may also name a
+    /// built-in rig (humanoid, planar2, lecture4, arm7, tentacle).
+    #[arg(long)]
+    pub window: bool,
 }
 
 fn joint_index(rig: &crate::kinematics::Rig, name: &str, what: &str) -> Result<usize> {

@@ -5,6 +5,9 @@ use std::collections::HashSet;
 use crate::app::command::Command;
 use crate::app::document::{Document, Selection};
 
+/// Deeper joints are not indented further (their depth is shown).
+const MAX_INDENT: usize = 12;
+
 /// Which subtrees the user folded away.
 #[derive(Debug, Default)]
 pub struct OutlinerState {
@@ -27,16 +30,21 @@ pub fn show(ui: &mut egui::Ui, doc: &Document, state: &mut OutlinerState, out: &
         }
     }
     let goal_on: HashSet<usize> = doc.goals.iter().map(|g| g.effector).collect();
-    egui::ScrollArea::vertical()
+    let visible: Vec<usize> = (0..rig.len()).filter(|&i| !hidden[i]).collect();
+    let row_height = ui.spacing().interact_size.y.max(18.0);
+    // Only the rows on screen are laid out (rigs can have a thousand joints); deep chains
+    // stop indenting after a while, with the depth shown instead.
+    egui::ScrollArea::both()
         .auto_shrink([false, false])
-        .show(ui, |ui| {
-            for i in 0..rig.len() {
-                if hidden[i] {
-                    continue;
-                }
+        .show_rows(ui, row_height, visible.len(), |ui, rows| {
+            for &i in &visible[rows] {
                 let joint = rig.joint(i);
                 ui.horizontal(|ui| {
-                    ui.add_space(depth[i] as f32 * 12.0);
+                    ui.set_height(row_height);
+                    ui.add_space(depth[i].min(MAX_INDENT) as f32 * 12.0);
+                    if depth[i] > MAX_INDENT {
+                        ui.weak(format!("{}", depth[i]));
+                    }
                     if rig.children(i).is_empty() {
                         ui.add_space(18.0);
                     } else {
