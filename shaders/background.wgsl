@@ -1,27 +1,6 @@
 // Background: a vertical gradient over the whole target, drawn first.
 //
-// Keep `Frame` in sync with `FrameUniforms` in src/render/renderer.rs (tests/shader_validation.rs
-// checks that the sizes agree).
-struct Frame {
-    clip_from_world: mat4x4<f32>,
-    eye: vec4<f32>,
-    light_dir: vec4<f32>,
-    up: vec4<f32>,
-    viewport: vec4<f32>,
-    grid: vec4<f32>,
-    background_top: vec4<f32>,
-    background_bottom: vec4<f32>,
-    params: vec4<u32>,
-};
-
-@group(0) @binding(0) var<uniform> frame: Frame;
-
-fn srgb_from_linear(c: vec3<f32>) -> vec3<f32> {
-    let lo = c * 12.92;
-    let hi = 1.055 * pow(c, vec3<f32>(1.0 / 2.4)) - 0.055;
-    return select(hi, lo, c <= vec3<f32>(0.0031308));
-}
-
+// Uses shaders/common.wgsl (prepended).
 struct Out {
     @builtin(position) clip: vec4<f32>,
 };

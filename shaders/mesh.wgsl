@@ -1,59 +1,8 @@
 // Instanced lit solids (bones, joint markers, goal handles) and translucent triangles (limit
 // fans and cones).
 //
-// Keep `Frame` in sync with `FrameUniforms` in src/render/renderer.rs (tests/shader_validation.rs
-// checks that the sizes agree), and the instance layout with `MeshInstance` in
-// src/render/scene.rs.
-struct Frame {
-    clip_from_world: mat4x4<f32>,
-    eye: vec4<f32>,
-    light_dir: vec4<f32>,
-    up: vec4<f32>,
-    viewport: vec4<f32>,
-    grid: vec4<f32>,
-    background_top: vec4<f32>,
-    background_bottom: vec4<f32>,
-    params: vec4<u32>,
-};
-
-@group(0) @binding(0) var<uniform> frame: Frame;
-
-const FLAG_OVERLAY: u32 = 1u;
-const FLAG_UNLIT: u32 = 4u;
-// Scene geometry uses depths [SCENE_DEPTH_MIN, 1]; the overlay layer [0, SCENE_DEPTH_MIN], so
-// goal handles stay in front of the rig yet depth-test among themselves. Same in line.wgsl.
-const SCENE_DEPTH_MIN: f32 = 0.05;
-
-fn layered(clip: vec4<f32>, flags: u32) -> vec4<f32> {
-    var lo = SCENE_DEPTH_MIN;
-    var hi = 1.0;
-    if ((flags & FLAG_OVERLAY) != 0u) {
-        lo = 0.0;
-        hi = SCENE_DEPTH_MIN;
-    }
-    return vec4<f32>(clip.xy, lo * clip.w + (hi - lo) * clip.z, clip.w);
-}
-
-fn linear_from_srgb(c: vec3<f32>) -> vec3<f32> {
-    let lo = c / 12.92;
-    let hi = pow((c + 0.055) / 1.055, vec3<f32>(2.4));
-    return select(hi, lo, c <= vec3<f32>(0.04045));
-}
-
-fn srgb_from_linear(c: vec3<f32>) -> vec3<f32> {
-    let lo = c * 12.92;
-    let hi = 1.055 * pow(c, vec3<f32>(1.0 / 2.4)) - 0.055;
-    return select(hi, lo, c <= vec3<f32>(0.0031308));
-}
-
-// Straight-alpha linear colour to what the target stores.
-fn encode(c: vec4<f32>) -> vec4<f32> {
-    if (frame.params.x != 0u) {
-        return vec4<f32>(srgb_from_linear(clamp(c.rgb, vec3<f32>(0.0), vec3<f32>(1.0))), c.a);
-    }
-    return c;
-}
-
+// Uses shaders/common.wgsl (prepended). Keep the instance layout in sync with `MeshInstance`
+// in src/render/scene.rs.
 struct SolidIn {
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,

@@ -1,11 +1,11 @@
-//! Every `shaders/*.wgsl` parses and validates with naga (the version wgpu uses), the entry
-//! points the renderer names exist, and each shader's `Frame` uniform has the size of
-//! `FrameUniforms` on the Rust side.
+//! Every `shaders/*.wgsl`, with `shaders/common.wgsl` prepended as the renderer embeds it,
+//! parses and validates with naga (the version wgpu uses), the entry points the renderer names
+//! exist, and the `Frame` uniform has the size of `FrameUniforms` on the Rust side.
 #![cfg(feature = "gui")]
 
 use std::path::Path;
 
-use ik_playground::render::{FrameUniforms, SHADERS};
+use ik_playground::render::{FrameUniforms, COMMON_WGSL, SHADERS};
 use wgpu::naga;
 
 fn validate(name: &str, source: &str) -> naga::Module {
@@ -37,7 +37,12 @@ fn every_shader_file_parses_and_validates() {
             continue;
         }
         let name = path.display().to_string();
-        let source = std::fs::read_to_string(&path).expect("readable shader");
+        let own = std::fs::read_to_string(&path).expect("readable shader");
+        let source = if path.file_name().and_then(|n| n.to_str()) == Some("common.wgsl") {
+            own
+        } else {
+            format!("{COMMON_WGSL}{own}")
+        };
         let module = validate(&name, &source);
         if let Some(span) = frame_span(&module) {
             assert_eq!(
@@ -67,7 +72,7 @@ fn embedded_shaders_are_the_files_and_have_the_entry_points() {
             .join("shaders")
             .join(name);
         let on_disk = std::fs::read_to_string(&path).expect("embedded shader exists on disk");
-        assert_eq!(&on_disk, source, "{name}");
+        assert_eq!(&format!("{COMMON_WGSL}{on_disk}"), source, "{name}");
         let module = validate(name, source);
         let expected = entry_points
             .iter()

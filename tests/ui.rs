@@ -231,16 +231,25 @@ fn the_app_idles_once_the_goals_are_met() {
         .wgpu()
         .build_eframe(|cc| PlaygroundApp::new(cc, AppOptions::default()));
     // after start-up nothing moves: the app stops asking for frames
-    let steps = h.try_run().expect("the app keeps repainting although nothing moves");
+    let steps = h
+        .try_run()
+        .expect("the app keeps repainting although nothing moves");
     assert!(steps < 20, "{steps} frames to settle at start-up");
     // a goal move makes it chase, converge, and go idle again
     h.state_mut().nudge_goal(0, DVec3::new(-0.05, -0.05, 0.05));
-    let steps = h.try_run().expect("the app keeps repainting after converging");
+    let steps = h
+        .try_run()
+        .expect("the app keeps repainting after converging");
     assert!(h.state().stats.converged, "{:?}", h.state().stats);
     assert!(steps >= 1);
     // an unreachable goal: it settles, and goes idle too
     h.state_mut().nudge_goal(0, DVec3::new(3.0, 0.0, 0.0));
-    h.try_run().expect("the app keeps repainting while settled short of an unreachable goal");
+    h.try_run()
+        .expect("the app keeps repainting while settled short of an unreachable goal");
     let app = h.state();
-    assert!(app.stats.stalled && app.doc.goals[0].unreachable, "{:?}", app.stats);
+    assert!(
+        app.stats.stalled && app.doc.goals[0].unreachable,
+        "{:?}",
+        app.stats
+    );
 }

@@ -292,20 +292,9 @@ pub fn case_goals(effectors: &[usize], mode: Mode, case: &Case) -> Vec<Goal> {
         .collect()
 }
 
-/// Writes JSON atomically: to a temporary file beside `path`, then renamed over it.
+/// Writes JSON atomically (see [`super::write_atomic`]).
 pub fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> std::io::Result<()> {
-    let text = serde_json::to_string(value).map_err(std::io::Error::other)?;
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    std::fs::write(&tmp, text)?;
-    std::fs::rename(&tmp, path).inspect_err(|_| {
-        let _ = std::fs::remove_file(&tmp);
+    super::write_atomic(path, |w| {
+        serde_json::to_writer(w, value).map_err(std::io::Error::other)
     })
 }

@@ -83,11 +83,24 @@ pub use scene::{
     FLAG_UNLIT,
 };
 
-pub(crate) const BACKGROUND_WGSL: &str = include_str!("../../shaders/background.wgsl");
-pub(crate) const MESH_WGSL: &str = include_str!("../../shaders/mesh.wgsl");
-pub(crate) const LINE_WGSL: &str = include_str!("../../shaders/line.wgsl");
+/// `shaders/common.wgsl`: the `Frame` uniforms, depth layering and colour encoding, prepended
+/// to every shader (WGSL has no includes).
+pub const COMMON_WGSL: &str = include_str!("../../shaders/common.wgsl");
+pub(crate) const BACKGROUND_WGSL: &str = concat!(
+    include_str!("../../shaders/common.wgsl"),
+    include_str!("../../shaders/background.wgsl")
+);
+pub(crate) const MESH_WGSL: &str = concat!(
+    include_str!("../../shaders/common.wgsl"),
+    include_str!("../../shaders/mesh.wgsl")
+);
+pub(crate) const LINE_WGSL: &str = concat!(
+    include_str!("../../shaders/common.wgsl"),
+    include_str!("../../shaders/line.wgsl")
+);
 
-/// WGSL sources of the renderer, embedded from `shaders/` (file name, source).
+/// WGSL sources of the renderer as compiled — `shaders/common.wgsl` followed by the file —
+/// (file name, source).
 pub const SHADERS: &[(&str, &str)] = &[
     ("background.wgsl", BACKGROUND_WGSL),
     ("mesh.wgsl", MESH_WGSL),

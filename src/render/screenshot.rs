@@ -1,7 +1,6 @@
 //! `ik-playground screenshot`: render a rig (optionally solved towards goals) to a PNG,
 //! headless, with the same renderer as the app.
 
-use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
@@ -156,30 +155,12 @@ fn joint_index(rig: &crate::kinematics::Rig, name: &str, what: &str) -> Result<u
 /// Writes `image` as a PNG next to `path` and renames it into place, so readers never see a
 /// partial file.
 pub fn write_png_atomic(path: &Path, image: &RgbaImage) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    let write = || -> Result<()> {
-        let file =
-            std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-        let mut w = BufWriter::new(file);
+    crate::io::write_atomic(path, |w| {
         image
-            .write_to(&mut w, image::ImageFormat::Png)
-            .context("encoding the PNG")?;
-        w.flush()?;
-        w.get_ref().sync_all()?;
-        std::fs::rename(&tmp, path)?;
-        Ok(())
-    };
-    write().inspect_err(|_| {
-        let _ = std::fs::remove_file(&tmp);
+            .write_to(w, image::ImageFormat::Png)
+            .map_err(std::io::Error::other)
     })
+    .with_context(|| format!("writing {}", path.display()))
 }
 
 /// Runs `screenshot`: load, solve towards the goals (if any), build the scene, frame it,
