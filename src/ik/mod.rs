@@ -29,4 +29,9 @@ pub enum IkError {
     Pose(#[from] crate::kinematics::KinematicsError),
     #[error("unknown solver '{0}' (known: {known})", known = SOLVER_NAMES.join(", "))]
     UnknownSolver(String),
+    #[error("solver '{solver}' cannot do this: {reason}")]
+    Unsupported {
+        solver: &'static str,
+        reason: String,
+    },
 }

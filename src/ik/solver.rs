@@ -123,6 +123,13 @@ pub trait Solver {
 
     /// Forgets warm-start state (damping), e.g. before a restart from an unrelated pose.
     fn reset(&mut self);
+
+    /// Whether this method can solve `problem` at all (e.g. an analytic two-bone solver needs a
+    /// two-bone chain; some methods cannot do pose goals or several effectors). Checked by
+    /// [`solve`] and [`step`] before any iteration; the error says why.
+    fn check(&self, _problem: &Problem) -> Result<(), IkError> {
+        Ok(())
+    }
 }
 
 /// One per-frame IK step: at most `iterations` iterations, warm-started from `q`.
@@ -132,6 +139,7 @@ pub fn step(
     q: &mut [f64],
     iterations: usize,
 ) -> Result<StepReport, IkError> {
+    solver.check(problem)?;
     solver.search(problem, q, iterations, SearchMode::Budget)
 }
 
@@ -188,6 +196,7 @@ pub fn solve(
 ) -> Result<SolveReport, IkError> {
     let start = Instant::now();
     problem.validate(q)?;
+    solver.check(problem)?;
     solver.reset();
     let mode = if opts.restarts.is_some() {
         SearchMode::Patience(opts.patience)
