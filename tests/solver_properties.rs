@@ -5,7 +5,9 @@
 use std::time::Duration;
 
 use glam::{DQuat, DVec3};
-use ik_playground::ik::{self, limits, Goal, LevenbergMarquardt, Problem, Restarts, SolveOptions};
+use ik_playground::ik::{
+    self, limits, Goal, LevenbergMarquardt, Problem, Restarts, SolveOptions, SOLVER_NAMES,
+};
 use ik_playground::kinematics::{
     forward_kinematics, BallLimits, Joint, JointKind, Limits, Rig, Trs,
 };
@@ -107,22 +109,35 @@ fn random_goals(rng: &mut SmallRng, rig: &Rig, reachable: bool) -> Vec<Goal> {
 
 #[test]
 fn step_is_monotone_finite_and_within_limits() {
+    for name in SOLVER_NAMES {
+        step_properties(name);
+    }
+}
+
+fn step_properties(name: &str) {
     let mut rng = SmallRng::seed_from_u64(0x1cab);
     for trial in 0..60 {
         let n = rng.random_range(3..14);
         let rig = random_rig(&mut rng, n);
         let goals = random_goals(&mut rng, &rig, trial % 3 != 0);
         let problem = Problem::new(&rig, &goals);
-        let mut solver = LevenbergMarquardt::default();
+        let mut solver = ik::solver_by_name(name).expect("known solver");
+        if solver.check(&problem).is_err() {
+            continue;
+        }
         let mut q = random_pose(&mut rng, &rig);
         let mut prev = f64::INFINITY;
         for frame in 0..40 {
-            let r = ik::step(&mut solver, &problem, &mut q, 1 + frame % 4).expect("valid input");
-            assert!(q.iter().all(|v| v.is_finite()), "trial {trial}: NaN pose");
+            let r =
+                ik::step(solver.as_mut(), &problem, &mut q, 1 + frame % 4).expect("valid input");
+            assert!(
+                q.iter().all(|v| v.is_finite()),
+                "{name} trial {trial}: NaN pose"
+            );
             assert!(r.residual.cost.is_finite());
             assert!(
                 r.residual.cost <= prev * (1.0 + 1e-12) + 1e-300,
-                "trial {trial}: cost rose {prev} -> {}",
+                "{name} trial {trial}: cost rose {prev} -> {}",
                 r.residual.cost
             );
             assert!(
@@ -136,18 +151,27 @@ fn step_is_monotone_finite_and_within_limits() {
 
 #[test]
 fn unreachable_goals_settle() {
+    for name in SOLVER_NAMES {
+        settles(name);
+    }
+}
+
+fn settles(name: &str) {
     let mut rng = SmallRng::seed_from_u64(77);
     for trial in 0..20 {
         let n = rng.random_range(3..10);
         let rig = random_rig(&mut rng, n);
         let goals = random_goals(&mut rng, &rig, false);
         let problem = Problem::new(&rig, &goals);
-        let mut solver = LevenbergMarquardt::default();
+        let mut solver = ik::solver_by_name(name).expect("known solver");
+        if solver.check(&problem).is_err() {
+            continue;
+        }
         let mut q = random_pose(&mut rng, &rig);
         let mut moves = Vec::new();
         for _ in 0..300 {
             let before = q.clone();
-            ik::step(&mut solver, &problem, &mut q, 4).expect("valid input");
+            ik::step(solver.as_mut(), &problem, &mut q, 4).expect("valid input");
             moves.push(
                 before
                     .iter()
@@ -158,28 +182,9 @@ fn unreachable_goals_settle() {
             );
         }
         let late: f64 = moves[280..].iter().sum();
-        if std::env::var("DBG").is_ok() && late >= 1e-3 {
-            eprintln!(
-                "trial {trial}: moves {:?}",
-                &moves[200..300]
-                    .iter()
-                    .map(|m| format!("{m:.1e}"))
-                    .collect::<Vec<_>>()
-            );
-            let r = ik::step(&mut solver, &problem, &mut q, 4).expect("valid input");
-            eprintln!(
-                "cost {:e} stalled {} rig {:?}",
-                r.residual.cost,
-                r.stalled,
-                rig.joints()
-                    .iter()
-                    .map(|j| j.kind.clone())
-                    .collect::<Vec<_>>()
-            );
-        }
         assert!(
             late < 1e-3,
-            "trial {trial}: still moving {late} rad over the last 20 frames"
+            "{name} trial {trial}: still moving {late} rad over the last 20 frames"
         );
     }
 }
@@ -221,6 +226,12 @@ fn solve_with_restarts_reaches_reachable_goals() {
 
 #[test]
 fn non_finite_goals_are_rejected_with_a_message() {
+    for name in SOLVER_NAMES {
+        rejects_non_finite(name);
+    }
+}
+
+fn rejects_non_finite(name: &str) {
     let mut rng = SmallRng::seed_from_u64(1);
     let rig = random_rig(&mut rng, 5);
     let leaf = rig.leaves()[0];
@@ -233,9 +244,9 @@ fn non_finite_goals_are_rejected_with_a_message() {
         let goals = [bad];
         let problem = Problem::new(&rig, &goals);
         let mut q = rig.rest_pose();
-        let err = ik::step(&mut LevenbergMarquardt::default(), &problem, &mut q, 4)
-            .expect_err("must reject");
-        assert!(err.to_string().contains("goal 0"), "{err}");
+        let mut solver = ik::solver_by_name(name).expect("known solver");
+        let err = ik::step(solver.as_mut(), &problem, &mut q, 4).expect_err("must reject");
+        assert!(err.to_string().contains("goal 0"), "{name}: {err}");
     }
 }
 

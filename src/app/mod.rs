@@ -285,7 +285,10 @@ impl PlaygroundApp {
                         Err(e) => self.error = Some(e.to_string()),
                     }
                 }
-                if (s.initial_damping - self.settings.initial_damping).abs() > 0.0 {
+                if s.method == "lm"
+                    && (s.initial_damping != self.settings.initial_damping
+                        || s.method != self.settings.method)
+                {
                     self.solver = Box::new(LevenbergMarquardt::new(LmSettings {
                         initial_damping: s.initial_damping,
                         ..LmSettings::default()

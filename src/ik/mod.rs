@@ -4,16 +4,25 @@
 //!   as the one it was given (after projecting it onto the limits), never NaN.
 //! * [`solve`] — iterate to convergence, optionally with random restarts inside a time budget.
 
+mod dls;
 mod goal;
+mod jt;
 pub mod limits;
+mod linearized;
 mod lm;
+mod pinv;
+mod sdls;
 mod solver;
 
+pub use dls::{DampedLeastSquares, Damping, DlsSettings};
 pub use goal::{Goal, Tolerance};
+pub use jt::{JacobianTranspose, JtSettings};
 pub use lm::{LevenbergMarquardt, LmSettings};
+pub use pinv::{PinvSettings, PseudoInverse};
+pub use sdls::{SdlsSettings, SelectivelyDampedLeastSquares};
 pub use solver::{
-    evaluate, sample_pose, solve, solver_by_name, step, Problem, Residual, Restarts, SearchMode,
-    SolveOptions, SolveReport, Solver, StepReport, SOLVER_NAMES,
+    evaluate, sample_pose, solve, solver_by_name, solver_description, step, Problem, Residual,
+    Restarts, SearchMode, SolveOptions, SolveReport, Solver, StepReport, SOLVER_NAMES,
 };
 
 /// Errors from the IK layer (bad input, never numerical trouble: that is reported, not raised).

@@ -12,12 +12,32 @@ use super::{IkError, LevenbergMarquardt};
 use crate::kinematics::{forward_kinematics, JointKind, Rig};
 
 /// Names accepted by [`solver_by_name`] (and `--solver`); the first is the default.
-pub const SOLVER_NAMES: &[&str] = &["lm"];
+pub const SOLVER_NAMES: &[&str] = &["lm", "dls", "jt", "pinv", "sdls"];
+
+/// A one-line description of the method called `name` (for tooltips and `--help`).
+#[must_use]
+pub fn solver_description(name: &str) -> &'static str {
+    match name {
+        "lm" => "Levenberg–Marquardt: damped least squares with adaptive damping (gain-ratio rule) and a line search; the default",
+        "dls" => "damped least squares: Jᵀ(JJᵀ + λ²I)⁻¹e with λ growing only near singularities (or fixed)",
+        "jt" => "Jacobian transpose: steepest descent Jᵀe with the step length that minimises the linear model",
+        "pinv" => "pseudo-inverse by SVD with a singular-value cut-off; optional null-space secondary task",
+        "sdls" => "selectively damped least squares (Buss & Kim 2005): each singular direction clamped on its own",
+        "ccd" => "cyclic coordinate descent: one joint at a time, tip to root, each rotated to its best",
+        "fabrik" => "FABRIK: forward and backward reaching along the chain's positions (position goals only)",
+        "two-bone" => "analytic two-bone IK (the lecture's direct IK): both elbow solutions, with a pole vector",
+        _ => "",
+    }
+}
 
 /// The solver called `name`.
 pub fn solver_by_name(name: &str) -> Result<Box<dyn Solver>, IkError> {
     match name {
         "lm" => Ok(Box::new(LevenbergMarquardt::default())),
+        "dls" => Ok(Box::new(super::DampedLeastSquares::default())),
+        "jt" => Ok(Box::new(super::JacobianTranspose::default())),
+        "pinv" => Ok(Box::new(super::PseudoInverse::default())),
+        "sdls" => Ok(Box::new(super::SelectivelyDampedLeastSquares::default())),
         _ => Err(IkError::UnknownSolver(name.to_string())),
     }
 }
@@ -139,6 +159,7 @@ pub fn step(
     q: &mut [f64],
     iterations: usize,
 ) -> Result<StepReport, IkError> {
+    problem.validate(q)?;
     solver.check(problem)?;
     solver.search(problem, q, iterations, SearchMode::Budget)
 }

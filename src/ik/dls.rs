@@ -1,0 +1,154 @@
+//! Damped least squares: `Δq = Jᵀ(JJᵀ + λ²I)⁻¹e` (Wampler 1986; Nakamura & Hanafusa 1986) with
+//! a fixed damping λ, or an adaptive one that is zero away from singularities and grows as the
+//! smallest singular value σ_min of J falls below a threshold ε:
+//! `λ² = λ_max² (1 − (σ_min/ε)²)` (Maciejewski & Klein 1988). Optionally a secondary task in
+//! the null space — joint-limit avoidance and a pull of ball joints towards rest — projected
+//! with the damped `I − J⁺J`. A backtracking search keeps every step downhill.
+
+use nalgebra::SymmetricEigen;
+
+use super::linearized::{search_along_directions, DirectionSearch, LinearizeOptions, Workspace};
+use super::solver::{Problem, SearchMode, Solver, StepReport};
+use super::IkError;
+
+/// How λ is chosen.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Damping {
+    /// A constant λ (rig units).
+    Fixed(f64),
+    /// `λ_max` and the singular-value threshold `ε` of the adaptive rule.
+    Adaptive { max: f64, threshold: f64 },
+}
+
+/// Tuning of [`DampedLeastSquares`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DlsSettings {
+    pub damping: Damping,
+    /// Weight of orientation errors against position errors (rig units per radian).
+    pub orientation_weight: f64,
+    /// Largest change of any pose entry in one iteration.
+    pub max_step: f64,
+    /// Gain of the null-space secondary task (0 = none).
+    pub null_space_gain: f64,
+}
+
+impl Default for DlsSettings {
+    fn default() -> Self {
+        Self {
+            damping: Damping::Adaptive {
+                max: 0.1,
+                threshold: 0.1,
+            },
+            orientation_weight: 1.0,
+            max_step: 0.5,
+            null_space_gain: 0.0,
+        }
+    }
+}
+
+/// The damped-least-squares method.
+#[derive(Debug, Default)]
+pub struct DampedLeastSquares {
+    pub settings: DlsSettings,
+    ws: Option<Workspace>,
+}
+
+impl DampedLeastSquares {
+    /// A solver with the given settings.
+    #[must_use]
+    pub fn new(settings: DlsSettings) -> Self {
+        Self { settings, ws: None }
+    }
+}
+
+impl Solver for DampedLeastSquares {
+    fn name(&self) -> &'static str {
+        "dls"
+    }
+
+    fn reset(&mut self) {}
+
+    fn search(
+        &mut self,
+        problem: &Problem,
+        q: &mut [f64],
+        max_iterations: usize,
+        mode: SearchMode,
+    ) -> Result<StepReport, IkError> {
+        problem.validate(q)?;
+        Workspace::ensure(&mut self.ws, problem);
+        let Some(ws) = self.ws.as_mut() else {
+            unreachable!("workspace was just created")
+        };
+        let st = self.settings;
+        let opts = LinearizeOptions {
+            orientation_weight: st.orientation_weight,
+            limit_weighting: false,
+            scale_columns: false,
+        };
+        let mut z = Vec::new();
+        let mut step = Vec::new();
+        Ok(search_along_directions(
+            ws,
+            problem,
+            q,
+            DirectionSearch {
+                max_iterations,
+                mode,
+                max_step: f64::INFINITY,
+                backtracks: 8,
+            },
+            &opts,
+            |ws| {
+                let lambda2 = match st.damping {
+                    Damping::Fixed(l) => l * l,
+                    Damping::Adaptive { max, threshold } => {
+                        // σ_min² is the smallest eigenvalue of the (undamped) Gram matrix
+                        let eig = SymmetricEigen::new(ws.gram.clone());
+                        let smin = eig
+                            .eigenvalues
+                            .iter()
+                            .fold(f64::INFINITY, |a, &v| a.min(v))
+                            .max(0.0)
+                            .sqrt();
+                        if smin >= threshold {
+                            0.0
+                        } else {
+                            max * max * (1.0 - (smin / threshold).powi(2))
+                        }
+                    }
+                };
+                // keep the system solvable even exactly at rank loss
+                if !ws.damped_step(lambda2.max(1e-12), f64::INFINITY) {
+                    return false;
+                }
+                if st.null_space_gain > 0.0 {
+                    // Δq += (I − J⁺J) (−k ∇H), with J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹ as above
+                    z.resize(ws.dq.len(), 0.0);
+                    ws.secondary_gradient(true, &mut z);
+                    z.iter_mut().for_each(|v| *v *= -st.null_space_gain);
+                    step.clear();
+                    step.extend_from_slice(&ws.dq);
+                    ws.j_times(&z);
+                    let jz = ws.jdq.clone();
+                    let saved = std::mem::replace(&mut ws.e, jz);
+                    let ok = ws.damped_step(lambda2.max(1e-12), f64::INFINITY);
+                    ws.e = saved;
+                    if ok {
+                        for ((d, zz), s) in ws.dq.iter_mut().zip(&z).zip(&step) {
+                            *d = s + (zz - *d);
+                        }
+                    } else {
+                        ws.dq.copy_from_slice(&step);
+                    }
+                }
+                let biggest = ws.dq.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                if biggest > st.max_step {
+                    let s = st.max_step / biggest;
+                    ws.dq.iter_mut().for_each(|v| *v *= s);
+                }
+                true
+            },
+        ))
+    }
+}

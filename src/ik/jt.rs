@@ -1,0 +1,88 @@
+//! Jacobian transpose: `Δq = α Jᵀe`, the steepest-descent direction, with the step length
+//! that minimises the linear model along it, `α = ⟨e, JJᵀe⟩ / ⟨JJᵀe, JJᵀe⟩` (Buss 2004) — stable
+//! without a hand-tuned gain. Cheap per iteration (no linear solve), slow to converge near the
+//! end; joint limits as an active set like every Jacobian method, then a backtracking search
+//! keeps every step downhill.
+
+use super::linearized::{search_along_directions, DirectionSearch, LinearizeOptions, Workspace};
+use super::solver::{Problem, SearchMode, Solver, StepReport};
+use super::IkError;
+
+/// Tuning of [`JacobianTranspose`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JtSettings {
+    /// Weight of orientation errors against position errors (rig units per radian).
+    pub orientation_weight: f64,
+    /// Largest change of any pose entry in one iteration.
+    pub max_step: f64,
+}
+
+impl Default for JtSettings {
+    fn default() -> Self {
+        Self {
+            orientation_weight: 1.0,
+            max_step: 0.5,
+        }
+    }
+}
+
+/// The Jacobian-transpose method.
+#[derive(Debug, Default)]
+pub struct JacobianTranspose {
+    pub settings: JtSettings,
+    ws: Option<Workspace>,
+}
+
+impl Solver for JacobianTranspose {
+    fn name(&self) -> &'static str {
+        "jt"
+    }
+
+    fn reset(&mut self) {}
+
+    fn search(
+        &mut self,
+        problem: &Problem,
+        q: &mut [f64],
+        max_iterations: usize,
+        mode: SearchMode,
+    ) -> Result<StepReport, IkError> {
+        problem.validate(q)?;
+        Workspace::ensure(&mut self.ws, problem);
+        let Some(ws) = self.ws.as_mut() else {
+            unreachable!("workspace was just created")
+        };
+        let opts = LinearizeOptions {
+            orientation_weight: self.settings.orientation_weight,
+            limit_weighting: false,
+            scale_columns: false,
+        };
+        let mut scratch = Vec::new();
+        Ok(search_along_directions(
+            ws,
+            problem,
+            q,
+            DirectionSearch {
+                max_iterations,
+                mode,
+                max_step: self.settings.max_step,
+                backtracks: 8,
+            },
+            &opts,
+            |ws| {
+                ws.gradient_into_dq();
+                scratch.clear();
+                scratch.extend_from_slice(&ws.dq);
+                ws.j_times(&scratch);
+                let jg2: f64 = ws.jdq.iter().map(|v| v * v).sum();
+                let ejg: f64 = ws.e.iter().zip(&ws.jdq).map(|(a, b)| a * b).sum();
+                if jg2 <= 0.0 || ejg <= 0.0 {
+                    return false;
+                }
+                let alpha = ejg / jg2;
+                ws.dq.iter_mut().for_each(|v| *v *= alpha);
+                true
+            },
+        ))
+    }
+}

@@ -1,0 +1,803 @@
+//! The machinery every Jacobian method shares: the weighted residual, the tangent-space
+//! Jacobian with orientation rows mapped through `J_r⁻¹(φ)`, joint limits as an active set
+//! (pins and prisms at a bound, balls on their swing cone or twist bound, when the descent
+//! pushes outwards), weighted least norm near limits, Marquardt column scaling, applying a step
+//! (ball joints through the tangent space), projecting it onto the limits, and evaluating the
+//! trial pose. Each method (`lm`, `dls`, `jt`, `pinv`, `sdls`) only decides the step.
+
+use glam::{DAffine3, DMat3, DVec3};
+use nalgebra::{linalg::Cholesky, DMatrix, DVector};
+
+use super::goal::Goal;
+use super::limits::{limit_ball, limit_revolute, wraps};
+use super::solver::{frame_rotation, Problem, Residual, SearchMode, StepReport};
+use crate::kinematics::fk::forward_subset;
+use crate::kinematics::{
+    so3, BallLimits, EffectorRows, JacobianPlan, JacobianSpace, JointKind, Limits,
+};
+
+/// How a Jacobian is built and conditioned.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct LinearizeOptions {
+    /// Weight of orientation rows (rig units per radian).
+    pub orientation_weight: f64,
+    /// Weighted least norm near joint limits.
+    pub limit_weighting: bool,
+    /// Marquardt's unit-column scaling.
+    pub scale_columns: bool,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Col {
+    /// A pin or prism entry (with its limits, and whether it is a pin that may wrap by 2π).
+    Scalar {
+        dof: usize,
+        limits: Option<Limits>,
+        revolute: bool,
+    },
+    /// A translation entry of a free joint.
+    Translation { dof: usize },
+    /// One of the three tangent rotations of a ball or free joint (applied per group).
+    Rotation,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct RotGroup {
+    /// First pose entry of the rotation vector.
+    pub(crate) dof: usize,
+    /// First of its three columns.
+    pub(crate) col: usize,
+    pub(crate) limits: Option<BallLimits>,
+}
+
+/// Buffers for one goal layout, reused across iterations and calls.
+#[derive(Debug)]
+pub(crate) struct Workspace {
+    pub(crate) rig_id: u64,
+    pub(crate) rows: Vec<EffectorRows>,
+    pub(crate) locked: Vec<bool>,
+    pub(crate) plan: JacobianPlan,
+    pub(crate) cols: Vec<Col>,
+    pub(crate) groups: Vec<RotGroup>,
+    /// Pose whose world transforms are in `world` (to skip FK on a warm start).
+    pub(crate) world_q: Vec<f64>,
+    pub(crate) world: Vec<DAffine3>,
+    pub(crate) world_trial: Vec<DAffine3>,
+    pub(crate) frames: Vec<DMat3>,
+    pub(crate) frames_trial: Vec<DMat3>,
+    pub(crate) j: DMatrix<f64>,
+    pub(crate) gram: DMatrix<f64>,
+    pub(crate) a: DMatrix<f64>,
+    pub(crate) b: DVector<f64>,
+    pub(crate) e: Vec<f64>,
+    pub(crate) e_trial: Vec<f64>,
+    pub(crate) phi: Vec<DVec3>,
+    pub(crate) phi_trial: Vec<DVec3>,
+    pub(crate) dq: Vec<f64>,
+    /// Column scale factors (all 1 without Marquardt scaling).
+    pub(crate) scale: Vec<f64>,
+    pub(crate) applied: Vec<f64>,
+    pub(crate) jdq: Vec<f64>,
+    pub(crate) q_trial: Vec<f64>,
+}
+
+impl Workspace {
+    pub(crate) fn new(problem: &Problem) -> Self {
+        let rig = problem.rig;
+        let rows: Vec<EffectorRows> = problem.goals.iter().map(Goal::rows).collect();
+        let locked: Vec<bool> = (0..rig.len()).map(|j| problem.is_locked(j)).collect();
+        let plan = JacobianPlan::new(rig, &rows, |dof| {
+            rig.joint_of_dof(dof).is_some_and(|j| !locked[j])
+        });
+        let mut cols = Vec::with_capacity(plan.cols());
+        let mut groups = Vec::new();
+        for (c, &dof) in plan.columns().iter().enumerate() {
+            let Some(ji) = rig.joint_of_dof(dof) else {
+                continue;
+            };
+            let joint = rig.joint(ji);
+            let k = dof - rig.dof_range(ji).start;
+            cols.push(match &joint.kind {
+                JointKind::Revolute { limits, .. } => Col::Scalar {
+                    dof,
+                    limits: *limits,
+                    revolute: true,
+                },
+                JointKind::Prismatic { limits, .. } => Col::Scalar {
+                    dof,
+                    limits: *limits,
+                    revolute: false,
+                },
+                JointKind::Free if k < 3 => Col::Translation { dof },
+                JointKind::Ball { limits } => {
+                    if k == 0 {
+                        groups.push(RotGroup {
+                            dof,
+                            col: c,
+                            limits: limits.is_limited().then_some(*limits),
+                        });
+                    }
+                    Col::Rotation
+                }
+                JointKind::Free => {
+                    if k == 3 {
+                        groups.push(RotGroup {
+                            dof,
+                            col: c,
+                            limits: None,
+                        });
+                    }
+                    Col::Rotation
+                }
+                JointKind::Fixed => continue,
+            });
+        }
+        let (m, n) = (plan.rows(), plan.cols());
+        let k = m.min(n);
+        Self {
+            rig_id: rig.id(),
+            rows,
+            locked,
+            cols,
+            groups,
+            world_q: Vec::new(),
+            world: vec![DAffine3::IDENTITY; rig.len()],
+            world_trial: vec![DAffine3::IDENTITY; rig.len()],
+            frames: vec![DMat3::IDENTITY; rig.len()],
+            frames_trial: vec![DMat3::IDENTITY; rig.len()],
+            j: DMatrix::zeros(m, n),
+            gram: DMatrix::zeros(k, k),
+            a: DMatrix::zeros(k, k),
+            b: DVector::zeros(k),
+            e: vec![0.0; m],
+            e_trial: vec![0.0; m],
+            phi: vec![DVec3::ZERO; problem.goals.len()],
+            phi_trial: vec![DVec3::ZERO; problem.goals.len()],
+            dq: vec![0.0; n],
+            scale: vec![1.0; n],
+            applied: vec![0.0; n],
+            jdq: vec![0.0; m],
+            q_trial: Vec::new(),
+            plan,
+        }
+    }
+
+    pub(crate) fn matches(&self, problem: &Problem) -> bool {
+        self.rig_id == problem.rig.id()
+            && self.rows.len() == problem.goals.len()
+            && self
+                .rows
+                .iter()
+                .zip(problem.goals)
+                .all(|(r, g)| *r == g.rows())
+            && (0..self.locked.len()).all(|j| self.locked[j] == problem.is_locked(j))
+    }
+}
+
+/// Weighted residual of the pose whose transforms are `world`; fills `e` and the per-goal
+/// orientation errors `phi`.
+pub(crate) fn residual(
+    problem: &Problem,
+    plan: &JacobianPlan,
+    world: &[DAffine3],
+    ow: f64,
+    e: &mut [f64],
+    phi: &mut [DVec3],
+) -> Residual {
+    let mut res = Residual::default();
+    for (k, g) in problem.goals.iter().enumerate() {
+        let r0 = plan.row_offset(k);
+        let sw = g.weight.sqrt();
+        let w = &world[g.effector];
+        let dp = g.position - w.translation;
+        e[r0] = sw * dp.x;
+        e[r0 + 1] = sw * dp.y;
+        e[r0 + 2] = sw * dp.z;
+        let d2 = dp.length_squared();
+        res.position = res.position.max(d2.sqrt());
+        res.cost += 0.5 * g.weight * d2;
+        if let Some(t) = g.orientation {
+            let r = frame_rotation(w.matrix3, problem.rig.similar_world(g.effector));
+            let ph = so3::log(t * r.inverse());
+            phi[k] = ph;
+            let s = sw * ow;
+            e[r0 + 3] = s * ph.x;
+            e[r0 + 4] = s * ph.y;
+            e[r0 + 5] = s * ph.z;
+            let a2 = ph.length_squared();
+            res.orientation = res.orientation.max(a2.sqrt());
+            res.cost += 0.5 * g.weight * ow * ow * a2;
+        }
+    }
+    if !res.cost.is_finite() {
+        res.cost = f64::INFINITY;
+    }
+    res
+}
+
+fn is_at_limit(v: f64, bound: f64) -> bool {
+    (v - bound).abs() <= 1e-10 * bound.abs().max(1.0)
+}
+
+impl Workspace {
+    /// Jacobian at `q` (whose transforms are in `world`), weighted, with orientation rows mapped
+    /// through `J_r⁻¹(φ)`, blocked entries frozen, optionally column-scaled; then the Gram matrix.
+    pub(crate) fn linearize(&mut self, problem: &Problem, q: &[f64], opts: &LinearizeOptions) {
+        let limit_weighting = opts.limit_weighting;
+        let rig = problem.rig;
+        self.scale.iter_mut().for_each(|s| *s = 1.0);
+        let (m, n) = (self.plan.rows(), self.plan.cols());
+        self.plan.fill(
+            rig,
+            q,
+            &self.world,
+            &self.frames,
+            JacobianSpace::Tangent,
+            &mut self.j,
+        );
+        for (k, g) in problem.goals.iter().enumerate() {
+            let r0 = self.plan.row_offset(k);
+            let sw = g.weight.sqrt();
+            let rot: Option<DMat3> = g
+                .orientation
+                .map(|_| so3::right_jacobian_inv(self.phi[k]) * (sw * opts.orientation_weight));
+            let data = self.j.as_mut_slice();
+            for c in 0..n {
+                let base = c * m + r0;
+                if sw != 1.0 {
+                    for v in &mut data[base..base + 3] {
+                        *v *= sw;
+                    }
+                }
+                if let Some(t) = rot {
+                    let w = t * DVec3::new(data[base + 3], data[base + 4], data[base + 5]);
+                    data[base + 3] = w.x;
+                    data[base + 4] = w.y;
+                    data[base + 5] = w.z;
+                }
+            }
+        }
+        // Active set: freeze limited entries that sit at a bound and are pushed outwards.
+        for (c, col) in self.cols.iter().enumerate() {
+            if let Col::Scalar {
+                dof,
+                limits: Some(l),
+                revolute,
+            } = *col
+            {
+                if revolute && wraps(l) {
+                    continue;
+                }
+                let g: f64 = self
+                    .j
+                    .column(c)
+                    .iter()
+                    .zip(&self.e)
+                    .map(|(a, b)| a * b)
+                    .sum();
+                if (g > 0.0 && is_at_limit(q[dof], l.hi)) || (g < 0.0 && is_at_limit(q[dof], l.lo))
+                {
+                    self.j.column_mut(c).fill(0.0);
+                }
+            }
+        }
+        // Ball limits as an active set too: a ball sitting on its swing cone (or at a twist
+        // bound) whose descent direction points outwards loses that direction of motion: its
+        // three tangent columns are projected onto the plane the limit allows.
+        let m_rows = m;
+        for g in &self.groups {
+            let Some(lim) = &g.limits else { continue };
+            let v = DVec3::new(q[g.dof], q[g.dof + 1], q[g.dof + 2]);
+            let rot = so3::exp(v);
+            let tau = lim.twist_axis;
+            let bone = rot * tau;
+            let data = self.j.as_slice();
+            let col = |k: usize| &data[(g.col + k) * m_rows..(g.col + k + 1) * m_rows];
+            // descent direction of the group: its part of Jᵀe
+            let grad = DVec3::new(
+                col(0).iter().zip(&self.e).map(|(a, b)| a * b).sum(),
+                col(1).iter().zip(&self.e).map(|(a, b)| a * b).sum(),
+                col(2).iter().zip(&self.e).map(|(a, b)| a * b).sum(),
+            );
+            let mut blocked: [Option<DVec3>; 2] = [None, None];
+            if let Some(max) = lim.swing {
+                let (swing, _) = so3::swing_twist(rot, tau);
+                let outward = tau.cross(bone).normalize_or_zero();
+                if so3::angle(swing) >= max - 1e-9
+                    && outward != DVec3::ZERO
+                    && grad.dot(outward) > 0.0
+                {
+                    blocked[0] = Some(outward);
+                }
+            }
+            if let Some(t) = lim.twist {
+                let (_, twist) = so3::swing_twist(rot, tau);
+                let at_hi = twist >= t.hi - 1e-9 && grad.dot(bone) > 0.0;
+                let at_lo = twist <= t.lo + 1e-9 && grad.dot(bone) < 0.0;
+                if at_hi || at_lo {
+                    blocked[1] = Some(bone);
+                }
+            }
+            if blocked.iter().all(Option::is_none) {
+                continue;
+            }
+            // P = I − Σ n nᵀ over the blocked directions (orthogonal: τ×b ⊥ b)
+            let mut p = DMat3::IDENTITY;
+            for n in blocked.into_iter().flatten() {
+                p -= DMat3::from_cols(n * n.x, n * n.y, n * n.z);
+            }
+            let data = self.j.as_mut_slice();
+            for r in 0..m_rows {
+                let row = DVec3::new(
+                    data[g.col * m_rows + r],
+                    data[(g.col + 1) * m_rows + r],
+                    data[(g.col + 2) * m_rows + r],
+                );
+                // row of J_g times P (P symmetric)
+                let out = p * row;
+                data[g.col * m_rows + r] = out.x;
+                data[(g.col + 1) * m_rows + r] = out.y;
+                data[(g.col + 2) * m_rows + r] = out.z;
+            }
+        }
+        // Weighted least norm (Chan & Dubey): a limited entry moving towards a bound is made
+        // "heavier" by 1 + |∂H/∂q| of the limit-proximity H = Σ (hi−lo)² / (4 (hi−q)(q−lo)), so
+        // redundant joints do the work and no joint runs into a bound it need not touch.
+        if limit_weighting {
+            for (c, col) in self.cols.iter().enumerate() {
+                self.scale[c] = 1.0;
+                let Col::Scalar {
+                    dof,
+                    limits: Some(l),
+                    revolute,
+                } = *col
+                else {
+                    continue;
+                };
+                if revolute && wraps(l) {
+                    continue;
+                }
+                let (a, b) = (l.hi - q[dof], q[dof] - l.lo);
+                let range = l.hi - l.lo;
+                if a <= 0.0 || b <= 0.0 || range <= 0.0 {
+                    continue;
+                }
+                let dh = range * range * (2.0 * q[dof] - l.hi - l.lo) / (4.0 * a * a * b * b);
+                let g: f64 = self
+                    .j
+                    .column(c)
+                    .iter()
+                    .zip(&self.e)
+                    .map(|(x, y)| x * y)
+                    .sum();
+                // moving towards the bound that dh points at
+                if dh * g > 0.0 {
+                    let s = 1.0 / (1.0 + dh.abs()).sqrt();
+                    self.scale[c] = s;
+                    self.j.column_mut(c).iter_mut().for_each(|v| *v *= s);
+                }
+            }
+        }
+        // Marquardt scaling: unit columns, so λ damps every entry alike.
+        if opts.scale_columns {
+            let biggest = (0..n)
+                .map(|c| self.j.column(c).norm())
+                .fold(0.0f64, f64::max);
+            let floor = 1e-6 * biggest.max(1e-300);
+            for c in 0..n {
+                let s = 1.0 / self.j.column(c).norm().max(floor);
+                self.scale[c] *= s;
+                self.j.column_mut(c).iter_mut().for_each(|v| *v *= s);
+            }
+        }
+        // Gram matrix without damping: J Jᵀ (m × m) when there are more columns than rows,
+        // else Jᵀ J (n × n).
+        let data = self.j.as_slice();
+        let gd = self.gram.as_mut_slice();
+        if n > m {
+            gd.fill(0.0);
+            for col in data.chunks_exact(m) {
+                for r in 0..m {
+                    let v = col[r];
+                    if v != 0.0 {
+                        for s in 0..=r {
+                            gd[s * m + r] += v * col[s];
+                        }
+                    }
+                }
+            }
+            for r in 0..m {
+                for s in 0..r {
+                    gd[r * m + s] = gd[s * m + r];
+                }
+            }
+        } else {
+            for a in 0..n {
+                let ca = &data[a * m..(a + 1) * m];
+                for b in 0..=a {
+                    let cb = &data[b * m..(b + 1) * m];
+                    let v: f64 = ca.iter().zip(cb).map(|(x, y)| x * y).sum();
+                    gd[a * n + b] = v;
+                    gd[b * n + a] = v;
+                }
+            }
+        }
+    }
+
+    /// The damped step `dq` for damping `lambda` (in unscaled entries, clamped to `max_step`).
+    /// `false` if the system could not be solved (non-finite input).
+    pub(crate) fn damped_step(&mut self, lambda: f64, max_step: f64) -> bool {
+        let (m, n) = (self.plan.rows(), self.plan.cols());
+        let k = self.gram.nrows();
+        self.a.copy_from(&self.gram);
+        for i in 0..k {
+            self.a[(i, i)] += lambda;
+        }
+        let data = self.j.as_slice();
+        if n > m {
+            self.b.as_mut_slice().copy_from_slice(&self.e);
+        } else {
+            for (c, col) in data.chunks_exact(m).enumerate() {
+                self.b[c] = col.iter().zip(&self.e).map(|(a, b)| a * b).sum();
+            }
+        }
+        let a = std::mem::replace(&mut self.a, DMatrix::zeros(0, 0));
+        let Some(chol) = Cholesky::new(a) else {
+            self.a = DMatrix::zeros(k, k);
+            return false;
+        };
+        chol.solve_mut(&mut self.b);
+        self.a = chol.unpack_dirty();
+        if n > m {
+            for (c, col) in data.chunks_exact(m).enumerate() {
+                self.dq[c] = col
+                    .iter()
+                    .zip(self.b.iter())
+                    .map(|(a, b)| a * b)
+                    .sum::<f64>()
+                    * self.scale[c];
+            }
+        } else {
+            for c in 0..n {
+                self.dq[c] = self.b[c] * self.scale[c];
+            }
+        }
+        let biggest = self.dq.iter().fold(0.0f64, |acc, v| acc.max(v.abs()));
+        if !biggest.is_finite() {
+            return false;
+        }
+        if biggest > max_step {
+            let s = max_step / biggest;
+            self.dq.iter_mut().for_each(|v| *v *= s);
+        }
+        true
+    }
+
+    /// `q_trial` = `q` moved by `t · dq` (ball joints through the tangent space) and projected
+    /// onto the limits; `applied` receives the step the projection let through, in columns.
+    pub(crate) fn retract(&mut self, q: &[f64], t: f64) {
+        self.q_trial.copy_from_slice(q);
+        for (c, col) in self.cols.iter().enumerate() {
+            let d = t * self.dq[c];
+            self.applied[c] = d;
+            match *col {
+                Col::Scalar {
+                    dof,
+                    limits,
+                    revolute,
+                } => {
+                    let want = q[dof] + d;
+                    let got = match limits {
+                        Some(l) if revolute => limit_revolute(want, l),
+                        Some(l) => l.clamp(want),
+                        None => want,
+                    };
+                    self.q_trial[dof] = got;
+                    // A wrap by 2π is the same rotation: the model sees the full step.
+                    let wrapped =
+                        revolute && limits.is_some_and(|l| (got - want).abs() > l.hi - l.lo);
+                    if got != want && !wrapped {
+                        self.applied[c] = got - q[dof];
+                    }
+                }
+                Col::Translation { dof } => self.q_trial[dof] = q[dof] + d,
+                Col::Rotation => {}
+            }
+        }
+        for g in &self.groups {
+            let delta = DVec3::new(self.dq[g.col], self.dq[g.col + 1], self.dq[g.col + 2]) * t;
+            let v = DVec3::new(q[g.dof], q[g.dof + 1], q[g.dof + 2]);
+            let mut w = so3::log(so3::exp(delta) * so3::exp(v));
+            if let Some(l) = &g.limits {
+                let limited = limit_ball(w, l);
+                if limited != w {
+                    // the model sees the rotation the projection let through
+                    let through = so3::log(so3::exp(limited) * so3::exp(v).inverse());
+                    self.applied[g.col..g.col + 3].copy_from_slice(&through.to_array());
+                    w = limited;
+                }
+            }
+            self.q_trial[g.dof..g.dof + 3].copy_from_slice(&w.to_array());
+        }
+    }
+
+    /// Forward kinematics and residual of `q_trial`.
+    pub(crate) fn evaluate_trial(&mut self, problem: &Problem, ow: f64) -> Residual {
+        forward_subset(
+            problem.rig,
+            &self.q_trial,
+            self.plan.fk_joints(),
+            &mut self.world_trial,
+            &mut self.frames_trial,
+        );
+        residual(
+            problem,
+            &self.plan,
+            &self.world_trial,
+            ow,
+            &mut self.e_trial,
+            &mut self.phi_trial,
+        )
+    }
+
+    /// Slope `e · J Δ` and curvature `½ |J Δ|²` of the linear model along the applied step Δ:
+    /// the model predicts a cost reduction of `slope − curvature`.
+    pub(crate) fn model_along_step(&mut self) -> (f64, f64) {
+        let m = self.plan.rows();
+        self.jdq.iter_mut().for_each(|v| *v = 0.0);
+        for (c, col) in self.j.as_slice().chunks_exact(m).enumerate() {
+            let d = self.applied[c] / self.scale[c];
+            if d != 0.0 {
+                for (o, v) in self.jdq.iter_mut().zip(col) {
+                    *o += v * d;
+                }
+            }
+        }
+        let slope: f64 = self.e.iter().zip(&self.jdq).map(|(e, j)| e * j).sum();
+        let curv: f64 = 0.5 * self.jdq.iter().map(|j| j * j).sum::<f64>();
+        (slope, curv)
+    }
+
+    /// Makes the trial pose current.
+    pub(crate) fn accept(&mut self, q: &mut [f64]) {
+        q.copy_from_slice(&self.q_trial);
+        std::mem::swap(&mut self.world, &mut self.world_trial);
+        std::mem::swap(&mut self.frames, &mut self.frames_trial);
+        std::mem::swap(&mut self.e, &mut self.e_trial);
+        std::mem::swap(&mut self.phi, &mut self.phi_trial);
+    }
+}
+
+impl Workspace {
+    /// Starts a search: projects `q` onto the limits, brings the world transforms up to date
+    /// (skipped when `q` is the pose the last search ended on) and evaluates the residual.
+    /// Returns the start's report, and whether there is anything to do.
+    pub(crate) fn begin(
+        &mut self,
+        problem: &Problem,
+        q: &mut [f64],
+        orientation_weight: f64,
+    ) -> (StepReport, bool) {
+        super::limits::project(problem.rig, q);
+        if self.world_q.as_slice() != &*q {
+            forward_subset(
+                problem.rig,
+                q,
+                self.plan.fk_joints(),
+                &mut self.world,
+                &mut self.frames,
+            );
+            self.world_q.clear();
+            self.world_q.extend_from_slice(q);
+        }
+        let res = residual(
+            problem,
+            &self.plan,
+            &self.world,
+            orientation_weight,
+            &mut self.e,
+            &mut self.phi,
+        );
+        let converged = res.within(&problem.tolerance);
+        let nothing = self.plan.cols() == 0 || self.plan.rows() == 0;
+        let report = StepReport {
+            iterations: 0,
+            residual: res,
+            converged,
+            stalled: !converged && nothing,
+        };
+        self.q_trial.clear();
+        self.q_trial.extend_from_slice(q);
+        (report, !converged && !nothing)
+    }
+
+    /// Ends a search on pose `q` (the next one may skip its first FK).
+    pub(crate) fn finish(&mut self, q: &[f64]) {
+        self.world_q.clear();
+        self.world_q.extend_from_slice(q);
+    }
+
+    /// The workspace for `problem`, made anew when the goal layout, locks or rig changed.
+    /// Returns whether it was made anew.
+    pub(crate) fn ensure(slot: &mut Option<Workspace>, problem: &Problem) -> bool {
+        if slot.as_ref().is_some_and(|w| w.matches(problem)) {
+            return false;
+        }
+        *slot = Some(Workspace::new(problem));
+        true
+    }
+}
+
+/// Stops a [`SearchMode::Patience`] search after that many iterations that fail to halve the
+/// cost.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Progress {
+    reference: f64,
+    since: usize,
+}
+
+impl Progress {
+    pub(crate) fn new(cost: f64) -> Self {
+        Self {
+            reference: cost,
+            since: 0,
+        }
+    }
+
+    /// Records the cost after an iteration; `true` when the search should give up.
+    pub(crate) fn stalled(&mut self, cost: f64, mode: SearchMode) -> bool {
+        let SearchMode::Patience(patience) = mode else {
+            return false;
+        };
+        if cost < 0.5 * self.reference {
+            self.reference = cost;
+            self.since = 0;
+            false
+        } else {
+            self.since += 1;
+            self.since >= patience
+        }
+    }
+}
+
+/// Budget and stopping rules of [`search_along_directions`].
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct DirectionSearch {
+    pub max_iterations: usize,
+    pub mode: SearchMode,
+    /// Largest change of any pose entry in one iteration.
+    pub max_step: f64,
+    /// Halvings of a step that does not lower the cost, before giving up.
+    pub backtracks: usize,
+}
+
+/// The loop of the methods that compute a direction and then search along it: linearise,
+/// let `direction` fill `ws.dq` (tangent units; return `false` when it has none), clamp it
+/// to `max_step`, and halve it until the cost drops (at most `backtracks` times). A direction
+/// that nowhere lowers the cost ends the search as stalled (the pose is kept), so `step` never
+/// makes the pose worse.
+pub(crate) fn search_along_directions(
+    ws: &mut Workspace,
+    problem: &Problem,
+    q: &mut [f64],
+    how: DirectionSearch,
+    opts: &LinearizeOptions,
+    mut direction: impl FnMut(&mut Workspace) -> bool,
+) -> StepReport {
+    let DirectionSearch {
+        max_iterations,
+        mode,
+        max_step,
+        backtracks,
+    } = how;
+    let ow = opts.orientation_weight;
+    let (mut report, work) = ws.begin(problem, q, ow);
+    if !work {
+        return report;
+    }
+    let mut progress = Progress::new(report.residual.cost);
+    let mut res = report.residual;
+    while report.iterations < max_iterations {
+        report.iterations += 1;
+        ws.linearize(problem, q, opts);
+        if !direction(ws) {
+            report.stalled = true;
+            break;
+        }
+        let biggest = ws.dq.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        if !biggest.is_finite() || biggest == 0.0 {
+            report.stalled = true;
+            break;
+        }
+        if biggest > max_step {
+            let s = max_step / biggest;
+            ws.dq.iter_mut().for_each(|v| *v *= s);
+        }
+        let mut t = 1.0;
+        let mut accepted = false;
+        for _ in 0..=backtracks {
+            ws.retract(q, t);
+            let trial = ws.evaluate_trial(problem, ow);
+            if trial.cost < res.cost {
+                ws.accept(q);
+                res = trial;
+                accepted = true;
+                break;
+            }
+            t *= 0.5;
+        }
+        if !accepted {
+            report.stalled = true;
+            break;
+        }
+        if res.within(&problem.tolerance) {
+            report.converged = true;
+            break;
+        }
+        if progress.stalled(res.cost, mode) {
+            report.stalled = true;
+            break;
+        }
+    }
+    ws.finish(q);
+    report.residual = res;
+    report
+}
+
+impl Workspace {
+    /// The steepest-descent direction `Jᵀe` (of the conditioned Jacobian) into `dq`.
+    pub(crate) fn gradient_into_dq(&mut self) {
+        let m = self.plan.rows();
+        for (c, col) in self.j.as_slice().chunks_exact(m).enumerate() {
+            self.dq[c] = col.iter().zip(&self.e).map(|(a, b)| a * b).sum();
+        }
+    }
+
+    /// `J v` (m entries) for a column-space vector `v` (n entries) into `jdq`.
+    pub(crate) fn j_times(&mut self, v: &[f64]) {
+        let m = self.plan.rows();
+        self.jdq.iter_mut().for_each(|x| *x = 0.0);
+        for (c, col) in self.j.as_slice().chunks_exact(m).enumerate() {
+            let d = v[c];
+            if d != 0.0 {
+                for (o, a) in self.jdq.iter_mut().zip(col) {
+                    *o += a * d;
+                }
+            }
+        }
+    }
+
+    /// Gradient (per column, conditioned units) at the current pose (a direction is computed
+    /// while `q_trial` holds it) of the joint-limit proximity `H = Σ ((q − mid) / half-range)²`
+    /// over the limited pins and prisms, and, with `rest_bias`, of `Σ v²` over ball rotation
+    /// vectors (pulling them towards rest).
+    pub(crate) fn secondary_gradient(&self, rest_bias: bool, out: &mut [f64]) {
+        let q = &self.q_trial;
+        out.iter_mut().for_each(|x| *x = 0.0);
+        for (c, col) in self.cols.iter().enumerate() {
+            if let Col::Scalar {
+                dof,
+                limits: Some(l),
+                revolute,
+            } = *col
+            {
+                if revolute && wraps(l) {
+                    continue;
+                }
+                let half = 0.5 * (l.hi - l.lo);
+                if half > 0.0 {
+                    out[c] = 2.0 * (q[dof] - 0.5 * (l.hi + l.lo))
+                        / (half * half)
+                        / self.scale[c].max(1e-300);
+                }
+            }
+        }
+        if rest_bias {
+            for g in &self.groups {
+                for k in 0..3 {
+                    out[g.col + k] = 2.0 * q[g.dof + k];
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,120 @@
+//! The pseudo-inverse: `Δq = J⁺e` by a singular value decomposition, singular values below
+//! `cutoff · σ_max` treated as zero (the lecture's "use pseudo-inverse" — without damping it is
+//! fast near solutions and unstable near singularities, which the cut-off and the step clamp
+//! tame). The null space `I − J⁺J` carries an optional secondary task: joint-limit avoidance
+//! and a pull of ball joints towards rest. A backtracking search keeps every step downhill.
+
+use nalgebra::{DVector, SVD};
+
+use super::linearized::{search_along_directions, DirectionSearch, LinearizeOptions, Workspace};
+use super::solver::{Problem, SearchMode, Solver, StepReport};
+use super::IkError;
+
+/// Tuning of [`PseudoInverse`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PinvSettings {
+    /// Singular values below `cutoff · σ_max` count as zero.
+    pub cutoff: f64,
+    /// Weight of orientation errors against position errors (rig units per radian).
+    pub orientation_weight: f64,
+    /// Largest change of any pose entry in one iteration.
+    pub max_step: f64,
+    /// Gain of the null-space secondary task (0 = none).
+    pub null_space_gain: f64,
+}
+
+impl Default for PinvSettings {
+    fn default() -> Self {
+        Self {
+            cutoff: 1e-4,
+            orientation_weight: 1.0,
+            max_step: 0.5,
+            null_space_gain: 0.0,
+        }
+    }
+}
+
+/// The pseudo-inverse method.
+#[derive(Debug, Default)]
+pub struct PseudoInverse {
+    pub settings: PinvSettings,
+    ws: Option<Workspace>,
+}
+
+impl Solver for PseudoInverse {
+    fn name(&self) -> &'static str {
+        "pinv"
+    }
+
+    fn reset(&mut self) {}
+
+    fn search(
+        &mut self,
+        problem: &Problem,
+        q: &mut [f64],
+        max_iterations: usize,
+        mode: SearchMode,
+    ) -> Result<StepReport, IkError> {
+        problem.validate(q)?;
+        Workspace::ensure(&mut self.ws, problem);
+        let Some(ws) = self.ws.as_mut() else {
+            unreachable!("workspace was just created")
+        };
+        let st = self.settings;
+        let opts = LinearizeOptions {
+            orientation_weight: st.orientation_weight,
+            limit_weighting: false,
+            scale_columns: false,
+        };
+        let mut z = Vec::new();
+        Ok(search_along_directions(
+            ws,
+            problem,
+            q,
+            DirectionSearch {
+                max_iterations,
+                mode,
+                max_step: st.max_step,
+                backtracks: 8,
+            },
+            &opts,
+            |ws| {
+                let svd = SVD::new(ws.j.clone(), true, true);
+                let smax = svd.singular_values.iter().fold(0.0f64, |a, &v| a.max(v));
+                if smax.is_nan() || smax <= 0.0 {
+                    return false;
+                }
+                let (Some(u), Some(vt)) = (&svd.u, &svd.v_t) else {
+                    return false;
+                };
+                let eps = st.cutoff * smax;
+                let e = DVector::from_column_slice(&ws.e);
+                let n = ws.dq.len();
+                ws.dq.iter_mut().for_each(|v| *v = 0.0);
+                z.resize(n, 0.0);
+                if st.null_space_gain > 0.0 {
+                    ws.secondary_gradient(true, &mut z);
+                    z.iter_mut().for_each(|v| *v *= -st.null_space_gain);
+                } else {
+                    z.iter_mut().for_each(|v| *v = 0.0);
+                }
+                // Δq = Σ_{σ_i > ε} v_i (u_iᵀe / σ_i) + (z − Σ_{σ_i > ε} v_i v_iᵀ z)
+                for (i, &s) in svd.singular_values.iter().enumerate() {
+                    if s <= eps {
+                        continue;
+                    }
+                    let coef = u.column(i).dot(&e) / s;
+                    let vrow = vt.row(i);
+                    let vz: f64 = vrow.iter().zip(&z).map(|(a, b)| a * b).sum();
+                    for (d, &vv) in ws.dq.iter_mut().zip(vrow.iter()) {
+                        *d += vv * (coef - vz);
+                    }
+                }
+                for (d, zz) in ws.dq.iter_mut().zip(&z) {
+                    *d += zz;
+                }
+                true
+            },
+        ))
+    }
+}

@@ -1,0 +1,141 @@
+//! Selectively damped least squares (Buss & Kim 2005): the pseudo-inverse's step split along
+//! the singular vectors of J, each part clamped by how far it would move the joints relative
+//! to how far it moves the effectors. For singular vector i, with `α_i = u_iᵀe`,
+//! `N_i = Σ_ℓ ‖u_i,ℓ‖` (ℓ over the 3-row blocks: positions and orientations of the effectors)
+//! and `M_i = σ_i⁻¹ Σ_j |v_ji| Σ_ℓ ‖J_ℓj‖`, the part `φ_i = σ_i⁻¹ α_i v_i` is clamped to
+//! `γ_i = min(1, N_i / M_i) · γ_max` (max-abs), and the sum once more to `γ_max`. Near a
+//! singularity only the ill-conditioned directions are damped, with no damping constant to
+//! tune. A backtracking search keeps every step downhill.
+
+use nalgebra::{DVector, SVD};
+
+use super::linearized::{search_along_directions, DirectionSearch, LinearizeOptions, Workspace};
+use super::solver::{Problem, SearchMode, Solver, StepReport};
+use super::IkError;
+
+/// Tuning of [`SelectivelyDampedLeastSquares`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SdlsSettings {
+    /// γ_max: the largest joint change of one step (rad), π/4 in the paper.
+    pub gamma_max: f64,
+    /// Weight of orientation errors against position errors (rig units per radian).
+    pub orientation_weight: f64,
+}
+
+impl Default for SdlsSettings {
+    fn default() -> Self {
+        Self {
+            gamma_max: std::f64::consts::FRAC_PI_4,
+            orientation_weight: 1.0,
+        }
+    }
+}
+
+/// The selectively-damped-least-squares method.
+#[derive(Debug, Default)]
+pub struct SelectivelyDampedLeastSquares {
+    pub settings: SdlsSettings,
+    ws: Option<Workspace>,
+}
+
+fn clamp_max_abs(v: &mut [f64], limit: f64) {
+    let biggest = v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    if biggest > limit && biggest > 0.0 {
+        let s = limit / biggest;
+        v.iter_mut().for_each(|x| *x *= s);
+    }
+}
+
+impl Solver for SelectivelyDampedLeastSquares {
+    fn name(&self) -> &'static str {
+        "sdls"
+    }
+
+    fn reset(&mut self) {}
+
+    fn search(
+        &mut self,
+        problem: &Problem,
+        q: &mut [f64],
+        max_iterations: usize,
+        mode: SearchMode,
+    ) -> Result<StepReport, IkError> {
+        problem.validate(q)?;
+        Workspace::ensure(&mut self.ws, problem);
+        let Some(ws) = self.ws.as_mut() else {
+            unreachable!("workspace was just created")
+        };
+        let st = self.settings;
+        let opts = LinearizeOptions {
+            orientation_weight: st.orientation_weight,
+            limit_weighting: false,
+            scale_columns: false,
+        };
+        let mut rho = Vec::new();
+        let mut phi = Vec::new();
+        Ok(search_along_directions(
+            ws,
+            problem,
+            q,
+            DirectionSearch {
+                max_iterations,
+                mode,
+                max_step: st.gamma_max,
+                backtracks: 8,
+            },
+            &opts,
+            |ws| {
+                let (m, n) = (ws.j.nrows(), ws.j.ncols());
+                // ρ_j = Σ_ℓ ‖J_ℓj‖ over the 3-row blocks
+                rho.clear();
+                for c in 0..n {
+                    let col = ws.j.column(c);
+                    let mut r = 0.0;
+                    for b in (0..m).step_by(3) {
+                        r += (col[b].powi(2) + col[b + 1].powi(2) + col[b + 2].powi(2)).sqrt();
+                    }
+                    rho.push(r);
+                }
+                let svd = SVD::new(ws.j.clone(), true, true);
+                let (Some(u), Some(vt)) = (&svd.u, &svd.v_t) else {
+                    return false;
+                };
+                let smax = svd.singular_values.iter().fold(0.0f64, |a, &v| a.max(v));
+                if smax.is_nan() || smax <= 0.0 {
+                    return false;
+                }
+                let e = DVector::from_column_slice(&ws.e);
+                ws.dq.iter_mut().for_each(|v| *v = 0.0);
+                phi.resize(n, 0.0);
+                for (i, &s) in svd.singular_values.iter().enumerate() {
+                    if s <= 1e-12 * smax {
+                        continue;
+                    }
+                    let ui = u.column(i);
+                    let alpha = ui.dot(&e);
+                    let mut big_n = 0.0;
+                    for b in (0..m).step_by(3) {
+                        big_n += (ui[b].powi(2) + ui[b + 1].powi(2) + ui[b + 2].powi(2)).sqrt();
+                    }
+                    let vrow = vt.row(i);
+                    let big_m: f64 =
+                        vrow.iter().zip(&rho).map(|(v, r)| v.abs() * r).sum::<f64>() / s;
+                    let gamma = if big_m > 0.0 {
+                        (big_n / big_m).min(1.0)
+                    } else {
+                        1.0
+                    } * st.gamma_max;
+                    for (p, &vv) in phi.iter_mut().zip(vrow.iter()) {
+                        *p = alpha / s * vv;
+                    }
+                    clamp_max_abs(&mut phi, gamma);
+                    for (d, p) in ws.dq.iter_mut().zip(&phi) {
+                        *d += p;
+                    }
+                }
+                clamp_max_abs(&mut ws.dq, st.gamma_max);
+                true
+            },
+        ))
+    }
+}
