@@ -74,12 +74,16 @@ def main():
     ap.add_argument("--chains", nargs="*", default=CHAINS)
     ap.add_argument("--out-dir", default=None)
     ap.add_argument("--check", action="store_true")
+    ap.add_argument("--methods", nargs="*", default=None,
+                    help="instead: every given method (default: all) on every chain, beside the peers of its kind")
     a = ap.parse_args()
     suite = os.path.join(a.shared, "bench", "suite")
     verify_py = os.path.join(a.shared, "bench", "verify.py")
     peers_solve, peers_track = parse_peers(os.path.join(a.shared, "bench", "PEERS.md"))
     out = a.out_dir or tempfile.mkdtemp(prefix="ik-suite-")
     os.makedirs(out, exist_ok=True)
+    if a.methods is not None:
+        return methods_table(a, suite, verify_py, peers_solve, out)
     solver = ["--solver", a.solver] if a.solver else []
     failures = []
 
@@ -139,6 +143,45 @@ def main():
     if a.check and failures:
         print("\nFAILED:\n  " + "\n  ".join(failures))
         sys.exit(1)
+
+
+# The peer rows closest in kind to each of our methods (PEERS.md solver-name prefixes).
+KIN = {
+    "lm": ["rtb-LM"],
+    "dls": ["pin-clik", "rtb-NR", "k-jac"],
+    "jt": ["rtb-NR", "k-jac"],
+    "pinv": ["rtb-NR", "k-jac"],
+    "sdls": ["pin-clik", "rtb-NR", "k-jac"],
+    "ccd": [],
+    "fabrik": [],
+    "two-bone": [],
+}
+
+
+def methods_table(a, suite, verify_py, peers_solve, out):
+    names = a.methods or list(KIN)
+    print("### Every method (verify.py; single seed, and restarts with a %g ms budget)\n" % a.budget_ms)
+    print("| method | chain | single seed | median µs | with restarts | median µs | closest peers in kind (single / restarts) |")
+    print("|---|---|---:|---:|---:|---:|---|")
+    for m in names:
+        for chain in a.chains:
+            targets = os.path.join(suite, chain + ".targets.json")
+            single = os.path.join(out, "%s.%s.single.json" % (m, chain))
+            restart = os.path.join(out, "%s.%s.restarts.json" % (m, chain))
+            r1 = subprocess.run([a.bin, "bench", targets, "--solver", m, "--out", single], capture_output=True, text=True)
+            if r1.returncode != 0:
+                print("| %s | %s | — | — | — | — | cannot: %s |" % (m, chain, r1.stderr.strip().split(": ")[-1]))
+                continue
+            run([a.bin, "bench", targets, "--solver", m, "--restarts", "--budget-ms", str(a.budget_ms), "--out", restart])
+            rs = verify(verify_py, [targets, single])
+            rr = verify(verify_py, [targets, restart])
+            peers = [p for p in peers_solve if p["chain"] == chain and any(p["solver"].startswith(k) for k in KIN.get(m, []))]
+            p1 = [p for p in peers if not p["solver"].endswith("-s100")]
+            p100 = [p for p in peers if p["solver"].endswith("-s100")] or p1
+            fmt = lambda ps: ", ".join("%s %.1f%% @%.0f" % (p["solver"], p["rate"], p["median_us"]) for p in ps) or "-"
+            print("| %s | %s | %.1f %% | %.1f | %.1f %% | %.1f | %s / %s |" % (
+                m, chain, 100 * rs["rate"], rs["median_us"], 100 * rr["rate"], rr["median_us"], fmt(p1), fmt(p100)))
+    print("\nresults in", out)
 
 
 if __name__ == "__main__":

@@ -339,6 +339,13 @@ fn run_bench(a: &BenchArgs) -> Result<()> {
         cases_run: (n_cases < targets.cases.len()).then_some(n_cases),
         ..Default::default()
     };
+    if let Some(first) = targets.cases.first() {
+        // a method that cannot do these goals at all says so once, not per case
+        let goals = bench::case_goals(&effectors, targets.mode, first);
+        solver
+            .check(&Problem::new(&rig, &goals))
+            .with_context(|| a.targets.display().to_string())?;
+    }
     let mut q = rig.rest_pose();
     for (i, case) in targets.cases.iter().take(n_cases).enumerate() {
         let goals = bench::case_goals(&effectors, targets.mode, case);
@@ -407,6 +414,9 @@ fn run_track(a: &TrackArgs) -> Result<()> {
         .iter()
         .map(|&e| ik::Goal::position(e, glam::DVec3::ZERO))
         .collect();
+    solver
+        .check(&Problem::new(&rig, &goals))
+        .with_context(|| a.track.display().to_string())?;
     let mut stdout = std::io::stdout().lock();
     let mut out = Frames {
         solver: a.solver.clone(),

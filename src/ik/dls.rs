@@ -68,6 +68,10 @@ impl Solver for DampedLeastSquares {
 
     fn reset(&mut self) {}
 
+    fn patience(&self) -> usize {
+        20
+    }
+
     fn search(
         &mut self,
         problem: &Problem,

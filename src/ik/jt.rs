@@ -40,6 +40,10 @@ impl Solver for JacobianTranspose {
 
     fn reset(&mut self) {}
 
+    fn patience(&self) -> usize {
+        60
+    }
+
     fn search(
         &mut self,
         problem: &Problem,

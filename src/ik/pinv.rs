@@ -48,6 +48,10 @@ impl Solver for PseudoInverse {
 
     fn reset(&mut self) {}
 
+    fn patience(&self) -> usize {
+        20
+    }
+
     fn search(
         &mut self,
         problem: &Problem,

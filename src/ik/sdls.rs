@@ -53,6 +53,10 @@ impl Solver for SelectivelyDampedLeastSquares {
 
     fn reset(&mut self) {}
 
+    fn patience(&self) -> usize {
+        20
+    }
+
     fn search(
         &mut self,
         problem: &Problem,

@@ -150,6 +150,13 @@ pub trait Solver {
     fn check(&self, _problem: &Problem) -> Result<(), IkError> {
         Ok(())
     }
+
+    /// With restarts, how many iterations without halving the cost a search gets before it is
+    /// abandoned for a fresh start: short for methods that converge fast near a solution, long
+    /// for those that converge linearly.
+    fn patience(&self) -> usize {
+        8
+    }
 }
 
 /// One per-frame IK step: at most `iterations` iterations, warm-started from `q`.
@@ -180,8 +187,9 @@ pub struct SolveOptions {
     pub max_iterations: usize,
     /// Random restarts after a stalled search, `None` for a single search from the given pose.
     pub restarts: Option<Restarts>,
-    /// With restarts: abandon a search after this many iterations without halving the cost.
-    pub patience: usize,
+    /// With restarts: abandon a search after this many iterations without halving the cost
+    /// (`None`: the method's own [`Solver::patience`]).
+    pub patience: Option<usize>,
 }
 
 impl Default for SolveOptions {
@@ -189,7 +197,7 @@ impl Default for SolveOptions {
         Self {
             max_iterations: 500,
             restarts: None,
-            patience: 8,
+            patience: None,
         }
     }
 }
@@ -220,7 +228,7 @@ pub fn solve(
     solver.check(problem)?;
     solver.reset();
     let mode = if opts.restarts.is_some() {
-        SearchMode::Patience(opts.patience)
+        SearchMode::Patience(opts.patience.unwrap_or_else(|| solver.patience()))
     } else {
         SearchMode::Converge
     };
