@@ -13,6 +13,7 @@ mod lm;
 mod pinv;
 mod sdls;
 mod solver;
+mod two_bone;
 
 pub use dls::{DampedLeastSquares, Damping, DlsSettings};
 pub use goal::{Goal, Tolerance};
@@ -23,6 +24,9 @@ pub use sdls::{SdlsSettings, SelectivelyDampedLeastSquares};
 pub use solver::{
     evaluate, sample_pose, solve, solver_by_name, solver_description, step, Problem, Residual,
     Restarts, SearchMode, SolveOptions, SolveReport, Solver, StepReport, SOLVER_NAMES,
+};
+pub use two_bone::{
+    RootJoint, TwoBone, TwoBoneChain, TwoBoneOutput, TwoBoneSolution, TwoBoneSolver,
 };
 
 /// Errors from the IK layer (bad input, never numerical trouble: that is reported, not raised).

@@ -1,0 +1,1694 @@
+//! Analytic two-bone IK: the lecture's *direct IK* for a two-segment arm, in closed form.
+//!
+//! Two layers:
+//!
+//! * [`TwoBone`] — a plain struct of world-space inputs (root, mid and end positions, the mid
+//!   joint's hinge axis, the target, an optional pole) with [`TwoBone::validate`] and
+//!   [`TwoBone::solve`], which returns **both** elbow solutions (the lecture's "multiple
+//!   disconnected solutions") as world rotations to apply at the mid and root joints. Targets out
+//!   of reach ("solutions don't always exist") get the closest reachable point: the chain
+//!   stretched (or folded) and pointed straight at the target.
+//! * [`TwoBoneSolver`] — the [`Solver`] named `two-bone`: finds the two-bone chain of a rig for a
+//!   single position goal, maps the analytic answer onto joint values within the joint limits,
+//!   and exposes both full poses for the UI's ghosts ([`TwoBoneSolver::solutions`]).
+//!
+//! The hinge equation is on [`TwoBone`]; chain selection, poles and limits on
+//! [`TwoBoneSolver`].
+
+use std::f64::consts::PI;
+
+use glam::{DAffine3, DMat3, DQuat, DVec3};
+
+use super::limits::{ball_within, limit_ball, limit_revolute};
+use super::solver::{frame_rotation, Problem, Residual, SearchMode, Solver, StepReport};
+use super::IkError;
+use crate::kinematics::{
+    forward_kinematics_frames, so3, BallLimits, JointKind, KinematicsError, Limits, Rig,
+};
+
+/// The name `--solver` knows [`TwoBoneSolver`] by.
+const NAME: &str = "two-bone";
+
+/// Relative size below which a length or direction counts as zero.
+const TINY: f64 = 1e-12;
+
+/// Relative size below which the elbow counts as lying on the root→target line.
+const COLLINEAR: f64 = 1e-9;
+
+/// How far inside its range a collinear (stretched or folded) solution is bent to learn which
+/// side its elbow is on (rad).
+const NUDGE: f64 = 1e-6;
+
+/// Relative distance (of `l1 + l2`) within which [`TwoBoneOutput::reached`] holds.
+const REACHED: f64 = 1e-9;
+
+fn unsupported(reason: impl Into<String>) -> IkError {
+    IkError::Unsupported {
+        solver: NAME,
+        reason: reason.into(),
+    }
+}
+
+/// `a` wrapped into `(−π, π]`.
+fn wrap(a: f64) -> f64 {
+    so3::wrap_angle(a)
+}
+
+/// `v` normalised, or a [`KinematicsError::BadAxis`] naming `joint`.
+fn unit_axis(v: DVec3, joint: &str) -> Result<DVec3, IkError> {
+    v.try_normalize().ok_or_else(|| {
+        KinematicsError::BadAxis {
+            joint: joint.to_string(),
+            axis: v.to_array(),
+        }
+        .into()
+    })
+}
+
+/// Which bone is degenerate, if any: 1 for the upper (root→mid), 2 for the lower (mid→end).
+fn zero_bone(l1: f64, l2: f64) -> Option<u8> {
+    let scale = l1 + l2;
+    if l1 <= TINY * scale || scale == 0.0 {
+        Some(1)
+    } else if l2 <= TINY * scale {
+        Some(2)
+    } else {
+        None
+    }
+}
+
+/// How the root joint of a [`TwoBone`] may turn.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RootJoint {
+    /// Any rotation about the root position (a shoulder or hip ball joint).
+    Ball,
+    /// Rotation about one axis through the root position (a pin). Parallel to the hinge, this is
+    /// the lecture's planar arm, solved exactly; otherwise the answer is a best effort
+    /// ([`TwoBoneOutput::reached`] says whether it got there).
+    Pin {
+        /// Direction of the pin axis, world space (any nonzero length).
+        axis: DVec3,
+    },
+}
+
+/// Inputs of the analytic two-bone solve. Every field is world space.
+///
+/// The chain is `root → mid → end`: the upper bone from the root joint to the mid joint (the
+/// shoulder → elbow, hip → knee) and the lower bone from the mid joint to the end point (elbow →
+/// wrist, knee → ankle). The mid joint is a hinge; the root turns as [`RootJoint`] says.
+///
+/// # The hinge equation
+///
+/// With `u = root − mid`, `e = end − mid` and the unit hinge axis `a`, turning the lower bone by
+/// `δ` about the hinge gives `|root − end(δ)|² = k − 2ρ cos(δ − φ)`, where `e = e_a + e_p` splits
+/// `e` along and across `a`, `k = |u|² + |e|² − 2 u·e_a`, `ρ cos φ = u·e_p` and
+/// `ρ sin φ = u·(a × e_p)`. For the lecture's planar arm (hinge perpendicular to both bones) this
+/// is the law of cosines, `θ2 = ±acos((p² − l1² − l2²) / (2 l1 l2))`; the general form also
+/// handles bones offset along the hinge and hinges that are not perpendicular to the bones. The
+/// two solutions are `δ = φ ∓ acos((k − d²) / 2ρ)`; clamping the cosine to `[−1, 1]` is the
+/// fully folded / fully stretched closest pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TwoBone {
+    /// Position of the root joint, world space; it stays where it is.
+    pub root: DVec3,
+    /// Position of the mid joint (the hinge), world space.
+    pub mid: DVec3,
+    /// Position of the end point (what should reach the target), world space.
+    pub end: DVec3,
+    /// Hinge axis of the mid joint, world space (any nonzero length). A positive mid angle turns
+    /// the lower bone right-handedly about it.
+    pub hinge: DVec3,
+    /// Where the end point should go, world space.
+    pub target: DVec3,
+    /// A world-space point the mid joint should point toward (ball root); `None` keeps the mid
+    /// joint on the side it is on now. Ignored for a pin root.
+    pub pole: Option<DVec3>,
+    /// How the root may turn.
+    pub root_joint: RootJoint,
+}
+
+/// One solution of a [`TwoBone`] solve: what to apply, and where the joints end up.
+///
+/// To pose the chain, turn the lower bone (everything outboard of mid) by `mid_rotation` about
+/// `mid`, then the whole chain (everything outboard of root) by `root_rotation` about `root`:
+/// a world point `x` of the lower bone goes to
+/// `root + root_rotation · (mid − root + mid_rotation · (x − mid))`, a point `x` of the upper bone
+/// to `root + root_rotation · (x − root)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TwoBoneSolution {
+    /// Angle (rad) to add at the mid joint, about [`TwoBone::hinge`] (world, right-handed), in
+    /// `(−π, π]`.
+    pub mid_angle: f64,
+    /// `mid_angle` as a world-space rotation about the hinge, applied about the mid position
+    /// before `root_rotation`.
+    pub mid_rotation: DQuat,
+    /// World-space rotation about the root position, applied after `mid_rotation`.
+    pub root_rotation: DQuat,
+    /// For a pin root, the angle (rad) of `root_rotation` about the pin axis (world,
+    /// right-handed); 0 for a ball root.
+    pub root_angle: f64,
+    /// Position of the mid joint after the solve, world space.
+    pub mid: DVec3,
+    /// Position of the end point after the solve, world space.
+    pub end: DVec3,
+}
+
+/// Output of [`TwoBone::solve`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TwoBoneOutput {
+    /// The two elbow solutions. `[0]` bends the lower bone positively about the hinge relative to
+    /// the upper bone (the lecture's `θ2 = +acos(…)`), `[1]` negatively (`θ2 = −acos(…)`). For a
+    /// pin root they are mirror images across the root→target line; for a ball root with the
+    /// same pole they put the mid joint at the same place, `[1]` with the hinge turned over.
+    /// When the target is out of reach both are the stretched (or folded) closest pose.
+    pub solutions: [TwoBoneSolution; 2],
+    /// Whether the end reaches the target (within `1e-9 · (l1 + l2)`): the target lies within
+    /// reach — between the fully folded and fully stretched distance, and for a pin root in the
+    /// plane the chain sweeps.
+    pub reached: bool,
+    /// Distance (world units) from the solved end point to the target: rounding when `reached`,
+    /// else the gap from the closest reachable point.
+    pub error: f64,
+}
+
+/// Derived quantities of a validated [`TwoBone`].
+#[derive(Clone, Copy, Debug)]
+struct Geometry {
+    /// Unit hinge axis, world.
+    hinge: DVec3,
+    /// Unit pin axis of a pin root, world.
+    root_axis: Option<DVec3>,
+    /// `mid − root`.
+    upper: DVec3,
+    /// `end − mid`.
+    lower: DVec3,
+    /// `|root − end(δ)|² = k − 2ρ cos(δ − φ)`.
+    k: f64,
+    rho: f64,
+    phi: f64,
+    /// `l1 + l2`.
+    scale: f64,
+}
+
+impl Geometry {
+    /// Whether the hinge can change the root–end distance at all.
+    fn bends(&self) -> bool {
+        self.rho > TINY * self.upper.length() * self.lower.length()
+    }
+
+    /// `end − root` after turning the lower bone by `delta` about the hinge.
+    fn end_at(&self, delta: f64) -> DVec3 {
+        self.upper + DQuat::from_axis_angle(self.hinge, delta) * self.lower
+    }
+}
+
+impl TwoBone {
+    /// Checks the inputs: every position finite, the hinge (and a pin root's axis) nonzero and
+    /// finite, both bones of nonzero length.
+    pub fn validate(&self) -> Result<(), IkError> {
+        for (joint, p) in [("root", self.root), ("mid", self.mid), ("end", self.end)] {
+            if !p.is_finite() {
+                return Err(KinematicsError::NonFinite {
+                    joint: joint.to_string(),
+                    what: "position",
+                }
+                .into());
+            }
+        }
+        if !self.target.is_finite() || self.pole.is_some_and(|p| !p.is_finite()) {
+            return Err(IkError::NonFiniteGoal(0));
+        }
+        unit_axis(self.hinge, "mid")?;
+        if let RootJoint::Pin { axis } = self.root_joint {
+            unit_axis(axis, "root")?;
+        }
+        let l1 = (self.mid - self.root).length();
+        let l2 = (self.end - self.mid).length();
+        match zero_bone(l1, l2) {
+            Some(1) => Err(unsupported("the upper bone (root → mid) has zero length")),
+            Some(_) => Err(unsupported("the lower bone (mid → end) has zero length")),
+            None => Ok(()),
+        }
+    }
+
+    /// Both solutions (see [`TwoBoneOutput`]), after [`TwoBone::validate`].
+    pub fn solve(&self) -> Result<TwoBoneOutput, IkError> {
+        self.validate()?;
+        let g = self.geometry();
+        let [d0, d1] = self.mid_angles(&g);
+        let solutions = [self.solution(&g, d0, -1.0), self.solution(&g, d1, 1.0)];
+        let error = solutions
+            .iter()
+            .map(|s| (s.end - self.target).length())
+            .fold(0.0, f64::max);
+        Ok(TwoBoneOutput {
+            solutions,
+            reached: error <= REACHED * g.scale,
+            error,
+        })
+    }
+
+    /// The derived geometry; the inputs must be valid.
+    fn geometry(&self) -> Geometry {
+        let hinge = self.hinge.normalize();
+        let upper = self.mid - self.root;
+        let lower = self.end - self.mid;
+        let u = -upper;
+        let e_axial = hinge * hinge.dot(lower);
+        let e_across = lower - e_axial;
+        let (ca, cb) = (u.dot(e_across), u.dot(hinge.cross(e_across)));
+        Geometry {
+            hinge,
+            root_axis: match self.root_joint {
+                RootJoint::Ball => None,
+                RootJoint::Pin { axis } => Some(axis.normalize()),
+            },
+            upper,
+            lower,
+            k: lower.length_squared() + upper.length_squared() - 2.0 * u.dot(e_axial),
+            rho: ca.hypot(cb),
+            phi: cb.atan2(ca),
+            scale: upper.length() + lower.length(),
+        }
+    }
+
+    /// The root–end distance² to aim for: to the target for a ball root; for a pin root the one
+    /// that matches the target's distance from the pin axis (the chain's height along the axis
+    /// does not change in the planar case).
+    fn wanted_distance2(&self, g: &Geometry) -> f64 {
+        let w = self.target - self.root;
+        match g.root_axis {
+            None => w.length_squared(),
+            Some(axis) => {
+                let h = axis.dot(g.upper + g.lower);
+                let wa = axis.dot(w);
+                (w.length_squared() - wa * wa).max(0.0) + h * h
+            }
+        }
+    }
+
+    /// The two mid angles `φ ∓ acos(…)` (equal when out of reach; 0 when the hinge cannot bend
+    /// the chain).
+    fn mid_angles(&self, g: &Geometry) -> [f64; 2] {
+        if !g.bends() {
+            return [0.0, 0.0];
+        }
+        let c = ((g.k - self.wanted_distance2(g)) / (2.0 * g.rho)).clamp(-1.0, 1.0);
+        let alpha = c.acos();
+        [wrap(g.phi - alpha), wrap(g.phi + alpha)]
+    }
+
+    /// The pose for mid angle `delta`: the root aimed at the target. `branch` (−1 for solution
+    /// 0, +1 for solution 1) tells which side the elbow is on when the chain is collinear.
+    fn solution(&self, g: &Geometry, delta: f64, branch: f64) -> TwoBoneSolution {
+        let (root_rotation, root_angle) = match g.root_axis {
+            Some(axis) => self.aim_pin(g, axis, delta),
+            None => (self.aim_ball(g, delta, branch), 0.0),
+        };
+        let mid_rotation = DQuat::from_axis_angle(g.hinge, delta);
+        TwoBoneSolution {
+            mid_angle: delta,
+            mid_rotation,
+            root_rotation,
+            root_angle,
+            mid: self.root + root_rotation * g.upper,
+            end: self.root + root_rotation * g.end_at(delta),
+        }
+    }
+
+    /// The pin angle that turns the end (after the mid angle) toward the target about `axis`.
+    fn aim_pin(&self, g: &Geometry, axis: DVec3, delta: f64) -> (DQuat, f64) {
+        let across = |v: DVec3| v - axis * axis.dot(v);
+        let v = across(g.end_at(delta));
+        let w = across(self.target - self.root);
+        let tiny = TINY * g.scale;
+        if v.length() <= tiny || w.length() <= tiny {
+            return (DQuat::IDENTITY, 0.0);
+        }
+        let angle = axis.dot(v.cross(w)).atan2(v.dot(w));
+        (DQuat::from_axis_angle(axis, angle), angle)
+    }
+
+    /// The ball rotation that points the end (after the mid angle) at the target and swings the
+    /// mid joint toward the pole.
+    fn aim_ball(&self, g: &Geometry, delta: f64, branch: f64) -> DQuat {
+        let w = self.target - self.root;
+        let v = g.end_at(delta);
+        let tiny = TINY * g.scale;
+        if w.length() <= tiny || v.length() <= tiny {
+            // no direction to aim along (target at the root, or the end folded onto it)
+            return DQuat::IDENTITY;
+        }
+        let t = w.normalize();
+        let aim = DQuat::from_rotation_arc(v.normalize(), t);
+        let across = |x: DVec3| x - t * t.dot(x);
+        let l1 = g.upper.length();
+        let mut side = across(aim * g.upper);
+        if side.length() <= COLLINEAR * l1 && g.bends() {
+            // Stretched or folded flat: the elbow's side is the one this solution takes just
+            // inside its range, so the hinge does not flip as the target crosses the reach.
+            let s = wrap(delta - g.phi);
+            let sign = if s != 0.0 && s.abs() < PI {
+                s.signum()
+            } else {
+                branch
+            };
+            let nudged = g.phi + sign * s.abs().clamp(NUDGE, PI - NUDGE);
+            let vn = g.end_at(nudged);
+            if vn.length() > tiny {
+                side = across(DQuat::from_rotation_arc(vn.normalize(), t) * g.upper);
+            }
+        }
+        if side.length() <= COLLINEAR * l1 {
+            return aim;
+        }
+        let pole_side = |p: DVec3| {
+            let p = p - self.root;
+            let a = across(p);
+            (a.length() > COLLINEAR * p.length().max(g.scale)).then_some(a)
+        };
+        let Some(pole) = self
+            .pole
+            .and_then(pole_side)
+            .or_else(|| pole_side(self.mid))
+        else {
+            return aim;
+        };
+        let swing = t.dot(side.cross(pole)).atan2(side.dot(pole));
+        DQuat::from_axis_angle(t, swing) * aim
+    }
+}
+
+/// The chain [`TwoBoneSolver`] moves, as joint indices of the rig.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TwoBoneChain {
+    /// The root joint (ball, free or pin) that swings the chain.
+    pub root: usize,
+    /// The mid joint, a pin whose axis is the hinge.
+    pub mid: usize,
+    /// The effector whose origin should reach the goal.
+    pub effector: usize,
+}
+
+/// The root's pose entries.
+#[derive(Clone, Copy, Debug)]
+enum RootDofs {
+    /// A ball joint's rotation vector at `dof`.
+    Ball { dof: usize, limits: BallLimits },
+    /// A free joint's rotation vector at `dof` (its translation is held).
+    Free { dof: usize },
+    /// A pin parallel to the hinge: angle at `dof`, `axis` in the joint frame.
+    Pin {
+        dof: usize,
+        axis: DVec3,
+        limits: Option<Limits>,
+    },
+}
+
+/// A chain found in a rig, with what the solve needs about it.
+#[derive(Clone, Copy, Debug)]
+struct Resolved {
+    chain: TwoBoneChain,
+    target: DVec3,
+    weight: f64,
+    root: RootDofs,
+    mid_dof: usize,
+    /// Hinge axis in the mid joint's frame.
+    mid_axis: DVec3,
+    mid_limits: Option<Limits>,
+}
+
+/// One candidate pose of the rig solver.
+#[derive(Clone, Debug)]
+struct Candidate {
+    q: Vec<f64>,
+    /// No limit had to clamp it.
+    exact: bool,
+    /// Change of the mid angle (rad, wrapped).
+    mid_change: f64,
+    /// Mid joint position, world.
+    mid: DVec3,
+}
+
+/// The analytic two-bone [`Solver`] (`--solver two-bone`): one position goal on an effector
+/// below a pin "mid" joint and a ball, free or parallel-pin "root" joint above it.
+///
+/// One iteration is one analytic solve; [`Solver::search`] returns after it in every
+/// [`SearchMode`], with a pose within limits, never NaN, and never worse than the start.
+///
+/// # Chain selection (the rig solver)
+///
+/// * **mid** — the nearest *unlocked pin* (revolute) joint strictly above the effector. The
+///   effector's own DOFs never move its origin for a position goal, so they are held.
+/// * **root** — the nearest unlocked joint above mid that can swing the chain: a *ball* or the
+///   rotation of a *free* joint (3-D case), or a *pin* whose axis is parallel to the hinge with
+///   no rotating joint between them (the lecture's planar arm). Pins that do not qualify are held
+///   and the search goes on upwards.
+/// * Every other joint — above the root (the base: spine, clavicle, a lecture4-style yaw pin and
+///   prism), between root and mid, between mid and effector (a wrist), and locked joints — is
+///   **held** at its current value. Its bone offsets are read from the current pose.
+///
+/// # Decisions
+///
+/// * Pole: a world point the mid joint should point toward. With a ball root the chain is
+///   swung about the root→target axis so the mid lies in the plane of root, target and pole, on
+///   the pole's side; without a pole the *current* mid position serves as the pole (the elbow
+///   stays on the side it is on). With a pin root the two solutions are the only ones; the pole
+///   then picks which of them is preferred.
+/// * Limits: the mid angle is brought inside its limits (wrapping by 2π where that fits); a
+///   solution whose angle does not fit is clamped and the root re-aimed for the clamped angle. A
+///   ball root outside its swing/twist limits is first swung about the root→target axis to the
+///   nearest swing that fits (the end still on the target); only if none fits is it projected
+///   with [`limit_ball`]. Pin roots are limited like the mid.
+/// * Choice: a solution that needs no clamping wins; between two, the pole side (pin root) and
+///   then the smaller change of the mid angle (so the elbow does not flip from frame to frame).
+///   Then the result is kept only if it is no worse than the start pose.
+#[derive(Clone, Debug, Default)]
+pub struct TwoBoneSolver {
+    /// A world-space point the mid joint should point toward; `None` keeps the mid joint on the
+    /// side it is on. With a pin root it picks which of the two solutions is preferred.
+    pub pole: Option<DVec3>,
+    world: Vec<DAffine3>,
+    frames: Vec<DMat3>,
+}
+
+impl TwoBoneSolver {
+    /// A solver with no pole.
+    #[must_use]
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The same solver with a pole (world point) for the mid joint.
+    #[must_use]
+    pub fn with_pole(self, pole: Option<DVec3>) -> Self {
+        Self { pole, ..self }
+    }
+
+    /// The chain this solver would move for `problem`, or why there is none (the error
+    /// [`Solver::check`] returns).
+    pub fn chain(problem: &Problem) -> Result<TwoBoneChain, IkError> {
+        resolve(problem).map(|r| r.chain)
+    }
+
+    /// Both full poses for the UI's ghosts, from `q` (projected onto the limits; every joint off
+    /// the chain keeps its value): `[0]` bends the mid joint positively about its hinge (the
+    /// lecture's `θ2 = +acos(…)`), `[1]` negatively. Each reaches the target (or its closest
+    /// reachable point; out of reach both are the stretched or folded pose), or is `None` when
+    /// the joint limits exclude it.
+    pub fn solutions(
+        &self,
+        problem: &Problem,
+        q: &[f64],
+    ) -> Result<[Option<Vec<f64>>; 2], IkError> {
+        problem.validate(q)?;
+        let resolved = resolve(problem)?;
+        let mut start = q.to_vec();
+        super::limits::project(problem.rig, &mut start);
+        let (mut world, mut frames) = (Vec::new(), Vec::new());
+        let cands = candidates(
+            self.pole,
+            problem.rig,
+            &resolved,
+            &start,
+            &mut world,
+            &mut frames,
+        )?;
+        Ok(cands.map(|c| c.exact.then_some(c.q)))
+    }
+}
+
+/// The similarity of joint `i`'s frame `world(parent) · T · R`.
+fn frame_similar(rig: &Rig, i: usize) -> Option<(f64, f64)> {
+    match rig.joint(i).parent {
+        Some(p) => rig.similar_world(p),
+        None => Some((1.0, 1.0)),
+    }
+}
+
+/// Whether pin `root`'s axis is parallel to pin `mid`'s, through the (non-rotating) joints
+/// between them.
+fn parallel_axes(rig: &Rig, root: usize, mid: usize, root_axis: DVec3, mid_axis: DVec3) -> bool {
+    // mid axis carried up into the root joint's frame: R_mid, then R_k · S_k of every joint in
+    // between, then S_root (the root's own rotation turns about its axis, so it does not matter)
+    let mut v = rig.joint(mid).rest.rotation * mid_axis;
+    let mut j = rig.joint(mid).parent;
+    while let Some(k) = j {
+        let joint = rig.joint(k);
+        v *= joint.rest.scale;
+        if k == root {
+            break;
+        }
+        v = joint.rest.rotation * v;
+        j = joint.parent;
+    }
+    v.try_normalize()
+        .is_some_and(|v| v.cross(root_axis).length() <= 1e-9)
+}
+
+/// Finds the two-bone chain of `problem` (see [`TwoBoneSolver`]), or says why there is none.
+fn resolve(problem: &Problem) -> Result<Resolved, IkError> {
+    let rig = problem.rig;
+    let goal = match problem.goals {
+        [g] => g,
+        [] => {
+            return Err(unsupported(
+                "it solves one position goal, and there is none",
+            ))
+        }
+        gs => {
+            return Err(unsupported(format!(
+                "it solves one goal at a time, and there are {} (use lm for several effectors)",
+                gs.len()
+            )))
+        }
+    };
+    let effector = goal.effector;
+    if effector >= rig.len() {
+        return Err(IkError::NoSuchEffector { goal: 0, effector });
+    }
+    if goal.orientation.is_some() {
+        return Err(unsupported(
+            "the goal is a pose goal; a two-bone chain places the end point only (use a position \
+             goal, or lm)",
+        ));
+    }
+    let name = |j: usize| rig.joint(j).name.as_str();
+    let mut up = rig.joint(effector).parent;
+    let (mid, mid_axis, mid_limits) = loop {
+        let Some(j) = up else {
+            return Err(unsupported(format!(
+                "no unlocked pin (revolute) joint above effector '{}' to bend as the mid joint \
+                 (a two-bone chain is a pin with a ball, free or parallel pin joint above it)",
+                name(effector)
+            )));
+        };
+        if let JointKind::Revolute { axis, limits } = rig.joint(j).kind {
+            if !problem.is_locked(j) {
+                break (j, axis, limits);
+            }
+        }
+        up = rig.joint(j).parent;
+    };
+    let mut up = rig.joint(mid).parent;
+    let mut rotating_between = false;
+    let (root, root_dofs) = loop {
+        let Some(j) = up else {
+            return Err(unsupported(format!(
+                "no unlocked ball, free or parallel pin joint above the mid joint '{}' to act as \
+                 the root (a pin root must be parallel to the hinge, with no rotating joint \
+                 between them)",
+                name(mid)
+            )));
+        };
+        let joint = rig.joint(j);
+        let start = rig.dof_range(j).start;
+        let free = !problem.is_locked(j);
+        match joint.kind {
+            JointKind::Ball { limits } if free => break (j, RootDofs::Ball { dof: start, limits }),
+            JointKind::Free if free => break (j, RootDofs::Free { dof: start + 3 }),
+            JointKind::Revolute { axis, limits }
+                if free && !rotating_between && parallel_axes(rig, j, mid, axis, mid_axis) =>
+            {
+                break (
+                    j,
+                    RootDofs::Pin {
+                        dof: start,
+                        axis,
+                        limits,
+                    },
+                )
+            }
+            JointKind::Revolute { .. } | JointKind::Ball { .. } | JointKind::Free => {
+                rotating_between = true;
+            }
+            JointKind::Fixed | JointKind::Prismatic { .. } => {}
+        }
+        up = joint.parent;
+    };
+    // The effector has a parent (mid is above it); a similar world there means every frame on
+    // the chain is a similarity, so rotations keep bone lengths.
+    if rig
+        .joint(effector)
+        .parent
+        .and_then(|p| rig.similar_world(p))
+        .is_none()
+    {
+        return Err(unsupported(format!(
+            "a non-uniform scale on the chain to '{}' distorts bone lengths",
+            name(effector)
+        )));
+    }
+    Ok(Resolved {
+        chain: TwoBoneChain {
+            root,
+            mid,
+            effector,
+        },
+        target: goal.position,
+        weight: goal.weight,
+        root: root_dofs,
+        mid_dof: rig.dof_range(mid).start,
+        mid_axis,
+        mid_limits,
+    })
+}
+
+/// Residual of pose `q` (whose world transforms `world` holds) against the one goal.
+fn residual(r: &Resolved, world: &[DAffine3]) -> Residual {
+    let d = (r.target - world[r.chain.effector].translation).length();
+    let cost = 0.5 * r.weight * d * d;
+    Residual {
+        position: d,
+        orientation: 0.0,
+        cost: if cost.is_finite() {
+            cost
+        } else {
+            f64::INFINITY
+        },
+    }
+}
+
+/// `v` written into `q[dof..dof + 3]`.
+fn put(q: &mut [f64], dof: usize, v: DVec3) {
+    q[dof..dof + 3].copy_from_slice(&v.to_array());
+}
+
+/// The ball rotation vector for a world rotation `delta` about the root (joint frame rotation
+/// `frame`), brought inside `limits`: swung about the root→target axis `t` to the nearest swing
+/// that fits when the pole's does not (the end stays on the target), projected when none does.
+/// Returns the vector and whether it fitted without projection.
+fn fit_ball(
+    v0: DVec3,
+    frame: DQuat,
+    delta: DQuat,
+    t: Option<DVec3>,
+    limits: &BallLimits,
+) -> (DVec3, bool) {
+    let start = so3::exp(v0);
+    let to_v = |d: DQuat| so3::log((frame.inverse() * d * frame * start).normalize());
+    let v = to_v(delta);
+    let fits = |v: DVec3| ball_within(v, limits, 0.0);
+    if fits(v) {
+        return (v, true);
+    }
+    let Some(t) = t else {
+        return (limit_ball(v, limits), false);
+    };
+    let at = |swing: f64| to_v(DQuat::from_axis_angle(t, swing) * delta);
+    const STEPS: usize = 36;
+    let step = PI / STEPS as f64;
+    let mut closest = (v, (limit_ball(v, limits) - v).length());
+    for k in 1..=STEPS {
+        let mut found: Option<(f64, DVec3)> = None;
+        for sign in [1.0, -1.0] {
+            let swing = sign * k as f64 * step;
+            let vk = at(swing);
+            if fits(vk) {
+                // bisect between the last swing that did not fit and this one
+                let (mut out, mut inside) = (sign * (k - 1) as f64 * step, swing);
+                for _ in 0..40 {
+                    let m = 0.5 * (out + inside);
+                    if fits(at(m)) {
+                        inside = m;
+                    } else {
+                        out = m;
+                    }
+                }
+                if found.is_none_or(|(s, _)| inside.abs() < s.abs()) {
+                    found = Some((inside, at(inside)));
+                }
+            } else {
+                let miss = (limit_ball(vk, limits) - vk).length();
+                if miss < closest.1 {
+                    closest = (vk, miss);
+                }
+            }
+        }
+        if let Some((_, v)) = found {
+            if fits(v) {
+                return (v, true);
+            }
+        }
+    }
+    (limit_ball(closest.0, limits), false)
+}
+
+/// A revolute value `want` inside `limits`; whether it is the same rotation.
+fn fit_pin(want: f64, limits: Option<Limits>) -> (f64, bool) {
+    match limits {
+        Some(l) => {
+            let got = limit_revolute(want, l);
+            (got, wrap(got - want).abs() <= 1e-12)
+        }
+        None => (want, true),
+    }
+}
+
+/// The two candidate poses from `q` (within limits; solution order as in [`TwoBoneOutput`]).
+fn candidates(
+    pole: Option<DVec3>,
+    rig: &Rig,
+    r: &Resolved,
+    q: &[f64],
+    world: &mut Vec<DAffine3>,
+    frames: &mut Vec<DMat3>,
+) -> Result<[Candidate; 2], IkError> {
+    forward_kinematics_frames(rig, q, world, frames);
+    let TwoBoneChain {
+        root,
+        mid,
+        effector,
+    } = r.chain;
+    let rotation = |i: usize| frame_rotation(frames[i], frame_similar(rig, i));
+    let root_frame = rotation(root);
+    let tb = TwoBone {
+        root: world[root].translation,
+        mid: world[mid].translation,
+        end: world[effector].translation,
+        hinge: rotation(mid) * r.mid_axis,
+        target: r.target,
+        pole,
+        root_joint: match r.root {
+            RootDofs::Pin { axis, .. } => RootJoint::Pin {
+                axis: root_frame * axis,
+            },
+            RootDofs::Ball { .. } | RootDofs::Free { .. } => RootJoint::Ball,
+        },
+    };
+    let name = |j: usize| rig.joint(j).name.as_str();
+    match zero_bone((tb.mid - tb.root).length(), (tb.end - tb.mid).length()) {
+        Some(1) => {
+            return Err(unsupported(format!(
+                "the bone from '{}' to '{}' has zero length",
+                name(root),
+                name(mid)
+            )))
+        }
+        Some(_) => {
+            return Err(unsupported(format!(
+                "the bone from '{}' to '{}' has zero length",
+                name(mid),
+                name(effector)
+            )))
+        }
+        None => {}
+    }
+    tb.validate()?;
+    let g = tb.geometry();
+    let deltas = tb.mid_angles(&g);
+    let axis_to_target = (r.target - tb.root).try_normalize();
+    let make = |k: usize| {
+        let theta0 = q[r.mid_dof];
+        let (theta, mut exact) = fit_pin(theta0 + deltas[k], r.mid_limits);
+        let sol = tb.solution(&g, theta - theta0, if k == 0 { -1.0 } else { 1.0 });
+        let mut qk = q.to_vec();
+        qk[r.mid_dof] = theta;
+        match r.root {
+            RootDofs::Pin { dof, limits, .. } => {
+                let (v, ok) = fit_pin(q[dof] + sol.root_angle, limits);
+                qk[dof] = v;
+                exact &= ok;
+            }
+            RootDofs::Ball { dof, limits } => {
+                let v0 = DVec3::from_slice(&q[dof..dof + 3]);
+                let (v, ok) = fit_ball(v0, root_frame, sol.root_rotation, axis_to_target, &limits);
+                put(&mut qk, dof, v);
+                exact &= ok;
+            }
+            RootDofs::Free { dof } => {
+                let v0 = DVec3::from_slice(&q[dof..dof + 3]);
+                let (v, _) = fit_ball(v0, root_frame, sol.root_rotation, None, &BallLimits::FREE);
+                put(&mut qk, dof, v);
+            }
+        }
+        Candidate {
+            q: qk,
+            exact,
+            mid_change: wrap(theta - theta0).abs(),
+            mid: sol.mid,
+        }
+    };
+    Ok([make(0), make(1)])
+}
+
+impl Solver for TwoBoneSolver {
+    fn name(&self) -> &'static str {
+        NAME
+    }
+
+    fn reset(&mut self) {}
+
+    fn check(&self, problem: &Problem) -> Result<(), IkError> {
+        resolve(problem).map(|_| ())
+    }
+
+    fn search(
+        &mut self,
+        problem: &Problem,
+        q: &mut [f64],
+        max_iterations: usize,
+        _mode: SearchMode,
+    ) -> Result<StepReport, IkError> {
+        problem.validate(q)?;
+        let r = resolve(problem)?;
+        let rig = problem.rig;
+        super::limits::project(rig, q);
+        forward_kinematics_frames(rig, q, &mut self.world, &mut self.frames);
+        let start = residual(&r, &self.world);
+        let mut report = StepReport {
+            iterations: 0,
+            residual: start,
+            converged: start.within(&problem.tolerance),
+            stalled: false,
+        };
+        if report.converged || max_iterations == 0 {
+            report.stalled = !report.converged;
+            return Ok(report);
+        }
+        report.iterations = 1;
+        let cands = candidates(self.pole, rig, &r, q, &mut self.world, &mut self.frames)?;
+        let mut costs = [Residual::default(); 2];
+        for (c, cost) in cands.iter().zip(&mut costs) {
+            forward_kinematics_frames(rig, &c.q, &mut self.world, &mut self.frames);
+            *cost = residual(&r, &self.world);
+        }
+        let pole_distance = |c: &Candidate| match (r.root, self.pole) {
+            (RootDofs::Pin { .. }, Some(p)) => (c.mid - p).length(),
+            _ => 0.0,
+        };
+        let pick = match (cands[0].exact, cands[1].exact) {
+            (true, false) => 0,
+            (false, true) => 1,
+            (true, true) => {
+                let key = |c: &Candidate| (pole_distance(c), c.mid_change);
+                let (k0, k1) = (key(&cands[0]), key(&cands[1]));
+                // a pole decides unless both elbows are (all but) equally close to it
+                let tie = (k0.0 - k1.0).abs() <= 1e-9 * k0.0.max(k1.0).max(1e-300);
+                let first = if tie { k0.1 <= k1.1 } else { k0.0 < k1.0 };
+                usize::from(!first)
+            }
+            (false, false) => usize::from(costs[1].cost < costs[0].cost),
+        };
+        let best = costs[pick];
+        if best.cost <= start.cost && cands[pick].q.iter().all(|v| v.is_finite()) {
+            q.copy_from_slice(&cands[pick].q);
+            report.residual = best;
+        }
+        report.converged = report.residual.within(&problem.tolerance);
+        report.stalled = !report.converged;
+        Ok(report)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ik::{limits::within_limits, solve, step, Goal, SolveOptions};
+    use crate::kinematics::{forward_kinematics, Joint, Trs};
+    use rand::rngs::SmallRng;
+    use rand::{Rng, SeedableRng};
+
+    fn at(v: DVec3) -> Trs {
+        Trs {
+            translation: v,
+            ..Trs::IDENTITY
+        }
+    }
+
+    fn pin(axis: DVec3, limits: Option<Limits>) -> JointKind {
+        JointKind::Revolute { axis, limits }
+    }
+
+    fn ball(limits: BallLimits) -> JointKind {
+        JointKind::Ball { limits }
+    }
+
+    /// The lecture's two-segment planar arm: pins about +z, bones of `l1` and `l2` along +x.
+    fn planar(l1: f64, l2: f64, mid_limits: Option<Limits>) -> Rig {
+        Rig::new(vec![
+            Joint::new("j1", None, Trs::IDENTITY, pin(DVec3::Z, None)),
+            Joint::new("j2", Some(0), at(DVec3::X * l1), pin(DVec3::Z, mid_limits)),
+            Joint::new("tip", Some(1), at(DVec3::X * l2), JointKind::Fixed),
+        ])
+        .unwrap()
+    }
+
+    /// A 3-D arm: ball shoulder at the origin, pin elbow (hinge +z) below it, a held wrist ball.
+    fn arm(shoulder: BallLimits, elbow: Option<Limits>) -> Rig {
+        Rig::new(vec![
+            Joint::new("base", None, Trs::IDENTITY, JointKind::Fixed),
+            Joint::new("shoulder", Some(0), at(DVec3::Y), ball(shoulder)),
+            Joint::new(
+                "elbow",
+                Some(1),
+                at(DVec3::new(0.0, -0.3, 0.0)),
+                pin(DVec3::Z, elbow),
+            ),
+            Joint::new(
+                "wrist",
+                Some(2),
+                at(DVec3::new(0.0, -0.25, 0.0)),
+                ball(BallLimits::FREE),
+            ),
+            Joint::new(
+                "hand",
+                Some(3),
+                at(DVec3::new(0.0, -0.05, 0.0)),
+                JointKind::Fixed,
+            ),
+        ])
+        .unwrap()
+    }
+
+    fn positions(rig: &Rig, q: &[f64]) -> Vec<DVec3> {
+        let mut w = Vec::new();
+        forward_kinematics(rig, q, &mut w);
+        w.iter().map(|a| a.translation).collect()
+    }
+
+    fn search_once(solver: &mut TwoBoneSolver, problem: &Problem, q: &mut [f64]) -> StepReport {
+        let r = solver.search(problem, q, 10, SearchMode::Converge).unwrap();
+        assert!(q.iter().all(|v| v.is_finite()), "{q:?}");
+        assert!(within_limits(problem.rig, q, 1e-9), "{q:?}");
+        r
+    }
+
+    fn unsupported_reason(e: IkError) -> String {
+        match e {
+            IkError::Unsupported { solver, reason } => {
+                assert_eq!(solver, "two-bone");
+                reason
+            }
+            other => panic!("expected Unsupported, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn planar_arm_matches_the_lecture_formula() {
+        let (l1, l2) = (1.0, 0.7);
+        let rig = planar(l1, l2, None);
+        let target = DVec3::new(0.9, 0.8, 0.0);
+        let goal = [Goal::position(2, target)];
+        let p = Problem::new(&rig, &goal);
+        let start = [0.3, 0.4];
+        let [Some(a), Some(b)] = TwoBoneSolver::new().solutions(&p, &start).unwrap() else {
+            panic!("both solutions should be within (absent) limits");
+        };
+        let d2 = target.length_squared();
+        let theta2 = ((d2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)).acos();
+        for (q, sign) in [(&a, 1.0), (&b, -1.0)] {
+            // rebuilt with FK: the tip is on the target
+            let pos = positions(&rig, q);
+            assert!((pos[2] - target).length() < 1e-9, "{q:?}: {}", pos[2]);
+            // θ2 = ±acos(…), θ1 = atan2(p) − atan2(l2 sin θ2, l1 + l2 cos θ2)
+            let t2 = sign * theta2;
+            let t1 = target.y.atan2(target.x) - (l2 * t2.sin()).atan2(l1 + l2 * t2.cos());
+            assert!(wrap(q[1] - t2).abs() < 1e-9, "θ2 {} vs {t2}", q[1]);
+            assert!(wrap(q[0] - t1).abs() < 1e-9, "θ1 {} vs {t1}", q[0]);
+        }
+        // mirror images across the root→target line
+        let (ma, mb) = (positions(&rig, &a)[1], positions(&rig, &b)[1]);
+        let t = target.normalize();
+        let mirrored = 2.0 * t * t.dot(ma) - ma;
+        assert!((mirrored - mb).length() < 1e-9, "{ma} vs {mb}");
+        assert!((ma - mb).length() > 0.1);
+
+        // the solver picks the solution with the same elbow sign as the start
+        let mut q = start.to_vec();
+        let r = search_once(&mut TwoBoneSolver::new(), &p, &mut q);
+        assert!(r.converged && r.iterations == 1, "{r:?}");
+        assert!((q[1] - theta2).abs() < 1e-9);
+        let mut q = vec![0.3, -0.4];
+        search_once(&mut TwoBoneSolver::new(), &p, &mut q);
+        assert!((q[1] + theta2).abs() < 1e-9);
+    }
+
+    #[test]
+    fn core_solutions_apply_as_documented() {
+        let tb = TwoBone {
+            root: DVec3::new(0.1, 1.0, -0.2),
+            mid: DVec3::new(0.3, 0.7, -0.1),
+            end: DVec3::new(0.5, 0.5, 0.2),
+            hinge: DVec3::new(0.2, 1.0, -0.4),
+            target: DVec3::new(-0.1, 0.6, 0.1),
+            pole: Some(DVec3::new(0.0, 1.0, 2.0)),
+            root_joint: RootJoint::Ball,
+        };
+        let out = tb.solve().unwrap();
+        assert!(out.reached, "{out:?}");
+        for s in out.solutions {
+            let lower = |x: DVec3| {
+                tb.root + s.root_rotation * (tb.mid - tb.root + s.mid_rotation * (x - tb.mid))
+            };
+            assert!((lower(tb.end) - tb.target).length() < 1e-12);
+            assert!((lower(tb.end) - s.end).length() < 1e-12);
+            assert!((tb.root + s.root_rotation * (tb.mid - tb.root) - s.mid).length() < 1e-12);
+            // bone lengths kept
+            assert!(((s.mid - tb.root).length() - (tb.mid - tb.root).length()).abs() < 1e-12);
+            assert!(((s.end - s.mid).length() - (tb.end - tb.mid).length()).abs() < 1e-12);
+        }
+        // validate: non-finite, zero hinge, zero bones
+        let bad = TwoBone {
+            mid: DVec3::new(f64::NAN, 0.0, 0.0),
+            ..tb
+        };
+        assert!(matches!(
+            bad.solve(),
+            Err(IkError::Pose(KinematicsError::NonFinite { .. }))
+        ));
+        let bad = TwoBone {
+            target: DVec3::INFINITY,
+            ..tb
+        };
+        assert_eq!(bad.validate(), Err(IkError::NonFiniteGoal(0)));
+        let bad = TwoBone {
+            hinge: DVec3::ZERO,
+            ..tb
+        };
+        assert!(matches!(
+            bad.validate(),
+            Err(IkError::Pose(KinematicsError::BadAxis { .. }))
+        ));
+        let bad = TwoBone { mid: tb.root, ..tb };
+        assert!(unsupported_reason(bad.validate().unwrap_err()).contains("upper bone"));
+        let bad = TwoBone { end: tb.mid, ..tb };
+        assert!(unsupported_reason(bad.validate().unwrap_err()).contains("lower bone"));
+    }
+
+    #[test]
+    fn ball_shoulder_elbow_faces_the_pole() {
+        let rig = arm(BallLimits::FREE, None);
+        let root = positions(&rig, &rig.rest_pose())[1];
+        let target = root + DVec3::new(0.25, -0.2, 0.3);
+        let goal = [Goal::position(4, target)];
+        let p = Problem::new(&rig, &goal);
+        for pole in [
+            DVec3::new(0.0, 1.0, -1.0),
+            DVec3::new(3.0, 0.5, 0.0),
+            DVec3::new(-1.0, -2.0, 0.5),
+        ] {
+            let mut solver = TwoBoneSolver::new().with_pole(Some(pole));
+            let mut q = vec![0.1, -0.2, 0.05, 0.6, 0.2, 0.1, -0.3];
+            let r = search_once(&mut solver, &p, &mut q);
+            assert!(r.converged, "{r:?}");
+            let pos = positions(&rig, &q);
+            assert!((pos[4] - target).length() < 1e-9);
+            let (m, t, pl) = (pos[2] - root, target - root, pole - root);
+            let n = t.cross(pl).normalize();
+            assert!(
+                m.dot(n).abs() < 1e-9,
+                "elbow off the pole plane: {}",
+                m.dot(n)
+            );
+            let across = |v: DVec3| v - t.normalize() * t.normalize().dot(v);
+            assert!(across(m).dot(across(pl)) > 0.0, "elbow on the far side");
+            // the held wrist kept its value
+            assert_eq!(&q[4..7], &[0.2, 0.1, -0.3]);
+            // both ghosts reach, with the elbow at the same place
+            let [Some(a), Some(b)] = solver
+                .solutions(&p, &[0.1, -0.2, 0.05, 0.6, 0.2, 0.1, -0.3])
+                .unwrap()
+            else {
+                panic!("no limits, both solutions exist");
+            };
+            let (pa, pb) = (positions(&rig, &a), positions(&rig, &b));
+            assert!((pa[4] - target).length() < 1e-9 && (pb[4] - target).length() < 1e-9);
+            assert!((pa[2] - pb[2]).length() < 1e-9);
+            assert!(
+                a[3] * b[3] < 0.0,
+                "elbows bend opposite ways: {} {}",
+                a[3],
+                b[3]
+            );
+        }
+        // no pole: the elbow stays on its side
+        let mut q = vec![0.0, 0.0, 0.0, 0.8, 0.0, 0.0, 0.0];
+        let before = positions(&rig, &q)[2];
+        search_once(&mut TwoBoneSolver::new(), &p, &mut q);
+        let after = positions(&rig, &q);
+        assert!((after[4] - target).length() < 1e-9);
+        let t = (target - root).normalize();
+        let across = |v: DVec3| v - t * t.dot(v);
+        assert!(across(after[2] - root).dot(across(before - root)) > 0.0);
+    }
+
+    /// Random chains with offsets along the hinge, tilted hinges and rest rotations: a target
+    /// made by FK from a random pose is always reached.
+    #[test]
+    fn general_geometry_reaches_reachable_targets() {
+        let mut rng = SmallRng::seed_from_u64(5);
+        let v = |rng: &mut SmallRng, r: f64| {
+            DVec3::new(
+                rng.random_range(-r..r),
+                rng.random_range(-r..r),
+                rng.random_range(-r..r),
+            )
+        };
+        let rot = |rng: &mut SmallRng| DQuat::from_scaled_axis(v(rng, 1.5));
+        for case in 0..300 {
+            let planar_root = case % 3 == 0;
+            let hinge = v(&mut rng, 1.0).normalize();
+            let r_mid = rot(&mut rng);
+            let root_kind = if planar_root {
+                // the root pin parallel to the hinge (through the mid's rest rotation)
+                pin(r_mid * hinge, None)
+            } else {
+                ball(BallLimits::FREE)
+            };
+            let rig = Rig::new(vec![
+                Joint::new(
+                    "root",
+                    None,
+                    Trs {
+                        translation: v(&mut rng, 1.0),
+                        rotation: if planar_root {
+                            DQuat::IDENTITY
+                        } else {
+                            rot(&mut rng)
+                        },
+                        scale: DVec3::ONE,
+                    },
+                    root_kind,
+                ),
+                Joint::new(
+                    "mid",
+                    Some(0),
+                    Trs {
+                        translation: v(&mut rng, 1.0),
+                        rotation: r_mid,
+                        scale: DVec3::ONE,
+                    },
+                    pin(hinge, None),
+                ),
+                Joint::new("end", Some(1), at(v(&mut rng, 1.0)), JointKind::Fixed),
+            ])
+            .unwrap();
+            let n = rig.dof_count();
+            let random_pose = |rng: &mut SmallRng| {
+                (0..n)
+                    .map(|_| rng.random_range(-1.5..1.5))
+                    .collect::<Vec<_>>()
+            };
+            let truth = random_pose(&mut rng);
+            let target = positions(&rig, &truth)[2];
+            let goal = [Goal::position(2, target)];
+            let p = Problem::new(&rig, &goal);
+            let mut q = random_pose(&mut rng);
+            let r = search_once(&mut TwoBoneSolver::new(), &p, &mut q);
+            let got = positions(&rig, &q)[2];
+            assert!(
+                r.converged && (got - target).length() < 1e-9,
+                "case {case} (planar {planar_root}): {r:?}, miss {}",
+                (got - target).length()
+            );
+        }
+    }
+
+    #[test]
+    fn unreachable_targets_stretch_toward_the_target() {
+        // planar: the closest point is l1 + l2 along root→target
+        let rig = planar(1.0, 0.7, None);
+        let target = DVec3::new(-3.0, 2.0, 0.0);
+        let goal = [Goal::position(2, target)];
+        let p = Problem::new(&rig, &goal);
+        let mut q = vec![0.3, 0.9];
+        let r = search_once(&mut TwoBoneSolver::new(), &p, &mut q);
+        assert!(!r.converged && r.stalled && r.iterations == 1);
+        let pos = positions(&rig, &q);
+        assert!(
+            (pos[2] - target.normalize() * 1.7).length() < 1e-9,
+            "{}",
+            pos[2]
+        );
+        assert!((r.residual.position - (target.length() - 1.7)).abs() < 1e-9);
+        // planar, target above the plane: the closest point in the plane's annulus
+        let off = DVec3::new(0.8, 0.6, 0.5);
+        let goal = [Goal::position(2, off)];
+        let p = Problem::new(&rig, &goal);
+        let mut q = vec![0.3, 0.9];
+        let r = search_once(&mut TwoBoneSolver::new(), &p, &mut q);
+        assert!(!r.converged);
+        let pos = positions(&rig, &q);
+        assert!(
+            (pos[2] - DVec3::new(0.8, 0.6, 0.0)).length() < 1e-9,
+            "{}",
+            pos[2]
+        );
+
+        // 3-D ball arm: stretched along root→target, the elbow on the line
+        let rig = arm(BallLimits::FREE, None);
+        let root = positions(&rig, &rig.rest_pose())[1];
+        let target = root + DVec3::new(2.0, 1.0, -0.5);
+        let goal = [Goal::position(4, target)];
+        let p = Problem::new(&rig, &goal);
+        let mut q = vec![0.1, 0.2, 0.3, 1.0, 0.0, 0.0, 0.0];
+        let reach = 0.3 + positions(&rig, &q)[4].distance(positions(&rig, &q)[2]);
+        let r = search_once(
+            &mut TwoBoneSolver::new().with_pole(Some(DVec3::Z)),
+            &p,
+            &mut q,
+        );
+        assert!(!r.converged);
+        let pos = positions(&rig, &q);
+        let t = (target - root).normalize();
+        assert!((pos[4] - (root + t * reach)).length() < 1e-9, "{}", pos[4]);
+        assert!((pos[2] - (root + t * 0.3)).length() < 1e-9);
+        // a target far out but just inside reach keeps the same elbow side as the stretched pose
+        let near = root + t * (reach - 1e-4);
+        let goal = [Goal::position(4, near)];
+        let p = Problem::new(&rig, &goal);
+        let mut q2 = q.clone();
+        search_once(
+            &mut TwoBoneSolver::new().with_pole(Some(DVec3::Z)),
+            &p,
+            &mut q2,
+        );
+        assert!((positions(&rig, &q2)[4] - near).length() < 1e-9);
+        assert!(
+            (q2[3] - q[3]).abs() < 0.1,
+            "hinge flipped: {} -> {}",
+            q[3],
+            q2[3]
+        );
+    }
+
+    #[test]
+    fn targets_inside_the_inner_radius_fold_the_arm() {
+        let rig = planar(1.0, 0.4, None);
+        let target = DVec3::new(0.1, -0.25, 0.0);
+        let goal = [Goal::position(2, target)];
+        let p = Problem::new(&rig, &goal);
+        let mut q = vec![1.0, 0.5];
+        let r = search_once(&mut TwoBoneSolver::new(), &p, &mut q);
+        assert!(!r.converged);
+        let pos = positions(&rig, &q);
+        // fully folded: the tip 0.6 from the root, toward the target
+        assert!(
+            (pos[2] - target.normalize() * 0.6).length() < 1e-9,
+            "{}",
+            pos[2]
+        );
+        assert!(wrap(q[1].abs() - PI).abs() < 1e-9);
+    }
+
+    #[test]
+    fn limits_choose_the_solution_within_them() {
+        let rig = planar(1.0, 0.7, Limits::new(-0.2, 2.8).ok());
+        let target = DVec3::new(0.9, 0.8, 0.0);
+        let goal = [Goal::position(2, target)];
+        let p = Problem::new(&rig, &goal);
+        // the start bends negatively: the nearer solution is the negative one, outside the limits
+        let mut q = vec![0.3, -0.1];
+        let r = search_once(&mut TwoBoneSolver::new(), &p, &mut q);
+        assert!(r.converged, "{r:?}");
+        assert!(q[1] > 0.0);
+        let ghosts = TwoBoneSolver::new().solutions(&p, &[0.3, -0.1]).unwrap();
+        assert!(ghosts[0].is_some() && ghosts[1].is_none(), "{ghosts:?}");
+
+        // neither fits: clamped, root re-aimed, not converged, never worse than the start
+        let rig = planar(1.0, 0.7, Limits::new(0.2, 0.3).ok());
+        let goal = [Goal::position(2, target)];
+        let p = Problem::new(&rig, &goal);
+        let mut q = vec![2.0, 0.25];
+        let before = crate::ik::evaluate(&p, &q, 1.0).cost;
+        let r = search_once(&mut TwoBoneSolver::new(), &p, &mut q);
+        assert!(!r.converged && r.residual.cost <= before);
+        assert!((q[1] - 0.2).abs() < 1e-12 || (q[1] - 0.3).abs() < 1e-12);
+        // the tip points straight at the target: the best the clamped elbow allows
+        let tip = positions(&rig, &q)[2];
+        assert!(tip.normalize().cross(target.normalize()).length() < 1e-9);
+        assert_eq!(
+            TwoBoneSolver::new().solutions(&p, &q).unwrap(),
+            [None, None]
+        );
+
+        // a ball shoulder whose twist limit rules out the pole's swing: swung until it fits
+        let lim = BallLimits {
+            swing: Some(1.5),
+            twist: Some(Limits { lo: -0.3, hi: 0.3 }),
+            twist_axis: DVec3::NEG_Y,
+        };
+        let rig = arm(lim, Limits::new(0.0, 2.5).ok());
+        let root = positions(&rig, &rig.rest_pose())[1];
+        let target = root + DVec3::new(0.3, -0.3, 0.2);
+        let goal = [Goal::position(4, target)];
+        let p = Problem::new(&rig, &goal);
+        let pole = DVec3::new(0.0, 5.0, -5.0);
+        // (the pole's own swing breaks the twist limit, so this needs the swing search)
+        let free = arm(BallLimits::FREE, Limits::new(0.0, 2.5).ok());
+        let mut q = free.rest_pose();
+        q[3] = 0.5;
+        search_once(
+            &mut TwoBoneSolver::new().with_pole(Some(pole)),
+            &Problem::new(&free, &goal),
+            &mut q,
+        );
+        assert!(!ball_within(DVec3::from_slice(&q[..3]), &lim, 0.0));
+        let mut q = rig.rest_pose();
+        q[3] = 0.5;
+        let r = search_once(&mut TwoBoneSolver::new().with_pole(Some(pole)), &p, &mut q);
+        assert!(r.converged, "{r:?}");
+        assert!((positions(&rig, &q)[4] - target).length() < 1e-9);
+    }
+
+    #[test]
+    fn never_worse_never_nan_within_limits() {
+        let mut rng = SmallRng::seed_from_u64(9);
+        let lim = BallLimits {
+            swing: Some(0.8),
+            twist: Some(Limits { lo: -0.5, hi: 0.4 }),
+            twist_axis: DVec3::NEG_Y,
+        };
+        let rig = arm(lim, Limits::new(0.1, 1.9).ok());
+        let planar_rig = planar(0.8, 0.5, Limits::new(-1.0, 2.0).ok());
+        for (rig, eff) in [(&rig, 4), (&planar_rig, 2)] {
+            for _ in 0..300 {
+                let target = DVec3::new(
+                    rng.random_range(-1.5..1.5),
+                    rng.random_range(-0.5..1.5),
+                    rng.random_range(-1.0..1.0),
+                );
+                let goal = [Goal::position(eff, target)];
+                let p = Problem::new(rig, &goal);
+                let mut q: Vec<f64> = (0..rig.dof_count())
+                    .map(|_| rng.random_range(-1.0..1.0))
+                    .collect();
+                crate::ik::limits::project(rig, &mut q);
+                let before = crate::ik::evaluate(&p, &q, 1.0).cost;
+                let r = search_once(&mut TwoBoneSolver::new(), &p, &mut q);
+                assert!(r.residual.cost <= before, "{r:?} vs {before}");
+                let after = crate::ik::evaluate(&p, &q, 1.0).cost;
+                assert!((after - r.residual.cost).abs() < 1e-12);
+                for g in TwoBoneSolver::new()
+                    .solutions(&p, &q)
+                    .unwrap()
+                    .into_iter()
+                    .flatten()
+                {
+                    assert!(within_limits(rig, &g, 1e-9));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn degenerate_bones_and_targets_are_clean() {
+        // a zero-length upper bone: a clear error, no panic
+        let rig = planar(0.0, 0.7, None);
+        let goal = [Goal::position(2, DVec3::new(0.3, 0.2, 0.0))];
+        let p = Problem::new(&rig, &goal);
+        let mut q = vec![0.1, 0.2];
+        let e = TwoBoneSolver::new()
+            .search(&p, &mut q, 1, SearchMode::Budget)
+            .unwrap_err();
+        assert!(unsupported_reason(e).contains("'j1' to 'j2' has zero length"));
+        assert_eq!(q, vec![0.1, 0.2]);
+        let rig = planar(0.7, 0.0, None);
+        let p = Problem::new(&rig, &goal);
+        let e = TwoBoneSolver::new().solutions(&p, &q).unwrap_err();
+        assert!(unsupported_reason(e).contains("'j2' to 'tip' has zero length"));
+
+        // target at the root with equal bones: folded onto it exactly
+        let rig = planar(0.5, 0.5, None);
+        let goal = [Goal::position(2, DVec3::ZERO)];
+        let p = Problem::new(&rig, &goal);
+        let mut q = vec![0.4, 0.3];
+        let r = search_once(&mut TwoBoneSolver::new(), &p, &mut q);
+        assert!(r.converged, "{r:?}");
+        assert!(positions(&rig, &q)[2].length() < 1e-9);
+        // unequal bones: folded as far as it goes
+        let rig = arm(BallLimits::FREE, None);
+        let root = positions(&rig, &rig.rest_pose())[1];
+        let goal = [Goal::position(4, root)];
+        let p = Problem::new(&rig, &goal);
+        let mut q = vec![0.2, 0.1, 0.0, 0.5, 0.0, 0.0, 0.0];
+        let r = search_once(&mut TwoBoneSolver::new().with_pole(Some(root)), &p, &mut q);
+        assert!(r.converged, "{r:?}");
+        // unequal bones (the wrist bent shortens the lower one): folded as far as it goes
+        let mut q = vec![0.2, 0.1, 0.0, 0.5, 0.0, 0.0, 1.2];
+        let pos = positions(&rig, &q);
+        let (l1, l2) = (pos[2].distance(root), pos[4].distance(pos[2]));
+        let r = search_once(&mut TwoBoneSolver::new(), &p, &mut q);
+        assert!(
+            !r.converged && (r.residual.position - (l1 - l2).abs()).abs() < 1e-9,
+            "{r:?}"
+        );
+        // the core with the target at the root, a pole on the line and the end on the hinge
+        let tb = TwoBone {
+            root: DVec3::ZERO,
+            mid: DVec3::X,
+            end: DVec3::X + DVec3::Z,
+            hinge: DVec3::Z,
+            target: DVec3::ZERO,
+            pole: Some(DVec3::X * 2.0),
+            root_joint: RootJoint::Ball,
+        };
+        let out = tb.solve().unwrap();
+        assert!(!out.reached && out.error.is_finite());
+        for s in out.solutions {
+            assert_eq!(s.mid_angle, 0.0);
+            assert!(s.end.is_finite() && s.root_rotation.is_finite());
+        }
+    }
+
+    #[test]
+    fn unsupported_problems_say_why() {
+        let rig = planar(1.0, 0.7, None);
+        let goals = [Goal::position(2, DVec3::X), Goal::position(1, DVec3::Y)];
+        let solver = TwoBoneSolver::new();
+        let e = solver.check(&Problem::new(&rig, &goals)).unwrap_err();
+        assert!(unsupported_reason(e).contains("one goal at a time, and there are 2"));
+        let e = solver.check(&Problem::new(&rig, &[])).unwrap_err();
+        assert!(unsupported_reason(e).contains("there is none"));
+        let pose = [Goal::pose(2, DVec3::X, DQuat::IDENTITY)];
+        let e = solver.check(&Problem::new(&rig, &pose)).unwrap_err();
+        assert!(unsupported_reason(e).contains("pose goal"));
+        // step and solve check before iterating
+        let mut q = vec![0.0, 0.0];
+        assert!(step(
+            &mut TwoBoneSolver::new(),
+            &Problem::new(&rig, &pose),
+            &mut q,
+            1
+        )
+        .is_err());
+        assert_eq!(
+            TwoBoneSolver::new().check(&Problem::new(&rig, &[Goal::position(7, DVec3::X)])),
+            Err(IkError::NoSuchEffector {
+                goal: 0,
+                effector: 7
+            })
+        );
+
+        // a ball-only chain has no pin to bend
+        let balls = Rig::new(vec![
+            Joint::new("a", None, Trs::IDENTITY, ball(BallLimits::FREE)),
+            Joint::new("b", Some(0), at(DVec3::Y), ball(BallLimits::FREE)),
+            Joint::new("tip", Some(1), at(DVec3::Y), JointKind::Fixed),
+        ])
+        .unwrap();
+        let goal = [Goal::position(2, DVec3::X)];
+        let e = solver.check(&Problem::new(&balls, &goal)).unwrap_err();
+        let msg = unsupported_reason(e);
+        assert!(
+            msg.contains("no unlocked pin") && msg.contains("'tip'"),
+            "{msg}"
+        );
+
+        // a pin with nothing to swing it: no root
+        let goal = [Goal::position(2, DVec3::X)];
+        let locked = [true, false, false];
+        let p = Problem {
+            locked: &locked,
+            ..Problem::new(&rig, &goal)
+        };
+        let msg = unsupported_reason(solver.check(&p).unwrap_err());
+        assert!(msg.contains("above the mid joint 'j2'"), "{msg}");
+
+        // a root pin not parallel to the hinge is not a planar two-bone chain
+        let skew = Rig::new(vec![
+            Joint::new("yaw", None, Trs::IDENTITY, pin(DVec3::Y, None)),
+            Joint::new("elbow", Some(0), at(DVec3::X), pin(DVec3::Z, None)),
+            Joint::new("tip", Some(1), at(DVec3::X), JointKind::Fixed),
+        ])
+        .unwrap();
+        let msg = unsupported_reason(solver.check(&Problem::new(&skew, &goal)).unwrap_err());
+        assert!(msg.contains("parallel"), "{msg}");
+
+        // a locked elbow is held: the next pin up becomes the mid joint, if there is one
+        let three = Rig::new(vec![
+            Joint::new("j0", None, Trs::IDENTITY, pin(DVec3::Z, None)),
+            Joint::new("j1", Some(0), at(DVec3::X), pin(DVec3::Z, None)),
+            Joint::new("j2", Some(1), at(DVec3::X), pin(DVec3::Z, None)),
+            Joint::new("tip", Some(2), at(DVec3::X), JointKind::Fixed),
+        ])
+        .unwrap();
+        let goal = [Goal::position(3, DVec3::new(1.5, 1.0, 0.0))];
+        let locked = [false, false, true];
+        let p = Problem {
+            locked: &locked,
+            ..Problem::new(&three, &goal)
+        };
+        assert_eq!(
+            TwoBoneSolver::chain(&p),
+            Ok(TwoBoneChain {
+                root: 0,
+                mid: 1,
+                effector: 3
+            })
+        );
+        let mut q = vec![0.1, 0.2, 0.3];
+        let r = search_once(&mut TwoBoneSolver::new(), &p, &mut q);
+        assert!(r.converged && q[2] == 0.3, "{r:?} {q:?}");
+    }
+
+    #[test]
+    fn lecture_and_planar_assets() {
+        let dir = env!("CARGO_MANIFEST_DIR");
+        let rig = crate::io::load_rig(std::path::Path::new(&format!("{dir}/assets/planar2.gltf")))
+            .unwrap()
+            .rig;
+        let tip = rig.find("tip").unwrap();
+        let goal = [Goal::position(tip, DVec3::new(0.5, 0.9, 0.0))];
+        let p = Problem::new(&rig, &goal);
+        let mut q = rig.rest_pose();
+        let r = solve(
+            &mut TwoBoneSolver::new(),
+            &p,
+            &mut q,
+            &SolveOptions::default(),
+        )
+        .unwrap();
+        assert!(r.converged && r.iterations == 1, "{r:?}");
+
+        // lecture4: theta3 bends, theta2b (parallel) swings; theta1 and the prism are the base
+        let rig = crate::io::load_rig(std::path::Path::new(&format!("{dir}/assets/lecture4.gltf")))
+            .unwrap()
+            .rig;
+        let tip = rig.find("tip").unwrap();
+        let goal = [Goal::position(tip, DVec3::ZERO)];
+        let chain = TwoBoneSolver::chain(&Problem::new(&rig, &goal)).unwrap();
+        assert_eq!(rig.joint(chain.mid).name, "theta3");
+        assert_eq!(rig.joint(chain.root).name, "theta2b");
+        // a target the sub-chain can reach (made by moving only those two joints) is reached
+        let mut truth = rig.rest_pose();
+        truth[0] = 0.4;
+        truth[1] = 0.2;
+        truth[2] = 0.9;
+        truth[3] = -1.1;
+        let target = positions(&rig, &truth)[tip];
+        let goal = [Goal::position(tip, target)];
+        let p = Problem::new(&rig, &goal);
+        let mut q = truth.clone();
+        q[2] = 0.0;
+        q[3] = 0.3;
+        let r = solve(
+            &mut TwoBoneSolver::new(),
+            &p,
+            &mut q,
+            &SolveOptions::default(),
+        )
+        .unwrap();
+        assert!(r.converged, "{r:?}");
+        assert_eq!(&q[..2], &truth[..2]);
+    }
+
+    /// The per-frame chase: a target circling in front of the humanoid's left shoulder is
+    /// followed one analytic step per frame, without jumps.
+    #[test]
+    fn chase_is_smooth() {
+        let dir = env!("CARGO_MANIFEST_DIR");
+        let rig = crate::io::load_rig(std::path::Path::new(&format!("{dir}/assets/humanoid.gltf")))
+            .unwrap()
+            .rig;
+        let hand = rig.find("hand_l").unwrap();
+        let shoulder = rig.find("shoulder_l").unwrap();
+        let mut q = rig.rest_pose();
+        let centre = positions(&rig, &q)[shoulder] + DVec3::new(0.25, -0.1, 0.3);
+        let mut solver = TwoBoneSolver::new();
+        let mut last = q.clone();
+        for frame in 0..400 {
+            let a = frame as f64 * 0.02;
+            let target = centre + 0.15 * DVec3::new(a.cos(), a.sin(), 0.3 * (2.0 * a).sin());
+            let goal = [Goal::position(hand, target)];
+            let r = step(&mut solver, &Problem::new(&rig, &goal), &mut q, 1).unwrap();
+            assert!(r.converged, "frame {frame}: {r:?}");
+            let jump = q
+                .iter()
+                .zip(&last)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            // (frame 0 acquires the target from the rest pose)
+            assert!(
+                frame == 0 || jump < 0.1,
+                "frame {frame}: a joint jumped by {jump}"
+            );
+            last.clone_from(&q);
+        }
+    }
+
+    #[test]
+    fn humanoid_arm_and_leg() {
+        let dir = env!("CARGO_MANIFEST_DIR");
+        let rig = crate::io::load_rig(std::path::Path::new(&format!("{dir}/assets/humanoid.gltf")))
+            .unwrap()
+            .rig;
+        let mut rng = SmallRng::seed_from_u64(21);
+        for (effector, root, mid) in [
+            ("hand_l", "shoulder_l", "elbow_l"),
+            ("hand_r", "shoulder_r", "elbow_r"),
+            ("foot_l", "hip_l", "knee_l"),
+            ("foot_r", "hip_r", "knee_r"),
+        ] {
+            let e = rig.find(effector).unwrap();
+            let probe = [Goal::position(e, DVec3::ZERO)];
+            let chain = TwoBoneSolver::chain(&Problem::new(&rig, &probe)).unwrap();
+            assert_eq!(rig.joint(chain.root).name, root);
+            assert_eq!(rig.joint(chain.mid).name, mid);
+            let (rr, mr) = (rig.dof_range(chain.root), rig.dof_range(chain.mid));
+            let mut reached = 0;
+            for _ in 0..50 {
+                // a reachable point: move the root and mid joints of the rest pose within limits
+                let mut truth = rig.rest_pose();
+                for d in rr.clone() {
+                    truth[d] = rng.random_range(-0.8..0.8);
+                }
+                truth[mr.start] = rng.random_range(0.2..2.3);
+                crate::ik::limits::project(&rig, &mut truth);
+                let target = positions(&rig, &truth)[e];
+                let goal = [Goal::position(e, target)];
+                let p = Problem::new(&rig, &goal);
+                let mut q = rig.rest_pose();
+                let r = solve(
+                    &mut TwoBoneSolver::new(),
+                    &p,
+                    &mut q,
+                    &SolveOptions::default(),
+                )
+                .unwrap();
+                assert!(within_limits(&rig, &q, 1e-9));
+                // only the chain moved
+                let rest = rig.rest_pose();
+                for (d, (a, b)) in q.iter().zip(&rest).enumerate() {
+                    if !rr.contains(&d) && !mr.contains(&d) {
+                        assert_eq!(a, b, "entry {d} moved");
+                    }
+                }
+                if r.converged {
+                    assert!((positions(&rig, &q)[e] - target).length() < 1e-9);
+                    reached += 1;
+                }
+            }
+            assert_eq!(reached, 50, "{effector}: {reached}/50 reached");
+        }
+        // the head has no pin above it; four goals are not one
+        let head = [Goal::position(rig.find("head").unwrap(), DVec3::Y)];
+        let msg = unsupported_reason(
+            TwoBoneSolver::new()
+                .check(&Problem::new(&rig, &head))
+                .unwrap_err(),
+        );
+        assert!(msg.contains("'head'"), "{msg}");
+    }
+}
