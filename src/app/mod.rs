@@ -6,6 +6,7 @@
 
 pub mod command;
 pub mod document;
+pub mod lab;
 pub mod panels;
 pub mod screenshot;
 pub mod viewport;
@@ -18,7 +19,9 @@ use glam::DVec3;
 pub use command::Command;
 pub use document::{Document, GoalEntry, GoalMode, Selection, Source};
 
-use crate::ik::{self, limits, LevenbergMarquardt, LmSettings, Problem, Solver, Tolerance};
+use crate::ik::{
+    self, limits, LevenbergMarquardt, LmSettings, Problem, Solver, StepReport, Tolerance,
+};
 use crate::io::builtin::BUILTINS;
 
 /// Solver settings the user edits.
@@ -70,6 +73,8 @@ pub struct Stats {
     pub paint_ms: f64,
     /// After `frame_cpu_ms`: the state dump (only with `--dump-state`).
     pub dump_ms: f64,
+    /// Of `frame_cpu_ms`: the solver lab (its analyses, and building its windows).
+    pub lab_ms: f64,
 }
 
 /// How the window was asked to start.
@@ -96,6 +101,8 @@ pub struct PlaygroundApp {
     pub error: Option<String>,
     pub recent: Vec<PathBuf>,
     pub viewport: viewport::Viewport,
+    /// The solver lab's views (view state only; see [`lab`]).
+    pub lab: lab::Lab,
     solver: Box<dyn Solver>,
     outliner: panels::outliner::OutlinerState,
     /// Whether the solver still has work (else the app idles).
@@ -110,6 +117,8 @@ pub struct PlaygroundApp {
     launched: Option<Instant>,
     /// CPU ms of our own work in recent frames (for the periodic log line).
     recent_cpu_ms: Vec<f64>,
+    /// Of it, the solver lab's (its analyses and windows).
+    recent_lab_ms: Vec<f64>,
 }
 
 impl PlaygroundApp {
@@ -141,6 +150,7 @@ impl PlaygroundApp {
             error: None,
             recent,
             viewport,
+            lab: lab::Lab::default(),
             solver: Box::new(LevenbergMarquardt::default()),
             outliner: panels::outliner::OutlinerState::default(),
             active: true,
@@ -152,6 +162,7 @@ impl PlaygroundApp {
             frame_number: 0,
             launched: None,
             recent_cpu_ms: Vec::with_capacity(60),
+            recent_lab_ms: Vec::with_capacity(60),
         };
         app.viewport.frame_rig(&app.doc);
         app
@@ -346,6 +357,7 @@ impl PlaygroundApp {
 
     fn replace_document(&mut self, doc: Document) {
         self.doc = doc;
+        self.lab.new_document();
         self.solver.reset();
         self.error = None;
         self.active = true;
@@ -375,21 +387,34 @@ impl PlaygroundApp {
         };
         let before = self.doc.q.clone();
         let t0 = Instant::now();
-        let report = ik::step(
-            self.solver.as_mut(),
-            &problem,
-            &mut self.doc.q,
-            self.settings.iterations_per_frame,
-        );
-        self.stats.ik_us = t0.elapsed().as_secs_f64() * 1e6;
-        let report = match report {
-            Ok(r) => r,
-            Err(e) => {
-                self.error = Some(format!("IK refused the goals: {e}"));
-                self.settings.playing = false;
-                return false;
+        // The frame's budget as single-iteration steps, so the lab's residual plot sees every
+        // iteration (the solver keeps its damping between calls; the pose path is the same).
+        let mut report = StepReport::default();
+        let (mut iterations, mut stalled) = (0, false);
+        for _ in 0..self.settings.iterations_per_frame.max(1) {
+            match ik::step(self.solver.as_mut(), &problem, &mut self.doc.q, 1) {
+                Ok(r) => {
+                    iterations += r.iterations;
+                    stalled |= r.stalled;
+                    if r.iterations > 0 {
+                        self.lab.history.push(r.residual.position * 1e3);
+                    }
+                    report = r;
+                    if r.converged || r.iterations == 0 {
+                        break;
+                    }
+                }
+                Err(e) => {
+                    self.stats.ik_us = t0.elapsed().as_secs_f64() * 1e6;
+                    self.error = Some(format!("IK refused the goals: {e}"));
+                    self.settings.playing = false;
+                    return false;
+                }
             }
-        };
+        }
+        report.iterations = iterations;
+        report.stalled = stalled;
+        self.stats.ik_us = t0.elapsed().as_secs_f64() * 1e6;
         let moved = before
             .iter()
             .zip(&self.doc.q)
@@ -446,12 +471,91 @@ impl PlaygroundApp {
                     ui.close();
                 }
             });
+            ui.menu_button("Lab", |ui| self.lab_menu(ui));
             ui.separator();
             ui.label(egui::RichText::new(&self.doc.name).strong());
             if let Source::File(p) = &self.doc.source {
                 ui.weak(p.display().to_string());
             }
         });
+    }
+
+    /// The solver lab's menu: its windows and 3D views (view state, not document changes).
+    fn lab_menu(&mut self, ui: &mut egui::Ui) {
+        let lab = &mut self.lab;
+        ui.checkbox(&mut lab.windows.residual, "Residual plot")
+            .on_hover_text("the chase's error per iteration, live");
+        ui.checkbox(&mut lab.windows.race, "Race")
+            .on_hover_text("every method from the current pose to the current goals");
+        ui.checkbox(&mut lab.windows.jacobian, "Jacobian")
+            .on_hover_text("J as a heat map, its singular values and condition number");
+        ui.separator();
+        ui.checkbox(&mut lab.jacobian.show_ellipsoid, "Manipulability ellipsoid")
+            .on_hover_text("at the selected (or first) goal's effector");
+        ui.checkbox(&mut lab.jacobian.show_arrows, "Jacobian columns as arrows")
+            .on_hover_text("how each DOF moves the selected (or first) goal's effector");
+        ui.checkbox(&mut lab.ghosts.enabled, "Two-bone ghosts")
+            .on_hover_text("both analytic elbow solutions, for a single position goal");
+        ui.checkbox(&mut lab.cloud.enabled, "Reachable workspace")
+            .on_hover_text(
+            "where the selected (or first) goal's effector can be: random poses inside the limits",
+        );
+    }
+
+    /// The solver lab's windows; returns whether their view state changed (the 3D view then
+    /// needs another frame).
+    fn lab_windows(&mut self, ctx: &egui::Context) -> bool {
+        let before = self.lab.view_state();
+        // Default places: the Jacobian over the outliner, the race over the inspector, the
+        // residual plot bottom right (each can be moved).
+        let screen = ctx.content_rect();
+        let mut open = self.lab.windows.residual;
+        let history = &self.lab.history;
+        let tolerance_mm = self.settings.tolerance_mm;
+        egui::Window::new("Residual")
+            .open(&mut open)
+            .default_pos([
+                (screen.right() - 460.0).max(8.0),
+                (screen.bottom() - 300.0).max(36.0),
+            ])
+            .default_size([440.0, 230.0])
+            .show(ctx, |ui| {
+                panels::residual_plot::show(ui, history, tolerance_mm);
+            });
+        self.lab.windows.residual = open;
+
+        let mut open = self.lab.windows.race;
+        let mut run = false;
+        let goals = self.doc.goals.iter().filter(|g| g.enabled).count();
+        let race = &mut self.lab.race;
+        egui::Window::new("Race")
+            .open(&mut open)
+            .default_pos([(screen.right() - 540.0).max(8.0), 36.0])
+            .default_width(520.0)
+            .show(ctx, |ui| {
+                run = panels::race::show(ui, race, goals);
+            });
+        self.lab.windows.race = open;
+        if run {
+            let setup =
+                lab::RaceSetup::from_document(&self.doc, &self.settings, self.lab.race.iterations);
+            self.lab.race.start(setup);
+        }
+
+        let mut open = self.lab.windows.jacobian;
+        let (jacobian, doc) = (&mut self.lab.jacobian, &self.doc);
+        egui::Window::new("Jacobian")
+            .open(&mut open)
+            .default_pos([8.0, 36.0])
+            .default_width(560.0)
+            .show(ctx, |ui| {
+                panels::jacobian::show(ui, jacobian, doc);
+            });
+        self.lab.windows.jacobian = open;
+        if self.lab.race.poll() {
+            ctx.request_repaint_after(std::time::Duration::from_millis(30));
+        }
+        self.lab.view_state() != before
     }
 
     /// Writes the state dump (at most ten times a second; a pending change is written on a
@@ -582,6 +686,7 @@ impl eframe::App for PlaygroundApp {
             self.apply(cmd);
         }
 
+        let mut lab_ms = 0.0;
         egui::CentralPanel::no_frame().show(ui, |ui| {
             let mut input = self.viewport.input(ui, &self.doc);
             for cmd in std::mem::take(&mut input.commands) {
@@ -592,6 +697,9 @@ impl eframe::App for PlaygroundApp {
                 self.active =
                     moved || input.dragging || !(self.stats.converged || self.stats.stalled);
             }
+            let tl = Instant::now();
+            self.lab.update(&self.doc, &mut self.viewport.lab);
+            lab_ms = tl.elapsed().as_secs_f64() * 1e3;
             let tp = Instant::now();
             self.viewport.paint(ui, &self.doc, &input);
             self.stats.paint_ms = tp.elapsed().as_secs_f64() * 1e3;
@@ -599,6 +707,11 @@ impl eframe::App for PlaygroundApp {
                 ui.ctx().request_repaint();
             }
         });
+        let tl = Instant::now();
+        if self.lab_windows(ui.ctx()) {
+            ui.ctx().request_repaint();
+        }
+        self.stats.lab_ms = lab_ms + tl.elapsed().as_secs_f64() * 1e3;
         self.stats.playing = self.settings.playing;
         // our own per-frame work ends here; the state dump is test instrumentation
         self.stats.frame_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -612,6 +725,7 @@ impl eframe::App for PlaygroundApp {
             );
         }
         self.recent_cpu_ms.push(self.stats.frame_cpu_ms);
+        self.recent_lab_ms.push(self.stats.lab_ms);
         log::debug!(
             "frame {}: {:.3} ms (paint {:.3}, dump {:.3}, IK {:.1} µs)",
             self.frame_number,
@@ -622,13 +736,16 @@ impl eframe::App for PlaygroundApp {
         );
         if self.recent_cpu_ms.len() == 60 {
             self.recent_cpu_ms.sort_by(f64::total_cmp);
+            self.recent_lab_ms.sort_by(f64::total_cmp);
             log::info!(
-                "frame CPU (our work: input, IK, FK, upload, UI build) over 60 frames: median {:.3} ms, p95 {:.3} ms; last IK {:.1} µs",
+                "frame CPU (our work: input, IK, FK, upload, UI build) over 60 frames: median {:.3} ms, p95 {:.3} ms; last IK {:.1} µs; of it the solver lab's views: median {:.3} ms",
                 self.recent_cpu_ms[30],
                 self.recent_cpu_ms[57],
-                self.stats.ik_us
+                self.stats.ik_us,
+                self.recent_lab_ms[30]
             );
             self.recent_cpu_ms.clear();
+            self.recent_lab_ms.clear();
         }
     }
 

@@ -4,8 +4,9 @@
 use anyhow::{Context, Result};
 use egui_kittest::Harness;
 
+use super::lab::RaceSetup;
 use super::{AppOptions, Command, PlaygroundApp, Selection};
-use crate::render::screenshot::{write_png_atomic, ScreenshotArgs};
+use crate::render::screenshot::{write_png_atomic, LabView, ScreenshotArgs};
 
 /// Renders the window on `args.rig` with its goals moved to `args.goals`, writes the PNG.
 pub fn run_window_screenshot(args: &ScreenshotArgs) -> Result<()> {
@@ -47,6 +48,7 @@ pub fn run_window_screenshot(args: &ScreenshotArgs) -> Result<()> {
             })?;
         app.apply(Command::Select(Selection::Joint(j)));
     }
+    apply_lab_views(h.state_mut(), &args.lab);
     // let the solver chase the goals (it idles once converged or settled)
     for _ in 0..300 {
         h.run_steps(1);
@@ -54,6 +56,10 @@ pub fn run_window_screenshot(args: &ScreenshotArgs) -> Result<()> {
         if s.converged || s.stalled {
             break;
         }
+    }
+    if !args.lab.is_empty() {
+        // frame what the lab views added too (ghosts), at the solved pose
+        h.state_mut().apply(Command::FrameCamera);
     }
     h.run_steps(2);
     let image = h
@@ -70,4 +76,25 @@ pub fn run_window_screenshot(args: &ScreenshotArgs) -> Result<()> {
         args.out.display()
     );
     Ok(())
+}
+
+/// Opens the solver-lab views of `--lab` (a race runs here, from the current pose, before the
+/// solver chases the goals).
+fn apply_lab_views(app: &mut PlaygroundApp, views: &[LabView]) {
+    let lab = &mut app.lab;
+    for v in views {
+        match v {
+            LabView::Residual => lab.windows.residual = true,
+            LabView::Race => lab.windows.race = true,
+            LabView::Jacobian => lab.windows.jacobian = true,
+            LabView::Ellipsoid => lab.jacobian.show_ellipsoid = true,
+            LabView::Arrows => lab.jacobian.show_arrows = true,
+            LabView::Ghosts => lab.ghosts.enabled = true,
+            LabView::Workspace => lab.cloud.enabled = true,
+        }
+    }
+    if views.contains(&LabView::Race) {
+        let setup = RaceSetup::from_document(&app.doc, &app.settings, app.lab.race.iterations);
+        app.lab.race.run_blocking(&setup);
+    }
 }

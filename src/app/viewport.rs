@@ -15,6 +15,7 @@ use glam::{DVec3, Vec2, Vec3};
 
 use super::command::Command;
 use super::document::{Document, Selection};
+use super::lab::LabOverlay;
 use crate::render::{
     guess_up, pick, Axis, Camera, GoalMarker, PickTarget, Renderer, SceneView,
     Selection as SceneSelection, Up, ViewportTarget,
@@ -72,6 +73,8 @@ pub struct Viewport {
     hovered: Option<PickTarget>,
     /// Where the viewport was drawn last (points).
     rect: egui::Rect,
+    /// What the solver lab adds to the scene (filled by the app after each IK step).
+    pub lab: LabOverlay,
 }
 
 fn v3(d: DVec3) -> Vec3 {
@@ -125,7 +128,14 @@ impl Viewport {
             drag: None,
             hovered: None,
             rect: egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1280.0, 720.0)),
+            lab: LabOverlay::default(),
         }
+    }
+
+    /// The scene as last built (read-only: for tests and tools).
+    #[must_use]
+    pub fn scene(&self) -> &SceneView {
+        &self.scene
     }
 
     /// Whether the viewport renders with a GPU.
@@ -197,6 +207,7 @@ impl Viewport {
             &selection,
             &self.markers,
         );
+        self.lab.push_into(&mut self.scene, doc.rig());
     }
 
     fn ray_at(&self, pos: egui::Pos2) -> crate::render::Ray {
@@ -446,6 +457,18 @@ impl Viewport {
                 format!("{} ({})", joint.name, joint.kind.name())
             }
         });
+        if let Some(note) = &self.lab.note {
+            // right-aligned in the top-right corner, wrapped to half the view
+            let wrap = (0.5 * rect.width()).max(120.0);
+            let galley = painter.layout(
+                note.clone(),
+                egui::FontId::proportional(13.0),
+                egui::Color32::from_gray(200),
+                wrap,
+            );
+            let pos = rect.right_top() + egui::vec2(-8.0 - galley.size().x, 8.0);
+            painter.galley(pos, galley, egui::Color32::from_gray(200));
+        }
         if let Some(text) = hovered {
             painter.text(
                 rect.left_top() + egui::vec2(8.0, 8.0),

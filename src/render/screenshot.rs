@@ -131,6 +131,29 @@ pub struct ScreenshotArgs {
     /// built-in rig (humanoid, planar2, lecture4, arm7, tentacle).
     #[arg(long)]
     pub window: bool,
+    /// With `--window`: a solver-lab view to open (repeatable). `race` races every method from
+    /// the rest pose to the goals before the solver chases them.
+    #[arg(long = "lab", value_enum, value_name = "VIEW")]
+    pub lab: Vec<LabView>,
+}
+
+/// Solver-lab views `screenshot --window --lab` can open.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum LabView {
+    /// The live residual plot.
+    Residual,
+    /// The race of every method.
+    Race,
+    /// The Jacobian window.
+    Jacobian,
+    /// The manipulability ellipsoid in the viewport.
+    Ellipsoid,
+    /// The Jacobian columns as arrows in the viewport.
+    Arrows,
+    /// Both analytic two-bone solutions as ghosts.
+    Ghosts,
+    /// The reachable-workspace point cloud.
+    Workspace,
 }
 
 fn joint_index(rig: &crate::kinematics::Rig, name: &str, what: &str) -> Result<usize> {
@@ -166,6 +189,10 @@ pub fn write_png_atomic(path: &Path, image: &RgbaImage) -> Result<()> {
 /// Runs `screenshot`: load, solve towards the goals (if any), build the scene, frame it,
 /// render offscreen and write the PNG. Prints one summary line.
 pub fn run_screenshot(args: &ScreenshotArgs) -> Result<()> {
+    anyhow::ensure!(
+        args.lab.is_empty(),
+        "--lab opens a window view: it needs --window"
+    );
     let file = load_rig(&args.rig)?;
     let rig = &file.rig;
     anyhow::ensure!(

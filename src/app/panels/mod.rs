@@ -1,8 +1,13 @@
-//! One file per panel. Each draws from the app's state and returns [`Command`]s.
+//! One file per panel. Each draws from the app's state and returns [`Command`]s. The solver
+//! lab's windows (`residual_plot`, `race`, `jacobian`) only show and hold view state: they
+//! never change the document.
 
 pub mod goals;
 pub mod inspector;
+pub mod jacobian;
 pub mod outliner;
+pub mod race;
+pub mod residual_plot;
 pub mod solver;
 pub mod status;
 
