@@ -26,8 +26,8 @@ use rand::SeedableRng;
 use super::document::{Document, GoalMode, Selection};
 use super::SolverSettings;
 use crate::ik::{
-    self, Goal, IkError, LevenbergMarquardt, LmSettings, Problem, SearchMode, SolveOptions, Solver,
-    Tolerance, TwoBoneSolver, SOLVER_NAMES,
+    self, Goal, IkError, LevenbergMarquardt, LmSettings, Problem, SolveOptions, Solver, Tolerance,
+    TwoBoneSolver, SOLVER_NAMES,
 };
 use crate::kinematics::{jacobian, local_transform, EffectorRows, JacobianSpace, JointKind, Rig};
 use crate::render::{SceneView, Srgba};
@@ -334,33 +334,46 @@ fn race_one(method: &str, problem: &Problem, setup: &RaceSetup) -> RaceOutcome {
     {
         return fail(e);
     }
-    // The curve: one iteration per call, so every residual is seen.
-    let mut q = setup.start.clone();
-    crate::ik::limits::project(problem.rig, &mut q);
-    solver.reset();
-    let r0 = ik::evaluate(problem, &q, 1.0);
+    // The curve: the residual after exactly k iterations of the very search `ik::solve` runs,
+    // for k = 1, 2, … (a solve capped at k iterations, from the same start each time). That is
+    // O(K²) iterations, cheap next to a frame at K = 100, and exact for every method, whatever
+    // state it keeps inside one search (damping ramps, CCD's extrapolation).
+    let mut start = setup.start.clone();
+    crate::ik::limits::project(problem.rig, &mut start);
+    let r0 = ik::evaluate(problem, &start, 1.0);
     let mut curve = Vec::with_capacity(setup.iterations + 1);
     curve.push(r0.position * 1e3);
     let mut iterations = r0.within(&problem.tolerance).then_some(0);
     let mut last = r0;
-    let (mut done, mut stalled_at) = (0, None);
-    while iterations.is_none() && done < setup.iterations {
-        let report = match solver.search(problem, &mut q, 1, SearchMode::Converge) {
+    let mut stalled_at = None;
+    let mut k = 0;
+    while iterations.is_none() && k < setup.iterations {
+        k += 1;
+        let mut qk = setup.start.clone();
+        let capped = SolveOptions {
+            max_iterations: k,
+            restarts: None,
+            ..SolveOptions::default()
+        };
+        let report = match ik::solve(solver.as_mut(), problem, &mut qk, &capped) {
             Ok(r) => r,
             Err(e) => return fail(e),
         };
-        if report.iterations == 0 {
-            break; // nothing left to do (no columns, or already there)
+        if report.iterations < k {
+            // the search stopped by itself before the cap: no step lowers the cost any more
+            if report.converged {
+                last = report.residual;
+                curve.push(last.position * 1e3);
+                iterations = Some(report.iterations);
+            } else {
+                stalled_at = Some(report.iterations);
+            }
+            break;
         }
-        done += report.iterations;
         last = report.residual;
         curve.push(last.position * 1e3);
         if report.converged {
-            iterations = Some(done);
-        } else if report.stalled {
-            // no step lowers the cost any more: where a solve stops too
-            stalled_at = Some(done);
-            break;
+            iterations = Some(k);
         }
     }
     // The clock: separate solves from the same start, as a user of `ik::solve` would call it.

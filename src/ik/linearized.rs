@@ -61,6 +61,9 @@ pub(crate) struct Workspace {
     pub(crate) groups: Vec<RotGroup>,
     /// Pose whose world transforms are in `world` (to skip FK on a warm start).
     pub(crate) world_q: Vec<f64>,
+    /// Whether `world` holds the transforms of `world_q` at all (a zero-DOF rig has an empty
+    /// pose from the start, which must not count as "already computed").
+    pub(crate) world_valid: bool,
     pub(crate) world: Vec<DAffine3>,
     pub(crate) world_trial: Vec<DAffine3>,
     pub(crate) frames: Vec<DMat3>,
@@ -141,6 +144,7 @@ impl Workspace {
             cols,
             groups,
             world_q: Vec::new(),
+            world_valid: false,
             world: vec![DAffine3::IDENTITY; rig.len()],
             world_trial: vec![DAffine3::IDENTITY; rig.len()],
             frames: vec![DMat3::IDENTITY; rig.len()],
@@ -579,7 +583,7 @@ impl Workspace {
         orientation_weight: f64,
     ) -> (StepReport, bool) {
         super::limits::project(problem.rig, q);
-        if self.world_q.as_slice() != &*q {
+        if !self.world_valid || self.world_q.as_slice() != &*q {
             forward_subset(
                 problem.rig,
                 q,
@@ -589,6 +593,7 @@ impl Workspace {
             );
             self.world_q.clear();
             self.world_q.extend_from_slice(q);
+            self.world_valid = true;
         }
         let res = residual(
             problem,

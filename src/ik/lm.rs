@@ -343,6 +343,28 @@ mod tests {
         assert!(DVec3::from_slice(&q).length() <= std::f64::consts::PI + 1e-12);
     }
 
+    /// A rig without DOFs still reports the true residual (its FK is not skipped as "already
+    /// computed" just because its pose is empty).
+    #[test]
+    fn zero_dof_rig_reports_the_true_residual() {
+        let rig = Rig::new(vec![Joint::new(
+            "fixed",
+            None,
+            Trs {
+                translation: DVec3::new(1.0, 2.0, 3.0),
+                ..Trs::IDENTITY
+            },
+            JointKind::Fixed,
+        )])
+        .unwrap();
+        let goal = [Goal::position(0, DVec3::ZERO)];
+        let p = Problem::new(&rig, &goal);
+        let mut q: Vec<f64> = vec![];
+        let r = step(&mut LevenbergMarquardt::default(), &p, &mut q, 4).unwrap();
+        assert!((r.residual.position - 14f64.sqrt()).abs() < 1e-12, "{r:?}");
+        assert!(!r.converged && r.stalled);
+    }
+
     #[test]
     fn rejects_non_finite_goals() {
         let rig = planar(2, 1.0, None);

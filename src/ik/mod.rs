@@ -4,7 +4,9 @@
 //!   as the one it was given (after projecting it onto the limits), never NaN.
 //! * [`solve`] — iterate to convergence, optionally with random restarts inside a time budget.
 
+mod ccd;
 mod dls;
+mod fabrik;
 mod goal;
 mod jt;
 pub mod limits;
@@ -15,7 +17,9 @@ mod sdls;
 mod solver;
 mod two_bone;
 
+pub use ccd::Ccd;
 pub use dls::{DampedLeastSquares, Damping, DlsSettings};
+pub use fabrik::Fabrik;
 pub use goal::{Goal, Tolerance};
 pub use jt::{JacobianTranspose, JtSettings};
 pub use lm::{LevenbergMarquardt, LmSettings};

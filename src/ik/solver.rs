@@ -12,7 +12,9 @@ use super::{IkError, LevenbergMarquardt};
 use crate::kinematics::{forward_kinematics, JointKind, Rig};
 
 /// Names accepted by [`solver_by_name`] (and `--solver`); the first is the default.
-pub const SOLVER_NAMES: &[&str] = &["lm", "dls", "jt", "pinv", "sdls", "two-bone"];
+pub const SOLVER_NAMES: &[&str] = &[
+    "lm", "dls", "jt", "pinv", "sdls", "ccd", "fabrik", "two-bone",
+];
 
 /// A one-line description of the method called `name` (for tooltips and `--help`).
 #[must_use]
@@ -38,6 +40,8 @@ pub fn solver_by_name(name: &str) -> Result<Box<dyn Solver>, IkError> {
         "jt" => Ok(Box::new(super::JacobianTranspose::default())),
         "pinv" => Ok(Box::new(super::PseudoInverse::default())),
         "sdls" => Ok(Box::new(super::SelectivelyDampedLeastSquares::default())),
+        "ccd" => Ok(Box::new(super::Ccd::default())),
+        "fabrik" => Ok(Box::new(super::Fabrik::default())),
         "two-bone" => Ok(Box::new(super::TwoBoneSolver::default())),
         _ => Err(IkError::UnknownSolver(name.to_string())),
     }
