@@ -1,11 +1,12 @@
-//! Criterion benches: forward kinematics, Jacobian and one solver iteration on chains of the
-//! ik-bench suite (read from `../shared/bench/suite`, beside the project).
+//! Criterion benches: forward kinematics, Jacobian and one iteration of each Jacobian method
+//! (lm, dls, jt, pinv, sdls) on chains of the ik-bench suite (read from `../shared/bench/suite`,
+//! beside the project). CCD and FABRIK: `benches/solvers_ccd_fabrik.rs`.
 
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use ik_playground::ik::{self, LevenbergMarquardt, Problem, SearchMode, Solver};
+use ik_playground::ik::{self, Problem, SearchMode};
 use ik_playground::io::bench::{self, DofMap, Targets};
 use ik_playground::kinematics::{forward_kinematics_frames, JacobianPlan, JacobianSpace, Rig};
 
@@ -65,16 +66,24 @@ fn benches(c: &mut Criterion) {
                 )
             })
         });
-        let mut solver = LevenbergMarquardt::default();
-        let mut q = f.q.clone();
-        c.bench_with_input(BenchmarkId::new("lm_iteration", chain), &f, |b, f| {
-            let problem = Problem::new(&f.rig, &f.goals);
-            b.iter(|| {
-                // one iteration from the same start pose each time
-                q.copy_from_slice(&f.q);
-                solver.search(&problem, black_box(&mut q), 1, SearchMode::Budget)
-            })
-        });
+        // one iteration of each Jacobian method, from the same start pose each time
+        for name in ["lm", "dls", "jt", "pinv", "sdls"] {
+            let Ok(mut solver) = ik::solver_by_name(name) else {
+                continue;
+            };
+            let mut q = f.q.clone();
+            c.bench_with_input(
+                BenchmarkId::new(format!("{name}_iteration"), chain),
+                &f,
+                |b, f| {
+                    let problem = Problem::new(&f.rig, &f.goals);
+                    b.iter(|| {
+                        q.copy_from_slice(&f.q);
+                        solver.search(&problem, black_box(&mut q), 1, SearchMode::Budget)
+                    })
+                },
+            );
+        }
     }
 }
 
