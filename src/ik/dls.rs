@@ -7,7 +7,7 @@
 
 use nalgebra::SymmetricEigen;
 
-use super::linearized::{search_along_directions, DirectionSearch, LinearizeOptions, Workspace};
+use super::linearized::{run_direction_method, DirectionSearch, Workspace};
 use super::solver::{Problem, SearchMode, Solver, StepReport};
 use super::IkError;
 
@@ -79,21 +79,12 @@ impl Solver for DampedLeastSquares {
         max_iterations: usize,
         mode: SearchMode,
     ) -> Result<StepReport, IkError> {
-        problem.validate(q)?;
-        Workspace::ensure(&mut self.ws, problem);
-        let Some(ws) = self.ws.as_mut() else {
-            unreachable!("workspace was just created")
-        };
         let st = self.settings;
-        let opts = LinearizeOptions {
-            orientation_weight: st.orientation_weight,
-            limit_weighting: false,
-            scale_columns: false,
-        };
+        let orientation_weight = st.orientation_weight;
         let mut z = Vec::new();
         let mut step = Vec::new();
-        Ok(search_along_directions(
-            ws,
+        run_direction_method(
+            &mut self.ws,
             problem,
             q,
             DirectionSearch {
@@ -102,7 +93,7 @@ impl Solver for DampedLeastSquares {
                 max_step: f64::INFINITY,
                 backtracks: 8,
             },
-            &opts,
+            orientation_weight,
             |ws| {
                 let lambda2 = match st.damping {
                     Damping::Fixed(l) => l * l,
@@ -153,6 +144,6 @@ impl Solver for DampedLeastSquares {
                 }
                 true
             },
-        ))
+        )
     }
 }

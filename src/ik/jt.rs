@@ -4,7 +4,7 @@
 //! end; joint limits as an active set like every Jacobian method, then a backtracking search
 //! keeps every step downhill.
 
-use super::linearized::{search_along_directions, DirectionSearch, LinearizeOptions, Workspace};
+use super::linearized::{run_direction_method, DirectionSearch, Workspace};
 use super::solver::{Problem, SearchMode, Solver, StepReport};
 use super::IkError;
 
@@ -51,19 +51,10 @@ impl Solver for JacobianTranspose {
         max_iterations: usize,
         mode: SearchMode,
     ) -> Result<StepReport, IkError> {
-        problem.validate(q)?;
-        Workspace::ensure(&mut self.ws, problem);
-        let Some(ws) = self.ws.as_mut() else {
-            unreachable!("workspace was just created")
-        };
-        let opts = LinearizeOptions {
-            orientation_weight: self.settings.orientation_weight,
-            limit_weighting: false,
-            scale_columns: false,
-        };
+        let orientation_weight = self.settings.orientation_weight;
         let mut scratch = Vec::new();
-        Ok(search_along_directions(
-            ws,
+        run_direction_method(
+            &mut self.ws,
             problem,
             q,
             DirectionSearch {
@@ -72,7 +63,7 @@ impl Solver for JacobianTranspose {
                 max_step: self.settings.max_step,
                 backtracks: 8,
             },
-            &opts,
+            orientation_weight,
             |ws| {
                 ws.gradient_into_dq();
                 scratch.clear();
@@ -87,6 +78,6 @@ impl Solver for JacobianTranspose {
                 ws.dq.iter_mut().for_each(|v| *v *= alpha);
                 true
             },
-        ))
+        )
     }
 }

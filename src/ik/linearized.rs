@@ -665,6 +665,32 @@ impl Progress {
     }
 }
 
+/// The whole `search` of a direction method: validates the input, makes (or reuses) the
+/// workspace in `slot`, linearises without limit weighting or column scaling, and runs
+/// [`search_along_directions`] with `direction`.
+pub(crate) fn run_direction_method(
+    slot: &mut Option<Workspace>,
+    problem: &Problem,
+    q: &mut [f64],
+    how: DirectionSearch,
+    orientation_weight: f64,
+    direction: impl FnMut(&mut Workspace) -> bool,
+) -> Result<StepReport, super::IkError> {
+    problem.validate(q)?;
+    Workspace::ensure(slot, problem);
+    let Some(ws) = slot.as_mut() else {
+        unreachable!("workspace was just created")
+    };
+    let opts = LinearizeOptions {
+        orientation_weight,
+        limit_weighting: false,
+        scale_columns: false,
+    };
+    Ok(search_along_directions(
+        ws, problem, q, how, &opts, direction,
+    ))
+}
+
 /// Budget and stopping rules of [`search_along_directions`].
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct DirectionSearch {

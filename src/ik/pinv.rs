@@ -6,7 +6,7 @@
 
 use nalgebra::{DVector, SVD};
 
-use super::linearized::{search_along_directions, DirectionSearch, LinearizeOptions, Workspace};
+use super::linearized::{run_direction_method, DirectionSearch, Workspace};
 use super::solver::{Problem, SearchMode, Solver, StepReport};
 use super::IkError;
 
@@ -59,20 +59,11 @@ impl Solver for PseudoInverse {
         max_iterations: usize,
         mode: SearchMode,
     ) -> Result<StepReport, IkError> {
-        problem.validate(q)?;
-        Workspace::ensure(&mut self.ws, problem);
-        let Some(ws) = self.ws.as_mut() else {
-            unreachable!("workspace was just created")
-        };
         let st = self.settings;
-        let opts = LinearizeOptions {
-            orientation_weight: st.orientation_weight,
-            limit_weighting: false,
-            scale_columns: false,
-        };
+        let orientation_weight = st.orientation_weight;
         let mut z = Vec::new();
-        Ok(search_along_directions(
-            ws,
+        run_direction_method(
+            &mut self.ws,
             problem,
             q,
             DirectionSearch {
@@ -81,7 +72,7 @@ impl Solver for PseudoInverse {
                 max_step: st.max_step,
                 backtracks: 8,
             },
-            &opts,
+            orientation_weight,
             |ws| {
                 let svd = SVD::new(ws.j.clone(), true, true);
                 let smax = svd.singular_values.iter().fold(0.0f64, |a, &v| a.max(v));
@@ -119,6 +110,6 @@ impl Solver for PseudoInverse {
                 }
                 true
             },
-        ))
+        )
     }
 }

@@ -9,7 +9,7 @@
 
 use nalgebra::{DVector, SVD};
 
-use super::linearized::{search_along_directions, DirectionSearch, LinearizeOptions, Workspace};
+use super::linearized::{run_direction_method, DirectionSearch, Workspace};
 use super::solver::{Problem, SearchMode, Solver, StepReport};
 use super::IkError;
 
@@ -64,21 +64,12 @@ impl Solver for SelectivelyDampedLeastSquares {
         max_iterations: usize,
         mode: SearchMode,
     ) -> Result<StepReport, IkError> {
-        problem.validate(q)?;
-        Workspace::ensure(&mut self.ws, problem);
-        let Some(ws) = self.ws.as_mut() else {
-            unreachable!("workspace was just created")
-        };
         let st = self.settings;
-        let opts = LinearizeOptions {
-            orientation_weight: st.orientation_weight,
-            limit_weighting: false,
-            scale_columns: false,
-        };
+        let orientation_weight = st.orientation_weight;
         let mut rho = Vec::new();
         let mut phi = Vec::new();
-        Ok(search_along_directions(
-            ws,
+        run_direction_method(
+            &mut self.ws,
             problem,
             q,
             DirectionSearch {
@@ -87,7 +78,7 @@ impl Solver for SelectivelyDampedLeastSquares {
                 max_step: st.gamma_max,
                 backtracks: 8,
             },
-            &opts,
+            orientation_weight,
             |ws| {
                 let (m, n) = (ws.j.nrows(), ws.j.ncols());
                 // ρ_j = Σ_ℓ ‖J_ℓj‖ over the 3-row blocks
@@ -140,6 +131,6 @@ impl Solver for SelectivelyDampedLeastSquares {
                 clamp_max_abs(&mut ws.dq, st.gamma_max);
                 true
             },
-        ))
+        )
     }
 }
