@@ -552,7 +552,19 @@ fn descending_svd(m: &DMatrix<f64>, compute_u: bool) -> (Vec<f64>, Option<DMatri
     if m.nrows() == 0 || m.ncols() == 0 {
         return (Vec::new(), None);
     }
-    let svd = m.clone().svd(compute_u, false);
+    // checked: nalgebra's SVD can be wrong when vectors are requested (see `ik::svd`)
+    let svd = if compute_u {
+        match crate::ik::svd::svd(m) {
+            Some(d) => nalgebra::SVD {
+                u: Some(d.u),
+                v_t: None,
+                singular_values: d.singular_values,
+            },
+            None => return (Vec::new(), None),
+        }
+    } else {
+        m.clone().svd(false, false)
+    };
     let mut idx: Vec<usize> = (0..svd.singular_values.len()).collect();
     idx.sort_by(|&a, &b| svd.singular_values[b].total_cmp(&svd.singular_values[a]));
     let sigma = idx.iter().map(|&i| svd.singular_values[i]).collect();

@@ -1067,6 +1067,11 @@ impl Solver for Ccd {
         "ccd"
     }
 
+    /// Refuses goals on several priority levels (no null space to keep them apart).
+    fn check(&self, problem: &Problem) -> Result<(), IkError> {
+        super::solver::refuse_layered("ccd", problem)
+    }
+
     /// Nothing to forget: CCD keeps no state between calls besides caches.
     fn reset(&mut self) {}
 

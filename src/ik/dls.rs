@@ -7,8 +7,8 @@
 
 use nalgebra::SymmetricEigen;
 
-use super::linearized::{run_direction_method, DirectionSearch, Workspace};
-use super::solver::{Problem, SearchMode, Solver, StepReport};
+use super::linearized::{run_direction_method, DirectionSearch, PriorityOptions, Workspace};
+use super::solver::{level_floor, Problem, SearchMode, Solver, StepReport};
 use super::IkError;
 
 /// How λ is chosen.
@@ -81,6 +81,7 @@ impl Solver for DampedLeastSquares {
     ) -> Result<StepReport, IkError> {
         let st = self.settings;
         let orientation_weight = st.orientation_weight;
+        let layered = problem.layered();
         let mut z = Vec::new();
         let mut step = Vec::new();
         run_direction_method(
@@ -91,10 +92,24 @@ impl Solver for DampedLeastSquares {
                 max_iterations,
                 mode,
                 max_step: f64::INFINITY,
-                backtracks: 8,
+                backtracks: if layered { 16 } else { 8 },
+                rest_bias: layered && st.null_space_gain > 0.0,
             },
             orientation_weight,
             |ws| {
+                if layered {
+                    let (max_damping, threshold) = match st.damping {
+                        Damping::Fixed(l) => (l, f64::INFINITY),
+                        Damping::Adaptive { max, threshold } => (max, threshold),
+                    };
+                    return ws.prioritized_direction(&PriorityOptions {
+                        max_damping,
+                        threshold,
+                        cutoff: 1e-9,
+                        rest_gain: st.null_space_gain,
+                        met_below: level_floor(&problem.tolerance),
+                    });
+                }
                 let lambda2 = match st.damping {
                     Damping::Fixed(l) => l * l,
                     Damping::Adaptive { max, threshold } => {

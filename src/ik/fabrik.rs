@@ -501,8 +501,10 @@ impl Solver for Fabrik {
         20
     }
 
-    /// Refuses pose goals: FABRIK places positions and has no handle on orientations.
+    /// Refuses pose goals (FABRIK places positions and has no handle on orientations) and goals
+    /// on several priority levels (no null space to keep them apart).
     fn check(&self, problem: &Problem) -> Result<(), IkError> {
+        super::solver::refuse_layered("fabrik", problem)?;
         match problem
             .goals
             .iter()

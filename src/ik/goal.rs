@@ -16,7 +16,18 @@ pub struct Goal {
     pub orientation: Option<DQuat>,
     /// Relative weight of this goal's rows (cost is `Σ weight · |error|²`).
     pub weight: f64,
+    /// Priority level, 0 (highest) to [`MAX_PRIORITY`]. Goals of one level are traded off by
+    /// weight; a lower level only acts in the null space of the levels above it (task-priority
+    /// projection), so it never pulls a higher-priority effector off its goal. Methods without a
+    /// null space refuse problems with more than one level.
+    pub priority: u8,
 }
+
+/// Lowest priority level a goal may have (levels are 0 ..= `MAX_PRIORITY`).
+pub const MAX_PRIORITY: u8 = 3;
+
+/// Priority given to pole goals by [`Goal::pole`]: below the default level of effector goals.
+pub const POLE_PRIORITY: u8 = 1;
 
 impl Goal {
     /// A position goal with weight 1.
@@ -27,6 +38,20 @@ impl Goal {
             position,
             orientation: None,
             weight: 1.0,
+            priority: 0,
+        }
+    }
+
+    /// A pole goal (elbow or knee hint) for the middle joint `joint` of a limb: a position goal
+    /// toward `point` at [`POLE_PRIORITY`]. Acting only in the null space of the limb's
+    /// effector goal, it turns the limb about its root–effector line until `joint` is as close to
+    /// `point` as the effector goal allows — for a two-bone limb that is exactly the pole-vector
+    /// rule: the elbow lies in the plane through the root, the effector and the pole.
+    #[must_use]
+    pub fn pole(joint: usize, point: DVec3) -> Self {
+        Self {
+            priority: POLE_PRIORITY,
+            ..Self::position(joint, point)
         }
     }
 
@@ -38,6 +63,7 @@ impl Goal {
             position,
             orientation: Some(orientation),
             weight: 1.0,
+            priority: 0,
         }
     }
 
@@ -45,6 +71,12 @@ impl Goal {
     #[must_use]
     pub fn with_weight(self, weight: f64) -> Self {
         Self { weight, ..self }
+    }
+
+    /// The same goal at another priority level (0 = highest).
+    #[must_use]
+    pub fn with_priority(self, priority: u8) -> Self {
+        Self { priority, ..self }
     }
 
     /// Jacobian rows this goal needs.
@@ -74,6 +106,12 @@ impl Goal {
         }
         if self.weight <= 0.0 {
             return Err(IkError::BadWeight(index));
+        }
+        if self.priority > MAX_PRIORITY {
+            return Err(IkError::BadPriority {
+                goal: index,
+                priority: self.priority,
+            });
         }
         Ok(())
     }

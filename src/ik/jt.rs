@@ -38,6 +38,11 @@ impl Solver for JacobianTranspose {
         "jt"
     }
 
+    /// Refuses goals on several priority levels (no null space to keep them apart).
+    fn check(&self, problem: &Problem) -> Result<(), IkError> {
+        super::solver::refuse_layered("jt", problem)
+    }
+
     fn reset(&mut self) {}
 
     fn patience(&self) -> usize {
@@ -62,6 +67,7 @@ impl Solver for JacobianTranspose {
                 mode,
                 max_step: self.settings.max_step,
                 backtracks: 8,
+                rest_bias: false,
             },
             orientation_weight,
             |ws| {

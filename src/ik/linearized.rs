@@ -8,7 +8,7 @@
 use glam::{DAffine3, DMat3, DVec3};
 use nalgebra::{linalg::Cholesky, DMatrix, DVector};
 
-use super::goal::Goal;
+use super::goal::{Goal, Tolerance};
 use super::limits::{limit_ball, limit_revolute, wraps};
 use super::solver::{frame_rotation, Problem, Residual, SearchMode, StepReport};
 use crate::kinematics::fk::forward_subset;
@@ -55,6 +55,14 @@ pub(crate) struct RotGroup {
 pub(crate) struct Workspace {
     pub(crate) rig_id: u64,
     pub(crate) rows: Vec<EffectorRows>,
+    /// Priority of each goal (part of the layout: it decides the levels).
+    pub(crate) priorities: Vec<u8>,
+    /// Rows of each non-empty priority level, highest priority first.
+    pub(crate) level_rows: Vec<Vec<usize>>,
+    /// Priority of each entry of `level_rows`.
+    pub(crate) level_priority: Vec<u8>,
+    /// The rig's rest pose (target of the rest bias).
+    pub(crate) rest: Vec<f64>,
     pub(crate) locked: Vec<bool>,
     pub(crate) plan: JacobianPlan,
     pub(crate) cols: Vec<Col>,
@@ -82,6 +90,19 @@ pub(crate) struct Workspace {
     pub(crate) applied: Vec<f64>,
     pub(crate) jdq: Vec<f64>,
     pub(crate) q_trial: Vec<f64>,
+    /// Directions to try, in order, when no fraction of `dq` is accepted (the task-priority
+    /// step leaves here the step of every level but the lowest, then of every level but the two
+    /// lowest, …: a lower level's second-order effect must not stall a higher one).
+    pub(crate) fallback: Vec<Fallback>,
+}
+
+/// A direction to try when the step proper is refused (see [`Workspace::fallback`]).
+#[derive(Clone, Debug)]
+pub(crate) struct Fallback {
+    /// Goals of priority below this are judged on their raw costs, level by level (a repair
+    /// step for levels that are met but not by much); `None`: judged as the step proper.
+    pub(crate) below: Option<u8>,
+    pub(crate) dq: Vec<f64>,
 }
 
 impl Workspace {
@@ -137,9 +158,29 @@ impl Workspace {
         }
         let (m, n) = (plan.rows(), plan.cols());
         let k = m.min(n);
+        let priorities: Vec<u8> = problem.goals.iter().map(|g| g.priority).collect();
+        let mut level_rows = Vec::new();
+        let mut levels: Vec<u8> = priorities.clone();
+        levels.sort_unstable();
+        levels.dedup();
+        let level_priority = levels.clone();
+        for level in levels {
+            let mut r = Vec::new();
+            for (gi, g) in problem.goals.iter().enumerate() {
+                if g.priority == level {
+                    let r0 = plan.row_offset(gi);
+                    r.extend(r0..r0 + g.rows().rows());
+                }
+            }
+            level_rows.push(r);
+        }
         Self {
             rig_id: rig.id(),
             rows,
+            priorities,
+            level_rows,
+            level_priority,
+            rest: rig.rest_pose(),
             locked,
             cols,
             groups,
@@ -162,6 +203,7 @@ impl Workspace {
             applied: vec![0.0; n],
             jdq: vec![0.0; m],
             q_trial: Vec::new(),
+            fallback: Vec::new(),
             plan,
         }
     }
@@ -174,6 +216,11 @@ impl Workspace {
                 .iter()
                 .zip(problem.goals)
                 .all(|(r, g)| *r == g.rows())
+            && self
+                .priorities
+                .iter()
+                .zip(problem.goals)
+                .all(|(p, g)| *p == g.priority)
             && (0..self.locked.len()).all(|j| self.locked[j] == problem.is_locked(j))
     }
 }
@@ -199,7 +246,7 @@ pub(crate) fn residual(
         e[r0 + 2] = sw * dp.z;
         let d2 = dp.length_squared();
         res.position = res.position.max(d2.sqrt());
-        res.cost += 0.5 * g.weight * d2;
+        res.add_cost(g.priority, 0.5 * g.weight * d2);
         if let Some(t) = g.orientation {
             let r = frame_rotation(w.matrix3, problem.rig.similar_world(g.effector));
             let ph = so3::log(t * r.inverse());
@@ -210,7 +257,7 @@ pub(crate) fn residual(
             e[r0 + 5] = s * ph.z;
             let a2 = ph.length_squared();
             res.orientation = res.orientation.max(a2.sqrt());
-            res.cost += 0.5 * g.weight * ow * ow * a2;
+            res.add_cost(g.priority, 0.5 * g.weight * ow * ow * a2);
         }
     }
     if !res.cost.is_finite() {
@@ -700,6 +747,10 @@ pub(crate) struct DirectionSearch {
     pub max_step: f64,
     /// Halvings of a step that does not lower the cost, before giving up.
     pub backtracks: usize,
+    /// The direction carries a pull towards rest: once the goals are met, keep taking steps
+    /// that bring the pose closer to rest (keeping the goals within half the tolerance) until
+    /// they become negligible.
+    pub rest_bias: bool,
 }
 
 /// The loop of the methods that compute a direction and then search along it: linearise,
@@ -720,10 +771,18 @@ pub(crate) fn search_along_directions(
         mode,
         max_step,
         backtracks,
+        rest_bias,
     } = how;
+    let tol = problem.tolerance;
+    // with a rest bias, null-space moves are taken while the goals stay within half the tolerance
+    let strict = Tolerance {
+        position: 0.5 * tol.position,
+        orientation: 0.5 * tol.orientation,
+    };
     let ow = opts.orientation_weight;
     let (mut report, work) = ws.begin(problem, q, ow);
-    if !work {
+    let relax = rest_bias && report.converged && ws.plan.cols() > 0 && ws.plan.rows() > 0;
+    if !work && !relax {
         return report;
     }
     let mut progress = Progress::new(report.residual.cost);
@@ -731,45 +790,106 @@ pub(crate) fn search_along_directions(
     while report.iterations < max_iterations {
         report.iterations += 1;
         ws.linearize(problem, q, opts);
+        ws.fallback.clear();
         if !direction(ws) {
-            report.stalled = true;
+            report.stalled = !res.within(&tol);
             break;
         }
-        let biggest = ws.dq.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let mut biggest = ws.dq.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         if !biggest.is_finite() || biggest == 0.0 {
-            report.stalled = true;
+            report.stalled = !res.within(&tol);
             break;
         }
         if biggest > max_step {
             let s = max_step / biggest;
             ws.dq.iter_mut().for_each(|v| *v *= s);
+            biggest = max_step;
         }
         let mut t = 1.0;
         let mut accepted = false;
-        for _ in 0..=backtracks {
-            ws.retract(q, t);
-            let trial = ws.evaluate_trial(problem, ow);
-            if trial.cost < res.cost {
-                ws.accept(q);
-                res = trial;
-                accepted = true;
+        let rest_now = if rest_bias { ws.rest_distance(q) } else { 0.0 };
+        let mut fallbacks = std::mem::take(&mut ws.fallback);
+        let mut next_fallback = 0;
+        let mut judge: Option<u8> = None;
+        let greedy = problem.layered() || rest_bias;
+        loop {
+            for _ in 0..=backtracks {
+                ws.retract(q, t);
+                let trial = ws.evaluate_trial(problem, ow);
+                let better = match judge {
+                    Some(below) => trial.raw_better_than(&res, below),
+                    None => {
+                        trial.better_than(&res, &tol)
+                            || (rest_bias
+                                && res.within(&tol)
+                                && trial.within(&strict)
+                                && ws.rest_distance(&ws.q_trial) < rest_now)
+                    }
+                };
+                if better {
+                    // On layered problems a lower level's Gauss–Newton step can overshoot far
+                    // (its residual stays large at the optimum, which the linear model
+                    // ignores): keep halving while that still improves.
+                    let mut best = trial;
+                    if greedy {
+                        for _ in 0..backtracks {
+                            ws.retract(q, 0.5 * t);
+                            let half = ws.evaluate_trial(problem, ow);
+                            let improves = match judge {
+                                Some(below) => half.raw_better_than(&best, below),
+                                None => half.better_than(&best, &tol),
+                            };
+                            if !improves {
+                                // back to the better trial (re-evaluated: FK buffers moved on)
+                                ws.retract(q, t);
+                                best = ws.evaluate_trial(problem, ow);
+                                break;
+                            }
+                            t *= 0.5;
+                            best = half;
+                        }
+                    }
+                    ws.accept(q);
+                    res = best;
+                    accepted = true;
+                    break;
+                }
+                t *= 0.5;
+            }
+            if accepted || next_fallback >= fallbacks.len() {
                 break;
             }
-            t *= 0.5;
+            // a lower level's curvature spoilt the step: drop that level and try again
+            std::mem::swap(&mut ws.dq, &mut fallbacks[next_fallback].dq);
+            judge = fallbacks[next_fallback].below;
+            next_fallback += 1;
+            biggest = ws.dq.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            if !biggest.is_finite() || biggest == 0.0 {
+                break;
+            }
+            if biggest > max_step {
+                let s = max_step / biggest;
+                ws.dq.iter_mut().for_each(|v| *v *= s);
+                biggest = max_step;
+            }
+            t = 1.0;
         }
+        ws.fallback = fallbacks;
         if !accepted {
-            report.stalled = true;
+            // nothing lowers the cost (or, on the goals, the distance to rest): settled
+            report.stalled = !res.within(&tol);
             break;
         }
-        if res.within(&problem.tolerance) {
+        if res.within(&tol) && (!rest_bias || t * biggest < 1e-7) {
             report.converged = true;
             break;
         }
         if progress.stalled(res.cost, mode) {
-            report.stalled = true;
+            report.stalled = !res.within(&tol);
             break;
         }
     }
+    report.converged = res.within(&tol);
     ws.finish(q);
     report.residual = res;
     report
@@ -828,6 +948,185 @@ impl Workspace {
                 for k in 0..3 {
                     out[g.col + k] = 2.0 * q[g.dof + k];
                 }
+            }
+        }
+    }
+}
+
+/// How [`Workspace::prioritized_direction`] inverts each level.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct PriorityOptions {
+    /// Damping of each level's pseudo-inverse: λ² = `max_damping²·(1 − (σ_min/threshold)²)`
+    /// while the level's smallest singular value σ_min is below `threshold`, 0 otherwise.
+    pub max_damping: f64,
+    pub threshold: f64,
+    /// Singular values below `cutoff` times the first level's largest count as zero (in the
+    /// inverse and in the projector).
+    pub cutoff: f64,
+    /// Gain of the pull towards the rest pose in the null space of every level (0 = none).
+    pub rest_gain: f64,
+    /// A level whose cost `½|e_k|²` is below this counts as met (as in
+    /// [`Residual::better_than`]): it is held where it is rather than driven further down.
+    pub met_below: f64,
+}
+
+impl Workspace {
+    /// The task-priority direction (Siciliano & Slotine 1991, with damped inverses): level by
+    /// level, highest first,
+    ///
+    /// ```text
+    ///   Δq ← Δq + (J_k P)⁺ (e_k − J_k Δq),     P ← P − (J_k P)⁺ (J_k P)
+    /// ```
+    ///
+    /// (a level already met takes `e_k = 0`: it is held, so that its remaining error, within
+    /// tolerance, does not spend the motions of the levels below),
+    /// with `P = I` at the start, so each level only uses the motions that leave the levels
+    /// above it unchanged (to first order); then the rest bias `Δq ← Δq + P·g·(rest − q)`. Fills
+    /// `dq` (conditioned units); `false` when the Jacobian is not finite.
+    pub(crate) fn prioritized_direction(&mut self, opts: &PriorityOptions) -> bool {
+        let n = self.plan.cols();
+        self.dq.iter_mut().for_each(|v| *v = 0.0);
+        if n == 0 {
+            return false;
+        }
+        let mut proj: Option<DMatrix<f64>> = None;
+        let mut reference = 0.0f64;
+        let mut partial: Vec<Fallback> = Vec::new();
+        for (level, rows) in self.level_rows.iter().enumerate() {
+            if level > 0 {
+                // the step of the levels so far, kept as a fallback
+                partial.push(Fallback {
+                    below: Some(self.level_priority[level]),
+                    dq: self
+                        .dq
+                        .iter()
+                        .zip(&self.scale)
+                        .map(|(d, s)| d * s)
+                        .collect(),
+                });
+            }
+            let k = rows.len();
+            if k == 0 {
+                continue;
+            }
+            let jk = DMatrix::from_fn(k, n, |r, c| self.j[(rows[r], c)]);
+            let dq = DVector::from_column_slice(&self.dq);
+            // held below a quarter of the floor at which it counts as met: in between it is
+            // still driven down (by a repair step if need be), so it never sits at the edge
+            let met =
+                0.5 * rows.iter().map(|&r| self.e[r].powi(2)).sum::<f64>() < 0.25 * opts.met_below;
+            let ek = DVector::from_fn(k, |r, _| if met { 0.0 } else { self.e[rows[r]] });
+            let r = ek - &jk * &dq;
+            let jhat = match &proj {
+                None => jk,
+                Some(p) => jk * p,
+            };
+            let Some(svd) = super::svd::svd(&jhat) else {
+                return false;
+            };
+            let (u, vt) = (&svd.u, &svd.v_t);
+            let sv = &svd.singular_values;
+            let smax = sv.iter().fold(0.0f64, |a, &v| a.max(v));
+            if !smax.is_finite() {
+                return false;
+            }
+            if reference == 0.0 {
+                reference = smax;
+            }
+            let cut = opts.cutoff * reference;
+            let smin = if k <= n {
+                sv.iter().fold(f64::INFINITY, |a, &v| a.min(v))
+            } else {
+                0.0
+            };
+            let lambda2 = if smin >= opts.threshold {
+                0.0
+            } else {
+                opts.max_damping.powi(2) * (1.0 - (smin / opts.threshold).powi(2))
+            };
+            let p = proj.get_or_insert_with(|| DMatrix::identity(n, n));
+            for (i, &s) in sv.iter().enumerate() {
+                if s <= cut {
+                    continue;
+                }
+                let v = vt.row(i);
+                let coef = u.column(i).dot(&r) * s / (s * s + lambda2);
+                for (d, &vv) in self.dq.iter_mut().zip(v.iter()) {
+                    *d += coef * vv;
+                }
+                // P ← P − v vᵀ (v lies in the range of P, so P stays a projector)
+                let vv = v.transpose();
+                p.ger(-1.0, &vv, &vv, 1.0);
+            }
+        }
+        if opts.rest_gain > 0.0 {
+            partial.push(Fallback {
+                below: None,
+                dq: self
+                    .dq
+                    .iter()
+                    .zip(&self.scale)
+                    .map(|(d, s)| d * s)
+                    .collect(),
+            });
+            let mut z = vec![0.0; n];
+            self.rest_direction(&mut z);
+            z.iter_mut().for_each(|v| *v *= opts.rest_gain);
+            match &proj {
+                None => {
+                    for (d, zz) in self.dq.iter_mut().zip(&z) {
+                        *d += zz;
+                    }
+                }
+                Some(p) => {
+                    let pz = p * DVector::from_vec(z);
+                    for (d, zz) in self.dq.iter_mut().zip(pz.iter()) {
+                        *d += zz;
+                    }
+                }
+            }
+        }
+        for (d, s) in self.dq.iter_mut().zip(&self.scale) {
+            *d *= s;
+        }
+        // lowest level dropped first
+        partial.reverse();
+        self.fallback = partial;
+        self.dq.iter().all(|v| v.is_finite())
+    }
+
+    /// `Σ (q − rest)²` over the unlocked pins, prisms and free translations plus `Σ |v|²` over
+    /// the unlocked rotation vectors: what the rest bias lowers.
+    pub(crate) fn rest_distance(&self, q: &[f64]) -> f64 {
+        let mut d = 0.0;
+        for col in &self.cols {
+            if let Col::Scalar { dof, .. } | Col::Translation { dof } = *col {
+                d += (q[dof] - self.rest[dof]).powi(2);
+            }
+        }
+        for g in &self.groups {
+            d += (0..3).map(|k| q[g.dof + k].powi(2)).sum::<f64>();
+        }
+        d
+    }
+
+    /// The step towards the rest pose (per column, conditioned units) from the pose in
+    /// `q_trial`: `rest − q` for pins, prisms and free translations, `−v` for a rotation vector
+    /// `v` (exactly: `exp(−v)·exp(v)` is the rest orientation).
+    pub(crate) fn rest_direction(&self, out: &mut [f64]) {
+        let q = &self.q_trial;
+        out.iter_mut().for_each(|x| *x = 0.0);
+        for (c, col) in self.cols.iter().enumerate() {
+            match *col {
+                Col::Scalar { dof, .. } | Col::Translation { dof } => {
+                    out[c] = (self.rest[dof] - q[dof]) / self.scale[c].max(1e-300);
+                }
+                Col::Rotation => {}
+            }
+        }
+        for g in &self.groups {
+            for k in 0..3 {
+                out[g.col + k] = -q[g.dof + k] / self.scale[g.col + k].max(1e-300);
             }
         }
     }

@@ -20,8 +20,10 @@
 //! gradient points outwards are frozen for the iteration (an active set), so the remaining
 //! joints still make full progress.
 
-use super::linearized::{LinearizeOptions, Progress, Workspace};
-use super::solver::{Problem, SearchMode, Solver, StepReport};
+use super::linearized::{
+    run_direction_method, DirectionSearch, LinearizeOptions, PriorityOptions, Progress, Workspace,
+};
+use super::solver::{level_floor, Problem, SearchMode, Solver, StepReport};
 use super::IkError;
 
 /// Tuning of [`LevenbergMarquardt`].
@@ -44,6 +46,11 @@ pub struct LmSettings {
     /// Weighted least norm in solves (not in the per-frame chase, which stays minimum-norm so
     /// the rig moves no more than it must): slow joints down as they approach a limit.
     pub limit_weighting: bool,
+    /// Gain of a pull towards the rest pose in the null space of the goals (0 = none), so a
+    /// redundant chain keeps a natural pose. With it, or with goals on several priority levels,
+    /// each iteration takes the task-priority step (damped, level by level) instead of the
+    /// Levenberg–Marquardt one.
+    pub rest_bias: f64,
 }
 
 impl Default for LmSettings {
@@ -57,6 +64,7 @@ impl Default for LmSettings {
             scale_columns: false,
             line_search: true,
             limit_weighting: true,
+            rest_bias: 0.0,
         }
     }
 }
@@ -104,9 +112,32 @@ impl Solver for LevenbergMarquardt {
         max_iterations: usize,
         mode: SearchMode,
     ) -> Result<StepReport, IkError> {
-        problem.validate(q)?;
         let st = self.settings;
         let ow = st.orientation_weight;
+        if problem.layered() || st.rest_bias > 0.0 {
+            let opts = PriorityOptions {
+                max_damping: 0.1,
+                threshold: 0.1,
+                cutoff: 1e-9,
+                rest_gain: st.rest_bias,
+                met_below: level_floor(&problem.tolerance),
+            };
+            return run_direction_method(
+                &mut self.ws,
+                problem,
+                q,
+                DirectionSearch {
+                    max_iterations,
+                    mode,
+                    max_step: st.max_step.min(0.5),
+                    backtracks: 16,
+                    rest_bias: st.rest_bias > 0.0,
+                },
+                ow,
+                |ws| ws.prioritized_direction(&opts),
+            );
+        }
+        problem.validate(q)?;
         if Workspace::ensure(&mut self.ws, problem) {
             self.lambda = 0.0;
         }

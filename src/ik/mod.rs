@@ -15,12 +15,13 @@ mod lm;
 mod pinv;
 mod sdls;
 mod solver;
+pub(crate) mod svd;
 mod two_bone;
 
 pub use ccd::Ccd;
 pub use dls::{DampedLeastSquares, Damping, DlsSettings};
 pub use fabrik::Fabrik;
-pub use goal::{Goal, Tolerance};
+pub use goal::{Goal, Tolerance, MAX_PRIORITY, POLE_PRIORITY};
 pub use jt::{JacobianTranspose, JtSettings};
 pub use lm::{LevenbergMarquardt, LmSettings};
 pub use pinv::{PinvSettings, PseudoInverse};
@@ -40,6 +41,8 @@ pub enum IkError {
     NonFiniteGoal(usize),
     #[error("goal {0} has a weight that is not positive")]
     BadWeight(usize),
+    #[error("goal {goal} has priority {priority}; levels are 0 (highest) to {max}", max = MAX_PRIORITY)]
+    BadPriority { goal: usize, priority: u8 },
     #[error("goal {goal} names effector {effector}, which the rig does not have")]
     NoSuchEffector { goal: usize, effector: usize },
     #[error(transparent)]

@@ -4,10 +4,10 @@
 //! tame). The null space `I − J⁺J` carries an optional secondary task: joint-limit avoidance
 //! and a pull of ball joints towards rest. A backtracking search keeps every step downhill.
 
-use nalgebra::{DVector, SVD};
+use nalgebra::DVector;
 
-use super::linearized::{run_direction_method, DirectionSearch, Workspace};
-use super::solver::{Problem, SearchMode, Solver, StepReport};
+use super::linearized::{run_direction_method, DirectionSearch, PriorityOptions, Workspace};
+use super::solver::{level_floor, Problem, SearchMode, Solver, StepReport};
 use super::IkError;
 
 /// Tuning of [`PseudoInverse`].
@@ -61,6 +61,7 @@ impl Solver for PseudoInverse {
     ) -> Result<StepReport, IkError> {
         let st = self.settings;
         let orientation_weight = st.orientation_weight;
+        let layered = problem.layered();
         let mut z = Vec::new();
         run_direction_method(
             &mut self.ws,
@@ -70,18 +71,28 @@ impl Solver for PseudoInverse {
                 max_iterations,
                 mode,
                 max_step: st.max_step,
-                backtracks: 8,
+                backtracks: if layered { 16 } else { 8 },
+                rest_bias: layered && st.null_space_gain > 0.0,
             },
             orientation_weight,
             |ws| {
-                let svd = SVD::new(ws.j.clone(), true, true);
+                if layered {
+                    return ws.prioritized_direction(&PriorityOptions {
+                        max_damping: 0.0,
+                        threshold: 0.0,
+                        cutoff: st.cutoff,
+                        rest_gain: st.null_space_gain,
+                        met_below: level_floor(&problem.tolerance),
+                    });
+                }
+                let Some(svd) = super::svd::svd(&ws.j) else {
+                    return false;
+                };
                 let smax = svd.singular_values.iter().fold(0.0f64, |a, &v| a.max(v));
                 if smax.is_nan() || smax <= 0.0 {
                     return false;
                 }
-                let (Some(u), Some(vt)) = (&svd.u, &svd.v_t) else {
-                    return false;
-                };
+                let (u, vt) = (&svd.u, &svd.v_t);
                 let eps = st.cutoff * smax;
                 let e = DVector::from_column_slice(&ws.e);
                 let n = ws.dq.len();

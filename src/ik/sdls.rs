@@ -7,7 +7,7 @@
 //! singularity only the ill-conditioned directions are damped, with no damping constant to
 //! tune. A backtracking search keeps every step downhill.
 
-use nalgebra::{DVector, SVD};
+use nalgebra::DVector;
 
 use super::linearized::{run_direction_method, DirectionSearch, Workspace};
 use super::solver::{Problem, SearchMode, Solver, StepReport};
@@ -51,6 +51,11 @@ impl Solver for SelectivelyDampedLeastSquares {
         "sdls"
     }
 
+    /// Refuses goals on several priority levels (no null space to keep them apart).
+    fn check(&self, problem: &Problem) -> Result<(), IkError> {
+        super::solver::refuse_layered("sdls", problem)
+    }
+
     fn reset(&mut self) {}
 
     fn patience(&self) -> usize {
@@ -77,6 +82,7 @@ impl Solver for SelectivelyDampedLeastSquares {
                 mode,
                 max_step: st.gamma_max,
                 backtracks: 8,
+                rest_bias: false,
             },
             orientation_weight,
             |ws| {
@@ -91,10 +97,10 @@ impl Solver for SelectivelyDampedLeastSquares {
                     }
                     rho.push(r);
                 }
-                let svd = SVD::new(ws.j.clone(), true, true);
-                let (Some(u), Some(vt)) = (&svd.u, &svd.v_t) else {
+                let Some(svd) = super::svd::svd(&ws.j) else {
                     return false;
                 };
+                let (u, vt) = (&svd.u, &svd.v_t);
                 let smax = svd.singular_values.iter().fold(0.0f64, |a, &v| a.max(v));
                 if smax.is_nan() || smax <= 0.0 {
                     return false;

@@ -75,6 +75,14 @@ impl<'a> Problem<'a> {
         self.locked.get(j).copied().unwrap_or(false)
     }
 
+    /// Whether the goals use more than one priority level.
+    #[must_use]
+    pub fn layered(&self) -> bool {
+        self.goals
+            .iter()
+            .any(|g| g.priority != self.goals[0].priority)
+    }
+
     /// Checks goals and pose.
     pub fn validate(&self, q: &[f64]) -> Result<(), IkError> {
         self.rig.check_pose(q)?;
@@ -94,13 +102,80 @@ pub struct Residual {
     pub orientation: f64,
     /// Weighted least-squares cost `½ Σ w (|Δp|² + (ow·|Δθ|)²)` the solver minimises.
     pub cost: f64,
+    /// The cost of each priority level's goals (index = [`Goal::priority`]).
+    pub levels: [f64; LEVELS],
+    /// Whether some goal has a priority below 0: poses then compare level by level.
+    pub layered: bool,
 }
+
+/// The cost below which a priority level counts as met: that of a position error of half the
+/// tolerance.
+#[must_use]
+pub(crate) fn level_floor(tol: &Tolerance) -> f64 {
+    0.5 * (0.5 * tol.position).powi(2)
+}
+
+/// Number of priority levels.
+pub const LEVELS: usize = super::goal::MAX_PRIORITY as usize + 1;
 
 impl Residual {
     /// Whether every goal is within tolerance.
     #[must_use]
     pub fn within(&self, tol: &Tolerance) -> bool {
         self.position <= tol.position && self.orientation <= tol.orientation
+    }
+
+    /// Whether the goals of priority below `below` are lexicographically better on their raw
+    /// costs (no floor): a repair step for levels that count as met, but only just.
+    #[must_use]
+    pub(crate) fn raw_better_than(&self, other: &Residual, below: u8) -> bool {
+        if !self.cost.is_finite() {
+            return false;
+        }
+        let n = usize::from(below).min(LEVELS);
+        for (a, b) in self.levels[..n].iter().zip(&other.levels[..n]) {
+            if a < b {
+                return true;
+            }
+            if a > b {
+                return false;
+            }
+        }
+        false
+    }
+
+    /// Adds one goal's cost.
+    pub(crate) fn add_cost(&mut self, priority: u8, cost: f64) {
+        self.cost += cost;
+        self.levels[usize::from(priority).min(LEVELS - 1)] += cost;
+        if priority > 0 {
+            self.layered = true;
+        }
+    }
+
+    /// Whether this residual is better than `other`: a lower cost or, for layered problems,
+    /// lexicographically better level by level — a level whose cost is below the tolerance
+    /// floor (that of a position error of half the tolerance) counts as met, and equal within a
+    /// relative 1e-9, so a lower level may improve while the ones above stay met.
+    #[must_use]
+    pub fn better_than(&self, other: &Residual, tol: &Tolerance) -> bool {
+        if !(self.layered || other.layered) {
+            return self.cost < other.cost;
+        }
+        if !self.cost.is_finite() {
+            return false;
+        }
+        let floor = level_floor(tol);
+        for (a, b) in self.levels.iter().zip(&other.levels) {
+            let (a, b) = (a.max(floor), b.max(floor));
+            if a < b * (1.0 - 1e-9) {
+                return true;
+            }
+            if a > b * (1.0 + 1e-9) {
+                return false;
+            }
+        }
+        false
     }
 }
 
@@ -162,6 +237,20 @@ pub trait Solver {
     fn patience(&self) -> usize {
         8
     }
+}
+
+/// The error of a method without a null space (`solver`) given goals on several priority levels.
+pub(crate) fn refuse_layered(solver: &'static str, problem: &Problem) -> Result<(), IkError> {
+    if problem.layered() {
+        return Err(IkError::Unsupported {
+            solver,
+            reason: "the goals are on several priority levels, and only a method with a null \
+                     space can keep a lower level from disturbing a higher one (use lm, dls or \
+                     pinv, or put every goal on one level)"
+                .to_string(),
+        });
+    }
+    Ok(())
 }
 
 /// One per-frame IK step: at most `iterations` iterations, warm-started from `q`.
@@ -257,7 +346,11 @@ pub fn solve(
         report = solver.search(problem, &mut trial, opts.max_iterations, mode)?;
         out.iterations += report.iterations;
         out.searches += 1;
-        if report.converged || report.residual.cost < out.residual.cost {
+        if report.converged
+            || report
+                .residual
+                .better_than(&out.residual, &problem.tolerance)
+        {
             best.copy_from_slice(&trial);
             out.residual = report.residual;
             out.converged = report.converged;
@@ -344,12 +437,15 @@ pub fn evaluate(problem: &Problem, q: &[f64], orientation_weight: f64) -> Residu
         let w = &world[g.effector];
         let dp = (g.position - w.translation).length();
         res.position = res.position.max(dp);
-        res.cost += 0.5 * g.weight * dp * dp;
+        res.add_cost(g.priority, 0.5 * g.weight * dp * dp);
         if let Some(t) = g.orientation {
             let r = frame_rotation(w.matrix3, problem.rig.similar_world(g.effector));
             let a = crate::kinematics::so3::angle(t * r.inverse());
             res.orientation = res.orientation.max(a);
-            res.cost += 0.5 * g.weight * (orientation_weight * a).powi(2);
+            res.add_cost(
+                g.priority,
+                0.5 * g.weight * (orientation_weight * a).powi(2),
+            );
         }
     }
     res

@@ -19,6 +19,7 @@ use std::f64::consts::PI;
 
 use glam::{DAffine3, DMat3, DQuat, DVec3};
 
+use super::goal::Goal;
 use super::limits::{ball_within, limit_ball, limit_revolute};
 use super::solver::{frame_rotation, Problem, Residual, SearchMode, Solver, StepReport};
 use super::IkError;
@@ -408,6 +409,8 @@ enum RootDofs {
 /// A chain found in a rig, with what the solve needs about it.
 #[derive(Clone, Copy, Debug)]
 struct Resolved {
+    /// The problem's pole goal, if it has one (it overrides the solver's own pole).
+    pole: Option<DVec3>,
     chain: TwoBoneChain,
     target: DVec3,
     weight: f64,
@@ -507,7 +510,7 @@ impl TwoBoneSolver {
         super::limits::project(problem.rig, &mut start);
         let (mut world, mut frames) = (Vec::new(), Vec::new());
         let cands = candidates(
-            self.pole,
+            resolved.pole.or(self.pole),
             problem.rig,
             &resolved,
             &start,
@@ -549,8 +552,12 @@ fn parallel_axes(rig: &Rig, root: usize, mid: usize, root_axis: DVec3, mid_axis:
 /// Finds the two-bone chain of `problem` (see [`TwoBoneSolver`]), or says why there is none.
 fn resolve(problem: &Problem) -> Result<Resolved, IkError> {
     let rig = problem.rig;
-    let goal = match problem.goals {
-        [g] => g,
+    // the goal is the one of the highest priority; a lower-priority goal is a pole
+    let top = problem.goals.iter().map(|g| g.priority).min().unwrap_or(0);
+    let (main, lower): (Vec<&Goal>, Vec<&Goal>) =
+        problem.goals.iter().partition(|g| g.priority == top);
+    let goal = match main.as_slice() {
+        [g] => *g,
         [] => {
             return Err(unsupported(
                 "it solves one position goal, and there is none",
@@ -560,6 +567,17 @@ fn resolve(problem: &Problem) -> Result<Resolved, IkError> {
             return Err(unsupported(format!(
                 "it solves one goal at a time, and there are {} (use lm for several effectors)",
                 gs.len()
+            )))
+        }
+    };
+    let pole_goal = match lower.as_slice() {
+        [] => None,
+        [p] => Some(*p),
+        ps => {
+            return Err(unsupported(format!(
+                "besides its goal it takes one pole goal (a lower-priority position goal on the \
+                 mid joint), and there are {} lower-priority goals (use lm)",
+                ps.len()
             )))
         }
     };
@@ -639,7 +657,23 @@ fn resolve(problem: &Problem) -> Result<Resolved, IkError> {
             name(effector)
         )));
     }
+    if let Some(p) = pole_goal {
+        if p.effector != mid || p.orientation.is_some() {
+            return Err(unsupported(format!(
+                "its lower-priority goal must be a pole: a position goal on the mid joint '{}' \
+                 (this one is {} goal on '{}'; use lm)",
+                name(mid),
+                if p.orientation.is_some() {
+                    "a pose"
+                } else {
+                    "a position"
+                },
+                rig.joint(p.effector).name
+            )));
+        }
+    }
     Ok(Resolved {
+        pole: pole_goal.map(|p| p.position),
         chain: TwoBoneChain {
             root,
             mid,
@@ -658,15 +692,19 @@ fn resolve(problem: &Problem) -> Result<Resolved, IkError> {
 fn residual(r: &Resolved, world: &[DAffine3]) -> Residual {
     let d = (r.target - world[r.chain.effector].translation).length();
     let cost = 0.5 * r.weight * d * d;
-    Residual {
+    let mut res = Residual {
         position: d,
-        orientation: 0.0,
-        cost: if cost.is_finite() {
+        ..Residual::default()
+    };
+    res.add_cost(
+        0,
+        if cost.is_finite() {
             cost
         } else {
             f64::INFINITY
         },
-    }
+    );
+    res
 }
 
 /// `v` written into `q[dof..dof + 3]`.
@@ -867,13 +905,14 @@ impl Solver for TwoBoneSolver {
             return Ok(report);
         }
         report.iterations = 1;
-        let cands = candidates(self.pole, rig, &r, q, &mut self.world, &mut self.frames)?;
+        let pole = r.pole.or(self.pole);
+        let cands = candidates(pole, rig, &r, q, &mut self.world, &mut self.frames)?;
         let mut costs = [Residual::default(); 2];
         for (c, cost) in cands.iter().zip(&mut costs) {
             forward_kinematics_frames(rig, &c.q, &mut self.world, &mut self.frames);
             *cost = residual(&r, &self.world);
         }
-        let pole_distance = |c: &Candidate| match (r.root, self.pole) {
+        let pole_distance = |c: &Candidate| match (r.root, pole) {
             (RootDofs::Pin { .. }, Some(p)) => (c.mid - p).length(),
             _ => 0.0,
         };
