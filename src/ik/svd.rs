@@ -21,6 +21,7 @@ pub(crate) struct Svd {
 }
 
 /// Relative reconstruction error `‖A − U Σ Vᵀ‖_F / ‖A‖_F`.
+#[cfg(test)]
 fn reconstruction_error(
     a: &DMatrix<f64>,
     u: &DMatrix<f64>,
@@ -33,6 +34,30 @@ fn reconstruction_error(
     }
     let err = (us * vt - a).norm();
     err / a.norm().max(f64::MIN_POSITIVE)
+}
+
+/// Whether `U Σ Vᵀ` is `A`, probed in O(m·n) rather than rebuilt: `Σσ² = ‖A‖²_F`, and
+/// `U Σ Vᵀ x = A x` for two fixed, irregular vectors `x` (a wrong decomposition passes both
+/// only by a coincidence of measure zero).
+fn plausible(a: &DMatrix<f64>, u: &DMatrix<f64>, s: &DVector<f64>, vt: &DMatrix<f64>) -> bool {
+    let tol = 1e-10;
+    let norm2 = a.norm_squared();
+    let ss: f64 = s.iter().map(|v| v * v).sum();
+    if (ss - norm2).abs() > tol * norm2 {
+        return false;
+    }
+    let n = a.ncols();
+    for phase in [0.61803398875, 0.41421356237] {
+        let x = DVector::from_fn(n, |j, _| ((j as f64 + 1.0) * phase * 7.3).sin());
+        let want = a * &x;
+        let mut y = vt * &x;
+        y.component_mul_assign(s);
+        let got = u * y;
+        if (want - got).norm() > tol * norm2.sqrt() * x.norm() {
+            return false;
+        }
+    }
+    true
 }
 
 /// The decomposition of `a`, or `None` when `a` holds a non-finite entry.
@@ -48,7 +73,6 @@ pub(crate) fn svd(a: &DMatrix<f64>) -> Option<Svd> {
             v_t: DMatrix::zeros(0, n),
         });
     }
-    let tol = 1e-10;
     if a.norm() == 0.0 {
         let k = m.min(n);
         return Some(Svd {
@@ -59,7 +83,7 @@ pub(crate) fn svd(a: &DMatrix<f64>) -> Option<Svd> {
     }
     let fast = SVD::new(a.clone(), true, true);
     if let (Some(u), Some(vt)) = (fast.u, fast.v_t) {
-        if reconstruction_error(a, &u, &fast.singular_values, &vt) <= tol {
+        if plausible(a, &u, &fast.singular_values, &vt) {
             return Some(Svd {
                 u,
                 singular_values: fast.singular_values,
