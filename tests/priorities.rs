@@ -357,3 +357,71 @@ fn methods_without_a_null_space_refuse_layered_goals() {
     .expect_err("priority 9 does not exist");
     assert!(err.to_string().contains("priority 9"), "{err}");
 }
+
+/// A goal with a root moves only the joints from its root down: a limb on a body, its hand goal
+/// and pole both rooted at the shoulder, leaves the body exactly where it was — and a root that
+/// is not above the effector is refused.
+#[test]
+fn rooted_goals_move_only_their_limb() {
+    let body = Joint::new(
+        "spine",
+        None,
+        Trs::IDENTITY,
+        JointKind::Ball {
+            limits: BallLimits::FREE,
+        },
+    );
+    let mut joints = vec![body];
+    for j in limb().joints() {
+        let mut j = j.clone();
+        j.parent = Some(j.parent.map_or(0, |p| p + 1));
+        if j.name == "shoulder" {
+            j.rest.translation = DVec3::new(0.2, 0.5, 0.0);
+        }
+        joints.push(j);
+    }
+    let rig = Rig::new(joints).expect("valid rig");
+    let (shoulder, elbow, hand) = (1, 2, 3);
+    let w0 = world(&rig, &[0.0; 7]);
+    let target = w0[shoulder].translation + DVec3::new(0.1, -0.35, 0.2);
+    let pole = w0[shoulder].translation + DVec3::new(1.0, -0.2, 0.0);
+    let goals = [
+        Goal::position(hand, target).with_root(Some(shoulder)),
+        Goal::pole(elbow, pole).with_root(ik::limb_root(&rig, elbow, &[])),
+    ];
+    assert_eq!(goals[1].root, Some(shoulder));
+    for name in LAYERED {
+        let mut solver = solver_by_name(name).expect("known solver");
+        let start = vec![0.1, -0.2, 0.05, 0.05, 0.02, 0.01, 0.5];
+        let mut q = start.clone();
+        ik::solve(
+            solver.as_mut(),
+            &Problem::new(&rig, &goals),
+            &mut q,
+            &converge(),
+        )
+        .expect("solves");
+        // (the ball's rotation vector goes through exp and log: rounding only)
+        let moved = (0..3).map(|i| (q[i] - start[i]).abs()).fold(0.0, f64::max);
+        assert!(moved <= 1e-12, "{name}: the body moved by {moved}");
+        let w = world(&rig, &q);
+        assert!((w[hand].translation - target).length() <= 1e-5, "{name}");
+        let a = w[shoulder].translation;
+        let u = (w[hand].translation - a).normalize();
+        let off = |p: DVec3| (p - a) - u * (p - a).dot(u);
+        let angle = off(w[elbow].translation).angle_between(off(pole));
+        assert!(
+            angle <= 5e-4,
+            "{name}: elbow {angle} rad off the pole plane"
+        );
+    }
+    let bad = [Goal::position(hand, target).with_root(Some(99))];
+    let err = ik::step(
+        &mut LevenbergMarquardt::default(),
+        &Problem::new(&rig, &bad),
+        &mut [0.0; 7],
+        1,
+    )
+    .expect_err("joint 99 is no root");
+    assert!(matches!(err, IkError::BadRoot { .. }), "{err}");
+}

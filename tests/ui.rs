@@ -253,3 +253,115 @@ fn the_app_idles_once_the_goals_are_met() {
         app.stats
     );
 }
+
+/// The goals panel's "pole" button adds a pole for the limb (on the elbow, rooted at the
+/// shoulder, one level down); moving the pole turns the elbow towards it while the hand stays
+/// on its goal. "pin" holds a goal: it can no longer be moved.
+#[test]
+fn goals_panel_adds_a_pole_that_turns_the_elbow_and_pins_goals() {
+    let mut h = harness();
+    h.run_steps(3);
+    let rig = h.state().doc.rig().clone();
+    let (hand, elbow, shoulder) = (
+        rig.find("hand_l").expect("hand_l"),
+        rig.find("elbow_l").expect("elbow_l"),
+        rig.find("shoulder_l").expect("shoulder_l"),
+    );
+    let k = h
+        .state()
+        .doc
+        .goals
+        .iter()
+        .position(|g| g.effector == hand)
+        .expect("a default goal on hand_l");
+    let n = h.state().doc.goals.len();
+    // bend the arm a little first, so the limb has a plane
+    h.state_mut().nudge_goal(k, DVec3::new(-0.12, -0.05, 0.12));
+    h.run_steps(40);
+    h.query_all_by_label("pole")
+        .nth(k)
+        .expect("a pole button per goal")
+        .click();
+    h.run_steps(3);
+    let app = h.state();
+    assert_eq!(app.doc.goals.len(), n + 1);
+    let p = app.doc.goals[n];
+    assert!(p.pole && p.effector == elbow && p.priority == 1, "{p:?}");
+    assert_eq!(p.root, Some(shoulder));
+    // swing the pole to behind the shoulder–hand line and let the rig chase
+    let w = app.doc.world().to_vec();
+    let target = app.doc.goals[k].position;
+    let a = w[shoulder].translation;
+    let u = (w[hand].translation - a).normalize();
+    let side = DVec3::new(0.0, 0.0, -1.0);
+    let side = (side - u * side.dot(u)).normalize();
+    let pole = a + u * 0.2 + side * 0.5;
+    h.state_mut().apply(Command::MoveGoal {
+        goal: n,
+        position: pole,
+    });
+    h.run_steps(200);
+    let app = h.state();
+    let w = app.doc.world();
+    assert!(
+        (w[hand].translation - target).length() < 1e-4,
+        "the hand left its goal"
+    );
+    let a = w[shoulder].translation;
+    let u = (w[hand].translation - a).normalize();
+    let off = |p: DVec3| (p - a) - u * (p - a).dot(u);
+    let angle = off(w[elbow].translation).angle_between(off(pole));
+    assert!(angle < 2e-2, "elbow {angle} rad off the pole's side");
+    // pin the hand's goal: moving it is refused
+    h.query_all_by_label("pin")
+        .nth(k)
+        .expect("a pin checkbox per goal")
+        .click();
+    h.run_steps(3);
+    assert!(h.state().doc.goals[k].pinned);
+    let before = h.state().doc.goals[k].position;
+    h.state_mut().nudge_goal(k, DVec3::new(0.1, 0.0, 0.0));
+    assert_eq!(h.state().doc.goals[k].position, before);
+}
+
+/// The solver panel shows the chosen method's own parameters, and says when the method cannot
+/// solve the current goals (two-bone with the humanoid's four effectors); changing a parameter
+/// reaches the solver the app runs.
+#[test]
+fn solver_panel_shows_each_methods_parameters_and_refusals() {
+    let mut h = harness();
+    h.run_steps(3);
+    let shown =
+        |h: &Harness<'static, PlaygroundApp>, label: &str| h.query_all_by_label(label).count() > 0;
+    assert!(shown(&h, "rest bias") && shown(&h, "initial damping"));
+    for (method, label) in [
+        ("dls", "null-space gain"),
+        ("pinv", "σ cut-off"),
+        ("sdls", "γ max"),
+        ("jt", "max step"),
+        ("ccd", "extrapolate"),
+    ] {
+        let mut s = h.state().settings.clone();
+        s.method = method.to_string();
+        h.state_mut().apply(Command::SetSolverSettings(s));
+        h.run_steps(3);
+        assert!(shown(&h, label), "{method}: no '{label}'");
+        assert!(!shown(&h, "rest bias"), "{method} shows lm's parameters");
+        assert!(h.state().error.is_none(), "{method}: {:?}", h.state().error);
+    }
+    let mut s = h.state().settings.clone();
+    s.method = "two-bone".to_string();
+    h.state_mut().apply(Command::SetSolverSettings(s));
+    h.run_steps(3);
+    let refusal = h
+        .query_all(egui_kittest::kittest::by().label_contains("two-bone cannot solve these goals"))
+        .count();
+    assert_eq!(refusal, 1, "the panel must say why two-bone cannot run");
+    // back to lm with a rest bias: the app's solver is rebuilt with it
+    let mut s = h.state().settings.clone();
+    s.method = "lm".to_string();
+    s.params.lm.rest_bias = 0.3;
+    h.state_mut().apply(Command::SetSolverSettings(s));
+    h.run_steps(3);
+    assert_eq!(h.state().settings.params.lm.rest_bias, 0.3);
+}

@@ -53,6 +53,19 @@ pub enum Command {
     },
     /// Put the goal back on its effector's current frame.
     SnapGoal(usize),
+    SetGoalPriority {
+        goal: usize,
+        priority: u8,
+    },
+    /// Pin a goal (hold its effector's frame where it is now; no dragging) or release it.
+    SetGoalPinned {
+        goal: usize,
+        pinned: bool,
+    },
+    /// Add a pole goal for the limb of this goal's effector.
+    AddPole {
+        goal: usize,
+    },
     SetSolverSettings(SolverSettings),
     SetPlaying(bool),
     /// Run one IK step (one frame's budget) while paused.

@@ -36,6 +36,14 @@ pub struct GoalEntry {
     pub mode: GoalMode,
     pub weight: f64,
     pub enabled: bool,
+    /// Priority level (0 highest): a lower level acts only in the null space of the higher.
+    pub priority: u8,
+    /// Held where it was pinned: a pose goal on the effector's frame that cannot be dragged.
+    pub pinned: bool,
+    /// A pole goal (an elbow or knee hint) rather than an effector's goal.
+    pub pole: bool,
+    /// Only the joints from this one down move for this goal (a pole turns its limb only).
+    pub root: Option<usize>,
     /// Set after the solver stopped short of this goal (shown as unreachable).
     pub unreachable: bool,
 }
@@ -51,6 +59,10 @@ impl GoalEntry {
             mode: GoalMode::Position,
             weight: 1.0,
             enabled: true,
+            priority: 0,
+            pinned: false,
+            pole: false,
+            root: None,
             unreachable: false,
         }
     }
@@ -63,6 +75,8 @@ impl GoalEntry {
             GoalMode::Pose => Goal::pose(self.effector, self.position, self.orientation),
         };
         g.with_weight(self.weight)
+            .with_priority(self.priority)
+            .with_root(self.root)
     }
 }
 
@@ -191,6 +205,57 @@ impl Document {
             .filter(|g| g.enabled)
             .map(GoalEntry::to_goal)
             .collect()
+    }
+
+    /// The joint a pole goal for the limb ending at `effector` should steer — the hinge (the
+    /// nearest unlocked pin within three joints above the effector: an elbow or knee with a
+    /// wrist or ankle between), else the first moving, unlocked joint above it — with a moving
+    /// joint above that as the limb's root; and where to put the pole at first: beside the
+    /// hinge, away from the root–effector line on the side it bends to now, half a limb length
+    /// out, so adding it changes little.
+    #[must_use]
+    pub fn pole_for(&self, effector: usize) -> Option<(usize, DVec3)> {
+        let rig = self.rig();
+        let moving = |j: usize| !rig.dof_range(j).is_empty() && !self.locked[j];
+        let mut first = None;
+        let mut hinge = None;
+        let mut up = rig.joint(effector).parent;
+        for _ in 0..3 {
+            let Some(j) = up else { break };
+            if moving(j) {
+                first.get_or_insert(j);
+                if matches!(
+                    rig.joint(j).kind,
+                    crate::kinematics::JointKind::Revolute { .. }
+                ) {
+                    hinge = Some(j);
+                    break;
+                }
+            }
+            up = rig.joint(j).parent;
+        }
+        let mid = hinge.or(first)?;
+        let mut up = rig.joint(mid).parent;
+        let root = loop {
+            let j = up?;
+            if moving(j) {
+                break j;
+            }
+            up = rig.joint(j).parent;
+        };
+        let w = self.world();
+        let (a, b, c) = (
+            w[root].translation,
+            w[mid].translation,
+            w[effector].translation,
+        );
+        let axis = (c - a).try_normalize().unwrap_or(DVec3::Y);
+        let off = (b - a) - axis * (b - a).dot(axis);
+        let side = off
+            .try_normalize()
+            .unwrap_or_else(|| axis.any_orthonormal_vector());
+        let reach = (b - a).length() + (c - b).length();
+        Some((mid, b + side * (0.5 * reach).max(1e-3)))
     }
 
     /// Indices into `goals` of the enabled ones, in solver order.

@@ -26,8 +26,7 @@ use rand::SeedableRng;
 use super::document::{Document, GoalMode, Selection};
 use super::SolverSettings;
 use crate::ik::{
-    self, Goal, IkError, LevenbergMarquardt, LmSettings, Problem, SolveOptions, Solver, Tolerance,
-    TwoBoneSolver, SOLVER_NAMES,
+    self, Goal, IkError, Problem, SolveOptions, Solver, Tolerance, TwoBoneSolver, SOLVER_NAMES,
 };
 use crate::kinematics::{jacobian, local_transform, EffectorRows, JacobianSpace, JointKind, Rig};
 use crate::render::{SceneView, Srgba};
@@ -92,16 +91,9 @@ pub fn method_colour(i: usize) -> Srgba {
     COLOURS.get(i).copied().unwrap_or_else(|| column_colour(i))
 }
 
-/// The solver the app (and the race) uses for `name`: [`ik::solver_by_name`]'s, with the
-/// user's initial damping for `lm`.
+/// The solver the app (and the race) uses for `name`, with the user's settings for it.
 pub fn make_solver(name: &str, settings: &SolverSettings) -> Result<Box<dyn Solver>, IkError> {
-    if name == "lm" {
-        return Ok(Box::new(LevenbergMarquardt::new(LmSettings {
-            initial_damping: settings.initial_damping,
-            ..LmSettings::default()
-        })));
-    }
-    ik::solver_by_name(name)
+    settings.params.build(name)
 }
 
 /// The goal the lab's per-effector views follow: the selected goal, else the first enabled goal

@@ -19,9 +19,7 @@ use glam::DVec3;
 pub use command::Command;
 pub use document::{Document, GoalEntry, GoalMode, Selection, Source};
 
-use crate::ik::{
-    self, limits, LevenbergMarquardt, LmSettings, Problem, Solver, StepReport, Tolerance,
-};
+use crate::ik::{self, limits, LevenbergMarquardt, Problem, Solver, StepReport, Tolerance};
 use crate::io::builtin::BUILTINS;
 
 /// Solver settings the user edits.
@@ -29,8 +27,8 @@ use crate::io::builtin::BUILTINS;
 pub struct SolverSettings {
     pub method: String,
     pub iterations_per_frame: usize,
-    /// Initial damping, relative to the Jacobian's scale.
-    pub initial_damping: f64,
+    /// Every method's own settings (the panel shows the chosen method's).
+    pub params: ik::SolverParams,
     /// Position tolerance in millimetres (rig units are metres).
     pub tolerance_mm: f64,
     /// Whether IK chases the goals every frame.
@@ -42,7 +40,7 @@ impl Default for SolverSettings {
         Self {
             method: ik::SOLVER_NAMES[0].to_string(),
             iterations_per_frame: 8,
-            initial_damping: LmSettings::default().initial_damping,
+            params: ik::SolverParams::default(),
             tolerance_mm: 0.01,
             playing: true,
         }
@@ -50,7 +48,9 @@ impl Default for SolverSettings {
 }
 
 impl SolverSettings {
-    fn tolerance(&self) -> Tolerance {
+    /// When a goal counts as reached.
+    #[must_use]
+    pub fn tolerance(&self) -> Tolerance {
         Tolerance {
             position: self.tolerance_mm * 1e-3,
             orientation: 1e-4,
@@ -246,7 +246,7 @@ impl PlaygroundApp {
             }
             Command::MoveGoal { goal, position } => {
                 if let Some(g) = doc.goals.get_mut(goal) {
-                    if position.is_finite() {
+                    if position.is_finite() && !g.pinned {
                         g.position = position;
                         g.unreachable = false;
                         self.active = true;
@@ -289,21 +289,54 @@ impl PlaygroundApp {
                     g.unreachable = false;
                 }
             }
+            Command::SetGoalPriority { goal, priority } => {
+                if let Some(g) = doc.goals.get_mut(goal) {
+                    g.priority = priority.min(ik::MAX_PRIORITY);
+                    self.active = true;
+                }
+            }
+            Command::SetGoalPinned { goal, pinned } => {
+                if let Some(e) = doc.goals.get(goal).map(|g| g.effector) {
+                    let here = GoalEntry::at(e, &doc.world()[e]);
+                    let g = &mut doc.goals[goal];
+                    g.pinned = pinned;
+                    if pinned {
+                        g.position = here.position;
+                        g.orientation = here.orientation;
+                        g.mode = GoalMode::Pose;
+                        g.priority = 0;
+                        g.unreachable = false;
+                    }
+                    self.active = true;
+                }
+            }
+            Command::AddPole { goal } => {
+                let effector = doc.goals.get(goal).map(|g| g.effector);
+                match effector.and_then(|e| doc.pole_for(e)) {
+                    Some((mid, at)) => {
+                        let mut p = GoalEntry::at(mid, &doc.world()[mid]);
+                        p.position = at;
+                        p.priority = ik::POLE_PRIORITY;
+                        p.pole = true;
+                        p.root = ik::limb_root(doc.rig(), mid, &doc.locked);
+                        doc.goals.push(p);
+                        doc.selection = Selection::Goal(doc.goals.len() - 1);
+                        self.active = true;
+                    }
+                    None => {
+                        self.error = Some(
+                            "no limb for a pole: the effector needs two moving joints above it"
+                                .to_string(),
+                        )
+                    }
+                }
+            }
             Command::SetSolverSettings(s) => {
-                if s.method != self.settings.method {
-                    match ik::solver_by_name(&s.method) {
+                if s.method != self.settings.method || s.params != self.settings.params {
+                    match s.params.build(&s.method) {
                         Ok(solver) => self.solver = solver,
                         Err(e) => self.error = Some(e.to_string()),
                     }
-                }
-                if s.method == "lm"
-                    && (s.initial_damping != self.settings.initial_damping
-                        || s.method != self.settings.method)
-                {
-                    self.solver = Box::new(LevenbergMarquardt::new(LmSettings {
-                        initial_damping: s.initial_damping,
-                        ..LmSettings::default()
-                    }));
                 }
                 self.settings = s;
                 self.active = true;
@@ -430,11 +463,17 @@ impl PlaygroundApp {
         let tol = self.settings.tolerance().position;
         let idx = self.doc.enabled_goal_indices();
         let world = self.doc.world().to_vec();
+        let mut worst: f64 = 0.0;
         for k in idx {
             let g = &mut self.doc.goals[k];
-            g.unreachable =
-                self.stats.stalled && (world[g.effector].translation - g.position).length() > tol;
+            let err = (world[g.effector].translation - g.position).length();
+            // a pole is a hint that is rarely met exactly: not "unreachable", not an error
+            g.unreachable = !g.pole && self.stats.stalled && err > tol;
+            if !g.pole {
+                worst = worst.max(err);
+            }
         }
+        self.stats.residual_mm = worst * 1e3;
         moved > 0.0
     }
 
@@ -678,7 +717,7 @@ impl eframe::App for PlaygroundApp {
                     ui.separator();
                     panels::goals::show(ui, &self.doc, &mut out);
                     ui.separator();
-                    panels::solver::show(ui, &self.settings, &mut out);
+                    panels::solver::show(ui, &self.settings, &self.doc, &mut out);
                 });
             });
         self.slider_joint = slider_joint;

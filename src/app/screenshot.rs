@@ -40,6 +40,27 @@ pub fn run_window_screenshot(args: &ScreenshotArgs) -> Result<()> {
             position: g.position,
         });
     }
+    for p in &args.poles {
+        let app = h.state_mut();
+        let joint = app.doc.rig().find(&p.effector).with_context(|| {
+            format!(
+                "--pole: the rig has no joint '{}'",
+                p.effector.escape_debug()
+            )
+        })?;
+        app.apply(Command::AddGoal { effector: joint });
+        let k = app.doc.goals.len() - 1;
+        app.doc.goals[k].pole = true;
+        app.doc.goals[k].root = crate::ik::limb_root(app.doc.rig(), joint, &app.doc.locked);
+        app.apply(Command::SetGoalPriority {
+            goal: k,
+            priority: crate::ik::POLE_PRIORITY,
+        });
+        app.apply(Command::MoveGoal {
+            goal: k,
+            position: p.position,
+        });
+    }
     if let Some(name) = &args.select {
         let app = h.state_mut();
         let j =

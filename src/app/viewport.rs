@@ -177,6 +177,8 @@ impl Viewport {
                     effector: g.effector,
                     position: g.position,
                     unreachable: g.unreachable,
+                    pole: g.pole,
+                    pinned: g.pinned,
                 });
                 self.marker_goal.push(k);
             }
@@ -252,6 +254,14 @@ impl Viewport {
             let origin = ui.input(|i| i.pointer.press_origin()).or(pointer);
             let hit = origin.and_then(|p| pick(&self.scene, self.ray_at(p)));
             self.drag = match hit.map(|h| h.target) {
+                Some(PickTarget::Goal(m) | PickTarget::GoalAxis { goal: m, .. })
+                    if !middle && !shift && doc.goals[self.marker_goal[m]].pinned =>
+                {
+                    // a pinned goal holds still: select it, drag nothing
+                    out.commands
+                        .push(Command::Select(Selection::Goal(self.marker_goal[m])));
+                    None
+                }
                 Some(PickTarget::Goal(m) | PickTarget::GoalAxis { goal: m, .. })
                     if !middle && !shift =>
                 {

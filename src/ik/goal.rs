@@ -21,6 +21,9 @@ pub struct Goal {
     /// projection), so it never pulls a higher-priority effector off its goal. Methods without a
     /// null space refuse problems with more than one level.
     pub priority: u8,
+    /// Only the joints from this one down to the effector move for this goal (a limb's own
+    /// goal); `None`: every joint above the effector.
+    pub root: Option<usize>,
 }
 
 /// Lowest priority level a goal may have (levels are 0 ..= `MAX_PRIORITY`).
@@ -39,6 +42,7 @@ impl Goal {
             orientation: None,
             weight: 1.0,
             priority: 0,
+            root: None,
         }
     }
 
@@ -46,7 +50,9 @@ impl Goal {
     /// toward `point` at [`POLE_PRIORITY`]. Acting only in the null space of the limb's
     /// effector goal, it turns the limb about its root–effector line until `joint` is as close to
     /// `point` as the effector goal allows — for a two-bone limb that is exactly the pole-vector
-    /// rule: the elbow lies in the plane through the root, the effector and the pole.
+    /// rule: the elbow lies in the plane through the root, the effector and the pole. Give it
+    /// the limb's root ([`Self::with_root`], [`limb_root`]) so that only the limb turns, not the
+    /// body above it.
     #[must_use]
     pub fn pole(joint: usize, point: DVec3) -> Self {
         Self {
@@ -64,6 +70,7 @@ impl Goal {
             orientation: Some(orientation),
             weight: 1.0,
             priority: 0,
+            root: None,
         }
     }
 
@@ -71,6 +78,12 @@ impl Goal {
     #[must_use]
     pub fn with_weight(self, weight: f64) -> Self {
         Self { weight, ..self }
+    }
+
+    /// The same goal moving only the joints from `root` down to the effector.
+    #[must_use]
+    pub fn with_root(self, root: Option<usize>) -> Self {
+        Self { root, ..self }
     }
 
     /// The same goal at another priority level (0 = highest).
@@ -107,6 +120,15 @@ impl Goal {
         if self.weight <= 0.0 {
             return Err(IkError::BadWeight(index));
         }
+        if let Some(root) = self.root {
+            if root >= rig.len() || !rig.is_ancestor_or_self(root, self.effector) {
+                return Err(IkError::BadRoot {
+                    goal: index,
+                    root,
+                    effector: self.effector,
+                });
+            }
+        }
         if self.priority > MAX_PRIORITY {
             return Err(IkError::BadPriority {
                 goal: index,
@@ -115,6 +137,20 @@ impl Goal {
         }
         Ok(())
     }
+}
+
+/// The root of the limb whose middle joint is `mid`: the first joint above `mid` that moves
+/// (has DOFs and is not locked) — the shoulder of an elbow, the hip of a knee.
+#[must_use]
+pub fn limb_root(rig: &Rig, mid: usize, locked: &[bool]) -> Option<usize> {
+    let mut up = rig.joints().get(mid)?.parent;
+    while let Some(j) = up {
+        if !rig.dof_range(j).is_empty() && !locked.get(j).copied().unwrap_or(false) {
+            return Some(j);
+        }
+        up = rig.joint(j).parent;
+    }
+    None
 }
 
 /// When a goal counts as reached.

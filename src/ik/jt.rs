@@ -33,6 +33,14 @@ pub struct JacobianTranspose {
     ws: Option<Workspace>,
 }
 
+impl JacobianTranspose {
+    /// A solver with the given settings.
+    #[must_use]
+    pub fn new(settings: JtSettings) -> Self {
+        Self { settings, ws: None }
+    }
+}
+
 impl Solver for JacobianTranspose {
     fn name(&self) -> &'static str {
         "jt"

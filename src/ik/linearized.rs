@@ -61,6 +61,14 @@ pub(crate) struct Workspace {
     pub(crate) level_rows: Vec<Vec<usize>>,
     /// Priority of each entry of `level_rows`.
     pub(crate) level_priority: Vec<u8>,
+    /// Per level: when every goal of the level has a root, the columns of the joints at or
+    /// below one of those roots (the only ones that level may move); else `None`.
+    pub(crate) level_allowed: Vec<Option<Vec<usize>>>,
+    /// Root of each goal (part of the layout).
+    pub(crate) roots: Vec<Option<usize>>,
+    /// Entries `(row, column)` ranges to zero: the columns of joints above a goal's root, for
+    /// each of its rows (`(first row, rows, columns)`).
+    pub(crate) masked: Vec<(usize, usize, Vec<usize>)>,
     /// The rig's rest pose (target of the rest bias).
     pub(crate) rest: Vec<f64>,
     pub(crate) locked: Vec<bool>,
@@ -164,6 +172,26 @@ impl Workspace {
         levels.sort_unstable();
         levels.dedup();
         let level_priority = levels.clone();
+        let mut level_allowed = Vec::new();
+        for &level in &levels {
+            let roots: Option<Vec<usize>> = problem
+                .goals
+                .iter()
+                .filter(|g| g.priority == level)
+                .map(|g| g.root)
+                .collect();
+            level_allowed.push(roots.map(|roots| {
+                plan.columns()
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, &dof)| {
+                        rig.joint_of_dof(dof)
+                            .is_some_and(|j| roots.iter().any(|&r| rig.is_ancestor_or_self(r, j)))
+                    })
+                    .map(|(c, _)| c)
+                    .collect()
+            }));
+        }
         for level in levels {
             let mut r = Vec::new();
             for (gi, g) in problem.goals.iter().enumerate() {
@@ -174,12 +202,33 @@ impl Workspace {
             }
             level_rows.push(r);
         }
+        let roots: Vec<Option<usize>> = problem.goals.iter().map(|g| g.root).collect();
+        let mut masked = Vec::new();
+        for (gi, g) in problem.goals.iter().enumerate() {
+            let Some(root) = g.root else { continue };
+            let outside: Vec<usize> = plan
+                .columns()
+                .iter()
+                .enumerate()
+                .filter(|(_, &dof)| {
+                    rig.joint_of_dof(dof)
+                        .is_some_and(|j| !rig.is_ancestor_or_self(root, j))
+                })
+                .map(|(c, _)| c)
+                .collect();
+            if !outside.is_empty() {
+                masked.push((plan.row_offset(gi), g.rows().rows(), outside));
+            }
+        }
         Self {
             rig_id: rig.id(),
             rows,
             priorities,
+            roots,
+            masked,
             level_rows,
             level_priority,
+            level_allowed,
             rest: rig.rest_pose(),
             locked,
             cols,
@@ -221,6 +270,11 @@ impl Workspace {
                 .iter()
                 .zip(problem.goals)
                 .all(|(p, g)| *p == g.priority)
+            && self
+                .roots
+                .iter()
+                .zip(problem.goals)
+                .all(|(r, g)| *r == g.root)
             && (0..self.locked.len()).all(|j| self.locked[j] == problem.is_locked(j))
     }
 }
@@ -308,7 +362,32 @@ impl Workspace {
                 }
             }
         }
-        // Active set: freeze limited entries that sit at a bound and are pushed outwards.
+        // A goal with a root sees only the joints from its root down.
+        for (r0, rows, cols) in &self.masked {
+            for &c in cols {
+                for r in *r0..r0 + rows {
+                    self.j[(r, c)] = 0.0;
+                }
+            }
+        }
+        // Active set: freeze limited entries that sit at a bound and are pushed outwards. With
+        // priority levels, "pushed" means by the first level not yet met: a lower level must not
+        // freeze a joint that a higher one needs to move off its bound.
+        let masked: Option<Vec<f64>> = (self.level_rows.len() > 1).then(|| {
+            let floor = super::solver::level_floor(&problem.tolerance);
+            let cost = |rows: &[usize]| 0.5 * rows.iter().map(|&r| self.e[r].powi(2)).sum::<f64>();
+            let driving = self
+                .level_rows
+                .iter()
+                .find(|rows| cost(rows) >= floor)
+                .or(self.level_rows.last());
+            let mut ge = vec![0.0; self.e.len()];
+            for &r in driving.into_iter().flatten() {
+                ge[r] = self.e[r];
+            }
+            ge
+        });
+        let ge: &[f64] = masked.as_deref().unwrap_or(&self.e);
         for (c, col) in self.cols.iter().enumerate() {
             if let Col::Scalar {
                 dof,
@@ -319,13 +398,7 @@ impl Workspace {
                 if revolute && wraps(l) {
                     continue;
                 }
-                let g: f64 = self
-                    .j
-                    .column(c)
-                    .iter()
-                    .zip(&self.e)
-                    .map(|(a, b)| a * b)
-                    .sum();
+                let g: f64 = self.j.column(c).iter().zip(ge).map(|(a, b)| a * b).sum();
                 if (g > 0.0 && is_at_limit(q[dof], l.hi)) || (g < 0.0 && is_at_limit(q[dof], l.lo))
                 {
                     self.j.column_mut(c).fill(0.0);
@@ -346,9 +419,9 @@ impl Workspace {
             let col = |k: usize| &data[(g.col + k) * m_rows..(g.col + k + 1) * m_rows];
             // descent direction of the group: its part of Jᵀe
             let grad = DVec3::new(
-                col(0).iter().zip(&self.e).map(|(a, b)| a * b).sum(),
-                col(1).iter().zip(&self.e).map(|(a, b)| a * b).sum(),
-                col(2).iter().zip(&self.e).map(|(a, b)| a * b).sum(),
+                col(0).iter().zip(ge).map(|(a, b)| a * b).sum(),
+                col(1).iter().zip(ge).map(|(a, b)| a * b).sum(),
+                col(2).iter().zip(ge).map(|(a, b)| a * b).sum(),
             );
             let mut blocked: [Option<DVec3>; 2] = [None, None];
             if let Some(max) = lim.swing {
@@ -787,6 +860,7 @@ pub(crate) fn search_along_directions(
     }
     let mut progress = Progress::new(report.residual.cost);
     let mut res = report.residual;
+    let mut creeping = 0;
     while report.iterations < max_iterations {
         report.iterations += 1;
         ws.linearize(problem, q, opts);
@@ -879,6 +953,20 @@ pub(crate) fn search_along_directions(
             // nothing lowers the cost (or, on the goals, the distance to rest): settled
             report.stalled = !res.within(&tol);
             break;
+        }
+        // On layered problems a lower level can creep on by tiny steps for a long time (a
+        // joint limit it runs into spoils every larger step): five of them in a row and it has
+        // settled.
+        if greedy && judge.is_none() {
+            if t * biggest < 1e-4 {
+                creeping += 1;
+            } else {
+                creeping = 0;
+            }
+            if creeping >= 5 {
+                report.stalled = !res.within(&tol);
+                break;
+            }
         }
         if res.within(&tol) && (!rest_bias || t * biggest < 1e-7) {
             report.converged = true;
@@ -992,6 +1080,7 @@ impl Workspace {
         let mut proj: Option<DMatrix<f64>> = None;
         let mut reference = 0.0f64;
         let mut partial: Vec<Fallback> = Vec::new();
+        let mut prev_rows: Vec<usize> = Vec::new();
         for (level, rows) in self.level_rows.iter().enumerate() {
             if level > 0 {
                 // the step of the levels so far, kept as a fallback
@@ -1017,9 +1106,32 @@ impl Workspace {
                 0.5 * rows.iter().map(|&r| self.e[r].powi(2)).sum::<f64>() < 0.25 * opts.met_below;
             let ek = DVector::from_fn(k, |r, _| if met { 0.0 } else { self.e[rows[r]] });
             let r = ek - &jk * &dq;
-            let jhat = match &proj {
-                None => jk,
-                Some(p) => jk * p,
+            // A level whose goals all have roots moves only their limbs' joints: its step lives
+            // in those columns, in the null space of the levels above restricted to them.
+            let cols = self.level_allowed[level].as_deref();
+            let jhat = match (cols, &proj) {
+                (None, None) => jk,
+                (None, Some(p)) => jk * p,
+                (Some(ca), _) => {
+                    let na = ca.len();
+                    let mut ps = DMatrix::<f64>::identity(na, na);
+                    if !prev_rows.is_empty() {
+                        let b = DMatrix::from_fn(prev_rows.len(), na, |r, c| {
+                            self.j[(prev_rows[r], ca[c])]
+                        });
+                        let Some(bs) = super::svd::svd(&b) else {
+                            return false;
+                        };
+                        let bcut = opts.cutoff.max(1e-12) * reference;
+                        for (i, &s) in bs.singular_values.iter().enumerate() {
+                            if s > bcut {
+                                let w = bs.v_t.row(i).transpose();
+                                ps.ger(-1.0, &w, &w, 1.0);
+                            }
+                        }
+                    }
+                    DMatrix::from_fn(k, na, |r, c| jk[(r, ca[c])]) * ps
+                }
             };
             let Some(svd) = super::svd::svd(&jhat) else {
                 return false;
@@ -1034,7 +1146,8 @@ impl Workspace {
                 reference = smax;
             }
             let cut = opts.cutoff * reference;
-            let smin = if k <= n {
+            let width = jhat.ncols();
+            let smin = if k <= width {
                 sv.iter().fold(f64::INFINITY, |a, &v| a.min(v))
             } else {
                 0.0
@@ -1045,19 +1158,30 @@ impl Workspace {
                 opts.max_damping.powi(2) * (1.0 - (smin / opts.threshold).powi(2))
             };
             let p = proj.get_or_insert_with(|| DMatrix::identity(n, n));
+            let mut full = DVector::<f64>::zeros(n);
             for (i, &s) in sv.iter().enumerate() {
                 if s <= cut {
                     continue;
                 }
                 let v = vt.row(i);
+                match cols {
+                    None => full.copy_from(&v.transpose()),
+                    Some(ca) => {
+                        full.fill(0.0);
+                        for (&c, &vv) in ca.iter().zip(v.iter()) {
+                            full[c] = vv;
+                        }
+                    }
+                }
                 let coef = u.column(i).dot(&r) * s / (s * s + lambda2);
-                for (d, &vv) in self.dq.iter_mut().zip(v.iter()) {
+                for (d, &vv) in self.dq.iter_mut().zip(full.iter()) {
                     *d += coef * vv;
                 }
-                // P ← P − v vᵀ (v lies in the range of P, so P stays a projector)
-                let vv = v.transpose();
-                p.ger(-1.0, &vv, &vv, 1.0);
+                // P ← P − v vᵀ (v lies in the null space of the levels above, the range of P,
+                // so P stays a projector)
+                p.ger(-1.0, &full, &full, 1.0);
             }
+            prev_rows.extend_from_slice(rows);
         }
         if opts.rest_gain > 0.0 {
             partial.push(Fallback {

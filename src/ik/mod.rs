@@ -21,14 +21,15 @@ mod two_bone;
 pub use ccd::Ccd;
 pub use dls::{DampedLeastSquares, Damping, DlsSettings};
 pub use fabrik::Fabrik;
-pub use goal::{Goal, Tolerance, MAX_PRIORITY, POLE_PRIORITY};
+pub use goal::{limb_root, Goal, Tolerance, MAX_PRIORITY, POLE_PRIORITY};
 pub use jt::{JacobianTranspose, JtSettings};
 pub use lm::{LevenbergMarquardt, LmSettings};
 pub use pinv::{PinvSettings, PseudoInverse};
 pub use sdls::{SdlsSettings, SelectivelyDampedLeastSquares};
 pub use solver::{
     evaluate, sample_pose, solve, solver_by_name, solver_description, step, Problem, Residual,
-    Restarts, SearchMode, SolveOptions, SolveReport, Solver, StepReport, SOLVER_NAMES,
+    Restarts, SearchMode, SolveOptions, SolveReport, Solver, SolverParams, StepReport, LEVELS,
+    SOLVER_NAMES,
 };
 pub use two_bone::{
     RootJoint, TwoBone, TwoBoneChain, TwoBoneOutput, TwoBoneSolution, TwoBoneSolver,
@@ -43,6 +44,14 @@ pub enum IkError {
     BadWeight(usize),
     #[error("goal {goal} has priority {priority}; levels are 0 (highest) to {max}", max = MAX_PRIORITY)]
     BadPriority { goal: usize, priority: u8 },
+    #[error(
+        "goal {goal}: joint {root} is not above its effector {effector}, so it cannot be its root"
+    )]
+    BadRoot {
+        goal: usize,
+        root: usize,
+        effector: usize,
+    },
     #[error("goal {goal} names effector {effector}, which the rig does not have")]
     NoSuchEffector { goal: usize, effector: usize },
     #[error(transparent)]

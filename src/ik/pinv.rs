@@ -41,6 +41,14 @@ pub struct PseudoInverse {
     ws: Option<Workspace>,
 }
 
+impl PseudoInverse {
+    /// A solver with the given settings.
+    #[must_use]
+    pub fn new(settings: PinvSettings) -> Self {
+        Self { settings, ws: None }
+    }
+}
+
 impl Solver for PseudoInverse {
     fn name(&self) -> &'static str {
         "pinv"

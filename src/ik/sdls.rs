@@ -38,6 +38,14 @@ pub struct SelectivelyDampedLeastSquares {
     ws: Option<Workspace>,
 }
 
+impl SelectivelyDampedLeastSquares {
+    /// A solver with the given settings.
+    #[must_use]
+    pub fn new(settings: SdlsSettings) -> Self {
+        Self { settings, ws: None }
+    }
+}
+
 fn clamp_max_abs(v: &mut [f64], limit: f64) {
     let biggest = v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
     if biggest > limit && biggest > 0.0 {

@@ -32,18 +32,64 @@ pub fn solver_description(name: &str) -> &'static str {
     }
 }
 
-/// The solver called `name`.
+/// The solver called `name`, with its default settings.
 pub fn solver_by_name(name: &str) -> Result<Box<dyn Solver>, IkError> {
-    match name {
-        "lm" => Ok(Box::new(LevenbergMarquardt::default())),
-        "dls" => Ok(Box::new(super::DampedLeastSquares::default())),
-        "jt" => Ok(Box::new(super::JacobianTranspose::default())),
-        "pinv" => Ok(Box::new(super::PseudoInverse::default())),
-        "sdls" => Ok(Box::new(super::SelectivelyDampedLeastSquares::default())),
-        "ccd" => Ok(Box::new(super::Ccd::default())),
-        "fabrik" => Ok(Box::new(super::Fabrik::default())),
-        "two-bone" => Ok(Box::new(super::TwoBoneSolver::default())),
-        _ => Err(IkError::UnknownSolver(name.to_string())),
+    SolverParams::default().build(name)
+}
+
+/// The tunable settings of every method (what the app's solver panel edits); [`Self::build`]
+/// makes the solver of one method with its settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolverParams {
+    pub lm: super::LmSettings,
+    pub dls: super::DlsSettings,
+    pub jt: super::JtSettings,
+    pub pinv: super::PinvSettings,
+    pub sdls: super::SdlsSettings,
+    /// CCD's sweep extrapolation.
+    pub ccd_extrapolate: bool,
+    /// FABRIK's iteration extrapolation.
+    pub fabrik_extrapolate: bool,
+}
+
+impl Default for SolverParams {
+    fn default() -> Self {
+        Self {
+            lm: super::LmSettings::default(),
+            dls: super::DlsSettings::default(),
+            jt: super::JtSettings::default(),
+            pinv: super::PinvSettings::default(),
+            sdls: super::SdlsSettings::default(),
+            ccd_extrapolate: super::Ccd::default().extrapolate,
+            fabrik_extrapolate: super::Fabrik::default().extrapolate,
+        }
+    }
+}
+
+impl SolverParams {
+    /// The solver called `name` (one of [`SOLVER_NAMES`]) with these settings.
+    pub fn build(&self, name: &str) -> Result<Box<dyn Solver>, IkError> {
+        match name {
+            "lm" => Ok(Box::new(LevenbergMarquardt::new(self.lm))),
+            "dls" => Ok(Box::new(super::DampedLeastSquares::new(self.dls))),
+            "jt" => Ok(Box::new(super::JacobianTranspose::new(self.jt))),
+            "pinv" => Ok(Box::new(super::PseudoInverse::new(self.pinv))),
+            "sdls" => Ok(Box::new(super::SelectivelyDampedLeastSquares::new(
+                self.sdls,
+            ))),
+            "ccd" => {
+                let mut s = super::Ccd::default();
+                s.extrapolate = self.ccd_extrapolate;
+                Ok(Box::new(s))
+            }
+            "fabrik" => {
+                let mut s = super::Fabrik::default();
+                s.extrapolate = self.fabrik_extrapolate;
+                Ok(Box::new(s))
+            }
+            "two-bone" => Ok(Box::new(super::TwoBoneSolver::default())),
+            _ => Err(IkError::UnknownSolver(name.to_string())),
+        }
     }
 }
 

@@ -38,6 +38,10 @@ pub mod palette {
     pub const GOAL: Srgba = [0xff, 0xd6, 0x3a, 0xff];
     /// An unreachable goal.
     pub const GOAL_UNREACHABLE: Srgba = [0xff, 0x3c, 0x3c, 0xff];
+    /// A pole goal (elbow / knee hint) and its link to its joint.
+    pub const POLE: Srgba = [0xe0, 0x6c, 0xf0, 0xff];
+    /// A pinned goal.
+    pub const PINNED: Srgba = [0xd8, 0xdc, 0xe4, 0xff];
     /// World x axis (goal arrows, axis triads).
     pub const AXIS_X: Srgba = [0xf0, 0x4c, 0x4c, 0xff];
     /// World y axis.
@@ -296,6 +300,10 @@ pub struct GoalMarker {
     pub position: DVec3,
     /// Drawn red when set.
     pub unreachable: bool,
+    /// A pole goal (elbow / knee hint): drawn in its own colour, never red.
+    pub pole: bool,
+    /// A pinned goal (holds still): drawn in its own colour.
+    pub pinned: bool,
 }
 
 impl GoalMarker {
@@ -306,6 +314,8 @@ impl GoalMarker {
             effector,
             position,
             unreachable: false,
+            pole: false,
+            pinned: false,
         }
     }
 }
@@ -776,7 +786,11 @@ impl SceneView {
             if !gp.is_finite() {
                 continue;
             }
-            let base = if goal.unreachable {
+            let base = if goal.pole {
+                palette::POLE
+            } else if goal.pinned {
+                palette::PINNED
+            } else if goal.unreachable {
                 palette::GOAL_UNREACHABLE
             } else {
                 palette::GOAL

@@ -117,6 +117,11 @@ pub struct ScreenshotArgs {
     /// A position goal (repeatable): the rig is solved towards the goals from its rest pose.
     #[arg(long = "goal", value_name = "EFFECTOR=X,Y,Z", value_parser = parse_goal)]
     pub goals: Vec<GoalArg>,
+    /// A pole goal (repeatable): the named joint (an elbow or knee) turns towards the point, one
+    /// priority level below the goals. Needs a method with a null space (lm, dls, pinv) or
+    /// two-bone.
+    #[arg(long = "pole", value_name = "JOINT=X,Y,Z", value_parser = parse_goal)]
+    pub poles: Vec<GoalArg>,
     /// IK method.
     #[arg(long, value_parser = PossibleValuesParser::new(SOLVER_NAMES), default_value = SOLVER_NAMES[0])]
     pub solver: String,
@@ -205,6 +210,10 @@ pub fn run_screenshot(args: &ScreenshotArgs) -> Result<()> {
         let e = joint_index(rig, &g.effector, "--goal")?;
         goals.push(Goal::position(e, g.position));
     }
+    for p in &args.poles {
+        let j = joint_index(rig, &p.effector, "--pole")?;
+        goals.push(Goal::pole(j, p.position).with_root(ik::limb_root(rig, j, &[])));
+    }
     let selected = args
         .select
         .as_deref()
@@ -240,9 +249,15 @@ pub fn run_screenshot(args: &ScreenshotArgs) -> Result<()> {
     let reach_tol = 1e-3 * (hi - lo).length().max(1e-3);
     let markers: Vec<GoalMarker> = goals
         .iter()
-        .map(|g| GoalMarker {
-            unreachable: world[g.effector].translation.distance(g.position) > reach_tol,
-            ..GoalMarker::from(g)
+        .enumerate()
+        .map(|(k, g)| {
+            let pole = k >= args.goals.len();
+            GoalMarker {
+                unreachable: !pole
+                    && world[g.effector].translation.distance(g.position) > reach_tol,
+                pole,
+                ..GoalMarker::from(g)
+            }
         })
         .collect();
     let up = match args.up {
@@ -287,7 +302,7 @@ pub fn run_screenshot(args: &ScreenshotArgs) -> Result<()> {
         "{}: {width}x{height}, {} joints, {} goal(s){}{} -> {} (adapter {})",
         args.rig.display(),
         rig.len(),
-        goals.len(),
+        args.goals.len(),
         if unreachable > 0 {
             format!(" ({unreachable} unreachable)")
         } else {

@@ -1,36 +1,275 @@
-//! Solver settings: method, iterations per frame, damping, tolerance; play / pause / step.
+//! Solver settings: method (greyed out where it cannot solve the current goals, with the
+//! reason), iterations per frame, the chosen method's own parameters, tolerance; play / pause /
+//! step.
 
 use crate::app::command::Command;
+use crate::app::document::Document;
 use crate::app::SolverSettings;
-use crate::ik::{solver_description, SOLVER_NAMES};
+use crate::ik::{solver_description, Damping, Problem, SolverParams, SOLVER_NAMES};
+
+/// Why each method cannot solve the document's current goals (`None`: it can).
+fn refusals(doc: &Document, settings: &SolverSettings) -> Vec<Option<String>> {
+    let goals = doc.solver_goals();
+    if goals.is_empty() {
+        return vec![None; SOLVER_NAMES.len()];
+    }
+    let problem = Problem {
+        rig: doc.rig(),
+        goals: &goals,
+        locked: &doc.locked,
+        tolerance: settings.tolerance(),
+    };
+    SOLVER_NAMES
+        .iter()
+        .map(|name| match settings.params.build(name) {
+            Ok(solver) => solver.check(&problem).err().map(|e| e.to_string()),
+            Err(e) => Some(e.to_string()),
+        })
+        .collect()
+}
+
+/// A logarithmic slider for a positive parameter, with its tooltip.
+fn log_slider(
+    ui: &mut egui::Ui,
+    value: &mut f64,
+    range: std::ops::RangeInclusive<f64>,
+    text: &str,
+    tip: &str,
+) {
+    ui.add(egui::Slider::new(value, range).logarithmic(true).text(text))
+        .on_hover_text(tip);
+}
+
+/// A linear slider, with its tooltip.
+fn slider(
+    ui: &mut egui::Ui,
+    value: &mut f64,
+    range: std::ops::RangeInclusive<f64>,
+    text: &str,
+    tip: &str,
+) {
+    ui.add(egui::Slider::new(value, range).text(text))
+        .on_hover_text(tip);
+}
+
+const ORIENTATION_TIP: &str =
+    "weight of orientation errors against position errors (metres per radian), for pose goals";
+
+/// The parameters of `method`.
+fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
+    match method {
+        "lm" => {
+            log_slider(
+                ui,
+                &mut p.lm.initial_damping,
+                1e-6..=1.0,
+                "initial damping",
+                "λ relative to the Jacobian's scale when a search starts; it then adapts (gain-ratio rule)",
+            );
+            slider(
+                ui,
+                &mut p.lm.rest_bias,
+                0.0..=1.0,
+                "rest bias",
+                "pull towards the rest pose in the null space of the goals, so redundant chains stay natural (0 = off; on, each iteration takes the task-priority step)",
+            );
+            slider(
+                ui,
+                &mut p.lm.max_step,
+                0.05..=3.0,
+                "max step",
+                "largest change of any joint in one iteration (rad, or m for prisms)",
+            );
+            ui.checkbox(&mut p.lm.line_search, "line search")
+                .on_hover_text(
+                    "after a refused step, try once the minimiser of the cost parabola along it",
+                );
+            ui.checkbox(&mut p.lm.scale_columns, "Marquardt scaling")
+                .on_hover_text(
+                "damp λ·diag(JᵀJ) instead of λ·I: every joint damped alike whatever its lever arm",
+            );
+            slider(
+                ui,
+                &mut p.lm.orientation_weight,
+                0.01..=10.0,
+                "orientation weight",
+                ORIENTATION_TIP,
+            );
+        }
+        "dls" => {
+            let mut adaptive = matches!(p.dls.damping, Damping::Adaptive { .. });
+            ui.horizontal(|ui| {
+                ui.radio_value(&mut adaptive, true, "adaptive λ")
+                    .on_hover_text("λ is 0 away from singularities and grows as the smallest singular value falls below the threshold");
+                ui.radio_value(&mut adaptive, false, "fixed λ")
+                    .on_hover_text("the same λ everywhere: robust, but slow near solutions");
+            });
+            match (&mut p.dls.damping, adaptive) {
+                (Damping::Adaptive { max, threshold }, true) => {
+                    log_slider(ui, max, 1e-4..=1.0, "λ max", "damping at a singularity (m)");
+                    log_slider(
+                        ui,
+                        threshold,
+                        1e-4..=1.0,
+                        "threshold",
+                        "smallest singular value below which damping starts",
+                    );
+                }
+                (Damping::Fixed(l), false) => {
+                    log_slider(ui, l, 1e-4..=1.0, "λ", "the damping (m)");
+                }
+                (d, true) => {
+                    *d = Damping::Adaptive {
+                        max: 0.1,
+                        threshold: 0.1,
+                    }
+                }
+                (d, false) => *d = Damping::Fixed(0.05),
+            }
+            slider(
+                ui,
+                &mut p.dls.null_space_gain,
+                0.0..=1.0,
+                "null-space gain",
+                "secondary task in the null space: keep joints away from their limits and balls near rest (0 = off)",
+            );
+            slider(
+                ui,
+                &mut p.dls.max_step,
+                0.05..=2.0,
+                "max step",
+                "largest change of any joint in one iteration",
+            );
+            slider(
+                ui,
+                &mut p.dls.orientation_weight,
+                0.01..=10.0,
+                "orientation weight",
+                ORIENTATION_TIP,
+            );
+        }
+        "jt" => {
+            slider(
+                ui,
+                &mut p.jt.max_step,
+                0.05..=2.0,
+                "max step",
+                "largest change of any joint in one iteration; the step length itself minimises the linear model",
+            );
+            slider(
+                ui,
+                &mut p.jt.orientation_weight,
+                0.01..=10.0,
+                "orientation weight",
+                ORIENTATION_TIP,
+            );
+        }
+        "pinv" => {
+            log_slider(
+                ui,
+                &mut p.pinv.cutoff,
+                1e-8..=1e-1,
+                "σ cut-off",
+                "singular values below this fraction of the largest count as zero (larger: steadier near singularities, less exact)",
+            );
+            slider(
+                ui,
+                &mut p.pinv.null_space_gain,
+                0.0..=1.0,
+                "null-space gain",
+                "secondary task in the null space I − J⁺J: joint-limit avoidance and balls towards rest (0 = off)",
+            );
+            slider(
+                ui,
+                &mut p.pinv.max_step,
+                0.05..=2.0,
+                "max step",
+                "largest change of any joint in one iteration",
+            );
+            slider(
+                ui,
+                &mut p.pinv.orientation_weight,
+                0.01..=10.0,
+                "orientation weight",
+                ORIENTATION_TIP,
+            );
+        }
+        "sdls" => {
+            slider(
+                ui,
+                &mut p.sdls.gamma_max,
+                0.05..=std::f64::consts::PI,
+                "γ max",
+                "largest joint change per singular direction and step (π/4 in Buss & Kim)",
+            );
+            slider(
+                ui,
+                &mut p.sdls.orientation_weight,
+                0.01..=10.0,
+                "orientation weight",
+                ORIENTATION_TIP,
+            );
+        }
+        "ccd" => {
+            ui.checkbox(&mut p.ccd_extrapolate, "extrapolate")
+                .on_hover_text("jump along the last two sweeps when their steps line up and shrink (CCD's slow tail)");
+        }
+        "fabrik" => {
+            ui.checkbox(&mut p.fabrik_extrapolate, "extrapolate")
+                .on_hover_text(
+                    "jump along the last two iterations when their steps line up and shrink",
+                );
+        }
+        "two-bone" => {
+            ui.weak("No parameters: the chain comes from the goal's effector; a pole goal (the pole button in Goals) picks the elbow's side.");
+        }
+        _ => {}
+    }
+}
 
 /// Draws the solver panel.
-pub fn show(ui: &mut egui::Ui, settings: &SolverSettings, out: &mut Vec<Command>) {
+pub fn show(ui: &mut egui::Ui, settings: &SolverSettings, doc: &Document, out: &mut Vec<Command>) {
     ui.heading("Solver");
     let mut s = settings.clone();
+    let refused = refusals(doc, settings);
     egui::ComboBox::from_label("method")
         .selected_text(s.method.as_str())
         .show_ui(ui, |ui| {
-            for name in SOLVER_NAMES {
-                ui.selectable_value(&mut s.method, (*name).to_string(), *name)
-                    .on_hover_text(solver_description(name));
+            for (name, why) in SOLVER_NAMES.iter().zip(&refused) {
+                let tip = match why {
+                    Some(w) => format!(
+                        "{}\n\ncannot solve these goals: {w}",
+                        solver_description(name)
+                    ),
+                    None => solver_description(name).to_string(),
+                };
+                ui.add_enabled_ui(why.is_none(), |ui| {
+                    ui.selectable_value(&mut s.method, (*name).to_string(), *name)
+                        .on_hover_text(tip.as_str())
+                        .on_disabled_hover_text(tip.as_str());
+                });
             }
         })
         .response
         .on_hover_text(solver_description(&settings.method));
+    if let Some(Some(why)) = SOLVER_NAMES
+        .iter()
+        .position(|n| *n == settings.method)
+        .map(|i| &refused[i])
+    {
+        ui.colored_label(
+            egui::Color32::from_rgb(230, 150, 60),
+            format!("{} cannot solve these goals: {why}", settings.method),
+        );
+    }
     ui.add(
         egui::Slider::new(&mut s.iterations_per_frame, 1..=200)
             .logarithmic(true)
             .text("iterations / frame"),
     )
     .on_hover_text("IK iterations run each frame while a goal is not met");
-    ui.add_enabled(
-        s.method == "lm",
-        egui::Slider::new(&mut s.initial_damping, 1e-6..=1.0)
-            .logarithmic(true)
-            .text("initial damping"),
-    )
-    .on_hover_text("Levenberg–Marquardt: λ relative to the Jacobian's scale when a search starts; it then adapts");
+    let method = s.method.clone();
+    method_params(ui, &method, &mut s.params);
     ui.add(
         egui::Slider::new(&mut s.tolerance_mm, 0.001..=10.0)
             .logarithmic(true)
@@ -38,6 +277,23 @@ pub fn show(ui: &mut egui::Ui, settings: &SolverSettings, out: &mut Vec<Command>
             .text("tolerance"),
     )
     .on_hover_text("a goal counts as reached within this distance");
+    if ui
+        .small_button("defaults")
+        .on_hover_text("this method's parameters back to their defaults")
+        .clicked()
+    {
+        let d = SolverParams::default();
+        match method.as_str() {
+            "lm" => s.params.lm = d.lm,
+            "dls" => s.params.dls = d.dls,
+            "jt" => s.params.jt = d.jt,
+            "pinv" => s.params.pinv = d.pinv,
+            "sdls" => s.params.sdls = d.sdls,
+            "ccd" => s.params.ccd_extrapolate = d.ccd_extrapolate,
+            "fabrik" => s.params.fabrik_extrapolate = d.fabrik_extrapolate,
+            _ => {}
+        }
+    }
     if s != *settings {
         out.push(Command::SetSolverSettings(s));
     }
