@@ -474,6 +474,12 @@ impl PlaygroundApp {
             }
         }
         self.stats.residual_mm = worst * 1e3;
+        // with pole goals (hints, rarely met exactly) the goals proper being met is convergence
+        let poles = self.doc.goals.iter().any(|g| g.enabled && g.pole);
+        if poles && worst <= tol && !report.converged && self.stats.stalled {
+            self.stats.converged = true;
+            self.stats.stalled = false;
+        }
         moved > 0.0
     }
 
