@@ -169,3 +169,49 @@ fn invalid_corpus_loads_or_fails_cleanly() {
         offenders.join("\n")
     );
 }
+
+/// `ik-playground info` on every invalid file: exit 0 (it loads) or 1 with one line on stderr
+/// that names the file — never a panic (exit 101), never a hang.
+#[test]
+fn info_reports_every_invalid_file_cleanly() {
+    let Some(dir) = corpus() else {
+        eprintln!("skipped: ../shared/gltf-invalid is not there");
+        return;
+    };
+    let bin = env!("CARGO_BIN_EXE_ik-playground");
+    let mut offenders = Vec::new();
+    for row in manifest(&dir) {
+        let path = dir.join(&row.rel);
+        let start = std::time::Instant::now();
+        let out = match std::process::Command::new(bin)
+            .arg("info")
+            .arg(&path)
+            .output()
+        {
+            Ok(o) => o,
+            Err(e) => panic!("cannot run {bin}: {e}"),
+        };
+        let took = start.elapsed();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        match out.status.code() {
+            Some(0) => {}
+            Some(1) => {
+                let lines: Vec<&str> = stderr.lines().collect();
+                let names = path.file_name().and_then(|f| f.to_str()).unwrap_or("?");
+                if lines.len() != 1 || !lines[0].contains(names) {
+                    offenders.push(format!("{}: stderr {stderr:?}", row.rel));
+                }
+            }
+            other => offenders.push(format!("{}: exit {other:?}, stderr {stderr:?}", row.rel)),
+        }
+        if took > LIMIT + Duration::from_secs(1) {
+            offenders.push(format!("{}: took {took:?}", row.rel));
+        }
+    }
+    assert!(
+        offenders.is_empty(),
+        "{} offending file(s):\n{}",
+        offenders.len(),
+        offenders.join("\n")
+    );
+}

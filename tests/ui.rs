@@ -365,3 +365,93 @@ fn solver_panel_shows_each_methods_parameters_and_refusals() {
     h.run_steps(3);
     assert_eq!(h.state().settings.params.lm.rest_bias, 0.3);
 }
+
+/// Ctrl+Z undoes joint edits, goal moves and goal changes one step at a time (pose included),
+/// Ctrl+Shift+Z redoes them; a drag's many moves are one step.
+#[test]
+fn undo_and_redo_joint_edits_goal_moves_and_goal_changes() {
+    use egui::{Key, Modifiers};
+    let mut h = harness();
+    h.run_steps(3);
+    let rig = h.state().doc.rig().clone();
+    let elbow = rig.find("elbow_l").expect("elbow_l");
+    let q0 = h.state().doc.q.clone();
+    let g0 = h.state().doc.goals[0].position;
+    let n0 = h.state().doc.goals.len();
+    // a drag: many small moves of goal 0, one undo step
+    for _ in 0..10 {
+        h.state_mut().nudge_goal(0, DVec3::new(0.005, 0.0, 0.005));
+        h.run_steps(1);
+    }
+    h.run_steps(20);
+    let q1 = h.state().doc.q.clone();
+    let g1 = h.state().doc.goals[0].position;
+    assert!((g1 - g0).length() > 0.05 && q1 != q0);
+    // a joint edit and a goal change
+    h.state_mut().apply(Command::SetLocked {
+        joint: elbow,
+        locked: true,
+    });
+    h.state_mut().apply(Command::AddGoal { effector: elbow });
+    h.run_steps(2);
+    assert_eq!(h.state().doc.goals.len(), n0 + 1);
+
+    let undo = |h: &mut Harness<'static, PlaygroundApp>| {
+        h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+        h.run_steps(1);
+    };
+    undo(&mut h);
+    assert_eq!(h.state().doc.goals.len(), n0, "the added goal is gone");
+    assert!(h.state().doc.locked[elbow]);
+    undo(&mut h);
+    assert!(!h.state().doc.locked[elbow], "the lock is undone");
+    undo(&mut h);
+    let app = h.state();
+    assert_eq!(app.doc.goals[0].position, g0, "the whole drag is one step");
+    assert_eq!(app.doc.q, q0, "and the pose it made is undone with it");
+    // redo all three
+    for _ in 0..3 {
+        h.key_press_modifiers(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+        h.run_steps(1);
+    }
+    let app = h.state();
+    assert_eq!(app.doc.goals[0].position, g1);
+    assert!(app.doc.locked[elbow]);
+    assert_eq!(app.doc.goals.len(), n0 + 1);
+    // a new edit clears what could be redone
+    h.state_mut().apply(Command::Undo);
+    h.state_mut().apply(Command::SetGoalWeight {
+        goal: 0,
+        weight: 2.0,
+    });
+    assert!(!h.state().history.can_redo());
+}
+
+/// Undoing a joint-kind edit puts the rig itself back (kind, axis, limits, and the pose).
+#[test]
+fn undo_restores_a_joint_kind_edit() {
+    use ik_playground::kinematics::{JointKind, Limits};
+    let mut h = harness();
+    h.run_steps(3);
+    let before = h.state().doc.rig().clone();
+    let q0 = h.state().doc.q.clone();
+    let elbow = before.find("elbow_l").expect("elbow_l");
+    h.state_mut().apply(Command::SetJointKind {
+        joint: elbow,
+        kind: JointKind::Prismatic {
+            axis: DVec3::X,
+            limits: Some(Limits { lo: -0.1, hi: 0.1 }),
+        },
+    });
+    h.run_steps(2);
+    assert!(matches!(
+        h.state().doc.rig().joint(elbow).kind,
+        JointKind::Prismatic { .. }
+    ));
+    h.state_mut().apply(Command::Undo);
+    h.run_steps(2);
+    let app = h.state();
+    assert_eq!(app.doc.rig().joint(elbow).kind, before.joint(elbow).kind);
+    assert_eq!(app.doc.rig().dof_count(), before.dof_count());
+    assert_eq!(app.doc.q, q0);
+}

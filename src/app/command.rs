@@ -75,6 +75,10 @@ pub enum Command {
     /// Show the native open dialog.
     OpenDialog,
     DismissError,
+    /// Undo the last joint edit, goal move or goal change (Ctrl+Z).
+    Undo,
+    /// Redo what was undone (Ctrl+Shift+Z, Ctrl+Y).
+    Redo,
     /// Fit the camera to the rig.
     FrameCamera,
 }

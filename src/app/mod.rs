@@ -9,7 +9,8 @@ pub mod document;
 pub mod lab;
 pub mod panels;
 pub mod screenshot;
-pub mod viewport;
+pub mod undo;
+mod viewport;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -104,6 +105,8 @@ pub struct PlaygroundApp {
     /// The solver lab's views (view state only; see [`lab`]).
     pub lab: lab::Lab,
     solver: Box<dyn Solver>,
+    /// Undo / redo of the document's edits.
+    pub history: undo::History,
     outliner: panels::outliner::OutlinerState,
     /// Whether the solver still has work (else the app idles).
     active: bool,
@@ -152,6 +155,7 @@ impl PlaygroundApp {
             viewport,
             lab: lab::Lab::default(),
             solver: Box::new(LevenbergMarquardt::default()),
+            history: undo::History::default(),
             outliner: panels::outliner::OutlinerState::default(),
             active: true,
             slider_joint: None,
@@ -170,6 +174,7 @@ impl PlaygroundApp {
 
     /// Applies one command.
     pub fn apply(&mut self, cmd: Command) {
+        self.history.before(&self.doc, &cmd);
         let doc = &mut self.doc;
         match cmd {
             Command::Select(s) => doc.selection = s,
@@ -362,6 +367,18 @@ impl PlaygroundApp {
                 }
             }
             Command::DismissError => self.error = None,
+            Command::Undo => {
+                if self.history.undo(&mut self.doc) {
+                    self.solver.reset();
+                    self.active = true;
+                }
+            }
+            Command::Redo => {
+                if self.history.redo(&mut self.doc) {
+                    self.solver.reset();
+                    self.active = true;
+                }
+            }
             Command::FrameCamera => self.viewport.frame_rig(&self.doc),
         }
     }
@@ -390,6 +407,7 @@ impl PlaygroundApp {
 
     fn replace_document(&mut self, doc: Document) {
         self.doc = doc;
+        self.history.clear();
         self.lab.new_document();
         self.solver.reset();
         self.error = None;
@@ -508,6 +526,25 @@ impl PlaygroundApp {
                         out.push(Command::OpenBuiltin(b.name.to_string()));
                         ui.close();
                     }
+                }
+            });
+            ui.menu_button("Edit", |ui| {
+                if ui
+                    .add_enabled(self.history.can_undo(), egui::Button::new("Undo (Ctrl+Z)"))
+                    .clicked()
+                {
+                    out.push(Command::Undo);
+                    ui.close();
+                }
+                if ui
+                    .add_enabled(
+                        self.history.can_redo(),
+                        egui::Button::new("Redo (Ctrl+Shift+Z)"),
+                    )
+                    .clicked()
+                {
+                    out.push(Command::Redo);
+                    ui.close();
                 }
             });
             ui.menu_button("View", |ui| {
@@ -690,6 +727,24 @@ impl eframe::App for PlaygroundApp {
         });
         for p in dropped {
             out.push(Command::Open(p));
+        }
+        // undo / redo shortcuts (not while a text field has the keyboard)
+        if !ui.ctx().egui_wants_keyboard_input() {
+            use egui::{Key, KeyboardShortcut, Modifiers};
+            let redo = ui.ctx().input_mut(|i| {
+                i.consume_shortcut(&KeyboardShortcut::new(
+                    Modifiers::COMMAND | Modifiers::SHIFT,
+                    Key::Z,
+                )) || i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::Y))
+            });
+            let undo = ui.ctx().input_mut(|i| {
+                i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::Z))
+            });
+            if redo {
+                out.push(Command::Redo);
+            } else if undo {
+                out.push(Command::Undo);
+            }
         }
 
         egui::Panel::top("menu").show(ui, |ui| {

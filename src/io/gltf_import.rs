@@ -661,7 +661,7 @@ impl<'v> Obj<'v> {
             })?;
             if !f.is_finite() || f.abs() > f64::from(f32::MAX) {
                 return Err(bad(format!(
-                    "{}: {key}[{k}] = {f} is not a finite float32 value",
+                    "{}: {key}[{k}] = {f:e} is not a finite float32 value",
                     self.what
                 )));
             }
@@ -2103,6 +2103,21 @@ impl<'v> Parsed<'v> {
                 }
             }
             rig = Rig::new(joints).map_err(rig_err)?;
+        }
+        // Every transform is a finite float32, yet their products can overflow (scales of 1e37
+        // ten deep): a rig whose rest pose has no finite world transforms is no rig.
+        let mut world = Vec::new();
+        crate::kinematics::forward_kinematics(&rig, &rig.rest_pose(), &mut world);
+        if let Some(j) = world.iter().position(|w| !w.is_finite()) {
+            let joint = rig.joint(j);
+            let node = joint
+                .source_node
+                .map_or_else(String::new, |n| format!("node {n} "));
+            return Err(LoadErrorKind::Invalid(format!(
+                "{node}('{}'): its world transform overflows (the product of the transforms above \
+                 it is not finite)",
+                joint.name.escape_debug()
+            )));
         }
         // Skins.
         let mut skins = Vec::with_capacity(used_skins.len());
