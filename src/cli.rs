@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 use clap::builder::PossibleValuesParser;
 use clap::{Args, Parser, Subcommand};
+use glam::DVec3;
 use serde_json::json;
 
 use crate::ik::{self, Problem, Restarts, SolveOptions, SOLVER_NAMES};
@@ -42,9 +43,39 @@ pub enum Command {
     Bench(BenchArgs),
     /// Run the per-frame chase of an ik-bench-track/1 file.
     Track(TrackArgs),
+    /// Solve towards --goal targets and write the posed rig (glTF / GLB), and the pose as JSON.
+    Solve(SolveArgs),
     /// Render a rig (solved towards --goal targets, if any) to a PNG, headless.
     #[cfg(feature = "gui")]
     Screenshot(crate::render::screenshot::ScreenshotArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct SolveArgs {
+    /// The rig file (.gltf, .glb, .vrm), or a built-in rig's name.
+    pub rig: PathBuf,
+    /// A position goal (repeatable): EFFECTOR=x,y,z (world).
+    #[arg(long = "goal", value_name = "EFFECTOR=X,Y,Z", value_parser = parse_goal, required = true)]
+    pub goals: Vec<GoalArg>,
+    /// A pole goal (repeatable): the joint (elbow, knee) turns towards the point, one priority
+    /// level below the goals, its limb only.
+    #[arg(long = "pole", value_name = "JOINT=X,Y,Z", value_parser = parse_goal)]
+    pub poles: Vec<GoalArg>,
+    /// IK method.
+    #[arg(long, value_parser = solver_arg(), default_value = SOLVER_NAMES[0])]
+    pub solver: String,
+    /// Random restarts (within --budget-ms) if one search does not reach the goals.
+    #[arg(long)]
+    pub restarts: bool,
+    /// Time budget with --restarts (milliseconds).
+    #[arg(long, requires = "restarts", default_value_t = 50.0)]
+    pub budget_ms: f64,
+    /// Where to write the posed rig: .glb / .vrm (binary) or .gltf (JSON). Never the input file.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also write the pose as JSON (ik-playground-pose/1).
+    #[arg(long, value_name = "POSE.json")]
+    pub pose_json: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -54,6 +85,44 @@ pub struct InfoArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+}
+
+/// A `--goal EFFECTOR=x,y,z` argument.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GoalArg {
+    /// Joint name of the effector.
+    pub effector: String,
+    /// Target position (world).
+    pub position: DVec3,
+}
+
+/// Parses `EFFECTOR=x,y,z` (the last `=` separates the name, so names may contain one).
+pub fn parse_goal(s: &str) -> Result<GoalArg, String> {
+    let (name, xyz) = s
+        .rsplit_once('=')
+        .ok_or_else(|| format!("expected EFFECTOR=x,y,z, got '{s}'"))?;
+    if name.is_empty() {
+        return Err(format!("'{s}' names no effector (expected EFFECTOR=x,y,z)"));
+    }
+    let parts: Vec<&str> = xyz.split(',').collect();
+    if parts.len() != 3 {
+        return Err(format!(
+            "'{xyz}' should be three comma-separated numbers x,y,z"
+        ));
+    }
+    let mut v = [0.0; 3];
+    for (slot, p) in v.iter_mut().zip(&parts) {
+        *slot = p
+            .trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("'{p}' in '{xyz}' is not a finite number"))?;
+    }
+    Ok(GoalArg {
+        effector: name.to_string(),
+        position: DVec3::from_array(v),
+    })
 }
 
 fn solver_arg() -> PossibleValuesParser {
@@ -108,6 +177,7 @@ pub fn run(command: Command) -> Result<()> {
         Command::Info(a) => info(&a),
         Command::Bench(a) => run_bench(&a),
         Command::Track(a) => run_track(&a),
+        Command::Solve(a) => run_solve(&a),
         #[cfg(feature = "gui")]
         Command::Screenshot(a) if a.window => crate::app::screenshot::run_window_screenshot(&a),
         #[cfg(feature = "gui")]
@@ -481,4 +551,93 @@ pub fn open_window(
     anyhow::bail!(
         "this build has no window (built without the `gui` feature); run a subcommand (see --help)"
     )
+}
+
+/// The bytes, directory and label of a rig argument: a file, or (when no such file exists) a
+/// built-in rig by name.
+fn read_rig_source(path: &Path) -> Result<(Vec<u8>, Option<PathBuf>, String)> {
+    if !path.exists() {
+        if let Some(b) = path.to_str().and_then(crate::io::builtin::builtin) {
+            return Ok((b.gltf.as_bytes().to_vec(), None, b.name.to_string()));
+        }
+    }
+    let bytes =
+        std::fs::read(path).with_context(|| format!("{}: cannot read the file", path.display()))?;
+    let dir = path
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."));
+    Ok((bytes, Some(dir), path.display().to_string()))
+}
+
+fn run_solve(a: &SolveArgs) -> Result<()> {
+    use crate::ik::Goal;
+    let (bytes, dir, label) = read_rig_source(&a.rig)?;
+    let file = crate::io::load_rig_from_slice(&bytes, dir.as_deref(), &label)?;
+    let rig = &file.rig;
+    let find = |name: &str, flag: &str| {
+        rig.find(name)
+            .with_context(|| format!("{flag}: {label} has no joint '{}'", name.escape_debug()))
+    };
+    let mut goals = Vec::new();
+    for g in &a.goals {
+        goals.push(Goal::position(find(&g.effector, "--goal")?, g.position));
+    }
+    for p in &a.poles {
+        let j = find(&p.effector, "--pole")?;
+        goals.push(Goal::pole(j, p.position).with_root(ik::limb_root(rig, j, &[])));
+    }
+    let mut q = file.pose.clone().unwrap_or_else(|| rig.rest_pose());
+    let mut solver = ik::solver_by_name(&a.solver)?;
+    let problem = Problem::new(rig, &goals);
+    let opts = SolveOptions {
+        restarts: a.restarts.then(|| Restarts {
+            budget: std::time::Duration::from_secs_f64(a.budget_ms.max(0.0) / 1e3),
+            seed: 1,
+        }),
+        ..SolveOptions::default()
+    };
+    let report = ik::solve(solver.as_mut(), &problem, &mut q, &opts)
+        .with_context(|| format!("{label}: solving towards the goals"))?;
+    let source_path = dir.as_ref().map(|_| a.rig.as_path());
+    let saved = crate::io::gltf_save::save_posed(
+        &bytes,
+        dir.as_deref(),
+        source_path,
+        &label,
+        rig,
+        &q,
+        &a.out,
+        false,
+    )?;
+    for w in &saved.warnings {
+        eprintln!("warning: {w}");
+    }
+    if let Some(p) = &a.pose_json {
+        let v = crate::io::gltf_save::pose_json(rig, &q, &label);
+        crate::io::bench::write_json_atomic(p, &v)
+            .with_context(|| format!("{}: cannot write the pose", p.display()))?;
+    }
+    let world = {
+        let mut w = Vec::new();
+        crate::kinematics::forward_kinematics(rig, &q, &mut w);
+        w
+    };
+    let worst = a
+        .goals
+        .iter()
+        .zip(&goals)
+        .map(|(_, g)| (world[g.effector].translation - g.position).length())
+        .fold(0.0f64, f64::max);
+    println!(
+        "{label}: {} goal(s), {} pole(s), solver {}: {} after {} iterations (largest error {:.4} mm) -> {}",
+        a.goals.len(),
+        a.poles.len(),
+        a.solver,
+        if worst <= problem.tolerance.position { "reached" } else { "not reached" },
+        report.iterations,
+        worst * 1e3,
+        a.out.display()
+    );
+    Ok(())
 }

@@ -455,3 +455,44 @@ fn undo_restores_a_joint_kind_edit() {
     assert_eq!(app.doc.rig().dof_count(), before.dof_count());
     assert_eq!(app.doc.q, q0);
 }
+
+/// Save As writes the posed rig; reopening it in the app gives the same pose. Saving over the
+/// file the rig came from is refused with a message and leaves that file as it was.
+#[test]
+fn save_as_writes_the_posed_rig_and_never_the_source() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let mut h = harness();
+    h.run_steps(3);
+    h.state_mut().nudge_goal(0, DVec3::new(-0.1, -0.1, 0.1));
+    h.run_steps(40);
+    let q = h.state().doc.q.clone();
+    let out = dir.path().join("posed.glb");
+    h.state_mut().apply(Command::SaveAs(out.clone()));
+    h.run_steps(2);
+    assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    assert!(h
+        .state()
+        .notice
+        .as_deref()
+        .is_some_and(|n| n.contains("posed.glb")));
+    h.state_mut().apply(Command::Open(out.clone()));
+    h.run_steps(2);
+    let app = h.state();
+    assert_eq!(app.doc.name, "posed.glb");
+    assert_eq!(app.doc.q.len(), q.len());
+    for (a, b) in app.doc.q.iter().zip(&q) {
+        assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+    }
+    // now the document's source is posed.glb: saving over it is refused
+    let before = std::fs::read(&out).expect("reads");
+    h.state_mut().apply(Command::SaveAs(out.clone()));
+    h.run_steps(2);
+    let err = h.state().error.clone().unwrap_or_default();
+    assert!(err.contains("the file the rig came from"), "{err}");
+    assert_eq!(std::fs::read(&out).expect("reads"), before);
+    // the pose as JSON
+    let pose = dir.path().join("pose.json");
+    h.state_mut().apply(Command::ExportPose(pose.clone()));
+    let text = std::fs::read_to_string(&pose).expect("written");
+    assert!(text.contains("ik-playground-pose/1"));
+}

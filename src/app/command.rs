@@ -75,6 +75,14 @@ pub enum Command {
     /// Show the native open dialog.
     OpenDialog,
     DismissError,
+    /// Save the rig posed (with its joint metadata) to this file: .glb, .vrm or .gltf.
+    SaveAs(PathBuf),
+    /// Show the native save dialog for [`Command::SaveAs`].
+    SaveAsDialog,
+    /// Write the pose as JSON to this file.
+    ExportPose(PathBuf),
+    /// Show the native save dialog for [`Command::ExportPose`].
+    ExportPoseDialog,
     /// Undo the last joint edit, goal move or goal change (Ctrl+Z).
     Undo,
     /// Redo what was undone (Ctrl+Shift+Z, Ctrl+Y).

@@ -118,6 +118,8 @@ pub struct Document {
     pub locked: Vec<bool>,
     pub goals: Vec<GoalEntry>,
     pub selection: Selection,
+    /// The bytes the rig was loaded from (what Save As writes back, posed).
+    pub source_bytes: std::sync::Arc<[u8]>,
     fk: FkCache,
 }
 
@@ -126,10 +128,15 @@ impl Document {
     /// effectors (`preferred` names first, else the deepest leaves), each on its effector.
     #[must_use]
     pub fn new(name: String, source: Source, file: RigFile, preferred: &[&str]) -> Self {
-        let q = file.rig.rest_pose();
+        let q = file
+            .pose
+            .clone()
+            .filter(|p| file.rig.check_pose(p).is_ok())
+            .unwrap_or_else(|| file.rig.rest_pose());
         let mut doc = Self {
             name,
             source,
+            source_bytes: std::sync::Arc::from(Vec::new()),
             locked: vec![false; file.rig.len()],
             file,
             q,
@@ -150,22 +157,66 @@ impl Document {
         let b = builtin::builtin(name)
             .ok_or_else(|| anyhow::anyhow!("no built-in rig called '{name}'"))?;
         let file = io::load_rig_from_slice(b.gltf.as_bytes(), None, b.name)?;
-        Ok(Self::new(
+        let mut doc = Self::new(
             b.name.to_string(),
             Source::Builtin(b.name.to_string()),
             file,
             builtin_effectors(b.name),
-        ))
+        );
+        doc.source_bytes = std::sync::Arc::from(b.gltf.as_bytes());
+        Ok(doc)
     }
 
     /// Loads a rig file.
     pub fn open(path: &Path) -> Result<Self, io::LoadError> {
-        let file = io::load_rig(path)?;
+        let bytes = io::gltf_import::read_file(path)?;
+        let mut file = io::load_rig_from_slice(
+            &bytes,
+            Some(&Self::dir_of(path)),
+            &path.display().to_string(),
+        )?;
+        file.path = path.to_path_buf();
         let name = path.file_name().map_or_else(
             || path.display().to_string(),
             |n| n.to_string_lossy().into_owned(),
         );
-        Ok(Self::new(name, Source::File(path.to_path_buf()), file, &[]))
+        let mut doc = Self::new(name, Source::File(path.to_path_buf()), file, &[]);
+        doc.source_bytes = std::sync::Arc::from(bytes);
+        Ok(doc)
+    }
+
+    fn dir_of(path: &Path) -> PathBuf {
+        path.parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .map_or_else(|| PathBuf::from("."), Path::to_path_buf)
+    }
+
+    /// Saves the rig, posed, with its edited joint metadata, to `out` (.glb, .vrm or .gltf),
+    /// atomically; never over the file it came from.
+    pub fn save_as(
+        &self,
+        out: &Path,
+    ) -> Result<io::gltf_save::SaveReport, io::gltf_save::SaveError> {
+        let (dir, src) = match &self.source {
+            Source::File(p) => (Some(Self::dir_of(p)), Some(p.as_path())),
+            Source::Builtin(_) => (None, None),
+        };
+        io::gltf_save::save_posed(
+            &self.source_bytes,
+            dir.as_deref(),
+            src,
+            &self.name,
+            self.rig(),
+            &self.q,
+            out,
+            false,
+        )
+    }
+
+    /// Writes the pose as JSON (`ik-playground-pose/1`), atomically.
+    pub fn export_pose(&self, out: &Path) -> std::io::Result<()> {
+        let v = io::gltf_save::pose_json(self.rig(), &self.q, &self.name);
+        io::bench::write_json_atomic(out, &v)
     }
 
     /// The rig.

@@ -100,6 +100,8 @@ pub struct PlaygroundApp {
     pub stats: Stats,
     /// The last load error, shown until dismissed.
     pub error: Option<String>,
+    /// The last thing done that is worth saying (a save), shown until dismissed.
+    pub notice: Option<String>,
     pub recent: Vec<PathBuf>,
     pub viewport: viewport::Viewport,
     /// The solver lab's views (view state only; see [`lab`]).
@@ -151,6 +153,7 @@ impl PlaygroundApp {
             settings: SolverSettings::default(),
             stats: Stats::default(),
             error: None,
+            notice: None,
             recent,
             viewport,
             lab: lab::Lab::default(),
@@ -366,7 +369,57 @@ impl PlaygroundApp {
                     self.open(&path);
                 }
             }
-            Command::DismissError => self.error = None,
+            Command::DismissError => {
+                self.error = None;
+                self.notice = None;
+            }
+            Command::SaveAs(path) => match self.doc.save_as(&path) {
+                Ok(report) => {
+                    let mut msg = format!("saved the posed rig to {}", path.display());
+                    for w in report.warnings {
+                        msg.push_str(&format!("; {w}"));
+                    }
+                    log::info!("{msg}");
+                    self.notice = Some(msg);
+                }
+                Err(e) => self.error = Some(format!("save failed: {e}")),
+            },
+            Command::SaveAsDialog => {
+                let stem = match &self.doc.source {
+                    Source::File(p) => p
+                        .file_stem()
+                        .map_or_else(|| "rig".into(), |s| s.to_string_lossy().into_owned()),
+                    Source::Builtin(n) => n.clone(),
+                };
+                let mut dialog = rfd::FileDialog::new()
+                    .add_filter("glTF binary", &["glb"])
+                    .add_filter("glTF", &["gltf"])
+                    .add_filter("VRM", &["vrm"])
+                    .set_file_name(format!("{stem}-posed.glb"));
+                if let Source::File(p) = &self.doc.source {
+                    if let Some(d) = p.parent() {
+                        dialog = dialog.set_directory(d);
+                    }
+                }
+                if let Some(path) = dialog.save_file() {
+                    self.apply(Command::SaveAs(path));
+                }
+            }
+            Command::ExportPose(path) => match self.doc.export_pose(&path) {
+                Ok(()) => self.notice = Some(format!("wrote the pose to {}", path.display())),
+                Err(e) => {
+                    self.error = Some(format!("{}: cannot write the pose: {e}", path.display()))
+                }
+            },
+            Command::ExportPoseDialog => {
+                let picked = rfd::FileDialog::new()
+                    .add_filter("JSON", &["json"])
+                    .set_file_name("pose.json")
+                    .save_file();
+                if let Some(path) = picked {
+                    self.apply(Command::ExportPose(path));
+                }
+            }
             Command::Undo => {
                 if self.history.undo(&mut self.doc) {
                     self.solver.reset();
@@ -506,6 +559,25 @@ impl PlaygroundApp {
             ui.menu_button("File", |ui| {
                 if ui.button("Open…").clicked() {
                     out.push(Command::OpenDialog);
+                    ui.close();
+                }
+                if ui
+                    .button("Save As…")
+                    .on_hover_text(
+                        "write the rig in its current pose, with its joint settings, as .glb, \
+                         .vrm or .gltf (never over the file it came from)",
+                    )
+                    .clicked()
+                {
+                    out.push(Command::SaveAsDialog);
+                    ui.close();
+                }
+                if ui
+                    .button("Export pose (JSON)…")
+                    .on_hover_text("the joint values, named, as ik-playground-pose/1 JSON")
+                    .clicked()
+                {
+                    out.push(Command::ExportPoseDialog);
                     ui.close();
                 }
                 ui.menu_button("Open recent", |ui| {
@@ -755,6 +827,13 @@ impl eframe::App for PlaygroundApp {
                         egui::Color32::from_rgb(230, 90, 80),
                         format!("Error: {err}"),
                     );
+                    if ui.button("Dismiss").clicked() {
+                        out.push(Command::DismissError);
+                    }
+                });
+            } else if let Some(note) = &self.notice {
+                ui.horizontal(|ui| {
+                    ui.colored_label(egui::Color32::from_rgb(120, 200, 120), note);
                     if ui.button("Dismiss").clicked() {
                         out.push(Command::DismissError);
                     }

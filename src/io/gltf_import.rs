@@ -88,6 +88,9 @@ pub struct RigFile {
     pub warnings: Vec<String>,
     /// For each glTF node, its rig joint (`None` for nodes not in the rig).
     pub joint_of_node: Vec<Option<usize>>,
+    /// The pose the file was saved in, for files ik-playground saved posed (their nodes hold
+    /// the posed transforms and `extras.ik.rest` the rest ones); `None` otherwise.
+    pub pose: Option<Vec<f64>>,
 }
 
 /// A glTF skin in terms of rig joints.
@@ -264,6 +267,11 @@ pub fn load_gltf_from_slice(
     })
 }
 
+/// The bytes of a rig file, or the load error that says why they cannot be read.
+pub fn read_file(path: &Path) -> Result<Vec<u8>, LoadError> {
+    read_input(path).map(|(b, _, _)| b)
+}
+
 fn read_input(path: &Path) -> Result<(Vec<u8>, PathBuf, String), LoadError> {
     let label = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|source| {
@@ -322,6 +330,15 @@ fn gltf_document(json: &[u8]) -> R<gltf::Document> {
         )));
     }
     Ok(gltf::Document::from_json_without_validation(root))
+}
+
+/// The rig, the JSON text and every buffer's data of a glTF or GLB file (for saving it back).
+pub(crate) fn load_parts<'b>(
+    bytes: &'b [u8],
+    base_dir: Option<&Path>,
+    label: &str,
+) -> Result<Loaded<'b>, LoadError> {
+    guarded(label, || load_core(bytes, base_dir, label))
 }
 
 /// A rig file, the JSON it came from and the buffers' data.
@@ -2040,6 +2057,8 @@ impl<'v> Parsed<'v> {
         let mut taken: HashSet<String> = HashSet::with_capacity(order.len());
         let mut joints = Vec::with_capacity(order.len());
         let mut bone_axis = Vec::with_capacity(order.len());
+        // for files saved posed: each joint's posed transform (its node's TRS)
+        let mut posed: Vec<Option<Trs>> = Vec::with_capacity(order.len());
         for &i in &order {
             let node = &self.nodes[i];
             let base = match node.name {
@@ -2085,10 +2104,15 @@ impl<'v> Parsed<'v> {
                     LoadErrorKind::Internal(format!("parent of {nl} is not in the rig"))
                 })?),
             };
+            let saved_rest = match node.extras {
+                Some(e) => parse_ik_rest(&nl, e).map_err(bad)?,
+                None => None,
+            };
+            posed.push(saved_rest.map(|_| node.rest));
             joints.push(Joint {
                 name,
                 parent,
-                rest: node.rest,
+                rest: saved_rest.unwrap_or(node.rest),
                 kind,
                 source_node: Some(i),
             });
@@ -2119,6 +2143,10 @@ impl<'v> Parsed<'v> {
                 joint.name.escape_debug()
             )));
         }
+        let pose = posed
+            .iter()
+            .any(Option::is_some)
+            .then(|| pose_from_saved(&rig, &posed));
         // Skins.
         let mut skins = Vec::with_capacity(used_skins.len());
         for &k in &used_skins {
@@ -2149,6 +2177,7 @@ impl<'v> Parsed<'v> {
                 scene: self.scene,
                 warnings: self.warnings,
                 joint_of_node,
+                pose,
             },
             buffers,
         ))
@@ -2383,6 +2412,90 @@ pub fn parse_ik_extras(node_label: &str, extras: &Value) -> Result<Option<JointK
     parse_ik(node_label, extras).map(|o| o.map(|(k, _)| k))
 }
 
+/// The pose whose local transforms are `posed` (per joint; `None`: at rest): each joint's value
+/// read back from `L(q) = T·R·J(q)·S` — a pin's angle about its axis, a prism's travel, a ball's
+/// rotation vector, a free joint's translation and rotation — then projected onto the limits.
+fn pose_from_saved(rig: &Rig, posed: &[Option<Trs>]) -> Vec<f64> {
+    use crate::kinematics::so3;
+    let mut q = rig.rest_pose();
+    for (i, p) in posed.iter().enumerate() {
+        let Some(p) = p else { continue };
+        let j = rig.joint(i);
+        let d = rig.dof_range(i).start;
+        let rel = (j.rest.rotation.inverse() * p.rotation).normalize();
+        let moved = j.rest.rotation.inverse() * (p.translation - j.rest.translation);
+        match &j.kind {
+            JointKind::Fixed => {}
+            JointKind::Revolute { axis, .. } => {
+                let v = so3::log(rel);
+                q[d] = v.dot(*axis);
+            }
+            JointKind::Prismatic { axis, .. } => q[d] = moved.dot(*axis),
+            JointKind::Ball { .. } => {
+                q[d..d + 3].copy_from_slice(&so3::log(rel).to_array());
+            }
+            JointKind::Free => {
+                q[d..d + 3].copy_from_slice(&moved.to_array());
+                q[d + 3..d + 6].copy_from_slice(&so3::log(rel).to_array());
+            }
+        }
+    }
+    crate::ik::limits::project(rig, &mut q);
+    q
+}
+
+/// `extras.ik.rest` of a file ik-playground saved posed: the node's rest transform (its TRS then
+/// holds the posed transform, which every other reader shows).
+pub(crate) fn parse_ik_rest(node_label: &str, extras: &Value) -> Result<Option<Trs>, String> {
+    let Some(rest) = extras
+        .as_object()
+        .and_then(|m| m.get("ik"))
+        .and_then(|ik| ik.as_object())
+        .and_then(|ik| ik.get("rest"))
+    else {
+        return Ok(None);
+    };
+    let e = |m: String| format!("{node_label}: extras.ik.rest: {m}");
+    let o = rest
+        .as_object()
+        .ok_or_else(|| e(format!("must be an object, not {}", kind_name(rest))))?;
+    let nums = |key: &str, n: usize| -> Result<Vec<f64>, String> {
+        let a = o
+            .get(key)
+            .and_then(Value::as_array)
+            .filter(|a| a.len() == n)
+            .ok_or_else(|| e(format!("{key} must be an array of {n} numbers")))?;
+        a.iter()
+            .map(|x| x.as_f64().filter(|f| f.is_finite()))
+            .collect::<Option<Vec<f64>>>()
+            .ok_or_else(|| e(format!("{key} must hold finite numbers")))
+    };
+    if let Some(k) = o
+        .keys()
+        .find(|k| !["translation", "rotation", "scale"].contains(&k.as_str()))
+    {
+        return Err(e(format!("unexpected key {}", quoted(k))));
+    }
+    let t = nums("translation", 3)?;
+    let r = nums("rotation", 4)?;
+    let sc = nums("scale", 3)?;
+    let rotation = DQuat::from_xyzw(r[0], r[1], r[2], r[3]);
+    if (rotation.length() - 1.0).abs() > 1e-3 {
+        return Err(e("rotation is not a unit quaternion".into()));
+    }
+    // what was written was already unit: renormalising would only move the last bits
+    let rotation = if (rotation.length_squared() - 1.0).abs() <= 1e-14 {
+        rotation
+    } else {
+        rotation.normalize()
+    };
+    Ok(Some(Trs {
+        translation: DVec3::new(t[0], t[1], t[2]),
+        rotation,
+        scale: DVec3::new(sc[0], sc[1], sc[2]),
+    }))
+}
+
 /// As [`parse_ik_extras`], plus whether a ball joint still needs its twist axis (none given).
 fn parse_ik(node_label: &str, extras: &Value) -> Result<Option<(JointKind, bool)>, String> {
     let Some(ik) = extras.as_object().and_then(|m| m.get("ik")) else {
@@ -2403,9 +2516,9 @@ fn parse_ik(node_label: &str, extras: &Value) -> Result<Option<(JointKind, bool)
         None => return Err(e("\"joint\" is missing".into())),
     };
     let allowed: &[&str] = match joint {
-        "revolute" | "pin" | "prismatic" | "prism" => &["joint", "axis", "limits"],
-        "ball" => &["joint", "swing", "twist", "twist_axis"],
-        "fixed" | "free" => &["joint"],
+        "revolute" | "pin" | "prismatic" | "prism" => &["joint", "axis", "limits", "rest"],
+        "ball" => &["joint", "swing", "twist", "twist_axis", "rest"],
+        "fixed" | "free" => &["joint", "rest"],
         other => {
             return Err(e(format!(
             "unknown joint type {} (expected revolute, prismatic, ball, fixed, free, pin or prism)",

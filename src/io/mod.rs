@@ -4,6 +4,7 @@ pub mod bench;
 pub mod builtin;
 pub mod gltf_export;
 pub mod gltf_import;
+pub mod gltf_save;
 
 pub use gltf_import::{load_rig, load_rig_from_slice, LoadError, RigFile, Skin};
 

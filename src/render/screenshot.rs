@@ -54,43 +54,7 @@ pub fn parse_size(s: &str) -> Result<ImageSize, String> {
     })
 }
 
-/// A `--goal EFFECTOR=x,y,z` argument.
-#[derive(Clone, Debug, PartialEq)]
-pub struct GoalArg {
-    /// Joint name of the effector.
-    pub effector: String,
-    /// Target position (world).
-    pub position: DVec3,
-}
-
-/// Parses `EFFECTOR=x,y,z` (the last `=` separates the name, so names may contain one).
-pub fn parse_goal(s: &str) -> Result<GoalArg, String> {
-    let (name, xyz) = s
-        .rsplit_once('=')
-        .ok_or_else(|| format!("expected EFFECTOR=x,y,z, got '{s}'"))?;
-    if name.is_empty() {
-        return Err(format!("'{s}' names no effector (expected EFFECTOR=x,y,z)"));
-    }
-    let parts: Vec<&str> = xyz.split(',').collect();
-    if parts.len() != 3 {
-        return Err(format!(
-            "'{xyz}' should be three comma-separated numbers x,y,z"
-        ));
-    }
-    let mut v = [0.0; 3];
-    for (slot, p) in v.iter_mut().zip(&parts) {
-        *slot = p
-            .trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|x| x.is_finite())
-            .ok_or_else(|| format!("'{p}' in '{xyz}' is not a finite number"))?;
-    }
-    Ok(GoalArg {
-        effector: name.to_string(),
-        position: DVec3::from_array(v),
-    })
-}
+pub use crate::cli::{parse_goal, GoalArg};
 
 /// `--up` choices.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -220,7 +184,7 @@ pub fn run_screenshot(args: &ScreenshotArgs) -> Result<()> {
         .map(|name| joint_index(rig, name, "--select"))
         .transpose()?;
 
-    let mut q = rig.rest_pose();
+    let mut q = file.pose.clone().unwrap_or_else(|| rig.rest_pose());
     let mut solved = String::new();
     if !goals.is_empty() {
         let mut solver = ik::solver_by_name(&args.solver)?;

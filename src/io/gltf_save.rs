@@ -1,0 +1,450 @@
+//! Saving a rig posed: the source glTF with every joint's node set to its posed transform and
+//! its joint metadata in `extras.ik` (the schema the loader reads, plus `extras.ik.rest`, the
+//! node's rest transform), everything else in the file kept as it was (meshes, skins,
+//! materials, animations, unknown extensions), written self-contained and atomically.
+//!
+//! Any glTF reader shows the saved pose (the nodes hold it); ik-playground reads the rest
+//! transforms back from `extras.ik.rest` and the pose from the difference, so a reload gives the
+//! same rig in the same pose.
+//!
+//! * `.glb` / `.vrm`: one binary chunk holding every buffer (4-byte aligned, buffer views
+//!   re-pointed) and every external image (as a buffer view with its MIME type).
+//! * `.gltf`: buffers and external images as base64 `data:` URIs.
+
+use std::path::{Path, PathBuf};
+
+use base64::Engine;
+use glam::{DQuat, DVec3};
+use serde_json::{json, Value};
+
+use super::gltf_export::ik_extras;
+use super::gltf_import::{self, LoadError};
+use crate::kinematics::{so3, JointKind, Rig, Trs};
+
+/// Why a save failed.
+#[derive(Debug, thiserror::Error)]
+pub enum SaveError {
+    #[error(transparent)]
+    Load(#[from] LoadError),
+    #[error("{path}: {what}")]
+    Io {
+        path: PathBuf,
+        what: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// What a save did besides writing (images it could not embed, and so on).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SaveReport {
+    pub warnings: Vec<String>,
+}
+
+/// The output container, from the file name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Container {
+    Gltf,
+    Glb,
+}
+
+impl Container {
+    /// `.glb` and `.vrm` are binary, `.gltf` JSON; anything else is refused.
+    pub fn of(path: &Path) -> Result<Self, SaveError> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        match ext.as_deref() {
+            Some("glb" | "vrm") => Ok(Self::Glb),
+            Some("gltf") => Ok(Self::Gltf),
+            _ => Err(SaveError::Invalid(format!(
+                "{}: save as .glb, .vrm or .gltf",
+                path.display()
+            ))),
+        }
+    }
+}
+
+/// The local transform `L(q) = T·R·J(q)·S` of joint `i`, as TRS.
+#[must_use]
+pub fn posed_local(rig: &Rig, i: usize, q: &[f64]) -> Trs {
+    let j = rig.joint(i);
+    let r = rig.dof_range(i);
+    let rest = j.rest;
+    let rot = |v: &[f64]| so3::exp(DVec3::new(v[0], v[1], v[2]));
+    let (t, rq): (DVec3, DQuat) = match &j.kind {
+        JointKind::Fixed => (rest.translation, rest.rotation),
+        JointKind::Revolute { axis, .. } => (
+            rest.translation,
+            rest.rotation * DQuat::from_axis_angle(*axis, q[r.start]),
+        ),
+        JointKind::Prismatic { axis, .. } => (
+            rest.translation + rest.rotation * (*axis * q[r.start]),
+            rest.rotation,
+        ),
+        JointKind::Ball { .. } => (rest.translation, rest.rotation * rot(&q[r.clone()])),
+        JointKind::Free => (
+            rest.translation
+                + rest.rotation * DVec3::new(q[r.start], q[r.start + 1], q[r.start + 2]),
+            rest.rotation * rot(&q[r.start + 3..r.end]),
+        ),
+    };
+    Trs {
+        translation: t,
+        rotation: rq.normalize(),
+        scale: rest.scale,
+    }
+}
+
+fn trs_json(t: &Trs) -> Value {
+    json!({
+        "translation": t.translation.to_array(),
+        "rotation": t.rotation.to_array(),
+        "scale": t.scale.to_array(),
+    })
+}
+
+/// The saved document (JSON and, for GLB, the binary chunk) of `source` with `rig` (whose joints
+/// are the source's, kinds possibly edited) posed at `q`.
+pub fn posed_document(
+    source: &[u8],
+    base_dir: Option<&Path>,
+    label: &str,
+    rig: &Rig,
+    q: &[f64],
+    container: Container,
+) -> Result<(Value, Vec<u8>, SaveReport), SaveError> {
+    let (loaded, json_bytes, buffers) = gltf_import::load_parts(source, base_dir, label)?;
+    let mut report = SaveReport::default();
+    if loaded.rig.len() != rig.len() {
+        return Err(SaveError::Invalid(format!(
+            "{label}: the rig has {} joints but the file makes {}",
+            rig.len(),
+            loaded.rig.len()
+        )));
+    }
+    rig.check_pose(q)
+        .map_err(|e| SaveError::Invalid(format!("{label}: {e}")))?;
+    let mut doc: Value = serde_json::from_slice(json_bytes)
+        .map_err(|e| SaveError::Invalid(format!("{label}: invalid JSON: {e}")))?;
+    let Some(root) = doc.as_object_mut() else {
+        return Err(SaveError::Invalid(format!("{label}: not a JSON object")));
+    };
+
+    // Joints: posed TRS, metadata, rest.
+    let nodes = root.get_mut("nodes").and_then(Value::as_array_mut);
+    if let Some(nodes) = nodes {
+        for (i, joint) in rig.joints().iter().enumerate() {
+            let Some(n) = joint.source_node else { continue };
+            let Some(node) = nodes.get_mut(n).and_then(Value::as_object_mut) else {
+                continue;
+            };
+            let had_ik = node.get("extras").and_then(|e| e.get("ik")).is_some();
+            let posed = posed_local(rig, i, q);
+            node.remove("matrix");
+            node.insert("translation".into(), json!(posed.translation.to_array()));
+            node.insert("rotation".into(), json!(posed.rotation.to_array()));
+            node.insert("scale".into(), json!(posed.scale.to_array()));
+            if matches!(joint.kind, JointKind::Fixed) && !had_ik {
+                continue;
+            }
+            let mut ik = ik_extras(&joint.kind);
+            if let Some(o) = ik.as_object_mut() {
+                o.insert("rest".into(), trs_json(&joint.rest));
+            }
+            match node.get_mut("extras") {
+                Some(Value::Object(e)) => {
+                    e.insert("ik".into(), ik);
+                }
+                Some(other) => {
+                    report.warnings.push(format!(
+                        "node {n}: its extras were {}, not an object; they are kept under extras.value",
+                        if other.is_array() { "an array" } else { "a value" }
+                    ));
+                    let old = other.take();
+                    *other = json!({ "value": old, "ik": ik });
+                }
+                None => {
+                    node.insert("extras".into(), json!({ "ik": ik }));
+                }
+            }
+        }
+    }
+    if let Some(asset) = root.get_mut("asset").and_then(Value::as_object_mut) {
+        asset.insert("generator".into(), json!("ik-playground (posed)"));
+    }
+
+    // External images: their bytes (embedded below), or a warning.
+    let mut images: Vec<Option<(Vec<u8>, String)>> = Vec::new();
+    if let Some(list) = root.get("images").and_then(Value::as_array) {
+        for (k, img) in list.iter().enumerate() {
+            let uri = img.get("uri").and_then(Value::as_str);
+            let got = match uri {
+                Some(u) if !u.starts_with("data:") => {
+                    let rel = percent_encoding::percent_decode_str(u).decode_utf8_lossy();
+                    let path = base_dir.map(|d| d.join(&*rel));
+                    match path.as_deref().map(std::fs::read) {
+                        Some(Ok(bytes)) => {
+                            let lower = u.to_ascii_lowercase();
+                            let mime = if lower.ends_with(".png") {
+                                "image/png"
+                            } else if lower.ends_with(".jpg") || lower.ends_with(".jpeg") {
+                                "image/jpeg"
+                            } else if lower.ends_with(".webp") {
+                                "image/webp"
+                            } else {
+                                "application/octet-stream"
+                            };
+                            Some((bytes, mime.to_string()))
+                        }
+                        _ => {
+                            report.warnings.push(format!(
+                                "image {k}: '{u}' could not be read; its URI is kept as it was"
+                            ));
+                            None
+                        }
+                    }
+                }
+                _ => None,
+            };
+            images.push(got);
+        }
+    }
+
+    let b64 = |bytes: &[u8]| base64::engine::general_purpose::STANDARD.encode(bytes);
+    let declared: Vec<usize> = root
+        .get("buffers")
+        .and_then(Value::as_array)
+        .map(|bs| {
+            bs.iter()
+                .map(|b| {
+                    b.get("byteLength")
+                        .and_then(Value::as_u64)
+                        .and_then(|n| usize::try_from(n).ok())
+                        .unwrap_or(0)
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    let data_of = |k: usize| -> Vec<u8> {
+        let mut d = buffers.get(k).cloned().unwrap_or_default();
+        // a buffer whose data the loader did not need (or could not have) keeps its size
+        let want = declared.get(k).copied().unwrap_or(0);
+        if d.len() < want {
+            d.resize(want, 0);
+        }
+        d
+    };
+    let mut bin = Vec::new();
+    match container {
+        Container::Gltf => {
+            if let Some(bs) = root.get_mut("buffers").and_then(Value::as_array_mut) {
+                for (k, b) in bs.iter_mut().enumerate() {
+                    if let Some(o) = b.as_object_mut() {
+                        let data = data_of(k);
+                        o.insert("byteLength".into(), json!(data.len()));
+                        o.insert(
+                            "uri".into(),
+                            json!(format!(
+                                "data:application/octet-stream;base64,{}",
+                                b64(&data)
+                            )),
+                        );
+                    }
+                }
+            }
+            if let Some(list) = root.get_mut("images").and_then(Value::as_array_mut) {
+                for (img, got) in list.iter_mut().zip(&images) {
+                    if let (Some(o), Some((bytes, mime))) = (img.as_object_mut(), got) {
+                        o.insert(
+                            "uri".into(),
+                            json!(format!("data:{mime};base64,{}", b64(bytes))),
+                        );
+                    }
+                }
+            }
+        }
+        Container::Glb => {
+            let count = declared.len();
+            let mut base = Vec::with_capacity(count);
+            for k in 0..count {
+                while bin.len() % 4 != 0 {
+                    bin.push(0);
+                }
+                base.push(bin.len());
+                bin.extend_from_slice(&data_of(k));
+            }
+            if let Some(views) = root.get_mut("bufferViews").and_then(Value::as_array_mut) {
+                for v in views.iter_mut().filter_map(Value::as_object_mut) {
+                    let b = v
+                        .get("buffer")
+                        .and_then(Value::as_u64)
+                        .and_then(|b| usize::try_from(b).ok())
+                        .unwrap_or(0);
+                    let off = v.get("byteOffset").and_then(Value::as_u64).unwrap_or(0);
+                    let shifted = base.get(b).copied().unwrap_or(0) as u64 + off;
+                    v.insert("buffer".into(), json!(0));
+                    v.insert("byteOffset".into(), json!(shifted));
+                }
+            }
+            let mut new_views = Vec::new();
+            if let Some(list) = root.get_mut("images").and_then(Value::as_array_mut) {
+                for (img, got) in list.iter_mut().zip(&images) {
+                    if let (Some(o), Some((bytes, mime))) = (img.as_object_mut(), got) {
+                        while bin.len() % 4 != 0 {
+                            bin.push(0);
+                        }
+                        new_views.push((bin.len(), bytes.len()));
+                        bin.extend_from_slice(bytes);
+                        o.remove("uri");
+                        o.insert("mimeType".into(), json!(mime));
+                    }
+                }
+            }
+            if !new_views.is_empty() {
+                let views = root
+                    .entry("bufferViews")
+                    .or_insert_with(|| json!([]))
+                    .as_array_mut()
+                    .ok_or_else(|| {
+                        SaveError::Invalid(format!("{label}: bufferViews is not an array"))
+                    })?;
+                let first = views.len();
+                for &(off, len) in &new_views {
+                    views.push(json!({"buffer": 0, "byteOffset": off, "byteLength": len}));
+                }
+                // point each embedded image at its view (by order of appearance)
+                if let Some(list) = root.get_mut("images").and_then(Value::as_array_mut) {
+                    let mut next = first;
+                    for (img, got) in list.iter_mut().zip(&images) {
+                        if got.is_some() {
+                            if let Some(o) = img.as_object_mut() {
+                                o.insert("bufferView".into(), json!(next));
+                            }
+                            next += 1;
+                        }
+                    }
+                }
+            }
+            while bin.len() % 4 != 0 {
+                bin.push(0);
+            }
+            if bin.is_empty() {
+                root.remove("buffers");
+            } else {
+                root.insert("buffers".into(), json!([{ "byteLength": bin.len() }]));
+            }
+        }
+    }
+    Ok((doc, bin, report))
+}
+
+/// The GLB container of `json` and `bin`.
+#[must_use]
+pub fn glb_bytes(json: &Value, bin: &[u8]) -> Vec<u8> {
+    let mut j = json.to_string().into_bytes();
+    while j.len() % 4 != 0 {
+        j.push(b' ');
+    }
+    let with_bin = !bin.is_empty();
+    let total = 12 + 8 + j.len() + if with_bin { 8 + bin.len() } else { 0 };
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&(total as u32).to_le_bytes());
+    out.extend_from_slice(&(j.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&j);
+    if with_bin {
+        out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"BIN\0");
+        out.extend_from_slice(bin);
+    }
+    out
+}
+
+/// Saves `rig` posed at `q` (see the module docs) to `out`, atomically. `source` is the file the
+/// rig was loaded from (`base_dir` its directory, for external buffers and images). Refuses to
+/// write over `source_path` unless `overwrite_source`.
+#[allow(clippy::too_many_arguments)]
+pub fn save_posed(
+    source: &[u8],
+    base_dir: Option<&Path>,
+    source_path: Option<&Path>,
+    label: &str,
+    rig: &Rig,
+    q: &[f64],
+    out: &Path,
+    overwrite_source: bool,
+) -> Result<SaveReport, SaveError> {
+    let container = Container::of(out)?;
+    if !overwrite_source {
+        if let Some(src) = source_path {
+            let same = match (std::fs::canonicalize(src), std::fs::canonicalize(out)) {
+                (Ok(a), Ok(b)) => a == b,
+                _ => src == out,
+            };
+            if same {
+                return Err(SaveError::Invalid(format!(
+                    "{}: that is the file the rig came from; choose another name (the source is \
+                     never overwritten without asking)",
+                    out.display()
+                )));
+            }
+        }
+    }
+    let (json, bin, report) = posed_document(source, base_dir, label, rig, q, container)?;
+    let bytes = match container {
+        Container::Glb => glb_bytes(&json, &bin),
+        Container::Gltf => {
+            let mut s = serde_json::to_string_pretty(&json)
+                .map_err(|e| SaveError::Invalid(format!("{label}: {e}")))?
+                .into_bytes();
+            s.push(b'\n');
+            s
+        }
+    };
+    super::write_atomic(out, |w| std::io::Write::write_all(w, &bytes)).map_err(|source| {
+        SaveError::Io {
+            path: out.to_path_buf(),
+            what: "cannot write".into(),
+            source,
+        }
+    })?;
+    Ok(report)
+}
+
+/// The pose as JSON (`ik-playground-pose/1`): the DOF names and values in the rig's order, and
+/// per joint its kind and values.
+#[must_use]
+pub fn pose_json(rig: &Rig, q: &[f64], rig_label: &str) -> Value {
+    let joints: Vec<Value> = rig
+        .joints()
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| !rig.dof_range(*i).is_empty())
+        .map(|(i, j)| {
+            json!({
+                "name": j.name,
+                "kind": match j.kind {
+                    JointKind::Fixed => "fixed",
+                    JointKind::Revolute { .. } => "revolute",
+                    JointKind::Prismatic { .. } => "prismatic",
+                    JointKind::Ball { .. } => "ball",
+                    JointKind::Free => "free",
+                },
+                "q": q[rig.dof_range(i)].to_vec(),
+            })
+        })
+        .collect();
+    json!({
+        "format": "ik-playground-pose/1",
+        "rig": rig_label,
+        "dofs": rig.dof_names(),
+        "q": q,
+        "joints": joints,
+    })
+}
