@@ -19,7 +19,7 @@ for d in "$shared/gltf" "$shared/gltf-invalid"; do
     while IFS= read -r -d '' f; do
         n=$((n + 1))
         cp "$f" "$corpus/$n-$(basename "$f")"
-    done < <(find "$d" -type f \( -name '*.gltf' -o -name '*.glb' -o -name '*.vrm' \) -size -1M -print0)
+    done < <(find "$d" -type f \( -name '*.gltf' -o -name '*.glb' -o -name '*.vrm' \) -size -1024k -print0)
 done
 echo "seed corpus: $(ls "$corpus" | wc -l) files"
 cd "$here/.."

@@ -496,3 +496,48 @@ fn save_as_writes_the_posed_rig_and_never_the_source() {
     let text = std::fs::read_to_string(&pose).expect("written");
     assert!(text.contains("ik-playground-pose/1"));
 }
+
+/// The session (rig, pose, locks, goals, camera, solver settings) survives a restart: what the
+/// app hands eframe's storage, serialised and read back, restores the same state in a new app.
+#[test]
+fn the_session_is_restored_after_a_restart() {
+    let mut h = harness();
+    h.run_steps(3);
+    h.state_mut()
+        .apply(Command::OpenBuiltin("arm7".to_string()));
+    h.run_steps(3);
+    h.state_mut().nudge_goal(0, DVec3::new(0.05, -0.05, 0.02));
+    let mut s = h.state().settings.clone();
+    s.method = "dls".to_string();
+    s.iterations_per_frame = 13;
+    h.state_mut().apply(Command::SetSolverSettings(s));
+    h.run_steps(30);
+    h.state_mut().viewport.camera.yaw = 1.234;
+    let saved = h.state().session();
+    let text = serde_json::to_string(&saved).expect("serialises");
+    let back: ik_playground::app::Session = serde_json::from_str(&text).expect("reads back");
+
+    let mut h2 = harness();
+    h2.run_steps(2);
+    h2.state_mut().restore_session(back);
+    h2.run_steps(2);
+    let (a, b) = (h.state(), h2.state());
+    assert_eq!(b.doc.name, "arm7");
+    assert_eq!(b.doc.goals.len(), a.doc.goals.len());
+    assert_eq!(b.doc.goals[0].position, a.doc.goals[0].position);
+    assert_eq!(b.settings.method, "dls");
+    assert_eq!(b.settings.iterations_per_frame, 13);
+    assert!((b.viewport.camera.yaw - 1.234).abs() < 1e-6);
+    for (x, y) in a.doc.q.iter().zip(&b.doc.q) {
+        assert!((x - y).abs() < 1e-9);
+    }
+    // a session whose rig is gone leaves the app as it was, with a message
+    let mut h3 = harness();
+    h3.run_steps(2);
+    h3.state_mut().restore_session(ik_playground::app::Session {
+        file: Some(std::path::PathBuf::from("/nonexistent/rig.glb")),
+        ..Default::default()
+    });
+    assert_eq!(h3.state().doc.name, "humanoid");
+    assert!(h3.state().error.is_some());
+}

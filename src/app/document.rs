@@ -18,14 +18,14 @@ pub enum Source {
 }
 
 /// Whether a goal constrains the position only or the whole frame.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum GoalMode {
     Position,
     Pose,
 }
 
 /// A goal as the user edits it.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GoalEntry {
     /// Joint whose origin chases the goal.
     pub effector: usize,

@@ -24,7 +24,8 @@ use crate::ik::{self, limits, LevenbergMarquardt, Problem, Solver, StepReport, T
 use crate::io::builtin::BUILTINS;
 
 /// Solver settings the user edits.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct SolverSettings {
     pub method: String,
     pub iterations_per_frame: usize,
@@ -90,6 +91,22 @@ pub struct AppOptions {
 }
 
 const RECENT_KEY: &str = "ik-playground.recent";
+const SESSION_KEY: &str = "ik-playground.session";
+
+/// What a session leaves for the next one: the rig (a file or a built-in), its pose, locks and
+/// goals, the camera and the solver settings. (The panel layout is egui's own memory, which
+/// eframe persists too.)
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct Session {
+    pub file: Option<PathBuf>,
+    pub builtin: Option<String>,
+    pub q: Vec<f64>,
+    pub locked: Vec<bool>,
+    pub goals: Vec<GoalEntry>,
+    pub camera: Option<crate::render::Camera>,
+    pub settings: Option<SolverSettings>,
+}
 const DUMP_INTERVAL: std::time::Duration = std::time::Duration::from_millis(100);
 const MAX_RECENT: usize = 8;
 
@@ -143,8 +160,75 @@ impl PlaygroundApp {
         app.launched = opts.launched;
         if let Some(path) = opts.rig {
             app.apply(Command::Open(path));
+        } else if let Some(session) = cc
+            .storage
+            .and_then(|s| eframe::get_value::<Session>(s, SESSION_KEY))
+        {
+            app.restore_session(session);
         }
         app
+    }
+
+    /// This session, for the next one.
+    #[must_use]
+    pub fn session(&self) -> Session {
+        let (file, builtin) = match &self.doc.source {
+            Source::File(p) => (Some(p.clone()), None),
+            Source::Builtin(n) => (None, Some(n.clone())),
+        };
+        Session {
+            file,
+            builtin,
+            q: self.doc.q.clone(),
+            locked: self.doc.locked.clone(),
+            goals: self.doc.goals.clone(),
+            camera: Some(self.viewport.camera),
+            settings: Some(self.settings.clone()),
+        }
+    }
+
+    /// Restores a saved session: its rig (if it still loads), and with it — when they still fit
+    /// the rig — its pose, locks and goals; the camera; the solver settings. Whatever no longer
+    /// fits is left at its default.
+    pub fn restore_session(&mut self, s: Session) {
+        let doc = match (&s.file, &s.builtin) {
+            (Some(p), _) => Document::open(p).map_err(|e| e.to_string()),
+            (None, Some(b)) => Document::builtin(b).map_err(|e| format!("{e:#}")),
+            (None, None) => return,
+        };
+        match doc {
+            Ok(doc) => self.replace_document(doc),
+            Err(e) => {
+                self.error = Some(format!("the last session's rig did not load: {e}"));
+                return;
+            }
+        }
+        let rig = self.doc.rig();
+        let (dofs, joints) = (rig.dof_count(), rig.len());
+        let pose_ok = s.q.len() == dofs && rig.check_pose(&s.q).is_ok();
+        let fits = |g: &GoalEntry| {
+            g.effector < joints && g.root.is_none_or(|r| r < joints) && g.position.is_finite()
+        };
+        let goals_ok = s.goals.iter().all(fits);
+        if pose_ok {
+            self.doc.q = s.q;
+        }
+        if s.locked.len() == joints {
+            self.doc.locked = s.locked;
+        }
+        if goals_ok {
+            self.doc.goals = s.goals;
+        }
+        self.doc.reset_fk();
+        if let Some(c) = s.camera {
+            self.viewport.camera = c;
+        }
+        if let Some(settings) = s.settings {
+            if ik::SOLVER_NAMES.contains(&settings.method.as_str()) {
+                self.apply(Command::SetSolverSettings(settings));
+            }
+        }
+        self.history.clear();
     }
 
     fn with_document(doc: Document, recent: Vec<PathBuf>, viewport: viewport::Viewport) -> Self {
@@ -930,6 +1014,7 @@ impl eframe::App for PlaygroundApp {
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
         eframe::set_value(storage, RECENT_KEY, &self.recent);
+        eframe::set_value(storage, SESSION_KEY, &self.session());
     }
 }
 

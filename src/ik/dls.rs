@@ -12,7 +12,7 @@ use super::solver::{level_floor, Problem, SearchMode, Solver, StepReport};
 use super::IkError;
 
 /// How λ is chosen.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Damping {
     /// A constant λ (rig units).
     Fixed(f64),
@@ -21,7 +21,8 @@ pub enum Damping {
 }
 
 /// Tuning of [`DampedLeastSquares`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct DlsSettings {
     pub damping: Damping,
     /// Weight of orientation errors against position errors (rig units per radian).

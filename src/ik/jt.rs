@@ -9,7 +9,8 @@ use super::solver::{Problem, SearchMode, Solver, StepReport};
 use super::IkError;
 
 /// Tuning of [`JacobianTranspose`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct JtSettings {
     /// Weight of orientation errors against position errors (rig units per radian).
     pub orientation_weight: f64,

@@ -27,7 +27,8 @@ use super::solver::{level_floor, Problem, SearchMode, Solver, StepReport};
 use super::IkError;
 
 /// Tuning of [`LevenbergMarquardt`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct LmSettings {
     /// Weight of orientation errors against position errors (rig units per radian).
     pub orientation_weight: f64,

@@ -11,7 +11,8 @@ use super::solver::{level_floor, Problem, SearchMode, Solver, StepReport};
 use super::IkError;
 
 /// Tuning of [`PseudoInverse`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct PinvSettings {
     /// Singular values below `cutoff · σ_max` count as zero.
     pub cutoff: f64,

@@ -14,7 +14,8 @@ use super::solver::{Problem, SearchMode, Solver, StepReport};
 use super::IkError;
 
 /// Tuning of [`SelectivelyDampedLeastSquares`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct SdlsSettings {
     /// γ_max: the largest joint change of one step (rad), π/4 in the paper.
     pub gamma_max: f64,

@@ -39,7 +39,8 @@ pub fn solver_by_name(name: &str) -> Result<Box<dyn Solver>, IkError> {
 
 /// The tunable settings of every method (what the app's solver panel edits); [`Self::build`]
 /// makes the solver of one method with its settings.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct SolverParams {
     pub lm: super::LmSettings,
     pub dls: super::DlsSettings,

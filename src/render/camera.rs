@@ -7,7 +7,9 @@ use glam::{Mat3, Mat4, Vec2, Vec3, Vec4Swizzles};
 /// Which world axis points up (the orbit's pole and the normal of the ground grid).
 ///
 /// glTF is y-up; robot descriptions converted from URDF usually put +z up.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
 pub enum Up {
     /// +Y up (glTF's convention, the bench humanoid).
     #[default]
@@ -110,7 +112,8 @@ const MAX_DISTANCE: f32 = 1e7;
 ///
 /// With `yaw = pitch = 0` the eye sits on the +Z side of the target for [`Up::Y`] (on the −Y
 /// side for [`Up::Z`]); positive yaw moves it towards +X, positive pitch raises it.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct Camera {
     /// The point orbited around and looked at (world).
     pub target: Vec3,
