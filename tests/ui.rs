@@ -541,3 +541,43 @@ fn the_session_is_restored_after_a_restart() {
     assert_eq!(h3.state().doc.name, "humanoid");
     assert!(h3.state().error.is_some());
 }
+
+/// A file's animation as the starting pose: the Animation panel lists the clips; "Use as pose"
+/// poses the rig as the clip at the chosen time (undoable).
+#[test]
+fn an_animation_clip_becomes_the_starting_pose() {
+    let path = std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../shared/gltf/CesiumMan/CesiumMan.glb"
+    ));
+    if !path.is_file() {
+        eprintln!("skipped: ../shared/gltf is not there");
+        return;
+    }
+    let mut h = harness();
+    h.run_steps(2);
+    h.state_mut().apply(Command::Open(path.to_path_buf()));
+    h.run_steps(3);
+    assert!(
+        !h.state().doc.clips.is_empty(),
+        "CesiumMan has a walk cycle"
+    );
+    let q0 = h.state().doc.q.clone();
+    let clip = h.state().doc.clips[0].index;
+    h.state_mut()
+        .apply(Command::PoseFromAnimation { clip, time: 0.5 });
+    h.run_steps(2);
+    assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    let q1 = h.state().doc.q.clone();
+    let moved = q0
+        .iter()
+        .zip(&q1)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(moved > 0.05, "the pose did not change ({moved})");
+    h.get_by_label("Use as pose").click();
+    h.run_steps(2);
+    h.state_mut().apply(Command::Undo);
+    h.state_mut().apply(Command::Undo);
+    assert_eq!(h.state().doc.q, q0);
+}

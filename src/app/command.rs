@@ -83,6 +83,12 @@ pub enum Command {
     ExportPose(PathBuf),
     /// Show the native save dialog for [`Command::ExportPose`].
     ExportPoseDialog,
+    /// Pose the rig as one of the file's animations at a time (s); the goals move onto their
+    /// effectors.
+    PoseFromAnimation {
+        clip: usize,
+        time: f64,
+    },
     /// Undo the last joint edit, goal move or goal change (Ctrl+Z).
     Undo,
     /// Redo what was undone (Ctrl+Shift+Z, Ctrl+Y).

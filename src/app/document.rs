@@ -120,6 +120,8 @@ pub struct Document {
     pub selection: Selection,
     /// The bytes the rig was loaded from (what Save As writes back, posed).
     pub source_bytes: std::sync::Arc<[u8]>,
+    /// The file's animations that move the rig (starting poses).
+    pub clips: Vec<io::animation::Clip>,
     fk: FkCache,
 }
 
@@ -137,6 +139,7 @@ impl Document {
             name,
             source,
             source_bytes: std::sync::Arc::from(Vec::new()),
+            clips: Vec::new(),
             locked: vec![false; file.rig.len()],
             file,
             q,
@@ -182,7 +185,46 @@ impl Document {
         );
         let mut doc = Self::new(name, Source::File(path.to_path_buf()), file, &[]);
         doc.source_bytes = std::sync::Arc::from(bytes);
+        doc.clips = doc
+            .asset()
+            .map(|a| io::animation::clips(&a))
+            .unwrap_or_default();
         Ok(doc)
+    }
+
+    /// The source file as a `gltf` document with its buffers (for animations); `None` when the
+    /// `gltf` crate does not accept it (the rig itself loaded through our own checks).
+    #[must_use]
+    pub fn asset(&self) -> Option<io::gltf_import::GltfAsset> {
+        let dir = match &self.source {
+            Source::File(p) => Some(Self::dir_of(p)),
+            Source::Builtin(_) => None,
+        };
+        io::gltf_import::load_gltf_from_slice(&self.source_bytes, dir.as_deref(), &self.name).ok()
+    }
+
+    /// Poses the rig as animation `clip` at `time` (s) and puts every goal on its effector;
+    /// `false` when there is no such animation.
+    pub fn pose_from_animation(&mut self, clip: usize, time: f64) -> bool {
+        let Some(asset) = self.asset() else {
+            return false;
+        };
+        let Some(q) = io::animation::pose_at(&asset, clip, time) else {
+            return false;
+        };
+        if q.len() != self.q.len() || asset.rig_file.rig.len() != self.rig().len() {
+            return false;
+        }
+        self.q = q;
+        self.update_fk();
+        for k in 0..self.goals.len() {
+            let e = self.goals[k].effector;
+            let here = GoalEntry::at(e, &self.world()[e]);
+            self.goals[k].position = here.position;
+            self.goals[k].orientation = here.orientation;
+            self.goals[k].unreachable = false;
+        }
+        true
     }
 
     fn dir_of(path: &Path) -> PathBuf {

@@ -126,6 +126,8 @@ pub struct PlaygroundApp {
     solver: Box<dyn Solver>,
     /// Undo / redo of the document's edits.
     pub history: undo::History,
+    /// The animation clip and time picked in the Animation panel.
+    anim_pick: (usize, f64),
     outliner: panels::outliner::OutlinerState,
     /// Whether the solver still has work (else the app idles).
     active: bool,
@@ -243,6 +245,7 @@ impl PlaygroundApp {
             lab: lab::Lab::default(),
             solver: Box::new(LevenbergMarquardt::default()),
             history: undo::History::default(),
+            anim_pick: (0, 0.0),
             outliner: panels::outliner::OutlinerState::default(),
             active: true,
             slider_joint: None,
@@ -502,6 +505,14 @@ impl PlaygroundApp {
                     .save_file();
                 if let Some(path) = picked {
                     self.apply(Command::ExportPose(path));
+                }
+            }
+            Command::PoseFromAnimation { clip, time } => {
+                if self.doc.pose_from_animation(clip, time) {
+                    self.solver.reset();
+                    self.active = true;
+                } else {
+                    self.error = Some(format!("animation {clip} cannot pose this rig"));
                 }
             }
             Command::Undo => {
@@ -941,6 +952,10 @@ impl eframe::App for PlaygroundApp {
                     ui.separator();
                     panels::goals::show(ui, &self.doc, &mut out);
                     ui.separator();
+                    if !self.doc.clips.is_empty() {
+                        panels::animation::show(ui, &self.doc, &mut self.anim_pick, &mut out);
+                        ui.separator();
+                    }
                     panels::solver::show(ui, &self.settings, &self.doc, &mut out);
                 });
             });

@@ -69,6 +69,7 @@ fn key(cmd: &Command) -> Option<((u8, usize), bool)> {
         Command::SetGoalPriority { goal, .. } => ((11, goal), false),
         Command::SetGoalPinned { goal, .. } => ((12, goal), false),
         Command::AddPole { goal } => ((13, goal), false),
+        Command::PoseFromAnimation { clip, .. } => ((14, clip), false),
         _ => return None,
     };
     Some(k)

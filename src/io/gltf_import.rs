@@ -2146,7 +2146,7 @@ impl<'v> Parsed<'v> {
         let pose = posed
             .iter()
             .any(Option::is_some)
-            .then(|| pose_from_saved(&rig, &posed));
+            .then(|| pose_from_trs(&rig, &posed));
         // Skins.
         let mut skins = Vec::with_capacity(used_skins.len());
         for &k in &used_skins {
@@ -2415,7 +2415,7 @@ pub fn parse_ik_extras(node_label: &str, extras: &Value) -> Result<Option<JointK
 /// The pose whose local transforms are `posed` (per joint; `None`: at rest): each joint's value
 /// read back from `L(q) = T·R·J(q)·S` — a pin's angle about its axis, a prism's travel, a ball's
 /// rotation vector, a free joint's translation and rotation — then projected onto the limits.
-fn pose_from_saved(rig: &Rig, posed: &[Option<Trs>]) -> Vec<f64> {
+pub(crate) fn pose_from_trs(rig: &Rig, posed: &[Option<Trs>]) -> Vec<f64> {
     use crate::kinematics::so3;
     let mut q = rig.rest_pose();
     for (i, p) in posed.iter().enumerate() {

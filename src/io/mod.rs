@@ -1,5 +1,6 @@
 //! Files: glTF import (rigs from skins or node hierarchies) and the ik-bench formats.
 
+pub mod animation;
 pub mod bench;
 pub mod builtin;
 pub mod gltf_export;
