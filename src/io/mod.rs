@@ -6,6 +6,7 @@ pub mod builtin;
 pub mod gltf_export;
 pub mod gltf_import;
 pub mod gltf_save;
+pub mod mesh;
 
 pub use gltf_import::{load_rig, load_rig_from_slice, LoadError, RigFile, Skin};
 

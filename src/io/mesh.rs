@@ -1,0 +1,282 @@
+//! The meshes of a loaded file, ready to draw and to skin: per primitive its positions and
+//! normals, every JOINTS_n / WEIGHTS_n set (u8 and u16 indices, weights normalised over all
+//! sets), indices, base colour factor and texture coordinates; skinned primitives name their
+//! skin, rigid ones the rig joint they move with (the nearest joint at or above their node).
+//!
+//! Skinning is linear blend skinning: `v' = Σᵢ wᵢ · (World(jointᵢ) · InverseBind(jointᵢ)) · v`
+//! ([`joint_matrices`], [`skin_positions`]; the renderer does the same in its vertex shader).
+
+use glam::{DAffine3, DMat4, DVec3};
+
+use super::gltf_import::GltfAsset;
+use super::Skin;
+
+/// One primitive of a mesh instance (a mesh on a node).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Primitive {
+    /// The node the mesh hangs on.
+    pub node: usize,
+    /// That node's world transform in the file's rest pose (skinned vertices are modelled in
+    /// its frame: at the bind pose skinning maps them to `node_world · v`).
+    pub node_world: DAffine3,
+    /// Index into [`super::RigFile::skins`] of the skin deforming it; `None`: rigid.
+    pub skin: Option<usize>,
+    /// For rigid primitives: the rig joint it moves with and its node's fixed offset below it.
+    pub rigid: Option<(usize, DAffine3)>,
+    pub positions: Vec<[f32; 3]>,
+    /// Empty when the file has none.
+    pub normals: Vec<[f32; 3]>,
+    /// Per vertex up to 4·sets influences `(index into the skin's joints, weight)`, weights
+    /// summing to 1 (empty for rigid primitives).
+    pub influences: Vec<Vec<(u32, f32)>>,
+    /// Triangle list (generated 0..n when the file has no indices).
+    pub indices: Vec<u32>,
+    pub base_color: [f32; 4],
+    /// TEXCOORD_0, empty when absent.
+    pub uv: Vec<[f32; 2]>,
+    /// The base colour texture's image index, if any.
+    pub image: Option<usize>,
+}
+
+/// Why a file's meshes could not be read (the rig itself may still be fine).
+#[derive(Debug, thiserror::Error)]
+#[error("{label}: mesh {mesh} primitive {primitive}: {what}")]
+pub struct MeshError {
+    pub label: String,
+    pub mesh: usize,
+    pub primitive: usize,
+    pub what: String,
+}
+
+/// Every triangle primitive of every mesh instance of the loaded scene.
+pub fn primitives(asset: &GltfAsset) -> Result<Vec<Primitive>, MeshError> {
+    let rf = &asset.rig_file;
+    let label = rf.path.display().to_string();
+    let doc = &asset.document;
+    // parents of nodes (for rigid meshes on nodes that are not joints)
+    let mut parent = vec![None; doc.nodes().len()];
+    for n in doc.nodes() {
+        for c in n.children() {
+            parent[c.index()] = Some(n.index());
+        }
+    }
+    let local = |n: usize| {
+        doc.nodes().nth(n).map_or(DAffine3::IDENTITY, |nn| {
+            DAffine3::from_mat4(DMat4::from_cols_array_2d(
+                &nn.transform().matrix().map(|c| c.map(f64::from)),
+            ))
+        })
+    };
+    let global = |n: usize| {
+        let mut m = local(n);
+        let mut at = parent[n];
+        let mut guard = 0;
+        while let Some(p) = at {
+            m = local(p) * m;
+            at = parent[p];
+            guard += 1;
+            if guard > parent.len() {
+                break;
+            }
+        }
+        m
+    };
+    let mut out = Vec::new();
+    for node in doc.nodes() {
+        let Some(mesh) = node.mesh() else { continue };
+        // only nodes of the loaded scene: those with a joint at or above them
+        let mut offset = DAffine3::IDENTITY;
+        let mut at = Some(node.index());
+        let mut joint = None;
+        while let Some(n) = at {
+            if let Some(Some(j)) = rf.joint_of_node.get(n) {
+                joint = Some(*j);
+                break;
+            }
+            offset = local(n) * offset;
+            at = parent[n];
+        }
+        let skin = node
+            .skin()
+            .and_then(|s| rf.skins.iter().position(|k| k.source_skin == s.index()));
+        if joint.is_none() && skin.is_none() {
+            continue;
+        }
+        for (pi, prim) in mesh.primitives().enumerate() {
+            if prim.mode() != gltf::mesh::Mode::Triangles {
+                continue;
+            }
+            let err = |what: String| MeshError {
+                label: label.clone(),
+                mesh: mesh.index(),
+                primitive: pi,
+                what,
+            };
+            let reader = prim.reader(|b| asset.buffers.get(b.index()).map(Vec::as_slice));
+            let Some(pos) = reader.read_positions() else {
+                continue;
+            };
+            let positions: Vec<[f32; 3]> = pos.collect();
+            let n = positions.len();
+            let normals: Vec<[f32; 3]> = reader
+                .read_normals()
+                .map(Iterator::collect)
+                .filter(|v: &Vec<[f32; 3]>| v.len() == n)
+                .unwrap_or_default();
+            let indices: Vec<u32> = match reader.read_indices() {
+                Some(i) => i.into_u32().collect(),
+                None => {
+                    (0..u32::try_from(n).map_err(|_| err("too many vertices".into()))?).collect()
+                }
+            };
+            if let Some(bad) = indices.iter().find(|&&i| i as usize >= n) {
+                return Err(err(format!("index {bad} is out of range ({n} vertices)")));
+            }
+            let mut influences: Vec<Vec<(u32, f32)>> = Vec::new();
+            if let Some(k) = skin {
+                let joints_len = rf.skins[k].joints.len();
+                influences = vec![Vec::new(); n];
+                let mut set = 0;
+                while let (Some(js), Some(ws)) = (reader.read_joints(set), reader.read_weights(set))
+                {
+                    let js: Vec<[u16; 4]> = js.into_u16().collect();
+                    let ws: Vec<[f32; 4]> = ws.into_f32().collect();
+                    if js.len() != n || ws.len() != n {
+                        return Err(err(format!(
+                            "JOINTS_{set} / WEIGHTS_{set} do not have one entry per vertex"
+                        )));
+                    }
+                    for (v, (j4, w4)) in js.iter().zip(&ws).enumerate() {
+                        for (&j, &w) in j4.iter().zip(w4) {
+                            if w > 0.0 {
+                                if usize::from(j) >= joints_len {
+                                    return Err(err(format!(
+                                        "vertex {v}: JOINTS_{set} names joint {j}, but the skin has {joints_len}"
+                                    )));
+                                }
+                                influences[v].push((u32::from(j), w));
+                            }
+                        }
+                    }
+                    set += 1;
+                }
+                for inf in &mut influences {
+                    let sum: f32 = inf.iter().map(|(_, w)| w).sum();
+                    if sum > 0.0 && sum.is_finite() {
+                        for (_, w) in inf.iter_mut() {
+                            *w /= sum;
+                        }
+                    } else {
+                        inf.clear();
+                    }
+                }
+            }
+            let pbr = prim.material().pbr_metallic_roughness();
+            let tex = pbr.base_color_texture();
+            let uv: Vec<[f32; 2]> = tex
+                .as_ref()
+                .and_then(|t| reader.read_tex_coords(t.tex_coord()))
+                .map(|t| t.into_f32().collect())
+                .filter(|v: &Vec<[f32; 2]>| v.len() == n)
+                .unwrap_or_default();
+            out.push(Primitive {
+                node: node.index(),
+                node_world: global(node.index()),
+                skin,
+                rigid: if skin.is_none() {
+                    joint.map(|j| (j, offset))
+                } else {
+                    None
+                },
+                positions,
+                normals,
+                influences,
+                indices,
+                base_color: pbr.base_color_factor(),
+                image: tex
+                    .map(|t| t.texture().source().index())
+                    .filter(|_| !uv.is_empty()),
+                uv,
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// The skinning matrices of `skin` for the rig's world transforms `world`:
+/// `World(joint) · InverseBind(joint)`, one per skin joint.
+#[must_use]
+pub fn joint_matrices(skin: &Skin, world: &[DAffine3]) -> Vec<DMat4> {
+    skin.joints
+        .iter()
+        .zip(&skin.inverse_bind_matrices)
+        .map(|(&j, ibm)| DMat4::from(world[j]) * *ibm)
+        .collect()
+}
+
+/// The skinned (world) positions of a skinned primitive for the joint matrices `m`; a vertex
+/// without influences stays where it is.
+#[must_use]
+pub fn skin_positions(p: &Primitive, m: &[DMat4]) -> Vec<DVec3> {
+    p.positions
+        .iter()
+        .zip(&p.influences)
+        .map(|(v, inf)| {
+            let v = DVec3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]));
+            if inf.is_empty() {
+                return v;
+            }
+            inf.iter()
+                .map(|&(j, w)| m[j as usize].transform_point3(v) * f64::from(w))
+                .sum()
+        })
+        .collect()
+}
+
+/// Each skin joint's bind transform in the world, `MeshNode · InverseBind⁻¹` (the mesh node
+/// being the first of `prims` the skin deforms; the first skin naming a joint wins); `None` for
+/// joints of no skin.
+#[must_use]
+pub fn bind_world(rf: &super::RigFile, prims: &[Primitive]) -> Vec<Option<DAffine3>> {
+    let mut out: Vec<Option<DAffine3>> = vec![None; rf.rig.len()];
+    for (k, s) in rf.skins.iter().enumerate() {
+        let mesh_world = prims
+            .iter()
+            .find(|p| p.skin == Some(k))
+            .map_or(DAffine3::IDENTITY, |p| p.node_world);
+        for (&j, ibm) in s.joints.iter().zip(&s.inverse_bind_matrices) {
+            let w = DMat4::from(mesh_world) * ibm.inverse();
+            if w.is_finite() && out[j].is_none() {
+                out[j] = Some(DAffine3::from_mat4(w));
+            }
+        }
+    }
+    out
+}
+
+/// The pose in which every skin joint sits at its bind transform ([`bind_world`]), read back as
+/// joint values: the pose the mesh was modelled in — as far as the rig's joints can express it
+/// (a ball only rotates: a bind transform that also moves or scales a joint is not a pose).
+#[must_use]
+pub fn bind_pose(rf: &super::RigFile, prims: &[Primitive]) -> Vec<f64> {
+    let rig = &rf.rig;
+    let mut rest_world = Vec::new();
+    crate::kinematics::forward_kinematics(rig, &rig.rest_pose(), &mut rest_world);
+    let bind = bind_world(rf, prims);
+    let world_of = |j: usize| bind[j].unwrap_or(rest_world[j]);
+    let mut posed: Vec<Option<crate::kinematics::Trs>> = vec![None; rig.len()];
+    for j in 0..rig.len() {
+        if bind[j].is_none() {
+            continue;
+        }
+        let parent = rig.joint(j).parent.map_or(DAffine3::IDENTITY, world_of);
+        let local = parent.inverse() * world_of(j);
+        let (scale, rotation, translation) = DMat4::from(local).to_scale_rotation_translation();
+        posed[j] = Some(crate::kinematics::Trs {
+            translation,
+            rotation: rotation.normalize(),
+            scale,
+        });
+    }
+    super::gltf_import::pose_from_trs(rig, &posed)
+}

@@ -1,0 +1,123 @@
+//! Skinning on every skinned model of ../shared/gltf (read in place): in the bind pose — each
+//! skin joint at its bind transform, read back as joint values and put through our forward
+//! kinematics — linear blend skinning with World·InverseBind puts every vertex at its bind
+//! position (in the world: the mesh node's transform applied). Weights are normalised; u8 and u16 joint
+//! indices and every JOINTS_n set are read.
+
+use std::path::{Path, PathBuf};
+
+use ik_playground::io::gltf_import::load_gltf;
+use ik_playground::io::mesh::{bind_pose, bind_world, joint_matrices, primitives, skin_positions};
+use ik_playground::kinematics::forward_kinematics;
+
+fn models() -> Option<Vec<PathBuf>> {
+    let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/gltf"));
+    if !root.is_dir() {
+        return None;
+    }
+    let mut out = Vec::new();
+    for d in std::fs::read_dir(root).ok()?.flatten() {
+        for f in std::fs::read_dir(d.path()).into_iter().flatten().flatten() {
+            let p = f.path();
+            if matches!(
+                p.extension().and_then(|e| e.to_str()),
+                Some("gltf" | "glb" | "vrm")
+            ) {
+                out.push(p);
+            }
+        }
+    }
+    out.sort();
+    Some(out)
+}
+
+#[test]
+fn bind_pose_skins_every_vertex_onto_its_bind_position() {
+    let Some(models) = models() else {
+        eprintln!("skipped: ../shared/gltf is not there");
+        return;
+    };
+    let mut skinned_models = 0;
+    let mut exact = 0;
+    let mut failures = Vec::new();
+    for path in &models {
+        let asset = load_gltf(path).unwrap_or_else(|e| panic!("{e}"));
+        let prims = primitives(&asset).unwrap_or_else(|e| panic!("{e}"));
+        let rf = &asset.rig_file;
+        if rf.skins.is_empty() {
+            continue;
+        }
+        skinned_models += 1;
+        let q = bind_pose(rf, &prims);
+        let mut world = Vec::new();
+        forward_kinematics(&rf.rig, &q, &mut world);
+        // is the bind pose a pose of this rig? (a ball only rotates)
+        let bind = bind_world(rf, &prims);
+        let mut off = (0.0f64, String::new());
+        for (j, b) in bind.iter().enumerate() {
+            if let Some(b) = b {
+                let d = (world[j].translation - b.translation).length()
+                    + (world[j].matrix3 - b.matrix3)
+                        .abs()
+                        .to_cols_array()
+                        .iter()
+                        .fold(0.0f64, |a, &x| a.max(x));
+                if d > off.0 {
+                    off = (d, rf.rig.joint(j).name.clone());
+                }
+            }
+        }
+        let mut worst: f64 = 0.0;
+        let mut size: f64 = 1e-9;
+        let mut vertices = 0;
+        for p in prims.iter().filter(|p| p.skin.is_some()) {
+            let skin = &rf.skins[p.skin.unwrap_or(0)];
+            let m = joint_matrices(skin, &world);
+            let got = skin_positions(p, &m);
+            for (v, g) in p.positions.iter().zip(&got) {
+                let v = p.node_world.transform_point3(glam::DVec3::new(
+                    v[0].into(),
+                    v[1].into(),
+                    v[2].into(),
+                ));
+                size = size.max(v.length());
+                worst = worst.max((v - *g).length());
+            }
+            for inf in &p.influences {
+                if !inf.is_empty() {
+                    let s: f32 = inf.iter().map(|(_, w)| w).sum();
+                    assert!(
+                        (s - 1.0).abs() < 1e-5,
+                        "{}: weights sum to {s}",
+                        path.display()
+                    );
+                }
+            }
+            vertices += p.positions.len();
+        }
+        let rel = worst / size;
+        let expressible = off.0 <= 1e-5 * size.max(1.0);
+        println!(
+            "{}: {vertices} skinned vertices, worst {worst:.3e} ({rel:.1e} of the size); bind pose {}",
+            path.display(),
+            if expressible { "is a pose of the rig".to_string() } else { format!("not a pose of the rig: {} is {:.3e} off (it moves or scales at bind)", off.1, off.0) }
+        );
+        if expressible {
+            exact += 1;
+            if rel > 1e-5 {
+                failures.push(format!(
+                    "{}: worst {worst} ({rel:.1e} of the model size)",
+                    path.display()
+                ));
+            }
+        }
+    }
+    assert!(skinned_models >= 8, "only {skinned_models} skinned models");
+    // the models whose bind pose only rotates joints (all but RobotExpressive and
+    // RecursiveSkeletons, whose bind poses move joints) must skin exactly
+    assert!(
+        exact >= 7,
+        "only {exact} models have a bind pose the rig can take"
+    );
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
