@@ -1086,12 +1086,7 @@ impl Workspace {
                 // the step of the levels so far, kept as a fallback
                 partial.push(Fallback {
                     below: Some(self.level_priority[level]),
-                    dq: self
-                        .dq
-                        .iter()
-                        .zip(&self.scale)
-                        .map(|(d, s)| d * s)
-                        .collect(),
+                    dq: self.unscaled_dq(),
                 });
             }
             let k = rows.len();
@@ -1186,12 +1181,7 @@ impl Workspace {
         if opts.rest_gain > 0.0 {
             partial.push(Fallback {
                 below: None,
-                dq: self
-                    .dq
-                    .iter()
-                    .zip(&self.scale)
-                    .map(|(d, s)| d * s)
-                    .collect(),
+                dq: self.unscaled_dq(),
             });
             let mut z = vec![0.0; n];
             self.rest_direction(&mut z);
@@ -1217,6 +1207,15 @@ impl Workspace {
         partial.reverse();
         self.fallback = partial;
         self.dq.iter().all(|v| v.is_finite())
+    }
+
+    /// `dq` (conditioned units) as a step in tangent units.
+    fn unscaled_dq(&self) -> Vec<f64> {
+        self.dq
+            .iter()
+            .zip(&self.scale)
+            .map(|(d, s)| d * s)
+            .collect()
     }
 
     /// `Σ (q − rest)²` over the unlocked pins, prisms and free translations plus `Σ |v|²` over
