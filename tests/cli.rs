@@ -278,3 +278,73 @@ fn a_closed_stdout_is_not_a_crash() {
     assert!(!err.contains("panicked"), "{err}");
     assert_eq!(o.status.code(), Some(0), "{err}");
 }
+
+/// `solve RIG --goal … --out OUT.glb [--pole …] [--pose-json …]`: writes the posed rig (which
+/// loads back with the hand on its goal and the pose the JSON gives), refuses to write over the
+/// input, and reports bad joints and bad output names as one-line errors.
+#[test]
+fn solve_writes_the_posed_rig_and_the_pose() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("posed.glb");
+    let pose = dir.path().join("pose.json");
+    let target = DVec3::new(0.45, 1.0, 0.25);
+    let o = run(&[
+        "solve",
+        &asset("humanoid"),
+        "--goal",
+        "hand_l=0.45,1.0,0.25",
+        "--pole",
+        "elbow_l=0.45,0.75,-0.35",
+        "--out",
+        out.to_str().expect("utf-8"),
+        "--pose-json",
+        pose.to_str().expect("utf-8"),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("reached"));
+    let rf = load_rig(&out).expect("the saved rig loads");
+    let q = rf.pose.clone().expect("with its pose");
+    let mut w = Vec::new();
+    forward_kinematics(&rf.rig, &q, &mut w);
+    let hand = rf.rig.find("hand_l").expect("hand_l");
+    assert!((w[hand].translation - target).length() < 1e-4);
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(&pose).expect("pose written")).expect("JSON");
+    assert_eq!(v["format"], "ik-playground-pose/1");
+    let jq: Vec<f64> = v["q"]
+        .as_array()
+        .expect("q")
+        .iter()
+        .filter_map(Value::as_f64)
+        .collect();
+    assert_eq!(jq.len(), q.len());
+    for (a, b) in jq.iter().zip(&q) {
+        assert!((a - b).abs() < 1e-9);
+    }
+    // never over the input
+    let src = dir.path().join("arm.gltf");
+    std::fs::write(&src, builtin::builtin("arm7").expect("arm7").gltf).expect("writes");
+    let before = std::fs::read(&src).expect("reads");
+    let s = src.to_str().expect("utf-8");
+    let o = run(&["solve", s, "--goal", "flange=0.3,0.6,0.3", "--out", s]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr_line(&o).contains("the file the rig came from"));
+    assert_eq!(std::fs::read(&src).expect("reads"), before);
+    // bad joint, bad extension: one line, exit 1; no goal: usage, exit 2
+    let o = run(&["solve", s, "--goal", "nosuch=1,2,3", "--out", "x.glb"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr_line(&o).contains("nosuch"));
+    let bad = dir.path().join("x.obj");
+    let o = run(&[
+        "solve",
+        s,
+        "--goal",
+        "flange=0.3,0.6,0.3",
+        "--out",
+        bad.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr_line(&o).contains(".glb"));
+    let o = run(&["solve", s, "--out", "x.glb"]);
+    assert_eq!(o.status.code(), Some(2));
+}
