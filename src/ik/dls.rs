@@ -36,9 +36,12 @@ pub struct DlsSettings {
 impl Default for DlsSettings {
     fn default() -> Self {
         Self {
+            // small: the line search already keeps steps downhill, so damping only has to tame
+            // the neighbourhood of a singularity (measured on the suite: 0.1 left ur5 at 80.8 %
+            // single-seed, 0.01 reaches 88.6 %; 0.003 no longer settles unreachable goals)
             damping: Damping::Adaptive {
-                max: 0.1,
-                threshold: 0.1,
+                max: 0.01,
+                threshold: 0.01,
             },
             orientation_weight: 1.0,
             max_step: 0.5,

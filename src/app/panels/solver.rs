@@ -118,12 +118,7 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
                 (Damping::Fixed(l), false) => {
                     log_slider(ui, l, 1e-4..=1.0, "λ", "the damping (m)");
                 }
-                (d, true) => {
-                    *d = Damping::Adaptive {
-                        max: 0.1,
-                        threshold: 0.1,
-                    }
-                }
+                (d, true) => *d = crate::ik::DlsSettings::default().damping,
                 (d, false) => *d = Damping::Fixed(0.05),
             }
             slider(
