@@ -561,12 +561,11 @@ fn read_rig_source(path: &Path) -> Result<(Vec<u8>, Option<PathBuf>, String)> {
             return Ok((b.gltf.as_bytes().to_vec(), None, b.name.to_string()));
         }
     }
-    let bytes =
-        std::fs::read(path).with_context(|| format!("{}: cannot read the file", path.display()))?;
+    let bytes = crate::io::gltf_import::read_file(path)?;
     let dir = path
         .parent()
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| PathBuf::from("."));
+        .filter(|p| !p.as_os_str().is_empty())
+        .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
     Ok((bytes, Some(dir), path.display().to_string()))
 }
 

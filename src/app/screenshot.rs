@@ -19,6 +19,9 @@ pub fn run_window_screenshot(args: &ScreenshotArgs) -> Result<()> {
     if let Some(err) = h.state().error.clone() {
         anyhow::bail!("{err}");
     }
+    let mut settings = h.state().settings.clone();
+    settings.method.clone_from(&args.solver);
+    h.state_mut().apply(Command::SetSolverSettings(settings));
     for g in &args.goals {
         let app = h.state_mut();
         let rig = app.doc.rig();

@@ -112,23 +112,24 @@ impl History {
 
     /// Puts back the state before the last step; `false` when there is nothing to undo.
     pub fn undo(&mut self, doc: &mut Document) -> bool {
-        let Some(s) = self.undo.pop() else {
-            return false;
-        };
-        self.redo.push(Snapshot::of(doc, s.rig.is_some()));
-        s.restore(doc);
         self.last = None;
-        true
+        Self::shift(&mut self.undo, &mut self.redo, doc)
     }
 
     /// Re-applies the last undone step; `false` when there is nothing to redo.
     pub fn redo(&mut self, doc: &mut Document) -> bool {
-        let Some(s) = self.redo.pop() else {
+        self.last = None;
+        Self::shift(&mut self.redo, &mut self.undo, doc)
+    }
+
+    /// Restores the top of `from`, saving the current state (with the rig when that step
+    /// changes it) on `to`.
+    fn shift(from: &mut Vec<Snapshot>, to: &mut Vec<Snapshot>, doc: &mut Document) -> bool {
+        let Some(s) = from.pop() else {
             return false;
         };
-        self.undo.push(Snapshot::of(doc, s.rig.is_some()));
+        to.push(Snapshot::of(doc, s.rig.is_some()));
         s.restore(doc);
-        self.last = None;
         true
     }
 

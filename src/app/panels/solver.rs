@@ -7,11 +7,13 @@ use crate::app::document::Document;
 use crate::app::SolverSettings;
 use crate::ik::{solver_description, Damping, Problem, SolverParams, SOLVER_NAMES};
 
-/// Why each method cannot solve the document's current goals (`None`: it can).
-fn refusals(doc: &Document, settings: &SolverSettings) -> Vec<Option<String>> {
+/// Why each of `names` cannot solve the document's current goals (`None`: it can). Built per
+/// call, so the panel asks only for what it shows: the chosen method every frame, the others
+/// while the method list is open.
+fn refusals(doc: &Document, settings: &SolverSettings, names: &[&str]) -> Vec<Option<String>> {
     let goals = doc.solver_goals();
     if goals.is_empty() {
-        return vec![None; SOLVER_NAMES.len()];
+        return vec![None; names.len()];
     }
     let problem = Problem {
         rig: doc.rig(),
@@ -19,7 +21,7 @@ fn refusals(doc: &Document, settings: &SolverSettings) -> Vec<Option<String>> {
         locked: &doc.locked,
         tolerance: settings.tolerance(),
     };
-    SOLVER_NAMES
+    names
         .iter()
         .map(|name| match settings.params.build(name) {
             Ok(solver) => solver.check(&problem).err().map(|e| e.to_string()),
@@ -226,10 +228,10 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
 pub fn show(ui: &mut egui::Ui, settings: &SolverSettings, doc: &Document, out: &mut Vec<Command>) {
     ui.heading("Solver");
     let mut s = settings.clone();
-    let refused = refusals(doc, settings);
     egui::ComboBox::from_label("method")
         .selected_text(s.method.as_str())
         .show_ui(ui, |ui| {
+            let refused = refusals(doc, settings, SOLVER_NAMES);
             for (name, why) in SOLVER_NAMES.iter().zip(&refused) {
                 let tip = match why {
                     Some(w) => format!(
@@ -247,11 +249,7 @@ pub fn show(ui: &mut egui::Ui, settings: &SolverSettings, doc: &Document, out: &
         })
         .response
         .on_hover_text(solver_description(&settings.method));
-    if let Some(Some(why)) = SOLVER_NAMES
-        .iter()
-        .position(|n| *n == settings.method)
-        .map(|i| &refused[i])
-    {
+    if let Some(Some(why)) = refusals(doc, settings, &[settings.method.as_str()]).pop() {
         ui.colored_label(
             egui::Color32::from_rgb(230, 150, 60),
             format!("{} cannot solve these goals: {why}", settings.method),
