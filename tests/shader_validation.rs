@@ -66,6 +66,7 @@ fn embedded_shaders_are_the_files_and_have_the_entry_points() {
         ("background.wgsl", &["vs_main", "fs_main"]),
         ("mesh.wgsl", &["vs_solid", "fs_solid", "vs_tri", "fs_tri"]),
         ("line.wgsl", &["vs_line", "fs_line"]),
+        ("skin.wgsl", &["vs_skin", "fs_skin"]),
     ];
     for (name, source) in SHADERS {
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -122,6 +122,11 @@ pub struct Document {
     pub source_bytes: std::sync::Arc<[u8]>,
     /// The file's animations that move the rig (starting poses).
     pub clips: Vec<io::animation::Clip>,
+    /// The file's meshes, skinned by the viewport (`None`: the file has none, or they could
+    /// not be read — then [`Document::model_note`] says why).
+    pub model: Option<std::sync::Arc<crate::render::MeshModel>>,
+    /// Why the meshes are not drawn, or what was left out of them (undecodable images, …).
+    pub model_note: Option<String>,
     fk: FkCache,
 }
 
@@ -140,6 +145,8 @@ impl Document {
             source,
             source_bytes: std::sync::Arc::from(Vec::new()),
             clips: Vec::new(),
+            model: None,
+            model_note: None,
             locked: vec![false; file.rig.len()],
             file,
             q,
@@ -185,10 +192,20 @@ impl Document {
         );
         let mut doc = Self::new(name, Source::File(path.to_path_buf()), file, &[]);
         doc.source_bytes = std::sync::Arc::from(bytes);
-        doc.clips = doc
-            .asset()
-            .map(|a| io::animation::clips(&a))
-            .unwrap_or_default();
+        if let Some(asset) = doc.asset() {
+            doc.clips = io::animation::clips(&asset);
+            match crate::render::MeshModel::from_asset(&asset) {
+                Ok(m) => {
+                    if !m.warnings.is_empty() {
+                        doc.model_note = Some(m.warnings.join("; "));
+                    }
+                    if !m.is_empty() {
+                        doc.model = Some(std::sync::Arc::new(m));
+                    }
+                }
+                Err(e) => doc.model_note = Some(format!("{e}; the skeleton is drawn alone")),
+            }
+        }
         Ok(doc)
     }
 
@@ -200,7 +217,14 @@ impl Document {
             Source::File(p) => Some(Self::dir_of(p)),
             Source::Builtin(_) => None,
         };
-        io::gltf_import::load_gltf_from_slice(&self.source_bytes, dir.as_deref(), &self.name).ok()
+        let mut asset =
+            io::gltf_import::load_gltf_from_slice(&self.source_bytes, dir.as_deref(), &self.name)
+                .ok()?;
+        if let Source::File(p) = &self.source {
+            // (external images are found beside it)
+            asset.rig_file.path.clone_from(p);
+        }
+        Some(asset)
     }
 
     /// Poses the rig as animation `clip` at `time` (s) and puts every goal on its effector;

@@ -106,6 +106,8 @@ pub struct Session {
     pub goals: Vec<GoalEntry>,
     pub camera: Option<crate::render::Camera>,
     pub settings: Option<SolverSettings>,
+    /// Mesh / skeleton / both / x-ray.
+    pub view: Option<crate::render::ViewMode>,
 }
 const DUMP_INTERVAL: std::time::Duration = std::time::Duration::from_millis(100);
 const MAX_RECENT: usize = 8;
@@ -186,6 +188,7 @@ impl PlaygroundApp {
             goals: self.doc.goals.clone(),
             camera: Some(self.viewport.camera),
             settings: Some(self.settings.clone()),
+            view: Some(self.viewport.view),
         }
     }
 
@@ -224,6 +227,9 @@ impl PlaygroundApp {
         self.doc.reset_fk();
         if let Some(c) = s.camera {
             self.viewport.camera = c;
+        }
+        if let Some(v) = s.view {
+            self.viewport.view = v;
         }
         if let Some(settings) = s.settings {
             if ik::SOLVER_NAMES.contains(&settings.method.as_str()) {
@@ -719,6 +725,33 @@ impl PlaygroundApp {
                     out.push(Command::FrameCamera);
                     ui.close();
                 }
+                ui.separator();
+                let has_mesh = self.doc.model.is_some();
+                ui.add_enabled_ui(has_mesh, |ui| {
+                    for mode in crate::render::ViewMode::ALL {
+                        let tip = match mode {
+                            crate::render::ViewMode::XRay => {
+                                "the mesh, the skeleton drawn through it"
+                            }
+                            crate::render::ViewMode::Both => {
+                                "mesh and skeleton, depth-tested together"
+                            }
+                            crate::render::ViewMode::Mesh => "the skinned mesh alone",
+                            crate::render::ViewMode::Skeleton => "bones and joints alone",
+                        };
+                        ui.radio_value(
+                            &mut self.viewport.view,
+                            mode,
+                            format!("Show: {}", mode.name()),
+                        )
+                        .on_hover_text(tip);
+                    }
+                })
+                .response
+                .on_disabled_hover_text("this rig has no mesh");
+                if let Some(note) = &self.doc.model_note {
+                    ui.weak(note);
+                }
             });
             ui.menu_button("Lab", |ui| self.lab_menu(ui));
             ui.separator();
@@ -1033,6 +1066,20 @@ impl eframe::App for PlaygroundApp {
     }
 }
 
+/// eframe's wgpu setup, asking for the adapter's own limits: egui's default for GL is the
+/// WebGL2 set, which has no storage buffers, and the skinning shader reads its matrices from one.
+fn wgpu_options() -> egui_wgpu::WgpuConfiguration {
+    let mut options = eframe::NativeOptions::default().wgpu_options;
+    if let egui_wgpu::WgpuSetup::CreateNew(setup) = &mut options.wgpu_setup {
+        setup.device_descriptor = std::sync::Arc::new(|adapter| wgpu::DeviceDescriptor {
+            label: Some("ik-playground device"),
+            required_limits: adapter.limits(),
+            ..Default::default()
+        });
+    }
+    options
+}
+
 /// Opens the window (blocking until it is closed).
 pub fn run_window(opts: AppOptions) -> anyhow::Result<()> {
     let native = eframe::NativeOptions {
@@ -1042,6 +1089,7 @@ pub fn run_window(opts: AppOptions) -> anyhow::Result<()> {
             .with_drag_and_drop(true),
         renderer: eframe::Renderer::Wgpu,
         depth_buffer: 24,
+        wgpu_options: wgpu_options(),
         ..Default::default()
     };
     eframe::run_native(

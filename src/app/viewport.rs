@@ -18,7 +18,7 @@ use super::document::{Document, Selection};
 use super::lab::LabOverlay;
 use crate::render::{
     guess_up, pick, Axis, Camera, GoalMarker, PickTarget, Renderer, SceneView,
-    Selection as SceneSelection, Up, ViewportTarget,
+    Selection as SceneSelection, Up, ViewMode, ViewportTarget,
 };
 
 /// GPU resources of the viewport (absent when the app runs without wgpu).
@@ -75,6 +75,8 @@ pub struct Viewport {
     rect: egui::Rect,
     /// What the solver lab adds to the scene (filled by the app after each IK step).
     pub lab: LabOverlay,
+    /// What to draw of a rig with a mesh (rigs without one always show their skeleton).
+    pub view: ViewMode,
 }
 
 fn v3(d: DVec3) -> Vec3 {
@@ -104,8 +106,13 @@ impl Viewport {
             } else {
                 4
             };
-            let renderer =
-                Renderer::with_samples(&state.device, ViewportTarget::COLOUR_FORMAT, samples);
+            let renderer = Renderer::for_adapter(
+                &state.adapter,
+                &state.device,
+                &state.queue,
+                ViewportTarget::COLOUR_FORMAT,
+                samples,
+            );
             let target = ViewportTarget::new(&state.device, [64, 64], samples);
             let texture = state.renderer.write().register_native_texture(
                 &state.device,
@@ -129,7 +136,20 @@ impl Viewport {
             hovered: None,
             rect: egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1280.0, 720.0)),
             lab: LabOverlay::default(),
+            view: ViewMode::default(),
         }
+    }
+
+    /// Whether the viewport's renderer skins meshes (`None` without a GPU).
+    #[must_use]
+    pub fn gpu_skinning(&self) -> Option<bool> {
+        self.gpu.as_ref().map(|g| g.renderer.gpu_skinning())
+    }
+
+    /// The id of the mesh model the renderer has uploaded, if any.
+    #[must_use]
+    pub fn uploaded_model(&self) -> Option<u64> {
+        self.gpu.as_ref().and_then(|g| g.renderer.model_id())
     }
 
     /// The scene as last built (read-only: for tests and tools).
@@ -151,6 +171,11 @@ impl Viewport {
             self.camera = Camera::new(up);
         }
         self.fill_scene(doc);
+        if let (Some(model), true) = (&doc.model, self.scene.options.view.shows_mesh()) {
+            if let Some((lo, hi)) = model.bounds(&self.scene.skin_palette) {
+                self.scene.include_box(lo, hi);
+            }
+        }
         if let Some((lo, hi)) = self.scene.bounds {
             let aspect = self.rect.width() / self.rect.height().max(1.0);
             self.camera.frame_aspect(lo, hi, aspect);
@@ -201,6 +226,17 @@ impl Viewport {
             active,
         };
         self.scene.options.up = self.camera.up;
+        self.scene.options.view = if doc.model.is_some() {
+            self.view
+        } else {
+            ViewMode::Skeleton
+        };
+        match &doc.model {
+            Some(m) if self.scene.options.view.shows_mesh() => {
+                m.fill_palette(doc.world(), &mut self.scene.skin_palette);
+            }
+            _ => self.scene.skin_palette.clear(),
+        }
         self.scene.options.handle_radius = Some(9.0 * self.camera.world_per_pixel(self.size().y));
         self.scene.fill_from_rig(
             doc.rig(),
@@ -415,6 +451,8 @@ impl Viewport {
                         gpu.texture,
                     );
             }
+            gpu.renderer
+                .set_model(device, &gpu.state.queue, doc.model.as_deref());
             gpu.renderer.prepare(
                 device,
                 &gpu.state.queue,

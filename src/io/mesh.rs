@@ -32,6 +32,8 @@ pub struct Primitive {
     /// Triangle list (generated 0..n when the file has no indices).
     pub indices: Vec<u32>,
     pub base_color: [f32; 4],
+    /// The material is double-sided (else back faces are culled).
+    pub double_sided: bool,
     /// TEXCOORD_0, empty when absent.
     pub uv: Vec<[f32; 2]>,
     /// The base colour texture's image index, if any.
@@ -193,6 +195,7 @@ pub fn primitives(asset: &GltfAsset) -> Result<Vec<Primitive>, MeshError> {
                 influences,
                 indices,
                 base_color: pbr.base_color_factor(),
+                double_sided: prim.material().double_sided(),
                 image: tex
                     .map(|t| t.texture().source().index())
                     .filter(|_| !uv.is_empty()),
@@ -215,7 +218,7 @@ pub fn joint_matrices(skin: &Skin, world: &[DAffine3]) -> Vec<DMat4> {
 }
 
 /// The skinned (world) positions of a skinned primitive for the joint matrices `m`; a vertex
-/// without influences stays where it is.
+/// without influences stays where its mesh node puts it at rest (`node_world · v`).
 #[must_use]
 pub fn skin_positions(p: &Primitive, m: &[DMat4]) -> Vec<DVec3> {
     p.positions
@@ -224,7 +227,7 @@ pub fn skin_positions(p: &Primitive, m: &[DMat4]) -> Vec<DVec3> {
         .map(|(v, inf)| {
             let v = DVec3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]));
             if inf.is_empty() {
-                return v;
+                return p.node_world.transform_point3(v);
             }
             inf.iter()
                 .map(|&(j, w)| m[j as usize].transform_point3(v) * f64::from(w))
@@ -279,4 +282,67 @@ pub fn bind_pose(rf: &super::RigFile, prims: &[Primitive]) -> Vec<f64> {
         });
     }
     super::gltf_import::pose_from_trs(rig, &posed)
+}
+
+/// The encoded bytes (PNG, JPEG, …) of image `image` of the asset and its MIME type when the
+/// file names one: from a buffer view, a `data:` URI or a file beside the glTF.
+pub fn image_bytes(asset: &GltfAsset, image: usize) -> Result<(Vec<u8>, Option<String>), String> {
+    use base64::Engine as _;
+    let img = asset
+        .document
+        .images()
+        .nth(image)
+        .ok_or_else(|| format!("image {image} does not exist"))?;
+    match img.source() {
+        gltf::image::Source::View { view, mime_type } => {
+            let data = asset
+                .buffers
+                .get(view.buffer().index())
+                .filter(|b| !b.is_empty())
+                .ok_or_else(|| format!("image {image}: its buffer is not available"))?;
+            let start = view.offset();
+            let end = start
+                .checked_add(view.length())
+                .filter(|&e| e <= data.len())
+                .ok_or_else(|| format!("image {image}: its buffer view is out of range"))?;
+            Ok((data[start..end].to_vec(), Some(mime_type.to_string())))
+        }
+        gltf::image::Source::Uri { uri, mime_type } => {
+            if let Some(rest) = uri.strip_prefix("data:") {
+                let comma = rest
+                    .find(',')
+                    .ok_or_else(|| format!("image {image}: its data URI has no ','"))?;
+                let (header, payload) = (&rest[..comma], &rest[comma + 1..]);
+                let media = header.split(';').next().unwrap_or_default();
+                let bytes = if header.to_ascii_lowercase().ends_with(";base64") {
+                    base64::engine::general_purpose::STANDARD
+                        .decode(payload)
+                        .map_err(|e| format!("image {image}: bad base64 data: {e}"))?
+                } else {
+                    percent_encoding::percent_decode_str(payload).collect()
+                };
+                let mime = mime_type
+                    .map(str::to_string)
+                    .or_else(|| (!media.is_empty()).then(|| media.to_string()));
+                Ok((bytes, mime))
+            } else {
+                let rel = percent_encoding::percent_decode_str(uri).decode_utf8_lossy();
+                if rel.contains("://") || std::path::Path::new(&*rel).is_absolute() {
+                    return Err(format!(
+                        "image {image}: '{}' is not a path relative to the file",
+                        uri.escape_debug()
+                    ));
+                }
+                let dir = asset
+                    .rig_file
+                    .path
+                    .parent()
+                    .unwrap_or_else(|| std::path::Path::new("."));
+                let path = dir.join(&*rel);
+                let bytes = std::fs::read(&path)
+                    .map_err(|e| format!("image {image}: {}: {e}", path.display()))?;
+                Ok((bytes, mime_type.map(str::to_string)))
+            }
+        }
+    }
 }

@@ -66,22 +66,26 @@
 
 mod camera;
 mod mesh;
+pub mod model;
 pub mod offscreen;
 mod pick;
 mod renderer;
 mod scene;
 pub mod screenshot;
+mod skin_gpu;
 
 pub use camera::{Camera, Ray, Up};
 pub use mesh::MeshKind;
+pub use model::MeshModel;
 pub use offscreen::{render_offscreen, AdapterPreference, HeadlessGpu, OffscreenRenderer};
 pub use pick::{pick, Hit};
-pub use renderer::{FrameUniforms, Renderer, ViewportTarget, DEPTH_FORMAT};
+pub use renderer::{gpu_skinning_supported, FrameUniforms, Renderer, ViewportTarget, DEPTH_FORMAT};
 pub use scene::{
     guess_up, palette, Axis, GoalMarker, LineInstance, MeshInstance, PickShape, PickTarget,
-    Pickable, SceneOptions, SceneView, Selection, Srgba, TriVertex, FLAG_GRID_FADE, FLAG_OVERLAY,
-    FLAG_UNLIT,
+    Pickable, SceneOptions, SceneView, Selection, Srgba, TriVertex, ViewMode, FLAG_GRID_FADE,
+    FLAG_OVERLAY, FLAG_UNLIT,
 };
+pub use skin_gpu::MaterialUniform;
 
 /// `shaders/common.wgsl`: the `Frame` uniforms, depth layering and colour encoding, prepended
 /// to every shader (WGSL has no includes).
@@ -99,12 +103,18 @@ pub(crate) const LINE_WGSL: &str = concat!(
     include_str!("../../shaders/line.wgsl")
 );
 
+pub(crate) const SKIN_WGSL: &str = concat!(
+    include_str!("../../shaders/common.wgsl"),
+    include_str!("../../shaders/skin.wgsl")
+);
+
 /// WGSL sources of the renderer as compiled — `shaders/common.wgsl` followed by the file —
 /// (file name, source).
 pub const SHADERS: &[(&str, &str)] = &[
     ("background.wgsl", BACKGROUND_WGSL),
     ("mesh.wgsl", MESH_WGSL),
     ("line.wgsl", LINE_WGSL),
+    ("skin.wgsl", SKIN_WGSL),
 ];
 
 /// Errors of the renderer's headless paths (device creation, offscreen rendering, readback).

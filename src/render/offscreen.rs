@@ -242,7 +242,13 @@ impl OffscreenRenderer {
     pub fn new(pref: AdapterPreference) -> Result<Self, RenderError> {
         let gpu = HeadlessGpu::new(pref)?;
         let renderer = scoped(&gpu.device, || {
-            Renderer::new(&gpu.device, ViewportTarget::COLOUR_FORMAT)
+            Renderer::for_adapter(
+                &gpu.adapter,
+                &gpu.device,
+                &gpu.queue,
+                ViewportTarget::COLOUR_FORMAT,
+                1,
+            )
         })?;
         Ok(Self {
             gpu,
@@ -261,6 +267,19 @@ impl OffscreenRenderer {
     #[must_use]
     pub fn adapter_info(&self) -> &wgpu::AdapterInfo {
         &self.gpu.info
+    }
+
+    /// Whether meshes are drawn (the device runs the skinning shader).
+    #[must_use]
+    pub fn gpu_skinning(&self) -> bool {
+        self.renderer.gpu_skinning()
+    }
+
+    /// Uploads `model` for the following renders (`None`: draw no mesh).
+    pub fn set_model(&mut self, model: Option<&super::MeshModel>) -> Result<(), RenderError> {
+        let HeadlessGpu { device, queue, .. } = &self.gpu;
+        let renderer = &mut self.renderer;
+        scoped(device, || renderer.set_model(device, queue, model))
     }
 
     /// Renders `scene` through `camera` into a `width` × `height` image (sRGB, opaque).

@@ -8,7 +8,9 @@ use wgpu::util::DeviceExt;
 
 use super::camera::Camera;
 use super::mesh::{build_meshes, MeshKind, Vertex};
-use super::scene::{palette, LineInstance, MeshInstance, SceneView, Srgba, TriVertex};
+use super::model::{MeshModel, SkinVertex};
+use super::scene::{palette, LineInstance, MeshInstance, SceneView, Srgba, TriVertex, ViewMode};
+use super::skin_gpu::{GpuModel, SkinResources, SKIN_VERTEX_ATTRIBUTES};
 
 /// Depth format of every pass the renderer draws in.
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
@@ -129,6 +131,24 @@ pub struct Renderer {
     line_count: u32,
     tri_buffer: GrowBuffer,
     tri_vertex_count: u32,
+    /// The skinning pipeline, when the device has storage buffers in vertex shaders.
+    skin: Option<(wgpu::RenderPipeline, SkinResources)>,
+    /// The uploaded model (see [`Renderer::set_model`]).
+    model: Option<GpuModel>,
+    /// Draw the model this frame (set by [`Renderer::prepare`]).
+    draw_model: bool,
+}
+
+/// Whether `adapter` runs the skinning shader: it reads its matrices from a storage buffer in
+/// the vertex stage, which WebGL2-class GL devices lack.
+#[must_use]
+pub fn gpu_skinning_supported(adapter: &wgpu::Adapter, device: &wgpu::Device) -> bool {
+    adapter
+        .get_downlevel_capabilities()
+        .flags
+        .contains(wgpu::DownlevelFlags::VERTEX_STORAGE)
+        && device.limits().max_storage_buffers_per_shader_stage >= 1
+        && device.limits().max_bind_groups >= 3
 }
 
 const MESH_VERTEX_ATTRIBUTES: [wgpu::VertexAttribute; 2] =
@@ -155,6 +175,7 @@ const BLEND: wgpu::BlendState = wgpu::BlendState {
 
 struct PipelineSpec<'a> {
     label: &'static str,
+    layout: &'a wgpu::PipelineLayout,
     module: &'a wgpu::ShaderModule,
     vs: &'static str,
     fs: &'static str,
@@ -173,10 +194,34 @@ impl Renderer {
     }
 
     /// A renderer drawing into `colour_format` targets with `sample_count` samples (1 or 4;
-    /// the pass's depth attachment must have the same count).
+    /// the pass's depth attachment must have the same count). It draws no meshes: use
+    /// [`Renderer::for_adapter`] for a renderer that skins them.
     #[must_use]
     pub fn with_samples(
         device: &wgpu::Device,
+        colour_format: wgpu::TextureFormat,
+        sample_count: u32,
+    ) -> Self {
+        Self::build(device, None, colour_format, sample_count)
+    }
+
+    /// Like [`Renderer::with_samples`], with the skinning pipeline when `adapter` supports it
+    /// ([`gpu_skinning_supported`]; [`Renderer::gpu_skinning`] says which).
+    #[must_use]
+    pub fn for_adapter(
+        adapter: &wgpu::Adapter,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        colour_format: wgpu::TextureFormat,
+        sample_count: u32,
+    ) -> Self {
+        let queue = gpu_skinning_supported(adapter, device).then_some(queue);
+        Self::build(device, queue, colour_format, sample_count)
+    }
+
+    fn build(
+        device: &wgpu::Device,
+        skin_queue: Option<&wgpu::Queue>,
         colour_format: wgpu::TextureFormat,
         sample_count: u32,
     ) -> Self {
@@ -224,11 +269,26 @@ impl Renderer {
         let background_module = module("background.wgsl", super::BACKGROUND_WGSL);
         let mesh_module = module("mesh.wgsl", super::MESH_WGSL);
         let line_module = module("line.wgsl", super::LINE_WGSL);
+        let skin_resources = skin_queue.map(|queue| SkinResources::new(device, queue));
+        let skin_module = skin_resources
+            .as_ref()
+            .map(|_| module("skin.wgsl", super::SKIN_WGSL));
+        let skin_pipeline_layout = skin_resources.as_ref().map(|r| {
+            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("ik skin pipeline layout"),
+                bind_group_layouts: &[
+                    Some(&layout),
+                    Some(&r.palette_layout),
+                    Some(&r.material_layout),
+                ],
+                immediate_size: 0,
+            })
+        });
 
         let pipeline = |spec: PipelineSpec<'_>| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(spec.label),
-                layout: Some(&pipeline_layout),
+                layout: Some(spec.layout),
                 vertex: wgpu::VertexState {
                     module: spec.module,
                     entry_point: Some(spec.vs),
@@ -273,6 +333,7 @@ impl Renderer {
 
         let background = pipeline(PipelineSpec {
             label: "ik background",
+            layout: &pipeline_layout,
             module: &background_module,
             vs: "vs_main",
             fs: "fs_main",
@@ -284,6 +345,7 @@ impl Renderer {
         });
         let solids = pipeline(PipelineSpec {
             label: "ik solids",
+            layout: &pipeline_layout,
             module: &mesh_module,
             vs: "vs_solid",
             fs: "fs_solid",
@@ -306,6 +368,7 @@ impl Renderer {
         });
         let tris = pipeline(PipelineSpec {
             label: "ik translucent triangles",
+            layout: &pipeline_layout,
             module: &mesh_module,
             vs: "vs_tri",
             fs: "fs_tri",
@@ -321,6 +384,7 @@ impl Renderer {
         });
         let lines = pipeline(PipelineSpec {
             label: "ik lines",
+            layout: &pipeline_layout,
             module: &line_module,
             vs: "vs_line",
             fs: "fs_line",
@@ -334,6 +398,31 @@ impl Renderer {
             depth_compare: wgpu::CompareFunction::LessEqual,
             blend: Some(BLEND),
         });
+
+        let skin = match (skin_resources, &skin_module, &skin_pipeline_layout) {
+            (Some(resources), Some(module), Some(layout)) => Some((
+                pipeline(PipelineSpec {
+                    label: "ik skinned meshes",
+                    layout,
+                    module,
+                    vs: "vs_skin",
+                    fs: "fs_skin",
+                    buffers: &[Some(wgpu::VertexBufferLayout {
+                        array_stride: std::mem::size_of::<SkinVertex>() as u64,
+                        step_mode: wgpu::VertexStepMode::Vertex,
+                        attributes: &SKIN_VERTEX_ATTRIBUTES,
+                    })],
+                    // Files mix windings (negative scale, double-sided materials): lit from
+                    // both sides, nothing culled.
+                    cull: None,
+                    depth_write: true,
+                    depth_compare: wgpu::CompareFunction::Less,
+                    blend: None,
+                }),
+                resources,
+            )),
+            _ => None,
+        };
 
         let (vertices, mesh_ranges) = build_meshes();
         let unit_meshes = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -359,7 +448,41 @@ impl Renderer {
             line_count: 0,
             tri_buffer: GrowBuffer::new(device, "ik translucent triangles", 16 * 1024),
             tri_vertex_count: 0,
+            skin,
+            model: None,
+            draw_model: false,
         }
+    }
+
+    /// Whether this renderer draws skinned meshes (see [`Renderer::for_adapter`]).
+    #[must_use]
+    pub fn gpu_skinning(&self) -> bool {
+        self.skin.is_some()
+    }
+
+    /// Uploads `model`'s geometry and textures (once per model: nothing happens when it is the
+    /// one already uploaded); `None` removes it. Without [`Renderer::gpu_skinning`] this does
+    /// nothing.
+    pub fn set_model(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        model: Option<&MeshModel>,
+    ) {
+        let Some((_, resources)) = &self.skin else {
+            return;
+        };
+        match model {
+            None => self.model = None,
+            Some(m) if self.model.as_ref().is_some_and(|g| g.id == m.id) => {}
+            Some(m) => self.model = Some(resources.upload(device, queue, m)),
+        }
+    }
+
+    /// The id of the uploaded model, if any.
+    #[must_use]
+    pub fn model_id(&self) -> Option<u64> {
+        self.model.as_ref().map(|m| m.id)
     }
 
     /// The colour format the pipelines were built for.
@@ -418,6 +541,15 @@ impl Renderer {
             queue.write_buffer(&self.tri_buffer.buffer, 0, bytemuck::cast_slice(tris));
         }
         self.tri_vertex_count = tris.len() as u32;
+
+        self.draw_model = false;
+        if let Some(model) = &self.model {
+            let shown = scene.options.view != ViewMode::Skeleton;
+            if shown && model.palette_len > 0 && scene.skin_palette.len() == model.palette_len {
+                queue.write_buffer(&model.palette, 0, bytemuck::cast_slice(&scene.skin_palette));
+                self.draw_model = true;
+            }
+        }
     }
 
     /// Records the draws into `pass`, whose colour attachment has [`Renderer::colour_format`]
@@ -427,6 +559,20 @@ impl Renderer {
         pass.set_bind_group(0, &self.bind_group, &[]);
         pass.set_pipeline(&self.background);
         pass.draw(0..3, 0..1);
+
+        if let (true, Some((pipeline, _)), Some(model)) = (self.draw_model, &self.skin, &self.model)
+        {
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(1, &model.palette_group, &[]);
+            pass.set_vertex_buffer(0, model.vertices.slice(..));
+            pass.set_index_buffer(model.indices.slice(..), wgpu::IndexFormat::Uint32);
+            for d in &model.draws {
+                if let Some(material) = model.materials.get(d.material) {
+                    pass.set_bind_group(2, material, &[]);
+                    pass.draw_indexed(d.first_index..d.first_index + d.index_count, 0, 0..1);
+                }
+            }
+        }
 
         pass.set_pipeline(&self.solids);
         pass.set_vertex_buffer(0, self.unit_meshes.slice(..));

@@ -326,6 +326,55 @@ impl From<&crate::ik::Goal> for GoalMarker {
     }
 }
 
+/// What the viewport shows of a rig that has a mesh.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+pub enum ViewMode {
+    /// The skinned mesh alone (goal handles stay).
+    Mesh,
+    /// Bones and joint markers alone.
+    Skeleton,
+    /// Mesh and skeleton, depth-tested together (the skeleton is mostly inside).
+    Both,
+    /// The mesh, with the skeleton drawn through it.
+    #[default]
+    XRay,
+}
+
+impl ViewMode {
+    /// Every mode, in menu order.
+    pub const ALL: [ViewMode; 4] = [
+        ViewMode::XRay,
+        ViewMode::Both,
+        ViewMode::Mesh,
+        ViewMode::Skeleton,
+    ];
+
+    /// The name shown in menus and taken by `--view`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            ViewMode::Mesh => "mesh",
+            ViewMode::Skeleton => "skeleton",
+            ViewMode::Both => "both",
+            ViewMode::XRay => "x-ray",
+        }
+    }
+
+    /// Whether the skeleton is drawn.
+    #[must_use]
+    pub fn shows_skeleton(self) -> bool {
+        self != ViewMode::Mesh
+    }
+
+    /// Whether the mesh is drawn.
+    #[must_use]
+    pub fn shows_mesh(self) -> bool {
+        self != ViewMode::Skeleton
+    }
+}
+
 /// What the scene shows, besides the rig.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SceneOptions {
@@ -342,6 +391,9 @@ pub struct SceneOptions {
     /// Radius of a goal sphere in world units; `None` = from the rig's size. (Set it from the
     /// camera distance each frame for handles of constant screen size.)
     pub handle_radius: Option<f32>,
+    /// Mesh and skeleton (for rigs without a mesh every mode draws the skeleton: set
+    /// [`ViewMode::Skeleton`] for them).
+    pub view: ViewMode,
 }
 
 impl Default for SceneOptions {
@@ -353,6 +405,7 @@ impl Default for SceneOptions {
             show_limits: true,
             marker_scale: 1.0,
             handle_radius: None,
+            view: ViewMode::Skeleton,
         }
     }
 }
@@ -383,6 +436,10 @@ pub struct SceneView {
     pub grid_radius: f32,
     /// Radius of a joint marker, as chosen for this rig (world units).
     pub marker_radius: f32,
+    /// The mesh's skinning palette (see [`super::MeshModel::fill_palette`]); filled by the
+    /// caller, not by [`SceneView::fill_from_rig`]. Drawn when the view shows the mesh and its
+    /// length matches the model the renderer has.
+    pub skin_palette: Vec<[[f32; 4]; 4]>,
     positions: Vec<Vec3>,
 }
 
@@ -581,6 +638,14 @@ impl SceneView {
         }
     }
 
+    /// Widens [`SceneView::bounds`] to take in the box `lo`..`hi` (e.g. the skinned mesh's).
+    pub fn include_box(&mut self, lo: Vec3, hi: Vec3) {
+        if lo.is_finite() && hi.is_finite() {
+            self.grow_bounds(lo, 0.0);
+            self.grow_bounds(hi, 0.0);
+        }
+    }
+
     fn grow_bounds(&mut self, p: Vec3, margin: f32) {
         let m = Vec3::splat(margin);
         self.bounds = Some(match self.bounds {
@@ -640,7 +705,13 @@ impl SceneView {
         self.marker_radius = r;
 
         // Bones: an octahedron from each joint to each child, as wide as its length allows.
-        for c in 0..n {
+        let skeleton = self.options.view.shows_skeleton();
+        let skeleton_flags = if self.options.view == ViewMode::XRay {
+            FLAG_OVERLAY
+        } else {
+            0
+        };
+        for c in (0..n).filter(|_| skeleton) {
             let Some(p) = rig.joint(c).parent.filter(|&p| p < n) else {
                 continue;
             };
@@ -669,7 +740,7 @@ impl SceneView {
             if selection.highlights(target) {
                 colour = palette::lighten(colour, 0.45);
             }
-            self.push_mesh(MeshKind::Bone, m, colour, 0);
+            self.push_mesh(MeshKind::Bone, m, colour, skeleton_flags);
             self.pickables.push(Pickable {
                 target,
                 shape: PickShape::Bone {
@@ -680,7 +751,7 @@ impl SceneView {
         }
 
         // Joint markers, shaped and coloured by kind.
-        for i in 0..n {
+        for i in (0..n).filter(|_| skeleton) {
             let joint = rig.joint(i);
             let p = self.positions[i];
             let target = PickTarget::Joint(i);
@@ -741,7 +812,7 @@ impl SceneView {
                     ),
                 ),
             };
-            self.push_mesh(kind, m, colour, 0);
+            self.push_mesh(kind, m, colour, skeleton_flags);
             if selected {
                 // A white ring across the joint's axis (pin, prism) or its bone.
                 let normal = match &joint.kind {
@@ -754,7 +825,15 @@ impl SceneView {
                         .filter(|&&c| c < n)
                         .map_or(Vec3::Y, |&c| (self.positions[c] - p).normalize_or(Vec3::Y)),
                 };
-                self.push_circle(p, normal, 2.4 * s, palette::SELECTED, 2.0, 0, 40);
+                self.push_circle(
+                    p,
+                    normal,
+                    2.4 * s,
+                    palette::SELECTED,
+                    2.0,
+                    skeleton_flags,
+                    40,
+                );
             }
             self.pickables.push(Pickable {
                 target,

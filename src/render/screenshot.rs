@@ -10,10 +10,11 @@ use glam::DVec3;
 use image::RgbaImage;
 
 use super::camera::{Camera, Up};
+use super::model::MeshModel;
 use super::offscreen::{describe_adapter, AdapterPreference, OffscreenRenderer};
-use super::scene::{guess_up, GoalMarker, SceneView, Selection};
+use super::scene::{guess_up, GoalMarker, SceneView, Selection, ViewMode};
 use crate::ik::{self, Goal, Problem, SolveOptions, SOLVER_NAMES};
-use crate::io::load_rig;
+use crate::io::gltf_import::load_gltf;
 use crate::kinematics::forward_kinematics_frames;
 
 /// Image size `WIDTHxHEIGHT`.
@@ -95,6 +96,10 @@ pub struct ScreenshotArgs {
     /// A joint to select: drawn highlighted with its axis and limits.
     #[arg(long, value_name = "JOINT")]
     pub select: Option<String>,
+    /// What to draw of a rig with a mesh: the skinned mesh with the skeleton drawn through it
+    /// (x-ray), both depth-tested together, the mesh alone or the skeleton alone.
+    #[arg(long, value_enum, default_value_t = ViewArg::XRay)]
+    pub view: ViewArg,
     /// Capture the whole window (panels included) instead of the 3D view alone: the app runs
     /// headless and its frame is rendered with the same wgpu renderer. RIG may also name a
     /// built-in rig (humanoid, planar2, lecture4, arm7, tentacle).
@@ -104,6 +109,31 @@ pub struct ScreenshotArgs {
     /// the rest pose to the goals before the solver chases them.
     #[arg(long = "lab", value_enum, value_name = "VIEW")]
     pub lab: Vec<LabView>,
+}
+
+/// `--view`: what to draw of a rig with a mesh.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ViewArg {
+    /// The mesh with the skeleton drawn through it.
+    #[value(name = "x-ray")]
+    XRay,
+    /// Mesh and skeleton, depth-tested together.
+    Both,
+    /// The mesh alone.
+    Mesh,
+    /// The skeleton alone.
+    Skeleton,
+}
+
+impl From<ViewArg> for ViewMode {
+    fn from(v: ViewArg) -> Self {
+        match v {
+            ViewArg::XRay => ViewMode::XRay,
+            ViewArg::Both => ViewMode::Both,
+            ViewArg::Mesh => ViewMode::Mesh,
+            ViewArg::Skeleton => ViewMode::Skeleton,
+        }
+    }
 }
 
 /// Solver-lab views `screenshot --window --lab` can open.
@@ -162,7 +192,8 @@ pub fn run_screenshot(args: &ScreenshotArgs) -> Result<()> {
         args.lab.is_empty(),
         "--lab opens a window view: it needs --window"
     );
-    let file = load_rig(&args.rig)?;
+    let asset = load_gltf(&args.rig)?;
+    let file = &asset.rig_file;
     let rig = &file.rig;
     anyhow::ensure!(
         !rig.is_empty(),
@@ -229,13 +260,42 @@ pub fn run_screenshot(args: &ScreenshotArgs) -> Result<()> {
         UpArg::Y => Up::Y,
         UpArg::Z => Up::Z,
     };
+    // The mesh (a file whose meshes cannot be read is still drawn as a skeleton).
+    let mut notes = Vec::new();
+    let model = match MeshModel::from_asset(&asset) {
+        Ok(m) if !m.is_empty() => {
+            notes.extend(m.warnings.iter().cloned());
+            Some(m)
+        }
+        Ok(_) => None,
+        Err(e) => {
+            notes.push(format!("{e}; drawing the skeleton only"));
+            None
+        }
+    };
     let mut scene = SceneView::new();
     scene.options.up = up;
+    scene.options.view = if model.is_some() {
+        args.view.into()
+    } else {
+        ViewMode::Skeleton
+    };
     let selection = Selection {
         joint: selected,
         ..Selection::default()
     };
-    scene.fill_from_rig(rig, &world, &frames, &selection, &markers);
+    let mut mesh_box = None;
+    if let Some(m) = &model {
+        m.fill_palette(&world, &mut scene.skin_palette);
+        mesh_box = m.bounds(&scene.skin_palette);
+    }
+    let fill = |scene: &mut SceneView| {
+        scene.fill_from_rig(rig, &world, &frames, &selection, &markers);
+        if let (Some((lo, hi)), true) = (mesh_box, scene.options.view.shows_mesh()) {
+            scene.include_box(lo, hi);
+        }
+    };
+    fill(&mut scene);
 
     // Frame, then size the goal handles (and, for huge rigs, the markers) in pixels and frame
     // again with the final sizes.
@@ -249,19 +309,32 @@ pub fn run_screenshot(args: &ScreenshotArgs) -> Result<()> {
         if scene.marker_radius < MIN_MARKER_PIXELS * px {
             scene.options.marker_scale = MIN_MARKER_PIXELS * px / scene.marker_radius.max(1e-9);
         }
-        scene.fill_from_rig(rig, &world, &frames, &selection, &markers);
+        fill(&mut scene);
         if let Some((lo, hi)) = scene.bounds {
             camera.frame_aspect(lo, hi, aspect);
         }
     }
     let mut offscreen =
         OffscreenRenderer::new(AdapterPreference::Hardware).context("opening a GPU device")?;
+    if model.is_some() && !offscreen.gpu_skinning() {
+        notes.push(format!(
+            "{} cannot run the skinning shader (no storage buffers in vertex shaders); \
+             drawing the skeleton only",
+            describe_adapter(offscreen.adapter_info())
+        ));
+    }
+    offscreen
+        .set_model(model.as_ref())
+        .context("uploading the mesh")?;
     let image = offscreen
         .render(&scene, &camera, width, height)
         .context("rendering")?;
     write_png_atomic(&args.out, &image)
         .with_context(|| format!("writing {}", args.out.display()))?;
     let unreachable = markers.iter().filter(|m| m.unreachable).count();
+    for n in &notes {
+        eprintln!("warning: {n}");
+    }
     println!(
         "{}: {width}x{height}, {} joints, {} goal(s){}{} -> {} (adapter {})",
         args.rig.display(),

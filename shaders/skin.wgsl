@@ -1,0 +1,92 @@
+// Skinned (and rigid) meshes of a loaded file: linear blend skinning against a palette of
+// matrices in a storage buffer, base colour factor times texture, the same lighting as the
+// solids, lit from both sides.
+//
+// Uses shaders/common.wgsl (prepended). Keep `SkinIn` in sync with `SkinVertex` and the palette
+// with `MeshModel::fill_palette` in src/render/model.rs, `Material` with `MaterialUniform` in
+// src/render/renderer.rs.
+struct SkinIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) uv: vec2<f32>,
+    @location(3) slots0: vec4<u32>,
+    @location(4) slots1: vec4<u32>,
+    @location(5) weights0: vec4<f32>,
+    @location(6) weights1: vec4<f32>,
+};
+
+struct SkinOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) uv: vec2<f32>,
+    // Sign of det(world_from_mesh): negative where the transform mirrors (winding flips).
+    @location(3) handedness: f32,
+};
+
+struct Material {
+    base_color: vec4<f32>,
+    // x: 1 when the texture is the material's own (else a white texel); y: 1 when
+    // double-sided (else back faces are discarded).
+    params: vec4<u32>,
+};
+
+// world_from_mesh per slot: World(joint) * InverseBind(joint), or a rigid mesh's transform.
+@group(1) @binding(0) var<storage, read> palette: array<mat4x4<f32>>;
+@group(2) @binding(0) var<uniform> material: Material;
+@group(2) @binding(1) var base_texture: texture_2d<f32>;
+@group(2) @binding(2) var base_sampler: sampler;
+
+fn slot(i: u32) -> mat4x4<f32> {
+    let n = arrayLength(&palette);
+    return palette[min(i, n - 1u)];
+}
+
+@vertex
+fn vs_skin(v: SkinIn) -> SkinOut {
+    var m = slot(v.slots0.x) * v.weights0.x;
+    if (v.weights0.y != 0.0) { m += slot(v.slots0.y) * v.weights0.y; }
+    if (v.weights0.z != 0.0) { m += slot(v.slots0.z) * v.weights0.z; }
+    if (v.weights0.w != 0.0) { m += slot(v.slots0.w) * v.weights0.w; }
+    if (v.weights1.x != 0.0) { m += slot(v.slots1.x) * v.weights1.x; }
+    if (v.weights1.y != 0.0) { m += slot(v.slots1.y) * v.weights1.y; }
+    if (v.weights1.z != 0.0) { m += slot(v.slots1.z) * v.weights1.z; }
+    if (v.weights1.w != 0.0) { m += slot(v.slots1.w) * v.weights1.w; }
+    let world = (m * vec4<f32>(v.position, 1.0)).xyz;
+    // Normals through the cofactor matrix (the inverse transpose up to a factor; its sign does
+    // not matter, the fragment shader lights both sides).
+    let c0 = m[0].xyz;
+    let c1 = m[1].xyz;
+    let c2 = m[2].xyz;
+    var out: SkinOut;
+    out.normal = cross(c1, c2) * v.normal.x + cross(c2, c0) * v.normal.y + cross(c0, c1) * v.normal.z;
+    out.world = world;
+    out.clip = layered(frame.clip_from_world * vec4<f32>(world, 1.0), 0u);
+    out.uv = v.uv;
+    out.handedness = select(-1.0, 1.0, dot(c0, cross(c1, c2)) >= 0.0);
+    return out;
+}
+
+@fragment
+fn fs_skin(in: SkinOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    // Culling by hand: a front face under a mirroring transform rasterises clockwise.
+    if (material.params.y == 0u && front != (in.handedness > 0.0)) {
+        discard;
+    }
+    let texel = textureSample(base_texture, base_sampler, in.uv);
+    let base = material.base_color.rgb * texel.rgb;
+    let v = normalize(frame.eye.xyz - in.world);
+    var n = normalize(in.normal);
+    if (dot(n, v) < 0.0) {
+        n = -n;
+    }
+    let l = frame.light_dir.xyz;
+    let diffuse = max(dot(n, l), 0.0);
+    let hemi = 0.5 + 0.5 * dot(n, frame.up.xyz);
+    let ambient = mix(vec3<f32>(0.10, 0.095, 0.09), vec3<f32>(0.30, 0.32, 0.36), hemi);
+    let h = normalize(l + v);
+    let spec = pow(max(dot(n, h), 0.0), 32.0) * 0.12 * select(0.0, 1.0, diffuse > 0.0);
+    let rim = pow(1.0 - max(dot(n, v), 0.0), 3.0) * 0.12;
+    let c = base * (ambient + 0.8 * diffuse) + vec3<f32>(spec) + rim * vec3<f32>(0.55, 0.62, 0.75);
+    return encode(vec4<f32>(c, 1.0));
+}

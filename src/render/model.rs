@@ -1,0 +1,393 @@
+//! A loaded file's meshes, prepared for the GPU: one vertex and index list for all primitives,
+//! per vertex up to eight `(palette slot, weight)` influences, materials (base colour factor and
+//! texture) and the decoded textures with their mip chains.
+//!
+//! Every vertex is skinned the same way, `v' = (Σᵢ wᵢ · palette[slotᵢ]) · v`, against a
+//! *palette* of matrices rebuilt each frame from the rig's world transforms
+//! ([`MeshModel::fill_palette`]):
+//!
+//! * a skin's joints: `World(joint) · InverseBind(joint)` (linear blend skinning);
+//! * a rigid primitive (a mesh on a node below a rig joint): `World(joint) · Offset`, one slot
+//!   with weight 1 for all its vertices;
+//! * a skinned vertex without influences: its mesh node's rest transform.
+//!
+//! The renderer uploads the palette to a storage buffer and blends in its vertex shader
+//! (`shaders/skin.wgsl`); [`MeshModel::skin_cpu`] is the same arithmetic on the CPU, for tests
+//! and bounds.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use bytemuck::{Pod, Zeroable};
+use glam::{DAffine3, DMat4, Mat4, Vec3};
+use image::RgbaImage;
+
+use crate::io::gltf_import::GltfAsset;
+use crate::io::mesh::{image_bytes, primitives, MeshError, Primitive};
+use crate::io::Skin;
+
+/// Influences per vertex the GPU takes (two JOINTS/WEIGHTS sets); a vertex with more keeps its
+/// heaviest eight, renormalised.
+pub const MAX_INFLUENCES: usize = 8;
+
+/// One vertex as the skinning shader reads it (96 bytes; `SkinIn` in `shaders/skin.wgsl`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct SkinVertex {
+    /// Position in the mesh's own frame.
+    pub position: [f32; 3],
+    /// Normal in the mesh's own frame (generated from the triangles when the file has none).
+    pub normal: [f32; 3],
+    /// TEXCOORD_0 of the base colour texture (0 when untextured).
+    pub uv: [f32; 2],
+    /// Palette slots.
+    pub slots: [u32; MAX_INFLUENCES],
+    /// Weights (summing to 1).
+    pub weights: [f32; MAX_INFLUENCES],
+}
+
+/// A base colour: factor (linear RGBA) times an optional texture.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeshMaterial {
+    pub base_color: [f32; 4],
+    /// Index into [`MeshModel::textures`].
+    pub texture: Option<usize>,
+    /// Back faces are drawn too (else culled, with the winding the transform's determinant
+    /// gives, as glTF asks).
+    pub double_sided: bool,
+}
+
+/// One draw: a range of [`MeshModel::indices`] with one material.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MeshDraw {
+    pub first_index: u32,
+    pub index_count: u32,
+    /// Index into [`MeshModel::materials`].
+    pub material: usize,
+}
+
+/// What one palette matrix is made of.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Slot {
+    /// `World(joint) · inverse_bind`.
+    Skin { joint: usize, inverse_bind: DMat4 },
+    /// `World(joint) · offset`.
+    Rigid { joint: usize, offset: DAffine3 },
+    /// A fixed transform.
+    Fixed(DMat4),
+}
+
+/// A texture image with its mip chain (level 0 first, each half the size of the one before).
+#[derive(Clone, Debug)]
+pub struct MeshTexture {
+    pub levels: Vec<RgbaImage>,
+}
+
+/// The meshes of one file, ready to upload; see the module docs.
+#[derive(Clone, Debug)]
+pub struct MeshModel {
+    /// Identifies this model (the renderer re-uploads when it changes).
+    pub id: u64,
+    pub vertices: Vec<SkinVertex>,
+    /// Triangle list into [`MeshModel::vertices`].
+    pub indices: Vec<u32>,
+    pub draws: Vec<MeshDraw>,
+    pub materials: Vec<MeshMaterial>,
+    pub textures: Vec<MeshTexture>,
+    /// Images that could not be decoded and the like: the mesh is drawn without them.
+    pub warnings: Vec<String>,
+    slots: Vec<Slot>,
+    /// Number of rig joints the palette reads world transforms of.
+    joints_needed: usize,
+}
+
+static NEXT_ID: AtomicU64 = AtomicU64::new(1);
+
+/// Area-weighted vertex normals of a triangle list.
+fn generated_normals(positions: &[[f32; 3]], indices: &[u32]) -> Vec<[f32; 3]> {
+    let mut n = vec![Vec3::ZERO; positions.len()];
+    for t in indices.chunks_exact(3) {
+        let [a, b, c] = [t[0], t[1], t[2]].map(|i| Vec3::from(positions[i as usize]));
+        let face = (b - a).cross(c - a);
+        for &i in t {
+            n[i as usize] += face;
+        }
+    }
+    n.into_iter()
+        .map(|v| v.normalize_or(Vec3::Y).to_array())
+        .collect()
+}
+
+/// The mip chain of `image`, down to 1×1 (box-filtered by `image`'s triangle filter).
+fn mip_chain(image: RgbaImage) -> Vec<RgbaImage> {
+    let mut levels = vec![image];
+    loop {
+        let last = &levels[levels.len() - 1];
+        let (w, h) = last.dimensions();
+        if w <= 1 && h <= 1 {
+            break;
+        }
+        let next = image::imageops::resize(
+            last,
+            (w / 2).max(1),
+            (h / 2).max(1),
+            image::imageops::FilterType::Triangle,
+        );
+        levels.push(next);
+    }
+    levels
+}
+
+impl MeshModel {
+    /// The meshes of `asset` (skinned and rigid); images are decoded here. An image that
+    /// cannot be decoded leaves its material untextured and adds a warning.
+    pub fn from_asset(asset: &GltfAsset) -> Result<Self, MeshError> {
+        let prims = primitives(asset)?;
+        Ok(Self::from_primitives(
+            &prims,
+            &asset.rig_file.skins,
+            |image| {
+                let (bytes, _mime) = image_bytes(asset, image)?;
+                image::load_from_memory(&bytes)
+                    .map(|i| i.to_rgba8())
+                    .map_err(|e| format!("image {image}: {e}"))
+            },
+            &asset.rig_file.path.display().to_string(),
+        ))
+    }
+
+    /// Builds the model from primitives; `decode` gives the pixels of a glTF image.
+    pub fn from_primitives(
+        prims: &[Primitive],
+        skins: &[Skin],
+        mut decode: impl FnMut(usize) -> Result<RgbaImage, String>,
+        label: &str,
+    ) -> Self {
+        let mut slots = Vec::new();
+        let mut joints_needed = 0usize;
+        // A skin's joints occupy consecutive slots, once per skin.
+        let mut skin_base: Vec<Option<u32>> = vec![None; skins.len()];
+        let mut vertices = Vec::new();
+        let mut indices = Vec::new();
+        let mut draws = Vec::new();
+        let mut materials: Vec<MeshMaterial> = Vec::new();
+        let mut textures = Vec::new();
+        let mut texture_of_image: Vec<(usize, Option<usize>)> = Vec::new();
+        let mut warnings = Vec::new();
+        for p in prims {
+            let n = p.positions.len();
+            if n == 0 || p.indices.len() < 3 {
+                continue;
+            }
+            let Ok(base) = u32::try_from(vertices.len()) else {
+                warnings.push(format!(
+                    "{label}: too many vertices; later meshes are not drawn"
+                ));
+                break;
+            };
+            let normals = if p.normals.len() == n {
+                p.normals.clone()
+            } else {
+                generated_normals(&p.positions, &p.indices)
+            };
+            // Palette slots of this primitive.
+            let own_slot = |slot: Slot, slots: &mut Vec<Slot>| {
+                slots.push(slot);
+                (slots.len() - 1) as u32
+            };
+            let (skin_first, single) = match (p.skin, p.rigid) {
+                (Some(k), _) if k < skins.len() => {
+                    let first = *skin_base[k].get_or_insert_with(|| {
+                        let first = slots.len() as u32;
+                        for (&j, ibm) in skins[k].joints.iter().zip(&skins[k].inverse_bind_matrices)
+                        {
+                            joints_needed = joints_needed.max(j + 1);
+                            slots.push(Slot::Skin {
+                                joint: j,
+                                inverse_bind: *ibm,
+                            });
+                        }
+                        first
+                    });
+                    // Vertices without influences stay at their rest place.
+                    let fixed = own_slot(Slot::Fixed(DMat4::from(p.node_world)), &mut slots);
+                    (Some(first), fixed)
+                }
+                (None, Some((joint, offset))) => {
+                    joints_needed = joints_needed.max(joint + 1);
+                    (None, own_slot(Slot::Rigid { joint, offset }, &mut slots))
+                }
+                _ => (
+                    None,
+                    own_slot(Slot::Fixed(DMat4::from(p.node_world)), &mut slots),
+                ),
+            };
+            let uv_ok = p.uv.len() == n;
+            for (v, (&position, &normal)) in p.positions.iter().zip(&normals).enumerate() {
+                let mut vert = SkinVertex {
+                    position,
+                    normal,
+                    uv: if uv_ok { p.uv[v] } else { [0.0; 2] },
+                    slots: [single; MAX_INFLUENCES],
+                    weights: [0.0; MAX_INFLUENCES],
+                };
+                vert.weights[0] = 1.0;
+                if let (Some(first), Some(inf)) = (skin_first, p.influences.get(v)) {
+                    if !inf.is_empty() {
+                        let mut inf = inf.clone();
+                        if inf.len() > MAX_INFLUENCES {
+                            inf.sort_by(|a, b| b.1.total_cmp(&a.1));
+                            inf.truncate(MAX_INFLUENCES);
+                        }
+                        let sum: f32 = inf.iter().map(|(_, w)| w).sum();
+                        if sum > 0.0 && sum.is_finite() {
+                            vert.weights = [0.0; MAX_INFLUENCES];
+                            for (k, &(j, w)) in inf.iter().enumerate() {
+                                vert.slots[k] = first + j;
+                                vert.weights[k] = w / sum;
+                            }
+                        }
+                    }
+                }
+                vertices.push(vert);
+            }
+            // Material (deduplicated) and texture (decoded once per image).
+            let texture = p.image.and_then(|image| {
+                if let Some(&(_, t)) = texture_of_image.iter().find(|(i, _)| *i == image) {
+                    return t;
+                }
+                let t = match decode(image) {
+                    Ok(img) if img.width() > 0 && img.height() > 0 => {
+                        textures.push(MeshTexture {
+                            levels: mip_chain(img),
+                        });
+                        Some(textures.len() - 1)
+                    }
+                    Ok(_) => {
+                        warnings.push(format!("{label}: image {image} is empty"));
+                        None
+                    }
+                    Err(e) => {
+                        warnings.push(format!("{label}: {e}; drawn untextured"));
+                        None
+                    }
+                };
+                texture_of_image.push((image, t));
+                t
+            });
+            let material = MeshMaterial {
+                base_color: p.base_color,
+                texture: if uv_ok { texture } else { None },
+                double_sided: p.double_sided,
+            };
+            let m = materials
+                .iter()
+                .position(|x| *x == material)
+                .unwrap_or_else(|| {
+                    materials.push(material);
+                    materials.len() - 1
+                });
+            let first_index = indices.len() as u32;
+            indices.extend(p.indices.chunks_exact(3).flatten().map(|&i| base + i));
+            let index_count = indices.len() as u32 - first_index;
+            match draws.last_mut() {
+                Some(MeshDraw {
+                    first_index: f,
+                    index_count: c,
+                    material: dm,
+                }) if *dm == m && *f + *c == first_index => *c += index_count,
+                _ => draws.push(MeshDraw {
+                    first_index,
+                    index_count,
+                    material: m,
+                }),
+            }
+        }
+        Self {
+            id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
+            vertices,
+            indices,
+            draws,
+            materials,
+            textures,
+            warnings,
+            slots,
+            joints_needed,
+        }
+    }
+
+    /// Whether there is anything to draw.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.indices.is_empty()
+    }
+
+    /// Number of palette matrices.
+    #[must_use]
+    pub fn palette_len(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// Rebuilds the palette (column-major f32 matrices) for the rig's world transforms `world`
+    /// (f64 arithmetic, converted at the end). Slots whose joint `world` lacks get identity.
+    pub fn fill_palette(&self, world: &[DAffine3], out: &mut Vec<[[f32; 4]; 4]>) {
+        out.clear();
+        out.extend(self.slots.iter().map(|s| {
+            let m = match *s {
+                Slot::Skin {
+                    joint,
+                    inverse_bind,
+                } => world
+                    .get(joint)
+                    .map_or(DMat4::IDENTITY, |w| DMat4::from(*w) * inverse_bind),
+                Slot::Rigid { joint, offset } => world
+                    .get(joint)
+                    .map_or(DMat4::IDENTITY, |w| DMat4::from(*w * offset)),
+                Slot::Fixed(m) => m,
+            };
+            let m = m.as_mat4();
+            if m.is_finite() {
+                m.to_cols_array_2d()
+            } else {
+                Mat4::IDENTITY.to_cols_array_2d()
+            }
+        }));
+    }
+
+    /// The skinned world positions, blended exactly as the vertex shader does.
+    #[must_use]
+    pub fn skin_cpu(&self, palette: &[[[f32; 4]; 4]]) -> Vec<Vec3> {
+        self.vertices
+            .iter()
+            .map(|v| {
+                let mut m = Mat4::ZERO;
+                for (&s, &w) in v.slots.iter().zip(&v.weights) {
+                    if w != 0.0 {
+                        if let Some(p) = palette.get(s as usize) {
+                            m += Mat4::from_cols_array_2d(p) * w;
+                        }
+                    }
+                }
+                m.transform_point3(Vec3::from(v.position))
+            })
+            .collect()
+    }
+
+    /// The box around the skinned mesh for `palette`, `None` when empty.
+    #[must_use]
+    pub fn bounds(&self, palette: &[[[f32; 4]; 4]]) -> Option<(Vec3, Vec3)> {
+        let pts = self.skin_cpu(palette);
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for p in pts.iter().filter(|p| p.is_finite()) {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        (lo.x <= hi.x).then_some((lo, hi))
+    }
+
+    /// Rig joints the palette needs world transforms of (`world.len()` must be at least this).
+    #[must_use]
+    pub fn joints_needed(&self) -> usize {
+        self.joints_needed
+    }
+}

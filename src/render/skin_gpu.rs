@@ -1,0 +1,272 @@
+//! The GPU side of [`MeshModel`]: the skinning pipeline's bind group layouts, and a model's
+//! vertex, index and palette buffers, textures and per-material bind groups.
+
+use bytemuck::{Pod, Zeroable};
+use wgpu::util::DeviceExt;
+
+use super::model::{MeshDraw, MeshModel, SkinVertex};
+
+/// `struct Material` in `shaders/skin.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct MaterialUniform {
+    /// Base colour factor (linear RGBA).
+    pub base_color: [f32; 4],
+    /// x: 1 when textured; y: 1 when double-sided.
+    pub params: [u32; 4],
+}
+
+pub(super) const SKIN_VERTEX_ATTRIBUTES: [wgpu::VertexAttribute; 7] = wgpu::vertex_attr_array![
+    0 => Float32x3, 1 => Float32x3, 2 => Float32x2, 3 => Uint32x4, 4 => Uint32x4,
+    5 => Float32x4, 6 => Float32x4
+];
+
+/// Layouts and shared objects of the skinning pipeline.
+pub(super) struct SkinResources {
+    pub palette_layout: wgpu::BindGroupLayout,
+    pub material_layout: wgpu::BindGroupLayout,
+    sampler: wgpu::Sampler,
+    white: wgpu::TextureView,
+}
+
+/// A model on the GPU.
+pub(super) struct GpuModel {
+    pub id: u64,
+    pub vertices: wgpu::Buffer,
+    pub indices: wgpu::Buffer,
+    pub draws: Vec<MeshDraw>,
+    pub materials: Vec<wgpu::BindGroup>,
+    pub palette: wgpu::Buffer,
+    pub palette_group: wgpu::BindGroup,
+    pub palette_len: usize,
+}
+
+const PALETTE_STRIDE: u64 = 64;
+
+impl SkinResources {
+    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue) -> Self {
+        let palette_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("ik skin palette layout"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Storage { read_only: true },
+                    has_dynamic_offset: false,
+                    min_binding_size: wgpu::BufferSize::new(PALETTE_STRIDE),
+                },
+                count: None,
+            }],
+        });
+        let material_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("ik skin material layout"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: wgpu::BufferSize::new(
+                            std::mem::size_of::<MaterialUniform>() as u64,
+                        ),
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("ik base colour sampler"),
+            address_mode_u: wgpu::AddressMode::Repeat,
+            address_mode_v: wgpu::AddressMode::Repeat,
+            address_mode_w: wgpu::AddressMode::Repeat,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            ..Default::default()
+        });
+        let white = device
+            .create_texture_with_data(
+                queue,
+                &wgpu::TextureDescriptor {
+                    label: Some("ik white texel"),
+                    size: wgpu::Extent3d {
+                        width: 1,
+                        height: 1,
+                        depth_or_array_layers: 1,
+                    },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: wgpu::TextureFormat::Rgba8UnormSrgb,
+                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                    view_formats: &[],
+                },
+                wgpu::util::TextureDataOrder::LayerMajor,
+                &[255, 255, 255, 255],
+            )
+            .create_view(&wgpu::TextureViewDescriptor::default());
+        Self {
+            palette_layout,
+            material_layout,
+            sampler,
+            white,
+        }
+    }
+
+    /// Uploads `model`: geometry, textures (with their mips), materials and a palette buffer.
+    pub fn upload(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        model: &MeshModel,
+    ) -> GpuModel {
+        let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("ik model vertices"),
+            contents: if model.vertices.is_empty() {
+                &[0u8; std::mem::size_of::<SkinVertex>()]
+            } else {
+                bytemuck::cast_slice(&model.vertices)
+            },
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+        let indices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("ik model indices"),
+            contents: if model.indices.is_empty() {
+                &[0u8; 12]
+            } else {
+                bytemuck::cast_slice(&model.indices)
+            },
+            usage: wgpu::BufferUsages::INDEX,
+        });
+        let max_side = device.limits().max_texture_dimension_2d;
+        let textures: Vec<Option<wgpu::TextureView>> = model
+            .textures
+            .iter()
+            .map(|t| {
+                // Skip levels larger than the device allows.
+                let levels: Vec<_> = t
+                    .levels
+                    .iter()
+                    .skip_while(|l| l.width() > max_side || l.height() > max_side)
+                    .collect();
+                let first = levels.first()?;
+                let texture = device.create_texture(&wgpu::TextureDescriptor {
+                    label: Some("ik base colour"),
+                    size: wgpu::Extent3d {
+                        width: first.width(),
+                        height: first.height(),
+                        depth_or_array_layers: 1,
+                    },
+                    mip_level_count: levels.len() as u32,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: wgpu::TextureFormat::Rgba8UnormSrgb,
+                    usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+                    view_formats: &[],
+                });
+                for (mip, level) in levels.iter().enumerate() {
+                    queue.write_texture(
+                        wgpu::TexelCopyTextureInfo {
+                            texture: &texture,
+                            mip_level: mip as u32,
+                            origin: wgpu::Origin3d::ZERO,
+                            aspect: wgpu::TextureAspect::All,
+                        },
+                        level.as_raw(),
+                        wgpu::TexelCopyBufferLayout {
+                            offset: 0,
+                            bytes_per_row: Some(4 * level.width()),
+                            rows_per_image: Some(level.height()),
+                        },
+                        wgpu::Extent3d {
+                            width: level.width(),
+                            height: level.height(),
+                            depth_or_array_layers: 1,
+                        },
+                    );
+                }
+                Some(texture.create_view(&wgpu::TextureViewDescriptor::default()))
+            })
+            .collect();
+        let materials = model
+            .materials
+            .iter()
+            .map(|m| {
+                let own = m
+                    .texture
+                    .and_then(|t| textures.get(t))
+                    .and_then(Option::as_ref);
+                let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("ik material"),
+                    contents: bytemuck::bytes_of(&MaterialUniform {
+                        base_color: m.base_color,
+                        params: [u32::from(own.is_some()), u32::from(m.double_sided), 0, 0],
+                    }),
+                    usage: wgpu::BufferUsages::UNIFORM,
+                });
+                device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("ik material bind group"),
+                    layout: &self.material_layout,
+                    entries: &[
+                        wgpu::BindGroupEntry {
+                            binding: 0,
+                            resource: uniform.as_entire_binding(),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 1,
+                            resource: wgpu::BindingResource::TextureView(
+                                own.unwrap_or(&self.white),
+                            ),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 2,
+                            resource: wgpu::BindingResource::Sampler(&self.sampler),
+                        },
+                    ],
+                })
+            })
+            .collect();
+        let palette_len = model.palette_len().max(1);
+        let palette = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("ik skin palette"),
+            size: palette_len as u64 * PALETTE_STRIDE,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let palette_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("ik skin palette bind group"),
+            layout: &self.palette_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: palette.as_entire_binding(),
+            }],
+        });
+        GpuModel {
+            id: model.id,
+            vertices,
+            indices,
+            draws: model.draws.clone(),
+            materials,
+            palette,
+            palette_group,
+            palette_len: model.palette_len(),
+        }
+    }
+}
