@@ -385,6 +385,24 @@ impl MeshModel {
         (lo.x <= hi.x).then_some((lo, hi))
     }
 
+    /// How much rig joint `joint` moves vertex `vertex` (the weights of its palette slots: a
+    /// skin joint's, or 1 for a rigid mesh on it); 0 for vertices out of range.
+    #[must_use]
+    pub fn joint_weight(&self, vertex: usize, joint: usize) -> f32 {
+        let Some(v) = self.vertices.get(vertex) else {
+            return 0.0;
+        };
+        v.slots
+            .iter()
+            .zip(&v.weights)
+            .filter(|(&s, _)| {
+                matches!(self.slots.get(s as usize),
+                    Some(Slot::Skin { joint: j, .. } | Slot::Rigid { joint: j, .. }) if *j == joint)
+            })
+            .map(|(_, &w)| w)
+            .sum()
+    }
+
     /// Rig joints the palette needs world transforms of (`world.len()` must be at least this).
     #[must_use]
     pub fn joints_needed(&self) -> usize {

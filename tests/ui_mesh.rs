@@ -1,0 +1,172 @@
+//! Skinned meshes in the real window (egui_kittest, wgpu on whatever adapter is present — a CPU
+//! one in CI): every humanoid of `../shared/gltf` (the corpus beside the project, read-only)
+//! opens with its mesh uploaded and skinned on the GPU, and dragging a hand's goal with the
+//! mouse deforms the mesh: the vertices bound to the hand follow it, and the GPU draws them
+//! where they went.
+#![cfg(feature = "gui")]
+
+use egui_kittest::Harness;
+use glam::{DVec3, Vec3};
+use ik_playground::app::{AppOptions, Command, PlaygroundApp};
+use ik_playground::render::ViewMode;
+
+/// (file under ../shared/gltf, a joint of the left hand: the wrist, or a finger where the hand is
+/// skinned to the forearm)
+const HUMANOIDS: &[(&str, &str)] = &[
+    ("CesiumMan/CesiumMan.glb", "Skeleton_arm_joint_L__2_"),
+    ("RiggedFigure/RiggedFigure.glb", "arm_joint_L_3"),
+    ("Cryptovoxels_VRM/cryptovoxels.vrm", "Left wrist"),
+    ("RobotExpressive/RobotExpressive.glb", "Middle2.L"),
+    ("RobotExpressive_raylib/robot.glb", "Middle2.L"),
+];
+
+fn pixel_difference(a: &image::RgbaImage, b: &image::RgbaImage, centre: egui::Pos2, r: f32) -> f64 {
+    let mut sum = 0.0;
+    let mut n = 0usize;
+    let (x0, x1) = ((centre.x - r).max(0.0) as u32, (centre.x + r) as u32);
+    let (y0, y1) = ((centre.y - r).max(0.0) as u32, (centre.y + r) as u32);
+    for y in y0..y1.min(a.height()) {
+        for x in x0..x1.min(a.width()) {
+            let (p, q) = (a.get_pixel(x, y), b.get_pixel(x, y));
+            sum += (0..3)
+                .map(|c| (f64::from(p[c]) - f64::from(q[c])).abs())
+                .sum::<f64>();
+            n += 1;
+        }
+    }
+    sum / (3.0 * n.max(1) as f64)
+}
+
+#[test]
+fn dragging_a_hand_deforms_each_humanoids_mesh() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/gltf");
+    assert!(root.is_dir(), "{} is missing", root.display());
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 720.0))
+        .wgpu()
+        .build_eframe(|cc| PlaygroundApp::new(cc, AppOptions::default()));
+    h.run_steps(2);
+    assert_eq!(
+        h.state().viewport.gpu_skinning(),
+        Some(true),
+        "the test adapter must run the skinning shader"
+    );
+    for &(file, hand_name) in HUMANOIDS {
+        let path = root.join(file);
+        h.state_mut().apply(Command::Open(path.clone()));
+        h.run_steps(3);
+        let app = h.state();
+        assert!(app.error.is_none(), "{file}: {:?}", app.error);
+        let model = app.doc.model.clone().unwrap_or_else(|| {
+            panic!("{file}: no mesh ({:?})", app.doc.model_note);
+        });
+        assert_eq!(app.viewport.uploaded_model(), Some(model.id), "{file}");
+        assert_eq!(
+            app.viewport.scene().skin_palette.len(),
+            model.palette_len(),
+            "{file}"
+        );
+        let hand = app.doc.rig().find(hand_name).expect("hand joint");
+        let bound: Vec<usize> = (0..model.vertices.len())
+            .filter(|&v| model.joint_weight(v, hand) > 0.9)
+            .collect();
+        assert!(!bound.is_empty(), "{file}: no vertex bound to {hand_name}");
+
+        // A goal on the hand, dragged with the mouse towards the body and down.
+        // Only the hand's goal (the default goals on neighbouring fingers overlap on screen).
+        while let Some(other) = h.state().doc.goals.iter().position(|g| g.effector != hand) {
+            h.state_mut().apply(Command::RemoveGoal(other));
+        }
+        h.run_steps(2);
+        let k = match h.state().doc.goals.iter().position(|g| g.effector == hand) {
+            Some(k) => k,
+            None => {
+                h.state_mut().apply(Command::AddGoal { effector: hand });
+                h.run_steps(3);
+                h.state().doc.goals.len() - 1
+            }
+        };
+        let start = h.state().doc.goals[k].position;
+        let hand_before = h.state().doc.world()[hand].translation;
+        let before_mesh = model.skin_cpu(&h.state().viewport.scene().skin_palette);
+        let screen = |h: &Harness<'_, PlaygroundApp>, p: DVec3| {
+            let s = h.state().viewport.screen_position(p).expect("on screen");
+            egui::pos2(s[0], s[1])
+        };
+        let from = screen(&h, start);
+        let to = from + egui::vec2(-60.0, 70.0);
+        h.drag_at(from);
+        h.run_steps(2);
+        for i in 1..=12 {
+            h.hover_at(from + (to - from) * (i as f32 / 12.0));
+            h.run_steps(1);
+        }
+        h.drop_at(to);
+        h.run_steps(40);
+
+        let app = h.state();
+        let goal = app.doc.goals[k].position;
+        assert!((goal - start).length() > 1e-3, "{file}: the goal did not move");
+        let moved = app.doc.world()[hand].translation - hand_before;
+        assert!(
+            moved.length() > 0.5 * (goal - start).length(),
+            "{file}: the hand barely followed ({} of {})",
+            moved.length(),
+            (goal - start).length()
+        );
+        let after_mesh = model.skin_cpu(&app.viewport.scene().skin_palette);
+        let mean: Vec3 = bound
+            .iter()
+            .map(|&v| after_mesh[v] - before_mesh[v])
+            .sum::<Vec3>()
+            / bound.len() as f32;
+        assert!(
+            f64::from(mean.length()) > 0.5 * moved.length(),
+            "{file}: the hand's vertices moved {} for a hand move of {}",
+            mean.length(),
+            moved.length()
+        );
+        // On screen: a vertex of the hand or forearm (away from the goal handle) is drawn where
+        // it went —
+        // the mesh view differs from the skeleton view there.
+        let to_screen = |h: &Harness<'_, PlaygroundApp>, p: Vec3| screen(h, p.as_dvec3());
+        let goal_px = screen(&h, goal);
+        let forearm = h.state().doc.rig().joint(hand).parent;
+        let arm: Vec<usize> = (0..model.vertices.len())
+            .filter(|&v| {
+                model.joint_weight(v, hand) + forearm.map_or(0.0, |p| model.joint_weight(v, p))
+                    > 0.9
+            })
+            .collect();
+        let Some(&v) = arm
+            .iter()
+            .filter(|&&v| to_screen(&h, after_mesh[v]).distance(goal_px) > 14.0)
+            .max_by(|&&a, &&b| {
+                let da = to_screen(&h, after_mesh[a]).distance(goal_px);
+                let db = to_screen(&h, after_mesh[b]).distance(goal_px);
+                da.total_cmp(&db)
+            })
+        else {
+            panic!("{file}: every hand and forearm vertex is under the goal handle");
+        };
+        let at = to_screen(&h, after_mesh[v]);
+        h.state_mut().viewport.view = ViewMode::Mesh;
+        h.run_steps(1);
+        let mesh_image = h.render().expect("render");
+        h.state_mut().viewport.view = ViewMode::Skeleton;
+        h.run_steps(1);
+        let skeleton_image = h.render().expect("render");
+        h.state_mut().viewport.view = ViewMode::XRay;
+        let ppp = h.ctx.pixels_per_point();
+        let diff = pixel_difference(
+            &mesh_image,
+            &skeleton_image,
+            egui::pos2(at.x * ppp, at.y * ppp),
+            2.0 * ppp,
+        );
+        assert!(
+            diff > 6.0,
+            "{file}: no mesh drawn where the hand's vertex {v} went ({diff:.1})"
+        );
+    }
+}
