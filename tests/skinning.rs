@@ -121,3 +121,82 @@ fn bind_pose_skins_every_vertex_onto_its_bind_position() {
     );
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// The renderer's mesh model (one palette, up to eight `(slot, weight)` pairs per vertex, rigid
+/// meshes as one slot) blends exactly like the reference skinning above, at seeded random poses
+/// of every model: skinned vertices as `Σ wᵢ·World·InverseBind·v`, rigid ones as
+/// `World(joint)·Offset·v`.
+#[cfg(feature = "gui")]
+#[test]
+fn the_renderers_palette_skins_like_the_reference_at_random_poses() {
+    use glam::DVec3;
+    use ik_playground::render::MeshModel;
+    use rand::{Rng, SeedableRng};
+
+    let models = models().expect("../shared/gltf is beside the project");
+    let mut rng = rand::rngs::SmallRng::seed_from_u64(7);
+    let mut drawn = 0;
+    for path in &models {
+        let asset = load_gltf(path).unwrap_or_else(|e| panic!("{e}"));
+        let prims = primitives(&asset).unwrap_or_else(|e| panic!("{e}"));
+        let model = MeshModel::from_asset(&asset).unwrap_or_else(|e| panic!("{e}"));
+        assert!(
+            model.warnings.is_empty(),
+            "{}: {:?}",
+            path.display(),
+            model.warnings
+        );
+        let rf = &asset.rig_file;
+        for _ in 0..3 {
+            let mut q = rf.rig.rest_pose();
+            for v in &mut q {
+                *v += rng.random_range(-0.6..0.6);
+            }
+            let mut world = Vec::new();
+            forward_kinematics(&rf.rig, &q, &mut world);
+            let mut reference: Vec<DVec3> = Vec::new();
+            let mut size: f64 = 1e-9;
+            for p in prims
+                .iter()
+                .filter(|p| !p.positions.is_empty() && p.indices.len() >= 3)
+            {
+                let v3 = |v: &[f32; 3]| DVec3::new(v[0].into(), v[1].into(), v[2].into());
+                match (p.skin, p.rigid) {
+                    (Some(k), _) => {
+                        let m = joint_matrices(&rf.skins[k], &world);
+                        reference.extend(skin_positions(p, &m));
+                    }
+                    (None, Some((joint, offset))) => reference.extend(
+                        p.positions
+                            .iter()
+                            .map(|v| (world[joint] * offset).transform_point3(v3(v))),
+                    ),
+                    _ => reference.extend(
+                        p.positions
+                            .iter()
+                            .map(|v| p.node_world.transform_point3(v3(v))),
+                    ),
+                }
+            }
+            for r in &reference {
+                size = size.max(r.length());
+            }
+            let mut palette = Vec::new();
+            model.fill_palette(&world, &mut palette);
+            let got = model.skin_cpu(&palette);
+            assert_eq!(got.len(), reference.len(), "{}", path.display());
+            let worst = got
+                .iter()
+                .zip(&reference)
+                .map(|(g, r)| (g.as_dvec3() - *r).length())
+                .fold(0.0f64, f64::max);
+            assert!(
+                worst <= 2e-5 * size,
+                "{}: the palette is {worst:.2e} off the reference (size {size:.2})",
+                path.display()
+            );
+        }
+        drawn += usize::from(!model.is_empty());
+    }
+    assert_eq!(drawn, 13, "every corpus model has something to draw");
+}

@@ -106,7 +106,10 @@ fn dragging_a_hand_deforms_each_humanoids_mesh() {
 
         let app = h.state();
         let goal = app.doc.goals[k].position;
-        assert!((goal - start).length() > 1e-3, "{file}: the goal did not move");
+        assert!(
+            (goal - start).length() > 1e-3,
+            "{file}: the goal did not move"
+        );
         let moved = app.doc.world()[hand].translation - hand_before;
         assert!(
             moved.length() > 0.5 * (goal - start).length(),
@@ -169,4 +172,59 @@ fn dragging_a_hand_deforms_each_humanoids_mesh() {
             "{file}: no mesh drawn where the hand's vertex {v} went ({diff:.1})"
         );
     }
+}
+
+/// The View menu switches between x-ray, both, mesh and skeleton; the scene follows (no bones
+/// in mesh view, bones in the overlay layer in x-ray), and a rig without a mesh greys the modes
+/// out and shows its skeleton.
+#[test]
+fn the_view_menu_switches_mesh_and_skeleton() {
+    use egui_kittest::kittest::Queryable;
+    use ik_playground::render::{MeshKind, FLAG_OVERLAY};
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/gltf");
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 720.0))
+        .wgpu()
+        .build_eframe(|cc| PlaygroundApp::new(cc, AppOptions::default()));
+    h.run_steps(2);
+    h.state_mut().apply(Command::Open(root.join("Fox/Fox.glb")));
+    h.run_steps(3);
+    let bones = |h: &Harness<'_, PlaygroundApp>| {
+        h.state().viewport.scene().meshes[MeshKind::Bone.index()].clone()
+    };
+    assert_eq!(h.state().viewport.view, ViewMode::XRay);
+    assert!(!bones(&h).is_empty());
+    assert!(bones(&h).iter().all(|b| b.flags & FLAG_OVERLAY != 0));
+    for (label, mode) in [
+        ("Show: mesh", ViewMode::Mesh),
+        ("Show: both", ViewMode::Both),
+        ("Show: skeleton", ViewMode::Skeleton),
+        ("Show: x-ray", ViewMode::XRay),
+    ] {
+        h.get_by_label("View").click();
+        h.run_steps(2);
+        h.get_by_label(label).click();
+        h.run_steps(2);
+        assert_eq!(h.state().viewport.view, mode, "{label}");
+        let scene = h.state().viewport.scene();
+        assert_eq!(bones(&h).is_empty(), mode == ViewMode::Mesh, "{label}");
+        assert_eq!(
+            scene.skin_palette.is_empty(),
+            mode == ViewMode::Skeleton,
+            "{label}"
+        );
+        if mode == ViewMode::Both {
+            assert!(bones(&h).iter().all(|b| b.flags & FLAG_OVERLAY == 0));
+        }
+        // close the menu
+        h.key_press(egui::Key::Escape);
+        h.run_steps(1);
+    }
+    // a built-in rig has no mesh: its skeleton is drawn whatever the mode
+    h.state_mut().viewport.view = ViewMode::Mesh;
+    h.state_mut().apply(Command::OpenBuiltin("humanoid".into()));
+    h.run_steps(3);
+    assert!(h.state().doc.model.is_none());
+    assert!(!bones(&h).is_empty());
+    assert!(h.state().viewport.scene().skin_palette.is_empty());
 }

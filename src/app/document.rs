@@ -424,7 +424,33 @@ fn default_effectors(rig: &Rig, preferred: &[&str]) -> Vec<usize> {
         .filter(|&(movers, _)| movers >= 2)
         .collect();
     leaves.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
-    let mut out: Vec<usize> = leaves.into_iter().take(4).map(|(_, l)| l).collect();
+    // The deepest leaves, one per hand: leaves branching off a joint with four or more
+    // children (fingers off a wrist) count once — hips and shoulders have fewer.
+    let hand_of = |leaf: usize| {
+        let mut at = rig.joint(leaf).parent;
+        while let Some(j) = at {
+            let children = rig.children(j).len();
+            if children >= 2 {
+                return (children >= 4).then_some(j);
+            }
+            at = rig.joint(j).parent;
+        }
+        None
+    };
+    let mut out: Vec<usize> = Vec::new();
+    let mut hands: Vec<usize> = Vec::new();
+    for &(_, l) in &leaves {
+        if out.len() == 4 {
+            break;
+        }
+        if let Some(h) = hand_of(l) {
+            if hands.contains(&h) {
+                continue;
+            }
+            hands.push(h);
+        }
+        out.push(l);
+    }
     out.sort_unstable();
     out
 }

@@ -1,0 +1,155 @@
+//! A golden image per model of `../shared/gltf` (the corpus beside the project, read in place):
+//! `ik-playground screenshot MODEL` — the skinned mesh at the file's rest pose with the skeleton
+//! drawn through it (x-ray) — compared with `tests/golden/models/NAME.png`, plus CesiumMan posed
+//! by IK (its hands on goals, mesh view): the deformation as the GPU skins it.
+//!
+//! Each reference was looked at before it was committed. They were rendered by Mesa llvmpipe
+//! (LLVM 15.0.6, 256 bits; Mesa 22.3.6) through wgpu's Vulkan backend (lavapipe); rewrite them
+//! with `IK_UPDATE_GOLDEN=1 cargo test --release --test render_models` (and look at them).
+//!
+//! Without any adapter this test fails (it does not skip): install `mesa-vulkan-drivers
+//! libvulkan1` (lavapipe) or `libegl1 libgl1-mesa-dri` (llvmpipe).
+#![cfg(feature = "gui")]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use image::RgbaImage;
+
+const SIZE: &str = "320x240";
+/// A pixel differs when any channel is off by more than this.
+const CHANNEL_TOLERANCE: u8 = 8;
+/// At most this fraction of the pixels may differ.
+const MAX_DIFFERING: f64 = 0.005;
+
+/// (golden name, file under ../shared/gltf, extra screenshot arguments)
+const SHOTS: &[(&str, &str, &[&str])] = &[
+    (
+        "AnimatedMorphCube",
+        "AnimatedMorphCube/AnimatedMorphCube.glb",
+        &[],
+    ),
+    ("CesiumMan", "CesiumMan/CesiumMan.glb", &[]),
+    (
+        "CesiumMan-posed",
+        "CesiumMan/CesiumMan.glb",
+        &[
+            "--view",
+            "mesh",
+            "--goal",
+            "Skeleton_arm_joint_L__2_=0.25,1.2,0.3",
+            "--goal",
+            "Skeleton_arm_joint_R__3_=-0.2,0.9,0.35",
+        ],
+    ),
+    ("Cryptovoxels_VRM", "Cryptovoxels_VRM/cryptovoxels.vrm", &[]),
+    ("Fox", "Fox/Fox.glb", &[]),
+    (
+        "InterpolationTest",
+        "InterpolationTest/InterpolationTest.glb",
+        &[],
+    ),
+    (
+        "NegativeScaleTest",
+        "NegativeScaleTest/NegativeScaleTest.glb",
+        &["--view", "mesh"],
+    ),
+    (
+        "RecursiveSkeletons",
+        "RecursiveSkeletons/RecursiveSkeletons.glb",
+        &[],
+    ),
+    ("RiggedFigure", "RiggedFigure/RiggedFigure.glb", &[]),
+    ("RiggedSimple", "RiggedSimple/RiggedSimple.glb", &[]),
+    (
+        "RobotExpressive",
+        "RobotExpressive/RobotExpressive.glb",
+        &[],
+    ),
+    (
+        "RobotExpressive_raylib",
+        "RobotExpressive_raylib/robot.glb",
+        &[],
+    ),
+    ("SimpleSkin", "SimpleSkin/SimpleSkin.gltf", &[]),
+    (
+        "SimpleSparseAccessor",
+        "SimpleSparseAccessor/SimpleSparseAccessor.gltf",
+        &[],
+    ),
+];
+
+fn beyond_tolerance(a: &RgbaImage, b: &RgbaImage) -> usize {
+    a.pixels()
+        .zip(b.pixels())
+        .filter(|(pa, pb)| {
+            pa.0.iter()
+                .zip(pb.0.iter())
+                .any(|(x, y)| x.abs_diff(*y) > CHANNEL_TOLERANCE)
+        })
+        .count()
+}
+
+#[test]
+fn every_corpus_model_matches_its_golden_image() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let corpus = root.join("../shared/gltf");
+    assert!(corpus.is_dir(), "{} is missing", corpus.display());
+    let golden_dir = root.join("tests/golden/models");
+    let out_dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("models");
+    std::fs::create_dir_all(&out_dir).expect("output dir");
+    let update = std::env::var_os("IK_UPDATE_GOLDEN").is_some_and(|v| v == "1");
+    let mut models: Vec<PathBuf> = SHOTS.iter().map(|s| corpus.join(s.1)).collect();
+    models.sort();
+    models.dedup();
+    assert_eq!(models.len(), 13, "one shot (at least) per corpus model");
+    let mut failures = Vec::new();
+    for &(name, file, extra) in SHOTS {
+        let out = out_dir.join(format!("{name}.png"));
+        let result = Command::new(env!("CARGO_BIN_EXE_ik-playground"))
+            .arg("screenshot")
+            .arg(corpus.join(file))
+            .arg("--out")
+            .arg(&out)
+            .args(["--size", SIZE])
+            .args(extra)
+            .output()
+            .expect("runs");
+        assert!(
+            result.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&result.stderr)
+        );
+        let stderr = String::from_utf8_lossy(&result.stderr);
+        assert!(
+            !stderr.contains("skeleton only"),
+            "{name}: the mesh was not drawn: {stderr}"
+        );
+        let image = image::open(&out).expect("screenshot readable").to_rgba8();
+        let golden_path = golden_dir.join(format!("{name}.png"));
+        if update {
+            std::fs::create_dir_all(&golden_dir).expect("golden dir");
+            image.save(&golden_path).expect("golden written");
+            continue;
+        }
+        let golden = image::open(&golden_path)
+            .unwrap_or_else(|e| {
+                panic!(
+                    "{}: {e} (create it with IK_UPDATE_GOLDEN=1)",
+                    golden_path.display()
+                )
+            })
+            .to_rgba8();
+        assert_eq!(golden.dimensions(), image.dimensions(), "{name}");
+        let bad = beyond_tolerance(&golden, &image);
+        let allowed = (MAX_DIFFERING * f64::from(image.width() * image.height())) as usize;
+        if bad > allowed {
+            failures.push(format!(
+                "{name}: {bad} pixels differ by more than {CHANNEL_TOLERANCE}/255 (allowed \
+                 {allowed}); actual image at {}",
+                out.display()
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
