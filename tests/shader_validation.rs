@@ -1,11 +1,12 @@
 //! Every `shaders/*.wgsl`, with `shaders/common.wgsl` prepended as the renderer embeds it,
 //! parses and validates with naga (the version wgpu uses), the entry points the renderer names
-//! exist, and the `Frame` uniform has the size of `FrameUniforms` on the Rust side.
+//! exist, and the `Frame` and `Material` uniforms have the sizes of `FrameUniforms` and
+//! `MaterialUniform` on the Rust side.
 #![cfg(feature = "gui")]
 
 use std::path::Path;
 
-use ik_playground::render::{FrameUniforms, COMMON_WGSL, SHADERS};
+use ik_playground::render::{FrameUniforms, MaterialUniform, COMMON_WGSL, SHADERS};
 use wgpu::naga;
 
 fn validate(name: &str, source: &str) -> naga::Module {
@@ -20,11 +21,15 @@ fn validate(name: &str, source: &str) -> naga::Module {
     module
 }
 
-fn frame_span(module: &naga::Module) -> Option<u32> {
+fn struct_span(module: &naga::Module, name: &str) -> Option<u32> {
     module.types.iter().find_map(|(_, ty)| match &ty.inner {
-        naga::TypeInner::Struct { span, .. } if ty.name.as_deref() == Some("Frame") => Some(*span),
+        naga::TypeInner::Struct { span, .. } if ty.name.as_deref() == Some(name) => Some(*span),
         _ => None,
     })
+}
+
+fn frame_span(module: &naga::Module) -> Option<u32> {
+    struct_span(module, "Frame")
 }
 
 #[test]
@@ -49,6 +54,13 @@ fn every_shader_file_parses_and_validates() {
                 span as usize,
                 std::mem::size_of::<FrameUniforms>(),
                 "{name}: struct Frame is out of sync with FrameUniforms"
+            );
+        }
+        if let Some(span) = struct_span(&module, "Material") {
+            assert_eq!(
+                span as usize,
+                std::mem::size_of::<MaterialUniform>(),
+                "{name}: struct Material is out of sync with MaterialUniform"
             );
         }
         count += 1;
