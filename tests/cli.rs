@@ -348,3 +348,54 @@ fn solve_writes_the_posed_rig_and_the_pose() {
     let o = run(&["solve", s, "--out", "x.glb"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// Killing `solve` at any moment while it writes over an existing output leaves that file
+/// whole: the old bytes, or a complete new file that loads (the write goes to a temporary file
+/// that is renamed into place). The rig is RecursiveSkeletons (560 KB, read in place from
+/// `../shared/gltf`); kills land across the whole run, start to end.
+#[cfg(unix)]
+#[test]
+fn killing_solve_mid_write_leaves_the_output_whole() {
+    let rig = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/gltf/RecursiveSkeletons/RecursiveSkeletons.glb");
+    assert!(rig.is_file(), "{} is missing", rig.display());
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out.glb");
+    let old = b"the user's previous file".to_vec();
+    let args = |out: &Path| {
+        let mut c = bin();
+        c.arg("solve")
+            .arg(&rig)
+            .args(["--goal", "node9=20,80,25", "--out"])
+            .arg(out);
+        c
+    };
+    // how long a whole run takes
+    let t0 = std::time::Instant::now();
+    let probe = args(&dir.path().join("probe.glb")).output().expect("runs");
+    assert!(probe.status.success(), "{}", String::from_utf8_lossy(&probe.stderr));
+    let whole = t0.elapsed();
+    let new = std::fs::read(dir.path().join("probe.glb")).expect("probe written");
+    let mut outcomes = (0, 0);
+    for k in 0..24 {
+        std::fs::write(&out, &old).expect("old file");
+        let mut child = args(&out)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("spawns");
+        std::thread::sleep(whole.mul_f64(f64::from(k) / 20.0));
+        let _ = child.kill(); // SIGKILL
+        let _ = child.wait();
+        let now = std::fs::read(&out).expect("the output is still there");
+        if now == old {
+            outcomes.0 += 1;
+        } else {
+            assert_eq!(now, new, "kill {k}: the output is neither the old file nor the new one");
+            load_rig(&out).expect("the new file loads");
+            outcomes.1 += 1;
+        }
+    }
+    eprintln!("24 kills: {} left the old file, {} the complete new one", outcomes.0, outcomes.1);
+    assert!(outcomes.0 > 0, "no kill landed before the rename");
+}

@@ -34,7 +34,13 @@ pub fn write_atomic(
         contents(&mut w)?;
         w.flush()?;
         w.get_ref().sync_all()?;
-        std::fs::rename(&tmp, path)
+        std::fs::rename(&tmp, path)?;
+        // the rename itself survives a power cut once the directory is on disk (best effort:
+        // not every platform can open a directory)
+        if let Ok(d) = std::fs::File::open(dir) {
+            let _ = d.sync_all();
+        }
+        Ok(())
     };
     write().inspect_err(|_| {
         let _ = std::fs::remove_file(&tmp);
