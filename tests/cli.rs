@@ -373,7 +373,11 @@ fn killing_solve_mid_write_leaves_the_output_whole() {
     // how long a whole run takes
     let t0 = std::time::Instant::now();
     let probe = args(&dir.path().join("probe.glb")).output().expect("runs");
-    assert!(probe.status.success(), "{}", String::from_utf8_lossy(&probe.stderr));
+    assert!(
+        probe.status.success(),
+        "{}",
+        String::from_utf8_lossy(&probe.stderr)
+    );
     let whole = t0.elapsed();
     let new = std::fs::read(dir.path().join("probe.glb")).expect("probe written");
     let mut outcomes = (0, 0);
@@ -391,11 +395,17 @@ fn killing_solve_mid_write_leaves_the_output_whole() {
         if now == old {
             outcomes.0 += 1;
         } else {
-            assert_eq!(now, new, "kill {k}: the output is neither the old file nor the new one");
+            assert_eq!(
+                now, new,
+                "kill {k}: the output is neither the old file nor the new one"
+            );
             load_rig(&out).expect("the new file loads");
             outcomes.1 += 1;
         }
     }
-    eprintln!("24 kills: {} left the old file, {} the complete new one", outcomes.0, outcomes.1);
+    eprintln!(
+        "24 kills: {} left the old file, {} the complete new one",
+        outcomes.0, outcomes.1
+    );
     assert!(outcomes.0 > 0, "no kill landed before the rename");
 }

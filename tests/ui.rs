@@ -3,7 +3,7 @@
 //! viewport, open a bad file.
 #![cfg(feature = "gui")]
 
-use egui_kittest::kittest::Queryable;
+use egui_kittest::kittest::{NodeT, Queryable};
 use egui_kittest::Harness;
 use glam::DVec3;
 use ik_playground::app::{AppOptions, Command, PlaygroundApp, Selection};
@@ -495,6 +495,60 @@ fn save_as_writes_the_posed_rig_and_never_the_source() {
     h.state_mut().apply(Command::ExportPose(pose.clone()));
     let text = std::fs::read_to_string(&pose).expect("written");
     assert!(text.contains("ik-playground-pose/1"));
+}
+
+/// File → Save (Ctrl+S) overwrites the source only after asking: Cancel leaves it alone,
+/// Overwrite writes the posed rig over it (and it reloads in that pose); a built-in rig has no
+/// file, so the item is greyed out.
+#[test]
+fn save_overwrites_the_source_only_when_the_user_confirms() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let src = dir.path().join("mine.glb");
+    let mut h = harness();
+    h.run_steps(3);
+    // a file of the user's: the humanoid saved once
+    h.state_mut().apply(Command::SaveAs(src.clone()));
+    h.state_mut().apply(Command::Open(src.clone()));
+    h.run_steps(3);
+    let original = std::fs::read(&src).expect("reads");
+    h.state_mut().nudge_goal(0, DVec3::new(-0.1, -0.1, 0.1));
+    h.run_steps(40);
+    let q = h.state().doc.q.clone();
+
+    // Ctrl+S asks; Cancel keeps the file
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
+    h.run_steps(2);
+    assert!(h.state().confirm_overwrite);
+    h.get_by_label("Overwrite the source file?");
+    h.get_by_label("Cancel").click();
+    h.run_steps(2);
+    assert!(!h.state().confirm_overwrite);
+    assert_eq!(std::fs::read(&src).expect("reads"), original);
+
+    // File → Save… then Overwrite writes it
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label("Save (Ctrl+S)…").click();
+    h.run_steps(2);
+    h.get_by_label("Overwrite").click();
+    h.run_steps(2);
+    assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    assert_ne!(std::fs::read(&src).expect("reads"), original);
+    h.state_mut().apply(Command::Open(src.clone()));
+    h.run_steps(2);
+    for (a, b) in h.state().doc.q.iter().zip(&q) {
+        assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+    }
+
+    // a built-in rig: no file to save over
+    h.state_mut().apply(Command::OpenBuiltin("humanoid".into()));
+    h.run_steps(2);
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    assert!(h
+        .get_by_label("Save (Ctrl+S)…")
+        .accesskit_node()
+        .is_disabled());
 }
 
 /// The session (rig, pose, locks, goals, camera, solver settings) survives a restart: what the

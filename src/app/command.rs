@@ -79,6 +79,12 @@ pub enum Command {
     SaveAs(PathBuf),
     /// Show the native save dialog for [`Command::SaveAs`].
     SaveAsDialog,
+    /// Save over the file the rig came from: asks first (a built-in rig goes to Save As).
+    Save,
+    /// The user confirmed: write the posed rig over its source file (atomically).
+    SaveOverSource,
+    /// The user declined the overwrite.
+    CancelSave,
     /// Write the pose as JSON to this file.
     ExportPose(PathBuf),
     /// Show the native save dialog for [`Command::ExportPose`].

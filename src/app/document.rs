@@ -263,6 +263,25 @@ impl Document {
         &self,
         out: &Path,
     ) -> Result<io::gltf_save::SaveReport, io::gltf_save::SaveError> {
+        self.save_to(out, false)
+    }
+
+    /// Writes the posed rig over the file it came from (the user chose to; atomically, so a
+    /// crash leaves the old file). `None` for a built-in rig, which has no file.
+    pub fn save_over_source(
+        &self,
+    ) -> Option<Result<io::gltf_save::SaveReport, io::gltf_save::SaveError>> {
+        match &self.source {
+            Source::File(p) => Some(self.save_to(&p.clone(), true)),
+            Source::Builtin(_) => None,
+        }
+    }
+
+    fn save_to(
+        &self,
+        out: &Path,
+        overwrite_source: bool,
+    ) -> Result<io::gltf_save::SaveReport, io::gltf_save::SaveError> {
         let (dir, src) = match &self.source {
             Source::File(p) => (Some(Self::dir_of(p)), Some(p.as_path())),
             Source::Builtin(_) => (None, None),
@@ -275,7 +294,7 @@ impl Document {
             self.rig(),
             &self.q,
             out,
-            false,
+            overwrite_source,
         )
     }
 

@@ -130,6 +130,8 @@ pub struct PlaygroundApp {
     pub history: undo::History,
     /// The animation clip and time picked in the Animation panel.
     anim_pick: (usize, f64),
+    /// "Overwrite the source file?" is being asked.
+    pub confirm_overwrite: bool,
     outliner: panels::outliner::OutlinerState,
     /// Whether the solver still has work (else the app idles).
     active: bool,
@@ -252,6 +254,7 @@ impl PlaygroundApp {
             solver: Box::new(LevenbergMarquardt::default()),
             history: undo::History::default(),
             anim_pick: (0, 0.0),
+            confirm_overwrite: false,
             outliner: panels::outliner::OutlinerState::default(),
             active: true,
             slider_joint: None,
@@ -477,6 +480,26 @@ impl PlaygroundApp {
                 }
                 Err(e) => self.error = Some(format!("save failed: {e}")),
             },
+            Command::Save => match &self.doc.source {
+                Source::File(_) => self.confirm_overwrite = true,
+                Source::Builtin(_) => self.apply(Command::SaveAsDialog),
+            },
+            Command::CancelSave => self.confirm_overwrite = false,
+            Command::SaveOverSource => {
+                self.confirm_overwrite = false;
+                match self.doc.save_over_source() {
+                    Some(Ok(report)) => {
+                        let mut msg = format!("saved the posed rig over {}", self.doc.name);
+                        for w in report.warnings {
+                            msg.push_str(&format!("; {w}"));
+                        }
+                        log::info!("{msg}");
+                        self.notice = Some(msg);
+                    }
+                    Some(Err(e)) => self.error = Some(format!("save failed: {e}")),
+                    None => self.apply(Command::SaveAsDialog),
+                }
+            }
             Command::SaveAsDialog => {
                 let stem = match &self.doc.source {
                     Source::File(p) => p
@@ -660,6 +683,19 @@ impl PlaygroundApp {
             ui.menu_button("File", |ui| {
                 if ui.button("Open…").clicked() {
                     out.push(Command::OpenDialog);
+                    ui.close();
+                }
+                let is_file = matches!(self.doc.source, Source::File(_));
+                if ui
+                    .add_enabled(is_file, egui::Button::new("Save (Ctrl+S)…"))
+                    .on_hover_text(
+                        "write the posed rig over the file it came from — after asking; the \
+                         write is atomic, so a crash leaves the old file",
+                    )
+                    .on_disabled_hover_text("a built-in rig has no file: use Save As")
+                    .clicked()
+                {
+                    out.push(Command::Save);
                     ui.close();
                 }
                 if ui
@@ -944,6 +980,37 @@ impl eframe::App for PlaygroundApp {
                 out.push(Command::Redo);
             } else if undo {
                 out.push(Command::Undo);
+            }
+            if ui.ctx().input_mut(|i| {
+                i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::S))
+            }) {
+                out.push(Command::Save);
+            }
+        }
+        if self.confirm_overwrite {
+            let name = self.doc.name.clone();
+            let modal =
+                egui::Modal::new(ui.make_persistent_id("confirm overwrite")).show(ui.ctx(), |ui| {
+                    ui.heading("Overwrite the source file?");
+                    ui.label(format!(
+                        "{name} will be replaced by the rig in its current pose, with its joint \
+                     settings (the rest pose is kept in extras.ik.rest). This cannot be undone."
+                    ));
+                    ui.horizontal(|ui| {
+                        if ui.button("Overwrite").clicked() {
+                            out.push(Command::SaveOverSource);
+                        }
+                        if ui.button("Save As… instead").clicked() {
+                            out.push(Command::CancelSave);
+                            out.push(Command::SaveAsDialog);
+                        }
+                        if ui.button("Cancel").clicked() {
+                            out.push(Command::CancelSave);
+                        }
+                    });
+                });
+            if modal.should_close() && out.is_empty() {
+                out.push(Command::CancelSave);
             }
         }
 
