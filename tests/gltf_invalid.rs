@@ -1,7 +1,8 @@
 //! The Khronos validator's bad-input corpus (`../shared/gltf-invalid`): every file loads or
 //! fails cleanly (one-line error that starts with the path), never panics and takes under 2 s;
 //! files the validator rejects in the categories a rig loader reads must be rejected, and the
-//! files it accepts there must load.
+//! files it accepts there must load. A file that loads is also opened as the window opens it
+//! (animations, meshes, images decoded for the GPU), inside the same time limit.
 
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
@@ -79,7 +80,16 @@ fn run(path: &Path) -> Option<(Outcome, Duration)> {
     let p = path.to_path_buf();
     std::thread::spawn(move || {
         let t = Instant::now();
-        let r = std::panic::catch_unwind(|| load_rig(&p));
+        let r = std::panic::catch_unwind(|| {
+            let rf = load_rig(&p)?;
+            // what the window does on top: clips, the mesh model, the textures
+            #[cfg(feature = "gui")]
+            {
+                let doc = ik_playground::app::Document::open(&p)?;
+                assert_eq!(doc.rig().len(), rf.rig.len());
+            }
+            Ok::<_, ik_playground::io::LoadError>(rf)
+        });
         let outcome = match r {
             Ok(Ok(rf)) => Outcome::Loaded(rf.rig.len()),
             Ok(Err(e)) => Outcome::Failed(e.to_string()),

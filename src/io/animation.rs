@@ -24,6 +24,23 @@ pub struct Clip {
     pub channels: usize,
 }
 
+/// Whether channel `ch` of animation `anim` names a node, sampler and accessors that exist (the
+/// `gltf` crate's accessors unwrap them; its validation lets a missing target node through).
+fn channel_resolves(asset: &GltfAsset, anim: usize, ch: usize) -> bool {
+    let root = asset.document.as_json();
+    let Some(a) = root.animations.get(anim) else {
+        return false;
+    };
+    let Some(c) = a.channels.get(ch) else {
+        return false;
+    };
+    let node_ok = c.target.node.value() < root.nodes.len();
+    let sampler_ok = a.samplers.get(c.sampler.value()).is_some_and(|s| {
+        s.input.value() < root.accessors.len() && s.output.value() < root.accessors.len()
+    });
+    node_ok && sampler_ok
+}
+
 /// The file's animations that move at least one joint of its rig.
 #[must_use]
 pub fn clips(asset: &GltfAsset) -> Vec<Clip> {
@@ -32,7 +49,10 @@ pub fn clips(asset: &GltfAsset) -> Vec<Clip> {
     for a in asset.document.animations() {
         let mut duration = 0.0f64;
         let mut channels = 0;
-        for c in a.channels() {
+        for (k, c) in a.channels().enumerate() {
+            if !channel_resolves(asset, a.index(), k) {
+                continue;
+            }
             let node = c.target().node().index();
             if !joint_of.get(node).is_some_and(Option::is_some) {
                 continue;
@@ -147,7 +167,10 @@ pub fn pose_at(asset: &GltfAsset, clip: usize, t: f64) -> Option<Vec<f64>> {
     let anim = asset.document.animations().nth(clip)?;
     let rig = &asset.rig_file.rig;
     let mut posed: Vec<Option<Trs>> = vec![None; rig.len()];
-    for c in anim.channels() {
+    for (k, c) in anim.channels().enumerate() {
+        if !channel_resolves(asset, clip, k) {
+            continue;
+        }
         let node = c.target().node().index();
         let Some(Some(j)) = asset.rig_file.joint_of_node.get(node).copied() else {
             continue;
