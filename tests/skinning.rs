@@ -200,3 +200,60 @@ fn the_renderers_palette_skins_like_the_reference_at_random_poses() {
     }
     assert_eq!(drawn, 13, "every corpus model has something to draw");
 }
+
+/// The skinning matrices of every skinned model, with each skin joint placed at its bind
+/// transform directly (`MeshNode · InverseBind⁻¹`, whether or not the rig's joints can take that
+/// pose): linear blend skinning puts every vertex on its bind position — RobotExpressive and
+/// RecursiveSkeletons included, whose bind poses move joints.
+#[test]
+fn skinning_matrices_at_the_bind_transforms_reproduce_the_bind_mesh() {
+    let models = models().expect("../shared/gltf is beside the project");
+    let mut checked = 0;
+    for path in &models {
+        let asset = load_gltf(path).unwrap_or_else(|e| panic!("{e}"));
+        let prims = primitives(&asset).unwrap_or_else(|e| panic!("{e}"));
+        let rf = &asset.rig_file;
+        if rf.skins.is_empty() {
+            continue;
+        }
+        let mut rest = Vec::new();
+        forward_kinematics(&rf.rig, &rf.rig.rest_pose(), &mut rest);
+        let bind = bind_world(rf, &prims);
+        let world: Vec<_> = bind
+            .iter()
+            .zip(&rest)
+            .map(|(b, r)| b.unwrap_or(*r))
+            .collect();
+        let (mut worst, mut size) = (0.0f64, 1e-9f64);
+        for p in prims.iter().filter(|p| p.skin.is_some()) {
+            let k = p.skin.unwrap_or(0);
+            // the first mesh of a skin defines its bind transforms (see bind_world): check the
+            // meshes on that node's frame
+            let first = prims
+                .iter()
+                .find(|q| q.skin == Some(k))
+                .map(|q| q.node_world);
+            if first != Some(p.node_world) {
+                continue;
+            }
+            let m = joint_matrices(&rf.skins[k], &world);
+            let got = skin_positions(p, &m);
+            for (v, g) in p.positions.iter().zip(&got) {
+                let v = p.node_world.transform_point3(glam::DVec3::new(
+                    v[0].into(),
+                    v[1].into(),
+                    v[2].into(),
+                ));
+                size = size.max(v.length());
+                worst = worst.max((v - *g).length());
+            }
+        }
+        assert!(
+            worst <= 1e-5 * size,
+            "{}: {worst:.2e} off at the bind transforms (size {size:.2})",
+            path.display()
+        );
+        checked += 1;
+    }
+    assert_eq!(checked, 9, "the nine skinned models of the corpus");
+}
