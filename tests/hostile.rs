@@ -194,3 +194,45 @@ fn a_2_gb_declared_buffer_is_refused_without_allocating_it() {
     );
     refused(&path, &["buffer 0"]);
 }
+
+/// Images with neither `uri` nor `bufferView`, or a `bufferView` without `mimeType` (the `gltf`
+/// crate's `Image::source` unwraps both; found by `cargo fuzz`), and an image that is not an
+/// image: the file opens, the image is reported, nothing panics.
+#[test]
+fn broken_images_are_reported_not_fatal() {
+    use ik_playground::io::gltf_import::load_gltf;
+    use ik_playground::io::mesh::image_bytes;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let data = |b: &[u8]| {
+        use base64::Engine as _;
+        format!(
+            "data:application/octet-stream;base64,{}",
+            base64::engine::general_purpose::STANDARD.encode(b)
+        )
+    };
+    let text = doc(
+        json!([{"name": "root"}]),
+        json!({
+            "images": [
+                {},
+                {"bufferView": 0},
+                {"uri": data(b"not a png")},
+            ],
+            "bufferViews": [{"buffer": 0, "byteLength": 4}],
+            "buffers": [{"byteLength": 4, "uri": data(b"abcd")}],
+        }),
+    );
+    let path = write(dir.path(), "images.gltf", &text);
+    let asset = load_gltf(&path).expect("loads");
+    let e0 = image_bytes(&asset, 0).expect_err("no source");
+    assert!(e0.contains("neither a uri nor a bufferView"), "{e0}");
+    // a view without a MIME type still gives its bytes (decoders sniff the format)
+    assert_eq!(image_bytes(&asset, 1).expect("bytes").0, b"abcd");
+    assert_eq!(image_bytes(&asset, 2).expect("bytes").0, b"not a png");
+    assert!(image_bytes(&asset, 3).is_err());
+    #[cfg(feature = "gui")]
+    {
+        let doc = ik_playground::app::Document::open(&path).expect("the window opens it");
+        assert_eq!(doc.rig().len(), 1);
+    }
+}

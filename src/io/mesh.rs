@@ -288,61 +288,65 @@ pub fn bind_pose(rf: &super::RigFile, prims: &[Primitive]) -> Vec<f64> {
 /// file names one: from a buffer view, a `data:` URI or a file beside the glTF.
 pub fn image_bytes(asset: &GltfAsset, image: usize) -> Result<(Vec<u8>, Option<String>), String> {
     use base64::Engine as _;
-    let img = asset
-        .document
-        .images()
-        .nth(image)
+    // Read the JSON itself: the `gltf` crate's `Image::source` unwraps a missing `uri` or
+    // `mimeType`, which its validation lets through.
+    let root = asset.document.as_json();
+    let img = root
+        .images
+        .get(image)
         .ok_or_else(|| format!("image {image} does not exist"))?;
-    match img.source() {
-        gltf::image::Source::View { view, mime_type } => {
-            let data = asset
-                .buffers
-                .get(view.buffer().index())
-                .filter(|b| !b.is_empty())
-                .ok_or_else(|| format!("image {image}: its buffer is not available"))?;
-            let start = view.offset();
-            let end = start
-                .checked_add(view.length())
-                .filter(|&e| e <= data.len())
-                .ok_or_else(|| format!("image {image}: its buffer view is out of range"))?;
-            Ok((data[start..end].to_vec(), Some(mime_type.to_string())))
-        }
-        gltf::image::Source::Uri { uri, mime_type } => {
-            if let Some(rest) = uri.strip_prefix("data:") {
-                let comma = rest
-                    .find(',')
-                    .ok_or_else(|| format!("image {image}: its data URI has no ','"))?;
-                let (header, payload) = (&rest[..comma], &rest[comma + 1..]);
-                let media = header.split(';').next().unwrap_or_default();
-                let bytes = if header.to_ascii_lowercase().ends_with(";base64") {
-                    base64::engine::general_purpose::STANDARD
-                        .decode(payload)
-                        .map_err(|e| format!("image {image}: bad base64 data: {e}"))?
-                } else {
-                    percent_encoding::percent_decode_str(payload).collect()
-                };
-                let mime = mime_type
-                    .map(str::to_string)
-                    .or_else(|| (!media.is_empty()).then(|| media.to_string()));
-                Ok((bytes, mime))
-            } else {
-                let rel = percent_encoding::percent_decode_str(uri).decode_utf8_lossy();
-                if rel.contains("://") || std::path::Path::new(&*rel).is_absolute() {
-                    return Err(format!(
-                        "image {image}: '{}' is not a path relative to the file",
-                        uri.escape_debug()
-                    ));
-                }
-                let dir = asset
-                    .rig_file
-                    .path
-                    .parent()
-                    .unwrap_or_else(|| std::path::Path::new("."));
-                let path = dir.join(&*rel);
-                let bytes = std::fs::read(&path)
-                    .map_err(|e| format!("image {image}: {}: {e}", path.display()))?;
-                Ok((bytes, mime_type.map(str::to_string)))
-            }
-        }
+    let mime = img.mime_type.as_ref().map(|m| m.0.clone());
+    if let Some(view) = img.buffer_view {
+        let view = root
+            .buffer_views
+            .get(view.value())
+            .ok_or_else(|| format!("image {image}: buffer view {} does not exist", view.value()))?;
+        let data = asset
+            .buffers
+            .get(view.buffer.value())
+            .filter(|b| !b.is_empty())
+            .ok_or_else(|| format!("image {image}: its buffer is not available"))?;
+        let start = view.byte_offset.map_or(0, |o| o.0 as usize);
+        let end = start
+            .checked_add(view.byte_length.0 as usize)
+            .filter(|&e| e <= data.len())
+            .ok_or_else(|| format!("image {image}: its buffer view is out of range"))?;
+        return Ok((data[start..end].to_vec(), mime));
     }
+    let uri = img
+        .uri
+        .as_deref()
+        .ok_or_else(|| format!("image {image} has neither a uri nor a bufferView"))?;
+    if let Some(rest) = uri.strip_prefix("data:") {
+        let comma = rest
+            .find(',')
+            .ok_or_else(|| format!("image {image}: its data URI has no ','"))?;
+        let (header, payload) = (&rest[..comma], &rest[comma + 1..]);
+        let media = header.split(';').next().unwrap_or_default();
+        let bytes = if header.to_ascii_lowercase().ends_with(";base64") {
+            base64::engine::general_purpose::STANDARD
+                .decode(payload)
+                .map_err(|e| format!("image {image}: bad base64 data: {e}"))?
+        } else {
+            percent_encoding::percent_decode_str(payload).collect()
+        };
+        let mime = mime.or_else(|| (!media.is_empty()).then(|| media.to_string()));
+        return Ok((bytes, mime));
+    }
+    let rel = percent_encoding::percent_decode_str(uri).decode_utf8_lossy();
+    if rel.contains("://") || std::path::Path::new(&*rel).is_absolute() {
+        return Err(format!(
+            "image {image}: '{}' is not a path relative to the file",
+            uri.escape_debug()
+        ));
+    }
+    let dir = asset
+        .rig_file
+        .path
+        .parent()
+        .unwrap_or_else(|| std::path::Path::new("."));
+    let path = dir.join(&*rel);
+    let bytes =
+        std::fs::read(&path).map_err(|e| format!("image {image}: {}: {e}", path.display()))?;
+    Ok((bytes, mime))
 }
