@@ -236,3 +236,59 @@ fn broken_images_are_reported_not_fatal() {
         assert_eq!(doc.rig().len(), 1);
     }
 }
+
+/// Animation channels the `gltf` crate's validation lets through and its accessors unwrap: an
+/// unknown `path`, a target node that does not exist (found by `cargo fuzz` and the invalid
+/// corpus). The channels that remain are read; nothing panics.
+#[test]
+fn broken_animation_channels_are_skipped() {
+    use ik_playground::io::animation::{clips, pose_at};
+    use ik_playground::io::gltf_import::load_gltf;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let data = |b: &[u8]| {
+        use base64::Engine as _;
+        format!(
+            "data:application/octet-stream;base64,{}",
+            base64::engine::general_purpose::STANDARD.encode(b)
+        )
+    };
+    // times [0, 1]; rotations (x, y, z, w) identity and a quarter turn about z
+    let mut bytes = Vec::new();
+    for v in [
+        0.0f32, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.7071068, 0.7071068,
+    ] {
+        bytes.extend(v.to_le_bytes());
+    }
+    let text = doc(
+        json!([{"name": "root", "children": [1]}, {"name": "arm", "translation": [0, 1, 0],
+                "extras": {"ik": {"joint": "revolute", "axis": [0, 0, 1]}}}]),
+        json!({
+            "animations": [{
+                "samplers": [{"input": 0, "output": 1}],
+                "channels": [
+                    {"sampler": 0, "target": {"node": 1, "path": "rotatio"}},
+                    {"sampler": 0, "target": {"node": 7, "path": "rotation"}},
+                    {"sampler": 0, "target": {"node": 1, "path": "rotation"}},
+                ],
+            }],
+            "accessors": [
+                {"bufferView": 0, "componentType": 5126, "count": 2, "type": "SCALAR",
+                 "min": [0], "max": [1]},
+                {"bufferView": 1, "componentType": 5126, "count": 2, "type": "VEC4"},
+            ],
+            "bufferViews": [
+                {"buffer": 0, "byteLength": 8},
+                {"buffer": 0, "byteOffset": 8, "byteLength": 32},
+            ],
+            "buffers": [{"byteLength": 40, "uri": data(&bytes)}],
+        }),
+    );
+    let path = write(dir.path(), "anim.gltf", &text);
+    let asset = load_gltf(&path).expect("loads");
+    let c = clips(&asset);
+    assert_eq!(c.len(), 1, "the clip with one good channel");
+    let q = pose_at(&asset, 0, 1.0).expect("samples");
+    let arm = asset.rig_file.rig.find("arm").expect("arm");
+    let dof = asset.rig_file.rig.dof_range(arm).start;
+    assert!((q[dof] - std::f64::consts::FRAC_PI_2).abs() < 1e-5, "{q:?}");
+}

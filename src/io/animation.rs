@@ -24,8 +24,9 @@ pub struct Clip {
     pub channels: usize,
 }
 
-/// Whether channel `ch` of animation `anim` names a node, sampler and accessors that exist (the
-/// `gltf` crate's accessors unwrap them; its validation lets a missing target node through).
+/// Whether channel `ch` of animation `anim` names a node, sampler and accessors that exist and a
+/// known path and interpolation (the `gltf` crate's accessors unwrap them; its validation lets
+/// some of them through).
 fn channel_resolves(asset: &GltfAsset, anim: usize, ch: usize) -> bool {
     let root = asset.document.as_json();
     let Some(a) = root.animations.get(anim) else {
@@ -34,11 +35,17 @@ fn channel_resolves(asset: &GltfAsset, anim: usize, ch: usize) -> bool {
     let Some(c) = a.channels.get(ch) else {
         return false;
     };
+    use gltf::json::validation::Checked;
     let node_ok = c.target.node.value() < root.nodes.len();
+    // (the crate's validation lets an unknown `path` or `interpolation` through, and its
+    // accessors unwrap them)
+    let path_ok = matches!(c.target.path, Checked::Valid(_));
     let sampler_ok = a.samplers.get(c.sampler.value()).is_some_and(|s| {
-        s.input.value() < root.accessors.len() && s.output.value() < root.accessors.len()
+        s.input.value() < root.accessors.len()
+            && s.output.value() < root.accessors.len()
+            && matches!(s.interpolation, Checked::Valid(_))
     });
-    node_ok && sampler_ok
+    node_ok && path_ok && sampler_ok
 }
 
 /// The file's animations that move at least one joint of its rig.
