@@ -252,10 +252,20 @@ fn broken_animation_channels_are_skipped() {
             base64::engine::general_purpose::STANDARD.encode(b)
         )
     };
+    use std::f32::consts::FRAC_1_SQRT_2;
     // times [0, 1]; rotations (x, y, z, w) identity and a quarter turn about z
     let mut bytes = Vec::new();
     for v in [
-        0.0f32, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.7071068, 0.7071068,
+        0.0f32,
+        1.0,
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+        0.0,
+        0.0,
+        FRAC_1_SQRT_2,
+        FRAC_1_SQRT_2,
     ] {
         bytes.extend(v.to_le_bytes());
     }
