@@ -302,3 +302,38 @@ fn broken_animation_channels_are_skipped() {
     let dof = asset.rig_file.rig.dof_range(arm).start;
     assert!((q[dof] - std::f64::consts::FRAC_PI_2).abs() < 1e-5, "{q:?}");
 }
+
+/// Mesh attributes of the wrong type (POSITION as VEC4, found by `cargo fuzz`: the `gltf`
+/// crate's reader asserts on it) are refused by the mesh reader naming the attribute; the rig
+/// still loads.
+#[test]
+fn mistyped_mesh_attributes_are_refused() {
+    use ik_playground::io::gltf_import::load_gltf;
+    use ik_playground::io::mesh::primitives;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let bytes = vec![0u8; 48];
+    let uri = {
+        use base64::Engine as _;
+        format!(
+            "data:application/octet-stream;base64,{}",
+            base64::engine::general_purpose::STANDARD.encode(&bytes)
+        )
+    };
+    let text = doc(
+        json!([{"name": "root", "mesh": 0}]),
+        json!({
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+            "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC4",
+                           "min": [0, 0, 0, 0], "max": [0, 0, 0, 0]}],
+            "bufferViews": [{"buffer": 0, "byteLength": 48}],
+            "buffers": [{"byteLength": 48, "uri": uri}],
+        }),
+    );
+    let path = write(dir.path(), "vec4.gltf", &text);
+    let asset = load_gltf(&path).expect("the rig loads");
+    let err = primitives(&asset).expect_err("refused").to_string();
+    assert!(
+        err.contains("vec4.gltf") && err.contains("POSITION is Vec4"),
+        "{err}"
+    );
+}

@@ -114,6 +114,7 @@ pub fn primitives(asset: &GltfAsset) -> Result<Vec<Primitive>, MeshError> {
                 primitive: pi,
                 what,
             };
+            check_accessor_types(&prim).map_err(err)?;
             let reader = prim.reader(|b| asset.buffers.get(b.index()).map(Vec::as_slice));
             let Some(pos) = reader.read_positions() else {
                 continue;
@@ -204,6 +205,58 @@ pub fn primitives(asset: &GltfAsset) -> Result<Vec<Primitive>, MeshError> {
         }
     }
     Ok(out)
+}
+
+/// The attributes this module reads, and the indices, have the types glTF allows them (the
+/// `gltf` crate's readers assume so, and its validation does not check).
+fn check_accessor_types(prim: &gltf::Primitive<'_>) -> Result<(), String> {
+    use gltf::accessor::{DataType as T, Dimensions as D};
+    use gltf::Semantic;
+    let ok = |what: String, acc: &gltf::Accessor<'_>, dims: D, types: &[T]| {
+        if acc.dimensions() == dims && types.contains(&acc.data_type()) {
+            Ok(())
+        } else {
+            Err(format!(
+                "{what} is {:?} {:?}; glTF wants {dims:?} of {}",
+                acc.dimensions(),
+                acc.data_type(),
+                types
+                    .iter()
+                    .map(|t| format!("{t:?}"))
+                    .collect::<Vec<_>>()
+                    .join(" or ")
+            ))
+        }
+    };
+    for (semantic, acc) in prim.attributes() {
+        match semantic {
+            Semantic::Positions => ok("POSITION".into(), &acc, D::Vec3, &[T::F32])?,
+            Semantic::Normals => ok("NORMAL".into(), &acc, D::Vec3, &[T::F32])?,
+            Semantic::TexCoords(k) => ok(
+                format!("TEXCOORD_{k}"),
+                &acc,
+                D::Vec2,
+                &[T::F32, T::U8, T::U16],
+            )?,
+            Semantic::Joints(k) => ok(format!("JOINTS_{k}"), &acc, D::Vec4, &[T::U8, T::U16])?,
+            Semantic::Weights(k) => ok(
+                format!("WEIGHTS_{k}"),
+                &acc,
+                D::Vec4,
+                &[T::F32, T::U8, T::U16],
+            )?,
+            _ => {}
+        }
+    }
+    if let Some(acc) = prim.indices() {
+        ok(
+            "the indices".into(),
+            &acc,
+            D::Scalar,
+            &[T::U8, T::U16, T::U32],
+        )?;
+    }
+    Ok(())
 }
 
 /// The skinning matrices of `skin` for the rig's world transforms `world`:
