@@ -324,7 +324,7 @@ fn mistyped_mesh_attributes_are_refused() {
         json!({
             "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
             "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC4",
-                           "min": [0, 0, 0, 0], "max": [0, 0, 0, 0]}],
+                           "min": [0, 0, 0], "max": [0, 0, 0]}],
             "bufferViews": [{"buffer": 0, "byteLength": 48}],
             "buffers": [{"byteLength": 48, "uri": uri}],
         }),
