@@ -237,9 +237,10 @@ fn broken_images_are_reported_not_fatal() {
     }
 }
 
-/// Animation channels the `gltf` crate's validation lets through and its accessors unwrap: an
-/// unknown `path`, a target node that does not exist (found by `cargo fuzz` and the invalid
-/// corpus). The channels that remain are read; nothing panics.
+/// Animation channels the `gltf` crate's validation lets through and its accessors unwrap or
+/// assert on: an unknown `path`, a target node that does not exist, times and values of the
+/// wrong accessor types (found by `cargo fuzz` and the invalid corpus). The channels that remain
+/// are read; nothing panics.
 #[test]
 fn broken_animation_channels_are_skipped() {
     use ik_playground::io::animation::{clips, pose_at};
@@ -274,11 +275,12 @@ fn broken_animation_channels_are_skipped() {
                 "extras": {"ik": {"joint": "revolute", "axis": [0, 0, 1]}}}]),
         json!({
             "animations": [{
-                "samplers": [{"input": 0, "output": 1}],
+                "samplers": [{"input": 0, "output": 1}, {"input": 1, "output": 0}],
                 "channels": [
                     {"sampler": 0, "target": {"node": 1, "path": "rotatio"}},
                     {"sampler": 0, "target": {"node": 7, "path": "rotation"}},
                     {"sampler": 0, "target": {"node": 1, "path": "rotation"}},
+                    {"sampler": 1, "target": {"node": 1, "path": "rotation"}},
                 ],
             }],
             "accessors": [

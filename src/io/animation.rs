@@ -45,7 +45,34 @@ fn channel_resolves(asset: &GltfAsset, anim: usize, ch: usize) -> bool {
             && s.output.value() < root.accessors.len()
             && matches!(s.interpolation, Checked::Valid(_))
     });
-    node_ok && path_ok && sampler_ok
+    if !(node_ok && path_ok && sampler_ok) {
+        return false;
+    }
+    // the accessors have the types the readers assume (times: float scalars; values by path)
+    use gltf::accessor::{DataType as T, Dimensions as D};
+    let Some(s) = a.samplers.get(c.sampler.value()) else {
+        return false;
+    };
+    let acc = |i: usize| asset.document.accessors().nth(i);
+    let (Some(input), Some(output)) = (acc(s.input.value()), acc(s.output.value())) else {
+        return false;
+    };
+    let times_ok = input.dimensions() == D::Scalar && input.data_type() == T::F32;
+    let values_ok = match c.target.path {
+        Checked::Valid(gltf::json::animation::Property::Translation)
+        | Checked::Valid(gltf::json::animation::Property::Scale) => {
+            output.dimensions() == D::Vec3 && output.data_type() == T::F32
+        }
+        Checked::Valid(gltf::json::animation::Property::Rotation) => {
+            output.dimensions() == D::Vec4
+                && matches!(output.data_type(), T::F32 | T::I8 | T::U8 | T::I16 | T::U16)
+        }
+        Checked::Valid(gltf::json::animation::Property::MorphTargetWeights) => {
+            output.dimensions() == D::Scalar
+        }
+        Checked::Invalid => false,
+    };
+    times_ok && values_ok
 }
 
 /// The file's animations that move at least one joint of its rig.
