@@ -193,17 +193,39 @@ impl Document {
         let mut doc = Self::new(name, Source::File(path.to_path_buf()), file, &[]);
         doc.source_bytes = std::sync::Arc::from(bytes);
         if let Some(asset) = doc.asset() {
-            doc.clips = io::animation::clips(&asset);
-            match crate::render::MeshModel::from_asset(&asset) {
-                Ok(m) => {
-                    if !m.warnings.is_empty() {
-                        doc.model_note = Some(m.warnings.join("; "));
-                    }
-                    if !m.is_empty() {
-                        doc.model = Some(std::sync::Arc::new(m));
+            // The animations and meshes are read through the `gltf` crate, whose readers
+            // assert on some malformed data our checks may not have foreseen: a panic there
+            // costs the file its meshes and clips, not the session.
+            let extra = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                (
+                    io::animation::clips(&asset),
+                    crate::render::MeshModel::from_asset(&asset),
+                )
+            }));
+            match extra {
+                Ok((clips, model)) => {
+                    doc.clips = clips;
+                    match model {
+                        Ok(m) => {
+                            if !m.warnings.is_empty() {
+                                doc.model_note = Some(m.warnings.join("; "));
+                            }
+                            if !m.is_empty() {
+                                doc.model = Some(std::sync::Arc::new(m));
+                            }
+                        }
+                        Err(e) => {
+                            doc.model_note = Some(format!("{e}; the skeleton is drawn alone"));
+                        }
                     }
                 }
-                Err(e) => doc.model_note = Some(format!("{e}; the skeleton is drawn alone")),
+                Err(_) => {
+                    doc.model_note = Some(format!(
+                        "{}: its meshes and animations could not be read (malformed data); the \
+                         skeleton is drawn alone",
+                        path.display()
+                    ));
+                }
             }
         }
         Ok(doc)
@@ -233,7 +255,10 @@ impl Document {
         let Some(asset) = self.asset() else {
             return false;
         };
-        let Some(q) = io::animation::pose_at(&asset, clip, time) else {
+        let sampled = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            io::animation::pose_at(&asset, clip, time)
+        }));
+        let Ok(Some(q)) = sampled else {
             return false;
         };
         if q.len() != self.q.len() || asset.rig_file.rig.len() != self.rig().len() {
