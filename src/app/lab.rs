@@ -283,7 +283,7 @@ pub struct RaceResults {
 pub const RACE_TIMING_REPEATS: usize = 3;
 
 /// Runs the race: for each method of [`SOLVER_NAMES`], a fresh solver, its `check`, then up to
-/// `setup.iterations` single-iteration searches ([`SearchMode::Converge`]) from `setup.start`
+/// `setup.iterations` single-iteration searches ([`crate::ik::SearchMode::Converge`]) from `setup.start`
 /// recording the residual after each, then timed [`ik::solve`] calls from the same start. Works
 /// on copies: nothing outside `setup` changes.
 #[must_use]

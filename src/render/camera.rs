@@ -216,7 +216,7 @@ impl Camera {
     }
 
     /// Orbits by a pointer movement of `(dx, dy)` pixels: dragging right turns the scene right,
-    /// dragging down raises the eye. See [`ORBIT_RADIANS_PER_PIXEL`].
+    /// dragging down raises the eye. See `ORBIT_RADIANS_PER_PIXEL`.
     pub fn orbit(&mut self, dx: f32, dy: f32) {
         self.yaw -= dx * ORBIT_RADIANS_PER_PIXEL;
         self.yaw = self.yaw.rem_euclid(std::f32::consts::TAU);

@@ -9,7 +9,7 @@ use glam::Vec3;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum MeshKind {
     /// Octahedral bone: head at the origin, tail at (0, 1, 0), a square waist at
-    /// y = [`BONE_WAIST`] with corners at (±1, y, 0) and (0, y, ±1). Scale x and z by the half
+    /// y = `BONE_WAIST` with corners at (±1, y, 0) and (0, y, ±1). Scale x and z by the half
     /// width and y by the length.
     Bone,
     /// Unit sphere at the origin.

@@ -13,6 +13,11 @@
 //! 3. [`Renderer::render_to_target`] (or [`Renderer::render`] inside your own pass) draws it.
 //! 4. [`pick`] answers "what is under the pointer" from the same `SceneView`, on the CPU.
 //!
+//! A file's meshes: build a [`MeshModel`] once per file, upload it with
+//! [`Renderer::set_model`] (a renderer made by [`Renderer::for_adapter`] skins them), and each
+//! frame fill [`SceneView::skin_palette`] with [`MeshModel::fill_palette`] from the same world
+//! transforms; [`SceneOptions::view`] says whether the mesh, the skeleton or both are drawn.
+//!
 //! ```no_run
 //! use ik_playground::kinematics::{forward_kinematics_frames, Rig};
 //! use ik_playground::render::{Camera, Renderer, SceneView, Selection, ViewportTarget};

@@ -1,4 +1,4 @@
-//! One file per panel. Each draws from the app's state and returns [`Command`]s. The solver
+//! One file per panel. Each draws from the app's state and returns [`Command`](super::Command)s. The solver
 //! lab's windows (`residual_plot`, `race`, `jacobian`) only show and hold view state: they
 //! never change the document.
 
