@@ -788,6 +788,12 @@ impl PlaygroundApp {
                 if let Some(note) = &self.doc.model_note {
                     ui.weak(note);
                 }
+                if has_mesh && self.viewport.gpu_skinning() == Some(false) {
+                    ui.weak(
+                        "this GPU cannot run the skinning shader (no storage buffers in vertex \
+                         shaders): the skeleton is drawn alone",
+                    );
+                }
             });
             ui.menu_button("Lab", |ui| self.lab_menu(ui));
             ui.separator();

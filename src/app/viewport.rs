@@ -226,7 +226,8 @@ impl Viewport {
             active,
         };
         self.scene.options.up = self.camera.up;
-        self.scene.options.view = if doc.model.is_some() {
+        let can_skin = self.gpu.as_ref().is_none_or(|g| g.renderer.gpu_skinning());
+        self.scene.options.view = if doc.model.is_some() && can_skin {
             self.view
         } else {
             ViewMode::Skeleton
