@@ -1,7 +1,11 @@
 //! Damped least squares: `Δq = Jᵀ(JJᵀ + λ²I)⁻¹e` (Wampler 1986; Nakamura & Hanafusa 1986) with
 //! a fixed damping λ, or an adaptive one that is zero away from singularities and grows as the
 //! smallest singular value σ_min of J falls below a threshold ε:
-//! `λ² = λ_max² (1 − (σ_min/ε)²)` (Maciejewski & Klein 1988). Optionally a secondary task in
+//! `λ² = λ_max² (1 − (σ_min/ε)²)` (Maciejewski & Klein 1988), times `min(1, |e|²/ε²)` so that it
+//! fades as the residual e does (Sugihara 2011's error-dependent damping): near a solution the
+//! step is Gauss–Newton's even at a singularity, and converges quadratically rather than at the
+//! damped rate; far from one — an unreachable goal — it is as damped as before. Optionally a
+//! secondary task in
 //! the null space — joint-limit avoidance and a pull of ball joints towards rest — projected
 //! with the damped `I − J⁺J`. A backtracking search keeps every step downhill.
 
@@ -16,7 +20,8 @@ use super::IkError;
 pub enum Damping {
     /// A constant λ (rig units).
     Fixed(f64),
-    /// `λ_max` and the singular-value threshold `ε` of the adaptive rule.
+    /// `λ_max` and the singular-value threshold `ε` of the adaptive rule (ε is also the residual
+    /// below which the damping fades, in rig units).
     Adaptive { max: f64, threshold: f64 },
 }
 
@@ -128,7 +133,12 @@ impl Solver for DampedLeastSquares {
                         if smin >= threshold {
                             0.0
                         } else {
-                            max * max * (1.0 - (smin / threshold).powi(2))
+                            // fading with the residual once it is below ε (Sugihara's
+                            // error-dependent damping): Gauss–Newton, quadratic, close to a
+                            // solution even at a singularity; as damped as ever far from one
+                            let e2: f64 = ws.e.iter().map(|v| v * v).sum();
+                            let fade = (e2 / (threshold * threshold)).min(1.0);
+                            max * max * (1.0 - (smin / threshold).powi(2)) * fade
                         }
                     }
                 };

@@ -102,7 +102,7 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
             let mut adaptive = matches!(p.dls.damping, Damping::Adaptive { .. });
             ui.horizontal(|ui| {
                 ui.radio_value(&mut adaptive, true, "adaptive λ")
-                    .on_hover_text("λ is 0 away from singularities and grows as the smallest singular value falls below the threshold");
+                    .on_hover_text("λ is 0 away from singularities and grows as the smallest singular value falls below the threshold; it fades again as the residual falls below the threshold (fast convergence next to a solution)");
                 ui.radio_value(&mut adaptive, false, "fixed λ")
                     .on_hover_text("the same λ everywhere: robust, but slow near solutions");
             });
