@@ -21,7 +21,7 @@ struct SkinOut {
     @location(1) normal: vec3<f32>,
     @location(2) uv: vec2<f32>,
     // Sign of det(world_from_mesh): negative where the transform mirrors (winding flips).
-    @location(3) handedness: f32,
+    @location(3) @interpolate(flat) handedness: f32,
 };
 
 struct Material {
@@ -64,6 +64,26 @@ fn vs_skin(v: SkinIn) -> SkinOut {
     out.clip = layered(frame.clip_from_world * vec4<f32>(world, 1.0), 0u);
     out.uv = v.uv;
     out.handedness = select(-1.0, 1.0, dot(c0, cross(c1, c2)) >= 0.0);
+    return out;
+}
+
+// Vertices skinned on the CPU (devices without storage buffers in the vertex stage): already in
+// the world. Keep in sync with `PreskinnedVertex` in src/render/model.rs.
+struct PreskinnedIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) uv: vec2<f32>,
+    @location(3) handedness: f32,
+};
+
+@vertex
+fn vs_preskinned(v: PreskinnedIn) -> SkinOut {
+    var out: SkinOut;
+    out.normal = v.normal;
+    out.world = v.position;
+    out.clip = layered(frame.clip_from_world * vec4<f32>(v.position, 1.0), 0u);
+    out.uv = v.uv;
+    out.handedness = v.handedness;
     return out;
 }
 

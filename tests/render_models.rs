@@ -1,7 +1,8 @@
 //! A golden image per model of `../shared/gltf` (the corpus beside the project, read in place):
 //! `ik-playground screenshot MODEL` — the skinned mesh at the file's rest pose with the skeleton
 //! drawn through it (x-ray) — compared with `tests/golden/models/NAME.png`, plus CesiumMan posed
-//! by IK (its hands on goals, mesh view): the deformation as the GPU skins it.
+//! by IK (its hands on goals, mesh view): the deformation as the GPU skins it; and the CPU
+//! skinning fallback draws the same pictures as the GPU path.
 //!
 //! Each reference was looked at before it was committed. They were rendered by Mesa llvmpipe
 //! (LLVM 15.0.6, 256 bits; Mesa 22.3.6) through wgpu's Vulkan backend (lavapipe); rewrite them
@@ -125,8 +126,8 @@ fn every_corpus_model_matches_its_golden_image() {
         );
         let stderr = String::from_utf8_lossy(&result.stderr);
         assert!(
-            !stderr.contains("skeleton only"),
-            "{name}: the mesh was not drawn: {stderr}"
+            !stderr.contains("skinned on the CPU"),
+            "{name}: the GPU skinning path must be the one tested here: {stderr}"
         );
         let image = image::open(&out).expect("screenshot readable").to_rgba8();
         let golden_path = golden_dir.join(format!("{name}.png"));
@@ -155,4 +156,94 @@ fn every_corpus_model_matches_its_golden_image() {
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The two skinning paths draw the same picture: the vertex shader blending the palette, and the
+/// CPU fallback (for devices without storage buffers in the vertex stage) blending it in Rust and
+/// uploading the vertices — CesiumMan posed by IK (textured, skinned) and NegativeScaleTest
+/// (mirrored nodes: the winding the determinant gives decides what is culled).
+#[test]
+fn gpu_and_cpu_skinning_draw_the_same_picture() {
+    use ik_playground::ik::{self, Goal, Problem, SolveOptions};
+    use ik_playground::io::gltf_import::load_gltf;
+    use ik_playground::kinematics::forward_kinematics_frames;
+    use ik_playground::render::{
+        AdapterPreference, Camera, MeshModel, OffscreenRenderer, SceneView, Selection, SkinPath,
+        Up, ViewMode,
+    };
+    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/gltf");
+    if !corpus.is_dir() {
+        eprintln!("skipped: {} is not there", corpus.display());
+        return;
+    }
+    let mut gpu = OffscreenRenderer::with_skin_path(AdapterPreference::Software, SkinPath::Gpu)
+        .unwrap_or_else(|e| panic!("rendering tests need a wgpu adapter: {e}"));
+    let mut cpu = OffscreenRenderer::with_skin_path(AdapterPreference::Software, SkinPath::Cpu)
+        .unwrap_or_else(|e| panic!("rendering tests need a wgpu adapter: {e}"));
+    assert!(
+        gpu.gpu_skinning(),
+        "the test adapter must run the skinning shader"
+    );
+    assert!(!cpu.gpu_skinning());
+    /// (file, position goals: joint and point)
+    type Case = (&'static str, &'static [(&'static str, [f64; 3])]);
+    let cases: [Case; 2] = [
+        (
+            "CesiumMan/CesiumMan.glb",
+            &[
+                ("Skeleton_arm_joint_L__2_", [0.25, 1.2, 0.3]),
+                ("Skeleton_arm_joint_R__3_", [-0.2, 0.9, 0.35]),
+            ],
+        ),
+        ("NegativeScaleTest/NegativeScaleTest.glb", &[]),
+    ];
+    for (file, goals) in cases {
+        let asset = load_gltf(&corpus.join(file)).unwrap_or_else(|e| panic!("{e}"));
+        let rig = &asset.rig_file.rig;
+        let mut q = rig.rest_pose();
+        if !goals.is_empty() {
+            let goals: Vec<Goal> = goals
+                .iter()
+                .map(|(n, p)| Goal::position(rig.find(n).expect("joint"), (*p).into()))
+                .collect();
+            let mut solver = ik::solver_by_name("lm").expect("lm");
+            ik::solve(
+                solver.as_mut(),
+                &Problem::new(rig, &goals),
+                &mut q,
+                &SolveOptions::default(),
+            )
+            .expect("solves");
+        }
+        let (mut world, mut frames) = (Vec::new(), Vec::new());
+        forward_kinematics_frames(rig, &q, &mut world, &mut frames);
+        let model = MeshModel::from_asset(&asset).expect("meshes");
+        let mut scene = SceneView::new();
+        scene.options.view = ViewMode::Mesh;
+        scene.fill_from_rig(rig, &world, &frames, &Selection::default(), &[]);
+        model.fill_palette(&world, &mut scene.skin_palette);
+        let (lo, hi) = model.bounds(&scene.skin_palette).expect("a mesh");
+        scene.include_box(lo, hi);
+        let mut camera = Camera::new(Up::Y);
+        camera.frame_aspect(lo, hi, 4.0 / 3.0);
+        gpu.set_model(Some(&model)).expect("upload");
+        cpu.set_model(Some(&model)).expect("upload");
+        let a = gpu.render(&scene, &camera, 320, 240).expect("renders");
+        let b = cpu.render(&scene, &camera, 320, 240).expect("renders");
+        let bad = beyond_tolerance(&a, &b);
+        // and the mesh is there at all: many pixels differ from the background-only picture
+        let mut empty = scene.clone();
+        empty.skin_palette.clear();
+        let c = gpu.render(&empty, &camera, 320, 240).expect("renders");
+        let covered = beyond_tolerance(&a, &c);
+        eprintln!("{file}: mesh covers {covered} pixels; GPU vs CPU skinning: {bad} differ");
+        assert!(
+            covered > 2_000,
+            "{file}: the mesh covers only {covered} pixels"
+        );
+        assert!(
+            bad <= 40,
+            "{file}: {bad} pixels differ between GPU and CPU skinning"
+        );
+    }
 }

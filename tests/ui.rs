@@ -518,11 +518,11 @@ fn save_overwrites_the_source_only_when_the_user_confirms() {
     // Ctrl+S asks; Cancel keeps the file
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
     h.run_steps(2);
-    assert!(h.state().confirm_overwrite);
+    assert_eq!(h.state().confirm_overwrite.as_deref(), Some(src.as_path()));
     h.get_by_label("Overwrite the source file?");
     h.get_by_label("Cancel").click();
     h.run_steps(2);
-    assert!(!h.state().confirm_overwrite);
+    assert!(h.state().confirm_overwrite.is_none());
     assert_eq!(std::fs::read(&src).expect("reads"), original);
 
     // File → Save… then Overwrite writes it

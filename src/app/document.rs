@@ -194,38 +194,36 @@ impl Document {
         doc.source_bytes = std::sync::Arc::from(bytes);
         if let Some(asset) = doc.asset() {
             // The animations and meshes are read through the `gltf` crate, whose readers
-            // assert on some malformed data our checks may not have foreseen: a panic there
-            // costs the file its meshes and clips, not the session.
-            let extra = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                (
-                    io::animation::clips(&asset),
-                    crate::render::MeshModel::from_asset(&asset),
-                )
+            // assert on some malformed data our checks may not have foreseen: a panic in one
+            // costs the file that part (with a note), not the session.
+            let clips = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                io::animation::clips(&asset)
             }));
-            match extra {
-                Ok((clips, model)) => {
-                    doc.clips = clips;
-                    match model {
-                        Ok(m) => {
-                            if !m.warnings.is_empty() {
-                                doc.model_note = Some(m.warnings.join("; "));
-                            }
-                            if !m.is_empty() {
-                                doc.model = Some(std::sync::Arc::new(m));
-                            }
-                        }
-                        Err(e) => {
-                            doc.model_note = Some(format!("{e}; the skeleton is drawn alone"));
-                        }
+            let model = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                crate::render::MeshModel::from_asset(&asset)
+            }));
+            let mut notes = Vec::new();
+            match clips {
+                Ok(c) => doc.clips = c,
+                Err(_) => {
+                    notes.push("its animations could not be read (malformed data)".to_string())
+                }
+            }
+            match model {
+                Ok(Ok(m)) => {
+                    notes.extend(m.warnings.iter().cloned());
+                    if !m.is_empty() {
+                        doc.model = Some(std::sync::Arc::new(m));
                     }
                 }
-                Err(_) => {
-                    doc.model_note = Some(format!(
-                        "{}: its meshes and animations could not be read (malformed data); the \
-                         skeleton is drawn alone",
-                        path.display()
-                    ));
-                }
+                Ok(Err(e)) => notes.push(format!("{e}; the skeleton is drawn alone")),
+                Err(_) => notes.push(format!(
+                    "{}: its meshes could not be read (malformed data); the skeleton is drawn alone",
+                    path.display()
+                )),
+            }
+            if !notes.is_empty() {
+                doc.model_note = Some(notes.join("; "));
             }
         }
         Ok(doc)
@@ -448,7 +446,8 @@ fn builtin_effectors(name: &str) -> &'static [&'static str] {
 }
 
 /// Effectors for default goals: the `preferred` names that exist, else up to four of the
-/// deepest leaves that at least two DOF-bearing joints move.
+/// deepest leaves that at least two DOF-bearing joints move, one per hand (a heuristic: leaves
+/// branching off a joint with four or more children count once).
 fn default_effectors(rig: &Rig, preferred: &[&str]) -> Vec<usize> {
     let named: Vec<usize> = preferred.iter().filter_map(|n| rig.find(n)).collect();
     if !named.is_empty() {

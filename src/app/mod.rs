@@ -130,8 +130,8 @@ pub struct PlaygroundApp {
     pub history: undo::History,
     /// The animation clip and time picked in the Animation panel.
     anim_pick: (usize, f64),
-    /// "Overwrite the source file?" is being asked.
-    pub confirm_overwrite: bool,
+    /// "Overwrite this file?" is being asked, about this file (the document's source then).
+    pub confirm_overwrite: Option<PathBuf>,
     outliner: panels::outliner::OutlinerState,
     /// Whether the solver still has work (else the app idles).
     active: bool,
@@ -254,7 +254,7 @@ impl PlaygroundApp {
             solver: Box::new(LevenbergMarquardt::default()),
             history: undo::History::default(),
             anim_pick: (0, 0.0),
-            confirm_overwrite: false,
+            confirm_overwrite: None,
             outliner: panels::outliner::OutlinerState::default(),
             active: true,
             slider_joint: None,
@@ -481,12 +481,18 @@ impl PlaygroundApp {
                 Err(e) => self.error = Some(format!("save failed: {e}")),
             },
             Command::Save => match &self.doc.source {
-                Source::File(_) => self.confirm_overwrite = true,
+                Source::File(p) => self.confirm_overwrite = Some(p.clone()),
                 Source::Builtin(_) => self.apply(Command::SaveAsDialog),
             },
-            Command::CancelSave => self.confirm_overwrite = false,
+            Command::CancelSave => self.confirm_overwrite = None,
             Command::SaveOverSource => {
-                self.confirm_overwrite = false;
+                let asked = self.confirm_overwrite.take();
+                // only the file the user was asked about, and only while it is the source
+                let same =
+                    matches!((&asked, &self.doc.source), (Some(a), Source::File(p)) if a == p);
+                if !same {
+                    return;
+                }
                 match self.doc.save_over_source() {
                     Some(Ok(report)) => {
                         let mut msg = format!("saved the posed rig over {}", self.doc.name);
@@ -584,6 +590,7 @@ impl PlaygroundApp {
 
     fn replace_document(&mut self, doc: Document) {
         self.doc = doc;
+        self.confirm_overwrite = None;
         self.history.clear();
         self.lab.new_document();
         self.solver.reset();
@@ -788,10 +795,13 @@ impl PlaygroundApp {
                 if let Some(note) = &self.doc.model_note {
                     ui.weak(note);
                 }
+                if let Some(e) = &self.viewport.mesh_error {
+                    ui.weak(e);
+                }
                 if has_mesh && self.viewport.gpu_skinning() == Some(false) {
                     ui.weak(
-                        "this GPU cannot run the skinning shader (no storage buffers in vertex \
-                         shaders): the skeleton is drawn alone",
+                        "this GPU has no storage buffers in vertex shaders: the mesh is skinned \
+                         on the CPU",
                     );
                 }
             });
@@ -993,7 +1003,7 @@ impl eframe::App for PlaygroundApp {
                 out.push(Command::Save);
             }
         }
-        if self.confirm_overwrite {
+        if self.confirm_overwrite.is_some() {
             let name = self.doc.name.clone();
             let modal =
                 egui::Modal::new(ui.make_persistent_id("confirm overwrite")).show(ui.ctx(), |ui| {

@@ -77,6 +77,10 @@ pub struct Viewport {
     pub lab: LabOverlay,
     /// What to draw of a rig with a mesh (rigs without one always show their skeleton).
     pub view: ViewMode,
+    /// Why the document's mesh could not be uploaded, if it could not.
+    pub mesh_error: Option<String>,
+    /// The model id the GPU refused (not retried every frame).
+    refused_model: Option<u64>,
 }
 
 fn v3(d: DVec3) -> Vec3 {
@@ -137,6 +141,8 @@ impl Viewport {
             rect: egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1280.0, 720.0)),
             lab: LabOverlay::default(),
             view: ViewMode::default(),
+            mesh_error: None,
+            refused_model: None,
         }
     }
 
@@ -226,8 +232,7 @@ impl Viewport {
             active,
         };
         self.scene.options.up = self.camera.up;
-        let can_skin = self.gpu.as_ref().is_none_or(|g| g.renderer.gpu_skinning());
-        self.scene.options.view = if doc.model.is_some() && can_skin {
+        self.scene.options.view = if doc.model.is_some() {
             self.view
         } else {
             ViewMode::Skeleton
@@ -452,8 +457,29 @@ impl Viewport {
                         gpu.texture,
                     );
             }
-            gpu.renderer
-                .set_model(device, &gpu.state.queue, doc.model.as_deref());
+            // upload a new model once (inside an error scope: a model the GPU cannot hold must
+            // not take the app down); a refused one is not tried again
+            let wanted = doc.model.as_ref().map(|m| m.id);
+            if gpu.renderer.model_id() != wanted && self.refused_model != wanted {
+                let queue = &gpu.state.queue;
+                let renderer = &mut gpu.renderer;
+                let result = crate::render::offscreen::scoped(device, || {
+                    renderer.set_model(device, queue, doc.model.as_deref())
+                });
+                let failure = match result {
+                    Ok(Ok(())) => None,
+                    Ok(Err(e)) => Some(e),
+                    Err(e) => Some(e.to_string()),
+                };
+                if let Some(e) = failure {
+                    log::warn!("{}: the mesh is not drawn: {e}", doc.name);
+                    self.mesh_error = Some(format!("the mesh is not drawn: {e}"));
+                    self.refused_model = wanted;
+                    let _ = gpu.renderer.set_model(device, queue, None);
+                } else {
+                    self.mesh_error = None;
+                }
+            }
             gpu.renderer.prepare(
                 device,
                 &gpu.state.queue,

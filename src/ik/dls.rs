@@ -4,8 +4,8 @@
 //! `λ² = λ_max² (1 − (σ_min/ε)²)` (Maciejewski & Klein 1988), times `min(1, |e|²/ε²)` so that it
 //! fades as the residual e does (Sugihara 2011's error-dependent damping): near a solution the
 //! step is Gauss–Newton's even at a singularity, and converges quadratically rather than at the
-//! damped rate; far from one — an unreachable goal — it is as damped as before. Optionally a
-//! secondary task in
+//! damped rate; far from one — an unreachable goal — it is as damped as before (goals on several
+//! priority levels use the plain rule in the task-priority step). Optionally a secondary task in
 //! the null space — joint-limit avoidance and a pull of ball joints towards rest — projected
 //! with the damped `I − J⁺J`. A backtracking search keeps every step downhill.
 
@@ -143,7 +143,10 @@ impl Solver for DampedLeastSquares {
                     }
                 };
                 // keep the system solvable even exactly at rank loss
-                if !ws.damped_step(lambda2.max(1e-12), f64::INFINITY) {
+                // (a floor relative to J's scale, so rigs in cm or mm stay solvable too)
+                let floor = 1e-12 * (1.0 + ws.gram.trace() / ws.gram.nrows().max(1) as f64);
+                let lambda2 = lambda2.max(floor);
+                if !ws.damped_step(lambda2, f64::INFINITY) {
                     return false;
                 }
                 if st.null_space_gain > 0.0 {
@@ -156,7 +159,7 @@ impl Solver for DampedLeastSquares {
                     ws.j_times(&z);
                     let jz = ws.jdq.clone();
                     let saved = std::mem::replace(&mut ws.e, jz);
-                    let ok = ws.damped_step(lambda2.max(1e-12), f64::INFINITY);
+                    let ok = ws.damped_step(lambda2, f64::INFINITY);
                     ws.e = saved;
                     if ok {
                         for ((d, zz), s) in ws.dq.iter_mut().zip(&z).zip(&step) {

@@ -69,6 +69,7 @@ fn channel_resolves(asset: &GltfAsset, anim: usize, ch: usize) -> bool {
         }
         Checked::Valid(gltf::json::animation::Property::MorphTargetWeights) => {
             output.dimensions() == D::Scalar
+                && matches!(output.data_type(), T::F32 | T::I8 | T::U8 | T::I16 | T::U16)
         }
         Checked::Invalid => false,
     };
@@ -209,6 +210,9 @@ pub fn pose_at(asset: &GltfAsset, clip: usize, t: f64) -> Option<Vec<f64>> {
         let Some(Some(j)) = asset.rig_file.joint_of_node.get(node).copied() else {
             continue;
         };
+        if matches!(c.target().property(), Property::MorphTargetWeights) {
+            continue;
+        }
         let reader = c.reader(|b| asset.buffers.get(b.index()).map(Vec::as_slice));
         let Some(times) = reader.read_inputs().map(Iterator::collect::<Vec<f32>>) else {
             continue;

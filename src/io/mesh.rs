@@ -114,7 +114,12 @@ pub fn primitives(asset: &GltfAsset) -> Result<Vec<Primitive>, MeshError> {
                 primitive: pi,
                 what,
             };
-            check_accessor_types(&prim).map_err(err)?;
+            let tex_set = prim
+                .material()
+                .pbr_metallic_roughness()
+                .base_color_texture()
+                .map(|t| t.tex_coord());
+            check_accessor_types(&prim, skin.is_some(), tex_set).map_err(err)?;
             let reader = prim.reader(|b| asset.buffers.get(b.index()).map(Vec::as_slice));
             let Some(pos) = reader.read_positions() else {
                 continue;
@@ -207,9 +212,14 @@ pub fn primitives(asset: &GltfAsset) -> Result<Vec<Primitive>, MeshError> {
     Ok(out)
 }
 
-/// The attributes this module reads, and the indices, have the types glTF allows them (the
+/// The attributes this module reads (the weights only of skinned meshes, the texture coordinates
+/// only of the base colour texture's set), and the indices, have the types glTF allows them (the
 /// `gltf` crate's readers assume so, and its validation does not check).
-fn check_accessor_types(prim: &gltf::Primitive<'_>) -> Result<(), String> {
+fn check_accessor_types(
+    prim: &gltf::Primitive<'_>,
+    skinned: bool,
+    tex_set: Option<u32>,
+) -> Result<(), String> {
     use gltf::accessor::{DataType as T, Dimensions as D};
     use gltf::Semantic;
     let ok = |what: String, acc: &gltf::Accessor<'_>, dims: D, types: &[T]| {
@@ -232,19 +242,25 @@ fn check_accessor_types(prim: &gltf::Primitive<'_>) -> Result<(), String> {
         match semantic {
             Semantic::Positions => ok("POSITION".into(), &acc, D::Vec3, &[T::F32])?,
             Semantic::Normals => ok("NORMAL".into(), &acc, D::Vec3, &[T::F32])?,
-            Semantic::TexCoords(k) => ok(
-                format!("TEXCOORD_{k}"),
-                &acc,
-                D::Vec2,
-                &[T::F32, T::U8, T::U16],
-            )?,
-            Semantic::Joints(k) => ok(format!("JOINTS_{k}"), &acc, D::Vec4, &[T::U8, T::U16])?,
-            Semantic::Weights(k) => ok(
-                format!("WEIGHTS_{k}"),
-                &acc,
-                D::Vec4,
-                &[T::F32, T::U8, T::U16],
-            )?,
+            Semantic::TexCoords(k) if tex_set == Some(k) => {
+                ok(
+                    format!("TEXCOORD_{k}"),
+                    &acc,
+                    D::Vec2,
+                    &[T::F32, T::U8, T::U16],
+                )?;
+            }
+            Semantic::Joints(k) if skinned => {
+                ok(format!("JOINTS_{k}"), &acc, D::Vec4, &[T::U8, T::U16])?;
+            }
+            Semantic::Weights(k) if skinned => {
+                ok(
+                    format!("WEIGHTS_{k}"),
+                    &acc,
+                    D::Vec4,
+                    &[T::F32, T::U8, T::U16],
+                )?;
+            }
             _ => {}
         }
     }
@@ -337,6 +353,9 @@ pub fn bind_pose(rf: &super::RigFile, prims: &[Primitive]) -> Vec<f64> {
     super::gltf_import::pose_from_trs(rig, &posed)
 }
 
+/// Largest external image file read (256 MiB).
+pub const MAX_IMAGE_FILE: u64 = 256 << 20;
+
 /// The encoded bytes (PNG, JPEG, …) of image `image` of the asset and its MIME type when the
 /// file names one: from a buffer view, a `data:` URI or a file beside the glTF.
 pub fn image_bytes(asset: &GltfAsset, image: usize) -> Result<(Vec<u8>, Option<String>), String> {
@@ -399,6 +418,22 @@ pub fn image_bytes(asset: &GltfAsset, image: usize) -> Result<(Vec<u8>, Option<S
         .parent()
         .unwrap_or_else(|| std::path::Path::new("."));
     let path = dir.join(&*rel);
+    // a regular file of a sane size (not a FIFO or /dev/zero behind a `../..` URI)
+    let meta =
+        std::fs::metadata(&path).map_err(|e| format!("image {image}: {}: {e}", path.display()))?;
+    if !meta.is_file() {
+        return Err(format!(
+            "image {image}: {} is not a regular file",
+            path.display()
+        ));
+    }
+    if meta.len() > MAX_IMAGE_FILE {
+        return Err(format!(
+            "image {image}: {} is {} bytes, more than the {MAX_IMAGE_FILE} an image may have here",
+            path.display(),
+            meta.len()
+        ));
+    }
     let bytes =
         std::fs::read(&path).map_err(|e| format!("image {image}: {}: {e}", path.display()))?;
     Ok((bytes, mime))

@@ -90,7 +90,7 @@ pub use scene::{
     Pickable, SceneOptions, SceneView, Selection, Srgba, TriVertex, ViewMode, FLAG_GRID_FADE,
     FLAG_OVERLAY, FLAG_UNLIT,
 };
-pub use skin_gpu::MaterialUniform;
+pub use skin_gpu::{MaterialUniform, SkinPath};
 
 /// `shaders/common.wgsl`: the `Frame` uniforms, depth layering and colour encoding, prepended
 /// to every shader (WGSL has no includes).

@@ -12,8 +12,9 @@
 //! * a skinned vertex without influences: its mesh node's rest transform.
 //!
 //! The renderer uploads the palette to a storage buffer and blends in its vertex shader
-//! (`shaders/skin.wgsl`); [`MeshModel::skin_cpu`] is the same arithmetic on the CPU, for tests
-//! and bounds.
+//! (`shaders/skin.wgsl`); on a device without storage buffers in the vertex stage it blends on
+//! the CPU instead ([`skin_vertices`], the same arithmetic) and uploads the skinned vertices.
+//! [`MeshModel::skin_cpu`] gives the positions alone, for tests and bounds.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -43,6 +44,62 @@ pub struct SkinVertex {
     pub slots: [u32; MAX_INFLUENCES],
     /// Weights (summing to 1).
     pub weights: [f32; MAX_INFLUENCES],
+}
+
+/// A vertex skinned on the CPU, in the world (36 bytes; `PreskinnedIn` in `shaders/skin.wgsl`):
+/// what the renderer uploads each frame on devices that cannot read the palette in the vertex
+/// shader.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct PreskinnedVertex {
+    pub position: [f32; 3],
+    pub normal: [f32; 3],
+    pub uv: [f32; 2],
+    /// Sign of the blended matrix's determinant (winding for culling).
+    pub handedness: f32,
+}
+
+/// `Σ wᵢ · palette[slotᵢ]` for one vertex, as the vertex shader blends it.
+fn blended(v: &SkinVertex, palette: &[[[f32; 4]; 4]]) -> Mat4 {
+    let mut m = Mat4::ZERO;
+    for (&s, &w) in v.slots.iter().zip(&v.weights) {
+        if w != 0.0 {
+            if let Some(p) = palette.get(s as usize) {
+                m += Mat4::from_cols_array_2d(p) * w;
+            }
+        }
+    }
+    m
+}
+
+/// Skins `vertices` with `palette` on the CPU exactly as `vs_skin` does (position by the blended
+/// matrix, normal by its cofactor, the determinant's sign), into `out`.
+pub fn skin_vertices(
+    vertices: &[SkinVertex],
+    palette: &[[[f32; 4]; 4]],
+    out: &mut Vec<PreskinnedVertex>,
+) {
+    out.clear();
+    out.extend(vertices.iter().map(|v| {
+        let m = blended(v, palette);
+        let (c0, c1, c2) = (
+            m.x_axis.truncate(),
+            m.y_axis.truncate(),
+            m.z_axis.truncate(),
+        );
+        let n = Vec3::from(v.normal);
+        let normal = c1.cross(c2) * n.x + c2.cross(c0) * n.y + c0.cross(c1) * n.z;
+        PreskinnedVertex {
+            position: m.transform_point3(Vec3::from(v.position)).to_array(),
+            normal: normal.to_array(),
+            uv: v.uv,
+            handedness: if c0.dot(c1.cross(c2)) >= 0.0 {
+                1.0
+            } else {
+                -1.0
+            },
+        }
+    }));
 }
 
 /// A base colour: factor (linear RGBA) times an optional texture.
@@ -82,8 +139,9 @@ pub struct MeshTexture {
     pub levels: Vec<RgbaImage>,
 }
 
-/// The meshes of one file, ready to upload; see the module docs.
-#[derive(Clone, Debug)]
+/// The meshes of one file, ready to upload; see the module docs. A clone is a new model (its own
+/// [`MeshModel::id`]), so an edited copy is uploaded afresh.
+#[derive(Debug)]
 pub struct MeshModel {
     /// Identifies this model (the renderer re-uploads when it changes).
     pub id: u64,
@@ -102,6 +160,22 @@ pub struct MeshModel {
 
 static NEXT_ID: AtomicU64 = AtomicU64::new(1);
 
+impl Clone for MeshModel {
+    fn clone(&self) -> Self {
+        Self {
+            id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
+            vertices: self.vertices.clone(),
+            indices: self.indices.clone(),
+            draws: self.draws.clone(),
+            materials: self.materials.clone(),
+            textures: self.textures.clone(),
+            warnings: self.warnings.clone(),
+            slots: self.slots.clone(),
+            joints_needed: self.joints_needed,
+        }
+    }
+}
+
 /// Area-weighted vertex normals of a triangle list.
 fn generated_normals(positions: &[[f32; 3]], indices: &[u32]) -> Vec<[f32; 3]> {
     let mut n = vec![Vec3::ZERO; positions.len()];
@@ -117,7 +191,8 @@ fn generated_normals(positions: &[[f32; 3]], indices: &[u32]) -> Vec<[f32; 3]> {
         .collect()
 }
 
-/// The mip chain of `image`, down to 1×1 (box-filtered by `image`'s triangle filter).
+/// The mip chain of `image`, down to 1×1 (`image`'s triangle filter, on the stored sRGB
+/// bytes — slightly darker than filtering in linear light, which is a known simplification).
 fn mip_chain(image: RgbaImage) -> Vec<RgbaImage> {
     let mut levels = vec![image];
     loop {
@@ -353,22 +428,13 @@ impl MeshModel {
         }));
     }
 
-    /// The skinned world positions, blended exactly as the vertex shader does.
+    /// The skinned world positions, blended as the vertex shader does (the shader clamps a slot
+    /// out of range to the last one; the model never makes one).
     #[must_use]
     pub fn skin_cpu(&self, palette: &[[[f32; 4]; 4]]) -> Vec<Vec3> {
         self.vertices
             .iter()
-            .map(|v| {
-                let mut m = Mat4::ZERO;
-                for (&s, &w) in v.slots.iter().zip(&v.weights) {
-                    if w != 0.0 {
-                        if let Some(p) = palette.get(s as usize) {
-                            m += Mat4::from_cols_array_2d(p) * w;
-                        }
-                    }
-                }
-                m.transform_point3(Vec3::from(v.position))
-            })
+            .map(|v| blended(v, palette).transform_point3(Vec3::from(v.position)))
             .collect()
     }
 

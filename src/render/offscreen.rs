@@ -144,7 +144,7 @@ impl HeadlessGpu {
 }
 
 /// Runs `f` with validation and out-of-memory errors captured instead of panicking.
-fn scoped<T>(device: &wgpu::Device, f: impl FnOnce() -> T) -> Result<T, RenderError> {
+pub(crate) fn scoped<T>(device: &wgpu::Device, f: impl FnOnce() -> T) -> Result<T, RenderError> {
     let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
     let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
     let out = f();
@@ -240,14 +240,23 @@ pub struct OffscreenRenderer {
 impl OffscreenRenderer {
     /// Opens a device (see [`HeadlessGpu::new`]) and builds the pipelines (no MSAA).
     pub fn new(pref: AdapterPreference) -> Result<Self, RenderError> {
+        Self::with_skin_path(pref, super::SkinPath::Gpu)
+    }
+
+    /// [`OffscreenRenderer::new`] skinning meshes on `path` (`Gpu` where the adapter can).
+    pub fn with_skin_path(
+        pref: AdapterPreference,
+        path: super::SkinPath,
+    ) -> Result<Self, RenderError> {
         let gpu = HeadlessGpu::new(pref)?;
         let renderer = scoped(&gpu.device, || {
-            Renderer::for_adapter(
+            Renderer::for_adapter_on(
                 &gpu.adapter,
                 &gpu.device,
                 &gpu.queue,
                 ViewportTarget::COLOUR_FORMAT,
                 1,
+                path,
             )
         })?;
         Ok(Self {
@@ -269,7 +278,7 @@ impl OffscreenRenderer {
         &self.gpu.info
     }
 
-    /// Whether meshes are drawn (the device runs the skinning shader).
+    /// Whether meshes are skinned in the vertex shader (else on the CPU).
     #[must_use]
     pub fn gpu_skinning(&self) -> bool {
         self.renderer.gpu_skinning()
@@ -279,7 +288,7 @@ impl OffscreenRenderer {
     pub fn set_model(&mut self, model: Option<&super::MeshModel>) -> Result<(), RenderError> {
         let HeadlessGpu { device, queue, .. } = &self.gpu;
         let renderer = &mut self.renderer;
-        scoped(device, || renderer.set_model(device, queue, model))
+        scoped(device, || renderer.set_model(device, queue, model))?.map_err(RenderError::Gpu)
     }
 
     /// Renders `scene` through `camera` into a `width` × `height` image (sRGB, opaque).

@@ -8,9 +8,12 @@ use wgpu::util::DeviceExt;
 
 use super::camera::Camera;
 use super::mesh::{build_meshes, MeshKind, Vertex};
+use super::model::PreskinnedVertex;
 use super::model::{MeshModel, SkinVertex};
 use super::scene::{palette, LineInstance, MeshInstance, SceneView, Srgba, TriVertex, ViewMode};
-use super::skin_gpu::{GpuModel, SkinResources, SKIN_VERTEX_ATTRIBUTES};
+use super::skin_gpu::{
+    GpuModel, SkinPath, SkinResources, PRESKINNED_VERTEX_ATTRIBUTES, SKIN_VERTEX_ATTRIBUTES,
+};
 
 /// Depth format of every pass the renderer draws in.
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
@@ -205,8 +208,9 @@ impl Renderer {
         Self::build(device, None, colour_format, sample_count)
     }
 
-    /// Like [`Renderer::with_samples`], with the skinning pipeline when `adapter` supports it
-    /// ([`gpu_skinning_supported`]; [`Renderer::gpu_skinning`] says which).
+    /// Like [`Renderer::with_samples`], drawing meshes too: skinned in the vertex shader when
+    /// `adapter` supports it ([`gpu_skinning_supported`]), else on the CPU
+    /// ([`Renderer::gpu_skinning`] says which).
     #[must_use]
     pub fn for_adapter(
         adapter: &wgpu::Adapter,
@@ -215,13 +219,37 @@ impl Renderer {
         colour_format: wgpu::TextureFormat,
         sample_count: u32,
     ) -> Self {
-        let queue = gpu_skinning_supported(adapter, device).then_some(queue);
-        Self::build(device, queue, colour_format, sample_count)
+        Self::for_adapter_on(
+            adapter,
+            device,
+            queue,
+            colour_format,
+            sample_count,
+            SkinPath::Gpu,
+        )
+    }
+
+    /// [`Renderer::for_adapter`] with the skinning path chosen (`Gpu` falls back to `Cpu` where
+    /// the adapter cannot; `Cpu` is always honoured — the tests compare the two).
+    #[must_use]
+    pub fn for_adapter_on(
+        adapter: &wgpu::Adapter,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        colour_format: wgpu::TextureFormat,
+        sample_count: u32,
+        path: SkinPath,
+    ) -> Self {
+        let path = match path {
+            SkinPath::Gpu if gpu_skinning_supported(adapter, device) => SkinPath::Gpu,
+            _ => SkinPath::Cpu,
+        };
+        Self::build(device, Some((queue, path)), colour_format, sample_count)
     }
 
     fn build(
         device: &wgpu::Device,
-        skin_queue: Option<&wgpu::Queue>,
+        skin_queue: Option<(&wgpu::Queue, SkinPath)>,
         colour_format: wgpu::TextureFormat,
         sample_count: u32,
     ) -> Self {
@@ -269,7 +297,8 @@ impl Renderer {
         let background_module = module("background.wgsl", super::BACKGROUND_WGSL);
         let mesh_module = module("mesh.wgsl", super::MESH_WGSL);
         let line_module = module("line.wgsl", super::LINE_WGSL);
-        let skin_resources = skin_queue.map(|queue| SkinResources::new(device, queue));
+        let skin_resources =
+            skin_queue.map(|(queue, path)| SkinResources::new(device, queue, path));
         let skin_module = skin_resources
             .as_ref()
             .map(|_| module("skin.wgsl", super::SKIN_WGSL));
@@ -405,12 +434,22 @@ impl Renderer {
                     label: "ik skinned meshes",
                     layout,
                     module,
-                    vs: "vs_skin",
+                    vs: match resources.path {
+                        SkinPath::Gpu => "vs_skin",
+                        SkinPath::Cpu => "vs_preskinned",
+                    },
                     fs: "fs_skin",
-                    buffers: &[Some(wgpu::VertexBufferLayout {
-                        array_stride: std::mem::size_of::<SkinVertex>() as u64,
-                        step_mode: wgpu::VertexStepMode::Vertex,
-                        attributes: &SKIN_VERTEX_ATTRIBUTES,
+                    buffers: &[Some(match resources.path {
+                        SkinPath::Gpu => wgpu::VertexBufferLayout {
+                            array_stride: std::mem::size_of::<SkinVertex>() as u64,
+                            step_mode: wgpu::VertexStepMode::Vertex,
+                            attributes: &SKIN_VERTEX_ATTRIBUTES,
+                        },
+                        SkinPath::Cpu => wgpu::VertexBufferLayout {
+                            array_stride: std::mem::size_of::<PreskinnedVertex>() as u64,
+                            step_mode: wgpu::VertexStepMode::Vertex,
+                            attributes: &PRESKINNED_VERTEX_ATTRIBUTES,
+                        },
                     })],
                     // Files mix windings (negative scale, double-sided materials): lit from
                     // both sides, nothing culled.
@@ -454,28 +493,45 @@ impl Renderer {
         }
     }
 
-    /// Whether this renderer draws skinned meshes (see [`Renderer::for_adapter`]).
+    /// Whether this renderer skins meshes in the vertex shader (see [`Renderer::for_adapter`]).
     #[must_use]
     pub fn gpu_skinning(&self) -> bool {
+        self.skin
+            .as_ref()
+            .is_some_and(|(_, r)| r.path == SkinPath::Gpu)
+    }
+
+    /// Whether this renderer draws meshes at all (on either path; one made by
+    /// [`Renderer::with_samples`] does not).
+    #[must_use]
+    pub fn draws_meshes(&self) -> bool {
         self.skin.is_some()
     }
 
     /// Uploads `model`'s geometry and textures (once per model: nothing happens when it is the
-    /// one already uploaded); `None` removes it. Without [`Renderer::gpu_skinning`] this does
-    /// nothing.
+    /// one already uploaded); `None` removes it. A renderer that draws no meshes ignores it. A
+    /// model larger than the device's buffers allow is refused (the message says which limit);
+    /// wrap the call in an error scope to catch out-of-memory as well.
     pub fn set_model(
         &mut self,
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         model: Option<&MeshModel>,
-    ) {
+    ) -> Result<(), String> {
         let Some((_, resources)) = &self.skin else {
-            return;
+            return Ok(());
         };
         match model {
-            None => self.model = None,
-            Some(m) if self.model.as_ref().is_some_and(|g| g.id == m.id) => {}
-            Some(m) => self.model = Some(resources.upload(device, queue, m)),
+            Some(m) if self.model.as_ref().is_some_and(|g| g.id == m.id) => Ok(()),
+            _ => {
+                // the new model has no pose until the next prepare
+                self.draw_model = false;
+                self.model = None;
+                if let Some(m) = model {
+                    self.model = Some(resources.upload(device, queue, m)?);
+                }
+                Ok(())
+            }
         }
     }
 
@@ -543,10 +599,10 @@ impl Renderer {
         self.tri_vertex_count = tris.len() as u32;
 
         self.draw_model = false;
-        if let Some(model) = &self.model {
+        if let Some(model) = &mut self.model {
             let shown = scene.options.view != ViewMode::Skeleton;
             if shown && model.palette_len > 0 && scene.skin_palette.len() == model.palette_len {
-                queue.write_buffer(&model.palette, 0, bytemuck::cast_slice(&scene.skin_palette));
+                model.pose(queue, &scene.skin_palette);
                 self.draw_model = true;
             }
         }

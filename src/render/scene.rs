@@ -391,8 +391,8 @@ pub struct SceneOptions {
     /// Radius of a goal sphere in world units; `None` = from the rig's size. (Set it from the
     /// camera distance each frame for handles of constant screen size.)
     pub handle_radius: Option<f32>,
-    /// Mesh and skeleton (for rigs without a mesh every mode draws the skeleton: set
-    /// [`ViewMode::Skeleton`] for them).
+    /// Mesh and skeleton. [`SceneView::fill_from_rig`] leaves the skeleton out in
+    /// [`ViewMode::Mesh`], so set [`ViewMode::Skeleton`] for rigs without a mesh.
     pub view: ViewMode,
 }
 

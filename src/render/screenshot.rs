@@ -262,14 +262,25 @@ pub fn run_screenshot(args: &ScreenshotArgs) -> Result<()> {
     };
     // The mesh (a file whose meshes cannot be read is still drawn as a skeleton).
     let mut notes = Vec::new();
-    let model = match MeshModel::from_asset(&asset) {
-        Ok(m) if !m.is_empty() => {
+    // (read through the `gltf` crate, whose readers assert on some malformed data: contained)
+    let read = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        MeshModel::from_asset(&asset)
+    }));
+    let model = match read {
+        Ok(Ok(m)) if !m.is_empty() => {
             notes.extend(m.warnings.iter().cloned());
             Some(m)
         }
-        Ok(_) => None,
-        Err(e) => {
+        Ok(Ok(_)) => None,
+        Ok(Err(e)) => {
             notes.push(format!("{e}; drawing the skeleton only"));
+            None
+        }
+        Err(_) => {
+            notes.push(format!(
+                "{}: its meshes could not be read (malformed data); drawing the skeleton only",
+                args.rig.display()
+            ));
             None
         }
     };
@@ -318,8 +329,7 @@ pub fn run_screenshot(args: &ScreenshotArgs) -> Result<()> {
         OffscreenRenderer::new(AdapterPreference::Hardware).context("opening a GPU device")?;
     if model.is_some() && !offscreen.gpu_skinning() {
         notes.push(format!(
-            "{} cannot run the skinning shader (no storage buffers in vertex shaders); \
-             drawing the skeleton only",
+            "{} has no storage buffers in vertex shaders: the mesh is skinned on the CPU",
             describe_adapter(offscreen.adapter_info())
         ));
     }

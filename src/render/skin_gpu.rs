@@ -4,7 +4,7 @@
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
-use super::model::{MeshDraw, MeshModel, SkinVertex};
+use super::model::{skin_vertices, MeshDraw, MeshModel, PreskinnedVertex, SkinVertex};
 
 /// `struct Material` in `shaders/skin.wgsl`.
 #[repr(C)]
@@ -16,6 +16,10 @@ pub struct MaterialUniform {
     pub params: [u32; 4],
 }
 
+pub(super) const PRESKINNED_VERTEX_ATTRIBUTES: [wgpu::VertexAttribute; 4] = wgpu::vertex_attr_array![
+    0 => Float32x3, 1 => Float32x3, 2 => Float32x2, 3 => Float32
+];
+
 pub(super) const SKIN_VERTEX_ATTRIBUTES: [wgpu::VertexAttribute; 7] = wgpu::vertex_attr_array![
     0 => Float32x3, 1 => Float32x3, 2 => Float32x2, 3 => Uint32x4, 4 => Uint32x4,
     5 => Float32x4, 6 => Float32x4
@@ -23,16 +27,35 @@ pub(super) const SKIN_VERTEX_ATTRIBUTES: [wgpu::VertexAttribute; 7] = wgpu::vert
 
 /// Layouts and shared objects of the skinning pipeline.
 pub(super) struct SkinResources {
+    pub path: SkinPath,
     pub palette_layout: wgpu::BindGroupLayout,
     pub material_layout: wgpu::BindGroupLayout,
     sampler: wgpu::Sampler,
     white: wgpu::TextureView,
 }
 
+/// Where vertices are skinned.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SkinPath {
+    /// In the vertex shader, from the palette in a storage buffer.
+    Gpu,
+    /// On the CPU each frame (the same arithmetic), uploading the skinned vertices: for devices
+    /// without storage buffers in the vertex stage.
+    Cpu,
+}
+
+/// The CPU path's state: the model's vertices and the skinned ones.
+pub(super) struct CpuSkin {
+    source: Vec<SkinVertex>,
+    skinned: Vec<PreskinnedVertex>,
+}
+
 /// A model on the GPU.
 pub(super) struct GpuModel {
     pub id: u64,
+    /// `SkinVertex`es (GPU path) or `PreskinnedVertex`es rewritten each frame (CPU path).
     pub vertices: wgpu::Buffer,
+    pub cpu: Option<CpuSkin>,
     pub indices: wgpu::Buffer,
     pub draws: Vec<MeshDraw>,
     pub materials: Vec<wgpu::BindGroup>,
@@ -43,11 +66,28 @@ pub(super) struct GpuModel {
 
 const PALETTE_STRIDE: u64 = 64;
 
+impl GpuModel {
+    /// Brings the model to the pose `palette` describes: the palette into its storage buffer,
+    /// or (CPU path) the vertices skinned here and uploaded.
+    pub fn pose(&mut self, queue: &wgpu::Queue, palette: &[[[f32; 4]; 4]]) {
+        match &mut self.cpu {
+            None => queue.write_buffer(&self.palette, 0, bytemuck::cast_slice(palette)),
+            Some(cpu) => {
+                skin_vertices(&cpu.source, palette, &mut cpu.skinned);
+                if !cpu.skinned.is_empty() {
+                    queue.write_buffer(&self.vertices, 0, bytemuck::cast_slice(&cpu.skinned));
+                }
+            }
+        }
+    }
+}
+
 impl SkinResources {
-    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue) -> Self {
-        let palette_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("ik skin palette layout"),
-            entries: &[wgpu::BindGroupLayoutEntry {
+    /// The layouts and shared objects for skinning on `path` (the CPU path's palette layout is
+    /// empty: its vertex shader reads no storage buffer).
+    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, path: SkinPath) -> Self {
+        let palette_entries: &[wgpu::BindGroupLayoutEntry] = match path {
+            SkinPath::Gpu => &[wgpu::BindGroupLayoutEntry {
                 binding: 0,
                 visibility: wgpu::ShaderStages::VERTEX,
                 ty: wgpu::BindingType::Buffer {
@@ -57,6 +97,11 @@ impl SkinResources {
                 },
                 count: None,
             }],
+            SkinPath::Cpu => &[],
+        };
+        let palette_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("ik skin palette layout"),
+            entries: palette_entries,
         });
         let material_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("ik skin material layout"),
@@ -123,6 +168,7 @@ impl SkinResources {
             )
             .create_view(&wgpu::TextureViewDescriptor::default());
         Self {
+            path,
             palette_layout,
             material_layout,
             sampler,
@@ -136,16 +182,66 @@ impl SkinResources {
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         model: &MeshModel,
-    ) -> GpuModel {
-        let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("ik model vertices"),
-            contents: if model.vertices.is_empty() {
-                &[0u8; std::mem::size_of::<SkinVertex>()]
-            } else {
-                bytemuck::cast_slice(&model.vertices)
-            },
-            usage: wgpu::BufferUsages::VERTEX,
-        });
+    ) -> Result<GpuModel, String> {
+        let limits = device.limits();
+        let vertex_size = match self.path {
+            SkinPath::Gpu => std::mem::size_of::<SkinVertex>(),
+            SkinPath::Cpu => std::mem::size_of::<PreskinnedVertex>(),
+        } as u64;
+        let needs = [
+            (
+                "vertex",
+                model.vertices.len() as u64 * vertex_size,
+                limits.max_buffer_size,
+            ),
+            (
+                "index",
+                model.indices.len() as u64 * 4,
+                limits.max_buffer_size,
+            ),
+            (
+                "palette",
+                model.palette_len() as u64 * PALETTE_STRIDE,
+                match self.path {
+                    SkinPath::Gpu => limits.max_storage_buffer_binding_size,
+                    SkinPath::Cpu => limits.max_buffer_size,
+                },
+            ),
+        ];
+        for (what, bytes, max) in needs {
+            if bytes > max {
+                return Err(format!(
+                    "the mesh needs a {bytes}-byte {what} buffer; this GPU allows {max}"
+                ));
+            }
+        }
+        let (vertices, cpu) = match self.path {
+            SkinPath::Gpu => (
+                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("ik model vertices"),
+                    contents: if model.vertices.is_empty() {
+                        &[0u8; std::mem::size_of::<SkinVertex>()]
+                    } else {
+                        bytemuck::cast_slice(&model.vertices)
+                    },
+                    usage: wgpu::BufferUsages::VERTEX,
+                }),
+                None,
+            ),
+            SkinPath::Cpu => (
+                device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("ik model vertices (skinned on the CPU)"),
+                    size: (model.vertices.len().max(1) * std::mem::size_of::<PreskinnedVertex>())
+                        as u64,
+                    usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                }),
+                Some(CpuSkin {
+                    source: model.vertices.clone(),
+                    skinned: Vec::with_capacity(model.vertices.len()),
+                }),
+            ),
+        };
         let indices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("ik model indices"),
             contents: if model.indices.is_empty() {
@@ -250,23 +346,28 @@ impl SkinResources {
             usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
+        let palette_entry = [wgpu::BindGroupEntry {
+            binding: 0,
+            resource: palette.as_entire_binding(),
+        }];
         let palette_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("ik skin palette bind group"),
             layout: &self.palette_layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: palette.as_entire_binding(),
-            }],
+            entries: match self.path {
+                SkinPath::Gpu => &palette_entry,
+                SkinPath::Cpu => &[],
+            },
         });
-        GpuModel {
+        Ok(GpuModel {
             id: model.id,
             vertices,
+            cpu,
             indices,
             draws: model.draws.clone(),
             materials,
             palette,
             palette_group,
             palette_len: model.palette_len(),
-        }
+        })
     }
 }
