@@ -27,12 +27,10 @@ fn vs_solid(v: SolidIn) -> SolidOut {
     var out: SolidOut;
     let p = vec4<f32>(v.position, 1.0);
     let world = vec3<f32>(dot(v.row0, p), dot(v.row1, p), dot(v.row2, p));
-    // Normals go through the inverse transpose, which is the cofactor matrix up to a positive
-    // factor: columns c1 x c2, c2 x c0, c0 x c1.
     let c0 = vec3<f32>(v.row0.x, v.row1.x, v.row2.x);
     let c1 = vec3<f32>(v.row0.y, v.row1.y, v.row2.y);
     let c2 = vec3<f32>(v.row0.z, v.row1.z, v.row2.z);
-    out.normal = cross(c1, c2) * v.normal.x + cross(c2, c0) * v.normal.y + cross(c0, c1) * v.normal.z;
+    out.normal = cofactor_normal(c0, c1, c2, v.normal);
     out.world = world;
     out.clip = layered(frame.clip_from_world * vec4<f32>(world, 1.0), v.flags);
     out.colour = linear_from_srgb(v.colour.rgb);
@@ -46,17 +44,15 @@ fn fs_solid(in: SolidOut) -> @location(0) vec4<f32> {
     if ((in.flags & FLAG_UNLIT) != 0u) {
         return encode(vec4<f32>(base, 1.0));
     }
-    let n = normalize(in.normal);
-    let v = normalize(frame.eye.xyz - in.world);
-    let l = frame.light_dir.xyz;
-    let diffuse = max(dot(n, l), 0.0);
-    // Sky above, warm bounce below.
-    let hemi = 0.5 + 0.5 * dot(n, frame.up.xyz);
-    let ambient = mix(vec3<f32>(0.06, 0.055, 0.05), vec3<f32>(0.24, 0.26, 0.30), hemi);
-    let h = normalize(l + v);
-    let spec = pow(max(dot(n, h), 0.0), 48.0) * 0.30 * select(0.0, 1.0, diffuse > 0.0);
-    let rim = pow(1.0 - max(dot(n, v), 0.0), 3.0) * 0.18;
-    let c = base * (ambient + 0.85 * diffuse) + vec3<f32>(spec) + rim * vec3<f32>(0.55, 0.62, 0.75);
+    let finish = Finish(
+        vec3<f32>(0.06, 0.055, 0.05),
+        vec3<f32>(0.24, 0.26, 0.30),
+        0.85,
+        48.0,
+        0.30,
+        0.18,
+    );
+    let c = lit(base, normalize(in.normal), in.world, finish);
     return encode(vec4<f32>(c, 1.0));
 }
 

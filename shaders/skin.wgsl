@@ -26,8 +26,8 @@ struct SkinOut {
 
 struct Material {
     base_color: vec4<f32>,
-    // x: 1 when the texture is the material's own (else a white texel); y: 1 when
-    // double-sided (else back faces are discarded).
+    // x: 1 when double-sided (else back faces are discarded). (Untextured materials sample a
+    // white texel.)
     params: vec4<u32>,
 };
 
@@ -53,13 +53,12 @@ fn vs_skin(v: SkinIn) -> SkinOut {
     if (v.weights1.z != 0.0) { m += slot(v.slots1.z) * v.weights1.z; }
     if (v.weights1.w != 0.0) { m += slot(v.slots1.w) * v.weights1.w; }
     let world = (m * vec4<f32>(v.position, 1.0)).xyz;
-    // Normals through the cofactor matrix (the inverse transpose up to a factor; its sign does
-    // not matter, the fragment shader lights both sides).
+    // (the normal's sign does not matter: the fragment shader lights both sides)
     let c0 = m[0].xyz;
     let c1 = m[1].xyz;
     let c2 = m[2].xyz;
     var out: SkinOut;
-    out.normal = cross(c1, c2) * v.normal.x + cross(c2, c0) * v.normal.y + cross(c0, c1) * v.normal.z;
+    out.normal = cofactor_normal(c0, c1, c2, v.normal);
     out.world = world;
     out.clip = layered(frame.clip_from_world * vec4<f32>(world, 1.0), 0u);
     out.uv = v.uv;
@@ -90,23 +89,23 @@ fn vs_preskinned(v: PreskinnedIn) -> SkinOut {
 @fragment
 fn fs_skin(in: SkinOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
     // Culling by hand: a front face under a mirroring transform rasterises clockwise.
-    if (material.params.y == 0u && front != (in.handedness > 0.0)) {
+    if (material.params.x == 0u && front != (in.handedness > 0.0)) {
         discard;
     }
     let texel = textureSample(base_texture, base_sampler, in.uv);
     let base = material.base_color.rgb * texel.rgb;
-    let v = normalize(frame.eye.xyz - in.world);
     var n = normalize(in.normal);
-    if (dot(n, v) < 0.0) {
+    if (dot(n, frame.eye.xyz - in.world) < 0.0) {
         n = -n;
     }
-    let l = frame.light_dir.xyz;
-    let diffuse = max(dot(n, l), 0.0);
-    let hemi = 0.5 + 0.5 * dot(n, frame.up.xyz);
-    let ambient = mix(vec3<f32>(0.10, 0.095, 0.09), vec3<f32>(0.30, 0.32, 0.36), hemi);
-    let h = normalize(l + v);
-    let spec = pow(max(dot(n, h), 0.0), 32.0) * 0.12 * select(0.0, 1.0, diffuse > 0.0);
-    let rim = pow(1.0 - max(dot(n, v), 0.0), 3.0) * 0.12;
-    let c = base * (ambient + 0.8 * diffuse) + vec3<f32>(spec) + rim * vec3<f32>(0.55, 0.62, 0.75);
+    let finish = Finish(
+        vec3<f32>(0.10, 0.095, 0.09),
+        vec3<f32>(0.30, 0.32, 0.36),
+        0.8,
+        32.0,
+        0.12,
+        0.12,
+    );
+    let c = lit(base, n, in.world, finish);
     return encode(vec4<f32>(c, 1.0));
 }

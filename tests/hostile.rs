@@ -30,6 +30,15 @@ fn doc(nodes: Value, extra: Value) -> String {
     d.to_string()
 }
 
+/// `bytes` as a base64 `data:` URI.
+fn data(bytes: &[u8]) -> String {
+    use base64::Engine as _;
+    format!(
+        "data:application/octet-stream;base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(bytes)
+    )
+}
+
 fn refused(path: &Path, needles: &[&str]) {
     let err = match load_rig(path) {
         Ok(_) => panic!("{} loaded", path.display()),
@@ -203,13 +212,6 @@ fn broken_images_are_reported_not_fatal() {
     use ik_playground::io::gltf_import::load_gltf;
     use ik_playground::io::mesh::image_bytes;
     let dir = tempfile::tempdir().expect("tempdir");
-    let data = |b: &[u8]| {
-        use base64::Engine as _;
-        format!(
-            "data:application/octet-stream;base64,{}",
-            base64::engine::general_purpose::STANDARD.encode(b)
-        )
-    };
     let text = doc(
         json!([{"name": "root"}]),
         json!({
@@ -246,13 +248,6 @@ fn broken_animation_channels_are_skipped() {
     use ik_playground::io::animation::{clips, pose_at};
     use ik_playground::io::gltf_import::load_gltf;
     let dir = tempfile::tempdir().expect("tempdir");
-    let data = |b: &[u8]| {
-        use base64::Engine as _;
-        format!(
-            "data:application/octet-stream;base64,{}",
-            base64::engine::general_purpose::STANDARD.encode(b)
-        )
-    };
     use std::f32::consts::FRAC_1_SQRT_2;
     // times [0, 1]; rotations (x, y, z, w) identity and a quarter turn about z
     let mut bytes = Vec::new();
@@ -314,13 +309,7 @@ fn mistyped_mesh_attributes_are_refused() {
     use ik_playground::io::mesh::primitives;
     let dir = tempfile::tempdir().expect("tempdir");
     let bytes = vec![0u8; 48];
-    let uri = {
-        use base64::Engine as _;
-        format!(
-            "data:application/octet-stream;base64,{}",
-            base64::engine::general_purpose::STANDARD.encode(&bytes)
-        )
-    };
+    let uri = data(&bytes);
     let text = doc(
         json!([{"name": "root", "mesh": 0}]),
         json!({

@@ -31,6 +31,20 @@ fn models() -> Option<Vec<PathBuf>> {
     Some(out)
 }
 
+/// How far `got` is from the primitive's bind positions (`node_world · v`), and the largest of
+/// those positions' distances from the origin (the model's size).
+fn off_bind_positions(p: &ik_playground::io::mesh::Primitive, got: &[glam::DVec3]) -> (f64, f64) {
+    let (mut worst, mut size) = (0.0f64, 0.0f64);
+    for (v, g) in p.positions.iter().zip(got) {
+        let v =
+            p.node_world
+                .transform_point3(glam::DVec3::new(v[0].into(), v[1].into(), v[2].into()));
+        size = size.max(v.length());
+        worst = worst.max((v - *g).length());
+    }
+    (worst, size)
+}
+
 #[test]
 fn bind_pose_skins_every_vertex_onto_its_bind_position() {
     let Some(models) = models() else {
@@ -74,15 +88,9 @@ fn bind_pose_skins_every_vertex_onto_its_bind_position() {
             let skin = &rf.skins[p.skin.unwrap_or(0)];
             let m = joint_matrices(skin, &world);
             let got = skin_positions(p, &m);
-            for (v, g) in p.positions.iter().zip(&got) {
-                let v = p.node_world.transform_point3(glam::DVec3::new(
-                    v[0].into(),
-                    v[1].into(),
-                    v[2].into(),
-                ));
-                size = size.max(v.length());
-                worst = worst.max((v - *g).length());
-            }
+            let (w, sz) = off_bind_positions(p, &got);
+            worst = worst.max(w);
+            size = size.max(sz);
             for inf in &p.influences {
                 if !inf.is_empty() {
                     let s: f32 = inf.iter().map(|(_, w)| w).sum();
@@ -244,15 +252,9 @@ fn skinning_matrices_at_the_bind_transforms_reproduce_the_bind_mesh() {
             }
             let m = joint_matrices(&rf.skins[k], &world);
             let got = skin_positions(p, &m);
-            for (v, g) in p.positions.iter().zip(&got) {
-                let v = p.node_world.transform_point3(glam::DVec3::new(
-                    v[0].into(),
-                    v[1].into(),
-                    v[2].into(),
-                ));
-                size = size.max(v.length());
-                worst = worst.max((v - *g).length());
-            }
+            let (w, sz) = off_bind_positions(p, &got);
+            worst = worst.max(w);
+            size = size.max(sz);
         }
         assert!(
             worst <= 1e-5 * size,

@@ -20,6 +20,15 @@ const HUMANOIDS: &[(&str, &str)] = &[
     ("RobotExpressive_raylib/robot.glb", "Middle2.L"),
 ];
 
+fn harness() -> Harness<'static, PlaygroundApp> {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 720.0))
+        .wgpu()
+        .build_eframe(|cc| PlaygroundApp::new(cc, AppOptions::default()));
+    h.run_steps(2);
+    h
+}
+
 fn pixel_difference(a: &image::RgbaImage, b: &image::RgbaImage, centre: egui::Pos2, r: f32) -> f64 {
     let mut sum = 0.0;
     let mut n = 0usize;
@@ -44,11 +53,7 @@ fn dragging_a_hand_deforms_each_humanoids_mesh() {
         eprintln!("skipped: {} is not there", root.display());
         return;
     }
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 720.0))
-        .wgpu()
-        .build_eframe(|cc| PlaygroundApp::new(cc, AppOptions::default()));
-    h.run_steps(2);
+    let mut h = harness();
     assert_eq!(
         h.state().viewport.gpu_skinning(),
         Some(true),
@@ -189,11 +194,7 @@ fn the_view_menu_switches_mesh_and_skeleton() {
         eprintln!("skipped: {} is not there", root.display());
         return;
     }
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 720.0))
-        .wgpu()
-        .build_eframe(|cc| PlaygroundApp::new(cc, AppOptions::default()));
-    h.run_steps(2);
+    let mut h = harness();
     h.state_mut().apply(Command::Open(root.join("Fox/Fox.glb")));
     h.run_steps(3);
     let bones = |h: &Harness<'_, PlaygroundApp>| {

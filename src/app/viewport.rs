@@ -177,6 +177,7 @@ impl Viewport {
             self.camera = Camera::new(up);
         }
         self.fill_scene(doc);
+        self.fill_palette(doc);
         if let (Some(model), true) = (&doc.model, self.scene.options.view.shows_mesh()) {
             if let Some((lo, hi)) = model.bounds(&self.scene.skin_palette) {
                 self.scene.include_box(lo, hi);
@@ -237,12 +238,6 @@ impl Viewport {
         } else {
             ViewMode::Skeleton
         };
-        match &doc.model {
-            Some(m) if self.scene.options.view.shows_mesh() => {
-                m.fill_palette(doc.world(), &mut self.scene.skin_palette);
-            }
-            _ => self.scene.skin_palette.clear(),
-        }
         self.scene.options.handle_radius = Some(9.0 * self.camera.world_per_pixel(self.size().y));
         self.scene.fill_from_rig(
             doc.rig(),
@@ -252,6 +247,17 @@ impl Viewport {
             &self.markers,
         );
         self.lab.push_into(&mut self.scene, doc.rig());
+    }
+
+    /// The mesh's palette for the current pose (only what is drawn or framed needs it, not the
+    /// picking in [`Self::input`]); cleared when the mesh is not shown.
+    fn fill_palette(&mut self, doc: &Document) {
+        match &doc.model {
+            Some(m) if self.scene.options.view.shows_mesh() => {
+                m.fill_palette(doc.world(), &mut self.scene.skin_palette);
+            }
+            _ => self.scene.skin_palette.clear(),
+        }
     }
 
     fn ray_at(&self, pos: egui::Pos2) -> crate::render::Ray {
@@ -438,6 +444,7 @@ impl Viewport {
     pub fn paint(&mut self, ui: &mut egui::Ui, doc: &Document, input: &ViewportInput) {
         let rect = self.rect;
         self.fill_scene(doc);
+        self.fill_palette(doc);
         let painter = ui.painter_at(rect);
         let ppp = ui.ctx().pixels_per_point();
         if let Some(gpu) = &mut self.gpu {

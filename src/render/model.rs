@@ -154,8 +154,6 @@ pub struct MeshModel {
     /// Images that could not be decoded and the like: the mesh is drawn without them.
     pub warnings: Vec<String>,
     slots: Vec<Slot>,
-    /// Number of rig joints the palette reads world transforms of.
-    joints_needed: usize,
 }
 
 static NEXT_ID: AtomicU64 = AtomicU64::new(1);
@@ -171,7 +169,6 @@ impl Clone for MeshModel {
             textures: self.textures.clone(),
             warnings: self.warnings.clone(),
             slots: self.slots.clone(),
-            joints_needed: self.joints_needed,
         }
     }
 }
@@ -238,7 +235,6 @@ impl MeshModel {
         label: &str,
     ) -> Self {
         let mut slots = Vec::new();
-        let mut joints_needed = 0usize;
         // A skin's joints occupy consecutive slots, once per skin.
         let mut skin_base: Vec<Option<u32>> = vec![None; skins.len()];
         let mut vertices = Vec::new();
@@ -275,7 +271,6 @@ impl MeshModel {
                         let first = slots.len() as u32;
                         for (&j, ibm) in skins[k].joints.iter().zip(&skins[k].inverse_bind_matrices)
                         {
-                            joints_needed = joints_needed.max(j + 1);
                             slots.push(Slot::Skin {
                                 joint: j,
                                 inverse_bind: *ibm,
@@ -288,7 +283,6 @@ impl MeshModel {
                     (Some(first), fixed)
                 }
                 (None, Some((joint, offset))) => {
-                    joints_needed = joints_needed.max(joint + 1);
                     (None, own_slot(Slot::Rigid { joint, offset }, &mut slots))
                 }
                 _ => (
@@ -308,11 +302,17 @@ impl MeshModel {
                 vert.weights[0] = 1.0;
                 if let (Some(first), Some(inf)) = (skin_first, p.influences.get(v)) {
                     if !inf.is_empty() {
-                        let mut inf = inf.clone();
-                        if inf.len() > MAX_INFLUENCES {
-                            inf.sort_by(|a, b| b.1.total_cmp(&a.1));
-                            inf.truncate(MAX_INFLUENCES);
-                        }
+                        // the heaviest eight (a copy only when there are more)
+                        let heaviest;
+                        let inf: &[(u32, f32)] = if inf.len() > MAX_INFLUENCES {
+                            let mut all = inf.clone();
+                            all.sort_by(|a, b| b.1.total_cmp(&a.1));
+                            all.truncate(MAX_INFLUENCES);
+                            heaviest = all;
+                            &heaviest
+                        } else {
+                            inf
+                        };
                         let sum: f32 = inf.iter().map(|(_, w)| w).sum();
                         if sum > 0.0 && sum.is_finite() {
                             vert.weights = [0.0; MAX_INFLUENCES];
@@ -386,7 +386,6 @@ impl MeshModel {
             textures,
             warnings,
             slots,
-            joints_needed,
         }
     }
 
@@ -467,11 +466,5 @@ impl MeshModel {
             })
             .map(|(_, &w)| w)
             .sum()
-    }
-
-    /// Rig joints the palette needs world transforms of (`world.len()` must be at least this).
-    #[must_use]
-    pub fn joints_needed(&self) -> usize {
-        self.joints_needed
     }
 }

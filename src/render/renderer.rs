@@ -501,13 +501,6 @@ impl Renderer {
             .is_some_and(|(_, r)| r.path == SkinPath::Gpu)
     }
 
-    /// Whether this renderer draws meshes at all (on either path; one made by
-    /// [`Renderer::with_samples`] does not).
-    #[must_use]
-    pub fn draws_meshes(&self) -> bool {
-        self.skin.is_some()
-    }
-
     /// Uploads `model`'s geometry and textures (once per model: nothing happens when it is the
     /// one already uploaded); `None` removes it. A renderer that draws no meshes ignores it. A
     /// model larger than the device's buffers allow is refused (the message says which limit);

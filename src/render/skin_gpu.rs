@@ -12,7 +12,7 @@ use super::model::{skin_vertices, MeshDraw, MeshModel, PreskinnedVertex, SkinVer
 pub struct MaterialUniform {
     /// Base colour factor (linear RGBA).
     pub base_color: [f32; 4],
-    /// x: 1 when textured; y: 1 when double-sided.
+    /// x: 1 when double-sided (else back faces are discarded).
     pub params: [u32; 4],
 }
 
@@ -313,7 +313,7 @@ impl SkinResources {
                     label: Some("ik material"),
                     contents: bytemuck::bytes_of(&MaterialUniform {
                         base_color: m.base_color,
-                        params: [u32::from(own.is_some()), u32::from(m.double_sided), 0, 0],
+                        params: [u32::from(m.double_sided), 0, 0, 0],
                     }),
                     usage: wgpu::BufferUsages::UNIFORM,
                 });
