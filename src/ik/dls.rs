@@ -36,6 +36,9 @@ pub struct DlsSettings {
     pub max_step: f64,
     /// Gain of the null-space secondary task (0 = none).
     pub null_space_gain: f64,
+    /// The clamping loop: a joint at a limit that a step would push further out is frozen and
+    /// the step computed again without it (Baerlocher & Boulic 2004).
+    pub clamping_loop: bool,
 }
 
 impl Default for DlsSettings {
@@ -51,6 +54,7 @@ impl Default for DlsSettings {
             orientation_weight: 1.0,
             max_step: 0.5,
             null_space_gain: 0.0,
+            clamping_loop: true,
         }
     }
 }
@@ -102,6 +106,7 @@ impl Solver for DampedLeastSquares {
                 mode,
                 max_step: f64::INFINITY,
                 backtracks: if layered { 16 } else { 8 },
+                clamping_loop: st.clamping_loop,
                 rest_bias: layered && st.null_space_gain > 0.0,
             },
             orientation_weight,

@@ -1,12 +1,27 @@
-//! Jacobian transpose: `Δq = α Jᵀe`, the steepest-descent direction, with the step length
-//! that minimises the linear model along it, `α = ⟨e, JJᵀe⟩ / ⟨JJᵀe, JJᵀe⟩` (Buss 2004) — stable
-//! without a hand-tuned gain. Cheap per iteration (no linear solve), slow to converge near the
-//! end; joint limits as an active set like every Jacobian method, then a backtracking search
-//! keeps every step downhill.
-
-use super::linearized::{run_direction_method, DirectionSearch, Workspace};
+//! Jacobian transpose: `Δq = α Jᵀe`, the steepest-descent direction, no linear solve. The step
+//! length is either the one that minimises the linear model along it,
+//! `α = ⟨e, JJᵀe⟩ / ⟨JJᵀe, JJᵀe⟩` (Buss 2004) — stable without a hand-tuned gain, but linear
+//! convergence that crawls along ill-conditioned valleys — or, by default, Barzilai & Borwein's
+//! secant step `α = sᵀy / yᵀy` from the last step and the change of the gradient it caused,
+//! which keeps the cheap iteration and converges far faster (the model's step is the fallback
+//! whenever it is refused). Joint limits as an active set like every Jacobian method, with the
+//! clamping loop; a backtracking search keeps every step downhill.
+use super::linearized::{run_direction_method, DirectionSearch, Fallback, Workspace};
 use super::solver::{Problem, SearchMode, Solver, StepReport};
 use super::IkError;
+
+/// How the length of the step along `Jᵀe` is chosen.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum JtStepRule {
+    /// `α = ⟨e, JJᵀe⟩ / ⟨JJᵀe, JJᵀe⟩`, the minimiser of the linear model along the direction
+    /// (Buss 2004): steepest descent proper, linear convergence.
+    Model,
+    /// Barzilai & Borwein's (1988) second step length `α = sᵀy / yᵀy` from the last step `s`
+    /// and the change `y` of the gradient it caused: a secant estimate of the inverse
+    /// curvature that lets gradient descent make progress along flat, ill-conditioned valleys
+    /// (the model's step is the fallback when it is refused).
+    BarzilaiBorwein,
+}
 
 /// Tuning of [`JacobianTranspose`].
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -16,6 +31,11 @@ pub struct JtSettings {
     pub orientation_weight: f64,
     /// Largest change of any pose entry in one iteration.
     pub max_step: f64,
+    /// The step length along `Jᵀe`.
+    pub step_rule: JtStepRule,
+    /// The clamping loop: a joint at a limit that a step would push further out is frozen and
+    /// the step computed again without it (Baerlocher & Boulic 2004).
+    pub clamping_loop: bool,
 }
 
 impl Default for JtSettings {
@@ -23,6 +43,10 @@ impl Default for JtSettings {
         Self {
             orientation_weight: 1.0,
             max_step: 0.5,
+            // measured on the suite (single seed): planar2 84.9 → 100 %, ur5 18.6 → 71.7 %,
+            // panda 10.3 → 42.3 %, humanoid 48 → 99.5 %
+            step_rule: JtStepRule::BarzilaiBorwein,
+            clamping_loop: true,
         }
     }
 }
@@ -40,6 +64,22 @@ impl JacobianTranspose {
     pub fn new(settings: JtSettings) -> Self {
         Self { settings, ws: None }
     }
+}
+
+/// The Barzilai–Borwein step `sᵀy / yᵀy` with `y = ∇f_new − ∇f_old = d_old − d_new` (`d` the
+/// descent direction `Jᵀe`), when the curvature along `s` is positive and finite.
+fn barzilai_borwein(s: &[f64], d_old: &[f64], d_new: &[f64]) -> Option<f64> {
+    if d_old.len() != s.len() || d_new.len() != s.len() {
+        return None;
+    }
+    let (mut sy, mut yy) = (0.0, 0.0);
+    for ((s, o), n) in s.iter().zip(d_old).zip(d_new) {
+        let y = o - n;
+        sy += s * y;
+        yy += y * y;
+    }
+    let a = sy / yy;
+    (sy > 0.0 && a.is_finite()).then_some(a)
 }
 
 impl Solver for JacobianTranspose {
@@ -67,6 +107,12 @@ impl Solver for JacobianTranspose {
     ) -> Result<StepReport, IkError> {
         let orientation_weight = self.settings.orientation_weight;
         let mut scratch = Vec::new();
+        let rule = self.settings.step_rule;
+        // Barzilai–Borwein memory: the gradient at the previous iterate, the one at the
+        // current iterate (its first call: the clamping loop may call again), and that iterate
+        let mut prev_d: Vec<f64> = Vec::new();
+        let mut cur_d: Vec<f64> = Vec::new();
+        let mut iter_q: Vec<f64> = Vec::new();
         run_direction_method(
             &mut self.ws,
             problem,
@@ -76,6 +122,7 @@ impl Solver for JacobianTranspose {
                 mode,
                 max_step: self.settings.max_step,
                 backtracks: 8,
+                clamping_loop: self.settings.clamping_loop,
                 rest_bias: false,
             },
             orientation_weight,
@@ -89,7 +136,26 @@ impl Solver for JacobianTranspose {
                 if jg2 <= 0.0 || ejg <= 0.0 {
                     return false;
                 }
-                let alpha = ejg / jg2;
+                let model_alpha = ejg / jg2;
+                let mut alpha = model_alpha;
+                if rule == JtStepRule::BarzilaiBorwein {
+                    if ws.q_trial != iter_q {
+                        // a new iterate: its gradient becomes the memory of the next
+                        std::mem::swap(&mut prev_d, &mut cur_d);
+                        cur_d.clear();
+                        cur_d.extend_from_slice(&ws.dq);
+                        iter_q.clear();
+                        iter_q.extend_from_slice(&ws.q_trial);
+                    }
+                    if let Some(a) = barzilai_borwein(&ws.applied, &prev_d, &ws.dq) {
+                        // the model's step stays as the fallback when this one is refused
+                        ws.fallback.push(Fallback {
+                            below: None,
+                            dq: ws.dq.iter().map(|v| v * model_alpha).collect(),
+                        });
+                        alpha = a;
+                    }
+                }
                 ws.dq.iter_mut().for_each(|v| *v *= alpha);
                 true
             },

@@ -514,8 +514,13 @@ impl Workspace {
                 self.j.column_mut(c).iter_mut().for_each(|v| *v *= s);
             }
         }
-        // Gram matrix without damping: J Jᵀ (m × m) when there are more columns than rows,
-        // else Jᵀ J (n × n).
+        self.update_gram();
+    }
+
+    /// The Gram matrix of `j` without damping: J Jᵀ (m × m) when there are more columns than
+    /// rows, else Jᵀ J (n × n).
+    pub(crate) fn update_gram(&mut self) {
+        let (m, n) = (self.plan.rows(), self.plan.cols());
         let data = self.j.as_slice();
         let gd = self.gram.as_mut_slice();
         if n > m {
@@ -820,6 +825,9 @@ pub(crate) struct DirectionSearch {
     pub max_step: f64,
     /// Halvings of a step that does not lower the cost, before giving up.
     pub backtracks: usize,
+    /// Run the clamping loop: recompute the direction without the limited entries it pushes
+    /// out through their bounds.
+    pub clamping_loop: bool,
     /// The direction carries a pull towards rest: once the goals are met, keep taking steps
     /// that bring the pose closer to rest (keeping the goals within half the tolerance) until
     /// they become negligible.
@@ -844,6 +852,7 @@ pub(crate) fn search_along_directions(
         mode,
         max_step,
         backtracks,
+        clamping_loop,
         rest_bias,
     } = how;
     let tol = problem.tolerance;
@@ -868,6 +877,22 @@ pub(crate) fn search_along_directions(
         if !direction(ws) {
             report.stalled = !res.within(&tol);
             break;
+        }
+        // The clamping loop (Baerlocher & Boulic 2004): a limited entry at its bound that the
+        // step would push further out is frozen and the direction computed again without it,
+        // so that the other joints make up for it instead of the projection bending the step.
+        // Each round freezes a column that was not frozen, so it ends within n rounds.
+        if clamping_loop {
+            let mut ok = true;
+            while ok && ws.freeze_pushed_out(q) {
+                ws.update_gram();
+                ws.fallback.clear();
+                ok = direction(ws);
+            }
+            if !ok {
+                report.stalled = !res.within(&tol);
+                break;
+            }
         }
         let mut biggest = ws.dq.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         if !biggest.is_finite() || biggest == 0.0 {
@@ -984,6 +1009,32 @@ pub(crate) fn search_along_directions(
 }
 
 impl Workspace {
+    /// Zeroes the column of every limited entry that sits at a bound and that `dq` moves
+    /// outwards (and whose column is not zero already); `true` if there was one.
+    pub(crate) fn freeze_pushed_out(&mut self, q: &[f64]) -> bool {
+        let mut any = false;
+        for (c, col) in self.cols.iter().enumerate() {
+            if let Col::Scalar {
+                dof,
+                limits: Some(l),
+                revolute,
+            } = *col
+            {
+                if revolute && wraps(l) {
+                    continue;
+                }
+                let d = self.dq[c];
+                let out = (d > 0.0 && is_at_limit(q[dof], l.hi))
+                    || (d < 0.0 && is_at_limit(q[dof], l.lo));
+                if out && self.j.column(c).iter().any(|v| *v != 0.0) {
+                    self.j.column_mut(c).fill(0.0);
+                    any = true;
+                }
+            }
+        }
+        any
+    }
+
     /// The steepest-descent direction `Jᵀe` (of the conditioned Jacobian) into `dq`.
     pub(crate) fn gradient_into_dq(&mut self) {
         let m = self.plan.rows();

@@ -132,6 +132,7 @@ impl Solver for LevenbergMarquardt {
                     mode,
                     max_step: st.max_step.min(0.5),
                     backtracks: 16,
+                    clamping_loop: false,
                     rest_bias: st.rest_bias > 0.0,
                 },
                 ow,

@@ -22,7 +22,7 @@ pub use ccd::Ccd;
 pub use dls::{DampedLeastSquares, Damping, DlsSettings};
 pub use fabrik::Fabrik;
 pub use goal::{limb_root, Goal, Tolerance, MAX_PRIORITY, POLE_PRIORITY};
-pub use jt::{JacobianTranspose, JtSettings};
+pub use jt::{JacobianTranspose, JtSettings, JtStepRule};
 pub use lm::{LevenbergMarquardt, LmSettings};
 pub use pinv::{PinvSettings, PseudoInverse};
 pub use sdls::{SdlsSettings, SelectivelyDampedLeastSquares};

@@ -5,7 +5,11 @@
 //! and `M_i = σ_i⁻¹ Σ_j |v_ji| Σ_ℓ ‖J_ℓj‖`, the part `φ_i = σ_i⁻¹ α_i v_i` is clamped to
 //! `γ_i = min(1, N_i / M_i) · γ_max` (max-abs), and the sum once more to `γ_max`. Near a
 //! singularity only the ill-conditioned directions are damped, with no damping constant to
-//! tune. A backtracking search keeps every step downhill.
+//! tune. Once the residual is within one γ_max turn along J's strongest direction
+//! (`|e| < γ_max σ_max`, scale-free) the per-component clamps are lifted — the total clamp
+//! stays — so the last iterations converge like the pseudo-inverse's instead of at the clamped
+//! rate. Joint limits as an active set with the clamping loop; a backtracking search keeps
+//! every step downhill.
 
 use nalgebra::DVector;
 
@@ -21,6 +25,9 @@ pub struct SdlsSettings {
     pub gamma_max: f64,
     /// Weight of orientation errors against position errors (rig units per radian).
     pub orientation_weight: f64,
+    /// The clamping loop: a joint at a limit that a step would push further out is frozen and
+    /// the step computed again without it (Baerlocher & Boulic 2004).
+    pub clamping_loop: bool,
 }
 
 impl Default for SdlsSettings {
@@ -28,6 +35,7 @@ impl Default for SdlsSettings {
         Self {
             gamma_max: std::f64::consts::FRAC_PI_4,
             orientation_weight: 1.0,
+            clamping_loop: true,
         }
     }
 }
@@ -91,6 +99,7 @@ impl Solver for SelectivelyDampedLeastSquares {
                 mode,
                 max_step: st.gamma_max,
                 backtracks: 8,
+                clamping_loop: st.clamping_loop,
                 rest_bias: false,
             },
             orientation_weight,
@@ -115,6 +124,11 @@ impl Solver for SelectivelyDampedLeastSquares {
                     return false;
                 }
                 let e = DVector::from_column_slice(&ws.e);
+                // Once one γ_max turn along J's strongest direction would cover the whole
+                // residual, the linear model is trusted as it is: the per-component clamps,
+                // there to keep far-off steps inside it, would only slow the last iterations
+                // (linear at a near-singular pose, quadratic without them).
+                let near = e.norm() < st.gamma_max * smax;
                 ws.dq.iter_mut().for_each(|v| *v = 0.0);
                 phi.resize(n, 0.0);
                 for (i, &s) in svd.singular_values.iter().enumerate() {
@@ -130,7 +144,7 @@ impl Solver for SelectivelyDampedLeastSquares {
                     let vrow = vt.row(i);
                     let big_m: f64 =
                         vrow.iter().zip(&rho).map(|(v, r)| v.abs() * r).sum::<f64>() / s;
-                    let gamma = if big_m > 0.0 {
+                    let gamma = if big_m > 0.0 && !near {
                         (big_n / big_m).min(1.0)
                     } else {
                         1.0

@@ -5,7 +5,7 @@
 use crate::app::command::Command;
 use crate::app::document::Document;
 use crate::app::SolverSettings;
-use crate::ik::{solver_description, Damping, Problem, SolverParams, SOLVER_NAMES};
+use crate::ik::{solver_description, Damping, JtStepRule, Problem, SolverParams, SOLVER_NAMES};
 
 /// Why each of `names` cannot solve the document's current goals (`None`: it can). Built per
 /// call, so the panel asks only for what it shows: the chosen method every frame, the others
@@ -56,6 +56,8 @@ fn slider(
 
 const ORIENTATION_TIP: &str =
     "weight of orientation errors against position errors (metres per radian), for pose goals";
+
+const CLAMPING_TIP: &str = "when a step would push a joint further out through the limit it sits on, freeze that joint and compute the step again without it, so the other joints make up for it (Baerlocher & Boulic)";
 
 /// The parameters of `method`.
 fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
@@ -144,6 +146,8 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
                 "orientation weight",
                 ORIENTATION_TIP,
             );
+            ui.checkbox(&mut p.dls.clamping_loop, "clamping loop")
+                .on_hover_text(CLAMPING_TIP);
         }
         "jt" => {
             slider(
@@ -160,6 +164,14 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
                 "orientation weight",
                 ORIENTATION_TIP,
             );
+            ui.horizontal(|ui| {
+                ui.radio_value(&mut p.jt.step_rule, JtStepRule::BarzilaiBorwein, "Barzilai–Borwein")
+                    .on_hover_text("step length sᵀy/yᵀy from the last step and the change of the gradient it caused: a secant estimate of the curvature, far faster along ill-conditioned valleys (falls back to the model's step when refused)");
+                ui.radio_value(&mut p.jt.step_rule, JtStepRule::Model, "model minimiser")
+                    .on_hover_text("the step length that minimises the linear model along Jᵀe (Buss): plain steepest descent, linear convergence");
+            });
+            ui.checkbox(&mut p.jt.clamping_loop, "clamping loop")
+                .on_hover_text(CLAMPING_TIP);
         }
         "pinv" => {
             log_slider(
@@ -190,6 +202,8 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
                 "orientation weight",
                 ORIENTATION_TIP,
             );
+            ui.checkbox(&mut p.pinv.clamping_loop, "clamping loop")
+                .on_hover_text(CLAMPING_TIP);
         }
         "sdls" => {
             slider(
@@ -206,6 +220,8 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
                 "orientation weight",
                 ORIENTATION_TIP,
             );
+            ui.checkbox(&mut p.sdls.clamping_loop, "clamping loop")
+                .on_hover_text(CLAMPING_TIP);
         }
         "ccd" => {
             ui.checkbox(&mut p.ccd_extrapolate, "extrapolate")

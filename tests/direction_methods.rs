@@ -1,0 +1,171 @@
+//! The direction methods' refinements: Jacobian transpose's Barzilai–Borwein step length, the
+//! clamping loop at joint limits, and SDLS's lifted clamps next to a solution.
+
+use glam::DVec3;
+use ik_playground::ik::{
+    solve, Goal, JacobianTranspose, JtSettings, JtStepRule, PinvSettings, Problem, PseudoInverse,
+    SdlsSettings, SearchMode, SelectivelyDampedLeastSquares, SolveOptions, Solver,
+};
+use ik_playground::kinematics::{forward_kinematics, Joint, JointKind, Limits, Rig, Trs};
+use rand::rngs::SmallRng;
+use rand::{Rng, SeedableRng};
+
+/// A planar chain of pins about Z with the given link lengths and per-joint limits.
+fn planar(links: &[f64], limits: &[Option<Limits>]) -> Rig {
+    let mut joints = vec![];
+    for (i, lim) in limits.iter().enumerate() {
+        joints.push(Joint::new(
+            format!("j{i}"),
+            i.checked_sub(1),
+            Trs {
+                translation: if i == 0 {
+                    DVec3::ZERO
+                } else {
+                    DVec3::X * links[i - 1]
+                },
+                ..Trs::IDENTITY
+            },
+            JointKind::Revolute {
+                axis: DVec3::Z,
+                limits: *lim,
+            },
+        ));
+    }
+    let n = limits.len();
+    joints.push(Joint::new(
+        "tip",
+        Some(n - 1),
+        Trs {
+            translation: DVec3::X * links[n - 1],
+            ..Trs::IDENTITY
+        },
+        JointKind::Fixed,
+    ));
+    Rig::new(joints).expect("a valid chain")
+}
+
+fn tip(rig: &Rig, q: &[f64]) -> DVec3 {
+    let mut w = Vec::new();
+    forward_kinematics(rig, q, &mut w);
+    w[rig.len() - 1].translation
+}
+
+fn jt(rule: JtStepRule) -> JacobianTranspose {
+    JacobianTranspose::new(JtSettings {
+        step_rule: rule,
+        ..JtSettings::default()
+    })
+}
+
+/// A long and a short link: the cost's valley is flat along the long link's joint and steep
+/// along the short one's, where steepest descent with the model's step zig-zags; the secant
+/// (Barzilai–Borwein) step follows the valley. Over many goals, BB reaches the tolerance in a
+/// fraction of the iterations, and always at least as often.
+#[test]
+fn barzilai_borwein_beats_the_model_step_on_an_ill_conditioned_arm() {
+    let rig = planar(&[1.0, 0.15, 0.15], &[None, None, None]);
+    let mut rng = SmallRng::seed_from_u64(7);
+    let (mut its_model, mut its_bb, mut ok_model, mut ok_bb) = (0usize, 0usize, 0, 0);
+    for _ in 0..40 {
+        let target: Vec<f64> = (0..3).map(|_| rng.random_range(-2.0..2.0)).collect();
+        let start: Vec<f64> = (0..3).map(|_| rng.random_range(-2.0..2.0)).collect();
+        let goal = [Goal::position(3, tip(&rig, &target))];
+        let p = Problem::new(&rig, &goal);
+        let opts = SolveOptions {
+            max_iterations: 3000,
+            ..SolveOptions::default()
+        };
+        let mut q = start.clone();
+        let r = solve(&mut jt(JtStepRule::Model), &p, &mut q, &opts).expect("valid input");
+        its_model += r.iterations;
+        ok_model += usize::from(r.converged);
+        let mut q = start.clone();
+        let r =
+            solve(&mut jt(JtStepRule::BarzilaiBorwein), &p, &mut q, &opts).expect("valid input");
+        its_bb += r.iterations;
+        ok_bb += usize::from(r.converged);
+        if r.converged {
+            assert!((tip(&rig, &q) - goal[0].position).length() <= 1e-5);
+        }
+    }
+    assert!(
+        ok_bb >= ok_model,
+        "BB solved {ok_bb}, the model step {ok_model}"
+    );
+    assert!(ok_bb >= 36, "BB solved only {ok_bb} of 40");
+    assert!(
+        its_bb * 3 <= its_model,
+        "BB took {its_bb} iterations in all, the model step {its_model}"
+    );
+}
+
+/// From a pose pressed on a joint limit, one pseudo-inverse iteration with the clamping loop
+/// lands (to first order) on the goal whenever the other joints can reach it alone; without
+/// the loop the minimum-norm step gives the limited joint a share that the limit then cuts
+/// off, and the effector falls short. Over random nearby goals the loop is never worse and is
+/// much better where the step pushes the joint out.
+#[test]
+fn the_clamping_loop_lets_the_free_joints_make_up_for_a_limited_one() {
+    let lim = Limits { lo: -0.2, hi: 0.3 };
+    let rig = planar(&[1.0, 1.0, 1.0], &[Some(lim), None, None]);
+    let mut rng = SmallRng::seed_from_u64(11);
+    let start = [0.3, 0.4, 0.5];
+    let mut much_better = 0;
+    for _ in 0..200 {
+        // a goal the free joints reach with the first one where it is
+        let target = [
+            0.3,
+            start[1] + rng.random_range(-0.05..0.05),
+            start[2] + rng.random_range(-0.05..0.05),
+        ];
+        let goal = [Goal::position(3, tip(&rig, &target))];
+        let p = Problem::new(&rig, &goal);
+        let one_step = |clamping_loop: bool| {
+            let mut s = PseudoInverse::new(PinvSettings {
+                clamping_loop,
+                ..PinvSettings::default()
+            });
+            let mut q = start.to_vec();
+            let r = s
+                .search(&p, &mut q, 1, SearchMode::Budget)
+                .expect("valid input");
+            assert!(q[0] <= lim.hi && q[0] >= lim.lo);
+            r.residual.cost
+        };
+        let (with, without) = (one_step(true), one_step(false));
+        assert!(
+            with <= without * (1.0 + 1e-9) + 1e-18,
+            "the loop made the step worse: {with} vs {without}"
+        );
+        if with < 0.01 * without {
+            much_better += 1;
+        }
+    }
+    assert!(
+        much_better >= 15,
+        "the loop helped much on only {much_better} of 200 goals"
+    );
+}
+
+/// Next to a solution at a nearly stretched arm, SDLS's per-component clamps (γ_i ≪ γ_max in
+/// the ill-conditioned direction) would make the last iterations crawl; lifted once the
+/// residual is within one γ_max turn, it converges like the pseudo-inverse.
+#[test]
+fn sdls_converges_fast_next_to_a_stretched_solution() {
+    let rig = planar(&[1.0, 1.0], &[None, None]);
+    let mut worst = 0;
+    for bend in [0.02, 0.01, 0.005, 0.002] {
+        for start_bend in [0.05, 0.1, 0.2] {
+            let target = [0.4, bend];
+            let goal = [Goal::position(2, tip(&rig, &target))];
+            let p = Problem::new(&rig, &goal);
+            let mut q = vec![0.45, start_bend];
+            let mut s = SelectivelyDampedLeastSquares::new(SdlsSettings::default());
+            let r = solve(&mut s, &p, &mut q, &SolveOptions::default()).expect("valid input");
+            assert!(r.converged, "bend {bend}: {r:?}");
+            worst = worst.max(r.iterations);
+        }
+    }
+    // measured: 7 with the clamps lifted, 17 without
+    assert!(worst <= 10, "{worst} iterations");
+}
