@@ -13,7 +13,7 @@ use nalgebra::SymmetricEigen;
 
 use super::linearized::{run_direction_method, DirectionSearch, PriorityOptions, Workspace};
 use super::solver::{level_floor, Problem, SearchMode, Solver, StepReport};
-use super::IkError;
+use super::{IkError, TOLERANCE_RATIO};
 
 /// How λ is chosen.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -51,7 +51,10 @@ impl Default for DlsSettings {
                 max: 0.01,
                 threshold: 0.01,
             },
-            orientation_weight: 1.0,
+            // errors counted in units of the default tolerances (1e-5 per 1e-4 rad): this
+            // method's direction depends on how the rows are scaled (measured on the suite's
+            // pose chains, single seed: ur5 89.2 → 89.9 %, panda 49.1 → 50.5 %)
+            orientation_weight: TOLERANCE_RATIO,
             max_step: 0.5,
             null_space_gain: 0.0,
             clamping_loop: true,

@@ -8,7 +8,7 @@
 //! clamping loop; a backtracking search keeps every step downhill.
 use super::linearized::{run_direction_method, DirectionSearch, Fallback, Workspace};
 use super::solver::{Problem, SearchMode, Solver, StepReport};
-use super::IkError;
+use super::{IkError, TOLERANCE_RATIO};
 
 /// How the length of the step along `Jᵀe` is chosen.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -41,7 +41,10 @@ pub struct JtSettings {
 impl Default for JtSettings {
     fn default() -> Self {
         Self {
-            orientation_weight: 1.0,
+            // errors counted in units of the default tolerances (1e-5 per 1e-4 rad): this
+            // method's direction depends on how the rows are scaled (measured on the suite's
+            // pose chains, single seed: ur5 71.7 → 84.0 %, panda 42.3 → 48.2 %)
+            orientation_weight: TOLERANCE_RATIO,
             max_step: 0.5,
             // measured on the suite (single seed): planar2 84.9 → 100 %, ur5 18.6 → 71.7 %,
             // panda 10.3 → 42.3 %, humanoid 48 → 99.5 %

@@ -18,6 +18,12 @@ mod solver;
 pub(crate) mod svd;
 mod two_bone;
 
+/// Rig units per radian that weigh an orientation error like a position error of the same
+/// multiple of its default tolerance (position 1e-5 per orientation 1e-4 rad): the default
+/// orientation weight of the methods whose direction depends on the scaling of the rows
+/// (`jt`, `sdls`, `dls`; `lm` and `pinv` are nearly invariant to it and keep 1).
+pub const TOLERANCE_RATIO: f64 = 0.1;
+
 pub use ccd::Ccd;
 pub use dls::{DampedLeastSquares, Damping, DlsSettings};
 pub use fabrik::Fabrik;

@@ -15,7 +15,7 @@ use nalgebra::DVector;
 
 use super::linearized::{run_direction_method, DirectionSearch, Workspace};
 use super::solver::{Problem, SearchMode, Solver, StepReport};
-use super::IkError;
+use super::{IkError, TOLERANCE_RATIO};
 
 /// Tuning of [`SelectivelyDampedLeastSquares`].
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -34,7 +34,10 @@ impl Default for SdlsSettings {
     fn default() -> Self {
         Self {
             gamma_max: std::f64::consts::FRAC_PI_4,
-            orientation_weight: 1.0,
+            // errors counted in units of the default tolerances (1e-5 per 1e-4 rad): this
+            // method's direction depends on how the rows are scaled (measured on the suite's
+            // pose chains, single seed: ur5 90.0 → 91.6 %, panda 55.5 → 57.4 %)
+            orientation_weight: TOLERANCE_RATIO,
             clamping_loop: true,
         }
     }

@@ -55,7 +55,7 @@ fn slider(
 }
 
 const ORIENTATION_TIP: &str =
-    "weight of orientation errors against position errors (metres per radian), for pose goals";
+    "weight of orientation errors against position errors (metres per radian), for pose goals; jt, sdls and dls default to 0.1, the ratio of the default tolerances (0.01 mm per 1e-4 rad), since their steps depend on how the two are scaled; lm and pinv to 1";
 
 const CLAMPING_TIP: &str = "when a step would push a joint further out through the limit it sits on, freeze that joint and compute the step again without it, so the other joints make up for it (Baerlocher & Boulic)";
 
