@@ -57,46 +57,48 @@ fn jt(rule: JtStepRule) -> JacobianTranspose {
     })
 }
 
-/// A long and a short link: the cost's valley is flat along the long link's joint and steep
-/// along the short one's, where steepest descent with the model's step zig-zags; the secant
-/// (Barzilai–Borwein) step follows the valley. Over many goals, BB reaches the tolerance in a
-/// fraction of the iterations, and always at least as often.
+/// A long and two short links: the cost's valley is flat along the long link's joint and steep
+/// along the short ones', where steepest descent with the model's (Cauchy) step zig-zags; the
+/// Barzilai–Borwein and the Dai–Yuan step lengths follow the valley. Over many goals each
+/// reaches the tolerance at least as often, in a fraction of the iterations.
 #[test]
-fn barzilai_borwein_beats_the_model_step_on_an_ill_conditioned_arm() {
+fn secant_and_dai_yuan_steps_beat_the_model_step_on_an_ill_conditioned_arm() {
     let rig = planar(&[1.0, 0.15, 0.15], &[None, None, None]);
-    let mut rng = SmallRng::seed_from_u64(7);
-    let (mut its_model, mut its_bb, mut ok_model, mut ok_bb) = (0usize, 0usize, 0, 0);
-    for _ in 0..40 {
-        let target: Vec<f64> = (0..3).map(|_| rng.random_range(-2.0..2.0)).collect();
-        let start: Vec<f64> = (0..3).map(|_| rng.random_range(-2.0..2.0)).collect();
-        let goal = [Goal::position(3, tip(&rig, &target))];
-        let p = Problem::new(&rig, &goal);
-        let opts = SolveOptions {
-            max_iterations: 3000,
-            ..SolveOptions::default()
-        };
-        let mut q = start.clone();
-        let r = solve(&mut jt(JtStepRule::Model), &p, &mut q, &opts).expect("valid input");
-        its_model += r.iterations;
-        ok_model += usize::from(r.converged);
-        let mut q = start.clone();
-        let r =
-            solve(&mut jt(JtStepRule::BarzilaiBorwein), &p, &mut q, &opts).expect("valid input");
-        its_bb += r.iterations;
-        ok_bb += usize::from(r.converged);
-        if r.converged {
-            assert!((tip(&rig, &q) - goal[0].position).length() <= 1e-5);
+    let run = |rule: JtStepRule| {
+        let mut rng = SmallRng::seed_from_u64(7);
+        let (mut iterations, mut solved) = (0usize, 0usize);
+        for _ in 0..40 {
+            let target: Vec<f64> = (0..3).map(|_| rng.random_range(-2.0..2.0)).collect();
+            let start: Vec<f64> = (0..3).map(|_| rng.random_range(-2.0..2.0)).collect();
+            let goal = [Goal::position(3, tip(&rig, &target))];
+            let p = Problem::new(&rig, &goal);
+            let opts = SolveOptions {
+                max_iterations: 3000,
+                ..SolveOptions::default()
+            };
+            let mut q = start.clone();
+            let r = solve(&mut jt(rule), &p, &mut q, &opts).expect("valid input");
+            iterations += r.iterations;
+            if r.converged {
+                solved += 1;
+                assert!((tip(&rig, &q) - goal[0].position).length() <= 1e-5);
+            }
         }
+        (iterations, solved)
+    };
+    let (its_model, ok_model) = run(JtStepRule::Model);
+    for rule in [JtStepRule::BarzilaiBorwein, JtStepRule::DaiYuan] {
+        let (its, ok) = run(rule);
+        assert!(
+            ok >= ok_model,
+            "{rule:?} solved {ok}, the model step {ok_model}"
+        );
+        assert!(ok >= 36, "{rule:?} solved only {ok} of 40");
+        assert!(
+            its * 3 <= its_model,
+            "{rule:?} took {its} iterations in all, the model step {its_model}"
+        );
     }
-    assert!(
-        ok_bb >= ok_model,
-        "BB solved {ok_bb}, the model step {ok_model}"
-    );
-    assert!(ok_bb >= 36, "BB solved only {ok_bb} of 40");
-    assert!(
-        its_bb * 3 <= its_model,
-        "BB took {its_bb} iterations in all, the model step {its_model}"
-    );
 }
 
 /// From a pose pressed on a joint limit, one pseudo-inverse iteration with the clamping loop
@@ -168,4 +170,41 @@ fn sdls_converges_fast_next_to_a_stretched_solution() {
     }
     // measured: 7 with the clamps lifted, 17 without
     assert!(worst <= 10, "{worst} iterations");
+}
+
+/// Every step rule of `jt` keeps the guarantees of every method: each call of `step` leaves
+/// the pose finite, inside the limits and no worse than it was, on reachable and unreachable
+/// goals alike.
+#[test]
+fn every_jt_step_rule_is_monotone_finite_and_within_limits() {
+    let lim = Limits { lo: -1.0, hi: 1.2 };
+    let rig = planar(&[0.5, 0.4, 0.3, 0.2], &[Some(lim); 4]);
+    for rule in [
+        JtStepRule::Model,
+        JtStepRule::BarzilaiBorwein,
+        JtStepRule::DaiYuan,
+    ] {
+        let mut rng = SmallRng::seed_from_u64(3);
+        for _ in 0..30 {
+            let p = DVec3::new(
+                rng.random_range(-2.0..2.0),
+                rng.random_range(-2.0..2.0),
+                0.0,
+            );
+            let goal = [Goal::position(4, p)];
+            let problem = Problem::new(&rig, &goal);
+            let mut q: Vec<f64> = (0..4).map(|_| rng.random_range(lim.lo..lim.hi)).collect();
+            let mut solver = jt(rule);
+            let mut cost = ik_playground::ik::evaluate(&problem, &q, 1.0).cost;
+            for _ in 0..50 {
+                ik_playground::ik::step(&mut solver, &problem, &mut q, 3).expect("valid input");
+                assert!(q
+                    .iter()
+                    .all(|v| v.is_finite() && *v >= lim.lo && *v <= lim.hi));
+                let now = ik_playground::ik::evaluate(&problem, &q, 1.0).cost;
+                assert!(now <= cost * (1.0 + 1e-12), "{rule:?}: {now} after {cost}");
+                cost = now;
+            }
+        }
+    }
 }

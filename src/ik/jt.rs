@@ -1,11 +1,12 @@
 //! Jacobian transpose: `Δq = α Jᵀe`, the steepest-descent direction, no linear solve. The step
-//! length is either the one that minimises the linear model along it,
-//! `α = ⟨e, JJᵀe⟩ / ⟨JJᵀe, JJᵀe⟩` (Buss 2004) — stable without a hand-tuned gain, but linear
-//! convergence that crawls along ill-conditioned valleys — or, by default, Barzilai & Borwein's
-//! secant step `α = sᵀy / yᵀy` from the last step and the change of the gradient it caused,
-//! which keeps the cheap iteration and converges far faster (the model's step is the fallback
-//! whenever it is refused). Joint limits as an active set like every Jacobian method, with the
-//! clamping loop; a backtracking search keeps every step downhill.
+//! length is one of: the minimiser of the linear model along the direction,
+//! `α = ⟨e, JJᵀe⟩ / ⟨JJᵀe, JJᵀe⟩` (the Cauchy step; Buss 2004) — stable without a hand-tuned
+//! gain, but linear convergence that zig-zags along ill-conditioned valleys; Dai & Yuan's
+//! alternation of two Cauchy steps with two of Yuan's steps (monotone); or, by default,
+//! Barzilai & Borwein's secant step `α = sᵀy / yᵀy`, with the Cauchy step as its fallback. The
+//! last two keep the cheap iteration and converge far faster. Joint limits as an active set
+//! like every Jacobian method, with the clamping loop; a backtracking search keeps every step
+//! downhill.
 use super::linearized::{run_direction_method, DirectionSearch, Fallback, Workspace};
 use super::solver::{Problem, SearchMode, Solver, StepReport};
 use super::{IkError, TOLERANCE_RATIO};
@@ -21,6 +22,22 @@ pub enum JtStepRule {
     /// curvature that lets gradient descent make progress along flat, ill-conditioned valleys
     /// (the model's step is the fallback when it is refused).
     BarzilaiBorwein,
+    /// Dai & Yuan's (2005) monotone gradient method: two of the model's (Cauchy) steps, then
+    /// two of Yuan's steps, which combine the last two Cauchy steps and gradient norms into an
+    /// estimate that, on a quadratic, finds the two extreme curvatures in turn — fast along
+    /// ill-conditioned valleys without BB's non-monotone jumps, which a backtracking search
+    /// refuses; but it settles more slowly than BB where the valley floor is flat (a chain
+    /// stretched towards an unreachable goal).
+    DaiYuan,
+}
+
+/// Yuan's step from the Cauchy steps `a0`, `a1` and gradient norms `g0`, `g1` of two
+/// consecutive iterates: `2 / (√((1/a0 − 1/a1)² + 4 g1² / (a0 g0)²) + 1/a0 + 1/a1)`.
+fn yuan_step(a0: f64, g0: f64, a1: f64, g1: f64) -> Option<f64> {
+    let (p, q) = (1.0 / a0, 1.0 / a1);
+    let r = g1 / (a0 * g0);
+    let y = 2.0 / (((p - q).powi(2) + 4.0 * r * r).sqrt() + p + q);
+    (y.is_finite() && y > 0.0).then_some(y)
 }
 
 /// Tuning of [`JacobianTranspose`].
@@ -116,6 +133,11 @@ impl Solver for JacobianTranspose {
         let mut prev_d: Vec<f64> = Vec::new();
         let mut cur_d: Vec<f64> = Vec::new();
         let mut iter_q: Vec<f64> = Vec::new();
+        // Dai–Yuan memory: iterates so far, and the Cauchy step and gradient norm at the
+        // previous and at the current iterate
+        let mut k = 0usize;
+        let mut cauchy_prev: Option<(f64, f64)> = None;
+        let mut cauchy_cur: Option<(f64, f64)> = None;
         run_direction_method(
             &mut self.ws,
             problem,
@@ -141,14 +163,31 @@ impl Solver for JacobianTranspose {
                 }
                 let model_alpha = ejg / jg2;
                 let mut alpha = model_alpha;
+                let new_iterate = ws.q_trial != iter_q;
+                if new_iterate {
+                    iter_q.clear();
+                    iter_q.extend_from_slice(&ws.q_trial);
+                    k += 1;
+                    cauchy_prev = cauchy_cur;
+                }
+                if rule == JtStepRule::DaiYuan {
+                    // ejg = |Jᵀe|²: the gradient norm squared
+                    let g = ejg.sqrt();
+                    cauchy_cur = Some((model_alpha, g));
+                    if k % 4 >= 2 {
+                        if let Some((a0, g0)) = cauchy_prev {
+                            if let Some(y) = yuan_step(a0, g0, model_alpha, g) {
+                                alpha = y;
+                            }
+                        }
+                    }
+                }
                 if rule == JtStepRule::BarzilaiBorwein {
-                    if ws.q_trial != iter_q {
+                    if new_iterate {
                         // a new iterate: its gradient becomes the memory of the next
                         std::mem::swap(&mut prev_d, &mut cur_d);
                         cur_d.clear();
                         cur_d.extend_from_slice(&ws.dq);
-                        iter_q.clear();
-                        iter_q.extend_from_slice(&ws.q_trial);
                     }
                     if let Some(a) = barzilai_borwein(&ws.applied, &prev_d, &ws.dq) {
                         // the model's step stays as the fallback when this one is refused

@@ -92,7 +92,7 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
                 .on_hover_text(
                 "damp λ·diag(JᵀJ) instead of λ·I: every joint damped alike whatever its lever arm",
             );
-            slider(
+            log_slider(
                 ui,
                 &mut p.lm.orientation_weight,
                 0.01..=10.0,
@@ -139,7 +139,7 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
                 "max step",
                 "largest change of any joint in one iteration",
             );
-            slider(
+            log_slider(
                 ui,
                 &mut p.dls.orientation_weight,
                 0.01..=10.0,
@@ -157,19 +157,32 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
                 "max step",
                 "largest change of any joint in one iteration; the step length itself minimises the linear model",
             );
-            slider(
+            log_slider(
                 ui,
                 &mut p.jt.orientation_weight,
                 0.01..=10.0,
                 "orientation weight",
                 ORIENTATION_TIP,
             );
-            ui.horizontal(|ui| {
-                ui.radio_value(&mut p.jt.step_rule, JtStepRule::BarzilaiBorwein, "Barzilai–Borwein")
-                    .on_hover_text("step length sᵀy/yᵀy from the last step and the change of the gradient it caused: a secant estimate of the curvature, far faster along ill-conditioned valleys (falls back to the model's step when refused)");
-                ui.radio_value(&mut p.jt.step_rule, JtStepRule::Model, "model minimiser")
-                    .on_hover_text("the step length that minimises the linear model along Jᵀe (Buss): plain steepest descent, linear convergence");
-            });
+            let rules = [
+                (JtStepRule::BarzilaiBorwein, "Barzilai–Borwein", "step length sᵀy/yᵀy from the last step and the change of the gradient it caused: a secant estimate of the curvature, far faster than the model step along ill-conditioned valleys (falls back to the model's step when refused; the default)"),
+                (JtStepRule::DaiYuan, "Dai–Yuan", "two model (Cauchy) steps, then two of Yuan's steps built from the last two: monotone, a little faster than Barzilai–Borwein on pose goals, but slower to settle when the goal is out of reach"),
+                (JtStepRule::Model, "model minimiser", "the step length that minimises the linear model along Jᵀe (Buss): plain steepest descent, linear convergence"),
+            ];
+            let current = rules
+                .iter()
+                .find(|r| r.0 == p.jt.step_rule)
+                .map_or("", |r| r.1);
+            egui::ComboBox::from_label("step length")
+                .selected_text(current)
+                .show_ui(ui, |ui| {
+                    for (rule, name, tip) in rules {
+                        ui.selectable_value(&mut p.jt.step_rule, rule, name)
+                            .on_hover_text(tip);
+                    }
+                })
+                .response
+                .on_hover_text("how far to go along Jᵀe in each iteration");
             ui.checkbox(&mut p.jt.clamping_loop, "clamping loop")
                 .on_hover_text(CLAMPING_TIP);
         }
@@ -195,7 +208,7 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
                 "max step",
                 "largest change of any joint in one iteration",
             );
-            slider(
+            log_slider(
                 ui,
                 &mut p.pinv.orientation_weight,
                 0.01..=10.0,
@@ -213,7 +226,7 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
                 "γ max",
                 "largest joint change per singular direction and step (π/4 in Buss & Kim)",
             );
-            slider(
+            log_slider(
                 ui,
                 &mut p.sdls.orientation_weight,
                 0.01..=10.0,
