@@ -110,6 +110,7 @@ impl Solver for DampedLeastSquares {
                 max_step: f64::INFINITY,
                 backtracks: if layered { 16 } else { 8 },
                 clamping_loop: st.clamping_loop,
+                needs_gram: true,
                 rest_bias: layered && st.null_space_gain > 0.0,
             },
             orientation_weight,

@@ -148,6 +148,7 @@ impl Solver for JacobianTranspose {
                 max_step: self.settings.max_step,
                 backtracks: 8,
                 clamping_loop: self.settings.clamping_loop,
+                needs_gram: false,
                 rest_bias: false,
             },
             orientation_weight,

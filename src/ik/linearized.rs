@@ -25,6 +25,8 @@ pub(crate) struct LinearizeOptions {
     pub limit_weighting: bool,
     /// Marquardt's unit-column scaling.
     pub scale_columns: bool,
+    /// Form the Gram matrix (the methods that never read it skip its cost).
+    pub gram: bool,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -514,7 +516,9 @@ impl Workspace {
                 self.j.column_mut(c).iter_mut().for_each(|v| *v *= s);
             }
         }
-        self.update_gram();
+        if opts.gram {
+            self.update_gram();
+        }
     }
 
     /// The Gram matrix of `j` without damping: J Jᵀ (m × m) when there are more columns than
@@ -810,6 +814,7 @@ pub(crate) fn run_direction_method(
         orientation_weight,
         limit_weighting: false,
         scale_columns: false,
+        gram: how.needs_gram,
     };
     Ok(search_along_directions(
         ws, problem, q, how, &opts, direction,
@@ -828,6 +833,8 @@ pub(crate) struct DirectionSearch {
     /// Run the clamping loop: recompute the direction without the limited entries it pushes
     /// out through their bounds.
     pub clamping_loop: bool,
+    /// Whether `direction` reads the Gram matrix.
+    pub needs_gram: bool,
     /// The direction carries a pull towards rest: once the goals are met, keep taking steps
     /// that bring the pose closer to rest (keeping the goals within half the tolerance) until
     /// they become negligible.
@@ -853,6 +860,7 @@ pub(crate) fn search_along_directions(
         max_step,
         backtracks,
         clamping_loop,
+        needs_gram: _,
         rest_bias,
     } = how;
     let tol = problem.tolerance;
@@ -885,7 +893,9 @@ pub(crate) fn search_along_directions(
         if clamping_loop {
             let mut ok = true;
             while ok && ws.freeze_pushed_out(q) {
-                ws.update_gram();
+                if opts.gram {
+                    ws.update_gram();
+                }
                 ws.fallback.clear();
                 ok = direction(ws);
             }

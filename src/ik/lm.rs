@@ -133,6 +133,7 @@ impl Solver for LevenbergMarquardt {
                     max_step: st.max_step.min(0.5),
                     backtracks: 16,
                     clamping_loop: false,
+                    needs_gram: true,
                     rest_bias: st.rest_bias > 0.0,
                 },
                 ow,
@@ -155,6 +156,7 @@ impl Solver for LevenbergMarquardt {
             orientation_weight: ow,
             limit_weighting: st.limit_weighting && mode != SearchMode::Budget,
             scale_columns: st.scale_columns,
+            gram: true,
         };
         let mut progress = Progress::new(res.cost);
         let mut lambda = self.lambda;

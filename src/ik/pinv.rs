@@ -86,6 +86,7 @@ impl Solver for PseudoInverse {
                 max_step: st.max_step,
                 backtracks: if layered { 16 } else { 8 },
                 clamping_loop: st.clamping_loop,
+                needs_gram: false,
                 rest_bias: layered && st.null_space_gain > 0.0,
             },
             orientation_weight,

@@ -103,6 +103,7 @@ impl Solver for SelectivelyDampedLeastSquares {
                 max_step: st.gamma_max,
                 backtracks: 8,
                 clamping_loop: st.clamping_loop,
+                needs_gram: false,
                 rest_bias: false,
             },
             orientation_weight,
