@@ -326,6 +326,25 @@ fn is_at_limit(v: f64, bound: f64) -> bool {
     (v - bound).abs() <= 1e-10 * bound.abs().max(1.0)
 }
 
+/// Whether an entry at `v` sits on a bound of `l` that a move in the direction of `d` pushes
+/// further out.
+fn pushed_out(v: f64, d: f64, l: Limits) -> bool {
+    (d > 0.0 && is_at_limit(v, l.hi)) || (d < 0.0 && is_at_limit(v, l.lo))
+}
+
+/// `(column, pose entry, limits)` of every limited pin or prism entry among `cols` whose limits
+/// do not wrap (a pin limited to 2π or more turns freely).
+fn bounded_scalars(cols: &[Col]) -> impl Iterator<Item = (usize, usize, Limits)> + '_ {
+    cols.iter().enumerate().filter_map(|(c, col)| match *col {
+        Col::Scalar {
+            dof,
+            limits: Some(l),
+            revolute,
+        } if !(revolute && wraps(l)) => Some((c, dof, l)),
+        _ => None,
+    })
+}
+
 impl Workspace {
     /// Jacobian at `q` (whose transforms are in `world`), weighted, with orientation rows mapped
     /// through `J_r⁻¹(φ)`, blocked entries frozen, optionally column-scaled; then the Gram matrix.
@@ -390,21 +409,10 @@ impl Workspace {
             ge
         });
         let ge: &[f64] = masked.as_deref().unwrap_or(&self.e);
-        for (c, col) in self.cols.iter().enumerate() {
-            if let Col::Scalar {
-                dof,
-                limits: Some(l),
-                revolute,
-            } = *col
-            {
-                if revolute && wraps(l) {
-                    continue;
-                }
-                let g: f64 = self.j.column(c).iter().zip(ge).map(|(a, b)| a * b).sum();
-                if (g > 0.0 && is_at_limit(q[dof], l.hi)) || (g < 0.0 && is_at_limit(q[dof], l.lo))
-                {
-                    self.j.column_mut(c).fill(0.0);
-                }
+        for (c, dof, l) in bounded_scalars(&self.cols) {
+            let g: f64 = self.j.column(c).iter().zip(ge).map(|(a, b)| a * b).sum();
+            if pushed_out(q[dof], g, l) {
+                self.j.column_mut(c).fill(0.0);
             }
         }
         // Ball limits as an active set too: a ball sitting on its swing cone (or at a twist
@@ -1023,23 +1031,12 @@ impl Workspace {
     /// outwards (and whose column is not zero already); `true` if there was one.
     pub(crate) fn freeze_pushed_out(&mut self, q: &[f64]) -> bool {
         let mut any = false;
-        for (c, col) in self.cols.iter().enumerate() {
-            if let Col::Scalar {
-                dof,
-                limits: Some(l),
-                revolute,
-            } = *col
-            {
-                if revolute && wraps(l) {
-                    continue;
-                }
-                let d = self.dq[c];
-                let out = (d > 0.0 && is_at_limit(q[dof], l.hi))
-                    || (d < 0.0 && is_at_limit(q[dof], l.lo));
-                if out && self.j.column(c).iter().any(|v| *v != 0.0) {
-                    self.j.column_mut(c).fill(0.0);
-                    any = true;
-                }
+        for (c, dof, l) in bounded_scalars(&self.cols) {
+            let d = self.dq[c];
+            let out = pushed_out(q[dof], d, l);
+            if out && self.j.column(c).iter().any(|v| *v != 0.0) {
+                self.j.column_mut(c).fill(0.0);
+                any = true;
             }
         }
         any
@@ -1074,22 +1071,12 @@ impl Workspace {
     pub(crate) fn secondary_gradient(&self, rest_bias: bool, out: &mut [f64]) {
         let q = &self.q_trial;
         out.iter_mut().for_each(|x| *x = 0.0);
-        for (c, col) in self.cols.iter().enumerate() {
-            if let Col::Scalar {
-                dof,
-                limits: Some(l),
-                revolute,
-            } = *col
-            {
-                if revolute && wraps(l) {
-                    continue;
-                }
-                let half = 0.5 * (l.hi - l.lo);
-                if half > 0.0 {
-                    out[c] = 2.0 * (q[dof] - 0.5 * (l.hi + l.lo))
-                        / (half * half)
-                        / self.scale[c].max(1e-300);
-                }
+        for (c, dof, l) in bounded_scalars(&self.cols) {
+            let half = 0.5 * (l.hi - l.lo);
+            if half > 0.0 {
+                out[c] = 2.0 * (q[dof] - 0.5 * (l.hi + l.lo))
+                    / (half * half)
+                    / self.scale[c].max(1e-300);
             }
         }
         if rest_bias {
