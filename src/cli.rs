@@ -142,9 +142,10 @@ pub struct BenchArgs {
     /// Time budget per case with --restarts (milliseconds).
     #[arg(long, requires = "restarts", default_value_t = 5.0)]
     pub budget_ms: f64,
-    /// Iteration cap of each search.
-    #[arg(long, default_value_t = 500)]
-    pub max_iterations: usize,
+    /// Iteration cap of each search [default: the method's own — 2000 for jt, a first-order
+    /// method, 500 for the others].
+    #[arg(long)]
+    pub max_iterations: Option<usize>,
     /// Only the first N cases (a reduced run; `cases_run` is written).
     #[arg(long)]
     pub cases: Option<usize>,

@@ -73,7 +73,7 @@ fn secant_and_dai_yuan_steps_beat_the_model_step_on_an_ill_conditioned_arm() {
             let goal = [Goal::position(3, tip(&rig, &target))];
             let p = Problem::new(&rig, &goal);
             let opts = SolveOptions {
-                max_iterations: 3000,
+                max_iterations: Some(3000),
                 ..SolveOptions::default()
             };
             let mut q = start.clone();
@@ -206,5 +206,60 @@ fn every_jt_step_rule_is_monotone_finite_and_within_limits() {
                 cost = now;
             }
         }
+    }
+}
+
+/// Passes every call on to Jacobian transpose, recording the iteration cap it was given.
+struct Recording {
+    inner: JacobianTranspose,
+    caps: Vec<usize>,
+}
+
+impl Solver for Recording {
+    fn name(&self) -> &'static str {
+        "recording"
+    }
+    fn search(
+        &mut self,
+        problem: &Problem,
+        q: &mut [f64],
+        max_iterations: usize,
+        mode: SearchMode,
+    ) -> Result<ik_playground::ik::StepReport, ik_playground::ik::IkError> {
+        self.caps.push(max_iterations);
+        self.inner.search(problem, q, max_iterations, mode)
+    }
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+    fn max_iterations(&self) -> usize {
+        self.inner.max_iterations()
+    }
+}
+
+/// A solve that names no cap gives each search the method's own (Jacobian transpose, a
+/// first-order method, gets more than the Gauss–Newton methods), one that names a cap gives
+/// that, and the report never counts more iterations than the cap allows.
+#[test]
+fn a_solve_without_a_cap_uses_the_methods_own() {
+    let rig = planar(&[1.0, 0.3, 0.1], &[None, None, None]);
+    let goal = [Goal::position(3, tip(&rig, &[0.9, -1.2, 0.7]))];
+    let problem = Problem::new(&rig, &goal);
+    let own = JacobianTranspose::default().max_iterations();
+    let gauss_newton = PseudoInverse::new(PinvSettings::default()).max_iterations();
+    assert!(own > gauss_newton, "jt {own} vs pinv {gauss_newton}");
+    for (cap, expect) in [(None, own), (Some(7), 7)] {
+        let mut s = Recording {
+            inner: JacobianTranspose::default(),
+            caps: vec![],
+        };
+        let mut q = vec![0.1, 0.2, 0.3];
+        let opts = SolveOptions {
+            max_iterations: cap,
+            ..SolveOptions::default()
+        };
+        let r = solve(&mut s, &problem, &mut q, &opts).expect("valid");
+        assert_eq!(s.caps, vec![expect]);
+        assert!(r.iterations <= expect);
     }
 }

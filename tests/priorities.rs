@@ -55,7 +55,7 @@ const LAYERED: &[&str] = &["lm", "dls", "pinv"];
 
 fn converge() -> SolveOptions {
     SolveOptions {
-        max_iterations: 2000,
+        max_iterations: Some(2000),
         ..SolveOptions::default()
     }
 }

@@ -343,7 +343,7 @@ fn race_one(method: &str, problem: &Problem, setup: &RaceSetup) -> RaceOutcome {
         k += 1;
         let mut qk = setup.start.clone();
         let capped = SolveOptions {
-            max_iterations: k,
+            max_iterations: Some(k),
             restarts: None,
             ..SolveOptions::default()
         };
@@ -370,7 +370,7 @@ fn race_one(method: &str, problem: &Problem, setup: &RaceSetup) -> RaceOutcome {
     }
     // The clock: separate solves from the same start, as a user of `ik::solve` would call it.
     let opts = SolveOptions {
-        max_iterations: setup.iterations,
+        max_iterations: Some(setup.iterations),
         restarts: None,
         ..SolveOptions::default()
     };

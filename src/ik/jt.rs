@@ -114,8 +114,19 @@ impl Solver for JacobianTranspose {
 
     fn reset(&mut self) {}
 
+    /// Steepest descent converges linearly, and more slowly still near a solution of a pose
+    /// goal: 120 iterations to halve the cost (measured on the suite with restarts: 60 → 120
+    /// takes ur5 from 96.6 to 97.8 % and panda from 98.6 to 99.0 %).
     fn patience(&self) -> usize {
-        60
+        120
+    }
+
+    /// 2 000 iterations: on the suite's ur5 pose goals 82 of the 160 searches that 500
+    /// iterations leave unsolved end within 1 mm, still converging (single seed: 84.0 % at
+    /// 500, 88.8 % at 1 000, 90.4 % at 2 000 — the median time unchanged, as it is a solved
+    /// case's either way).
+    fn max_iterations(&self) -> usize {
+        2000
     }
 
     fn search(

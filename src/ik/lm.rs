@@ -217,7 +217,7 @@ impl Solver for LevenbergMarquardt {
                     }
                 }
             }
-            if progress.stalled(res.cost, mode) {
+            if progress.stalled(&res, &problem.tolerance, mode) {
                 report.stalled = true;
                 break;
             }

@@ -284,7 +284,17 @@ pub trait Solver {
     fn patience(&self) -> usize {
         8
     }
+
+    /// The iteration cap of a search when the caller names none: long enough for this method
+    /// to converge where it will (a first-order method needs more iterations than a
+    /// Gauss–Newton one).
+    fn max_iterations(&self) -> usize {
+        DEFAULT_MAX_ITERATIONS
+    }
 }
+
+/// The iteration cap of a search of most methods ([`Solver::max_iterations`]).
+pub const DEFAULT_MAX_ITERATIONS: usize = 500;
 
 /// The error of a method without a null space (`solver`) given goals on several priority levels.
 pub(crate) fn refuse_layered(solver: &'static str, problem: &Problem) -> Result<(), IkError> {
@@ -324,8 +334,8 @@ pub struct Restarts {
 /// Options for [`solve`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SolveOptions {
-    /// Iteration cap of each search.
-    pub max_iterations: usize,
+    /// Iteration cap of each search (`None`: the method's own [`Solver::max_iterations`]).
+    pub max_iterations: Option<usize>,
     /// Random restarts after a stalled search, `None` for a single search from the given pose.
     pub restarts: Option<Restarts>,
     /// With restarts: abandon a search after this many iterations without halving the cost
@@ -336,7 +346,7 @@ pub struct SolveOptions {
 impl Default for SolveOptions {
     fn default() -> Self {
         Self {
-            max_iterations: 500,
+            max_iterations: None,
             restarts: None,
             patience: None,
         }
@@ -368,12 +378,15 @@ pub fn solve(
     problem.validate(q)?;
     solver.check(problem)?;
     solver.reset();
+    let max_iterations = opts
+        .max_iterations
+        .unwrap_or_else(|| solver.max_iterations());
     let mode = if opts.restarts.is_some() {
         SearchMode::Patience(opts.patience.unwrap_or_else(|| solver.patience()))
     } else {
         SearchMode::Converge
     };
-    let mut report = solver.search(problem, q, opts.max_iterations, mode)?;
+    let mut report = solver.search(problem, q, max_iterations, mode)?;
     let mut out = SolveReport {
         residual: report.residual,
         converged: report.converged,
@@ -390,7 +403,7 @@ pub fn solve(
     while !out.converged && start.elapsed() < restarts.budget {
         sample_pose(problem, &best, &mut rng, &mut trial);
         solver.reset();
-        report = solver.search(problem, &mut trial, opts.max_iterations, mode)?;
+        report = solver.search(problem, &mut trial, max_iterations, mode)?;
         out.iterations += report.iterations;
         out.searches += 1;
         if report.converged
