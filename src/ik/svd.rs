@@ -81,17 +81,56 @@ pub(crate) fn svd(a: &DMatrix<f64>) -> Option<Svd> {
             v_t: DMatrix::zeros(k, n),
         });
     }
+    if n >= LONG_RATIO * m || m >= LONG_RATIO * n {
+        return Some(via_qr(a));
+    }
+    Some(checked(a))
+}
+
+/// From this ratio of the long side to the short one, [`svd`] first reduces the matrix to a
+/// square one by a QR decomposition (LAPACK's `dgesvd` switches at about 1.6).
+const LONG_RATIO: usize = 2;
+
+/// nalgebra's decomposition, if it passes [`plausible`]; else [`from_gram`].
+fn checked(a: &DMatrix<f64>) -> Svd {
     let fast = SVD::new(a.clone(), true, true);
     if let (Some(u), Some(vt)) = (fast.u, fast.v_t) {
         if plausible(a, &u, &fast.singular_values, &vt) {
-            return Some(Svd {
+            return Svd {
                 u,
                 singular_values: fast.singular_values,
                 v_t: vt,
-            });
+            };
         }
     }
-    Some(from_gram(a))
+    from_gram(a)
+}
+
+/// A long matrix through a QR decomposition of its long side: for a wide `A` (m ≪ n),
+/// `Aᵀ = Q R` with `Q` n × m, then the small `Rᵀ = U Σ Wᵀ` gives `A = U Σ (Q W)ᵀ`; a tall one
+/// the same way round. The bidiagonalisation and the QR iterations then work on m × m rather
+/// than on the long side (a 3 × 100 Jacobian: about 4× faster), and, unlike the Gram matrix,
+/// the reduction does not square the condition number.
+fn via_qr(a: &DMatrix<f64>) -> Svd {
+    let wide = a.nrows() < a.ncols();
+    let long = if wide { a.transpose() } else { a.clone() };
+    let qr = long.qr();
+    let (q, r) = (qr.q(), qr.r());
+    if wide {
+        let small = checked(&r.transpose());
+        Svd {
+            u: small.u,
+            singular_values: small.singular_values,
+            v_t: small.v_t * q.transpose(),
+        }
+    } else {
+        let small = checked(&r);
+        Svd {
+            u: q * small.u,
+            singular_values: small.singular_values,
+            v_t: small.v_t,
+        }
+    }
 }
 
 /// The decomposition from the eigen-decomposition of the smaller Gram matrix: for `m ≤ n`,
@@ -238,6 +277,56 @@ mod tests {
                 a = a.map(|v: f64| v.round());
             }
             check(&a);
+        }
+    }
+
+    /// Long matrices (the QR reduction): Jacobians' shapes (3 × 100, 12 × 46 and their
+    /// transposes), full rank and rank-deficient, with nearly parallel rows.
+    #[test]
+    fn long_matrices_decompose_through_qr() {
+        let mut rng = SmallRng::seed_from_u64(5);
+        for &(m, n) in &[(3, 100), (12, 46), (6, 13), (1, 7), (100, 3), (46, 12)] {
+            for rank in [m.min(n), m.min(n) / 2, 1] {
+                let mut a = DMatrix::zeros(m, n);
+                for _ in 0..rank {
+                    let x = DVector::from_fn(m, |_, _| rng.random_range(-1.0..1.0));
+                    let y = DVector::from_fn(n, |_, _| rng.random_range(-1.0..1.0));
+                    a += x * y.transpose();
+                }
+                check(&a);
+                // a nearly rank-deficient one: two rows (columns) almost equal
+                if m >= 2 && n >= 2 {
+                    let mut b = a.clone();
+                    if m < n {
+                        let r0 = b.row(0).into_owned();
+                        b.set_row(1, &(r0 * (1.0 + 1e-9)));
+                    } else {
+                        let c0 = b.column(0).into_owned();
+                        b.set_column(1, &(c0 * (1.0 + 1e-9)));
+                    }
+                    check(&b);
+                }
+            }
+        }
+        // against nalgebra's own decomposition of a well-conditioned wide matrix
+        let a = DMatrix::from_fn(3, 40, |i, j| ((i * 7 + j * 3) as f64 * 0.37).sin());
+        let mut ours: Vec<f64> = svd(&a)
+            .expect("finite")
+            .singular_values
+            .iter()
+            .copied()
+            .collect();
+        let mut theirs: Vec<f64> = a
+            .clone()
+            .svd(false, false)
+            .singular_values
+            .iter()
+            .copied()
+            .collect();
+        ours.sort_by(f64::total_cmp);
+        theirs.sort_by(f64::total_cmp);
+        for (o, t) in ours.iter().zip(&theirs) {
+            assert!((o - t).abs() <= 1e-12 * theirs[2], "{ours:?} vs {theirs:?}");
         }
     }
 
