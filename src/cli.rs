@@ -142,8 +142,8 @@ pub struct BenchArgs {
     /// Time budget per case with --restarts (milliseconds).
     #[arg(long, requires = "restarts", default_value_t = 5.0)]
     pub budget_ms: f64,
-    /// Iteration cap of each search [default: the method's own — 2000 for jt, a first-order
-    /// method, 500 for the others].
+    /// Iteration cap of each search [default: the method's own — 2000 for jt and ccd, which
+    /// converge linearly, 500 for the others].
     #[arg(long)]
     pub max_iterations: Option<usize>,
     /// Only the first N cases (a reduced run; `cases_run` is written).

@@ -68,6 +68,7 @@ use nalgebra::Matrix3;
 
 use super::goal::Goal;
 use super::limits::{limit_ball, limit_revolute, wraps};
+use super::linearized::Progress;
 use super::solver::{frame_rotation, Problem, Residual, SearchMode, Solver, StepReport};
 use super::IkError;
 use crate::kinematics::fk::{axis_rotation, forward_subset};
@@ -669,8 +670,8 @@ impl Driver {
         let mut best = start;
         let mut last_is_best = true;
         let mut have_step = false;
-        let mut ref_cost = start.cost;
-        let (mut since_best, mut since_halving) = (0usize, 0usize);
+        let mut progress = Progress::new(start.cost);
+        let mut since_best = 0usize;
         while report.iterations < max_iterations {
             report.iterations += 1;
             self.before.copy_from_slice(q);
@@ -741,17 +742,9 @@ impl Driver {
                 report.stalled = true;
                 break;
             }
-            if let SearchMode::Patience(patience) = mode {
-                if best.cost < 0.5 * ref_cost {
-                    ref_cost = best.cost;
-                    since_halving = 0;
-                } else {
-                    since_halving += 1;
-                    if since_halving >= patience {
-                        report.stalled = true;
-                        break;
-                    }
-                }
+            if progress.stalled(&best, &problem.tolerance, mode) {
+                report.stalled = true;
+                break;
             }
         }
         if !last_is_best {
@@ -1079,6 +1072,12 @@ impl Solver for Ccd {
     /// to halve its cost.
     fn patience(&self) -> usize {
         40
+    }
+
+    /// 2 000 sweeps: CCD converges linearly, and on pose goals slowly (the suite's ur5 and
+    /// panda, single seed: 73.5 → 79.7 % and 47.2 → 51.5 % against 500 sweeps).
+    fn max_iterations(&self) -> usize {
+        2000
     }
 
     fn search(

@@ -331,8 +331,8 @@ pub struct Restarts {
     pub seed: u64,
 }
 
-/// Options for [`solve`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Options for [`solve`] (the default: the method's own iteration cap, no restarts).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SolveOptions {
     /// Iteration cap of each search (`None`: the method's own [`Solver::max_iterations`]).
     pub max_iterations: Option<usize>,
@@ -341,16 +341,6 @@ pub struct SolveOptions {
     /// With restarts: abandon a search after this many iterations without halving the cost
     /// (`None`: the method's own [`Solver::patience`]).
     pub patience: Option<usize>,
-}
-
-impl Default for SolveOptions {
-    fn default() -> Self {
-        Self {
-            max_iterations: None,
-            restarts: None,
-            patience: None,
-        }
-    }
 }
 
 /// What [`solve`] did.
