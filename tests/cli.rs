@@ -226,6 +226,48 @@ fn track_writes_one_pose_per_frame() {
         .is_some_and(|its| its.iter().all(|i| i.as_u64().is_some_and(|n| n <= 4))));
 }
 
+/// Without `--max-iterations` each search gets the method's own cap (`jt`: 2 000, as it
+/// converges linearly); with it, that cap. On the suite's ur5 (`../shared/bench/suite`), `jt`
+/// needs more than 500 iterations for its third case from the seed.
+#[test]
+fn bench_uses_the_methods_own_iteration_cap() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let targets =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/bench/suite/ur5.targets.json");
+    let out = dir.path().join("solutions.json");
+    let bench = |extra: &[&str]| -> Value {
+        let mut args = vec![
+            "bench",
+            targets.to_str().expect("utf-8"),
+            "--solver",
+            "jt",
+            "--cases",
+            "3",
+            "--out",
+            out.to_str().expect("utf-8"),
+        ];
+        args.extend_from_slice(extra);
+        let o = run(&args);
+        assert!(o.status.success(), "{o:?}");
+        serde_json::from_str(&std::fs::read_to_string(&out).expect("written")).expect("JSON")
+    };
+    let own = bench(&[]);
+    let iterations = |v: &Value| -> Vec<u64> {
+        v["iterations"]
+            .as_array()
+            .expect("iterations")
+            .iter()
+            .map(|i| i.as_u64().expect("a count"))
+            .collect()
+    };
+    let long = iterations(&own)[2];
+    assert!((501..=2000).contains(&long), "{long}");
+    assert_eq!(own["converged"][2], true);
+    let capped = bench(&["--max-iterations", "500"]);
+    assert!(iterations(&capped).iter().all(|&i| i <= 500));
+    assert_eq!(capped["converged"][2], false);
+}
+
 #[test]
 fn info_opens_every_shared_rig() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/gltf");
