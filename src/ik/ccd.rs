@@ -61,7 +61,8 @@
 //! [`SearchMode::Budget`] runs the whole budget unless the goals are reached — or a sweep moves
 //! no joint at all: that pose is a fixed point, and the rest of the budget would repeat it.
 //! [`SearchMode::Converge`] also stops at the first sweep that does not lower the cost, and
-//! [`SearchMode::Patience`]`(n)` after `n` sweeps that fail to halve it.
+//! [`SearchMode::Patience`]`(n)` after `n` sweeps that fail to halve it (unless it is within a
+//! few tolerances of the goals: the same rule as the Jacobian methods').
 
 use glam::{DAffine3, DMat3, DQuat, DVec3};
 use nalgebra::Matrix3;

@@ -772,7 +772,8 @@ impl Workspace {
 
 /// Within this many tolerances of every goal, a [`SearchMode::Patience`] search is not
 /// abandoned for slowness (measured on the suite with restarts: `jt` ur5 98.0 → 99.4 %, panda
-/// 99.5 → 99.7 %; no other method changes).
+/// 99.5 → 99.7 %, `ccd` ur5 90.6 → 91.2 %, panda 92.6 → 93.7 %; the rates and times of `lm`,
+/// `dls`, `pinv`, `sdls` and `fabrik` did not change).
 const NEAR_TOLERANCES: f64 = 10.0;
 
 /// Stops a [`SearchMode::Patience`] search after that many iterations that fail to halve the

@@ -109,8 +109,8 @@ fn checked(a: &DMatrix<f64>) -> Svd {
 /// A long matrix through a QR decomposition of its long side: for a wide `A` (m ≪ n),
 /// `Aᵀ = Q R` with `Q` n × m, then the small `Rᵀ = U Σ Wᵀ` gives `A = U Σ (Q W)ᵀ`; a tall one
 /// the same way round. The bidiagonalisation and the QR iterations then work on m × m rather
-/// than on the long side (a 3 × 100 Jacobian: about 4× faster), and, unlike the Gram matrix,
-/// the reduction does not square the condition number.
+/// than on the long side (snake100's 3 × 100 Jacobians: `pinv` solves in two thirds of the
+/// time), and, unlike the Gram matrix, the reduction does not square the condition number.
 fn via_qr(a: &DMatrix<f64>) -> Svd {
     let wide = a.nrows() < a.ncols();
     let long = if wide { a.transpose() } else { a.clone() };
