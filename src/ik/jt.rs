@@ -203,10 +203,9 @@ impl Solver for JacobianTranspose {
                     }
                     if let Some(a) = barzilai_borwein(&ws.applied, &prev_d, &ws.dq) {
                         // the model's step stays as the fallback when this one is refused
-                        ws.fallback.push(Fallback {
-                            below: None,
-                            dq: ws.dq.iter().map(|v| v * model_alpha).collect(),
-                        });
+                        let mut dq = ws.fallback_buffer();
+                        dq.extend(ws.dq.iter().map(|v| v * model_alpha));
+                        ws.fallback.push(Fallback { below: None, dq });
                         alpha = a;
                     }
                 }

@@ -104,6 +104,8 @@ pub(crate) struct Workspace {
     /// step leaves here the step of every level but the lowest, then of every level but the two
     /// lowest, …: a lower level's second-order effect must not stall a higher one).
     pub(crate) fallback: Vec<Fallback>,
+    /// The buffers of spent fallbacks, for the next ones (no allocation per iteration).
+    spare: Vec<Vec<f64>>,
 }
 
 /// A direction to try when the step proper is refused (see [`Workspace::fallback`]).
@@ -116,6 +118,18 @@ pub(crate) struct Fallback {
 }
 
 impl Workspace {
+    /// Drops every fallback, keeping its buffer for [`Self::fallback_buffer`].
+    pub(crate) fn clear_fallbacks(&mut self) {
+        self.spare.extend(self.fallback.drain(..).map(|f| f.dq));
+    }
+
+    /// An empty buffer for a fallback direction (a spent one when there is one).
+    pub(crate) fn fallback_buffer(&mut self) -> Vec<f64> {
+        let mut v = self.spare.pop().unwrap_or_default();
+        v.clear();
+        v
+    }
+
     pub(crate) fn new(problem: &Problem) -> Self {
         let rig = problem.rig;
         let rows: Vec<EffectorRows> = problem.goals.iter().map(Goal::rows).collect();
@@ -255,6 +269,7 @@ impl Workspace {
             jdq: vec![0.0; m],
             q_trial: Vec::new(),
             fallback: Vec::new(),
+            spare: Vec::new(),
             plan,
         }
     }
@@ -900,7 +915,7 @@ pub(crate) fn search_along_directions(
     while report.iterations < max_iterations {
         report.iterations += 1;
         ws.linearize(problem, q, opts);
-        ws.fallback.clear();
+        ws.clear_fallbacks();
         if !direction(ws) {
             report.stalled = !res.within(&tol);
             break;
@@ -915,7 +930,7 @@ pub(crate) fn search_along_directions(
                 if opts.gram {
                     ws.update_gram();
                 }
-                ws.fallback.clear();
+                ws.clear_fallbacks();
                 ok = direction(ws);
             }
             if !ok {
