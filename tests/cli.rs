@@ -234,6 +234,10 @@ fn bench_uses_the_methods_own_iteration_cap() {
     let dir = tempfile::tempdir().expect("tempdir");
     let targets =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/bench/suite/ur5.targets.json");
+    if !targets.is_file() {
+        eprintln!("skipped: {} not found", targets.display());
+        return;
+    }
     let out = dir.path().join("solutions.json");
     let bench = |extra: &[&str]| -> Value {
         let mut args = vec![
