@@ -4,10 +4,8 @@
 //! and blends them as the vertex shader does.
 
 use base64::Engine as _;
-use glam::{DMat4, DVec3};
 use ik_playground::io::gltf_import::load_gltf_from_slice;
 use ik_playground::io::mesh::primitives;
-use ik_playground::kinematics::forward_kinematics;
 
 const JOINTS: usize = 12;
 
@@ -147,6 +145,8 @@ fn every_set_is_read_and_weights_are_normalised_over_all_of_them() {
 #[cfg(feature = "gui")]
 #[test]
 fn the_renderer_keeps_the_heaviest_eight_and_blends_them() {
+    use glam::{DMat4, DVec3};
+    use ik_playground::kinematics::forward_kinematics;
     use ik_playground::render::model::MAX_INFLUENCES;
     use ik_playground::render::MeshModel;
     let json = file();
