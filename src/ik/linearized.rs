@@ -108,6 +108,27 @@ pub(crate) struct Workspace {
     spare: Vec<Vec<f64>>,
 }
 
+/// An empty buffer from `spare` (a new one when it has none).
+fn take_buffer(spare: &mut Vec<Vec<f64>>) -> Vec<f64> {
+    let mut v = spare.pop().unwrap_or_default();
+    v.clear();
+    v
+}
+
+/// Keeps `dq` (conditioned units), as a step in tangent units (`× scale`), among `fallback`,
+/// judged below `below`, in a buffer from `spare`.
+fn push_unscaled(
+    fallback: &mut Vec<Fallback>,
+    spare: &mut Vec<Vec<f64>>,
+    dq: &[f64],
+    scale: &[f64],
+    below: Option<u8>,
+) {
+    let mut v = take_buffer(spare);
+    v.extend(dq.iter().zip(scale).map(|(d, s)| d * s));
+    fallback.push(Fallback { below, dq: v });
+}
+
 /// A direction to try when the step proper is refused (see [`Workspace::fallback`]).
 #[derive(Clone, Debug)]
 pub(crate) struct Fallback {
@@ -125,9 +146,7 @@ impl Workspace {
 
     /// An empty buffer for a fallback direction (a spent one when there is one).
     pub(crate) fn fallback_buffer(&mut self) -> Vec<f64> {
-        let mut v = self.spare.pop().unwrap_or_default();
-        v.clear();
-        v
+        take_buffer(&mut self.spare)
     }
 
     pub(crate) fn new(problem: &Problem) -> Self {
@@ -829,8 +848,7 @@ impl Progress {
 }
 
 /// The whole `search` of a direction method: validates the input, makes (or reuses) the
-/// workspace in `slot`, linearises without limit weighting or column scaling, and runs
-/// [`search_along_directions`] with `direction`.
+/// workspace in `slot`, and runs [`search_along_directions`] with `direction`.
 pub(crate) fn run_direction_method(
     slot: &mut Option<Workspace>,
     problem: &Problem,
@@ -844,14 +862,13 @@ pub(crate) fn run_direction_method(
     let Some(ws) = slot.as_mut() else {
         unreachable!("workspace was just created")
     };
-    let opts = LinearizeOptions {
-        orientation_weight,
-        limit_weighting: false,
-        scale_columns: false,
-        gram: how.needs_gram,
-    };
     Ok(search_along_directions(
-        ws, problem, q, how, &opts, direction,
+        ws,
+        problem,
+        q,
+        how,
+        orientation_weight,
+        direction,
     ))
 }
 
@@ -875,8 +892,9 @@ pub(crate) struct DirectionSearch {
     pub rest_bias: bool,
 }
 
-/// The loop of the methods that compute a direction and then search along it: linearise,
-/// let `direction` fill `ws.dq` (tangent units; return `false` when it has none), clamp it
+/// The loop of the methods that compute a direction and then search along it: linearise
+/// (orientation errors weighted by `ow`, no limit weighting or column scaling, the Gram matrix
+/// only if `direction` reads it), let `direction` fill `ws.dq` (tangent units; return `false` when it has none), clamp it
 /// to `max_step`, and halve it until the cost drops (at most `backtracks` times). A direction
 /// that nowhere lowers the cost ends the search as stalled (the pose is kept), so `step` never
 /// makes the pose worse.
@@ -885,7 +903,7 @@ pub(crate) fn search_along_directions(
     problem: &Problem,
     q: &mut [f64],
     how: DirectionSearch,
-    opts: &LinearizeOptions,
+    ow: f64,
     mut direction: impl FnMut(&mut Workspace) -> bool,
 ) -> StepReport {
     let DirectionSearch {
@@ -894,16 +912,21 @@ pub(crate) fn search_along_directions(
         max_step,
         backtracks,
         clamping_loop,
-        needs_gram: _,
+        needs_gram,
         rest_bias,
     } = how;
+    let opts = LinearizeOptions {
+        orientation_weight: ow,
+        limit_weighting: false,
+        scale_columns: false,
+        gram: needs_gram,
+    };
     let tol = problem.tolerance;
     // with a rest bias, null-space moves are taken while the goals stay within half the tolerance
     let strict = Tolerance {
         position: 0.5 * tol.position,
         orientation: 0.5 * tol.orientation,
     };
-    let ow = opts.orientation_weight;
     let (mut report, work) = ws.begin(problem, q, ow);
     let relax = rest_bias && report.converged && ws.plan.cols() > 0 && ws.plan.rows() > 0;
     if !work && !relax {
@@ -914,7 +937,7 @@ pub(crate) fn search_along_directions(
     let mut creeping = 0;
     while report.iterations < max_iterations {
         report.iterations += 1;
-        ws.linearize(problem, q, opts);
+        ws.linearize(problem, q, &opts);
         ws.clear_fallbacks();
         if !direction(ws) {
             report.stalled = !res.within(&tol);
@@ -927,7 +950,7 @@ pub(crate) fn search_along_directions(
         if clamping_loop {
             let mut ok = true;
             while ok && ws.freeze_pushed_out(q) {
-                if opts.gram {
+                if needs_gram {
                     ws.update_gram();
                 }
                 ws.clear_fallbacks();
@@ -1153,15 +1176,18 @@ impl Workspace {
         }
         let mut proj: Option<DMatrix<f64>> = None;
         let mut reference = 0.0f64;
-        let mut partial: Vec<Fallback> = Vec::new();
+        self.clear_fallbacks();
         let mut prev_rows: Vec<usize> = Vec::new();
         for (level, rows) in self.level_rows.iter().enumerate() {
             if level > 0 {
                 // the step of the levels so far, kept as a fallback
-                partial.push(Fallback {
-                    below: Some(self.level_priority[level]),
-                    dq: self.unscaled_dq(),
-                });
+                push_unscaled(
+                    &mut self.fallback,
+                    &mut self.spare,
+                    &self.dq,
+                    &self.scale,
+                    Some(self.level_priority[level]),
+                );
             }
             let k = rows.len();
             if k == 0 {
@@ -1253,10 +1279,13 @@ impl Workspace {
             prev_rows.extend_from_slice(rows);
         }
         if opts.rest_gain > 0.0 {
-            partial.push(Fallback {
-                below: None,
-                dq: self.unscaled_dq(),
-            });
+            push_unscaled(
+                &mut self.fallback,
+                &mut self.spare,
+                &self.dq,
+                &self.scale,
+                None,
+            );
             let mut z = vec![0.0; n];
             self.rest_direction(&mut z);
             z.iter_mut().for_each(|v| *v *= opts.rest_gain);
@@ -1278,18 +1307,8 @@ impl Workspace {
             *d *= s;
         }
         // lowest level dropped first
-        partial.reverse();
-        self.fallback = partial;
+        self.fallback.reverse();
         self.dq.iter().all(|v| v.is_finite())
-    }
-
-    /// `dq` (conditioned units) as a step in tangent units.
-    fn unscaled_dq(&self) -> Vec<f64> {
-        self.dq
-            .iter()
-            .zip(&self.scale)
-            .map(|(d, s)| d * s)
-            .collect()
     }
 
     /// `Σ (q − rest)²` over the unlocked pins, prisms and free translations plus `Σ |v|²` over
@@ -1332,6 +1351,82 @@ impl Workspace {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ik::solver::level_floor;
+    use crate::kinematics::{Joint, Rig, Trs};
+
+    /// A planar chain of `n` unit links about z with a fixed tip (joint `n`).
+    fn planar(n: usize) -> Rig {
+        let mut joints: Vec<Joint> = (0..n)
+            .map(|i| {
+                Joint::new(
+                    format!("j{i}"),
+                    i.checked_sub(1),
+                    Trs {
+                        translation: if i == 0 { DVec3::ZERO } else { DVec3::X },
+                        ..Trs::IDENTITY
+                    },
+                    JointKind::Revolute {
+                        axis: DVec3::Z,
+                        limits: None,
+                    },
+                )
+            })
+            .collect();
+        joints.push(Joint::new(
+            "tip",
+            Some(n - 1),
+            Trs {
+                translation: DVec3::X,
+                ..Trs::IDENTITY
+            },
+            JointKind::Fixed,
+        ));
+        Rig::new(joints).expect("a valid chain")
+    }
+
+    /// The fallback directions (here the task-priority step's, one per level above the
+    /// lowest, over a long per-frame chase that never settles) reuse the buffers of spent
+    /// ones: the pool never holds more than one iteration's worth.
+    #[test]
+    fn fallback_buffers_are_reused_not_piled_up() {
+        let rig = planar(4);
+        // an unreachable tip goal over a lower-level goal for the second joint: the chase
+        // keeps iterating (and keeps making fallbacks) for the whole budget
+        let goals = [
+            Goal::position(4, DVec3::new(9.0, 1.0, 0.0)),
+            Goal::position(2, DVec3::new(0.0, 2.0, 0.0)).with_priority(1),
+        ];
+        let problem = Problem::new(&rig, &goals);
+        let mut slot = None;
+        let mut q = vec![0.3, -0.2, 0.4, 0.1];
+        let mut most = 0;
+        for _frame in 0..50 {
+            let how = DirectionSearch {
+                max_iterations: 8,
+                mode: SearchMode::Budget,
+                max_step: 0.5,
+                backtracks: 16,
+                clamping_loop: true,
+                needs_gram: true,
+                rest_bias: true,
+            };
+            let opts = PriorityOptions {
+                max_damping: 0.01,
+                threshold: 0.01,
+                cutoff: 1e-9,
+                rest_gain: 0.1,
+                met_below: level_floor(&problem.tolerance),
+            };
+            run_direction_method(&mut slot, &problem, &mut q, how, 1.0, |ws| {
+                ws.prioritized_direction(&opts)
+            })
+            .expect("valid");
+            let ws = slot.as_ref().expect("made");
+            most = most.max(ws.spare.len() + ws.fallback.len());
+        }
+        // two levels and the rest bias: at most two fallbacks alive per direction
+        assert!(most <= 2, "{most} fallback buffers after 50 frames");
+    }
 
     fn residual(position: f64, orientation: f64, cost: f64) -> Residual {
         Residual {

@@ -310,21 +310,13 @@ mod tests {
         }
         // against nalgebra's own decomposition of a well-conditioned wide matrix
         let a = DMatrix::from_fn(3, 40, |i, j| ((i * 7 + j * 3) as f64 * 0.37).sin());
-        let mut ours: Vec<f64> = svd(&a)
-            .expect("finite")
-            .singular_values
-            .iter()
-            .copied()
-            .collect();
-        let mut theirs: Vec<f64> = a
-            .clone()
-            .svd(false, false)
-            .singular_values
-            .iter()
-            .copied()
-            .collect();
-        ours.sort_by(f64::total_cmp);
-        theirs.sort_by(f64::total_cmp);
+        let ascending = |s: &DVector<f64>| {
+            let mut v: Vec<f64> = s.iter().copied().collect();
+            v.sort_by(f64::total_cmp);
+            v
+        };
+        let ours = ascending(&svd(&a).expect("finite").singular_values);
+        let theirs = ascending(&a.clone().svd(false, false).singular_values);
         for (o, t) in ours.iter().zip(&theirs) {
             assert!((o - t).abs() <= 1e-12 * theirs[2], "{ours:?} vs {theirs:?}");
         }
