@@ -228,7 +228,7 @@ fn track_writes_one_pose_per_frame() {
 
 /// Without `--max-iterations` each search gets the method's own cap (`jt`: 2 000, as it
 /// converges linearly); with it, that cap. On the suite's ur5 (`../shared/bench/suite`), `jt`
-/// needs more than 500 iterations for its third case from the seed.
+/// needs more than 500 iterations for its 114th case from the seed (821 when this was written).
 #[test]
 fn bench_uses_the_methods_own_iteration_cap() {
     let dir = tempfile::tempdir().expect("tempdir");
@@ -246,7 +246,7 @@ fn bench_uses_the_methods_own_iteration_cap() {
             "--solver",
             "jt",
             "--cases",
-            "3",
+            "114",
             "--out",
             out.to_str().expect("utf-8"),
         ];
@@ -264,12 +264,13 @@ fn bench_uses_the_methods_own_iteration_cap() {
             .map(|i| i.as_u64().expect("a count"))
             .collect()
     };
-    let long = iterations(&own)[2];
+    let long = iterations(&own)[113];
     assert!((501..=2000).contains(&long), "{long}");
-    assert_eq!(own["converged"][2], true);
+    assert!(iterations(&own).iter().all(|&i| i <= 2000));
+    assert_eq!(own["converged"][113], true);
     let capped = bench(&["--max-iterations", "500"]);
     assert!(iterations(&capped).iter().all(|&i| i <= 500));
-    assert_eq!(capped["converged"][2], false);
+    assert_eq!(capped["converged"][113], false);
 }
 
 #[test]

@@ -1,5 +1,6 @@
-//! The direction methods' refinements: Jacobian transpose's Barzilai–Borwein step length, the
-//! clamping loop at joint limits, and SDLS's lifted clamps next to a solution.
+//! The direction methods' refinements: Jacobian transpose's Barzilai–Borwein step length and
+//! conjugate directions, the clamping loop at joint limits, and SDLS's lifted clamps next to a
+//! solution.
 
 use glam::DVec3;
 use ik_playground::ik::{
@@ -87,7 +88,11 @@ fn secant_and_dai_yuan_steps_beat_the_model_step_on_an_ill_conditioned_arm() {
         (iterations, solved)
     };
     let (its_model, ok_model) = run(JtStepRule::Model);
-    for rule in [JtStepRule::BarzilaiBorwein, JtStepRule::DaiYuan] {
+    for rule in [
+        JtStepRule::BarzilaiBorwein,
+        JtStepRule::DaiYuan,
+        JtStepRule::ConjugateGradient,
+    ] {
         let (its, ok) = run(rule);
         assert!(
             ok >= ok_model,
@@ -98,6 +103,58 @@ fn secant_and_dai_yuan_steps_beat_the_model_step_on_an_ill_conditioned_arm() {
             its * 3 <= its_model,
             "{rule:?} took {its} iterations in all, the model step {its_model}"
         );
+    }
+}
+
+/// Three prisms along nearly parallel axes: the tip moves linearly with the joints, so the
+/// cost is exactly quadratic, with curvatures spread over four orders of magnitude. Conjugate
+/// directions with the model's exact step reach the minimum in as many iterations as there
+/// are joints (round-off allowing one more); steepest descent with the same step zig-zags for
+/// thousands (or does not get there in 5 000), and the secant step needs several times as many.
+#[test]
+fn conjugate_directions_finish_a_quadratic_in_n_iterations() {
+    let axes = [
+        DVec3::X,
+        DVec3::new(1.0, 0.1, 0.0).normalize(),
+        DVec3::new(1.0, 0.1, 0.01).normalize(),
+    ];
+    let mut joints = vec![];
+    for (i, axis) in axes.iter().enumerate() {
+        joints.push(Joint::new(
+            format!("p{i}"),
+            i.checked_sub(1),
+            Trs::IDENTITY,
+            JointKind::Prismatic {
+                axis: *axis,
+                limits: None,
+            },
+        ));
+    }
+    joints.push(Joint::new("tip", Some(2), Trs::IDENTITY, JointKind::Fixed));
+    let rig = Rig::new(joints).expect("a valid chain");
+    let iterations = |rule: JtStepRule, target: [f64; 3]| {
+        let goal = [Goal::position(3, tip(&rig, &target))];
+        let p = Problem::new(&rig, &goal);
+        let mut q = vec![0.0; 3];
+        let opts = SolveOptions {
+            max_iterations: Some(5000),
+            ..SolveOptions::default()
+        };
+        let r = solve(&mut jt(rule), &p, &mut q, &opts).expect("valid input");
+        if r.converged {
+            assert!((tip(&rig, &q) - goal[0].position).length() <= 1e-5);
+        }
+        r.converged.then_some(r.iterations)
+    };
+    for target in [[0.3, -0.2, 0.25], [-0.1, 0.4, -0.3], [0.5, -0.4, 0.1]] {
+        let cg = iterations(JtStepRule::ConjugateGradient, target).expect("CG converges");
+        assert!(cg <= 4, "CG took {cg} iterations to {target:?}");
+        if let Some(model) = iterations(JtStepRule::Model, target) {
+            assert!(model >= 25 * cg, "the model step took {model}, CG {cg}");
+        }
+        if let Some(bb) = iterations(JtStepRule::BarzilaiBorwein, target) {
+            assert!(bb >= 2 * cg, "Barzilai–Borwein took {bb}, CG {cg}");
+        }
     }
 }
 
@@ -183,6 +240,7 @@ fn every_jt_step_rule_is_monotone_finite_and_within_limits() {
         JtStepRule::Model,
         JtStepRule::BarzilaiBorwein,
         JtStepRule::DaiYuan,
+        JtStepRule::ConjugateGradient,
     ] {
         let mut rng = SmallRng::seed_from_u64(3);
         for _ in 0..30 {

@@ -2,16 +2,19 @@
 //! length is one of: the minimiser of the linear model along the direction,
 //! `α = ⟨e, JJᵀe⟩ / ⟨JJᵀe, JJᵀe⟩` (the Cauchy step; Buss 2004) — stable without a hand-tuned
 //! gain, but linear convergence that zig-zags along ill-conditioned valleys; Dai & Yuan's
-//! alternation of two Cauchy steps with two of Yuan's steps (monotone); or, by default,
-//! Barzilai & Borwein's secant step `α = sᵀy / yᵀy`, with the Cauchy step as its fallback. The
-//! last two keep the cheap iteration and converge far faster. Joint limits as an active set
-//! like every Jacobian method, with the clamping loop; a backtracking search keeps every step
-//! downhill.
+//! alternation of two Cauchy steps with two of Yuan's steps (monotone); Barzilai & Borwein's
+//! secant step `α = sᵀy / yᵀy`, with the Cauchy step as its fallback; or, by default,
+//! conjugate directions: `Jᵀe` plus a multiple of the last step (Hestenes–Stiefel), the step
+//! length again the linear model's minimiser. All keep the cheap iteration — a product with
+//! `Jᵀ` and one with `J` — and the last three converge far faster than the first. Joint limits
+//! as an active set like every Jacobian method, with the clamping loop; a backtracking search
+//! keeps every step downhill.
 use super::linearized::{run_direction_method, DirectionSearch, Fallback, Workspace};
 use super::solver::{Problem, SearchMode, Solver, StepReport};
 use super::{IkError, TOLERANCE_RATIO};
 
-/// How the length of the step along `Jᵀe` is chosen.
+/// How the step along `Jᵀe` is chosen: its length, and (conjugate gradients) a correction of
+/// its direction by the last step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum JtStepRule {
     /// `α = ⟨e, JJᵀe⟩ / ⟨JJᵀe, JJᵀe⟩`, the minimiser of the linear model along the direction
@@ -29,6 +32,17 @@ pub enum JtStepRule {
     /// refuses; but it settles more slowly than BB where the valley floor is flat (a chain
     /// stretched towards an unreachable goal).
     DaiYuan,
+    /// Nonlinear conjugate gradients (Hestenes & Stiefel 1952, the non-negative `β⁺`): the
+    /// direction `d = Jᵀe + β s`, with `s` the last step, `y` the change of the gradient it
+    /// caused and `β = max(0, −∇fᵀy / sᵀy)` (scale-free in `s`), and the step the linear
+    /// model's minimiser along `d`, `α = ⟨e, Jd⟩ / |Jd|²`. On a quadratic cost this is CG on the
+    /// normal equations, which reaches the minimum in as many iterations as there are distinct
+    /// curvatures; in the curved, ill-conditioned valleys of pose goals it keeps a memory of
+    /// the valley's direction that steepest descent forgets at every step. Steepest descent
+    /// (with the model's step) whenever `β⁺` is zero, `d` is not downhill, the clamping loop
+    /// has just frozen a joint, or as the fallback when the search refuses `d`. Never
+    /// restarted on a schedule (restarting every n iterations lost ur5 92.6 → 91.3 %).
+    ConjugateGradient,
 }
 
 /// Yuan's step from the Cauchy steps `a0`, `a1` and gradient norms `g0`, `g1` of two
@@ -62,10 +76,16 @@ impl Default for JtSettings {
             // method's direction depends on how the rows are scaled (measured on the suite's
             // pose chains, single seed: ur5 71.7 → 84.0 %, panda 42.3 → 48.2 %)
             orientation_weight: TOLERANCE_RATIO,
-            max_step: 0.5,
-            // measured on the suite (single seed): planar2 84.9 → 100 %, ur5 18.6 → 71.7 %,
-            // panda 10.3 → 42.3 %, humanoid 48 → 99.5 %
-            step_rule: JtStepRule::BarzilaiBorwein,
+            // measured on the suite with conjugate directions (single seed): 0.5 → 1 rad takes
+            // panda from 53.4 to 55.7 %, ur5 from 92.6 to 92.5 %, snake10 from 95.5 to 96.5 %
+            // (a sensitive one: 96.0 % at 0.75 rad, 95.5 % at 1.5)
+            max_step: 1.0,
+            // measured on the suite against Barzilai–Borwein (which took planar2 from 84.9 to
+            // 100 %, ur5 18.6 → 71.7 %, panda 10.3 → 42.3 %, humanoid 48 → 99.5 % over the
+            // model step), single seed: ur5 90.4 → 92.5 %, panda 52.6 → 55.7 %, humanoid 99.5
+            // → 100 %, snake10 96.0 → 96.5 %; with restarts ur5 99.4 → 100 %, panda 99.6 →
+            // 100 %; in about half the time
+            step_rule: JtStepRule::ConjugateGradient,
             clamping_loop: true,
         }
     }
@@ -100,6 +120,48 @@ fn barzilai_borwein(s: &[f64], d_old: &[f64], d_new: &[f64]) -> Option<f64> {
     }
     let a = sy / yy;
     (sy > 0.0 && a.is_finite()).then_some(a)
+}
+
+/// Hestenes & Stiefel's `β⁺ = max(0, −∇f_newᵀy / sᵀy)` for the direction `d_new + β s`, with
+/// `y = ∇f_new − ∇f_old = d_old − d_new` (`d` the descent direction `Jᵀe`); `None` when it is
+/// zero or the curvature along `s` is not positive.
+fn hestenes_stiefel(s: &[f64], d_old: &[f64], d_new: &[f64]) -> Option<f64> {
+    if d_old.len() != s.len() || d_new.len() != s.len() {
+        return None;
+    }
+    let (mut gy, mut sy) = (0.0, 0.0);
+    for ((s, o), n) in s.iter().zip(d_old).zip(d_new) {
+        let y = o - n;
+        gy -= n * y;
+        sy += s * y;
+    }
+    let beta = gy / sy;
+    (sy > 0.0 && beta > 0.0 && beta.is_finite()).then_some(beta)
+}
+
+/// Sets `ws.dq` to the conjugate direction `d` scaled by the linear model's minimiser along
+/// it, with the steepest-descent step (`Jᵀe`, in `ws.dq`, times `model_alpha`) as the fallback;
+/// `false` (and `ws.dq` untouched) if `d` is not downhill.
+fn conjugate_into_dq(ws: &mut Workspace, d: &[f64], model_alpha: f64) -> bool {
+    let gd: f64 = d.iter().zip(&ws.dq).map(|(a, b)| a * b).sum();
+    if gd <= 0.0 || !gd.is_finite() {
+        return false;
+    }
+    ws.j_times(d);
+    let jd2: f64 = ws.jdq.iter().map(|v| v * v).sum();
+    let ejd: f64 = ws.e.iter().zip(&ws.jdq).map(|(a, b)| a * b).sum();
+    let alpha = ejd / jd2;
+    if jd2 <= 0.0 || ejd <= 0.0 || !alpha.is_finite() {
+        return false;
+    }
+    let mut steepest = ws.fallback_buffer();
+    steepest.extend(ws.dq.iter().map(|v| v * model_alpha));
+    ws.fallback.push(Fallback {
+        below: None,
+        dq: steepest,
+    });
+    ws.dq.iter_mut().zip(d).for_each(|(v, d)| *v = alpha * d);
+    true
 }
 
 impl Solver for JacobianTranspose {
@@ -139,7 +201,7 @@ impl Solver for JacobianTranspose {
         let orientation_weight = self.settings.orientation_weight;
         let mut scratch = Vec::new();
         let rule = self.settings.step_rule;
-        // Barzilai–Borwein memory: the gradient at the previous iterate, the one at the
+        // Barzilai–Borwein and conjugate-gradient memory: the gradient at the previous iterate, the one at the
         // current iterate (its first call: the clamping loop may call again), and that iterate
         let mut prev_d: Vec<f64> = Vec::new();
         let mut cur_d: Vec<f64> = Vec::new();
@@ -191,6 +253,21 @@ impl Solver for JacobianTranspose {
                             if let Some(y) = yuan_step(a0, g0, model_alpha, g) {
                                 alpha = y;
                             }
+                        }
+                    }
+                }
+                if rule == JtStepRule::ConjugateGradient && new_iterate {
+                    // a new iterate: its gradient becomes the memory of the next (a second call
+                    // for the same iterate comes from the clamping loop, which has just frozen
+                    // a joint: steepest descent then)
+                    std::mem::swap(&mut prev_d, &mut cur_d);
+                    cur_d.clear();
+                    cur_d.extend_from_slice(&ws.dq);
+                    if let Some(beta) = hestenes_stiefel(&ws.applied, &prev_d, &ws.dq) {
+                        scratch.clear();
+                        scratch.extend(ws.dq.iter().zip(&ws.applied).map(|(g, s)| g + beta * s));
+                        if conjugate_into_dq(ws, &scratch, model_alpha) {
+                            return true;
                         }
                     }
                 }

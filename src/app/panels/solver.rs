@@ -165,7 +165,8 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
                 ORIENTATION_TIP,
             );
             let rules = [
-                (JtStepRule::BarzilaiBorwein, "Barzilai–Borwein", "step length sᵀy/yᵀy from the last step and the change of the gradient it caused: a secant estimate of the curvature, far faster than the model step along ill-conditioned valleys (falls back to the model's step when refused; the default)"),
+                (JtStepRule::ConjugateGradient, "conjugate directions", "Jᵀe plus a multiple of the last step (Hestenes–Stiefel β⁺), then the step that minimises the linear model along it: remembers the valley's direction instead of zig-zagging across it — a quadratic is finished in as many iterations as there are joints (falls back to plain steepest descent when refused; the default)"),
+                (JtStepRule::BarzilaiBorwein, "Barzilai–Borwein", "step length sᵀy/yᵀy from the last step and the change of the gradient it caused: a secant estimate of the curvature, far faster than the model step along ill-conditioned valleys (falls back to the model's step when refused)"),
                 (JtStepRule::DaiYuan, "Dai–Yuan", "two model (Cauchy) steps, then two of Yuan's steps built from the last two: monotone, a little faster than Barzilai–Borwein on pose goals, but slower to settle when the goal is out of reach"),
                 (JtStepRule::Model, "model minimiser", "the step length that minimises the linear model along Jᵀe (Buss): plain steepest descent, linear convergence"),
             ];
@@ -173,7 +174,7 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
                 .iter()
                 .find(|r| r.0 == p.jt.step_rule)
                 .map_or("", |r| r.1);
-            egui::ComboBox::from_label("step length")
+            egui::ComboBox::from_label("step rule")
                 .selected_text(current)
                 .show_ui(ui, |ui| {
                     for (rule, name, tip) in rules {
@@ -182,7 +183,7 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
                     }
                 })
                 .response
-                .on_hover_text("how far to go along Jᵀe in each iteration");
+                .on_hover_text("which way and how far to go from Jᵀe in each iteration");
             ui.checkbox(&mut p.jt.clamping_loop, "clamping loop")
                 .on_hover_text(CLAMPING_TIP);
         }
