@@ -60,10 +60,10 @@ fn jt(rule: JtStepRule) -> JacobianTranspose {
 
 /// A long and two short links: the cost's valley is flat along the long link's joint and steep
 /// along the short ones', where steepest descent with the model's (Cauchy) step zig-zags; the
-/// Barzilai–Borwein and the Dai–Yuan step lengths follow the valley. Over many goals each
-/// reaches the tolerance at least as often, in a fraction of the iterations.
+/// Barzilai–Borwein and the Dai–Yuan step lengths, and conjugate directions, follow the valley.
+/// Over many goals each reaches the tolerance at least as often, in a fraction of the iterations.
 #[test]
-fn secant_and_dai_yuan_steps_beat_the_model_step_on_an_ill_conditioned_arm() {
+fn secant_dai_yuan_and_conjugate_steps_beat_the_model_step_on_an_ill_conditioned_arm() {
     let rig = planar(&[1.0, 0.15, 0.15], &[None, None, None]);
     let run = |rule: JtStepRule| {
         let mut rng = SmallRng::seed_from_u64(7);

@@ -22,7 +22,7 @@ pub fn solver_description(name: &str) -> &'static str {
     match name {
         "lm" => "Levenberg–Marquardt: damped least squares with adaptive damping (gain-ratio rule) and a line search; the default",
         "dls" => "damped least squares: Jᵀ(JJᵀ + λ²I)⁻¹e with λ growing only near singularities (or fixed)",
-        "jt" => "Jacobian transpose: steepest descent along Jᵀe, no linear solve; Barzilai–Borwein step lengths (or Dai–Yuan's, or the linear model's minimiser)",
+        "jt" => "Jacobian transpose: descent from Jᵀe, no linear solve; conjugate directions (or steepest descent with Barzilai–Borwein, Dai–Yuan or the linear model's step lengths)",
         "pinv" => "pseudo-inverse by SVD with a singular-value cut-off; optional null-space secondary task",
         "sdls" => "selectively damped least squares (Buss & Kim 2005): each singular direction clamped on its own, the clamps lifted next to a solution",
         "ccd" => "cyclic coordinate descent: one joint at a time, tip to root, each rotated to its best",
