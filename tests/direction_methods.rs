@@ -1,6 +1,6 @@
 //! The direction methods' refinements: Jacobian transpose's Barzilai–Borwein step length and
-//! conjugate directions, the clamping loop at joint limits, and SDLS's lifted clamps next to a
-//! solution.
+//! conjugate directions, the clamping loop at joint limits, SDLS's lifted clamps next to a
+//! solution, and the pseudo-inverse's non-monotone line search.
 
 use glam::DVec3;
 use ik_playground::ik::{
@@ -319,5 +319,54 @@ fn a_solve_without_a_cap_uses_the_methods_own() {
         let r = solve(&mut s, &problem, &mut q, &opts).expect("valid");
         assert_eq!(s.caps, vec![expect]);
         assert!(r.iterations <= expect);
+    }
+}
+
+/// Two cases of the suite's snake10 (read in place from `../shared/bench/suite`) where the
+/// monotone pseudo-inverse falls into a two-cycle: a near-singular direction of the straight
+/// tail flips sign every iteration, dominates the clamped step, and only a sixteenth of the
+/// step lowers the cost, so the search creeps and stalls 0.13–0.27 m from the goal. Comparing
+/// with the worse of the last two costs (the default) lets a full step through, and both
+/// converge; every pose a search returns is still its best, never worse than its start.
+#[test]
+fn the_non_monotone_search_breaks_the_pseudo_inverses_two_cycle() {
+    use ik_playground::io::bench::{self, DofMap, Targets};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/bench/suite/snake10.targets.json");
+    if !path.is_file() {
+        eprintln!("skipped: {} not found", path.display());
+        return;
+    }
+    let targets = Targets::read(&path).expect("the suite's targets");
+    let rig = ik_playground::io::load_rig(&targets.chain_path(&path))
+        .expect("the suite's chain")
+        .rig;
+    let map = DofMap::new(&rig, &targets.dofs, &path).expect("dofs");
+    let effectors = bench::effector_joints(&rig, &targets.effectors, &path).expect("effectors");
+    for case in [7, 85] {
+        let goals = bench::case_goals(&effectors, targets.mode, &targets.cases[case]);
+        let mut problem = Problem::new(&rig, &goals);
+        problem.tolerance = targets.tolerance();
+        let run = |nonmonotone: usize| {
+            let mut s = PseudoInverse::new(PinvSettings {
+                nonmonotone,
+                ..PinvSettings::default()
+            });
+            let mut q = rig.rest_pose();
+            map.to_rig(&targets.cases[case].seed, &mut q);
+            let start = ik_playground::ik::evaluate(&problem, &q, 1.0).cost;
+            let r = solve(&mut s, &problem, &mut q, &SolveOptions::default()).expect("valid");
+            assert!(r.residual.cost <= start);
+            assert!(ik_playground::ik::limits::within_limits(&rig, &q, 1e-9));
+            r
+        };
+        let monotone = run(1);
+        assert!(
+            !monotone.converged && monotone.residual.position > 0.1,
+            "case {case}: {monotone:?}"
+        );
+        let default = run(PinvSettings::default().nonmonotone);
+        assert!(default.converged, "case {case}: {default:?}");
+        assert!(default.residual.position <= targets.tolerance().position);
     }
 }

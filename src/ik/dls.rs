@@ -112,6 +112,7 @@ impl Solver for DampedLeastSquares {
                 clamping_loop: st.clamping_loop,
                 needs_gram: true,
                 rest_bias: layered && st.null_space_gain > 0.0,
+                nonmonotone: 0,
             },
             orientation_weight,
             |ws| {

@@ -223,6 +223,7 @@ impl Solver for JacobianTranspose {
                 clamping_loop: self.settings.clamping_loop,
                 needs_gram: false,
                 rest_bias: false,
+                nonmonotone: 0,
             },
             orientation_weight,
             |ws| {

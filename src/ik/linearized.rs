@@ -106,6 +106,10 @@ pub(crate) struct Workspace {
     pub(crate) fallback: Vec<Fallback>,
     /// The buffers of spent fallbacks, for the next ones (no allocation per iteration).
     spare: Vec<Vec<f64>>,
+    /// A non-monotone search's memory: the costs of the last accepted poses (oldest first).
+    recent: Vec<f64>,
+    /// A non-monotone search's best pose so far.
+    best_q: Vec<f64>,
 }
 
 /// An empty buffer from `spare` (a new one when it has none).
@@ -289,6 +293,8 @@ impl Workspace {
             q_trial: Vec::new(),
             fallback: Vec::new(),
             spare: Vec::new(),
+            recent: Vec::new(),
+            best_q: Vec::new(),
             plan,
         }
     }
@@ -890,6 +896,13 @@ pub(crate) struct DirectionSearch {
     /// that bring the pose closer to rest (keeping the goals within half the tolerance) until
     /// they become negligible.
     pub rest_bias: bool,
+    /// Non-monotone acceptance (Grippo, Lampariello & Lucidi 1986) with a memory of this many
+    /// costs: a trial is accepted when its cost is below the largest of the current one and
+    /// the `nonmonotone − 1` before it, so a step may rise above the current cost where the
+    /// cost still fell over the last few; the search ends on the best pose it saw. 0 or 1: the
+    /// plain monotone search. Problems with several priority levels or a rest bias are always
+    /// searched monotonically.
+    pub nonmonotone: usize,
 }
 
 /// The loop of the methods that compute a direction and then search along it: linearise
@@ -914,6 +927,7 @@ pub(crate) fn search_along_directions(
         clamping_loop,
         needs_gram,
         rest_bias,
+        nonmonotone,
     } = how;
     let opts = LinearizeOptions {
         orientation_weight: ow,
@@ -935,6 +949,17 @@ pub(crate) fn search_along_directions(
     let mut progress = Progress::new(report.residual.cost);
     let mut res = report.residual;
     let mut creeping = 0;
+    let memory = if problem.layered() || rest_bias {
+        0
+    } else {
+        nonmonotone.saturating_sub(1)
+    };
+    ws.recent.clear();
+    let mut best = res;
+    if memory > 0 {
+        ws.best_q.clear();
+        ws.best_q.extend_from_slice(q);
+    }
     while report.iterations < max_iterations {
         report.iterations += 1;
         ws.linearize(problem, q, &opts);
@@ -984,6 +1009,10 @@ pub(crate) fn search_along_directions(
                 let trial = ws.evaluate_trial(problem, ow);
                 let better = match judge {
                     Some(below) => trial.raw_better_than(&res, below),
+                    None if memory > 0 => {
+                        let reference = ws.recent.iter().fold(res.cost, |a, &c| a.max(c));
+                        trial.cost < reference
+                    }
                     None => {
                         trial.better_than(&res, &tol)
                             || (rest_bias
@@ -996,27 +1025,38 @@ pub(crate) fn search_along_directions(
                     // On layered problems a lower level's Gauss–Newton step can overshoot far
                     // (its residual stays large at the optimum, which the linear model
                     // ignores): keep halving while that still improves.
-                    let mut best = trial;
+                    let mut kept = trial;
                     if greedy {
                         for _ in 0..backtracks {
                             ws.retract(q, 0.5 * t);
                             let half = ws.evaluate_trial(problem, ow);
                             let improves = match judge {
-                                Some(below) => half.raw_better_than(&best, below),
-                                None => half.better_than(&best, &tol),
+                                Some(below) => half.raw_better_than(&kept, below),
+                                None => half.better_than(&kept, &tol),
                             };
                             if !improves {
                                 // back to the better trial (re-evaluated: FK buffers moved on)
                                 ws.retract(q, t);
-                                best = ws.evaluate_trial(problem, ow);
+                                kept = ws.evaluate_trial(problem, ow);
                                 break;
                             }
                             t *= 0.5;
-                            best = half;
+                            kept = half;
                         }
                     }
                     ws.accept(q);
-                    res = best;
+                    if memory > 0 {
+                        if ws.recent.len() == memory {
+                            ws.recent.remove(0);
+                        }
+                        ws.recent.push(res.cost);
+                        if kept.cost < best.cost {
+                            best = kept;
+                            ws.best_q.clear();
+                            ws.best_q.extend_from_slice(q);
+                        }
+                    }
+                    res = kept;
                     accepted = true;
                     break;
                 }
@@ -1068,6 +1108,13 @@ pub(crate) fn search_along_directions(
             report.stalled = !res.within(&tol);
             break;
         }
+    }
+    if memory > 0 && best.cost < res.cost {
+        // a non-monotone search ends on the best pose it saw (its transforms are recomputed
+        // by the next search)
+        q.copy_from_slice(&ws.best_q);
+        res = best;
+        ws.world_valid = false;
     }
     report.converged = res.within(&tol);
     ws.finish(q);
@@ -1409,6 +1456,7 @@ mod tests {
                 clamping_loop: true,
                 needs_gram: true,
                 rest_bias: true,
+                nonmonotone: 0,
             };
             let opts = PriorityOptions {
                 max_damping: 0.01,

@@ -135,6 +135,7 @@ impl Solver for LevenbergMarquardt {
                     clamping_loop: false,
                     needs_gram: true,
                     rest_bias: st.rest_bias > 0.0,
+                    nonmonotone: 0,
                 },
                 ow,
                 |ws| ws.prioritized_direction(&opts),

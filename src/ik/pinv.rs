@@ -2,7 +2,9 @@
 //! `cutoff · σ_max` treated as zero (the lecture's "use pseudo-inverse" — without damping it is
 //! fast near solutions and unstable near singularities, which the cut-off and the step clamp
 //! tame). The null space `I − J⁺J` carries an optional secondary task: joint-limit avoidance
-//! and a pull of ball joints towards rest. A backtracking search keeps every step downhill.
+//! and a pull of ball joints towards rest. A backtracking search, non-monotone by default
+//! (a step must lower the worse of the last two costs; the search ends on the best pose it
+//! saw), so that a two-cycle next to a singular pose does not stall it.
 
 use nalgebra::DVector;
 
@@ -25,6 +27,11 @@ pub struct PinvSettings {
     /// The clamping loop: a joint at a limit that a step would push further out is frozen and
     /// the step computed again without it (Baerlocher & Boulic 2004).
     pub clamping_loop: bool,
+    /// Non-monotone line search (Grippo, Lampariello & Lucidi 1986, made for Newton's method):
+    /// a step is accepted when it lowers the largest of the last this-many costs, not
+    /// necessarily the current one; the search still ends on the best pose it saw. 0 or 1 =
+    /// monotone.
+    pub nonmonotone: usize,
 }
 
 impl Default for PinvSettings {
@@ -35,6 +42,13 @@ impl Default for PinvSettings {
             max_step: 0.5,
             null_space_gain: 0.0,
             clamping_loop: true,
+            // the pseudo-inverse's steps can fall into a two-cycle next to a singular pose —
+            // a near-singular direction that flips sign each iteration, dominating the clamped
+            // step so that only a sixteenth of it lowers the cost — which comparing with the
+            // worse of the last two costs breaks (measured on the suite, single seed: snake10
+            // 95.5 → 96.5 %, panda 47.6 → 48.7 %, ur5 88.6 → 88.2 %, the other chains
+            // unchanged; 5 costs: the same but panda 49.2 %)
+            nonmonotone: 2,
         }
     }
 }
@@ -88,6 +102,7 @@ impl Solver for PseudoInverse {
                 clamping_loop: st.clamping_loop,
                 needs_gram: false,
                 rest_bias: layered && st.null_space_gain > 0.0,
+                nonmonotone: st.nonmonotone,
             },
             orientation_weight,
             |ws| {

@@ -105,6 +105,7 @@ impl Solver for SelectivelyDampedLeastSquares {
                 clamping_loop: st.clamping_loop,
                 needs_gram: false,
                 rest_bias: false,
+                nonmonotone: 0,
             },
             orientation_weight,
             |ws| {
