@@ -219,7 +219,7 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
             ui.checkbox(&mut p.pinv.clamping_loop, "clamping loop")
                 .on_hover_text(CLAMPING_TIP);
             ui.add(egui::Slider::new(&mut p.pinv.nonmonotone, 1..=10).text("non-monotone memory"))
-                .on_hover_text("a step is accepted when it lowers the worst of the last N costs, not necessarily the current one (Grippo, Lampariello & Lucidi): it lets the pseudo-inverse out of a two-cycle next to a singular pose; the solve still ends on the best pose it saw (1 = monotone, 2 = the default)");
+                .on_hover_text("a step is accepted when it lowers the worst of the last N costs, not necessarily the current one (Grippo, Lampariello & Lucidi): it lets the pseudo-inverse out of a two-cycle next to a singular pose; the solve still ends on the best pose it saw (1 = monotone, 2 = the default). It acts within one solve (the race, the CLI); the chase here steps one iteration at a time, which is monotone");
         }
         "sdls" => {
             slider(
