@@ -357,6 +357,10 @@ fn the_non_monotone_search_breaks_the_pseudo_inverses_two_cycle() {
             let start = ik_playground::ik::evaluate(&problem, &q, 1.0).cost;
             let r = solve(&mut s, &problem, &mut q, &SolveOptions::default()).expect("valid");
             assert!(r.residual.cost <= start);
+            // the report is the returned pose's, not that of some pose passed on the way
+            let again = ik_playground::ik::evaluate(&problem, &q, 1.0);
+            assert!((again.cost - r.residual.cost).abs() <= 1e-12 * (1.0 + again.cost));
+            assert_eq!(again.within(&problem.tolerance), r.converged);
             assert!(ik_playground::ik::limits::within_limits(&rig, &q, 1e-9));
             r
         };
@@ -368,5 +372,57 @@ fn the_non_monotone_search_breaks_the_pseudo_inverses_two_cycle() {
         let default = run(PinvSettings::default().nonmonotone);
         assert!(default.converged, "case {case}: {default:?}");
         assert!(default.residual.position <= targets.tolerance().position);
+    }
+}
+
+/// `jt`'s step rules remember the last steps; that memory carries over between calls of
+/// `step` that continue one another, so the window's chase — single-iteration steps, so that the
+/// residual plot sees each — takes the same path as one longer search; moving a goal starts it
+/// afresh. (Without it every single-iteration step would be plain steepest descent.)
+#[test]
+fn single_iteration_jt_steps_follow_one_longer_search() {
+    let rig = planar(&[1.0, 0.6, 0.4, 0.25, 0.15, 0.1], &[None; 6]);
+    for rule in [
+        JtStepRule::ConjugateGradient,
+        JtStepRule::BarzilaiBorwein,
+        JtStepRule::DaiYuan,
+    ] {
+        let goal = [Goal::position(
+            3,
+            tip(&rig, &[1.9, -1.2, 0.7, 0.4, -0.9, 1.1]),
+        )];
+        let p = Problem::new(&rig, &goal);
+        let start = [0.2, 0.4, -0.3, 0.1, 0.3, -0.2];
+        let mut long = start.to_vec();
+        let one = ik_playground::ik::step(&mut jt(rule), &p, &mut long, 6).expect("valid");
+        assert_eq!(one.iterations, 6, "{rule:?}: {one:?}");
+        let mut solver = jt(rule);
+        let mut short = start.to_vec();
+        for _ in 0..6 {
+            ik_playground::ik::step(&mut solver, &p, &mut short, 1).expect("valid");
+        }
+        for (a, b) in long.iter().zip(&short) {
+            assert!((a - b).abs() < 1e-12, "{rule:?}: {long:?} vs {short:?}");
+        }
+        // the model step alone (memory lost at every call) ends elsewhere
+        let mut forgetful = start.to_vec();
+        for _ in 0..6 {
+            ik_playground::ik::step(&mut jt(rule), &p, &mut forgetful, 1).expect("valid");
+        }
+        let apart = long
+            .iter()
+            .zip(&forgetful)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(apart > 1e-6, "{rule:?}: no memory made no difference");
+        // a moved goal: the next step starts afresh, as a new search would
+        let moved = [Goal::position(
+            3,
+            tip(&rig, &[1.7, -1.0, 0.9, 0.2, -0.5, 0.8]),
+        )];
+        let p2 = Problem::new(&rig, &moved);
+        let mut fresh = short.clone();
+        ik_playground::ik::step(&mut jt(rule), &p2, &mut fresh, 1).expect("valid");
+        ik_playground::ik::step(&mut solver, &p2, &mut short, 1).expect("valid");
+        assert_eq!(fresh, short, "{rule:?}");
     }
 }

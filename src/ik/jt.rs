@@ -9,6 +9,7 @@
 //! `Jᵀ` and one with `J` — and the last three converge far faster than the first. Joint limits
 //! as an active set like every Jacobian method, with the clamping loop; a backtracking search
 //! keeps every step downhill.
+use super::goal::Goal;
 use super::linearized::{run_direction_method, DirectionSearch, Fallback, Workspace};
 use super::solver::{Problem, SearchMode, Solver, StepReport};
 use super::{IkError, TOLERANCE_RATIO};
@@ -34,7 +35,7 @@ pub enum JtStepRule {
     DaiYuan,
     /// Nonlinear conjugate gradients (Hestenes & Stiefel 1952, the non-negative `β⁺`): the
     /// direction `d = Jᵀe + β s`, with `s` the last step, `y` the change of the gradient it
-    /// caused and `β = max(0, −∇fᵀy / sᵀy)` (scale-free in `s`), and the step the linear
+    /// caused and `β = max(0, ∇fᵀy / sᵀy)` (scale-free in `s`), and the step the linear
     /// model's minimiser along `d`, `α = ⟨e, Jd⟩ / |Jd|²`. On a quadratic cost this is CG on the
     /// normal equations, which reaches the minimum in as many iterations as there are distinct
     /// curvatures; in the curved, ill-conditioned valleys of pose goals it keeps a memory of
@@ -96,13 +97,60 @@ impl Default for JtSettings {
 pub struct JacobianTranspose {
     pub settings: JtSettings,
     ws: Option<Workspace>,
+    memory: Memory,
 }
 
 impl JacobianTranspose {
     /// A solver with the given settings.
     #[must_use]
     pub fn new(settings: JtSettings) -> Self {
-        Self { settings, ws: None }
+        Self {
+            settings,
+            ws: None,
+            memory: Memory::default(),
+        }
+    }
+}
+
+/// What the step rules carry from one iteration to the next. It outlives a call of `search`
+/// when the next call continues it — from the pose it ended on, after a step, towards the same
+/// goals — so that single-iteration steps (the window's chase) take the same path as one longer
+/// search; anything else, and [`Solver::reset`], starts afresh.
+#[derive(Debug, Default)]
+struct Memory {
+    /// Barzilai–Borwein and conjugate directions: the gradient at the previous iterate, the one
+    /// at the current iterate (its first call: the clamping loop may call again), and that
+    /// iterate.
+    prev_d: Vec<f64>,
+    cur_d: Vec<f64>,
+    iter_q: Vec<f64>,
+    /// Dai–Yuan: iterates so far, and the Cauchy step and gradient norm at the previous and at
+    /// the current iterate.
+    k: usize,
+    cauchy_prev: Option<(f64, f64)>,
+    cauchy_cur: Option<(f64, f64)>,
+    /// Scratch for directions.
+    scratch: Vec<f64>,
+    /// Where and towards what the last search ended, and whether its last iteration took a
+    /// step (so that the workspace's last applied step is the one this memory follows).
+    end_q: Vec<f64>,
+    goals: Vec<Goal>,
+    live: bool,
+}
+
+impl Memory {
+    fn forget(&mut self) {
+        self.prev_d.clear();
+        self.cur_d.clear();
+        self.iter_q.clear();
+        self.k = 0;
+        self.cauchy_prev = None;
+        self.cauchy_cur = None;
+        self.live = false;
+    }
+
+    fn continues(&self, problem: &Problem, q: &[f64]) -> bool {
+        self.live && self.end_q == q && self.goals == problem.goals
     }
 }
 
@@ -122,7 +170,7 @@ fn barzilai_borwein(s: &[f64], d_old: &[f64], d_new: &[f64]) -> Option<f64> {
     (sy > 0.0 && a.is_finite()).then_some(a)
 }
 
-/// Hestenes & Stiefel's `β⁺ = max(0, −∇f_newᵀy / sᵀy)` for the direction `d_new + β s`, with
+/// Hestenes & Stiefel's `β⁺ = max(0, ∇f_newᵀy / sᵀy)` for the direction `d_new + β s`, with
 /// `y = ∇f_new − ∇f_old = d_old − d_new` (`d` the descent direction `Jᵀe`); `None` when it is
 /// zero or the curvature along `s` is not positive.
 fn hestenes_stiefel(s: &[f64], d_old: &[f64], d_new: &[f64]) -> Option<f64> {
@@ -174,7 +222,9 @@ impl Solver for JacobianTranspose {
         super::solver::refuse_layered("jt", problem)
     }
 
-    fn reset(&mut self) {}
+    fn reset(&mut self) {
+        self.memory.forget();
+    }
 
     /// Steepest descent converges linearly, and more slowly still near a solution of a pose
     /// goal: 120 iterations to halve the cost (measured on the suite with restarts: 60 → 120
@@ -198,29 +248,37 @@ impl Solver for JacobianTranspose {
         max_iterations: usize,
         mode: SearchMode,
     ) -> Result<StepReport, IkError> {
-        let orientation_weight = self.settings.orientation_weight;
-        let mut scratch = Vec::new();
-        let rule = self.settings.step_rule;
-        // Barzilai–Borwein and conjugate-gradient memory: the gradient at the previous iterate, the one at the
-        // current iterate (its first call: the clamping loop may call again), and that iterate
-        let mut prev_d: Vec<f64> = Vec::new();
-        let mut cur_d: Vec<f64> = Vec::new();
-        let mut iter_q: Vec<f64> = Vec::new();
-        // Dai–Yuan memory: iterates so far, and the Cauchy step and gradient norm at the
-        // previous and at the current iterate
-        let mut k = 0usize;
-        let mut cauchy_prev: Option<(f64, f64)> = None;
-        let mut cauchy_cur: Option<(f64, f64)> = None;
-        run_direction_method(
-            &mut self.ws,
+        let Self {
+            settings,
+            ws: slot,
+            memory,
+        } = self;
+        let orientation_weight = settings.orientation_weight;
+        let rule = settings.step_rule;
+        let same_layout = slot.as_ref().is_some_and(|w| w.matches(problem));
+        if !(same_layout && memory.continues(problem, q)) {
+            memory.forget();
+        }
+        let Memory {
+            prev_d,
+            cur_d,
+            iter_q,
+            k,
+            cauchy_prev,
+            cauchy_cur,
+            scratch,
+            ..
+        } = memory;
+        let report = run_direction_method(
+            slot,
             problem,
             q,
             DirectionSearch {
                 max_iterations,
                 mode,
-                max_step: self.settings.max_step,
+                max_step: settings.max_step,
                 backtracks: 8,
-                clamping_loop: self.settings.clamping_loop,
+                clamping_loop: settings.clamping_loop,
                 needs_gram: false,
                 rest_bias: false,
                 nonmonotone: 0,
@@ -230,7 +288,7 @@ impl Solver for JacobianTranspose {
                 ws.gradient_into_dq();
                 scratch.clear();
                 scratch.extend_from_slice(&ws.dq);
-                ws.j_times(&scratch);
+                ws.j_times(scratch);
                 let jg2: f64 = ws.jdq.iter().map(|v| v * v).sum();
                 let ejg: f64 = ws.e.iter().zip(&ws.jdq).map(|(a, b)| a * b).sum();
                 if jg2 <= 0.0 || ejg <= 0.0 {
@@ -238,19 +296,19 @@ impl Solver for JacobianTranspose {
                 }
                 let model_alpha = ejg / jg2;
                 let mut alpha = model_alpha;
-                let new_iterate = ws.q_trial != iter_q;
+                let new_iterate = ws.q_trial != *iter_q;
                 if new_iterate {
                     iter_q.clear();
                     iter_q.extend_from_slice(&ws.q_trial);
-                    k += 1;
-                    cauchy_prev = cauchy_cur;
+                    *k += 1;
+                    *cauchy_prev = *cauchy_cur;
                 }
                 if rule == JtStepRule::DaiYuan {
                     // ejg = |Jᵀe|²: the gradient norm squared
                     let g = ejg.sqrt();
-                    cauchy_cur = Some((model_alpha, g));
-                    if k % 4 >= 2 {
-                        if let Some((a0, g0)) = cauchy_prev {
+                    *cauchy_cur = Some((model_alpha, g));
+                    if *k % 4 >= 2 {
+                        if let Some((a0, g0)) = *cauchy_prev {
                             if let Some(y) = yuan_step(a0, g0, model_alpha, g) {
                                 alpha = y;
                             }
@@ -261,13 +319,13 @@ impl Solver for JacobianTranspose {
                     // a new iterate: its gradient becomes the memory of the next (a second call
                     // for the same iterate comes from the clamping loop, which has just frozen
                     // a joint: steepest descent then)
-                    std::mem::swap(&mut prev_d, &mut cur_d);
+                    std::mem::swap(prev_d, cur_d);
                     cur_d.clear();
                     cur_d.extend_from_slice(&ws.dq);
-                    if let Some(beta) = hestenes_stiefel(&ws.applied, &prev_d, &ws.dq) {
+                    if let Some(beta) = hestenes_stiefel(&ws.applied, prev_d, &ws.dq) {
                         scratch.clear();
                         scratch.extend(ws.dq.iter().zip(&ws.applied).map(|(g, s)| g + beta * s));
-                        if conjugate_into_dq(ws, &scratch, model_alpha) {
+                        if conjugate_into_dq(ws, scratch, model_alpha) {
                             return true;
                         }
                     }
@@ -275,11 +333,11 @@ impl Solver for JacobianTranspose {
                 if rule == JtStepRule::BarzilaiBorwein {
                     if new_iterate {
                         // a new iterate: its gradient becomes the memory of the next
-                        std::mem::swap(&mut prev_d, &mut cur_d);
+                        std::mem::swap(prev_d, cur_d);
                         cur_d.clear();
                         cur_d.extend_from_slice(&ws.dq);
                     }
-                    if let Some(a) = barzilai_borwein(&ws.applied, &prev_d, &ws.dq) {
+                    if let Some(a) = barzilai_borwein(&ws.applied, prev_d, &ws.dq) {
                         // the model's step stays as the fallback when this one is refused
                         let mut dq = ws.fallback_buffer();
                         dq.extend(ws.dq.iter().map(|v| v * model_alpha));
@@ -290,6 +348,12 @@ impl Solver for JacobianTranspose {
                 ws.dq.iter_mut().for_each(|v| *v *= alpha);
                 true
             },
-        )
+        )?;
+        memory.end_q.clear();
+        memory.end_q.extend_from_slice(q);
+        memory.goals.clear();
+        memory.goals.extend_from_slice(problem.goals);
+        memory.live = report.iterations > 0 && !report.stalled && !report.converged;
+        Ok(report)
     }
 }

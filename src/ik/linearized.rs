@@ -907,10 +907,12 @@ pub(crate) struct DirectionSearch {
 
 /// The loop of the methods that compute a direction and then search along it: linearise
 /// (orientation errors weighted by `ow`, no limit weighting or column scaling, the Gram matrix
-/// only if `direction` reads it), let `direction` fill `ws.dq` (tangent units; return `false` when it has none), clamp it
-/// to `max_step`, and halve it until the cost drops (at most `backtracks` times). A direction
-/// that nowhere lowers the cost ends the search as stalled (the pose is kept), so `step` never
-/// makes the pose worse.
+/// only if `direction` reads it), let `direction` fill `ws.dq` (tangent units; return `false`
+/// when it has none), clamp it to `max_step`, and halve it until the cost drops (at most
+/// `backtracks` times; with `nonmonotone`, until it drops below the worst of the last few
+/// costs). A direction that nowhere lowers the cost ends the search as stalled (the pose is
+/// kept; a non-monotone search ends on the best pose it saw), so `step` never makes the pose
+/// worse.
 pub(crate) fn search_along_directions(
     ws: &mut Workspace,
     problem: &Problem,
@@ -1109,9 +1111,11 @@ pub(crate) fn search_along_directions(
             break;
         }
     }
-    if memory > 0 && best.cost < res.cost {
-        // a non-monotone search ends on the best pose it saw (its transforms are recomputed
-        // by the next search)
+    if memory > 0 && !res.within(&tol) && best.cost < res.cost {
+        // a non-monotone search ends on the best pose it saw, unless it ends within the
+        // tolerance (the cost weighs position against orientation errors while the tolerance
+        // bounds each, so a pose of higher cost can be within it; every accepted pose costs
+        // less than the start anyway). Its transforms are recomputed by the next search.
         q.copy_from_slice(&ws.best_q);
         res = best;
         ws.world_valid = false;
@@ -1429,6 +1433,77 @@ mod tests {
             JointKind::Fixed,
         ));
         Rig::new(joints).expect("a valid chain")
+    }
+
+    /// A non-monotone search that ends within the tolerance keeps that pose, although it passed
+    /// a pose of lower cost on the way: with two goals the cost sums the squared errors while
+    /// the tolerance bounds the largest, so the scripted path S → A → B below goes from cost 4.5
+    /// to 0.72 (A: one goal 1.2 away, outside the tolerance of 1) to 0.79 (B: both within it).
+    /// Ending on A would report a solved search as unsolved.
+    #[test]
+    fn a_non_monotone_search_keeps_the_pose_that_meets_the_tolerance() {
+        let prism = |name: &str, parent: Option<usize>, axis: DVec3| {
+            Joint::new(
+                name,
+                parent,
+                Trs::IDENTITY,
+                JointKind::Prismatic { axis, limits: None },
+            )
+        };
+        let rig = Rig::new(vec![
+            prism("x", None, DVec3::X),
+            prism("y", Some(0), DVec3::Y),
+            Joint::new("tip", Some(1), Trs::IDENTITY, JointKind::Fixed),
+        ])
+        .expect("a valid chain");
+        let goals = [
+            Goal::position(0, DVec3::ZERO),
+            Goal::position(2, DVec3::ZERO),
+        ];
+        let mut problem = Problem::new(&rig, &goals);
+        problem.tolerance.position = 1.0;
+        let path = [[0.0, 1.2], [0.8, 0.55]];
+        for nonmonotone in [0, 2] {
+            let mut slot = None;
+            let mut q = vec![0.0, 3.0];
+            let mut k = 0;
+            let how = DirectionSearch {
+                max_iterations: 3,
+                mode: SearchMode::Budget,
+                max_step: 10.0,
+                backtracks: 0,
+                clamping_loop: false,
+                needs_gram: false,
+                rest_bias: false,
+                nonmonotone,
+            };
+            let r = run_direction_method(&mut slot, &problem, &mut q, how, 1.0, |ws| {
+                let to = path[k.min(path.len() - 1)];
+                k += 1;
+                for (d, (t, now)) in ws.dq.iter_mut().zip(to.iter().zip(&ws.q_trial)) {
+                    *d = t - now;
+                }
+                true
+            })
+            .expect("valid input");
+            let again = crate::ik::evaluate(&problem, &q, 1.0);
+            assert_eq!(again.within(&problem.tolerance), r.converged);
+            if nonmonotone == 0 {
+                // monotone: B costs more than A and is refused
+                assert!(
+                    (q[0] - 0.0).abs() < 1e-12 && (q[1] - 1.2).abs() < 1e-12,
+                    "{q:?}"
+                );
+                assert!(!r.converged);
+            } else {
+                assert!(
+                    (q[0] - 0.8).abs() < 1e-12 && (q[1] - 0.55).abs() < 1e-12,
+                    "{q:?}"
+                );
+                assert!(r.converged, "{r:?}");
+                assert!(r.residual.cost < 4.5);
+            }
+        }
     }
 
     /// The fallback directions (here the task-priority step's, one per level above the

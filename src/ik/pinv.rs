@@ -29,8 +29,9 @@ pub struct PinvSettings {
     pub clamping_loop: bool,
     /// Non-monotone line search (Grippo, Lampariello & Lucidi 1986, made for Newton's method):
     /// a step is accepted when it lowers the largest of the last this-many costs, not
-    /// necessarily the current one; the search still ends on the best pose it saw. 0 or 1 =
-    /// monotone.
+    /// necessarily the current one; the search still ends on the best pose it saw (or on one
+    /// within the tolerance). 0 or 1 = monotone; goals on several priority levels, and a
+    /// null-space pull towards rest, are always searched monotonically.
     pub nonmonotone: usize,
 }
 
