@@ -154,35 +154,35 @@ impl Memory {
     }
 }
 
-/// The Barzilai–Borwein step `sᵀy / yᵀy` with `y = ∇f_new − ∇f_old = d_old − d_new` (`d` the
-/// descent direction `Jᵀe`), when the curvature along `s` is positive and finite.
-fn barzilai_borwein(s: &[f64], d_old: &[f64], d_new: &[f64]) -> Option<f64> {
+/// The sums `sᵀy`, `yᵀy` and `∇f_newᵀy` over the last step `s` and the change of the gradient
+/// it caused, `y = ∇f_new − ∇f_old = d_old − d_new` (`d` the descent direction `Jᵀe`, so
+/// `∇f = −d`); `None` when the lengths differ (no previous iterate).
+fn secant_sums(s: &[f64], d_old: &[f64], d_new: &[f64]) -> Option<(f64, f64, f64)> {
     if d_old.len() != s.len() || d_new.len() != s.len() {
         return None;
     }
-    let (mut sy, mut yy) = (0.0, 0.0);
+    let (mut sy, mut yy, mut gy) = (0.0, 0.0, 0.0);
     for ((s, o), n) in s.iter().zip(d_old).zip(d_new) {
         let y = o - n;
         sy += s * y;
         yy += y * y;
+        gy -= n * y;
     }
+    Some((sy, yy, gy))
+}
+
+/// The Barzilai–Borwein step `sᵀy / yᵀy` (see [`secant_sums`]), when the curvature along `s`
+/// is positive and finite.
+fn barzilai_borwein(s: &[f64], d_old: &[f64], d_new: &[f64]) -> Option<f64> {
+    let (sy, yy, _) = secant_sums(s, d_old, d_new)?;
     let a = sy / yy;
     (sy > 0.0 && a.is_finite()).then_some(a)
 }
 
-/// Hestenes & Stiefel's `β⁺ = max(0, ∇f_newᵀy / sᵀy)` for the direction `d_new + β s`, with
-/// `y = ∇f_new − ∇f_old = d_old − d_new` (`d` the descent direction `Jᵀe`); `None` when it is
-/// zero or the curvature along `s` is not positive.
+/// Hestenes & Stiefel's `β⁺ = max(0, ∇f_newᵀy / sᵀy)` (see [`secant_sums`]) for the direction
+/// `d_new + β s`; `None` when it is zero or the curvature along `s` is not positive.
 fn hestenes_stiefel(s: &[f64], d_old: &[f64], d_new: &[f64]) -> Option<f64> {
-    if d_old.len() != s.len() || d_new.len() != s.len() {
-        return None;
-    }
-    let (mut gy, mut sy) = (0.0, 0.0);
-    for ((s, o), n) in s.iter().zip(d_old).zip(d_new) {
-        let y = o - n;
-        gy -= n * y;
-        sy += s * y;
-    }
+    let (sy, _, gy) = secant_sums(s, d_old, d_new)?;
     let beta = gy / sy;
     (sy > 0.0 && beta > 0.0 && beta.is_finite()).then_some(beta)
 }

@@ -1402,38 +1402,9 @@ impl Workspace {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ik::ccd::testkit::planar;
     use crate::ik::solver::level_floor;
     use crate::kinematics::{Joint, Rig, Trs};
-
-    /// A planar chain of `n` unit links about z with a fixed tip (joint `n`).
-    fn planar(n: usize) -> Rig {
-        let mut joints: Vec<Joint> = (0..n)
-            .map(|i| {
-                Joint::new(
-                    format!("j{i}"),
-                    i.checked_sub(1),
-                    Trs {
-                        translation: if i == 0 { DVec3::ZERO } else { DVec3::X },
-                        ..Trs::IDENTITY
-                    },
-                    JointKind::Revolute {
-                        axis: DVec3::Z,
-                        limits: None,
-                    },
-                )
-            })
-            .collect();
-        joints.push(Joint::new(
-            "tip",
-            Some(n - 1),
-            Trs {
-                translation: DVec3::X,
-                ..Trs::IDENTITY
-            },
-            JointKind::Fixed,
-        ));
-        Rig::new(joints).expect("a valid chain")
-    }
 
     /// A non-monotone search that ends within the tolerance keeps that pose, although it passed
     /// a pose of lower cost on the way: with two goals the cost sums the squared errors while
@@ -1511,7 +1482,7 @@ mod tests {
     /// ones: the pool never holds more than one iteration's worth.
     #[test]
     fn fallback_buffers_are_reused_not_piled_up() {
-        let rig = planar(4);
+        let rig = planar(4, 1.0, None);
         // an unreachable tip goal over a lower-level goal for the second joint: the chase
         // keeps iterating (and keeps making fallbacks) for the whole budget
         let goals = [
