@@ -1,6 +1,6 @@
 //! The direction methods' refinements: Jacobian transpose's Barzilai–Borwein step length and
 //! conjugate directions, the clamping loop at joint limits, SDLS's lifted clamps next to a
-//! solution, and the pseudo-inverse's non-monotone line search.
+//! solution, and the non-monotone line searches of the pseudo-inverse and SDLS.
 
 use glam::DVec3;
 use ik_playground::ik::{
@@ -322,20 +322,21 @@ fn a_solve_without_a_cap_uses_the_methods_own() {
     }
 }
 
-/// Two cases of the suite's snake10 (read in place from `../shared/bench/suite`) where the
-/// monotone pseudo-inverse falls into a two-cycle: a near-singular direction of the straight
-/// tail flips sign every iteration, dominates the clamped step, and only a sixteenth of the
-/// step lowers the cost, so the search creeps and stalls 0.13–0.27 m from the goal. Comparing
-/// with the worse of the last two costs (the default) lets a full step through, and both
-/// converge; every pose a search returns is still its best, never worse than its start.
-#[test]
-fn the_non_monotone_search_breaks_the_pseudo_inverses_two_cycle() {
+/// Solves one case of the suite's snake10 (read in place from `../shared/bench/suite`) from its
+/// seed with `solver`, checks what every search must keep whatever it reaches — the returned
+/// pose costs no more than the start, the report is that pose's (not one passed on the way),
+/// and no limit is broken — and returns the report; `None` (with a note) where the suite is
+/// absent.
+fn solve_snake10_case(
+    case: usize,
+    solver: &mut dyn Solver,
+) -> Option<ik_playground::ik::SolveReport> {
     use ik_playground::io::bench::{self, DofMap, Targets};
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../shared/bench/suite/snake10.targets.json");
     if !path.is_file() {
         eprintln!("skipped: {} not found", path.display());
-        return;
+        return None;
     }
     let targets = Targets::read(&path).expect("the suite's targets");
     let rig = ik_playground::io::load_rig(&targets.chain_path(&path))
@@ -343,36 +344,69 @@ fn the_non_monotone_search_breaks_the_pseudo_inverses_two_cycle() {
         .rig;
     let map = DofMap::new(&rig, &targets.dofs, &path).expect("dofs");
     let effectors = bench::effector_joints(&rig, &targets.effectors, &path).expect("effectors");
+    let goals = bench::case_goals(&effectors, targets.mode, &targets.cases[case]);
+    let mut problem = Problem::new(&rig, &goals);
+    problem.tolerance = targets.tolerance();
+    let mut q = rig.rest_pose();
+    map.to_rig(&targets.cases[case].seed, &mut q);
+    let start = ik_playground::ik::evaluate(&problem, &q, 1.0).cost;
+    let r = solve(solver, &problem, &mut q, &SolveOptions::default()).expect("valid");
+    assert!(r.residual.cost <= start, "case {case}: {r:?}");
+    let again = ik_playground::ik::evaluate(&problem, &q, 1.0);
+    assert!((again.cost - r.residual.cost).abs() <= 1e-12 * (1.0 + again.cost));
+    assert_eq!(again.within(&problem.tolerance), r.converged);
+    assert!(ik_playground::ik::limits::within_limits(&rig, &q, 1e-9));
+    if r.converged {
+        assert!(r.residual.position <= problem.tolerance.position);
+    }
+    Some(r)
+}
+
+/// Two cases of the suite's snake10 where the monotone pseudo-inverse falls into a two-cycle:
+/// a near-singular direction of the straight tail flips sign every iteration, dominates the
+/// clamped step, and only a sixteenth of the step lowers the cost, so the search creeps and
+/// stalls 0.13–0.27 m from the goal. Comparing with the worse of the last two costs (the
+/// default) lets a full step through, and both converge.
+#[test]
+fn the_non_monotone_search_breaks_the_pseudo_inverses_two_cycle() {
     for case in [7, 85] {
-        let goals = bench::case_goals(&effectors, targets.mode, &targets.cases[case]);
-        let mut problem = Problem::new(&rig, &goals);
-        problem.tolerance = targets.tolerance();
         let run = |nonmonotone: usize| {
             let mut s = PseudoInverse::new(PinvSettings {
                 nonmonotone,
                 ..PinvSettings::default()
             });
-            let mut q = rig.rest_pose();
-            map.to_rig(&targets.cases[case].seed, &mut q);
-            let start = ik_playground::ik::evaluate(&problem, &q, 1.0).cost;
-            let r = solve(&mut s, &problem, &mut q, &SolveOptions::default()).expect("valid");
-            assert!(r.residual.cost <= start);
-            // the report is the returned pose's, not that of some pose passed on the way
-            let again = ik_playground::ik::evaluate(&problem, &q, 1.0);
-            assert!((again.cost - r.residual.cost).abs() <= 1e-12 * (1.0 + again.cost));
-            assert_eq!(again.within(&problem.tolerance), r.converged);
-            assert!(ik_playground::ik::limits::within_limits(&rig, &q, 1e-9));
-            r
+            solve_snake10_case(case, &mut s)
         };
-        let monotone = run(1);
+        let Some(monotone) = run(1) else { return };
         assert!(
             !monotone.converged && monotone.residual.position > 0.1,
             "case {case}: {monotone:?}"
         );
-        let default = run(PinvSettings::default().nonmonotone);
+        let default = run(PinvSettings::default().nonmonotone).expect("read above");
         assert!(default.converged, "case {case}: {default:?}");
-        assert!(default.residual.position <= targets.tolerance().position);
     }
+}
+
+/// A case of the suite's snake10 where SDLS's clamped steps, searched monotonically, press the
+/// snake into a joint-limit corner (the root joints on their limits, the tail stretched
+/// straight, 0.09 m short of the goal) that no descent leaves. With Zhang & Hager's averaged
+/// acceptance (the default, η = 0.85) the search may rise a little on the way and converges.
+#[test]
+fn the_averaged_non_monotone_search_keeps_sdls_out_of_a_limit_corner() {
+    let run = |nonmonotone_eta: f64| {
+        let mut s = SelectivelyDampedLeastSquares::new(SdlsSettings {
+            nonmonotone_eta,
+            ..SdlsSettings::default()
+        });
+        solve_snake10_case(135, &mut s)
+    };
+    let Some(monotone) = run(0.0) else { return };
+    assert!(
+        !monotone.converged && monotone.residual.position > 0.05,
+        "{monotone:?}"
+    );
+    let default = run(SdlsSettings::default().nonmonotone_eta).expect("read above");
+    assert!(default.converged, "{default:?}");
 }
 
 /// `jt`'s step rules remember the last steps; that memory carries over between calls of

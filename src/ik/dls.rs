@@ -11,7 +11,9 @@
 
 use nalgebra::SymmetricEigen;
 
-use super::linearized::{run_direction_method, DirectionSearch, PriorityOptions, Workspace};
+use super::linearized::{
+    run_direction_method, DirectionSearch, NonMonotone, PriorityOptions, Workspace,
+};
 use super::solver::{level_floor, Problem, SearchMode, Solver, StepReport};
 use super::{IkError, TOLERANCE_RATIO};
 
@@ -112,7 +114,7 @@ impl Solver for DampedLeastSquares {
                 clamping_loop: st.clamping_loop,
                 needs_gram: true,
                 rest_bias: layered && st.null_space_gain > 0.0,
-                nonmonotone: 0,
+                nonmonotone: NonMonotone::Off,
             },
             orientation_weight,
             |ws| {

@@ -10,7 +10,7 @@
 //! as an active set like every Jacobian method, with the clamping loop; a backtracking search
 //! keeps every step downhill.
 use super::goal::Goal;
-use super::linearized::{run_direction_method, DirectionSearch, Fallback, Workspace};
+use super::linearized::{run_direction_method, DirectionSearch, Fallback, NonMonotone, Workspace};
 use super::solver::{Problem, SearchMode, Solver, StepReport};
 use super::{IkError, TOLERANCE_RATIO};
 
@@ -281,7 +281,7 @@ impl Solver for JacobianTranspose {
                 clamping_loop: settings.clamping_loop,
                 needs_gram: false,
                 rest_bias: false,
-                nonmonotone: 0,
+                nonmonotone: NonMonotone::Off,
             },
             orientation_weight,
             |ws| {

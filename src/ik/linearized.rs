@@ -896,21 +896,47 @@ pub(crate) struct DirectionSearch {
     /// that bring the pose closer to rest (keeping the goals within half the tolerance) until
     /// they become negligible.
     pub rest_bias: bool,
-    /// Non-monotone acceptance (Grippo, Lampariello & Lucidi 1986) with a memory of this many
-    /// costs: a trial is accepted when its cost is below the largest of the current one and
-    /// the `nonmonotone − 1` before it, so a step may rise above the current cost where the
-    /// cost still fell over the last few; the search ends on the best pose it saw. 0 or 1: the
-    /// plain monotone search. Problems with several priority levels or a rest bias are always
-    /// searched monotonically.
-    pub nonmonotone: usize,
+    /// When a trial is accepted (see [`NonMonotone`]). Budgeted searches
+    /// ([`SearchMode::Budget`]: `step`) and problems with several priority levels or a rest
+    /// bias are always searched monotonically.
+    pub nonmonotone: NonMonotone,
+}
+
+/// How [`search_along_directions`] accepts a trial step. The non-monotone rules let a step rise
+/// above the current cost where the cost still fell over the last few, so a search is not
+/// held in a two-cycle next to a singular pose; such a search ends on the best pose it saw
+/// (unless it ends within the tolerance), so `step` still never makes the pose worse.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum NonMonotone {
+    /// Below the current cost: the plain monotone search.
+    Off,
+    /// Below the largest of the current cost and the `n − 1` before it (Grippo, Lampariello
+    /// & Lucidi 1986). `Max(0)` and `Max(1)` are the monotone search.
+    Max(usize),
+    /// Below a running average `C` of the accepted costs `f` (Zhang & Hager 2004): after each
+    /// accepted step `Q ← ηQ + 1`, `C ← (ηQ_old·C + f)/Q`, starting from `C = f₀`, `Q = 1`. η in
+    /// [0, 1): 0 is the monotone search, and towards 1 `C` tends to the mean of all costs so
+    /// far. Zhang & Hager recommend η = 0.85.
+    Average(f64),
+}
+
+impl NonMonotone {
+    /// Whether this rule ever accepts a step that raises the cost.
+    fn active(self) -> bool {
+        match self {
+            Self::Off => false,
+            Self::Max(n) => n > 1,
+            Self::Average(eta) => eta > 0.0,
+        }
+    }
 }
 
 /// The loop of the methods that compute a direction and then search along it: linearise
 /// (orientation errors weighted by `ow`, no limit weighting or column scaling, the Gram matrix
 /// only if `direction` reads it), let `direction` fill `ws.dq` (tangent units; return `false`
 /// when it has none), clamp it to `max_step`, and halve it until the cost drops (at most
-/// `backtracks` times; with `nonmonotone`, until it drops below the worst of the last few
-/// costs). A direction that nowhere lowers the cost ends the search as stalled (the pose is
+/// `backtracks` times; with a [`NonMonotone`] rule, until it drops below that rule's reference
+/// cost). A direction that nowhere lowers the cost ends the search as stalled (the pose is
 /// kept; a non-monotone search ends on the best pose it saw), so `step` never makes the pose
 /// worse.
 pub(crate) fn search_along_directions(
@@ -951,14 +977,21 @@ pub(crate) fn search_along_directions(
     let mut progress = Progress::new(report.residual.cost);
     let mut res = report.residual;
     let mut creeping = 0;
-    let memory = if problem.layered() || rest_bias {
-        0
+    // A budgeted step (the per-frame chase, `track`) is monotone: it must settle where a goal
+    // is out of reach, where a non-monotone search keeps trading tiny rises for tinier falls
+    // and creeps on for hundreds of frames.
+    let budgeted = matches!(mode, SearchMode::Budget);
+    let rule = if budgeted || problem.layered() || rest_bias || !nonmonotone.active() {
+        NonMonotone::Off
     } else {
-        nonmonotone.saturating_sub(1)
+        nonmonotone
     };
+    let relaxed = rule != NonMonotone::Off;
     ws.recent.clear();
+    // Zhang & Hager's running average and its weight
+    let (mut average, mut weight) = (res.cost, 1.0);
     let mut best = res;
-    if memory > 0 {
+    if relaxed {
         ws.best_q.clear();
         ws.best_q.extend_from_slice(q);
     }
@@ -1011,8 +1044,11 @@ pub(crate) fn search_along_directions(
                 let trial = ws.evaluate_trial(problem, ow);
                 let better = match judge {
                     Some(below) => trial.raw_better_than(&res, below),
-                    None if memory > 0 => {
-                        let reference = ws.recent.iter().fold(res.cost, |a, &c| a.max(c));
+                    None if relaxed => {
+                        let reference = match rule {
+                            NonMonotone::Average(_) => average.max(res.cost),
+                            _ => ws.recent.iter().fold(res.cost, |a, &c| a.max(c)),
+                        };
                         trial.cost < reference
                     }
                     None => {
@@ -1047,11 +1083,21 @@ pub(crate) fn search_along_directions(
                         }
                     }
                     ws.accept(q);
-                    if memory > 0 {
-                        if ws.recent.len() == memory {
-                            ws.recent.remove(0);
+                    if relaxed {
+                        match rule {
+                            NonMonotone::Max(n) => {
+                                if !ws.recent.is_empty() && ws.recent.len() + 1 >= n {
+                                    ws.recent.remove(0);
+                                }
+                                ws.recent.push(res.cost);
+                            }
+                            NonMonotone::Average(eta) => {
+                                let next = eta * weight + 1.0;
+                                average = (eta * weight * average + kept.cost) / next;
+                                weight = next;
+                            }
+                            NonMonotone::Off => {}
                         }
-                        ws.recent.push(res.cost);
                         if kept.cost < best.cost {
                             best = kept;
                             ws.best_q.clear();
@@ -1111,7 +1157,7 @@ pub(crate) fn search_along_directions(
             break;
         }
     }
-    if memory > 0 && !res.within(&tol) && best.cost < res.cost {
+    if relaxed && !res.within(&tol) && best.cost < res.cost {
         // a non-monotone search ends on the best pose it saw, unless it ends within the
         // tolerance (the cost weighs position against orientation errors while the tolerance
         // bounds each, so a pose of higher cost can be within it; every accepted pose costs
@@ -1410,7 +1456,8 @@ mod tests {
     /// a pose of lower cost on the way: with two goals the cost sums the squared errors while
     /// the tolerance bounds the largest, so the scripted path S → A → B below goes from cost 4.5
     /// to 0.72 (A: one goal 1.2 away, outside the tolerance of 1) to 0.79 (B: both within it).
-    /// Ending on A would report a solved search as unsolved.
+    /// Ending on A would report a solved search as unsolved. Every rule that is not monotone
+    /// accepts B; the monotone ones (`Max(1)` and `Average(0)` among them) refuse it.
     #[test]
     fn a_non_monotone_search_keeps_the_pose_that_meets_the_tolerance() {
         let prism = |name: &str, parent: Option<usize>, axis: DVec3| {
@@ -1434,13 +1481,19 @@ mod tests {
         let mut problem = Problem::new(&rig, &goals);
         problem.tolerance.position = 1.0;
         let path = [[0.0, 1.2], [0.8, 0.55]];
-        for nonmonotone in [0, 2] {
+        for nonmonotone in [
+            NonMonotone::Off,
+            NonMonotone::Max(1),
+            NonMonotone::Average(0.0),
+            NonMonotone::Max(2),
+            NonMonotone::Average(0.85),
+        ] {
             let mut slot = None;
             let mut q = vec![0.0, 3.0];
             let mut k = 0;
             let how = DirectionSearch {
                 max_iterations: 3,
-                mode: SearchMode::Budget,
+                mode: SearchMode::Converge,
                 max_step: 10.0,
                 backtracks: 0,
                 clamping_loop: false,
@@ -1459,7 +1512,8 @@ mod tests {
             .expect("valid input");
             let again = crate::ik::evaluate(&problem, &q, 1.0);
             assert_eq!(again.within(&problem.tolerance), r.converged);
-            if nonmonotone == 0 {
+            // Zhang & Hager's average after A: (0.85·4.5 + 0.72)/1.85 ≈ 2.46 > 0.79
+            if !nonmonotone.active() {
                 // monotone: B costs more than A and is refused
                 assert!(
                     (q[0] - 0.0).abs() < 1e-12 && (q[1] - 1.2).abs() < 1e-12,
@@ -1474,6 +1528,97 @@ mod tests {
                 assert!(r.converged, "{r:?}");
                 assert!(r.residual.cost < 4.5);
             }
+        }
+    }
+
+    /// Runs a scripted search on one prism along X whose tip has a goal at the origin (cost
+    /// ½x², outside the tolerance all along): from x = 3 each iteration proposes the next
+    /// entry of `path` as the full step, with no backtracking. Returns the final x (rounded to
+    /// 1e-9, to compare exactly), and how many iterations were taken.
+    fn scripted(rule: NonMonotone, mode: SearchMode, path: &[f64]) -> (f64, usize) {
+        let rig = Rig::new(vec![
+            Joint::new(
+                "x",
+                None,
+                Trs::IDENTITY,
+                JointKind::Prismatic {
+                    axis: DVec3::X,
+                    limits: None,
+                },
+            ),
+            Joint::new("tip", Some(0), Trs::IDENTITY, JointKind::Fixed),
+        ])
+        .expect("a valid chain");
+        let goals = [Goal::position(1, DVec3::ZERO)];
+        let mut problem = Problem::new(&rig, &goals);
+        problem.tolerance.position = 1e-3;
+        let mut slot = None;
+        let mut q = vec![3.0];
+        let mut k = 0;
+        let how = DirectionSearch {
+            max_iterations: path.len(),
+            mode,
+            max_step: 10.0,
+            backtracks: 0,
+            clamping_loop: false,
+            needs_gram: false,
+            rest_bias: false,
+            nonmonotone: rule,
+        };
+        let r = run_direction_method(&mut slot, &problem, &mut q, how, 1.0, |ws| {
+            ws.dq[0] = path[k.min(path.len() - 1)] - ws.q_trial[0];
+            k += 1;
+            true
+        })
+        .expect("valid input");
+        let again = crate::ik::evaluate(&problem, &q, 1.0);
+        assert!((again.cost - r.residual.cost).abs() < 1e-12, "{r:?}");
+        assert!(r.residual.cost <= 4.5);
+        ((q[0] * 1e9).round() / 1e9, r.iterations)
+    }
+
+    /// Each rule's reference cost, on scripted paths from x = 3 (cost 4.5) through x = 1
+    /// (0.5). Zhang & Hager's average with η = 0.85 is then C₁ = (0.85·4.5 + 0.5)/1.85 ≈ 2.338:
+    /// a rise to 2.0 is accepted, a rise to 3.125 refused (an average that was never updated,
+    /// still 4.5, would accept it). After the rise to 2.0, C₂ = (0.85·1.85·C₁ + 2)/2.5725 ≈
+    /// 2.2065, so 2.18 is accepted (a weight stuck at 1 would give ≈ 2.155 and refuse it).
+    /// Grippo's maximum of the last three costs accepts 3.125 after 4.5, 0.5, 2.0; of the last
+    /// two it refuses it. Whatever they pass on the way, the searches end on the best pose seen
+    /// (x = 1 where a later rise was the last accepted step); and a budgeted search is monotone.
+    #[test]
+    fn the_non_monotone_rules_accept_against_their_reference_costs() {
+        let zh = NonMonotone::Average(0.85);
+        let converge = SearchMode::Converge;
+        // a rise to 2.0 is accepted and then undone: the search ends on x = 1
+        assert_eq!(scripted(zh, converge, &[1.0, 2.0]), (1.0, 2));
+        assert_eq!(scripted(NonMonotone::Off, converge, &[1.0, 2.0]), (1.0, 2));
+        // 3.125 lies above C₁: refused, the search stalls (before reaching 0.9)
+        assert_eq!(scripted(zh, converge, &[1.0, 2.5, 0.9]), (1.0, 2));
+        // 2.18 lies below C₂: accepted, and the search goes on to 0.9
+        let x218 = (2.0f64 * 2.18).sqrt();
+        assert_eq!(scripted(zh, converge, &[1.0, 2.0, x218, 0.9]), (0.9, 4));
+        // Grippo: the last three costs admit 3.125 (after 4.5), the last two do not
+        assert_eq!(
+            scripted(NonMonotone::Max(3), converge, &[1.0, 2.0, 2.5, 0.9]),
+            (0.9, 4)
+        );
+        assert_eq!(
+            scripted(NonMonotone::Max(2), converge, &[1.0, 2.0, 2.5, 0.9]),
+            (1.0, 3)
+        );
+        // monotone rules and budgeted searches refuse the first rise
+        for (rule, mode) in [
+            (NonMonotone::Off, converge),
+            (NonMonotone::Max(1), converge),
+            (NonMonotone::Average(0.0), converge),
+            (zh, SearchMode::Budget),
+            (NonMonotone::Max(3), SearchMode::Budget),
+        ] {
+            assert_eq!(
+                scripted(rule, mode, &[1.0, 2.0, 0.9]),
+                (1.0, 2),
+                "{rule:?} {mode:?}"
+            );
         }
     }
 
@@ -1502,7 +1647,7 @@ mod tests {
                 clamping_loop: true,
                 needs_gram: true,
                 rest_bias: true,
-                nonmonotone: 0,
+                nonmonotone: NonMonotone::Off,
             };
             let opts = PriorityOptions {
                 max_damping: 0.01,

@@ -21,7 +21,8 @@
 //! joints still make full progress.
 
 use super::linearized::{
-    run_direction_method, DirectionSearch, LinearizeOptions, PriorityOptions, Progress, Workspace,
+    run_direction_method, DirectionSearch, LinearizeOptions, NonMonotone, PriorityOptions,
+    Progress, Workspace,
 };
 use super::solver::{level_floor, Problem, SearchMode, Solver, StepReport};
 use super::IkError;
@@ -135,7 +136,7 @@ impl Solver for LevenbergMarquardt {
                     clamping_loop: false,
                     needs_gram: true,
                     rest_bias: st.rest_bias > 0.0,
-                    nonmonotone: 0,
+                    nonmonotone: NonMonotone::Off,
                 },
                 ow,
                 |ws| ws.prioritized_direction(&opts),

@@ -8,7 +8,9 @@
 
 use nalgebra::DVector;
 
-use super::linearized::{run_direction_method, DirectionSearch, PriorityOptions, Workspace};
+use super::linearized::{
+    run_direction_method, DirectionSearch, NonMonotone, PriorityOptions, Workspace,
+};
 use super::solver::{level_floor, Problem, SearchMode, Solver, StepReport};
 use super::IkError;
 
@@ -30,8 +32,9 @@ pub struct PinvSettings {
     /// Non-monotone line search (Grippo, Lampariello & Lucidi 1986, made for Newton's method):
     /// a step is accepted when it lowers the largest of the last this-many costs, not
     /// necessarily the current one; the search still ends on the best pose it saw (or on one
-    /// within the tolerance). 0 or 1 = monotone; goals on several priority levels, and a
-    /// null-space pull towards rest, are always searched monotonically.
+    /// within the tolerance). 0 or 1 = monotone; a budgeted `step` (the per-frame chase,
+    /// `track`), goals on several priority levels, and a null-space pull towards rest, are
+    /// always searched monotonically.
     pub nonmonotone: usize,
 }
 
@@ -103,7 +106,7 @@ impl Solver for PseudoInverse {
                 clamping_loop: st.clamping_loop,
                 needs_gram: false,
                 rest_bias: layered && st.null_space_gain > 0.0,
-                nonmonotone: st.nonmonotone,
+                nonmonotone: NonMonotone::Max(st.nonmonotone),
             },
             orientation_weight,
             |ws| {

@@ -8,12 +8,15 @@
 //! tune. Once the residual is within one γ_max turn along J's strongest direction
 //! (`|e| < γ_max σ_max`, scale-free) the per-component clamps are lifted — the total clamp
 //! stays — so the last iterations converge like the pseudo-inverse's instead of at the clamped
-//! rate. Joint limits as an active set with the clamping loop; a backtracking search keeps
-//! every step downhill.
+//! rate. Joint limits as an active set with the clamping loop. A backtracking search accepts a
+//! step when it lowers a running average of the costs so far (Zhang & Hager 2004), so the
+//! search may rise a little on the way rather than being pressed early into a joint-limit
+//! corner; it ends on the best pose it saw (unless it ends within the tolerance). A budgeted
+//! `step` is searched monotonically.
 
 use nalgebra::DVector;
 
-use super::linearized::{run_direction_method, DirectionSearch, Workspace};
+use super::linearized::{run_direction_method, DirectionSearch, NonMonotone, Workspace};
 use super::solver::{Problem, SearchMode, Solver, StepReport};
 use super::{IkError, TOLERANCE_RATIO};
 
@@ -28,6 +31,12 @@ pub struct SdlsSettings {
     /// The clamping loop: a joint at a limit that a step would push further out is frozen and
     /// the step computed again without it (Baerlocher & Boulic 2004).
     pub clamping_loop: bool,
+    /// Non-monotone line search (Zhang & Hager 2004): a step is accepted when it lowers a
+    /// running average of the costs so far, weighted by η towards the recent ones, not
+    /// necessarily the current cost; the search still ends on the best pose it saw (or on
+    /// one within the tolerance). η in [0, 1): 0 = monotone; a budgeted `step` (the per-frame
+    /// chase, `track`) is always searched monotonically.
+    pub nonmonotone_eta: f64,
 }
 
 impl Default for SdlsSettings {
@@ -39,6 +48,14 @@ impl Default for SdlsSettings {
             // pose chains, single seed: ur5 90.0 → 91.6 %, panda 55.5 → 57.4 %)
             orientation_weight: TOLERANCE_RATIO,
             clamping_loop: true,
+            // SDLS's clamped steps press a snake's root joints onto their limits within a few
+            // iterations, in a constrained local minimum a monotone search cannot leave; with
+            // Zhang & Hager's recommended η the search may rise a little on the way (measured
+            // on the suite, single seed: snake10 96.0 → 96.5 %, panda 57.4 → 58.5 %, ur5
+            // 91.6 → 91.0 %, lecture4 71.4 → 71.0 %, the other chains unchanged; Grippo et
+            // al.'s max of the last 20 or 30 costs, which also gains the snake10 case, lost
+            // ur5 → 90.5 % and lecture4 → 70.4 %)
+            nonmonotone_eta: 0.85,
         }
     }
 }
@@ -105,7 +122,7 @@ impl Solver for SelectivelyDampedLeastSquares {
                 clamping_loop: st.clamping_loop,
                 needs_gram: false,
                 rest_bias: false,
-                nonmonotone: 0,
+                nonmonotone: NonMonotone::Average(st.nonmonotone_eta.clamp(0.0, 0.99)),
             },
             orientation_weight,
             |ws| {

@@ -24,7 +24,7 @@ pub fn solver_description(name: &str) -> &'static str {
         "dls" => "damped least squares: Jᵀ(JJᵀ + λ²I)⁻¹e with λ growing only near singularities (or fixed)",
         "jt" => "Jacobian transpose: descent from Jᵀe, no linear solve; conjugate directions (or steepest descent with Barzilai–Borwein, Dai–Yuan or the linear model's step lengths)",
         "pinv" => "pseudo-inverse by SVD with a singular-value cut-off; optional null-space secondary task",
-        "sdls" => "selectively damped least squares (Buss & Kim 2005): each singular direction clamped on its own, the clamps lifted next to a solution",
+        "sdls" => "selectively damped least squares (Buss & Kim 2005): each singular direction clamped on its own, the clamps lifted next to a solution; a non-monotone line search",
         "ccd" => "cyclic coordinate descent: one joint at a time, tip to root, each rotated to its best",
         "fabrik" => "FABRIK: forward and backward reaching along the chain's positions (position goals only)",
         "two-bone" => "analytic two-bone IK (the lecture's direct IK): both elbow solutions, with a pole vector",

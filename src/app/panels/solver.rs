@@ -219,7 +219,7 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
             ui.checkbox(&mut p.pinv.clamping_loop, "clamping loop")
                 .on_hover_text(CLAMPING_TIP);
             ui.add(egui::Slider::new(&mut p.pinv.nonmonotone, 1..=10).text("non-monotone memory"))
-                .on_hover_text("a step is accepted when it lowers the worst of the last N costs, not necessarily the current one (Grippo, Lampariello & Lucidi): it lets the pseudo-inverse out of a two-cycle next to a singular pose; the solve still ends on the best pose it saw (1 = monotone, 2 = the default). It acts within one solve (the race, the CLI); the chase here steps one iteration at a time, which is monotone");
+                .on_hover_text("a step is accepted when it lowers the worst of the last N costs, not necessarily the current one (Grippo, Lampariello & Lucidi): it lets the pseudo-inverse out of a two-cycle next to a singular pose; the solve still ends on the best pose it saw (1 = monotone, 2 = the default). It acts within a solve (the race's timings, the CLI's bench and solve); the chase here, and track, take budgeted steps, which are monotone so that they settle on an unreachable goal");
         }
         "sdls" => {
             slider(
@@ -238,6 +238,13 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
             );
             ui.checkbox(&mut p.sdls.clamping_loop, "clamping loop")
                 .on_hover_text(CLAMPING_TIP);
+            slider(
+                ui,
+                &mut p.sdls.nonmonotone_eta,
+                0.0..=0.99,
+                "non-monotone η",
+                "a step is accepted when it lowers a running average of the costs so far, not necessarily the current one (Zhang & Hager; η is how slowly older costs fade from it): it lets SDLS's clamped steps rise a little on the way rather than pressing a chain into a joint-limit corner early; the solve still ends on the best pose it saw (0 = monotone, 0.85 = the default). It acts within a solve (the race's timings, the CLI's bench and solve); the chase here, and track, take budgeted steps, which are monotone so that they settle on an unreachable goal",
+            );
         }
         "ccd" => {
             ui.checkbox(&mut p.ccd_extrapolate, "extrapolate")
