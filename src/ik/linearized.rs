@@ -106,8 +106,8 @@ pub(crate) struct Workspace {
     pub(crate) fallback: Vec<Fallback>,
     /// The buffers of spent fallbacks, for the next ones (no allocation per iteration).
     spare: Vec<Vec<f64>>,
-    /// A non-monotone search's memory: the costs of the last accepted poses (oldest first).
-    recent: Vec<f64>,
+    /// A non-monotone search's reference cost.
+    reference: Reference,
     /// A non-monotone search's best pose so far.
     best_q: Vec<f64>,
 }
@@ -293,7 +293,7 @@ impl Workspace {
             q_trial: Vec::new(),
             fallback: Vec::new(),
             spare: Vec::new(),
-            recent: Vec::new(),
+            reference: Reference::default(),
             best_q: Vec::new(),
             plan,
         }
@@ -906,9 +906,10 @@ pub(crate) struct DirectionSearch {
 /// above the current cost where the cost still fell over the last few, so a search is not
 /// held in a two-cycle next to a singular pose; such a search ends on the best pose it saw
 /// (unless it ends within the tolerance), so `step` still never makes the pose worse.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(crate) enum NonMonotone {
     /// Below the current cost: the plain monotone search.
+    #[default]
     Off,
     /// Below the largest of the current cost and the `n − 1` before it (Grippo, Lampariello
     /// & Lucidi 1986). `Max(0)` and `Max(1)` are the monotone search.
@@ -927,6 +928,54 @@ impl NonMonotone {
             Self::Off => false,
             Self::Max(n) => n > 1,
             Self::Average(eta) => eta > 0.0,
+        }
+    }
+}
+
+/// What a [`NonMonotone`] rule remembers of one search: the costs before the current one
+/// (Grippo's, oldest first), or Zhang & Hager's running average and its weight.
+#[derive(Debug, Default)]
+struct Reference {
+    rule: NonMonotone,
+    recent: Vec<f64>,
+    average: f64,
+    weight: f64,
+}
+
+impl Reference {
+    /// A new search under `rule`, from a pose of cost `cost`.
+    fn start(&mut self, rule: NonMonotone, cost: f64) {
+        self.rule = rule;
+        self.recent.clear();
+        self.average = cost;
+        self.weight = 1.0;
+    }
+
+    /// The cost a trial must fall below, with `current` the cost of the current pose.
+    fn cost(&self, current: f64) -> f64 {
+        match self.rule {
+            NonMonotone::Average(_) => self.average.max(current),
+            NonMonotone::Max(_) => self.recent.iter().fold(current, |a, &c| a.max(c)),
+            NonMonotone::Off => current,
+        }
+    }
+
+    /// A step from a pose of cost `from` to one of cost `to` was accepted.
+    fn accepted(&mut self, from: f64, to: f64) {
+        match self.rule {
+            NonMonotone::Max(n) => {
+                // the n − 1 costs before the current one
+                if !self.recent.is_empty() && self.recent.len() + 1 >= n {
+                    self.recent.remove(0);
+                }
+                self.recent.push(from);
+            }
+            NonMonotone::Average(eta) => {
+                let next = eta * self.weight + 1.0;
+                self.average = (eta * self.weight * self.average + to) / next;
+                self.weight = next;
+            }
+            NonMonotone::Off => {}
         }
     }
 }
@@ -987,9 +1036,7 @@ pub(crate) fn search_along_directions(
         nonmonotone
     };
     let relaxed = rule != NonMonotone::Off;
-    ws.recent.clear();
-    // Zhang & Hager's running average and its weight
-    let (mut average, mut weight) = (res.cost, 1.0);
+    ws.reference.start(rule, res.cost);
     let mut best = res;
     if relaxed {
         ws.best_q.clear();
@@ -1044,13 +1091,7 @@ pub(crate) fn search_along_directions(
                 let trial = ws.evaluate_trial(problem, ow);
                 let better = match judge {
                     Some(below) => trial.raw_better_than(&res, below),
-                    None if relaxed => {
-                        let reference = match rule {
-                            NonMonotone::Average(_) => average.max(res.cost),
-                            _ => ws.recent.iter().fold(res.cost, |a, &c| a.max(c)),
-                        };
-                        trial.cost < reference
-                    }
+                    None if relaxed => trial.cost < ws.reference.cost(res.cost),
                     None => {
                         trial.better_than(&res, &tol)
                             || (rest_bias
@@ -1084,20 +1125,7 @@ pub(crate) fn search_along_directions(
                     }
                     ws.accept(q);
                     if relaxed {
-                        match rule {
-                            NonMonotone::Max(n) => {
-                                if !ws.recent.is_empty() && ws.recent.len() + 1 >= n {
-                                    ws.recent.remove(0);
-                                }
-                                ws.recent.push(res.cost);
-                            }
-                            NonMonotone::Average(eta) => {
-                                let next = eta * weight + 1.0;
-                                average = (eta * weight * average + kept.cost) / next;
-                                weight = next;
-                            }
-                            NonMonotone::Off => {}
-                        }
+                        ws.reference.accepted(res.cost, kept.cost);
                         if kept.cost < best.cost {
                             best = kept;
                             ws.best_q.clear();

@@ -2,9 +2,9 @@
 //! `cutoff · σ_max` treated as zero (the lecture's "use pseudo-inverse" — without damping it is
 //! fast near solutions and unstable near singularities, which the cut-off and the step clamp
 //! tame). The null space `I − J⁺J` carries an optional secondary task: joint-limit avoidance
-//! and a pull of ball joints towards rest. A backtracking search, non-monotone by default
-//! (a step must lower the worse of the last two costs; the search ends on the best pose it
-//! saw), so that a two-cycle next to a singular pose does not stall it.
+//! and a pull of ball joints towards rest. A backtracking search, non-monotone in a solve by
+//! default (a step must lower the worse of the last two costs; the search ends on the best
+//! pose it saw), so that a two-cycle next to a singular pose does not stall it.
 
 use nalgebra::DVector;
 
