@@ -26,7 +26,10 @@ fn fixture(chain: &str) -> Fixture {
     let path = suite().join(format!("{chain}.targets.json"));
     let targets = Targets::read(&path)
         .unwrap_or_else(|e| panic!("the benches need ../shared/bench/suite: {e}"));
-    let rig = ik_playground::io::load_rig(&targets.chain_path(&path))
+    let chain = targets
+        .chain_path(&path, &[])
+        .unwrap_or_else(|e| panic!("{e}"));
+    let rig = ik_playground::io::load_rig(&chain)
         .unwrap_or_else(|e| panic!("{e}"))
         .rig;
     let map = DofMap::new(&rig, &targets.dofs, &path).unwrap_or_else(|e| panic!("{e}"));

@@ -20,13 +20,22 @@ fn main() -> ExitCode {
         }
     };
     let result = match args.command {
-        Some(command) => cli::run(command),
-        None => cli::open_window(args.rig.as_deref(), args.dump_state.as_deref(), launched),
+        Some(command) => cli::run(command, &args.allow_dirs),
+        None => cli::open_window(
+            args.rig.as_deref(),
+            args.dump_state.as_deref(),
+            &args.allow_dirs,
+            launched,
+        ),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         // `ik-playground info x | head`: the reader went away; that is not an error.
         Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
+        Err(e) if e.downcast_ref::<cli::UsageError>().is_some() => {
+            eprintln!("error: {}", format!("{e:#}").replace('\n', " "));
+            ExitCode::from(2)
+        }
         Err(e) => {
             let msg = format!("{e:#}").replace('\n', " ");
             eprintln!("error: {msg}");

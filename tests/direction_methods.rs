@@ -339,7 +339,8 @@ fn solve_snake10_case(
         return None;
     }
     let targets = Targets::read(&path).expect("the suite's targets");
-    let rig = ik_playground::io::load_rig(&targets.chain_path(&path))
+    let chain = targets.chain_path(&path, &[]).expect("the suite's chain");
+    let rig = ik_playground::io::load_rig(&chain)
         .expect("the suite's chain")
         .rig;
     let map = DofMap::new(&rig, &targets.dofs, &path).expect("dofs");

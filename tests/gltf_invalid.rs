@@ -85,7 +85,7 @@ fn run(path: &Path) -> Option<(Outcome, Duration)> {
             // what the window does on top: clips, the mesh model, the textures
             #[cfg(feature = "gui")]
             {
-                let doc = ik_playground::app::Document::open(&p)?;
+                let doc = ik_playground::app::Document::open(&p, &[])?;
                 assert_eq!(doc.rig().len(), rf.rig.len());
             }
             Ok::<_, ik_playground::io::LoadError>(rf)

@@ -234,7 +234,7 @@ fn broken_images_are_reported_not_fatal() {
     assert!(image_bytes(&asset, 3).is_err());
     #[cfg(feature = "gui")]
     {
-        let doc = ik_playground::app::Document::open(&path).expect("the window opens it");
+        let doc = ik_playground::app::Document::open(&path, &[]).expect("the window opens it");
         assert_eq!(doc.rig().len(), 1);
     }
 }

@@ -6,9 +6,10 @@
 use std::path::{Path, PathBuf};
 
 use glam::DVec3;
+use ik_playground::io::files::{FileRef, Folders};
 use ik_playground::io::gltf_import::load_gltf;
 use ik_playground::io::gltf_save::{pose_json, save_posed};
-use ik_playground::io::{builtin, load_rig, load_rig_from_slice, write_atomic};
+use ik_playground::io::{builtin, load_rig, load_rig_from_slice};
 use ik_playground::kinematics::{forward_kinematics, JointKind, Rig};
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
@@ -58,6 +59,8 @@ fn world(rig: &Rig, q: &[f64]) -> Vec<glam::DAffine3> {
 /// Saves `rig` (loaded from `bytes`) posed at a random pose into `dir` as .glb and .gltf and
 /// checks the reload.
 fn round_trip(bytes: &[u8], base: Option<&Path>, label: &str, dir: &Path, seed: u64) {
+    let folders = base.map(|b| Folders::new(b, &[]));
+    let base = folders.as_ref();
     let loaded = load_rig_from_slice(bytes, base, label).expect("the source loads");
     let rig = &loaded.rig;
     let mut rng = SmallRng::seed_from_u64(seed);
@@ -70,7 +73,7 @@ fn round_trip(bytes: &[u8], base: Option<&Path>, label: &str, dir: &Path, seed: 
     for ext in ["glb", "gltf"] {
         let stem = label.replace(['/', '.'], "_");
         let out = dir.join(format!("{stem}.{ext}"));
-        save_posed(bytes, base, None, label, rig, &q, &out, false)
+        save_posed(bytes, base, label, rig, &q, &out, &loaded.inputs)
             .unwrap_or_else(|e| panic!("{label} → .{ext}: {e}"));
         let back = load_rig(&out).unwrap_or_else(|e| panic!("{label} .{ext} reload: {e}"));
         assert_eq!(back.rig.len(), rig.len(), "{label} .{ext}: joint count");
@@ -170,13 +173,12 @@ fn every_shared_model_round_trips_posed_with_its_content() {
         let out = dir.path().join(format!("content{k}.glb"));
         save_posed(
             &bytes,
-            base,
-            Some(path),
+            loaded.folders.as_ref(),
             &label,
             &loaded.rig,
             &q,
             &out,
-            false,
+            &loaded.inputs,
         )
         .unwrap_or_else(|e| panic!("{label}: {e}"));
         let saved = load_gltf(&out).unwrap_or_else(|e| panic!("{label} saved: {e}"));
@@ -218,13 +220,12 @@ fn the_source_is_never_overwritten_and_a_failed_write_leaves_files_intact() {
     let q = vec![0.3; loaded.rig.dof_count()];
     let err = save_posed(
         b.gltf.as_bytes(),
-        Some(dir.path()),
-        Some(&src),
+        loaded.folders.as_ref(),
         "arm7.gltf",
         &loaded.rig,
         &q,
         &src,
-        false,
+        &loaded.inputs,
     )
     .expect_err("the source is not overwritten");
     assert!(
@@ -235,10 +236,14 @@ fn the_source_is_never_overwritten_and_a_failed_write_leaves_files_intact() {
     // a write that fails halfway (as if killed) leaves the old file and no temporary
     let out = dir.path().join("out.glb");
     std::fs::write(&out, b"old contents").expect("writes");
-    let r = write_atomic(&out, |w| {
-        std::io::Write::write_all(w, b"partial")?;
-        Err(std::io::Error::other("killed"))
-    });
+    let mut outputs = ik_playground::io::files::Outputs::new(FileRef::of(&src));
+    outputs.add(&out).expect("a regular file");
+    let mut failing: Vec<Box<ik_playground::io::files::Writer<'_>>> =
+        vec![Box::new(|w: &mut dyn std::io::Write| {
+            w.write_all(b"partial")?;
+            Err(std::io::Error::other("killed"))
+        })];
+    let r = outputs.write_with(&mut failing);
     assert!(r.is_err());
     assert_eq!(std::fs::read(&out).expect("reads"), b"old contents");
     let leftovers: Vec<_> = std::fs::read_dir(dir.path())
@@ -251,12 +256,11 @@ fn the_source_is_never_overwritten_and_a_failed_write_leaves_files_intact() {
     let err = save_posed(
         b.gltf.as_bytes(),
         None,
-        None,
         "arm7",
         &loaded.rig,
         &q,
         &dir.path().join("x.obj"),
-        false,
+        &[],
     )
     .expect_err("no .obj");
     assert!(err.to_string().contains(".glb"), "{err}");

@@ -282,3 +282,79 @@ fn limited_balls_do_not_stall_the_humanoid() {
         assert!(limits::within_limits(&rig, &q, 1e-9));
     }
 }
+
+/// Limits that are finite but huge (`±1e308`, wider than an f64 can measure) are a range like
+/// any other: no method panics, with or without restarts, and the pose stays finite.
+#[test]
+fn huge_finite_limits_never_panic_any_method() {
+    let huge = Some(Limits {
+        lo: -1e308,
+        hi: 1e308,
+    });
+    let link = |i: usize, kind| {
+        let rest = Trs {
+            translation: if i == 0 { DVec3::ZERO } else { DVec3::X * 0.3 },
+            ..Trs::IDENTITY
+        };
+        Joint::new(format!("j{i}"), i.checked_sub(1), rest, kind)
+    };
+    let rig = Rig::new(vec![
+        link(
+            0,
+            JointKind::Revolute {
+                axis: DVec3::Z,
+                limits: huge,
+            },
+        ),
+        link(
+            1,
+            JointKind::Revolute {
+                axis: DVec3::Z,
+                limits: huge,
+            },
+        ),
+        link(
+            2,
+            JointKind::Prismatic {
+                axis: DVec3::X,
+                limits: huge,
+            },
+        ),
+        link(
+            3,
+            JointKind::Revolute {
+                axis: DVec3::Z,
+                limits: huge,
+            },
+        ),
+        link(4, JointKind::Fixed),
+    ])
+    .expect("a valid chain");
+    let tip = rig.len() - 1;
+    let mut ran = 0;
+    for name in SOLVER_NAMES {
+        for target in [DVec3::new(0.4, 0.5, 0.0), DVec3::new(40.0, 0.0, 0.0)] {
+            let goals = [Goal::position(tip, target)];
+            let problem = Problem::new(&rig, &goals);
+            let mut solver = ik::solver_by_name(name).expect("known solver");
+            if solver.check(&problem).is_err() {
+                continue; // (two-bone wants two bones)
+            }
+            let mut q = rig.rest_pose();
+            ik::step(solver.as_mut(), &problem, &mut q, 4).expect("a step");
+            assert!(q.iter().all(|v| v.is_finite()), "{name}: {q:?}");
+            let opts = SolveOptions {
+                restarts: Some(Restarts {
+                    budget: Duration::from_millis(20),
+                    seed: 7,
+                }),
+                ..SolveOptions::default()
+            };
+            ik::solve(solver.as_mut(), &problem, &mut q, &opts).expect("a solve");
+            assert!(q.iter().all(|v| v.is_finite()), "{name}: {q:?}");
+            assert!(limits::within_limits(&rig, &q, 1e-9), "{name}");
+            ran += 1;
+        }
+    }
+    assert!(ran >= 2 * (SOLVER_NAMES.len() - 1), "only {ran} cases ran");
+}

@@ -146,6 +146,7 @@ fn a_bad_file_shows_an_error_and_keeps_the_rig() {
     let before = h.state().doc.name.clone();
     let joints = h.state().doc.rig().len();
     h.state_mut().apply(Command::Open(bad.clone()));
+    h.state_mut().wait_for_load();
     h.run_steps(3);
     let app = h.state();
     assert_eq!(app.doc.name, before);
@@ -203,6 +204,7 @@ fn every_shared_rig_opens_in_the_window() {
     h.run_steps(2);
     for f in files {
         h.state_mut().apply(Command::Open(f.clone()));
+        h.state_mut().wait_for_load();
         h.run_steps(3);
         let app = h.state();
         assert!(app.error.is_none(), "{}: {:?}", f.display(), app.error);
@@ -476,6 +478,7 @@ fn save_as_writes_the_posed_rig_and_never_the_source() {
         .as_deref()
         .is_some_and(|n| n.contains("posed.glb")));
     h.state_mut().apply(Command::Open(out.clone()));
+    h.state_mut().wait_for_load();
     h.run_steps(2);
     let app = h.state();
     assert_eq!(app.doc.name, "posed.glb");
@@ -509,6 +512,7 @@ fn save_overwrites_the_source_only_when_the_user_confirms() {
     // a file of the user's: the humanoid saved once
     h.state_mut().apply(Command::SaveAs(src.clone()));
     h.state_mut().apply(Command::Open(src.clone()));
+    h.state_mut().wait_for_load();
     h.run_steps(3);
     let original = std::fs::read(&src).expect("reads");
     h.state_mut().nudge_goal(0, DVec3::new(-0.1, -0.1, 0.1));
@@ -535,6 +539,7 @@ fn save_overwrites_the_source_only_when_the_user_confirms() {
     assert!(h.state().error.is_none(), "{:?}", h.state().error);
     assert_ne!(std::fs::read(&src).expect("reads"), original);
     h.state_mut().apply(Command::Open(src.clone()));
+    h.state_mut().wait_for_load();
     h.run_steps(2);
     for (a, b) in h.state().doc.q.iter().zip(&q) {
         assert!((a - b).abs() < 1e-9, "{a} vs {b}");
@@ -574,6 +579,7 @@ fn the_session_is_restored_after_a_restart() {
     let mut h2 = harness();
     h2.run_steps(2);
     h2.state_mut().restore_session(back);
+    h2.state_mut().wait_for_load();
     h2.run_steps(2);
     let (a, b) = (h.state(), h2.state());
     assert_eq!(b.doc.name, "arm7");
@@ -592,6 +598,7 @@ fn the_session_is_restored_after_a_restart() {
         file: Some(std::path::PathBuf::from("/nonexistent/rig.glb")),
         ..Default::default()
     });
+    h3.state_mut().wait_for_load();
     assert_eq!(h3.state().doc.name, "humanoid");
     assert!(h3.state().error.is_some());
 }
@@ -611,6 +618,7 @@ fn an_animation_clip_becomes_the_starting_pose() {
     let mut h = harness();
     h.run_steps(2);
     h.state_mut().apply(Command::Open(path.to_path_buf()));
+    h.state_mut().wait_for_load();
     h.run_steps(3);
     assert!(
         !h.state().doc.clips.is_empty(),
@@ -634,4 +642,145 @@ fn an_animation_clip_becomes_the_starting_pose() {
     h.state_mut().apply(Command::Undo);
     h.state_mut().apply(Command::Undo);
     assert_eq!(h.state().doc.q, q0);
+}
+
+/// The window never blocks on a file: a session whose last rig is a FIFO, or `/dev/zero`, shows
+/// a message at once and keeps the default rig (the UI thread never reads it).
+#[cfg(unix)]
+#[test]
+fn a_session_on_a_fifo_or_a_device_never_blocks_the_window() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let fifo = dir.path().join("rig.glb");
+    let c = std::ffi::CString::new(fifo.display().to_string()).expect("path");
+    // SAFETY: a valid C string.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+    for (path, needle) in [(fifo.clone(), "FIFO"), ("/dev/zero".into(), "device")] {
+        let mut h = harness();
+        h.run_steps(2);
+        let t0 = std::time::Instant::now();
+        h.state_mut().restore_session(ik_playground::app::Session {
+            file: Some(path),
+            q: vec![0.0; 3],
+            ..Default::default()
+        });
+        // frames go on while the file is looked at
+        h.run_steps(3);
+        h.state_mut().wait_for_load();
+        h.run_steps(2);
+        assert!(t0.elapsed() < std::time::Duration::from_secs(5), "blocked");
+        let app = h.state();
+        assert_eq!(app.doc.name, "humanoid");
+        let err = app.error.clone().expect("a message");
+        assert!(err.contains(needle), "{err}");
+    }
+}
+
+/// Loading shows its progress and can be cancelled; the current rig stays usable meanwhile.
+#[test]
+fn a_load_in_progress_is_shown_and_can_be_cancelled() {
+    let path = std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../shared/gltf/Fox/Fox.glb"
+    ));
+    if !path.is_file() {
+        eprintln!("skipped: ../shared/gltf is not there");
+        return;
+    }
+    let mut h = harness();
+    h.run_steps(2);
+    h.state_mut().apply(Command::Open(path.to_path_buf()));
+    let status = h.state().loading.as_ref().map(|l| l.status());
+    assert!(
+        status
+            .as_deref()
+            .is_some_and(|s| s.contains("loading Fox.glb")),
+        "the load runs off the UI thread: {status:?}"
+    );
+    h.run_steps(1);
+    if h.state().loading.is_some() {
+        // (a fast machine may have finished already)
+        let _ = h.get_by_label_contains("loading Fox.glb");
+        let _ = h.get_by_label("Cancel");
+    }
+    // cancelled before its result is taken: the rig stays
+    h.state_mut().apply(Command::OpenBuiltin("planar2".into()));
+    h.state_mut().apply(Command::Open(path.to_path_buf()));
+    h.state_mut().apply(Command::CancelLoad);
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    h.run_steps(3);
+    assert!(h.state().loading.is_none());
+    assert_eq!(h.state().doc.name, "planar2", "cancelled: the rig stays");
+    // opened again and waited for, it loads
+    h.state_mut().apply(Command::Open(path.to_path_buf()));
+    h.state_mut().wait_for_load();
+    assert_eq!(h.state().doc.name, "Fox.glb");
+}
+
+/// A saved session is checked field by field: a camera at 1e30, a NaN pitch, a pose of 1e308 are
+/// dropped with a message, and what is saved back is valid.
+#[test]
+fn a_session_out_of_range_is_dropped_field_by_field() {
+    let mut h = harness();
+    h.run_steps(2);
+    let camera = ik_playground::render::Camera {
+        distance: 1e30,
+        pitch: f32::NAN,
+        ..Default::default()
+    };
+    let dofs = h.state().doc.rig().dof_count();
+    h.state_mut().restore_session(ik_playground::app::Session {
+        builtin: Some("arm7".into()),
+        q: vec![1e308; 7],
+        camera: Some(camera),
+        ..Default::default()
+    });
+    h.run_steps(2);
+    let app = h.state();
+    assert_eq!(app.doc.name, "arm7");
+    let warning = app.warning.clone().expect("a message");
+    assert!(
+        warning.contains("pose") && warning.contains("camera"),
+        "{warning}"
+    );
+    assert!(app.viewport.camera.check().is_ok());
+    assert!(app.doc.q.iter().all(|v| v.abs() < 10.0));
+    let back = app.session();
+    assert!(back.camera.is_some_and(|c| c.check().is_ok()));
+    assert!(back.q.iter().all(|v| v.is_finite() && v.abs() < 10.0));
+    let _ = dofs;
+}
+
+/// `--dump-state` aimed at the rig (or any file the rig refers to) never writes over it.
+#[test]
+fn the_state_dump_never_writes_over_the_rig() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let rig = dir.path().join("arm7.gltf");
+    let b = ik_playground::io::builtin::builtin("arm7").expect("arm7");
+    std::fs::write(&rig, b.gltf).expect("write");
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 720.0))
+        .wgpu()
+        .build_eframe(|cc| {
+            PlaygroundApp::new(
+                cc,
+                AppOptions {
+                    rig: Some(rig.clone()),
+                    dump_state: Some(rig.clone()),
+                    ..AppOptions::default()
+                },
+            )
+        });
+    h.state_mut().wait_for_load();
+    h.state_mut().nudge_goal(0, DVec3::new(0.02, 0.0, 0.0));
+    for _ in 0..5 {
+        // past the dump's 100 ms interval
+        std::thread::sleep(std::time::Duration::from_millis(120));
+        h.run_steps(1);
+    }
+    assert_eq!(std::fs::read_to_string(&rig).expect("read"), b.gltf);
+    let err = h.state().error.clone().expect("a message");
+    assert!(
+        err.contains("the file the rig came from") || err.contains("the file being loaded"),
+        "{err}"
+    );
 }

@@ -62,6 +62,7 @@ fn dragging_a_hand_deforms_each_humanoids_mesh() {
     for &(file, hand_name) in HUMANOIDS {
         let path = root.join(file);
         h.state_mut().apply(Command::Open(path.clone()));
+        h.state_mut().wait_for_load();
         h.run_steps(3);
         let app = h.state();
         assert!(app.error.is_none(), "{file}: {:?}", app.error);
@@ -196,6 +197,7 @@ fn the_view_menu_switches_mesh_and_skeleton() {
     }
     let mut h = harness();
     h.state_mut().apply(Command::Open(root.join("Fox/Fox.glb")));
+    h.state_mut().wait_for_load();
     h.run_steps(3);
     let bones = |h: &Harness<'_, PlaygroundApp>| {
         h.state().viewport.scene().meshes[MeshKind::Bone.index()].clone()

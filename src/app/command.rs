@@ -1,5 +1,5 @@
 //! Everything the UI can ask for. Panels and the viewport return commands; the app applies
-//! them in one place (which is also where undo will live).
+//! them in one place, where undo records them too (see [`super::undo`]).
 
 use std::path::PathBuf;
 
@@ -70,7 +70,15 @@ pub enum Command {
     SetPlaying(bool),
     /// Run one IK step (one frame's budget) while paused.
     StepOnce,
+    /// Open a rig file (loaded off the UI thread; the current rig stays until it has loaded).
     Open(PathBuf),
+    /// Stop waiting for a file that is loading; the current rig stays.
+    CancelLoad,
+    /// Let rig files' references reach this folder too (`--allow-dir`); applies to loads from
+    /// now on.
+    AllowDir(PathBuf),
+    /// Stop allowing the `k`-th of the allowed folders.
+    DisallowDir(usize),
     OpenBuiltin(String),
     /// Show the native open dialog.
     OpenDialog,

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use glam::{DAffine3, DQuat, DVec3};
 
 use crate::ik::{Goal, Tolerance};
-use crate::io::{self, builtin, RigFile};
+use crate::io::{self, builtin, files, RigFile};
 use crate::kinematics::{FkCache, Rig};
 
 /// Where the rig came from.
@@ -177,15 +177,26 @@ impl Document {
         Ok(doc)
     }
 
-    /// Loads a rig file.
-    pub fn open(path: &Path) -> Result<Self, io::LoadError> {
-        let bytes = io::gltf_import::read_file(path)?;
-        let mut file = io::load_rig_from_slice(
-            &bytes,
-            Some(&Self::dir_of(path)),
-            &path.display().to_string(),
-        )?;
+    /// Loads a rig file (its references may reach `allowed` folders besides its own).
+    pub fn open(path: &Path, allowed: &[PathBuf]) -> Result<Self, io::LoadError> {
+        Self::open_counted(path, allowed, &std::sync::atomic::AtomicU64::new(0))
+    }
+
+    /// Like [`Self::open`], counting the bytes of the file read so far into `progress`.
+    pub fn open_counted(
+        path: &Path,
+        allowed: &[PathBuf],
+        progress: &std::sync::atomic::AtomicU64,
+    ) -> Result<Self, io::LoadError> {
+        let label = path.display().to_string();
+        let read = files::read_counted(path, files::Kind::Rig, progress)
+            .map_err(|e| io::LoadError::file(&label, e))?;
+        let bytes = read.bytes;
+        let folders = files::Folders::beside(path, allowed);
+        let mut file = io::load_rig_from_slice(&bytes, Some(&folders), &label)?;
         file.path = path.to_path_buf();
+        file.inputs
+            .insert(0, read.file.described("the file the rig came from"));
         let name = path.file_name().map_or_else(
             || path.display().to_string(),
             |n| n.to_string_lossy().into_owned(),
@@ -233,17 +244,13 @@ impl Document {
     /// `gltf` crate does not accept it (the rig itself loaded through our own checks).
     #[must_use]
     pub fn asset(&self) -> Option<io::gltf_import::GltfAsset> {
-        let dir = match &self.source {
-            Source::File(p) => Some(Self::dir_of(p)),
-            Source::Builtin(_) => None,
-        };
-        let mut asset =
-            io::gltf_import::load_gltf_from_slice(&self.source_bytes, dir.as_deref(), &self.name)
-                .ok()?;
-        if let Source::File(p) = &self.source {
-            // (external images are found beside it)
-            asset.rig_file.path.clone_from(p);
-        }
+        let mut asset = io::gltf_import::load_gltf_from_slice(
+            &self.source_bytes,
+            self.file.folders.as_ref(),
+            &self.name,
+        )
+        .ok()?;
+        asset.rig_file.path.clone_from(&self.file.path);
         Some(asset)
     }
 
@@ -274,19 +281,13 @@ impl Document {
         true
     }
 
-    fn dir_of(path: &Path) -> PathBuf {
-        path.parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .map_or_else(|| PathBuf::from("."), Path::to_path_buf)
-    }
-
     /// Saves the rig, posed, with its edited joint metadata, to `out` (.glb, .vrm or .gltf),
-    /// atomically; never over the file it came from.
+    /// atomically; never over the file it came from or any file it refers to.
     pub fn save_as(
         &self,
         out: &Path,
     ) -> Result<io::gltf_save::SaveReport, io::gltf_save::SaveError> {
-        self.save_to(out, false)
+        self.save_to(out, &self.file.inputs)
     }
 
     /// Writes the posed rig over the file it came from (the user chose to; atomically, so a
@@ -295,7 +296,18 @@ impl Document {
         &self,
     ) -> Option<Result<io::gltf_save::SaveReport, io::gltf_save::SaveError>> {
         match &self.source {
-            Source::File(p) => Some(self.save_to(&p.clone(), true)),
+            Source::File(p) => {
+                // every input but the source itself stays protected
+                let source = files::FileRef::of(p);
+                let others: Vec<files::FileRef> = self
+                    .file
+                    .inputs
+                    .iter()
+                    .filter(|i| source.as_ref().is_none_or(|s| s.id != i.id))
+                    .cloned()
+                    .collect();
+                Some(self.save_to(&p.clone(), &others))
+            }
             Source::Builtin(_) => None,
         }
     }
@@ -303,28 +315,25 @@ impl Document {
     fn save_to(
         &self,
         out: &Path,
-        overwrite_source: bool,
+        inputs: &[files::FileRef],
     ) -> Result<io::gltf_save::SaveReport, io::gltf_save::SaveError> {
-        let (dir, src) = match &self.source {
-            Source::File(p) => (Some(Self::dir_of(p)), Some(p.as_path())),
-            Source::Builtin(_) => (None, None),
-        };
         io::gltf_save::save_posed(
             &self.source_bytes,
-            dir.as_deref(),
-            src,
+            self.file.folders.as_ref(),
             &self.name,
             self.rig(),
             &self.q,
             out,
-            overwrite_source,
+            inputs,
         )
     }
 
-    /// Writes the pose as JSON (`ik-playground-pose/1`), atomically.
-    pub fn export_pose(&self, out: &Path) -> std::io::Result<()> {
+    /// Writes the pose as JSON (`ik-playground-pose/1`), atomically, never over an input.
+    pub fn export_pose(&self, out: &Path) -> Result<(), files::FileError> {
         let v = io::gltf_save::pose_json(self.rig(), &self.q, &self.name);
-        io::bench::write_json_atomic(out, &v)
+        let bytes = io::bench::json_bytes(&v)
+            .map_err(|e| files::FileError::new(out, format!("cannot write the pose: {e}")))?;
+        files::write_one(out, &bytes, &self.file.inputs)
     }
 
     /// The rig.

@@ -980,6 +980,25 @@ pub struct LabWindows {
     pub jacobian: bool,
 }
 
+/// One of the lab's windows or 3D views, by name (what `screenshot --window --lab` opens).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LabView {
+    /// The live residual plot.
+    Residual,
+    /// The race of every method.
+    Race,
+    /// The Jacobian window.
+    Jacobian,
+    /// The manipulability ellipsoid in the viewport.
+    Ellipsoid,
+    /// The Jacobian columns as arrows in the viewport.
+    Arrows,
+    /// Both analytic two-bone solutions as ghosts.
+    Ghosts,
+    /// The reachable-workspace point cloud.
+    Workspace,
+}
+
 /// A snapshot of the lab's view settings ([`Lab::view_state`]); the fields copy [`Lab`]'s.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LabViewState {

@@ -7,8 +7,10 @@
 pub mod command;
 pub mod document;
 pub mod lab;
+pub mod loader;
 pub mod panels;
 pub mod screenshot;
+pub mod session;
 pub mod undo;
 mod viewport;
 
@@ -19,6 +21,7 @@ use glam::DVec3;
 
 pub use command::Command;
 pub use document::{Document, GoalEntry, GoalMode, Selection, Source};
+pub use session::{read_session, Session};
 
 use crate::ik::{self, limits, LevenbergMarquardt, Problem, Solver, StepReport, Tolerance};
 use crate::io::builtin::BUILTINS;
@@ -86,29 +89,16 @@ pub struct AppOptions {
     pub rig: Option<PathBuf>,
     /// Write a JSON dump of the state here whenever it changes (for scripted tests).
     pub dump_state: Option<PathBuf>,
+    /// Folders that the references inside rig files may reach besides the files' own
+    /// (`--allow-dir`).
+    pub allowed_dirs: Vec<PathBuf>,
     /// When the process started (to log the time to the first frame).
     pub launched: Option<Instant>,
 }
 
 const RECENT_KEY: &str = "ik-playground.recent";
-const SESSION_KEY: &str = "ik-playground.session";
+const ALLOWED_KEY: &str = "ik-playground.allowed-dirs";
 
-/// What a session leaves for the next one: the rig (a file or a built-in), its pose, locks and
-/// goals, the camera and the solver settings. (The panel layout is egui's own memory, which
-/// eframe persists too.)
-#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
-pub struct Session {
-    pub file: Option<PathBuf>,
-    pub builtin: Option<String>,
-    pub q: Vec<f64>,
-    pub locked: Vec<bool>,
-    pub goals: Vec<GoalEntry>,
-    pub camera: Option<crate::render::Camera>,
-    pub settings: Option<SolverSettings>,
-    /// Mesh / skeleton / both / x-ray.
-    pub view: Option<crate::render::ViewMode>,
-}
 const DUMP_INTERVAL: std::time::Duration = std::time::Duration::from_millis(100);
 const MAX_RECENT: usize = 8;
 
@@ -121,6 +111,14 @@ pub struct PlaygroundApp {
     pub error: Option<String>,
     /// The last thing done that is worth saying (a save), shown until dismissed.
     pub notice: Option<String>,
+    /// Something that went only partly right (a session restored in part), shown until
+    /// dismissed.
+    pub warning: Option<String>,
+    /// A rig file being loaded off the UI thread.
+    pub loading: Option<loader::Loading>,
+    /// Folders that rig files' references may reach besides their own (`--allow-dir`).
+    pub allowed_dirs: Vec<PathBuf>,
+    allowed_window: panels::allowed::AllowedWindow,
     pub recent: Vec<PathBuf>,
     pub viewport: viewport::Viewport,
     /// The solver lab's views (view state only; see [`lab`]).
@@ -164,13 +162,31 @@ impl PlaygroundApp {
         );
         app.dump_state = opts.dump_state;
         app.launched = opts.launched;
+        // the folders allowed in earlier sessions, then those given now
+        app.allowed_dirs = cc
+            .storage
+            .and_then(|s| eframe::get_value::<Vec<PathBuf>>(s, ALLOWED_KEY))
+            .unwrap_or_default()
+            .into_iter()
+            .filter(|d| d.is_dir())
+            .collect();
+        for d in opts.allowed_dirs {
+            let d = std::fs::canonicalize(&d).unwrap_or(d);
+            if !app.allowed_dirs.contains(&d) {
+                app.allowed_dirs.push(d);
+            }
+        }
         if let Some(path) = opts.rig {
             app.apply(Command::Open(path));
-        } else if let Some(session) = cc
-            .storage
-            .and_then(|s| eframe::get_value::<Session>(s, SESSION_KEY))
-        {
-            app.restore_session(session);
+        } else {
+            let app_file = eframe::storage_dir("ik-playground").map(|d| d.join("app.ron"));
+            let (session, problem) = read_session(cc.storage, app_file.as_deref());
+            if let Some(problem) = problem {
+                app.warning = Some(problem);
+            }
+            if let Some(session) = session {
+                app.restore_session(session);
+            }
         }
         app
     }
@@ -194,51 +210,103 @@ impl PlaygroundApp {
         }
     }
 
-    /// Restores a saved session: its rig (if it still loads), and with it — when they still fit
-    /// the rig — its pose, locks and goals; the camera; the solver settings. Whatever no longer
-    /// fits is left at its default.
+    /// Restores a saved session: its rig (a file loads off the UI thread; the rest is restored
+    /// once it has), and with it what still fits the rig and is in range. What is dropped is
+    /// said in the message bar.
     pub fn restore_session(&mut self, s: Session) {
-        let doc = match (&s.file, &s.builtin) {
-            (Some(p), _) => Document::open(p).map_err(|e| e.to_string()),
-            (None, Some(b)) => Document::builtin(b).map_err(|e| format!("{e:#}")),
-            (None, None) => return,
-        };
-        match doc {
-            Ok(doc) => self.replace_document(doc),
-            Err(e) => {
-                self.error = Some(format!("the last session's rig did not load: {e}"));
-                return;
+        match (&s.file, &s.builtin) {
+            (Some(p), _) => {
+                self.loading = Some(loader::Loading::start(
+                    p.clone(),
+                    self.allowed_dirs.clone(),
+                    loader::AfterLoad::Restore(Box::new(s)),
+                ));
             }
+            (None, Some(b)) => match Document::builtin(b) {
+                Ok(doc) => {
+                    self.replace_document(doc);
+                    self.restore_fields(s);
+                }
+                Err(e) => {
+                    self.error = Some(format!("the last session's rig did not load: {e:#}"));
+                }
+            },
+            (None, None) => self.restore_fields(s),
         }
-        let rig = self.doc.rig();
-        let (dofs, joints) = (rig.dof_count(), rig.len());
-        let pose_ok = s.q.len() == dofs && rig.check_pose(&s.q).is_ok();
-        let fits = |g: &GoalEntry| {
-            g.effector < joints && g.root.is_none_or(|r| r < joints) && g.position.is_finite()
-        };
-        let goals_ok = s.goals.iter().all(fits);
-        if pose_ok {
-            self.doc.q = s.q;
+    }
+
+    /// Restores the session's pose, locks, goals, camera, view and solver settings onto the
+    /// current document, each only when it fits the rig and is in range.
+    fn restore_fields(&mut self, s: Session) {
+        let checked = session::check(&s, self.doc.rig());
+        if let Some(q) = checked.q {
+            self.doc.q = q;
         }
-        if s.locked.len() == joints {
-            self.doc.locked = s.locked;
+        if let Some(l) = checked.locked {
+            self.doc.locked = l;
         }
-        if goals_ok {
-            self.doc.goals = s.goals;
+        if let Some(g) = checked.goals {
+            self.doc.goals = g;
         }
         self.doc.reset_fk();
-        if let Some(c) = s.camera {
+        if let Some(c) = checked.camera {
             self.viewport.camera = c;
         }
         if let Some(v) = s.view {
             self.viewport.view = v;
         }
-        if let Some(settings) = s.settings {
-            if ik::SOLVER_NAMES.contains(&settings.method.as_str()) {
-                self.apply(Command::SetSolverSettings(settings));
-            }
+        if let Some(settings) = checked.settings {
+            self.apply(Command::SetSolverSettings(settings));
         }
         self.history.clear();
+        if !checked.dropped.is_empty() {
+            self.warning = Some(format!(
+                "the last session was restored in part: {} (left at the defaults)",
+                checked.dropped.join("; ")
+            ));
+        }
+    }
+
+    /// Takes the result of a finished load, if there is one.
+    fn poll_loading(&mut self) {
+        let Some(result) = self.loading.as_ref().and_then(loader::Loading::poll) else {
+            return;
+        };
+        if let Some(l) = self.loading.take() {
+            self.finish_load(l, result);
+        }
+    }
+
+    /// Waits for the file being loaded, if any, and takes it (scripted use: tests and
+    /// `screenshot --window`).
+    pub fn wait_for_load(&mut self) {
+        if let Some(l) = self.loading.take() {
+            let result = l.wait();
+            self.finish_load(l, result);
+        }
+    }
+
+    fn finish_load(&mut self, l: loader::Loading, result: Result<Document, String>) {
+        match (result, l.then) {
+            (Ok(doc), loader::AfterLoad::Open) => {
+                self.recent.retain(|p| p != &l.path);
+                self.recent.insert(0, l.path.clone());
+                self.recent.truncate(MAX_RECENT);
+                self.replace_document(doc);
+            }
+            (Ok(doc), loader::AfterLoad::Restore(s)) => {
+                self.replace_document(doc);
+                self.restore_fields(*s);
+            }
+            (Err(e), loader::AfterLoad::Open) => {
+                log::warn!("{e}");
+                self.error = Some(e);
+            }
+            (Err(e), loader::AfterLoad::Restore(_)) => {
+                log::warn!("{e}");
+                self.error = Some(format!("the last session's rig did not load: {e}"));
+            }
+        }
     }
 
     fn with_document(doc: Document, recent: Vec<PathBuf>, viewport: viewport::Viewport) -> Self {
@@ -248,6 +316,10 @@ impl PlaygroundApp {
             stats: Stats::default(),
             error: None,
             notice: None,
+            warning: None,
+            loading: None,
+            allowed_dirs: Vec::new(),
+            allowed_window: panels::allowed::AllowedWindow::default(),
             recent,
             viewport,
             lab: lab::Lab::default(),
@@ -453,6 +525,26 @@ impl PlaygroundApp {
                 self.ik_step();
             }
             Command::Open(path) => self.open(&path),
+            Command::CancelLoad => self.loading = None,
+            Command::AllowDir(dir) => match std::fs::canonicalize(&dir) {
+                Ok(real) if real.is_dir() => {
+                    if !self.allowed_dirs.contains(&real) {
+                        self.allowed_dirs.push(real.clone());
+                    }
+                    self.notice = Some(format!(
+                        "rig files' references may now reach {} (open the file again to use it)",
+                        real.display()
+                    ));
+                }
+                _ => {
+                    self.error = Some(format!("{}: not a folder", dir.display()));
+                }
+            },
+            Command::DisallowDir(k) => {
+                if k < self.allowed_dirs.len() {
+                    self.allowed_dirs.remove(k);
+                }
+            }
             Command::OpenBuiltin(name) => match Document::builtin(&name) {
                 Ok(d) => self.replace_document(d),
                 Err(e) => self.error = Some(format!("{e:#}")),
@@ -468,6 +560,7 @@ impl PlaygroundApp {
             Command::DismissError => {
                 self.error = None;
                 self.notice = None;
+                self.warning = None;
             }
             Command::SaveAs(path) => match self.doc.save_as(&path) {
                 Ok(report) => {
@@ -529,9 +622,7 @@ impl PlaygroundApp {
             }
             Command::ExportPose(path) => match self.doc.export_pose(&path) {
                 Ok(()) => self.notice = Some(format!("wrote the pose to {}", path.display())),
-                Err(e) => {
-                    self.error = Some(format!("{}: cannot write the pose: {e}", path.display()))
-                }
+                Err(e) => self.error = Some(format!("exporting the pose failed: {e}")),
             },
             Command::ExportPoseDialog => {
                 let picked = rfd::FileDialog::new()
@@ -566,26 +657,19 @@ impl PlaygroundApp {
         }
     }
 
-    /// Opens a rig file (or, when no such file exists, the built-in rig of that name); on error
-    /// the current rig stays and the error is shown.
+    /// Opens a rig file (or, when no such file exists, the built-in rig of that name). A file
+    /// loads off the UI thread; on error the current rig stays and the error is shown.
     pub fn open(&mut self, path: &Path) {
-        if !path.exists() {
+        if std::fs::symlink_metadata(path).is_err() {
             if let Some(b) = path.to_str().and_then(crate::io::builtin::builtin) {
                 return self.apply(Command::OpenBuiltin(b.name.to_string()));
             }
         }
-        match Document::open(path) {
-            Ok(doc) => {
-                self.recent.retain(|p| p != path);
-                self.recent.insert(0, path.to_path_buf());
-                self.recent.truncate(MAX_RECENT);
-                self.replace_document(doc);
-            }
-            Err(e) => {
-                log::warn!("{e}");
-                self.error = Some(e.to_string());
-            }
-        }
+        self.loading = Some(loader::Loading::start(
+            path.to_path_buf(),
+            self.allowed_dirs.clone(),
+            loader::AfterLoad::Open,
+        ));
     }
 
     fn replace_document(&mut self, doc: Document) {
@@ -722,6 +806,17 @@ impl PlaygroundApp {
                     .clicked()
                 {
                     out.push(Command::ExportPoseDialog);
+                    ui.close();
+                }
+                if ui
+                    .button("Allowed folders…")
+                    .on_hover_text(
+                        "folders that a rig file's buffers and images may come from besides its \
+                         own (as --allow-dir); none by default",
+                    )
+                    .clicked()
+                {
+                    self.allowed_window.open = true;
                     ui.close();
                 }
                 ui.menu_button("Open recent", |ui| {
@@ -933,8 +1028,19 @@ impl PlaygroundApp {
             ctx.request_repaint_after(DUMP_INTERVAL);
             return;
         }
-        if let Err(e) = crate::io::bench::write_json_atomic(&path, &doc) {
-            log::warn!("state dump {}: {e}", path.display());
+        // never over the rig or a file it refers to, nor over a file being loaded
+        let mut inputs = self.doc.file.inputs.clone();
+        if let Some(l) = &self.loading {
+            inputs.extend(
+                crate::io::files::FileRef::of(&l.path)
+                    .map(|f| f.described("the file being loaded")),
+            );
+        }
+        if let Err(e) = crate::io::files::write_one(&path, text.as_bytes(), &inputs) {
+            log::warn!("state dump: {e}");
+            if self.error.is_none() {
+                self.error = Some(format!("the state dump cannot be written: {e}"));
+            }
         }
         self.last_dump = text;
         self.last_dump_at = Some(Instant::now());
@@ -961,6 +1067,12 @@ impl eframe::App for PlaygroundApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let t0 = Instant::now();
         self.frame_number += 1;
+        self.poll_loading();
+        if self.loading.is_some() {
+            // poll for the file being loaded, and keep its progress moving
+            ui.ctx()
+                .request_repaint_after(std::time::Duration::from_millis(100));
+        }
         if let Some(prev) = self.last_frame.replace(t0) {
             let dt = t0.duration_since(prev).as_secs_f64();
             if dt > 0.0 {
@@ -1042,11 +1154,31 @@ impl eframe::App for PlaygroundApp {
                         out.push(Command::DismissError);
                     }
                 });
+            } else if let Some(warning) = &self.warning {
+                ui.horizontal(|ui| {
+                    ui.colored_label(egui::Color32::from_rgb(230, 180, 60), warning);
+                    if ui.button("Dismiss").clicked() {
+                        out.push(Command::DismissError);
+                    }
+                });
             } else if let Some(note) = &self.notice {
                 ui.horizontal(|ui| {
                     ui.colored_label(egui::Color32::from_rgb(120, 200, 120), note);
                     if ui.button("Dismiss").clicked() {
                         out.push(Command::DismissError);
+                    }
+                });
+            }
+            if let Some(l) = &self.loading {
+                ui.horizontal(|ui| {
+                    ui.spinner();
+                    ui.label(l.status());
+                    if ui
+                        .button("Cancel")
+                        .on_hover_text("stop waiting for this file; the current rig stays")
+                        .clicked()
+                    {
+                        out.push(Command::CancelLoad);
                     }
                 });
             }
@@ -1101,6 +1233,15 @@ impl eframe::App for PlaygroundApp {
                 ui.ctx().request_repaint();
             }
         });
+        panels::allowed::show(
+            ui.ctx(),
+            &mut self.allowed_window,
+            &self.allowed_dirs,
+            &mut out,
+        );
+        for cmd in out.drain(..) {
+            self.apply(cmd);
+        }
         let tl = Instant::now();
         if self.lab_windows(ui.ctx()) {
             ui.ctx().request_repaint();
@@ -1145,7 +1286,8 @@ impl eframe::App for PlaygroundApp {
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
         eframe::set_value(storage, RECENT_KEY, &self.recent);
-        eframe::set_value(storage, SESSION_KEY, &self.session());
+        eframe::set_value(storage, ALLOWED_KEY, &self.allowed_dirs);
+        eframe::set_value(storage, session::SESSION_KEY, &self.session());
     }
 }
 

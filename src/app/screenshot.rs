@@ -1,35 +1,81 @@
-//! `ik-playground screenshot --window`: the whole app, run headless for a few frames and
-//! rendered through egui_kittest's wgpu renderer (our viewport renderer included).
+//! The whole window, headless: the app runs for a few frames and its frame is rendered through
+//! egui_kittest's wgpu renderer (our viewport renderer included). Used by `screenshot --window`.
+
+use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use egui_kittest::Harness;
+use glam::DVec3;
 
-use super::lab::RaceSetup;
+use super::lab::{LabView, RaceSetup};
 use super::{AppOptions, Command, PlaygroundApp, Selection};
-use crate::render::screenshot::{write_png_atomic, LabView, ScreenshotArgs};
 
-/// Renders the window on `args.rig` with its goals moved to `args.goals`, writes the PNG.
-pub fn run_window_screenshot(args: &ScreenshotArgs) -> Result<()> {
-    let size = egui::vec2(args.size.width as f32, args.size.height as f32);
+/// A joint named by the user, and a point for it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NamedPoint {
+    pub joint: String,
+    pub position: DVec3,
+}
+
+/// What to show in the window.
+#[derive(Clone, Debug, Default)]
+pub struct WindowShot {
+    /// A rig file, or a built-in rig's name.
+    pub rig: PathBuf,
+    pub width: u32,
+    pub height: u32,
+    /// The IK method.
+    pub solver: String,
+    /// Goals for effectors (their default goals move there; others are added).
+    pub goals: Vec<NamedPoint>,
+    /// Pole goals for joints.
+    pub poles: Vec<NamedPoint>,
+    /// A joint to select.
+    pub select: Option<String>,
+    /// Solver-lab views to open.
+    pub lab: Vec<LabView>,
+    /// Folders the rig's references may reach besides its own.
+    pub allowed: Vec<PathBuf>,
+}
+
+/// The window's image and how the chase ended.
+#[derive(Debug)]
+pub struct WindowImage {
+    pub image: image::RgbaImage,
+    /// The largest error of the goals proper (mm).
+    pub residual_mm: f64,
+    /// How the chase ended, in words.
+    pub outcome: String,
+}
+
+/// Renders the window on `req.rig` with its goals moved to `req.goals`.
+pub fn render_window(req: &WindowShot) -> Result<WindowImage> {
+    let size = egui::vec2(req.width as f32, req.height as f32);
     let mut h = Harness::builder()
         .with_size(size)
         .wgpu()
-        .build_eframe(|cc| PlaygroundApp::new(cc, AppOptions::default()));
-    h.state_mut().apply(Command::Open(args.rig.clone()));
+        .build_eframe(|cc| {
+            PlaygroundApp::new(
+                cc,
+                AppOptions {
+                    allowed_dirs: req.allowed.clone(),
+                    ..AppOptions::default()
+                },
+            )
+        });
+    h.state_mut().apply(Command::Open(req.rig.clone()));
+    h.state_mut().wait_for_load();
     if let Some(err) = h.state().error.clone() {
         anyhow::bail!("{err}");
     }
     let mut settings = h.state().settings.clone();
-    settings.method.clone_from(&args.solver);
+    settings.method.clone_from(&req.solver);
     h.state_mut().apply(Command::SetSolverSettings(settings));
-    for g in &args.goals {
+    for g in &req.goals {
         let app = h.state_mut();
         let rig = app.doc.rig();
-        let effector = rig.find(&g.effector).with_context(|| {
-            format!(
-                "--goal: the rig has no joint '{}'",
-                g.effector.escape_debug()
-            )
+        let effector = rig.find(&g.joint).with_context(|| {
+            format!("--goal: the rig has no joint '{}'", g.joint.escape_debug())
         })?;
         let k = match app.doc.goals.iter().position(|x| x.effector == effector) {
             Some(k) => k,
@@ -43,13 +89,10 @@ pub fn run_window_screenshot(args: &ScreenshotArgs) -> Result<()> {
             position: g.position,
         });
     }
-    for p in &args.poles {
+    for p in &req.poles {
         let app = h.state_mut();
-        let joint = app.doc.rig().find(&p.effector).with_context(|| {
-            format!(
-                "--pole: the rig has no joint '{}'",
-                p.effector.escape_debug()
-            )
+        let joint = app.doc.rig().find(&p.joint).with_context(|| {
+            format!("--pole: the rig has no joint '{}'", p.joint.escape_debug())
         })?;
         app.apply(Command::AddGoal { effector: joint });
         let k = app.doc.goals.len() - 1;
@@ -64,7 +107,7 @@ pub fn run_window_screenshot(args: &ScreenshotArgs) -> Result<()> {
             position: p.position,
         });
     }
-    if let Some(name) = &args.select {
+    if let Some(name) = &req.select {
         let app = h.state_mut();
         let j =
             app.doc.rig().find(name).with_context(|| {
@@ -72,7 +115,7 @@ pub fn run_window_screenshot(args: &ScreenshotArgs) -> Result<()> {
             })?;
         app.apply(Command::Select(Selection::Joint(j)));
     }
-    apply_lab_views(h.state_mut(), &args.lab);
+    apply_lab_views(h.state_mut(), &req.lab);
     // let the solver chase the goals (it idles once converged or settled)
     for _ in 0..300 {
         h.run_steps(1);
@@ -81,7 +124,7 @@ pub fn run_window_screenshot(args: &ScreenshotArgs) -> Result<()> {
             break;
         }
     }
-    if !args.lab.is_empty() {
+    if !req.lab.is_empty() {
         // frame what the lab views added too (ghosts), at the solved pose
         h.state_mut().apply(Command::FrameCamera);
     }
@@ -89,17 +132,19 @@ pub fn run_window_screenshot(args: &ScreenshotArgs) -> Result<()> {
     let image = h
         .render()
         .map_err(|e| anyhow::anyhow!("rendering the window: {e}"))?;
-    write_png_atomic(&args.out, &image)?;
     let stats = &h.state().stats;
-    println!(
-        "{}: window {}x{}, residual {:.3} mm -> {}",
-        args.rig.display(),
-        image.width(),
-        image.height(),
-        stats.residual_mm,
-        args.out.display()
-    );
-    Ok(())
+    let outcome = if stats.converged {
+        "converged"
+    } else if stats.stalled {
+        "settled short of a goal"
+    } else {
+        "still solving"
+    };
+    Ok(WindowImage {
+        image,
+        residual_mm: stats.residual_mm,
+        outcome: outcome.to_string(),
+    })
 }
 
 /// Opens the solver-lab views of `--lab` (a race runs here, from the current pose, before the

@@ -68,6 +68,31 @@ impl Default for SolverParams {
 }
 
 impl SolverParams {
+    /// Why these settings cannot be used, if they cannot: every number must be finite and not
+    /// negative (what settings read back from a saved session must pass).
+    pub fn check(&self) -> Result<(), String> {
+        fn walk(v: &serde_json::Value, path: &str) -> Result<(), String> {
+            match v {
+                serde_json::Value::Number(n) => match n.as_f64() {
+                    Some(x) if x.is_finite() && x >= 0.0 => Ok(()),
+                    _ => Err(format!("{path} = {n}")),
+                },
+                // serde_json writes NaN and infinities as null
+                serde_json::Value::Null => Err(format!("{path} is not a number")),
+                serde_json::Value::Object(m) => m
+                    .iter()
+                    .try_for_each(|(k, v)| walk(v, &format!("{path}.{k}"))),
+                serde_json::Value::Array(a) => a
+                    .iter()
+                    .enumerate()
+                    .try_for_each(|(i, v)| walk(v, &format!("{path}[{i}]"))),
+                _ => Ok(()),
+            }
+        }
+        let v = serde_json::to_value(self).map_err(|e| e.to_string())?;
+        walk(&v, "params")
+    }
+
     /// The solver called `name` (one of [`SOLVER_NAMES`]) with these settings.
     pub fn build(&self, name: &str) -> Result<Box<dyn Solver>, IkError> {
         match name {
@@ -437,16 +462,20 @@ pub fn sample_pose(problem: &Problem, keep: &[f64], rng: &mut SmallRng, out: &mu
         match &j.kind {
             JointKind::Fixed => {}
             JointKind::Revolute { limits, .. } => {
-                out[r.start] = match limits {
-                    Some(l) => rng.random_range(l.lo..=l.hi),
-                    None => rng.random_range(-PI..PI),
-                }
+                // a range wider than a few turns (or too wide to measure) is sampled within
+                // two turns of the current value: any angle is reachable from there
+                let (lo, hi) = match limits {
+                    Some(l) => sampling_window(l.lo, l.hi, keep[r.start], 2.0 * PI),
+                    None => (-PI, PI),
+                };
+                out[r.start] = uniform(rng, lo, hi);
             }
             JointKind::Prismatic { limits, .. } => {
-                out[r.start] = match limits {
-                    Some(l) => rng.random_range(l.lo..=l.hi),
-                    None => keep[r.start] + rng.random_range(-1.0..1.0),
-                }
+                let (lo, hi) = match limits {
+                    Some(l) => sampling_window(l.lo, l.hi, keep[r.start], 1.0),
+                    None => (keep[r.start] - 1.0, keep[r.start] + 1.0),
+                };
+                out[r.start] = uniform(rng, lo, hi);
             }
             JointKind::Ball { limits } => {
                 let v = limits::limit_ball(ball(rng), limits);
@@ -457,6 +486,31 @@ pub fn sample_pose(problem: &Problem, keep: &[f64], rng: &mut SmallRng, out: &mu
                 out[r.start + 3..r.end].copy_from_slice(&v.to_array());
             }
         }
+    }
+}
+
+/// Where to sample a limited DOF: its whole range `[lo, hi]` when that is at most `2·half`
+/// wide, else the window `current ± half` clamped into the range (so that huge but finite
+/// limits, `±1e308`, neither overflow the sampler nor send the joint out of sight).
+fn sampling_window(lo: f64, hi: f64, current: f64, half: f64) -> (f64, f64) {
+    let (lo, hi) = (lo.min(hi), lo.max(hi));
+    if hi - lo <= 2.0 * half {
+        return (lo, hi);
+    }
+    let c = if current.is_finite() {
+        current.clamp(lo, hi)
+    } else {
+        lo.max(-half).min(hi)
+    };
+    ((c - half).max(lo), (c + half).min(hi))
+}
+
+/// A uniform sample of `[lo, hi]` (`lo` itself for an empty or unmeasurable range).
+fn uniform(rng: &mut SmallRng, lo: f64, hi: f64) -> f64 {
+    if hi > lo && (hi - lo).is_finite() {
+        rng.random_range(lo..=hi)
+    } else {
+        lo
     }
 }
 

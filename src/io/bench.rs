@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
+use super::files::{self, FileRef};
 use crate::ik::{Goal, Tolerance};
 use crate::kinematics::Rig;
 
@@ -117,20 +118,83 @@ pub struct Frames {
     pub solver: String,
 }
 
-fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, BenchError> {
-    let text = std::fs::read_to_string(path).map_err(|e| BenchError::new(path, e.to_string()))?;
-    serde_json::from_str(&text)
-        .map_err(|e| BenchError::new(path, format!("not a valid bench file: {e}")))
+fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<(T, FileRef), BenchError> {
+    let read =
+        files::read(path, files::Kind::Bench).map_err(|e| BenchError::new(path, e.problem))?;
+    let value = serde_json::from_slice(&read.bytes)
+        .map_err(|e| BenchError::new(path, format!("not a valid bench file: {e}")))?;
+    Ok((value, read.file))
+}
+
+/// The first name that appears twice in `names`.
+fn first_duplicate(names: &[String]) -> Option<&str> {
+    let mut seen = std::collections::HashSet::with_capacity(names.len());
+    names
+        .iter()
+        .find(|n| !seen.insert(n.as_str()))
+        .map(String::as_str)
+}
+
+/// Refuses duplicate DOF or effector names.
+fn check_names(path: &Path, dofs: &[String], effectors: &[String]) -> Result<(), BenchError> {
+    for (list, what) in [(dofs, "dofs"), (effectors, "effectors")] {
+        if let Some(d) = first_duplicate(list) {
+            return Err(BenchError::new(
+                path,
+                format!(
+                    "'{}' appears twice in {what}; each may be named once",
+                    d.escape_debug()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Refuses a non-finite number.
+fn check_finite(path: &Path, values: &[f64], what: impl Fn() -> String) -> Result<(), BenchError> {
+    match values.iter().find(|v| !v.is_finite()) {
+        Some(v) => Err(BenchError::new(
+            path,
+            format!("{}: {v} is not a finite number", what()),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// A chain named by a bench file, resolved in the bench file's folder (and the allowed
+/// folders): the path to read it from, as spelled, once it is known to stay inside.
+fn resolve_chain(path: &Path, chain: &str, allowed: &[PathBuf]) -> Result<PathBuf, BenchError> {
+    files::Folders::beside(path, allowed)
+        .resolve(chain)
+        .map_err(|e| BenchError::new(path, format!("chain: {e}")))?;
+    Ok(files::folder_of(path).join(chain))
 }
 
 impl Targets {
     /// Reads and checks a targets file.
     pub fn read(path: &Path) -> Result<Self, BenchError> {
-        let t: Targets = read_json(path)?;
+        Self::read_file(path).map(|(t, _)| t)
+    }
+
+    /// Reads and checks a targets file; also hands back the file read.
+    pub fn read_file(path: &Path) -> Result<(Self, FileRef), BenchError> {
+        let (t, file): (Targets, FileRef) = read_json(path)?;
         if t.format != "ik-bench/1" {
             return Err(BenchError::new(
                 path,
                 format!("format is '{}', expected 'ik-bench/1'", t.format),
+            ));
+        }
+        check_names(path, &t.dofs, &t.effectors)?;
+        let tol = [t.tolerance.position, t.tolerance.orientation];
+        if tol.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+            return Err(BenchError::new(
+                path,
+                format!(
+                    "tolerance {{position: {}, orientation: {}}} must be positive and finite",
+                    tol[0], tol[1]
+                ),
             ));
         }
         for (i, c) in t.cases.iter().enumerate() {
@@ -160,17 +224,33 @@ impl Targets {
                     format!("case {i}: pose mode needs orientations"),
                 ));
             }
+            check_finite(path, &c.seed, || format!("case {i}: seed"))?;
+            for (k, g) in c.targets.iter().enumerate() {
+                check_finite(path, &g.position, || {
+                    format!("case {i}: target {k}: position")
+                })?;
+                if let Some(o) = g.orientation {
+                    let norm = o.iter().map(|v| v * v).sum::<f64>().sqrt();
+                    if !(norm.is_finite() && norm > 1e-9) {
+                        return Err(BenchError::new(
+                            path,
+                            format!("case {i}: target {k}: orientation {o:?} is not a rotation"),
+                        ));
+                    }
+                }
+            }
         }
-        Ok(t)
+        Ok((t, file))
     }
 
-    /// The chain file, relative to the targets file.
-    #[must_use]
-    pub fn chain_path(&self, targets_path: &Path) -> PathBuf {
-        targets_path
-            .parent()
-            .unwrap_or(Path::new("."))
-            .join(&self.chain)
+    /// The chain file, relative to the targets file: it must stay inside the targets file's
+    /// folder or one of `allowed`.
+    pub fn chain_path(
+        &self,
+        targets_path: &Path,
+        allowed: &[PathBuf],
+    ) -> Result<PathBuf, BenchError> {
+        resolve_chain(targets_path, &self.chain, allowed)
     }
 
     /// The suite's tolerance.
@@ -186,12 +266,32 @@ impl Targets {
 impl Track {
     /// Reads and checks a tracking file.
     pub fn read(path: &Path) -> Result<Self, BenchError> {
-        let t: Track = read_json(path)?;
+        Self::read_file(path).map(|(t, _)| t)
+    }
+
+    /// Reads and checks a tracking file; also hands back the file read.
+    pub fn read_file(path: &Path) -> Result<(Self, FileRef), BenchError> {
+        let (t, file): (Track, FileRef) = read_json(path)?;
         if t.format != "ik-bench-track/1" {
             return Err(BenchError::new(
                 path,
                 format!("format is '{}', expected 'ik-bench-track/1'", t.format),
             ));
+        }
+        check_names(path, &t.dofs, &t.effectors)?;
+        check_finite(path, &t.start, || "start".to_string())?;
+        if let Some(fps) = t.fps {
+            if !(fps.is_finite() && fps > 0.0) {
+                return Err(BenchError::new(
+                    path,
+                    format!("fps {fps} must be positive and finite"),
+                ));
+            }
+        }
+        for (i, f) in t.frames.iter().enumerate() {
+            for (k, g) in f.iter().enumerate() {
+                check_finite(path, &g.position, || format!("frame {i}: target {k}"))?;
+            }
         }
         if t.start.len() != t.dofs.len() {
             return Err(BenchError::new(
@@ -205,16 +305,17 @@ impl Track {
                 format!("frame {i}: wrong number of targets"),
             ));
         }
-        Ok(t)
+        Ok((t, file))
     }
 
-    /// The chain file, relative to the track file.
-    #[must_use]
-    pub fn chain_path(&self, track_path: &Path) -> PathBuf {
-        track_path
-            .parent()
-            .unwrap_or(Path::new("."))
-            .join(&self.chain)
+    /// The chain file, relative to the track file: it must stay inside the track file's folder
+    /// or one of `allowed`.
+    pub fn chain_path(
+        &self,
+        track_path: &Path,
+        allowed: &[PathBuf],
+    ) -> Result<PathBuf, BenchError> {
+        resolve_chain(track_path, &self.chain, allowed)
     }
 }
 
@@ -292,9 +393,7 @@ pub fn case_goals(effectors: &[usize], mode: Mode, case: &Case) -> Vec<Goal> {
         .collect()
 }
 
-/// Writes JSON atomically (see [`super::write_atomic`]).
-pub fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> std::io::Result<()> {
-    super::write_atomic(path, |w| {
-        serde_json::to_writer(w, value).map_err(std::io::Error::other)
-    })
+/// A value as JSON bytes (what the bench subcommands write).
+pub fn json_bytes<T: Serialize>(value: &T) -> Result<Vec<u8>, serde_json::Error> {
+    serde_json::to_vec(value)
 }

@@ -65,13 +65,13 @@
 //! so hostile files neither exhaust memory nor the stack.
 
 use std::collections::HashSet;
-use std::io::Read;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 
 use glam::{DMat3, DMat4, DQuat, DVec3};
 use serde_json::{Map, Value};
 
+use super::files::{self, FileRef, Folders};
 use crate::kinematics::{BallLimits, Joint, JointKind, Limits, Rig, Trs};
 
 /// A rig loaded from a glTF file, with its skins.
@@ -91,6 +91,12 @@ pub struct RigFile {
     /// The pose the file was saved in, for files ik-playground saved posed (their nodes hold
     /// the posed transforms and `extras.ik.rest` the rest ones); `None` otherwise.
     pub pose: Option<Vec<f64>>,
+    /// Where the file's references resolve, and what they may reach (`None`: bytes without a
+    /// folder, such as a built-in rig).
+    pub folders: Option<Folders>,
+    /// Every file the rig was read from or refers to: the file itself (when loaded from a
+    /// path), its external buffers and its external images. Outputs are checked against them.
+    pub inputs: Vec<FileRef>,
 }
 
 /// A glTF skin in terms of rig joints.
@@ -118,6 +124,9 @@ pub enum LoadErrorKind {
         #[source]
         source: std::io::Error,
     },
+    /// The file itself cannot be used (not a regular file, too large, unreadable).
+    #[error("{0}")]
+    File(String),
     /// A malformed GLB container.
     #[error("bad GLB container: {0}")]
     Container(String),
@@ -145,8 +154,15 @@ pub struct LoadError {
 }
 
 impl LoadError {
+    /// The load error of a file that cannot be read (see [`files::read`]).
+    #[must_use]
+    pub fn file(label: &str, e: files::FileError) -> Self {
+        Self::new(label, LoadErrorKind::File(e.problem))
+    }
+
     fn new(label: &str, kind: LoadErrorKind) -> Self {
         let kind = match kind {
+            LoadErrorKind::File(m) => LoadErrorKind::File(one_line(&m)),
             LoadErrorKind::Container(m) => LoadErrorKind::Container(one_line(&m)),
             LoadErrorKind::Json(m) => LoadErrorKind::Json(one_line(&m)),
             LoadErrorKind::Invalid(m) => LoadErrorKind::Invalid(one_line(&m)),
@@ -217,25 +233,33 @@ fn is_glb_label(label: &str) -> bool {
 // ---------------------------------------------------------------------------------------------
 // Public entry points
 
-/// Loads a rig from a `.gltf`, `.glb` or `.vrm` file; external buffers are read relative to the
-/// file's folder.
+/// Loads a rig from a `.gltf`, `.glb` or `.vrm` file; external buffers are read from the file's
+/// folder (see [`crate::io::files`] for the rules).
 pub fn load_rig(path: &Path) -> Result<RigFile, LoadError> {
-    let (bytes, base, label) = read_input(path)?;
-    let mut rf = load_rig_from_slice(&bytes, Some(&base), &label)?;
+    load_rig_allowing(path, &[])
+}
+
+/// Like [`load_rig`], with `allowed` folders that the file's references may reach besides its
+/// own (`--allow-dir`).
+pub fn load_rig_allowing(path: &Path, allowed: &[PathBuf]) -> Result<RigFile, LoadError> {
+    let (input, folders, label) = read_input(path, allowed)?;
+    let mut rf = load_rig_from_slice(&input.bytes, Some(&folders), &label)?;
     rf.path = path.to_path_buf();
+    rf.inputs
+        .insert(0, input.file.described("the file the rig came from"));
     Ok(rf)
 }
 
-/// Loads a rig from the bytes of a glTF or GLB file. `base_dir` is where external buffer URIs
-/// are resolved (without it, a file with external buffers is an error); `label` starts every
-/// error message and becomes [`RigFile::path`].
+/// Loads a rig from the bytes of a glTF or GLB file. `folders` is where external buffer URIs
+/// are resolved, and what they may reach (without it, a file with external buffers is an
+/// error); `label` starts every error message and becomes [`RigFile::path`].
 pub fn load_rig_from_slice(
     bytes: &[u8],
-    base_dir: Option<&Path>,
+    folders: Option<&Folders>,
     label: &str,
 ) -> Result<RigFile, LoadError> {
     guarded(label, || {
-        load_core(bytes, base_dir, label).map(|(rf, _, _)| rf)
+        load_core(bytes, folders, label).map(|(rf, _, _)| rf)
     })
 }
 
@@ -244,20 +268,29 @@ pub fn load_rig_from_slice(
 /// Stricter than [`load_rig`]: the `gltf` crate must accept the document too (its validation,
 /// less its complaint about accessors without a buffer view, which glTF allows).
 pub fn load_gltf(path: &Path) -> Result<GltfAsset, LoadError> {
-    let (bytes, base, label) = read_input(path)?;
-    let mut asset = load_gltf_from_slice(&bytes, Some(&base), &label)?;
+    load_gltf_allowing(path, &[])
+}
+
+/// Like [`load_gltf`], with `allowed` folders besides the file's own.
+pub fn load_gltf_allowing(path: &Path, allowed: &[PathBuf]) -> Result<GltfAsset, LoadError> {
+    let (input, folders, label) = read_input(path, allowed)?;
+    let mut asset = load_gltf_from_slice(&input.bytes, Some(&folders), &label)?;
     asset.rig_file.path = path.to_path_buf();
+    asset
+        .rig_file
+        .inputs
+        .insert(0, input.file.described("the file the rig came from"));
     Ok(asset)
 }
 
 /// Like [`load_rig_from_slice`], and also hands back the `gltf::Document` and buffers.
 pub fn load_gltf_from_slice(
     bytes: &[u8],
-    base_dir: Option<&Path>,
+    folders: Option<&Folders>,
     label: &str,
 ) -> Result<GltfAsset, LoadError> {
     guarded(label, || {
-        let (rig_file, json, buffers) = load_core(bytes, base_dir, label)?;
+        let (rig_file, json, buffers) = load_core(bytes, folders, label)?;
         let document = gltf_document(json)?;
         Ok(GltfAsset {
             rig_file,
@@ -267,27 +300,19 @@ pub fn load_gltf_from_slice(
     })
 }
 
-/// The bytes of a rig file, or the load error that says why they cannot be read.
-pub fn read_file(path: &Path) -> Result<Vec<u8>, LoadError> {
-    read_input(path).map(|(b, _, _)| b)
+/// The bytes of a rig file (checked as [`files::read`] does), or the load error that says why
+/// they cannot be read.
+pub fn read_file(path: &Path) -> Result<files::ReadFile, LoadError> {
+    files::read(path, files::Kind::Rig).map_err(|e| LoadError::file(&path.display().to_string(), e))
 }
 
-fn read_input(path: &Path) -> Result<(Vec<u8>, PathBuf, String), LoadError> {
+fn read_input(
+    path: &Path,
+    allowed: &[PathBuf],
+) -> Result<(files::ReadFile, Folders, String), LoadError> {
     let label = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| {
-        LoadError::new(
-            &label,
-            LoadErrorKind::Io {
-                what: "the file".into(),
-                source,
-            },
-        )
-    })?;
-    let base = path
-        .parent()
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| PathBuf::from("."));
-    Ok((bytes, base, label))
+    let input = read_file(path)?;
+    Ok((input, Folders::beside(path, allowed), label))
 }
 
 /// Runs `f`, turning an error or (as a last line of defence) a panic into a [`LoadError`].
@@ -335,20 +360,20 @@ fn gltf_document(json: &[u8]) -> R<gltf::Document> {
 /// The rig, the JSON text and every buffer's data of a glTF or GLB file (for saving it back).
 pub(crate) fn load_parts<'b>(
     bytes: &'b [u8],
-    base_dir: Option<&Path>,
+    folders: Option<&Folders>,
     label: &str,
 ) -> Result<Loaded<'b>, LoadError> {
-    guarded(label, || load_core(bytes, base_dir, label))
+    guarded(label, || load_core(bytes, folders, label))
 }
 
 /// A rig file, the JSON it came from and the buffers' data.
 type Loaded<'b> = (RigFile, &'b [u8], Vec<Vec<u8>>);
 
-fn load_core<'b>(bytes: &'b [u8], base_dir: Option<&Path>, label: &str) -> R<Loaded<'b>> {
+fn load_core<'b>(bytes: &'b [u8], folders: Option<&Folders>, label: &str) -> R<Loaded<'b>> {
     let mut warnings = Vec::new();
     let container = split_container(bytes, label, &mut warnings)?;
     let root = parse_json(container.json, &mut warnings)?;
-    let doc = Parsed::parse(&root, &container, base_dir, warnings)?;
+    let doc = Parsed::parse(&root, &container, folders, warnings)?;
     let (rig_file, buffers) = doc.into_rig_file(label)?;
     Ok((rig_file, container.json, buffers))
 }
@@ -949,6 +974,9 @@ struct SkinInfo {
 
 struct Parsed<'v> {
     warnings: Vec<String>,
+    /// The external files read or referred to (buffers, images).
+    inputs: Vec<FileRef>,
+    folders: Option<Folders>,
     buffers: Vec<BufferInfo>,
     views: Vec<ViewInfo>,
     accessors: Vec<AccessorInfo>,
@@ -982,7 +1010,7 @@ impl<'v> Parsed<'v> {
     fn parse(
         root_value: &'v Value,
         container: &Container<'_>,
-        base_dir: Option<&Path>,
+        folders: Option<&Folders>,
         mut warnings: Vec<String>,
     ) -> R<Parsed<'v>> {
         let root = root_value
@@ -1012,6 +1040,8 @@ impl<'v> Parsed<'v> {
 
         let mut doc = Parsed {
             warnings,
+            inputs: Vec::new(),
+            folders: folders.cloned(),
             buffers: Vec::new(),
             views: Vec::new(),
             accessors: Vec::new(),
@@ -1025,7 +1055,8 @@ impl<'v> Parsed<'v> {
             scene: None,
             skins: Vec::new(),
         };
-        doc.parse_buffers(&buffer_objs, container, base_dir)?;
+        doc.parse_buffers(&buffer_objs, container, folders)?;
+        doc.note_images(root, folders);
         doc.parse_views(&view_objs)?;
         doc.parse_accessors(&accessor_objs)?;
         doc.parse_meshes(&mesh_objs)?;
@@ -1048,7 +1079,7 @@ impl<'v> Parsed<'v> {
         &mut self,
         objs: &[Obj<'_>],
         container: &Container<'_>,
-        base_dir: Option<&Path>,
+        folders: Option<&Folders>,
     ) -> R<()> {
         let mut bin_used = false;
         for (i, b) in objs.iter().enumerate() {
@@ -1079,34 +1110,38 @@ impl<'v> Parsed<'v> {
                                 0,
                             )?);
                         }
-                        Some(s) => {
+                        Some(s) if !s.eq_ignore_ascii_case("file") => {
                             info.unavailable = format!(
                                 "{what} has a non-relative URI ({s}:), which is not loaded"
                             );
                             self.warnings.push(info.unavailable.clone());
                         }
-                        None => {
+                        _ => {
                             let decoded =
                                 String::from_utf8(percent_decode(uri)).ok().ok_or_else(|| {
                                     bad(format!("{what}: {} is not a valid URI", quoted(uri)))
                                 })?;
-                            let Some(base) = base_dir else {
+                            let Some(folders) = folders else {
                                 return Err(bad(format!(
                                     "{what}: external file {} cannot be read without a base folder",
                                     quoted(&decoded)
                                 )));
                             };
-                            let path = base.join(&decoded);
-                            let data = read_external(&path, byte_length).map_err(|source| {
-                                LoadErrorKind::Io {
-                                    what: format!("{what} file {}", quoted(&decoded)),
-                                    source,
-                                }
-                            })?;
+                            let path = folders
+                                .resolve(&decoded)
+                                .map_err(|e| bad(format!("{what}: {e}")))?;
+                            let read = files::read_at_most(&path, files::Kind::Buffer, byte_length)
+                                .map_err(|e| {
+                                    bad(format!("{what} {}: {}", quoted(&decoded), e.problem))
+                                })?;
+                            self.inputs.push(
+                                read.file
+                                    .described(format!("{what} ({}) of the rig", quoted(&decoded))),
+                            );
                             info.data = Some(self.check_length(
                                 what,
                                 "the external file",
-                                data,
+                                (read.bytes, read.len),
                                 byte_length,
                                 0,
                             )?);
@@ -1140,6 +1175,39 @@ impl<'v> Parsed<'v> {
                 .push("the GLB BIN chunk is not used by any buffer".into());
         }
         Ok(())
+    }
+
+    /// Notes the external image files the document refers to (they are inputs too, read later
+    /// by the mesh reader and by saving), and warns about references that are refused.
+    fn note_images(&mut self, root: &Map<String, Value>, folders: Option<&Folders>) {
+        let Some(Value::Array(images)) = root.get("images") else {
+            return;
+        };
+        for (k, img) in images.iter().enumerate() {
+            let Some(uri) = img.get("uri").and_then(Value::as_str) else {
+                continue;
+            };
+            if uri.len() >= 5 && uri[..5].eq_ignore_ascii_case("data:") {
+                continue;
+            }
+            let Ok(decoded) = String::from_utf8(percent_decode(uri)) else {
+                continue;
+            };
+            let Some(folders) = folders else {
+                continue;
+            };
+            match folders.resolve(&decoded) {
+                Ok(path) => {
+                    self.inputs.extend(FileRef::of(&path).map(|f| {
+                        f.described(format!("image {k} ({}) of the rig", quoted(&decoded)))
+                    }))
+                }
+                Err(e) if e.contains("is outside") => self
+                    .warnings
+                    .push(format!("image {k}: {e}; its material is drawn untextured")),
+                Err(_) => {}
+            }
+        }
     }
 
     fn check_length(
@@ -2178,6 +2246,8 @@ impl<'v> Parsed<'v> {
                 warnings: self.warnings,
                 joint_of_node,
                 pose,
+                folders: self.folders,
+                inputs: self.inputs,
             },
             buffers,
         ))
@@ -2200,21 +2270,6 @@ fn read_comp(data: &[u8], pos: u64, comp_type: u64) -> Option<f64> {
         5125 => f64::from(u32::from_le_bytes([b[0], b[1], b[2], b[3]])),
         _ => f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]])),
     })
-}
-
-/// At most `byte_length` bytes of the file, and the file's real size.
-fn read_external(path: &Path, byte_length: u64) -> std::io::Result<(Vec<u8>, u64)> {
-    let file = std::fs::File::open(path)?;
-    let meta = file.metadata()?;
-    if !meta.is_file() {
-        return Err(std::io::Error::other("not a regular file"));
-    }
-    // Never allocate more than the file really has, whatever byteLength says.
-    let cap = meta.len().min(byte_length);
-    let mut data = Vec::with_capacity(usize::try_from(cap).unwrap_or(0));
-    file.take(byte_length).read_to_end(&mut data)?;
-    let len = meta.len().max(data.len() as u64);
-    Ok((data, len))
 }
 
 fn check_asset(root: &Map<String, Value>, warnings: &mut Vec<String>) -> R<()> {

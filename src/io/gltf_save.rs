@@ -11,12 +11,13 @@
 //!   re-pointed) and every external image (as a buffer view with its MIME type).
 //! * `.gltf`: buffers and external images as base64 `data:` URIs.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use base64::Engine;
 use glam::{DQuat, DVec3};
 use serde_json::{json, Value};
 
+use super::files::{self, FileRef, Folders};
 use super::gltf_export::ik_extras;
 use super::gltf_import::{self, LoadError};
 use crate::kinematics::{so3, JointKind, Rig, Trs};
@@ -26,13 +27,8 @@ use crate::kinematics::{so3, JointKind, Rig, Trs};
 pub enum SaveError {
     #[error(transparent)]
     Load(#[from] LoadError),
-    #[error("{path}: {what}")]
-    Io {
-        path: PathBuf,
-        what: String,
-        #[source]
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    File(#[from] files::FileError),
     #[error("{0}")]
     Invalid(String),
 }
@@ -111,13 +107,13 @@ fn trs_json(t: &Trs) -> Value {
 /// are the source's, kinds possibly edited) posed at `q`.
 pub fn posed_document(
     source: &[u8],
-    base_dir: Option<&Path>,
+    folders: Option<&Folders>,
     label: &str,
     rig: &Rig,
     q: &[f64],
     container: Container,
 ) -> Result<(Value, Vec<u8>, SaveReport), SaveError> {
-    let (loaded, json_bytes, buffers) = gltf_import::load_parts(source, base_dir, label)?;
+    let (loaded, json_bytes, buffers) = gltf_import::load_parts(source, folders, label)?;
     let mut report = SaveReport::default();
     if loaded.rig.len() != rig.len() {
         return Err(SaveError::Invalid(format!(
@@ -185,9 +181,12 @@ pub fn posed_document(
             let got = match uri {
                 Some(u) if !u.starts_with("data:") => {
                     let rel = percent_encoding::percent_decode_str(u).decode_utf8_lossy();
-                    let path = base_dir.map(|d| d.join(&*rel));
-                    match path.as_deref().map(std::fs::read) {
-                        Some(Ok(bytes)) => {
+                    let read = folders
+                        .ok_or_else(|| "there is no folder to read it from".to_string())
+                        .and_then(|f| f.resolve(&rel))
+                        .and_then(|p| files::read(&p, files::Kind::Image).map_err(|e| e.problem));
+                    match read {
+                        Ok(files::ReadFile { bytes, .. }) => {
                             let lower = u.to_ascii_lowercase();
                             let mime = if lower.ends_with(".png") {
                                 "image/png"
@@ -200,9 +199,10 @@ pub fn posed_document(
                             };
                             Some((bytes, mime.to_string()))
                         }
-                        _ => {
+                        Err(e) => {
                             report.warnings.push(format!(
-                                "image {k}: '{u}' could not be read; its URI is kept as it was"
+                                "image {k}: '{}' could not be read ({e}); its URI is kept as it was",
+                                u.escape_debug()
                             ));
                             None
                         }
@@ -366,37 +366,17 @@ pub fn glb_bytes(json: &Value, bin: &[u8]) -> Vec<u8> {
     out
 }
 
-/// Saves `rig` posed at `q` (see the module docs) to `out`, atomically. `source` is the file the
-/// rig was loaded from (`base_dir` its directory, for external buffers and images). Refuses to
-/// write over `source_path` unless `overwrite_source`.
-#[allow(clippy::too_many_arguments)]
-pub fn save_posed(
+/// The bytes of `rig` posed at `q` (see the module docs) as `container`. `source` is the file
+/// the rig was loaded from (`folders` where its external buffers and images are).
+pub fn posed_bytes(
     source: &[u8],
-    base_dir: Option<&Path>,
-    source_path: Option<&Path>,
+    folders: Option<&Folders>,
     label: &str,
     rig: &Rig,
     q: &[f64],
-    out: &Path,
-    overwrite_source: bool,
-) -> Result<SaveReport, SaveError> {
-    let container = Container::of(out)?;
-    if !overwrite_source {
-        if let Some(src) = source_path {
-            let same = match (std::fs::canonicalize(src), std::fs::canonicalize(out)) {
-                (Ok(a), Ok(b)) => a == b,
-                _ => src == out,
-            };
-            if same {
-                return Err(SaveError::Invalid(format!(
-                    "{}: that is the file the rig came from; choose another name (the source is \
-                     never overwritten without asking)",
-                    out.display()
-                )));
-            }
-        }
-    }
-    let (json, bin, report) = posed_document(source, base_dir, label, rig, q, container)?;
+    container: Container,
+) -> Result<(Vec<u8>, SaveReport), SaveError> {
+    let (json, bin, report) = posed_document(source, folders, label, rig, q, container)?;
     let bytes = match container {
         Container::Glb => glb_bytes(&json, &bin),
         Container::Gltf => {
@@ -407,13 +387,27 @@ pub fn save_posed(
             s
         }
     };
-    super::write_atomic(out, |w| std::io::Write::write_all(w, &bytes)).map_err(|source| {
-        SaveError::Io {
-            path: out.to_path_buf(),
-            what: "cannot write".into(),
-            source,
-        }
-    })?;
+    Ok((bytes, report))
+}
+
+/// Saves `rig` posed at `q` to `out`, atomically (see [`posed_bytes`]), never over any of
+/// `inputs` (the rig's own files: [`super::RigFile::inputs`]; leave the source out of them
+/// to write over it, after asking the user).
+#[allow(clippy::too_many_arguments)]
+pub fn save_posed(
+    source: &[u8],
+    folders: Option<&Folders>,
+    label: &str,
+    rig: &Rig,
+    q: &[f64],
+    out: &Path,
+    inputs: &[FileRef],
+) -> Result<SaveReport, SaveError> {
+    let container = Container::of(out)?;
+    let mut outputs = files::Outputs::new(inputs.iter().cloned());
+    outputs.add(out)?;
+    let (bytes, report) = posed_bytes(source, folders, label, rig, q, container)?;
+    outputs.write(&[&bytes])?;
     Ok(report)
 }
 

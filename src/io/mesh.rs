@@ -353,9 +353,6 @@ pub fn bind_pose(rf: &super::RigFile, prims: &[Primitive]) -> Vec<f64> {
     super::gltf_import::pose_from_trs(rig, &posed)
 }
 
-/// Largest external image file read (256 MiB).
-pub const MAX_IMAGE_FILE: u64 = 256 << 20;
-
 /// The encoded bytes (PNG, JPEG, …) of image `image` of the asset and its MIME type when the
 /// file names one: from a buffer view, a `data:` URI or a file beside the glTF.
 pub fn image_bytes(asset: &GltfAsset, image: usize) -> Result<(Vec<u8>, Option<String>), String> {
@@ -406,35 +403,16 @@ pub fn image_bytes(asset: &GltfAsset, image: usize) -> Result<(Vec<u8>, Option<S
         return Ok((bytes, mime));
     }
     let rel = percent_encoding::percent_decode_str(uri).decode_utf8_lossy();
-    if rel.contains("://") || std::path::Path::new(&*rel).is_absolute() {
-        return Err(format!(
-            "image {image}: '{}' is not a path relative to the file",
+    let folders = asset.rig_file.folders.as_ref().ok_or_else(|| {
+        format!(
+            "image {image}: '{}' cannot be read without a folder",
             uri.escape_debug()
-        ));
-    }
-    let dir = asset
-        .rig_file
-        .path
-        .parent()
-        .unwrap_or_else(|| std::path::Path::new("."));
-    let path = dir.join(&*rel);
-    // a regular file of a sane size (not a FIFO or /dev/zero behind a `../..` URI)
-    let meta =
-        std::fs::metadata(&path).map_err(|e| format!("image {image}: {}: {e}", path.display()))?;
-    if !meta.is_file() {
-        return Err(format!(
-            "image {image}: {} is not a regular file",
-            path.display()
-        ));
-    }
-    if meta.len() > MAX_IMAGE_FILE {
-        return Err(format!(
-            "image {image}: {} is {} bytes, more than the {MAX_IMAGE_FILE} an image may have here",
-            path.display(),
-            meta.len()
-        ));
-    }
-    let bytes =
-        std::fs::read(&path).map_err(|e| format!("image {image}: {}: {e}", path.display()))?;
-    Ok((bytes, mime))
+        )
+    })?;
+    let path = folders
+        .resolve(&rel)
+        .map_err(|e| format!("image {image}: {e}"))?;
+    let read = super::files::read(&path, super::files::Kind::Image)
+        .map_err(|e| format!("image {image} '{}': {}", rel.escape_debug(), e.problem))?;
+    Ok((read.bytes, mime))
 }

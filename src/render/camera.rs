@@ -104,6 +104,9 @@ pub const ORBIT_RADIANS_PER_PIXEL: f32 = 0.008;
 /// Pitch stays this far from straight up or down, so the view matrix stays well defined.
 const PITCH_LIMIT: f32 = 1.55;
 const MIN_DISTANCE: f32 = 1e-4;
+/// The narrowest and widest vertical fields of view (1° and 170°).
+const MIN_FOV: f32 = 0.017_453_3;
+const MAX_FOV: f32 = 2.967_06;
 const MAX_DISTANCE: f32 = 1e7;
 
 /// An orbit camera looking at `target` from `distance` away, at `yaw` about the up axis and
@@ -147,6 +150,37 @@ impl Camera {
             fov_y: 40f32.to_radians(),
             up,
         }
+    }
+
+    /// Why this camera cannot be used (a value not finite or out of range), if it cannot:
+    /// what a camera read back from a saved session must pass.
+    pub fn check(&self) -> Result<(), String> {
+        if !(self.target.is_finite() && self.target.length() <= MAX_DISTANCE) {
+            return Err(format!(
+                "target {:?} is not a finite point in range",
+                self.target
+            ));
+        }
+        if !(self.distance.is_finite() && (MIN_DISTANCE..=MAX_DISTANCE).contains(&self.distance)) {
+            return Err(format!(
+                "distance {} is outside {MIN_DISTANCE}..={MAX_DISTANCE}",
+                self.distance
+            ));
+        }
+        if !self.yaw.is_finite() {
+            return Err(format!("yaw {} is not finite", self.yaw));
+        }
+        if !(self.pitch.is_finite() && self.pitch.abs() <= PITCH_LIMIT) {
+            return Err(format!("pitch {} is outside ±{PITCH_LIMIT}", self.pitch));
+        }
+        let (lo, hi) = (MIN_FOV, MAX_FOV);
+        if !(self.fov_y.is_finite() && (lo..=hi).contains(&self.fov_y)) {
+            return Err(format!(
+                "field of view {} is outside {lo}..={hi} rad",
+                self.fov_y
+            ));
+        }
+        Ok(())
     }
 
     /// Unit vector from the target towards the eye.

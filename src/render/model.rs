@@ -22,6 +22,8 @@ use bytemuck::{Pod, Zeroable};
 use glam::{DAffine3, DMat4, Mat4, Vec3};
 use image::RgbaImage;
 
+use crate::io::files;
+
 use crate::io::gltf_import::GltfAsset;
 use crate::io::mesh::{image_bytes, primitives, MeshError, Primitive};
 use crate::io::Skin;
@@ -209,6 +211,30 @@ fn mip_chain(image: RgbaImage) -> Vec<RgbaImage> {
     levels
 }
 
+/// Decodes an image of at most [`files::MAX_IMAGE_SIDE`] pixels a side (the dimensions are read
+/// from the header before any pixel is decoded).
+pub fn decode_image(bytes: &[u8]) -> Result<RgbaImage, String> {
+    let side = files::MAX_IMAGE_SIDE;
+    let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| e.to_string())?;
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(side);
+    limits.max_image_height = Some(side);
+    // the decoded RGBA pixels, plus the decoder's own buffers
+    limits.max_alloc = Some(3 * u64::from(side) * u64::from(side) * 4);
+    let mut reader = reader;
+    reader.limits(limits);
+    match reader.decode() {
+        Ok(i) => Ok(i.to_rgba8()),
+        Err(image::ImageError::Limits(_)) => Err(format!(
+            "larger than {side} × {side} pixels, the most a texture may have here; drawn \
+             untextured"
+        )),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 impl MeshModel {
     /// The meshes of `asset` (skinned and rigid); images are decoded here. An image that
     /// cannot be decoded leaves its material untextured and adds a warning.
@@ -219,9 +245,7 @@ impl MeshModel {
             &asset.rig_file.skins,
             |image| {
                 let (bytes, _mime) = image_bytes(asset, image)?;
-                image::load_from_memory(&bytes)
-                    .map(|i| i.to_rgba8())
-                    .map_err(|e| format!("image {image}: {e}"))
+                decode_image(&bytes).map_err(|e| format!("image {image}: {e}"))
             },
             &asset.rig_file.path.display().to_string(),
         ))
@@ -466,5 +490,29 @@ impl MeshModel {
             })
             .map(|(_, &w)| w)
             .sum()
+    }
+}
+
+#[cfg(test)]
+mod decode_tests {
+    use super::*;
+
+    fn png(w: u32, h: u32) -> Vec<u8> {
+        let img = RgbaImage::from_pixel(w, h, image::Rgba([1, 2, 3, 255]));
+        let mut c = std::io::Cursor::new(Vec::new());
+        img.write_to(&mut c, image::ImageFormat::Png)
+            .expect("encodes");
+        c.into_inner()
+    }
+
+    #[test]
+    fn images_over_the_texture_budget_are_refused_before_decoding() {
+        assert_eq!(
+            decode_image(&png(3, 2)).expect("decodes").dimensions(),
+            (3, 2)
+        );
+        let e = decode_image(&png(files::MAX_IMAGE_SIDE + 1, 1)).expect_err("too wide");
+        assert!(e.contains("8192"), "{e}");
+        assert!(decode_image(b"not an image").is_err());
     }
 }

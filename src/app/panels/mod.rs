@@ -2,6 +2,7 @@
 //! lab's windows (`residual_plot`, `race`, `jacobian`) only show and hold view state: they
 //! never change the document.
 
+pub mod allowed;
 pub mod animation;
 pub mod goals;
 pub mod inspector;

@@ -5,10 +5,20 @@ use egui_plot::{GridInput, GridMark, HLine, HoverPosition, Legend, Line, Plot, P
 
 use crate::app::lab::{ResidualHistory, PLOT_FLOOR_MM};
 
-/// `log10` of a residual in mm, floored at [`PLOT_FLOOR_MM`] (exact zeros have no logarithm).
+/// The largest residual the plots draw (1e30 mm): larger ones, and infinities, sit on it.
+pub const PLOT_CEILING_MM: f64 = 1e30;
+
+/// The most grid lines an axis gets, whatever its range.
+const MAX_MARKS: f64 = 100.0;
+
+/// `log10` of a residual in mm, floored at [`PLOT_FLOOR_MM`] (exact zeros have no logarithm)
+/// and capped at [`PLOT_CEILING_MM`]; NaN reads as the floor.
 #[must_use]
 pub fn log_mm(mm: f64) -> f64 {
-    mm.max(PLOT_FLOOR_MM).log10()
+    if mm.is_nan() {
+        return PLOT_FLOOR_MM.log10();
+    }
+    mm.clamp(PLOT_FLOOR_MM, PLOT_CEILING_MM).log10()
 }
 
 /// Formats a residual in mm compactly: `12 mm`, `0.35 mm`, `1e-4 mm`.
@@ -34,11 +44,22 @@ pub fn decade_spacer(input: GridInput) -> Vec<GridMark> {
     }
     // `base_step_size` is the plot's smallest grid step: 8 points' worth of plot units
     let per_label = input.base_step_size.abs() * 30.0 / 8.0;
-    let k = [1.0, 2.0, 5.0, 10.0, 20.0, 50.0]
-        .into_iter()
-        .find(|&k| k >= per_label)
-        .unwrap_or(100.0);
-    let (first, last) = ((lo / k).ceil() as i64, (hi / k).floor() as i64);
+    // never more than MAX_MARKS lines, however wide the range (a zoomed-out or runaway plot)
+    let per_label = per_label.max((hi - lo) / MAX_MARKS);
+    let mut k = 1.0;
+    while k < per_label {
+        // 1, 2, 5, 10, 20, 50, …
+        let m = k / 10f64.powf(k.log10().floor());
+        k *= if (m - 2.0).abs() < 1e-9 { 2.5 } else { 2.0 };
+        if !k.is_finite() {
+            return Vec::new();
+        }
+    }
+    let (first, last) = ((lo / k).ceil(), (hi / k).floor());
+    if !(first.is_finite() && last.is_finite()) || last - first > 2.0 * MAX_MARKS {
+        return Vec::new();
+    }
+    let (first, last) = (first as i64, last as i64);
     (first..=last)
         .map(|i| GridMark {
             value: i as f64 * k,
@@ -119,5 +140,30 @@ pub fn show(ui: &mut egui::Ui, history: &ResidualHistory, tolerance_mm: f64) {
         });
     if history.is_empty() {
         ui.weak("Move a goal: the plot follows the solver, iteration by iteration.");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plots_never_overflow() {
+        for mm in [f64::NAN, f64::INFINITY, f64::MAX, 1e158, -1.0, 0.0] {
+            let v = log_mm(mm);
+            assert!(v.is_finite() && (-7.0..=30.0).contains(&v), "{mm}: {v}");
+        }
+        for (lo, hi, step) in [
+            (-5.0, 1.7e308, 0.1),
+            (-1e300, 1e300, 1e-9),
+            (-5.0, 160.0, 0.01),
+            (0.0, 1.0, 0.0),
+        ] {
+            let marks = decade_spacer(GridInput {
+                bounds: (lo, hi),
+                base_step_size: step,
+            });
+            assert!(marks.len() <= 201, "({lo}, {hi}): {} marks", marks.len());
+        }
     }
 }

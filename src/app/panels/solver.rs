@@ -7,6 +7,9 @@ use crate::app::document::Document;
 use crate::app::SolverSettings;
 use crate::ik::{solver_description, Damping, JtStepRule, Problem, SolverParams, SOLVER_NAMES};
 
+/// The most iterations per frame the panel offers.
+pub const MAX_ITERATIONS_PER_FRAME: usize = 200;
+
 /// Why each of `names` cannot solve the document's current goals (`None`: it can). Built per
 /// call, so the panel asks only for what it shows: the chosen method every frame, the others
 /// while the method list is open.
@@ -295,7 +298,7 @@ pub fn show(ui: &mut egui::Ui, settings: &SolverSettings, doc: &Document, out: &
         );
     }
     ui.add(
-        egui::Slider::new(&mut s.iterations_per_frame, 1..=200)
+        egui::Slider::new(&mut s.iterations_per_frame, 1..=MAX_ITERATIONS_PER_FRAME)
             .logarithmic(true)
             .text("iterations / frame"),
     )

@@ -1,0 +1,195 @@
+//! `ik-playground info RIG [--json]`: a rig's joints, kinds, axes, limits, DOFs, skins and
+//! candidate effectors.
+
+use std::io::Write as _;
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args;
+use serde_json::json;
+
+use super::RigSource;
+use crate::kinematics::{JointKind, Rig};
+
+#[derive(Debug, Args)]
+pub struct InfoArgs {
+    /// The rig file (.gltf, .glb, .vrm), or a built-in rig's name.
+    pub rig: PathBuf,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn fmt_axis(a: glam::DVec3) -> String {
+    for (v, name) in [
+        (glam::DVec3::X, "x"),
+        (glam::DVec3::Y, "y"),
+        (glam::DVec3::Z, "z"),
+    ] {
+        if a == v {
+            return format!("+{name}");
+        }
+        if a == -v {
+            return format!("-{name}");
+        }
+    }
+    format!("({}, {}, {})", num(a.x), num(a.y), num(a.z))
+}
+
+/// A number for the info table: at most 4 decimals, no trailing zeros.
+fn num(v: f64) -> String {
+    let s = format!("{v:.4}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.into()
+    }
+}
+
+fn kind_details(kind: &JointKind) -> (String, String) {
+    match kind {
+        JointKind::Revolute { axis, limits } | JointKind::Prismatic { axis, limits } => (
+            fmt_axis(*axis),
+            limits.map_or("unlimited".into(), |l| {
+                format!("[{}, {}]", num(l.lo), num(l.hi))
+            }),
+        ),
+        JointKind::Ball { limits } => {
+            let mut parts = Vec::new();
+            if let Some(s) = limits.swing {
+                parts.push(format!("swing ≤ {}", num(s)));
+            }
+            if let Some(t) = limits.twist {
+                parts.push(format!(
+                    "twist [{}, {}] about {}",
+                    t.lo,
+                    t.hi,
+                    fmt_axis(limits.twist_axis)
+                ));
+            }
+            (
+                "-".into(),
+                if parts.is_empty() {
+                    "unlimited".into()
+                } else {
+                    parts.join(", ")
+                },
+            )
+        }
+        JointKind::Fixed | JointKind::Free => ("-".into(), "-".into()),
+    }
+}
+
+fn joint_json(rig: &Rig, i: usize) -> serde_json::Value {
+    let j = rig.joint(i);
+    let r = rig.dof_range(i);
+    let mut v = json!({
+        "index": i,
+        "name": j.name,
+        "parent": j.parent,
+        "kind": j.kind.name(),
+        "dofs": [r.start, r.end],
+        "source_node": j.source_node,
+    });
+    match &j.kind {
+        JointKind::Revolute { axis, limits } | JointKind::Prismatic { axis, limits } => {
+            v["axis"] = json!(axis.to_array());
+            v["limits"] = json!(limits.map(|l| [l.lo, l.hi]));
+        }
+        JointKind::Ball { limits } => {
+            v["swing"] = json!(limits.swing);
+            v["twist"] = json!(limits.twist.map(|l| [l.lo, l.hi]));
+            v["twist_axis"] = json!(limits.twist_axis.to_array());
+        }
+        JointKind::Fixed | JointKind::Free => {}
+    }
+    v
+}
+
+pub(super) fn run(a: &InfoArgs, allowed: &[PathBuf]) -> Result<()> {
+    let file = RigSource::read(&a.rig, allowed)?.load()?;
+    let mut out = std::io::stdout().lock();
+    let rig = &file.rig;
+    let leaves = rig.leaves();
+    if a.json {
+        let skins: Vec<_> = file
+            .skins
+            .iter()
+            .map(|s| {
+                json!({
+                    "name": s.name,
+                    "joints": s.joints.iter().map(|&j| rig.joint(j).name.clone()).collect::<Vec<_>>(),
+                    "skeleton": s.skeleton.map(|j| rig.joint(j).name.clone()),
+                })
+            })
+            .collect();
+        let doc = json!({
+            "file": a.rig.display().to_string(),
+            "joint_count": rig.len(),
+            "dof_count": rig.dof_count(),
+            "dof_names": rig.dof_names(),
+            "joints": (0..rig.len()).map(|i| joint_json(rig, i)).collect::<Vec<_>>(),
+            "skins": skins,
+            "effectors": leaves.iter().map(|&j| rig.joint(j).name.clone()).collect::<Vec<_>>(),
+            "warnings": file.warnings,
+        });
+        writeln!(out, "{}", serde_json::to_string_pretty(&doc)?)?;
+        return Ok(());
+    }
+    writeln!(
+        out,
+        "{}: {} joints, {} DOFs, {} skin(s)",
+        a.rig.display(),
+        rig.len(),
+        rig.dof_count(),
+        file.skins.len()
+    )?;
+    let width = rig
+        .joints()
+        .iter()
+        .map(|j| j.name.chars().count())
+        .max()
+        .unwrap_or(4)
+        .max(4);
+    writeln!(
+        out,
+        "{:>4}  {:<width$}  {:<9}  {:>7}  {:<8}  {:<40}  parent",
+        "#", "name", "kind", "dofs", "axis", "limits"
+    )?;
+    for (i, j) in rig.joints().iter().enumerate() {
+        let r = rig.dof_range(i);
+        let dofs = if r.is_empty() {
+            "-".to_string()
+        } else {
+            format!("{}..{}", r.start, r.end)
+        };
+        let (axis, limits) = kind_details(&j.kind);
+        let parent = j
+            .parent
+            .map_or("-".to_string(), |p| rig.joint(p).name.clone());
+        writeln!(
+            out,
+            "{i:>4}  {:<width$}  {:<9}  {dofs:>7}  {axis:<8}  {limits:<40}  {parent}",
+            j.name,
+            j.kind.name()
+        )?;
+    }
+    for (k, s) in file.skins.iter().enumerate() {
+        let skel = s
+            .skeleton
+            .map_or("-".to_string(), |j| rig.joint(j).name.clone());
+        writeln!(
+            out,
+            "skin {k} '{}': {} joints, skeleton {skel}",
+            s.name,
+            s.joints.len()
+        )?;
+    }
+    let names: Vec<&str> = leaves.iter().map(|&j| rig.joint(j).name.as_str()).collect();
+    writeln!(out, "candidate effectors (leaves): {}", names.join(", "))?;
+    for w in &file.warnings {
+        writeln!(out, "warning: {w}")?;
+    }
+    Ok(())
+}

@@ -1,0 +1,204 @@
+//! Headless subcommands, one file each: `info`, `bench` and `track`, `solve`, `screenshot`. They
+//! share the library's core with the app.
+//!
+//! Exit codes: 0 success, 1 error (one line on stderr naming the file and the problem), 2 usage
+//! error (a flag that is missing, unknown or out of range).
+
+pub mod args;
+mod bench;
+mod info;
+#[cfg(feature = "gui")]
+mod screenshot;
+mod solve;
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Result;
+use clap::builder::PossibleValuesParser;
+use clap::{Parser, Subcommand};
+
+pub use args::{parse_goal, GoalArg};
+pub use bench::{BenchArgs, TrackArgs};
+pub use info::InfoArgs;
+#[cfg(feature = "gui")]
+pub use screenshot::ScreenshotArgs;
+pub use solve::SolveArgs;
+
+use crate::ik::SOLVER_NAMES;
+use crate::io::files::{FileRef, Folders};
+use crate::io::gltf_import::{self, GltfAsset};
+use crate::io::RigFile;
+
+/// Command line of `ik-playground`.
+#[derive(Debug, Parser)]
+#[command(
+    name = "ik-playground",
+    version,
+    about = "Inverse-kinematics playground: rigs from glTF, numeric IK, benchmarks"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    /// A rig to open in the window (.gltf, .glb or .vrm), or a built-in rig's name.
+    pub rig: Option<PathBuf>,
+    /// Window mode: write a JSON dump of the app state (pose, goals, effectors and where the
+    /// goals are on screen) to this file whenever it changes — for scripted tests.
+    #[arg(long, value_name = "PATH")]
+    pub dump_state: Option<PathBuf>,
+    /// A folder that files' references (glTF buffers and images, a bench file's chain) may reach
+    /// besides the file's own folder (repeatable). Never needed for self-contained files.
+    #[arg(long = "allow-dir", value_name = "DIR", global = true)]
+    pub allow_dirs: Vec<PathBuf>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Describe a rig: joints, kinds, axes, limits, DOFs, skins and candidate effectors.
+    Info(InfoArgs),
+    /// Solve every case of an ik-bench/1 targets file from its seed.
+    Bench(BenchArgs),
+    /// Run the per-frame chase of an ik-bench-track/1 file.
+    Track(TrackArgs),
+    /// Solve towards --goal targets and write the posed rig (glTF / GLB), and the pose as JSON.
+    Solve(SolveArgs),
+    /// Render a rig (solved towards --goal targets, if any) to a PNG or JPEG, headless.
+    #[cfg(feature = "gui")]
+    Screenshot(ScreenshotArgs),
+}
+
+/// A usage error found after parsing (exit 2, like clap's own).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct UsageError(pub String);
+
+/// Runs a subcommand; `allowed` are the `--allow-dir` folders.
+pub fn run(command: Command, allowed: &[PathBuf]) -> Result<()> {
+    match command {
+        Command::Info(a) => info::run(&a, allowed),
+        Command::Bench(a) => bench::run_bench(&a, allowed),
+        Command::Track(a) => bench::run_track(&a, allowed),
+        Command::Solve(a) => solve::run(&a, allowed),
+        #[cfg(feature = "gui")]
+        Command::Screenshot(a) => screenshot::run(&a, allowed),
+    }
+}
+
+fn solver_arg() -> PossibleValuesParser {
+    PossibleValuesParser::new(SOLVER_NAMES)
+}
+
+/// A RIG argument, read: a file, or (when no such file exists) a built-in rig by name.
+pub struct RigSource {
+    pub bytes: Vec<u8>,
+    /// Where the file's references resolve (`None` for a built-in rig).
+    pub folders: Option<Folders>,
+    /// The path as given, or the built-in rig's name.
+    pub label: String,
+    /// The file read (`None` for a built-in rig).
+    pub input: Option<FileRef>,
+}
+
+impl RigSource {
+    /// Reads `path`, or the built-in rig it names.
+    pub fn read(path: &Path, allowed: &[PathBuf]) -> Result<Self> {
+        if std::fs::symlink_metadata(path).is_err() {
+            if let Some(b) = path.to_str().and_then(crate::io::builtin::builtin) {
+                return Ok(Self {
+                    bytes: b.gltf.as_bytes().to_vec(),
+                    folders: None,
+                    label: b.name.to_string(),
+                    input: None,
+                });
+            }
+        }
+        let read = gltf_import::read_file(path)?;
+        Ok(Self {
+            bytes: read.bytes,
+            folders: Some(Folders::beside(path, allowed)),
+            label: path.display().to_string(),
+            input: Some(read.file.described("the file the rig came from")),
+        })
+    }
+
+    /// The rig.
+    pub fn load(&self) -> Result<RigFile> {
+        let mut rf =
+            gltf_import::load_rig_from_slice(&self.bytes, self.folders.as_ref(), &self.label)?;
+        rf.inputs.splice(0..0, self.input.clone());
+        Ok(rf)
+    }
+
+    /// The rig with its glTF document (for meshes).
+    pub fn load_gltf(&self) -> Result<GltfAsset> {
+        let mut asset =
+            gltf_import::load_gltf_from_slice(&self.bytes, self.folders.as_ref(), &self.label)?;
+        asset.rig_file.inputs.splice(0..0, self.input.clone());
+        Ok(asset)
+    }
+}
+
+/// The median, or `None` for no values.
+fn median(v: &[f64]) -> Option<f64> {
+    percentile(v, 50.0)
+}
+
+/// The `p`-th percentile (linear between ranks), or `None` for no values.
+fn percentile(v: &[f64], p: f64) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let pos = p / 100.0 * (s.len() - 1) as f64;
+    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+    Some(s[lo] + (s[hi] - s[lo]) * (pos - lo as f64))
+}
+
+/// A figure for a summary line, `-` when there is none.
+fn figure(v: Option<f64>, decimals: usize) -> String {
+    v.map_or_else(|| "-".to_string(), |v| format!("{v:.decimals$}"))
+}
+
+/// Opens the interactive window on `rig` (or the default built-in rig).
+#[cfg(feature = "gui")]
+pub fn open_window(
+    rig: Option<&Path>,
+    dump_state: Option<&Path>,
+    allowed: &[PathBuf],
+    launched: Instant,
+) -> Result<()> {
+    crate::app::run_window(crate::app::AppOptions {
+        rig: rig.map(Path::to_path_buf),
+        dump_state: dump_state.map(Path::to_path_buf),
+        allowed_dirs: allowed.to_vec(),
+        launched: Some(launched),
+    })
+}
+
+/// Without the `gui` feature there is no window.
+#[cfg(not(feature = "gui"))]
+pub fn open_window(
+    _rig: Option<&Path>,
+    _dump_state: Option<&Path>,
+    _allowed: &[PathBuf],
+    _launched: Instant,
+) -> Result<()> {
+    anyhow::bail!(
+        "this build has no window (built without the `gui` feature); run a subcommand (see --help)"
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn summaries_of_no_values_say_so() {
+        assert_eq!(median(&[]), None);
+        assert_eq!(figure(median(&[]), 1), "-");
+        assert_eq!(median(&[3.0, 1.0, 2.0]), Some(2.0));
+        assert_eq!(median(&[1.0, 2.0]), Some(1.5));
+        assert_eq!(percentile(&[1.0, 2.0, 3.0], 100.0), Some(3.0));
+    }
+}
