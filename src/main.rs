@@ -11,6 +11,11 @@ fn main() -> ExitCode {
         env_logger::Env::default().default_filter_or("warn,wgpu_hal=error"),
     )
     .init();
+    // interrupted (Ctrl-C, SIGTERM) while writing: leave no temporary file behind
+    let _ = ctrlc::set_handler(|| {
+        ik_playground::io::files::remove_pending_temporaries();
+        std::process::exit(130);
+    });
     let args = match Cli::try_parse() {
         Ok(a) => a,
         Err(e) => {
@@ -21,12 +26,14 @@ fn main() -> ExitCode {
     };
     let result = match args.command {
         Some(command) => cli::run(command, &args.allow_dirs),
-        None => cli::open_window(
-            args.rig.as_deref(),
-            args.dump_state.as_deref(),
-            &args.allow_dirs,
-            launched,
-        ),
+        None => cli::check_window_rig(args.rig.as_deref()).and_then(|()| {
+            cli::open_window(
+                args.rig.as_deref(),
+                args.dump_state.as_deref(),
+                &args.allow_dirs,
+                launched,
+            )
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -528,18 +528,18 @@ fn inputs_that_are_not_regular_files_are_refused_at_once() {
         arm("buf.bin", "fifo.png", [-3.0, 3.0]),
     )
     .expect("w");
-    // a 1 GiB + 1 sparse file: over the cap, refused before a byte is read
+    // a sparse file one byte over the cap, refused before a byte is read
     let big = d.join("big.glb");
     std::fs::File::create(&big)
         .expect("create")
-        .set_len((1 << 30) + 1)
+        .set_len(ik_playground::io::files::MAX_RIG_FILE + 1)
         .expect("sparse");
     let goal = "--goal=tip=1,1,0";
     let cases: &[(&[&str], &[&str])] = &[
         (&["info", "fifo.gltf"], &["fifo.gltf", "FIFO"]),
         (&["info", "/dev/zero"], &["/dev/zero", "device"]),
         (&["info", "folder.gltf"], &["folder.gltf", "directory"]),
-        (&["info", "big.glb"], &["big.glb", "at most 1 GiB"]),
+        (&["info", "big.glb"], &["big.glb", "at most 512 MiB"]),
         (&["info", "fifo-buffer.gltf"], &["fifo.bin", "FIFO"]),
         (&["info", "zero-buffer.gltf"], &["zero.bin"]),
         (&["solve", "fifo.gltf", goal, "--out", "o.glb"], &["FIFO"]),
@@ -999,4 +999,235 @@ fn jpeg_outputs_are_jpeg_and_the_window_never_overflows_its_plots() {
         );
         assert_eq!(r.code, 0, "{lab}: {}", r.stderr);
     }
+}
+
+/// References are taken apart one way by every reader: escapes that are not UTF-8 are refused
+/// (never read as another file), `DATA:` is a data URI in any case, a non-ASCII name is a name,
+/// and a URI with another scheme is never read (a buffer so referenced fails the load).
+#[test]
+fn every_reader_takes_references_apart_alike() {
+    let root = tempfile::tempdir().expect("temp dir");
+    let dir = rig_folder(root.path());
+    let d = dir.as_path();
+    let lossy = "tex\u{FFFD}.png";
+    std::fs::write(d.join(lossy), b"LOSSY-DECODED-NEIGHBOUR").expect("w");
+    std::fs::write(
+        d.join("pct.gltf"),
+        arm("buf.bin", "tex%FF.png", [-3.0, 3.0]),
+    )
+    .expect("w");
+    let r = run(
+        d,
+        &["solve", "pct.gltf", "--goal=tip=1,1,0", "--out", "o.glb"],
+    );
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(r.stderr.contains("image 0"), "{}", r.stderr);
+    let out = std::fs::read(d.join("o.glb")).expect("written");
+    assert!(
+        !out.windows(9).any(|w| w == b"NEIGHBOUR"),
+        "another file was embedded"
+    );
+    // a non-ASCII image name, and a data URI in upper case with a non-ASCII header
+    std::fs::write(d.join("日本.png"), png_bytes()).expect("w");
+    std::fs::write(d.join("jp.gltf"), arm("buf.bin", "日本.png", [-3.0, 3.0])).expect("w");
+    let r = run(d, &["info", "jp.gltf"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let r = run(
+        d,
+        &["solve", "jp.gltf", "--goal=tip=1,1,0", "--out", "jp.glb"],
+    );
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    std::fs::write(
+        d.join("upper.gltf"),
+        arm(
+            "DATA:application/octet-stream;base64,AAAAAAAAAAAAAAAAAAAAAA==",
+            "DATA:image/png;base64,AAAA",
+            [-3.0, 3.0],
+        ),
+    )
+    .expect("w");
+    let r = run(d, &["info", "upper.gltf"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    std::fs::write(
+        d.join("odd.gltf"),
+        arm("data:é123456,AAAA", "tex.png", [-3.0, 3.0]),
+    )
+    .expect("w");
+    let r = run(d, &["info", "odd.gltf"]);
+    refused(&r, 1, &["buffer 0"], "a data URI with an odd header");
+    assert!(
+        !r.stderr.contains("panic") && !r.stderr.contains("internal"),
+        "{}",
+        r.stderr
+    );
+    for uri in [
+        "http://example.com/buf.bin",
+        "C:/assets/buf.bin",
+        "ftp://x/y",
+    ] {
+        std::fs::write(d.join("web.gltf"), arm(uri, "tex.png", [-3.0, 3.0])).expect("w");
+        let r = run(
+            d,
+            &["solve", "web.gltf", "--goal=tip=1,1,0", "--out", "w.glb"],
+        );
+        refused(&r, 1, &["buffer 0"], uri);
+        assert!(!d.join("w.glb").exists(), "{uri}");
+    }
+}
+
+/// Caps hold across a file's references, not just per file: four buffers on one big file, five
+/// images on one big image file, each within its own cap, stay within the run's memory.
+#[test]
+fn the_caps_hold_across_a_files_references() {
+    let root = tempfile::tempdir().expect("temp dir");
+    let d = root.path();
+    std::fs::File::create(d.join("big.bin"))
+        .expect("create")
+        .set_len(300 << 20)
+        .expect("sparse");
+    let pin = json!({"joint": "revolute", "axis": [0, 0, 1]});
+    let nodes = json!([
+        {"name": "base", "children": [1], "extras": {"ik": pin}},
+        {"name": "tip", "translation": [1, 0, 0]}
+    ]);
+    let four = json!({
+        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}], "nodes": nodes,
+        "buffers": vec![json!({"uri": "big.bin", "byteLength": 300u64 << 20}); 4],
+    });
+    std::fs::write(d.join("four.gltf"), four.to_string()).expect("w");
+    let r = run(d, &["info", "four.gltf"]);
+    refused(&r, 1, &["together"], "four big buffers");
+    std::fs::File::create(d.join("big.png"))
+        .expect("create")
+        .set_len(250 << 20)
+        .expect("sparse");
+    let five = json!({
+        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}], "nodes": nodes,
+        "images": vec![json!({"uri": "big.png"}); 5],
+    });
+    std::fs::write(d.join("five.gltf"), five.to_string()).expect("w");
+    let r = run(
+        d,
+        &["solve", "five.gltf", "--goal=tip=0,1,0", "--out", "o.glb"],
+    );
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(r.stderr.contains("together"), "{}", r.stderr);
+    // a node name longer than any column
+    let long = json!({
+        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+        "nodes": [{"name": "n".repeat(70_000)}],
+    });
+    std::fs::write(d.join("long.gltf"), long.to_string()).expect("w");
+    let r = run(d, &["info", "long.gltf"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+}
+
+/// Interrupted (SIGINT, SIGTERM) at any moment, a command leaves its output whole (old or new)
+/// and no temporary file behind.
+#[test]
+fn an_interrupted_write_leaves_no_temporary() {
+    let root = tempfile::tempdir().expect("temp dir");
+    let d = root.path();
+    std::fs::File::create(d.join("big.bin"))
+        .expect("create")
+        .set_len(200 << 20)
+        .expect("sparse");
+    let pin = json!({"joint": "revolute", "axis": [0, 0, 1]});
+    let doc = json!({
+        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+        "nodes": [
+            {"name": "base", "children": [1], "extras": {"ik": pin}},
+            {"name": "tip", "translation": [1, 0, 0]}
+        ],
+        "buffers": [{"uri": "big.bin", "byteLength": 200u64 << 20}],
+    });
+    std::fs::write(d.join("big.gltf"), doc.to_string()).expect("w");
+    std::fs::write(d.join("o.glb"), b"old").expect("w");
+    for (k, signal) in [
+        (1, libc::SIGINT),
+        (2, libc::SIGTERM),
+        (3, libc::SIGINT),
+        (4, libc::SIGTERM),
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_ik-playground"))
+            .args(["solve", "big.gltf", "--goal=tip=0,1,0", "--out", "o.glb"])
+            .current_dir(d)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("runs");
+        std::thread::sleep(Duration::from_millis(150 * k));
+        // SAFETY: signalling our own child.
+        unsafe { libc::kill(child.id() as libc::pid_t, signal) };
+        let _ = child.wait();
+        no_temporaries(d);
+        let now = std::fs::read(d.join("o.glb")).expect("there");
+        assert!(
+            now == b"old" || now.starts_with(b"glTF"),
+            "a partial output"
+        );
+    }
+}
+
+#[test]
+fn names_and_paths_that_cannot_be_taken_are_said_plainly() {
+    let root = tempfile::tempdir().expect("temp dir");
+    let dir = rig_folder(root.path());
+    let d = dir.as_path();
+    // an output that names a folder is refused before any work
+    let r = run(
+        d,
+        &["solve", "arm.gltf", "--goal=tip=1,1,0", "--out", "new.glb/"],
+    );
+    refused(&r, 1, &["new.glb/", "folder"], "a trailing slash");
+    // a mistyped subcommand is a usage error
+    let r = run(d, &["bogus"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("bogus"), "{}", r.stderr);
+    // a name with control characters is escaped in messages
+    planar_targets(d, &["theta1", "theta2"], &["tip"], 1);
+    let mut t: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("t.targets.json")).expect("r")).expect("j");
+    t["effectors"] = json!(["\u{1b}[2Jtip"]);
+    std::fs::write(d.join("t.targets.json"), t.to_string()).expect("w");
+    let r = run(d, &["bench", "t.targets.json"]);
+    refused(&r, 1, &["not in the chain"], "an escape in a name");
+    assert!(!r.stderr.contains('\u{1b}'), "{:?}", r.stderr);
+    // a chain given as a file: URI is followed when its folder is allowed
+    let lib = root.path().join("lib");
+    std::fs::create_dir(&lib).expect("mkdir");
+    std::fs::write(
+        lib.join("p.gltf"),
+        builtin::generate_gltf("planar2").expect("gen"),
+    )
+    .expect("w");
+    t["effectors"] = json!(["tip"]);
+    t["chain"] = json!(format!("file://{}", lib.join("p.gltf").display()));
+    std::fs::write(d.join("f.targets.json"), t.to_string()).expect("w");
+    let r = run(d, &["bench", "f.targets.json"]);
+    refused(&r, 1, &["chain", "outside"], "a file: chain, not allowed");
+    let lib_s = lib.display().to_string();
+    let r = run(d, &["bench", "f.targets.json", "--allow-dir", &lib_s]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+}
+
+#[cfg(feature = "gui")]
+#[test]
+fn a_window_larger_than_the_gpu_takes_is_refused() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let r = run_in(
+        dir.path(),
+        &[
+            "screenshot",
+            "planar2",
+            "--window",
+            "--size",
+            "8193x600",
+            "--out",
+            "w.png",
+        ],
+        WINDOW_LIMIT,
+    );
+    refused(&r, 1, &["8192"], "a window wider than 8192");
 }

@@ -72,8 +72,12 @@ fn a_million_nodes_load_or_are_refused_cleanly() {
             assert!(w.iter().all(|t| t.translation.is_finite()));
         }
         Err(e) => {
+            // refused before it is parsed (too many JSON values) or after (too many nodes)
             let e = e.to_string();
-            assert!(e.contains("million.gltf") && e.contains("nodes"), "{e}");
+            assert!(
+                e.contains("million.gltf") && (e.contains("nodes") || e.contains("JSON values")),
+                "{e}"
+            );
         }
     }
 }

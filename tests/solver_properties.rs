@@ -358,3 +358,135 @@ fn huge_finite_limits_never_panic_any_method() {
     }
     assert!(ran >= 2 * (SOLVER_NAMES.len() - 1), "only {ran} cases ran");
 }
+
+/// A goal on a point off its joint's origin (a childless bone's tip) is reached by that point,
+/// by every method that takes the problem, single seed and with restarts.
+#[test]
+fn goals_on_bone_tips_are_reached_by_the_tip() {
+    let pin = |axis| JointKind::Revolute {
+        axis,
+        limits: Some(Limits { lo: -2.5, hi: 2.5 }),
+    };
+    let link = |i: usize, parent: Option<usize>, t: DVec3, kind| {
+        Joint::new(
+            format!("j{i}"),
+            parent,
+            Trs {
+                translation: t,
+                ..Trs::IDENTITY
+            },
+            kind,
+        )
+    };
+    // a ball root, a pin elbow, and a ball "hand" with no child: its tip is the grabbed point
+    let rig = Rig::new(vec![
+        link(
+            0,
+            None,
+            DVec3::ZERO,
+            JointKind::Ball {
+                limits: BallLimits::FREE,
+            },
+        ),
+        link(1, Some(0), DVec3::Y * 0.4, pin(DVec3::Z)),
+        link(
+            2,
+            Some(1),
+            DVec3::Y * 0.35,
+            JointKind::Ball {
+                limits: BallLimits::FREE,
+            },
+        ),
+    ])
+    .expect("valid");
+    let tip = DVec3::Y * 0.2;
+    let mut rng = SmallRng::seed_from_u64(5);
+    let mut ran = 0;
+    for name in SOLVER_NAMES {
+        for trial in 0..6 {
+            // a target made by FK of a random pose, so it is reachable
+            let truth = random_pose(&mut rng, &rig);
+            let mut w = Vec::new();
+            forward_kinematics(&rig, &truth, &mut w);
+            let target = w[2].transform_point3(tip);
+            let goals = [Goal::position(2, target).with_point(tip)];
+            let problem = Problem::new(&rig, &goals);
+            let mut solver = ik::solver_by_name(name).expect("known");
+            if solver.check(&problem).is_err() {
+                continue;
+            }
+            let mut q = rig.rest_pose();
+            let opts = SolveOptions {
+                restarts: Some(Restarts {
+                    budget: Duration::from_millis(100),
+                    seed: trial,
+                }),
+                ..SolveOptions::default()
+            };
+            let r = ik::solve(solver.as_mut(), &problem, &mut q, &opts).expect("solves");
+            forward_kinematics(&rig, &q, &mut w);
+            let got = w[2].transform_point3(tip);
+            let check = ik::evaluate(&problem, &q, 1.0);
+            assert_eq!(r.converged, check.within(&problem.tolerance), "{name}");
+            if r.converged {
+                assert!(
+                    (got - target).length() <= problem.tolerance.position * 1.01,
+                    "{name}"
+                );
+            }
+            assert!(
+                r.converged || *name == "two-bone",
+                "{name} trial {trial}: {r:?}"
+            );
+            ran += 1;
+        }
+    }
+    assert!(ran >= 6 * (SOLVER_NAMES.len() - 1), "only {ran} cases ran");
+}
+
+/// A goal's chain root: only the joints from the root down to the effector move, for every
+/// method, restarts included.
+#[test]
+fn nothing_above_a_goals_chain_root_moves() {
+    let mut rng = SmallRng::seed_from_u64(11);
+    let mut ran = 0;
+    for trial in 0..8 {
+        let rig = random_rig(&mut rng, 9);
+        let leaf = *rig.leaves().last().expect("a leaf");
+        let path = rig.path_to_root(leaf);
+        // the chain starts half way down the path
+        let root = path[path.len() / 2];
+        let mut q0 = random_pose(&mut rng, &rig);
+        limits::project(&rig, &mut q0);
+        let mut w = Vec::new();
+        forward_kinematics(&rig, &q0, &mut w);
+        let target = w[leaf].translation + DVec3::new(0.05, -0.03, 0.02);
+        let goals = [Goal::position(leaf, target).with_root(Some(root))];
+        let problem = Problem::new(&rig, &goals);
+        for name in SOLVER_NAMES {
+            let mut solver = ik::solver_by_name(name).expect("known");
+            if solver.check(&problem).is_err() {
+                continue;
+            }
+            let mut q = q0.clone();
+            let opts = SolveOptions {
+                restarts: Some(Restarts {
+                    budget: Duration::from_millis(20),
+                    seed: trial,
+                }),
+                ..SolveOptions::default()
+            };
+            ik::solve(solver.as_mut(), &problem, &mut q, &opts).expect("solves");
+            for j in 0..rig.len() {
+                let on_chain = rig.is_ancestor_or_self(root, j) && rig.is_ancestor_or_self(j, leaf);
+                if !on_chain {
+                    for d in rig.dof_range(j) {
+                        assert_eq!(q[d], q0[d], "{name} trial {trial}: joint {j} moved");
+                    }
+                }
+            }
+            ran += 1;
+        }
+    }
+    assert!(ran >= 8 * 5, "only {ran} cases ran");
+}

@@ -59,6 +59,7 @@ fn independent_jacobian(app: &PlaygroundApp, space: JacobianSpace) -> DMatrix<f6
         .filter(|g| g.enabled)
         .map(|g| EffectorRows {
             joint: g.effector,
+            point: g.point,
             orientation: g.mode == GoalMode::Pose,
         })
         .collect();

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use glam::{DAffine3, DQuat, DVec3};
 
-use crate::ik::{Goal, Tolerance};
+use crate::ik::{body, Goal, Role, Tolerance};
 use crate::io::{self, builtin, files, RigFile};
 use crate::kinematics::{FkCache, Rig};
 
@@ -17,6 +17,10 @@ pub enum Source {
     File(PathBuf),
 }
 
+fn tip_role() -> Role {
+    Role::Tip
+}
+
 /// Whether a goal constrains the position only or the whole frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum GoalMode {
@@ -27,8 +31,12 @@ pub enum GoalMode {
 /// A goal as the user edits it.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GoalEntry {
-    /// Joint whose origin chases the goal.
+    /// Joint whose point chases the goal.
     pub effector: usize,
+    /// The grabbed point in the effector joint's frame (a childless bone's tip; else zero, the
+    /// joint's origin).
+    #[serde(default)]
+    pub point: DVec3,
     /// Target position, world space.
     pub position: DVec3,
     /// Target orientation (used in [`GoalMode::Pose`]).
@@ -42,8 +50,12 @@ pub struct GoalEntry {
     pub pinned: bool,
     /// A pole goal (an elbow or knee hint) rather than an effector's goal.
     pub pole: bool,
-    /// Only the joints from this one down move for this goal (a pole turns its limb only).
+    /// The goal's chain root: only the joints from this one down to the effector move for it
+    /// (an arm's goal its arm, a pole its limb); `None`: the whole body above the effector.
     pub root: Option<usize>,
+    /// What the goal stands for (a hand, a foot, the head, or any other chain's tip).
+    #[serde(default = "tip_role")]
+    pub role: Role,
     /// Set after the solver stopped short of this goal (shown as unreachable).
     pub unreachable: bool,
 }
@@ -51,10 +63,11 @@ pub struct GoalEntry {
 impl GoalEntry {
     /// A position goal sitting exactly on the effector's current frame.
     #[must_use]
-    pub fn at(effector: usize, world: &DAffine3) -> Self {
+    pub fn at(effector: usize, point: DVec3, world: &DAffine3) -> Self {
         Self {
             effector,
-            position: world.translation,
+            point,
+            position: world.transform_point3(point),
             orientation: DQuat::from_mat3(&world.matrix3.orthonormalize_or_identity()).normalize(),
             mode: GoalMode::Position,
             weight: 1.0,
@@ -63,8 +76,17 @@ impl GoalEntry {
             pinned: false,
             pole: false,
             root: None,
+            role: Role::Tip,
             unreachable: false,
         }
+    }
+
+    /// Puts the goal on its effector's point and frame at the world transforms `world`.
+    pub fn snap(&mut self, world: &[DAffine3]) {
+        let here = Self::at(self.effector, self.point, &world[self.effector]);
+        self.position = here.position;
+        self.orientation = here.orientation;
+        self.unreachable = false;
     }
 
     /// The solver's view of this goal.
@@ -74,7 +96,8 @@ impl GoalEntry {
             GoalMode::Position => Goal::position(self.effector, self.position),
             GoalMode::Pose => Goal::pose(self.effector, self.position, self.orientation),
         };
-        g.with_weight(self.weight)
+        g.with_point(self.point)
+            .with_weight(self.weight)
             .with_priority(self.priority)
             .with_root(self.root)
     }
@@ -127,12 +150,15 @@ pub struct Document {
     pub model: Option<std::sync::Arc<crate::render::MeshModel>>,
     /// Why the meshes are not drawn, or what was left out of them (undecodable images, …).
     pub model_note: Option<String>,
+    /// The file as the `gltf` crate reads it (meshes, animations), parsed once on open.
+    asset: Option<std::sync::Arc<io::gltf_import::GltfAsset>>,
     fk: FkCache,
 }
 
 impl Document {
-    /// A document for a loaded rig, at its rest pose, with default goals on the natural
-    /// effectors (`preferred` names first, else the deepest leaves), each on its effector.
+    /// A document for a loaded rig, at its rest pose, with its default goals
+    /// ([`body::default_goals`]: the `preferred` names when any exist, else by role), each on
+    /// its effector's grabbed point, moving its own chain.
     #[must_use]
     pub fn new(name: String, source: Source, file: RigFile, preferred: &[&str]) -> Self {
         let q = file
@@ -147,6 +173,7 @@ impl Document {
             clips: Vec::new(),
             model: None,
             model_note: None,
+            asset: None,
             locked: vec![false; file.rig.len()],
             file,
             q,
@@ -155,9 +182,11 @@ impl Document {
             fk: FkCache::new(),
         };
         doc.update_fk();
-        let effectors = default_effectors(doc.rig(), preferred);
-        for e in effectors {
-            doc.goals.push(GoalEntry::at(e, &doc.world()[e]));
+        for g in body::default_goals(doc.rig(), &doc.file.hints, preferred) {
+            let mut entry = GoalEntry::at(g.effector, g.point, &doc.world()[g.effector]);
+            entry.root = Some(g.chain_root);
+            entry.role = g.role;
+            doc.goals.push(entry);
         }
         doc
     }
@@ -171,7 +200,7 @@ impl Document {
             b.name.to_string(),
             Source::Builtin(b.name.to_string()),
             file,
-            builtin_effectors(b.name),
+            b.effectors,
         );
         doc.source_bytes = std::sync::Arc::from(b.gltf.as_bytes());
         Ok(doc)
@@ -201,30 +230,35 @@ impl Document {
             || path.display().to_string(),
             |n| n.to_string_lossy().into_owned(),
         );
-        let mut doc = Self::new(name, Source::File(path.to_path_buf()), file, &[]);
-        doc.source_bytes = std::sync::Arc::from(bytes);
-        if let Some(asset) = doc.asset() {
-            // The animations and meshes are read through the `gltf` crate, whose readers
-            // assert on some malformed data our checks may not have foreseen: a panic in one
-            // costs the file that part (with a note), not the session.
-            let clips = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                io::animation::clips(&asset)
-            }));
-            let model = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                crate::render::MeshModel::from_asset(&asset)
-            }));
-            let mut notes = Vec::new();
-            match clips {
-                Ok(c) => doc.clips = c,
+        // The animations and meshes are read through the `gltf` crate (its document parsed
+        // once and kept), whose readers assert on some malformed data our checks may not have
+        // foreseen: a panic in one costs the file that part (with a note), not the session.
+        let asset = io::gltf_import::load_gltf_from_slice(&bytes, Some(&folders), &label).ok();
+        let mut notes = Vec::new();
+        let mut clips = Vec::new();
+        let mut model = None;
+        if let Some(asset) = &asset {
+            match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                io::animation::clips(asset)
+            })) {
+                Ok(c) => clips = c,
                 Err(_) => {
                     notes.push("its animations could not be read (malformed data)".to_string())
                 }
             }
-            match model {
-                Ok(Ok(m)) => {
+            let read = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                io::mesh::primitives(asset).map(|prims| {
+                    let model = crate::render::MeshModel::from_asset_primitives(asset, &prims);
+                    (prims, model)
+                })
+            }));
+            match read {
+                Ok(Ok((prims, m))) => {
+                    // what the skinned meshes say about the bones (their tips, which deform)
+                    io::mesh::add_body_hints(&mut file, &prims);
                     notes.extend(m.warnings.iter().cloned());
                     if !m.is_empty() {
-                        doc.model = Some(std::sync::Arc::new(m));
+                        model = Some(std::sync::Arc::new(m));
                     }
                 }
                 Ok(Err(e)) => notes.push(format!("{e}; the skeleton is drawn alone")),
@@ -233,31 +267,30 @@ impl Document {
                     path.display()
                 )),
             }
-            if !notes.is_empty() {
-                doc.model_note = Some(notes.join("; "));
-            }
+        }
+        let mut doc = Self::new(name, Source::File(path.to_path_buf()), file, &[]);
+        doc.source_bytes = std::sync::Arc::from(bytes);
+        doc.clips = clips;
+        doc.model = model;
+        doc.asset = asset.map(std::sync::Arc::new);
+        if !notes.is_empty() {
+            doc.model_note = Some(notes.join("; "));
         }
         Ok(doc)
     }
 
-    /// The source file as a `gltf` document with its buffers (for animations); `None` when the
-    /// `gltf` crate does not accept it (the rig itself loaded through our own checks).
+    /// The source file as a `gltf` document with its buffers (for animations), parsed once on
+    /// open; `None` for a built-in rig or when the `gltf` crate does not accept the file (the rig
+    /// itself loaded through our own checks).
     #[must_use]
-    pub fn asset(&self) -> Option<io::gltf_import::GltfAsset> {
-        let mut asset = io::gltf_import::load_gltf_from_slice(
-            &self.source_bytes,
-            self.file.folders.as_ref(),
-            &self.name,
-        )
-        .ok()?;
-        asset.rig_file.path.clone_from(&self.file.path);
-        Some(asset)
+    pub fn asset(&self) -> Option<&io::gltf_import::GltfAsset> {
+        self.asset.as_deref()
     }
 
     /// Poses the rig as animation `clip` at `time` (s) and puts every goal on its effector;
     /// `false` when there is no such animation.
     pub fn pose_from_animation(&mut self, clip: usize, time: f64) -> bool {
-        let Some(asset) = self.asset() else {
+        let Some(asset) = self.asset.clone() else {
             return false;
         };
         let sampled = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
@@ -271,12 +304,9 @@ impl Document {
         }
         self.q = q;
         self.update_fk();
-        for k in 0..self.goals.len() {
-            let e = self.goals[k].effector;
-            let here = GoalEntry::at(e, &self.world()[e]);
-            self.goals[k].position = here.position;
-            self.goals[k].orientation = here.orientation;
-            self.goals[k].unreachable = false;
+        let world = self.fk.world();
+        for g in &mut self.goals {
+            g.snap(world);
         }
         true
     }
@@ -334,6 +364,23 @@ impl Document {
         let bytes = io::bench::json_bytes(&v)
             .map_err(|e| files::FileError::new(out, format!("cannot write the pose: {e}")))?;
         files::write_one(out, &bytes, &self.file.inputs)
+    }
+
+    /// Puts goal `k` on its effector's point and frame (no-op for a goal that does not exist).
+    pub fn snap_goal(&mut self, k: usize) {
+        if let Some(g) = self.goals.get_mut(k) {
+            g.snap(self.fk.world());
+        }
+    }
+
+    /// Puts every goal whose effector `joint` moves on its effector (after a slider moved it).
+    pub fn snap_goals_moved_by(&mut self, joint: usize) {
+        let (rig, world) = (&self.file.rig, self.fk.world());
+        for g in &mut self.goals {
+            if rig.is_ancestor_or_self(joint, g.effector) {
+                g.snap(world);
+            }
+        }
     }
 
     /// The rig.
@@ -439,70 +486,8 @@ impl Document {
     pub fn goals_met(&self, tol: &Tolerance) -> bool {
         let world = self.world();
         self.goals.iter().filter(|g| g.enabled).all(|g| {
-            let w = &world[g.effector];
-            let dp = (w.translation - g.position).length();
+            let dp = (world[g.effector].transform_point3(g.point) - g.position).length();
             dp <= tol.position
         })
     }
-}
-
-fn builtin_effectors(name: &str) -> &'static [&'static str] {
-    match name {
-        "humanoid" => &["hand_l", "hand_r", "foot_l", "foot_r"],
-        "arm7" => &["flange"],
-        _ => &["tip"],
-    }
-}
-
-/// Effectors for default goals: the `preferred` names that exist, else up to four of the
-/// deepest leaves that at least two DOF-bearing joints move, one per hand (a heuristic: leaves
-/// branching off a joint with four or more children count once).
-fn default_effectors(rig: &Rig, preferred: &[&str]) -> Vec<usize> {
-    let named: Vec<usize> = preferred.iter().filter_map(|n| rig.find(n)).collect();
-    if !named.is_empty() {
-        return named;
-    }
-    let mut leaves: Vec<(usize, usize)> = rig
-        .leaves()
-        .into_iter()
-        .map(|l| {
-            let movers = rig
-                .path_to_root(l)
-                .iter()
-                .filter(|&&j| rig.joint(j).kind.dof_count() > 0)
-                .count();
-            (movers, l)
-        })
-        .filter(|&(movers, _)| movers >= 2)
-        .collect();
-    leaves.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
-    // The deepest leaves, one per hand: leaves branching off a joint with four or more
-    // children (fingers off a wrist) count once — hips and shoulders have fewer.
-    let hand_of = |leaf: usize| {
-        let mut at = rig.joint(leaf).parent;
-        while let Some(j) = at {
-            let children = rig.children(j).len();
-            if children >= 2 {
-                return (children >= 4).then_some(j);
-            }
-            at = rig.joint(j).parent;
-        }
-        None
-    };
-    let mut out: Vec<usize> = Vec::new();
-    let mut hands: Vec<usize> = Vec::new();
-    for &(_, l) in &leaves {
-        if out.len() == 4 {
-            break;
-        }
-        if let Some(h) = hand_of(l) {
-            if hands.contains(&h) {
-                continue;
-            }
-            hands.push(h);
-        }
-        out.push(l);
-    }
-    out.sort_unstable();
-    out
 }

@@ -357,15 +357,7 @@ impl PlaygroundApp {
                     // Forward kinematics by hand: the goals of the effectors this joint moves
                     // follow them, so IK does not pull the rig back.
                     if let Some(joint) = doc.file.rig.joint_of_dof(dof) {
-                        for k in 0..doc.goals.len() {
-                            let e = doc.goals[k].effector;
-                            if doc.file.rig.is_ancestor_or_self(joint, e) {
-                                let snapped = GoalEntry::at(e, &doc.world()[e]);
-                                doc.goals[k].position = snapped.position;
-                                doc.goals[k].orientation = snapped.orientation;
-                                doc.goals[k].unreachable = false;
-                            }
-                        }
+                        doc.snap_goals_moved_by(joint);
                     }
                     self.active = true;
                 }
@@ -405,7 +397,11 @@ impl PlaygroundApp {
             }
             Command::AddGoal { effector } => {
                 if effector < doc.rig().len() {
-                    let g = GoalEntry::at(effector, &doc.world()[effector]);
+                    // on the joint's grabbed point (a childless bone's tip); a goal the user
+                    // adds moves the whole body above it
+                    let point = ik::body::grab_point(doc.rig(), &doc.file.hints, effector);
+                    let mut g = GoalEntry::at(effector, point, &doc.world()[effector]);
+                    g.role = ik::body::role_of(doc.rig(), effector);
                     doc.goals.push(g);
                     doc.selection = Selection::Goal(doc.goals.len() - 1);
                 }
@@ -456,15 +452,7 @@ impl PlaygroundApp {
                     self.active = true;
                 }
             }
-            Command::SnapGoal(k) => {
-                if let Some(e) = doc.goals.get(k).map(|g| g.effector) {
-                    let snapped = GoalEntry::at(e, &doc.world()[e]);
-                    let g = &mut doc.goals[k];
-                    g.position = snapped.position;
-                    g.orientation = snapped.orientation;
-                    g.unreachable = false;
-                }
-            }
+            Command::SnapGoal(k) => doc.snap_goal(k),
             Command::SetGoalPriority { goal, priority } => {
                 if let Some(g) = doc.goals.get_mut(goal) {
                     g.priority = priority.min(ik::MAX_PRIORITY);
@@ -472,13 +460,12 @@ impl PlaygroundApp {
                 }
             }
             Command::SetGoalPinned { goal, pinned } => {
-                if let Some(e) = doc.goals.get(goal).map(|g| g.effector) {
-                    let here = GoalEntry::at(e, &doc.world()[e]);
-                    let g = &mut doc.goals[goal];
+                if pinned {
+                    doc.snap_goal(goal);
+                }
+                if let Some(g) = doc.goals.get_mut(goal) {
                     g.pinned = pinned;
                     if pinned {
-                        g.position = here.position;
-                        g.orientation = here.orientation;
                         g.mode = GoalMode::Pose;
                         g.priority = 0;
                         g.unreachable = false;
@@ -490,7 +477,7 @@ impl PlaygroundApp {
                 let effector = doc.goals.get(goal).map(|g| g.effector);
                 match effector.and_then(|e| doc.pole_for(e)) {
                     Some((mid, at)) => {
-                        let mut p = GoalEntry::at(mid, &doc.world()[mid]);
+                        let mut p = GoalEntry::at(mid, DVec3::ZERO, &doc.world()[mid]);
                         p.position = at;
                         p.priority = ik::POLE_PRIORITY;
                         p.pole = true;
@@ -660,7 +647,7 @@ impl PlaygroundApp {
     /// Opens a rig file (or, when no such file exists, the built-in rig of that name). A file
     /// loads off the UI thread; on error the current rig stays and the error is shown.
     pub fn open(&mut self, path: &Path) {
-        if std::fs::symlink_metadata(path).is_err() {
+        if !path.is_file() {
             if let Some(b) = path.to_str().and_then(crate::io::builtin::builtin) {
                 return self.apply(Command::OpenBuiltin(b.name.to_string()));
             }
@@ -752,7 +739,7 @@ impl PlaygroundApp {
         let mut worst: f64 = 0.0;
         for k in idx {
             let g = &mut self.doc.goals[k];
-            let err = (world[g.effector].translation - g.position).length();
+            let err = (world[g.effector].transform_point3(g.point) - g.position).length();
             // a pole is a hint that is rarely met exactly: not "unreachable", not an error
             g.unreachable = !g.pole && self.stats.stalled && err > tol;
             if !g.pole {
@@ -1000,7 +987,7 @@ impl PlaygroundApp {
             .goals
             .iter()
             .map(|g| {
-                let e = world[g.effector].translation;
+                let e = world[g.effector].transform_point3(g.point);
                 serde_json::json!({
                     "effector": rig.joint(g.effector).name,
                     "goal": g.position.to_array(),

@@ -48,8 +48,17 @@ pub struct WindowImage {
     pub outcome: String,
 }
 
+/// The largest window side rendered (the GPUs' common texture limit).
+pub const MAX_WINDOW_SIDE: u32 = 8192;
+
 /// Renders the window on `req.rig` with its goals moved to `req.goals`.
 pub fn render_window(req: &WindowShot) -> Result<WindowImage> {
+    anyhow::ensure!(
+        req.width <= MAX_WINDOW_SIDE && req.height <= MAX_WINDOW_SIDE,
+        "--size {}x{}: the window can be at most {MAX_WINDOW_SIDE} pixels a side",
+        req.width,
+        req.height
+    );
     let size = egui::vec2(req.width as f32, req.height as f32);
     let mut h = Harness::builder()
         .with_size(size)

@@ -207,6 +207,7 @@ impl Viewport {
             if g.enabled {
                 self.markers.push(GoalMarker {
                     effector: g.effector,
+                    point: g.point,
                     position: g.position,
                     unreachable: g.unreachable,
                     pole: g.pole,
@@ -258,6 +259,24 @@ impl Viewport {
             }
             _ => self.scene.skin_palette.clear(),
         }
+    }
+
+    /// The viewport's rectangle in the window (points), as of the last frame.
+    #[must_use]
+    pub fn rect(&self) -> egui::Rect {
+        self.rect
+    }
+
+    /// What the pointer is over (as picked on the last frame), if anything.
+    #[must_use]
+    pub fn hovered_target(&self) -> Option<PickTarget> {
+        self.hovered
+    }
+
+    /// What is under the window position `pos` (points), as the last frame drew it.
+    #[must_use]
+    pub fn pick_at(&self, pos: egui::Pos2) -> Option<PickTarget> {
+        pick(&self.scene, self.ray_at(pos)).map(|h| h.target)
     }
 
     fn ray_at(&self, pos: egui::Pos2) -> crate::render::Ray {

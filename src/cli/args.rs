@@ -90,7 +90,7 @@ pub fn parse_tolerance(s: &str) -> Result<f64, String> {
     positive(s, "a tolerance")
 }
 
-/// A count of at least 1 (iterations, cases).
+/// A count of at least 1 (cases).
 pub fn parse_count(s: &str) -> Result<usize, String> {
     let n: usize = s
         .trim()
@@ -98,6 +98,20 @@ pub fn parse_count(s: &str) -> Result<usize, String> {
         .map_err(|_| format!("'{s}' is not a whole number"))?;
     if n == 0 {
         return Err("must be at least 1".into());
+    }
+    Ok(n)
+}
+
+/// The most iterations one search (`--max-iterations`) or one frame (`--iterations`) may take.
+pub const MAX_ITERATIONS: usize = 1_000_000;
+
+/// An iteration count: at least 1, at most [`MAX_ITERATIONS`].
+pub fn parse_iterations(s: &str) -> Result<usize, String> {
+    let n = parse_count(s)?;
+    if n > MAX_ITERATIONS {
+        return Err(format!(
+            "{n} is more than {MAX_ITERATIONS}, the most iterations taken"
+        ));
     }
     Ok(n)
 }
@@ -207,6 +221,9 @@ mod tests {
             assert!(parse_tolerance(bad).is_err(), "{bad}");
         }
         assert_eq!(parse_count("4"), Ok(4));
+        assert_eq!(parse_iterations("1000000"), Ok(1_000_000));
+        assert!(parse_iterations("1000001").is_err());
+        assert!(parse_iterations("18446744073709551615").is_err());
         for bad in ["0", "-1", "1.5", "x"] {
             assert!(parse_count(bad).is_err(), "{bad}");
         }

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 use clap::Args;
 
-use super::args::{parse_budget_ms, parse_count, parse_tolerance};
+use super::args::{parse_budget_ms, parse_count, parse_iterations, parse_tolerance};
 use super::{figure, median, percentile, solver_arg};
 use crate::ik::{self, Problem, Restarts, SolveOptions, SOLVER_NAMES};
 use crate::io::bench::{self, DofMap, Frames, Mode, Solutions, Targets, Track};
@@ -30,8 +30,8 @@ pub struct BenchArgs {
     #[arg(long, requires = "restarts", default_value_t = 5.0, value_parser = parse_budget_ms)]
     pub budget_ms: f64,
     /// Iteration cap of each search [default: the method's own — 2000 for jt and ccd, which
-    /// converge linearly, 500 for the others].
-    #[arg(long, value_parser = parse_count)]
+    /// converge linearly, 500 for the others; at most 1000000].
+    #[arg(long, value_parser = parse_iterations)]
     pub max_iterations: Option<usize>,
     /// Only the first N cases (a reduced run; `cases_run` is written).
     #[arg(long, value_parser = parse_count)]
@@ -45,8 +45,8 @@ pub struct BenchArgs {
 pub struct TrackArgs {
     /// The tracking file (ik-bench-track/1).
     pub track: PathBuf,
-    /// IK iterations per frame (at least 1).
-    #[arg(long, value_parser = parse_count)]
+    /// IK iterations per frame (1 to 1000000).
+    #[arg(long, value_parser = parse_iterations)]
     pub iterations: usize,
     /// IK method.
     #[arg(long, value_parser = solver_arg(), default_value = SOLVER_NAMES[0])]
@@ -78,15 +78,16 @@ fn load_chain(
         // an output that cannot be written is found before the work, not after it
         outputs.add(out)?;
     }
-    let file = load_rig_allowing(chain_path, allowed)?;
+    let file = load_rig_allowing(chain_path, allowed)
+        .with_context(|| format!("{}: its chain", bench_path.display()))?;
     let named = format!("the chain {} names", bench_path.display());
     for (k, input) in file.inputs.into_iter().enumerate() {
-        let input = if k == 0 {
-            input.described(named.clone())
+        let what = if k == 0 {
+            named.clone()
         } else {
-            input
+            input.what.replace(" of the rig", " of the chain")
         };
-        outputs.add_input(input)?;
+        outputs.add_input(input.described(what))?;
     }
     Ok(Chain {
         rig: file.rig,

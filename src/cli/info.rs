@@ -9,7 +9,7 @@ use clap::Args;
 use serde_json::json;
 
 use super::RigSource;
-use crate::kinematics::{JointKind, Rig};
+use crate::kinematics::{forward_kinematics, JointKind, Rig};
 
 #[derive(Debug, Args)]
 pub struct InfoArgs {
@@ -18,6 +18,19 @@ pub struct InfoArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+}
+
+/// A name with its control characters escaped (a name cannot move the terminal's cursor).
+fn printable(name: &str) -> String {
+    name.chars()
+        .flat_map(|c| {
+            if c.is_control() {
+                c.escape_debug().collect::<Vec<char>>()
+            } else {
+                vec![c]
+            }
+        })
+        .collect()
 }
 
 fn fmt_axis(a: glam::DVec3) -> String {
@@ -108,11 +121,33 @@ fn joint_json(rig: &Rig, i: usize) -> serde_json::Value {
 }
 
 pub(super) fn run(a: &InfoArgs, allowed: &[PathBuf]) -> Result<()> {
-    let file = RigSource::read(&a.rig, allowed)?.load()?;
+    let source = RigSource::read(&a.rig, allowed)?;
+    let file = source.load()?;
     let mut out = std::io::stdout().lock();
     let rig = &file.rig;
     let leaves = rig.leaves();
+    // where every joint is at the file's pose, and the window's default goals
+    let q = file.pose.clone().unwrap_or_else(|| rig.rest_pose());
+    let mut world = Vec::new();
+    forward_kinematics(rig, &q, &mut world);
+    let goals = source.default_goals(&file);
     if a.json {
+        let mut joints: Vec<serde_json::Value> =
+            (0..rig.len()).map(|i| joint_json(rig, i)).collect();
+        for (j, v) in joints.iter_mut().enumerate() {
+            v["origin"] = json!(world[j].translation.to_array());
+        }
+        let goals: Vec<_> = goals
+            .iter()
+            .map(|g| {
+                json!({
+                    "effector": rig.joint(g.effector).name,
+                    "point": world[g.effector].transform_point3(g.point).to_array(),
+                    "chain_root": rig.joint(g.chain_root).name,
+                    "role": g.role.name(),
+                })
+            })
+            .collect();
         let skins: Vec<_> = file
             .skins
             .iter()
@@ -129,7 +164,8 @@ pub(super) fn run(a: &InfoArgs, allowed: &[PathBuf]) -> Result<()> {
             "joint_count": rig.len(),
             "dof_count": rig.dof_count(),
             "dof_names": rig.dof_names(),
-            "joints": (0..rig.len()).map(|i| joint_json(rig, i)).collect::<Vec<_>>(),
+            "joints": joints,
+            "goals": goals,
             "skins": skins,
             "effectors": leaves.iter().map(|&j| rig.joint(j).name.clone()).collect::<Vec<_>>(),
             "warnings": file.warnings,
@@ -145,13 +181,14 @@ pub(super) fn run(a: &InfoArgs, allowed: &[PathBuf]) -> Result<()> {
         rig.dof_count(),
         file.skins.len()
     )?;
+    // long names overflow their column rather than widen it past 64
     let width = rig
         .joints()
         .iter()
-        .map(|j| j.name.chars().count())
+        .map(|j| printable(&j.name).chars().count())
         .max()
         .unwrap_or(4)
-        .max(4);
+        .clamp(4, 64);
     writeln!(
         out,
         "{:>4}  {:<width$}  {:<9}  {:>7}  {:<8}  {:<40}  parent",
@@ -167,27 +204,43 @@ pub(super) fn run(a: &InfoArgs, allowed: &[PathBuf]) -> Result<()> {
         let (axis, limits) = kind_details(&j.kind);
         let parent = j
             .parent
-            .map_or("-".to_string(), |p| rig.joint(p).name.clone());
+            .map_or("-".to_string(), |p| printable(&rig.joint(p).name));
         writeln!(
             out,
             "{i:>4}  {:<width$}  {:<9}  {dofs:>7}  {axis:<8}  {limits:<40}  {parent}",
-            j.name,
+            printable(&j.name),
             j.kind.name()
         )?;
     }
     for (k, s) in file.skins.iter().enumerate() {
         let skel = s
             .skeleton
-            .map_or("-".to_string(), |j| rig.joint(j).name.clone());
+            .map_or("-".to_string(), |j| printable(&rig.joint(j).name));
         writeln!(
             out,
             "skin {k} '{}': {} joints, skeleton {skel}",
-            s.name,
+            printable(&s.name),
             s.joints.len()
         )?;
     }
-    let names: Vec<&str> = leaves.iter().map(|&j| rig.joint(j).name.as_str()).collect();
+    let names: Vec<String> = leaves
+        .iter()
+        .map(|&j| printable(&rig.joint(j).name))
+        .collect();
     writeln!(out, "candidate effectors (leaves): {}", names.join(", "))?;
+    for g in &goals {
+        let p = world[g.effector].transform_point3(g.point);
+        writeln!(
+            out,
+            "default goal: {} on {} at ({}, {}, {}), moving {} down",
+            g.role.name(),
+            printable(&rig.joint(g.effector).name),
+            num(p.x),
+            num(p.y),
+            num(p.z),
+            printable(&rig.joint(g.chain_root).name)
+        )?;
+    }
     for w in &file.warnings {
         writeln!(out, "warning: {w}")?;
     }

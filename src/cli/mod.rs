@@ -14,7 +14,7 @@ mod solve;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::builder::PossibleValuesParser;
 use clap::{Parser, Subcommand};
 
@@ -25,7 +25,7 @@ pub use info::InfoArgs;
 pub use screenshot::ScreenshotArgs;
 pub use solve::SolveArgs;
 
-use crate::ik::SOLVER_NAMES;
+use crate::ik::{DefaultGoal, Goal, SOLVER_NAMES};
 use crate::io::files::{FileRef, Folders};
 use crate::io::gltf_import::{self, GltfAsset};
 use crate::io::RigFile;
@@ -97,18 +97,21 @@ pub struct RigSource {
     pub label: String,
     /// The file read (`None` for a built-in rig).
     pub input: Option<FileRef>,
+    /// The joints a built-in rig names for its default goals (empty for files).
+    pub preferred: &'static [&'static str],
 }
 
 impl RigSource {
-    /// Reads `path`, or the built-in rig it names.
+    /// Reads `path`, or the built-in rig it names (when there is no regular file of that name).
     pub fn read(path: &Path, allowed: &[PathBuf]) -> Result<Self> {
-        if std::fs::symlink_metadata(path).is_err() {
+        if !path.is_file() {
             if let Some(b) = path.to_str().and_then(crate::io::builtin::builtin) {
                 return Ok(Self {
                     bytes: b.gltf.as_bytes().to_vec(),
                     folders: None,
                     label: b.name.to_string(),
                     input: None,
+                    preferred: b.effectors,
                 });
             }
         }
@@ -118,24 +121,100 @@ impl RigSource {
             folders: Some(Folders::beside(path, allowed)),
             label: path.display().to_string(),
             input: Some(read.file.described("the file the rig came from")),
+            preferred: &[],
         })
     }
 
-    /// The rig.
+    /// The rig, with what its skinned meshes say about its bones in its hints.
     pub fn load(&self) -> Result<RigFile> {
         let mut rf =
             gltf_import::load_rig_from_slice(&self.bytes, self.folders.as_ref(), &self.label)?;
         rf.inputs.splice(0..0, self.input.clone());
+        crate::io::mesh::read_body_hints(&self.bytes, self.folders.as_ref(), &self.label, &mut rf);
         Ok(rf)
     }
 
-    /// The rig with its glTF document (for meshes).
+    /// The rig with its glTF document (for meshes), and the meshes' word on its bones.
     pub fn load_gltf(&self) -> Result<GltfAsset> {
         let mut asset =
             gltf_import::load_gltf_from_slice(&self.bytes, self.folders.as_ref(), &self.label)?;
         asset.rig_file.inputs.splice(0..0, self.input.clone());
+        if let Ok(Ok(prims)) = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            crate::io::mesh::primitives(&asset)
+        })) {
+            crate::io::mesh::add_body_hints(&mut asset.rig_file, &prims);
+        }
         Ok(asset)
     }
+
+    /// The default goals of the rig (as the window makes them).
+    #[must_use]
+    pub fn default_goals(&self, rf: &RigFile) -> Vec<DefaultGoal> {
+        crate::ik::body::default_goals(&rf.rig, &rf.hints, self.preferred)
+    }
+}
+
+/// The goals of `--goal` and `--pole` arguments on a rig, as the window makes them: each
+/// `--goal` on its effector's grabbed point, moving the chain of the effector's default goal
+/// (or, for an effector without one, the whole body above it), unless `--chain EFFECTOR=ROOT`
+/// or `--whole-body` say otherwise; each `--pole` one priority level below, turning its limb.
+pub fn goals_for(
+    rf: &RigFile,
+    defaults: &[DefaultGoal],
+    goals: &[GoalArg],
+    poles: &[GoalArg],
+    chains: &[args::ChainArg],
+    whole_body: bool,
+    label: &str,
+) -> Result<Vec<Goal>> {
+    let rig = &rf.rig;
+    let find = |name: &str, flag: &str| {
+        rig.find(name)
+            .with_context(|| format!("{flag}: {label} has no joint '{}'", name.escape_debug()))
+    };
+    for c in chains {
+        if !goals.iter().any(|g| g.effector == c.effector) {
+            return Err(UsageError(format!(
+                "--chain {}={}: there is no --goal on '{}'",
+                c.effector, c.root, c.effector
+            ))
+            .into());
+        }
+    }
+    let mut out = Vec::with_capacity(goals.len() + poles.len());
+    for g in goals {
+        let e = find(&g.effector, "--goal")?;
+        let root = match chains.iter().rev().find(|c| c.effector == g.effector) {
+            Some(c) => {
+                let r = find(&c.root, "--chain")?;
+                anyhow::ensure!(
+                    rig.is_ancestor_or_self(r, e),
+                    "--chain {}={}: '{}' is not above '{}' in {label}",
+                    c.effector,
+                    c.root,
+                    c.root.escape_debug(),
+                    c.effector.escape_debug()
+                );
+                Some(r)
+            }
+            None if whole_body => None,
+            None => defaults
+                .iter()
+                .find(|d| d.effector == e)
+                .map(|d| d.chain_root),
+        };
+        let point = crate::ik::body::grab_point(rig, &rf.hints, e);
+        out.push(
+            Goal::position(e, g.position)
+                .with_point(point)
+                .with_root(root),
+        );
+    }
+    for p in poles {
+        let j = find(&p.effector, "--pole")?;
+        out.push(Goal::pole(j, p.position).with_root(crate::ik::limb_root(rig, j, &[])));
+    }
+    Ok(out)
 }
 
 /// The median, or `None` for no values.
@@ -158,6 +237,28 @@ fn percentile(v: &[f64], p: f64) -> Option<f64> {
 /// A figure for a summary line, `-` when there is none.
 fn figure(v: Option<f64>, decimals: usize) -> String {
     v.map_or_else(|| "-".to_string(), |v| format!("{v:.decimals$}"))
+}
+
+/// Whether a window's RIG argument names something to open: a file (or anything there, which
+/// the window then says it cannot read) or a built-in rig; else it is a usage error (a mistyped
+/// subcommand, most likely).
+pub fn check_window_rig(rig: Option<&Path>) -> Result<()> {
+    let Some(p) = rig else { return Ok(()) };
+    let builtin = p.to_str().and_then(crate::io::builtin::builtin).is_some();
+    if builtin || std::fs::symlink_metadata(p).is_ok() {
+        return Ok(());
+    }
+    let names: Vec<&str> = crate::io::builtin::BUILTINS
+        .iter()
+        .map(|b| b.name)
+        .collect();
+    Err(UsageError(format!(
+        "'{}' is no file, no built-in rig ({}) and no subcommand (info, bench, track, solve, \
+         screenshot); see --help",
+        p.display(),
+        names.join(", ")
+    ))
+    .into())
 }
 
 /// Opens the interactive window on `rig` (or the default built-in rig).

@@ -130,14 +130,14 @@ pub struct ScreenshotArgs {
 
 fn joint_index(rig: &Rig, name: &str, what: &str, label: &str) -> Result<usize> {
     rig.find(name).with_context(|| {
-        let mut names: Vec<&str> = rig
+        let mut names: Vec<String> = rig
             .joints()
             .iter()
-            .map(|j| j.name.as_str())
+            .map(|j| j.name.escape_debug().to_string())
             .take(12)
             .collect();
         if rig.len() > 12 {
-            names.push("…");
+            names.push("…".into());
         }
         format!(
             "{what}: {label} has no joint '{}' (joints: {})",
@@ -173,13 +173,24 @@ pub(super) fn run(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
         return run_window(a, allowed);
     }
     let source = RigSource::read(&a.rig, allowed)?;
-    let asset = source.load_gltf()?;
-    let mut outputs = Outputs::new(asset.rig_file.inputs.iter().cloned());
+    // the meshes as the gltf crate reads them; a file it refuses is drawn as a skeleton
+    let (asset, rig_file) = match source.load_gltf() {
+        Ok(asset) => (Some(asset), None),
+        Err(e) => {
+            let rf = source.load()?;
+            eprintln!("warning: {e:#}; drawing the skeleton only");
+            (None, Some(rf))
+        }
+    };
+    let Some(file) = asset.as_ref().map(|a| &a.rig_file).or(rig_file.as_ref()) else {
+        unreachable!("one of the two was loaded")
+    };
+    let mut outputs = Outputs::new(file.inputs.iter().cloned());
     outputs.add(&a.out)?;
     if image_format(&a.out).is_none() {
         return Err(bad_extension(&a.out));
     }
-    let rig = &asset.rig_file.rig;
+    let rig = &file.rig;
     let label = &source.label;
     let mut goals = Vec::with_capacity(a.goals.len());
     for g in &a.goals {
@@ -195,11 +206,7 @@ pub(super) fn run(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
         .as_deref()
         .map(|name| joint_index(rig, name, "--select", label))
         .transpose()?;
-    let mut q = asset
-        .rig_file
-        .pose
-        .clone()
-        .unwrap_or_else(|| rig.rest_pose());
+    let mut q = file.pose.clone().unwrap_or_else(|| rig.rest_pose());
     let mut solved = String::new();
     let problem = Problem::new(rig, &goals);
     if !goals.is_empty() {
@@ -226,15 +233,15 @@ pub(super) fn run(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
             let pole = k >= a.goals.len();
             GoalMarker {
                 unreachable: !pole
-                    && world[g.effector].translation.distance(g.position)
-                        > problem.tolerance.position,
+                    && g.world_point(&world).distance(g.position) > problem.tolerance.position,
                 pole,
                 ..GoalMarker::from(g)
             }
         })
         .collect();
     let shot = render_rig(&RigShot {
-        asset: &asset,
+        rig_file: file,
+        asset: asset.as_ref(),
         q: &q,
         goals: &markers,
         selected,

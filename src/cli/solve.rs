@@ -1,14 +1,21 @@
 //! `ik-playground solve RIG --goal EFFECTOR=x,y,z … --out OUT.glb [--pose-json POSE.json]`:
 //! solve from the file's pose towards the goals and write the posed rig (and the pose).
+//!
+//! The goals act as the window's do: on the effectors' grabbed points (a childless bone's
+//! tip), each moving the chain of the effector's default goal (an arm its arm), or the whole
+//! body above an effector without one, unless `--chain` or `--whole-body` say otherwise. When
+//! one search does not reach the goals, random restarts of the goals' chains follow within the
+//! time budget (`--no-restarts`: one search).
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
+use serde_json::json;
 
-use super::args::{parse_budget_ms, parse_goal, GoalArg};
-use super::{solver_arg, RigSource};
-use crate::ik::{self, Goal, Problem, Restarts, SolveOptions, SOLVER_NAMES};
+use super::args::{parse_budget_ms, parse_chain, parse_goal, ChainArg, GoalArg};
+use super::{goals_for, solver_arg, RigSource};
+use crate::ik::{self, Problem, Restarts, SolveOptions, SOLVER_NAMES};
 use crate::io::files::Outputs;
 use crate::io::gltf_save::{self, Container};
 
@@ -16,21 +23,32 @@ use crate::io::gltf_save::{self, Container};
 pub struct SolveArgs {
     /// The rig file (.gltf, .glb, .vrm), or a built-in rig's name.
     pub rig: PathBuf,
-    /// A position goal (repeatable): EFFECTOR=x,y,z (world).
+    /// A position goal (repeatable): EFFECTOR=x,y,z (world) for the effector's grabbed point.
     #[arg(long = "goal", value_name = "EFFECTOR=X,Y,Z", value_parser = parse_goal, required = true)]
     pub goals: Vec<GoalArg>,
     /// A pole goal (repeatable): the joint (elbow, knee) turns towards the point, one priority
     /// level below the goals, its limb only.
     #[arg(long = "pole", value_name = "JOINT=X,Y,Z", value_parser = parse_goal)]
     pub poles: Vec<GoalArg>,
+    /// The chain of a goal (repeatable): the goal on EFFECTOR moves the joints from ROOT down
+    /// [default: the chain of the effector's default goal, else the whole body].
+    #[arg(long = "chain", value_name = "EFFECTOR=ROOT", value_parser = parse_chain)]
+    pub chains: Vec<ChainArg>,
+    /// Every goal moves the whole body above its effector.
+    #[arg(long, conflicts_with = "chains")]
+    pub whole_body: bool,
     /// IK method.
     #[arg(long, value_parser = solver_arg(), default_value = SOLVER_NAMES[0])]
     pub solver: String,
-    /// Random restarts (within --budget-ms) if one search does not reach the goals.
-    #[arg(long)]
+    /// Random restarts (within --budget-ms) if one search does not reach the goals: the
+    /// default; kept for scripts that name it.
+    #[arg(long, conflicts_with = "no_restarts")]
     pub restarts: bool,
-    /// Time budget with --restarts (milliseconds, at most 60000).
-    #[arg(long, requires = "restarts", default_value_t = 50.0, value_parser = parse_budget_ms)]
+    /// One search from the file's pose, no restarts.
+    #[arg(long)]
+    pub no_restarts: bool,
+    /// Time budget of the restarts (milliseconds, at most 60000).
+    #[arg(long, default_value_t = 50.0, value_parser = parse_budget_ms, conflicts_with = "no_restarts")]
     pub budget_ms: f64,
     /// Where to write the posed rig: .glb / .vrm (binary) or .gltf (JSON). Never an input.
     #[arg(long)]
@@ -39,6 +57,10 @@ pub struct SolveArgs {
     /// neither.
     #[arg(long, value_name = "POSE.json")]
     pub pose_json: Option<PathBuf>,
+    /// Print the result as JSON on stdout: {reached, goals: [{effector, target, point, error}],
+    /// moved: [joints whose values changed]}.
+    #[arg(long)]
+    pub json: bool,
 }
 
 pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
@@ -53,23 +75,22 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
         outputs.add(p)?;
     }
     let rig = &file.rig;
-    let find = |name: &str, flag: &str| {
-        rig.find(name)
-            .with_context(|| format!("{flag}: {label} has no joint '{}'", name.escape_debug()))
-    };
-    let mut goals = Vec::new();
-    for g in &a.goals {
-        goals.push(Goal::position(find(&g.effector, "--goal")?, g.position));
-    }
-    for p in &a.poles {
-        let j = find(&p.effector, "--pole")?;
-        goals.push(Goal::pole(j, p.position).with_root(ik::limb_root(rig, j, &[])));
-    }
-    let mut q = file.pose.clone().unwrap_or_else(|| rig.rest_pose());
+    let defaults = source.default_goals(&file);
+    let goals = goals_for(
+        &file,
+        &defaults,
+        &a.goals,
+        &a.poles,
+        &a.chains,
+        a.whole_body,
+        label,
+    )?;
+    let q0 = file.pose.clone().unwrap_or_else(|| rig.rest_pose());
+    let mut q = q0.clone();
     let mut solver = ik::solver_by_name(&a.solver)?;
     let problem = Problem::new(rig, &goals);
     let opts = SolveOptions {
-        restarts: a.restarts.then(|| Restarts {
+        restarts: (!a.no_restarts).then(|| Restarts {
             budget: std::time::Duration::from_secs_f64(a.budget_ms / 1e3),
             seed: 1,
         }),
@@ -95,22 +116,51 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
     for w in &saved.warnings {
         eprintln!("warning: {w}");
     }
-    let world = {
-        let mut w = Vec::new();
-        crate::kinematics::forward_kinematics(rig, &q, &mut w);
-        w
-    };
-    let worst = goals
+    let mut world = Vec::new();
+    crate::kinematics::forward_kinematics(rig, &q, &mut world);
+    // reached is judged on the goals proper (poles are hints, rarely met exactly)
+    let proper = &goals[..a.goals.len()];
+    let errors: Vec<f64> = proper
         .iter()
-        .take(a.goals.len())
-        .map(|g| (world[g.effector].translation - g.position).length())
-        .fold(0.0f64, f64::max);
+        .map(|g| (g.world_point(&world) - g.position).length())
+        .collect();
+    let worst = errors.iter().copied().fold(0.0f64, f64::max);
+    let reached = worst <= problem.tolerance.position;
+    if a.json {
+        let moved: Vec<&str> = (0..rig.len())
+            .filter(|&j| {
+                let r = rig.dof_range(j);
+                q[r.clone()] != q0[r]
+            })
+            .map(|j| rig.joint(j).name.as_str())
+            .collect();
+        let doc = json!({
+            "reached": reached,
+            "goals": proper.iter().zip(&errors).map(|(g, e)| json!({
+                "effector": rig.joint(g.effector).name,
+                "target": g.position.to_array(),
+                "point": g.world_point(&world).to_array(),
+                "error": e,
+                "chain_root": rig.joint(crate::ik::body::topmost_moving(
+                    rig,
+                    g.effector,
+                    g.root.unwrap_or_else(|| rig.path_to_root(g.effector)[0]),
+                )).name,
+            })).collect::<Vec<_>>(),
+            "moved": moved,
+            "iterations": report.iterations,
+            "searches": report.searches,
+            "out": a.out.display().to_string(),
+        });
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+        return Ok(());
+    }
     println!(
         "{label}: {} goal(s), {} pole(s), solver {}: {} after {} iterations (largest error {:.4} mm) -> {}",
         a.goals.len(),
         a.poles.len(),
         a.solver,
-        if worst <= problem.tolerance.position { "reached" } else { "not reached" },
+        if reached { "reached" } else { "not reached" },
         report.iterations,
         worst * 1e3,
         a.out.display()

@@ -95,6 +95,8 @@ pub(super) struct Layout {
     rig_id: u64,
     effectors: Vec<usize>,
     orientation: Vec<bool>,
+    roots: Vec<Option<usize>>,
+    points: Vec<DVec3>,
     locked: Vec<bool>,
 }
 
@@ -108,6 +110,8 @@ impl Layout {
                 .iter()
                 .map(|g| g.orientation.is_some())
                 .collect(),
+            roots: problem.goals.iter().map(|g| g.root).collect(),
+            points: problem.goals.iter().map(|g| g.point).collect(),
             locked: (0..problem.rig.len())
                 .map(|j| problem.is_locked(j))
                 .collect(),
@@ -122,6 +126,16 @@ impl Layout {
                 .iter()
                 .zip(self.effectors.iter().zip(&self.orientation))
                 .all(|(g, (&e, &o))| g.effector == e && g.orientation.is_some() == o)
+            && problem
+                .goals
+                .iter()
+                .map(|g| g.root)
+                .eq(self.roots.iter().copied())
+            && problem
+                .goals
+                .iter()
+                .map(|g| g.point)
+                .eq(self.points.iter().copied())
             && self.locked.len() == problem.rig.len()
             && (0..self.locked.len()).all(|j| self.locked[j] == problem.is_locked(j))
     }
@@ -576,23 +590,7 @@ fn rodrigues(u: DVec3, c: f64, s: f64) -> DMat3 {
 /// Residual of the pose whose world transforms are `world` (as LM and [`super::evaluate`]
 /// define it, with orientation weight `ow`).
 pub(super) fn residual(problem: &Problem, world: &[DAffine3], ow: f64) -> Residual {
-    let mut res = Residual::default();
-    for g in problem.goals {
-        let w = &world[g.effector];
-        let d2 = (g.position - w.translation).length_squared();
-        res.position = res.position.max(d2.sqrt());
-        res.cost += 0.5 * g.weight * d2;
-        if let Some(t) = g.orientation {
-            let r = frame_rotation(w.matrix3, problem.rig.similar_world(g.effector));
-            let a = so3::angle(t * r.inverse());
-            res.orientation = res.orientation.max(a);
-            res.cost += 0.5 * g.weight * (ow * a).powi(2);
-        }
-    }
-    if !res.cost.is_finite() {
-        res.cost = f64::INFINITY;
-    }
-    res
+    super::solver::residual_at(problem, world, ow)
 }
 
 /// One method's iteration, for [`Driver::search_loop`].
@@ -762,6 +760,8 @@ impl Driver {
 #[derive(Clone, Copy, Debug, Default)]
 struct Target {
     position: DVec3,
+    /// The grabbed point in the effector's frame.
+    point: DVec3,
     /// Target frame axes (a rotation matrix) of a pose goal.
     rotation: Option<DMat3>,
     weight: f64,
@@ -793,9 +793,12 @@ struct Workspace {
     fk_joints: Vec<usize>,
     /// Joints to move, tip to root.
     joints: Vec<MovingJoint>,
-    /// Goals below `joints[k]`: `below[below_start[k]..below_start[k + 1]]`.
+    /// Goals below `joints[k]`: `below[below_start[k]..below_start[k + 1]]`, each with whether
+    /// the joint is on its chain (`moves_for`): a goal whose chain root is below the joint is
+    /// carried (and counted in the cost) but does not pull on it.
     below_start: Vec<usize>,
     below: Vec<usize>,
+    moves_for: Vec<bool>,
     /// Per goal: `similar_world` of its effector.
     effector_similar: Vec<Option<(f64, f64)>>,
     world: Vec<DAffine3>,
@@ -822,19 +825,26 @@ impl Workspace {
         let mut joints = Vec::new();
         let mut below_start = vec![0];
         let mut below = Vec::new();
+        let mut moves_for = Vec::new();
         for &j in fk_joints.iter().rev() {
             let Some(mj) = MovingJoint::new(problem, j) else {
                 continue;
             };
+            let on_chain = |g: &Goal| g.root.is_none_or(|r| rig.is_ancestor_or_self(r, j));
+            let carried = problem
+                .goals
+                .iter()
+                .enumerate()
+                .filter(|(_, g)| rig.is_ancestor_or_self(j, g.effector));
+            // a joint on no goal's chain never moves
+            if !carried.clone().any(|(_, g)| on_chain(g)) {
+                continue;
+            }
             joints.push(mj);
-            below.extend(
-                problem
-                    .goals
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, g)| rig.is_ancestor_or_self(j, g.effector))
-                    .map(|(k, _)| k),
-            );
+            for (k, g) in carried {
+                below.push(k);
+                moves_for.push(on_chain(g));
+            }
             below_start.push(below.len());
         }
         let n = problem.goals.len();
@@ -844,6 +854,7 @@ impl Workspace {
             joints,
             below_start,
             below,
+            moves_for,
             effector_similar: problem
                 .goals
                 .iter()
@@ -948,6 +959,7 @@ fn ccd_sweep(ws: &mut Workspace, q: &mut [f64]) -> bool {
         joints,
         below_start,
         below,
+        moves_for,
         effector_similar,
         world,
         frames,
@@ -962,14 +974,19 @@ fn ccd_sweep(ws: &mut Workspace, q: &mut [f64]) -> bool {
     let mut old = [0.0; 6];
     let mut new = [0.0; 6];
     for (k, mj) in joints.iter().enumerate() {
-        let goals = &below[below_start[k]..below_start[k + 1]];
+        let span = below_start[k]..below_start[k + 1];
+        let goals = &below[span.clone()];
         let o = world[mj.joint].translation;
         let jf = JointFrame::new(frames[mj.joint], mj.similar);
         let mut fit = Fit::default();
         let mut before = 0.0;
-        for &g in goals {
+        for (&g, &pulls) in goals.iter().zip(&moves_for[span]) {
             let t = &targets[g];
             let s = &tracked[g];
+            before += s.cost;
+            if !pulls {
+                continue;
+            }
             fit.point(s.position - o, t.position - o, t.weight);
             if let Some(tr) = t.rotation {
                 // θ / (2 sin θ), → ½ at 0, capped near π
@@ -984,7 +1001,6 @@ fn ccd_sweep(ws: &mut Workspace, q: &mut [f64]) -> bool {
                 fit.direction(r.y_axis, tr.y_axis, wd);
                 fit.direction(r.z_axis, tr.z_axis, wd);
             }
-            before += s.cost;
         }
         let n = mj.len();
         let qj = &mut q[mj.dof..mj.dof + n];
@@ -1042,7 +1058,7 @@ fn track_from_world(ws: &mut Workspace) {
         let t = &ws.targets[g];
         let e = ws.layout.effectors[g];
         let w = &ws.world[e];
-        s.position = w.translation;
+        s.position = w.transform_point3(t.point);
         s.cost = 0.5 * t.weight * (t.position - s.position).length_squared();
         if let Some(tr) = t.rotation {
             let (rotation, angle) = orient(w.matrix3, ws.effector_similar[g], tr);
@@ -1099,6 +1115,7 @@ impl Solver for Ccd {
         for (t, g) in ws.targets.iter_mut().zip(problem.goals) {
             *t = Target {
                 position: g.position,
+                point: g.point,
                 rotation: g.orientation.map(|r| DMat3::from_quat(r.normalize())),
                 weight: g.weight,
             };

@@ -91,8 +91,13 @@ impl std::ops::AddAssign for Sums {
 #[derive(Debug)]
 struct Workspace {
     layout: Layout,
-    /// Joints of the chain tree (the effectors and their ancestors), increasing.
+    /// Joints of the chain tree (the effectors and their ancestors), increasing: the first
+    /// nodes, and what forward kinematics evaluates.
     nodes: Vec<usize>,
+    /// Per node: its joint, and its point in that joint's frame (zero but for the tip nodes
+    /// after `nodes`: a goal's point off its effector's origin, carried rigidly by it).
+    node_joint: Vec<usize>,
+    node_local: Vec<DVec3>,
     /// Per node: its parent node (`NONE` for a root).
     parent: Vec<usize>,
     /// Children of node `k`: `children[child_start[k]..child_start[k + 1]]`.
@@ -160,38 +165,48 @@ impl Workspace {
         for (k, &j) in nodes.iter().enumerate() {
             node_of[j] = k;
         }
-        let n = nodes.len();
-        let parent: Vec<usize> = nodes
+        // a node per joint, then a tip node for each goal on a point off its joint's origin
+        let mut node_joint = nodes.clone();
+        let mut node_local = vec![DVec3::ZERO; nodes.len()];
+        let mut parent: Vec<usize> = nodes
             .iter()
             .map(|&j| rig.joint(j).parent.map_or(NONE, |p| node_of[p]))
             .collect();
+        let goal_node: Vec<usize> = problem
+            .goals
+            .iter()
+            .map(|g| {
+                if g.point == DVec3::ZERO {
+                    node_of[g.effector]
+                } else {
+                    node_joint.push(g.effector);
+                    node_local.push(g.point);
+                    parent.push(node_of[g.effector]);
+                    node_joint.len() - 1
+                }
+            })
+            .collect();
+        let n = node_joint.len();
         let mut child_start = vec![0; n + 1];
         let mut children = Vec::new();
         let mut goal_start = vec![0; n + 1];
         let mut node_goals = Vec::new();
-        for (k, &j) in nodes.iter().enumerate() {
-            children.extend(
-                rig.children(j)
-                    .iter()
-                    .map(|&c| node_of[c])
-                    .filter(|&c| c != NONE),
-            );
+        for k in 0..n {
+            children.extend((k + 1..n).filter(|&c| parent[c] == k));
             child_start[k + 1] = children.len();
-            node_goals.extend(
-                problem
-                    .goals
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, g)| g.effector == j)
-                    .map(|(i, _)| i),
-            );
+            node_goals.extend((0..problem.goals.len()).filter(|&g| goal_node[g] == k));
             goal_start[k + 1] = node_goals.len();
         }
-        let moving: Vec<Option<MovingJoint>> = nodes
-            .iter()
-            .map(|&j| MovingJoint::new(problem, j))
+        // a joint moves when it is on some goal's chain
+        let on_chains = problem.on_chains();
+        let moving: Vec<Option<MovingJoint>> = (0..n)
+            .map(|k| {
+                (k < nodes.len() && on_chains[nodes[k]])
+                    .then(|| MovingJoint::new(problem, nodes[k]))
+                    .flatten()
+            })
             .collect();
-        let bone: Vec<Bone> = nodes
+        let bone: Vec<Bone> = node_joint
             .iter()
             .zip(&moving)
             .map(|(&j, m)| match m.map(|m| m.motion) {
@@ -236,7 +251,8 @@ impl Workspace {
         let size: f64 = nodes
             .iter()
             .map(|&j| rig.joint(j).rest.translation.length())
-            .sum();
+            .sum::<f64>()
+            + node_local.iter().map(|p| p.length()).sum::<f64>();
         Self {
             layout: Layout::new(problem),
             parent,
@@ -259,7 +275,14 @@ impl Workspace {
             world_q: Vec::new(),
             world_valid: false,
             nodes,
+            node_joint,
+            node_local,
         }
+    }
+
+    /// Where node `k` is now.
+    fn pos(&self, k: usize) -> DVec3 {
+        self.world[self.node_joint[k]].transform_point3(self.node_local[k])
     }
 
     fn children(&self, k: usize) -> std::ops::Range<usize> {
@@ -268,7 +291,7 @@ impl Workspace {
 
     /// Goal weight at or below every node.
     fn weigh(&mut self, problem: &Problem) {
-        for k in (0..self.nodes.len()).rev() {
+        for k in (0..self.node_joint.len()).rev() {
             let own: f64 = self.node_goals[self.goal_start[k]..self.goal_start[k + 1]]
                 .iter()
                 .map(|&g| problem.goals[g].weight)
@@ -283,10 +306,9 @@ impl Workspace {
 
     /// The range of lengths the bone from node `c`'s parent to `c` may take.
     fn bone_range(&self, c: usize, q: &[f64]) -> (f64, f64) {
-        let jc = self.nodes[c];
-        let p = self.nodes[self.parent[c]];
-        let pc = self.world[jc].translation;
-        let pp = self.world[p].translation;
+        let jc = self.node_joint[c];
+        let pc = self.pos(c);
+        let pp = self.pos(self.parent[c]);
         match self.bone[c] {
             Bone::Rigid => {
                 let l = (pc - pp).length();
@@ -313,8 +335,8 @@ impl Workspace {
 
     /// Backward pass: `back` for every node, from the goals towards the roots.
     fn backward(&mut self, problem: &Problem, q: &[f64]) {
-        for k in (0..self.nodes.len()).rev() {
-            let pk = self.world[self.nodes[k]].translation;
+        for k in (0..self.node_joint.len()).rev() {
+            let pk = self.pos(k);
             let mut sum = DVec3::ZERO;
             let mut wsum = 0.0;
             for &g in &self.node_goals[self.goal_start[k]..self.goal_start[k + 1]] {
@@ -329,11 +351,12 @@ impl Workspace {
                 let dir = pk - bc;
                 let dist = dir.length();
                 let len = dist.clamp(lo, hi);
-                let pc = self.world[self.nodes[c]].translation;
+                let pc = self.pos(c);
                 let proposal = if let Some(h) = self.hinge[c] {
                     // the bone keeps its angle to the pin's axis u: b·u = const, |b| = len;
                     // the parent goes to the nearest such place
-                    let u = (proper_rotation(self.frames[self.nodes[h.node]], h.similar) * h.axis)
+                    let u = (proper_rotation(self.frames[self.node_joint[h.node]], h.similar)
+                        * h.axis)
                         .normalize_or_zero();
                     let bone = pc - pk;
                     let along = bone.dot(u);
@@ -360,10 +383,9 @@ impl Workspace {
 
     /// Subtree sums of the current and backward-pass positions, relative to `origin`.
     fn sum_subtrees(&mut self, origin: DVec3) {
-        for k in 0..self.nodes.len() {
-            let w = self.world[self.nodes[k]];
-            self.old[k] = w;
-            let x = w.translation - origin;
+        for k in 0..self.node_joint.len() {
+            self.old[k] = self.world[self.node_joint[k]];
+            let x = self.pos(k) - origin;
             let b = self.back[k] - origin;
             let wk = self.weight[k];
             self.sums[k] = Sums {
@@ -373,7 +395,7 @@ impl Workspace {
                 bx: outer(b * wk, x),
             };
         }
-        for k in (0..self.nodes.len()).rev() {
+        for k in (0..self.node_joint.len()).rev() {
             let p = self.parent[k];
             if p != NONE {
                 let s = self.sums[k];

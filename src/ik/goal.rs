@@ -1,15 +1,29 @@
 //! Goals: where effectors should be.
 
-use glam::{DQuat, DVec3};
+use glam::{DAffine3, DQuat, DVec3};
 
+use super::solver::frame_rotation;
 use super::IkError;
-use crate::kinematics::{EffectorRows, Rig};
+use crate::kinematics::{so3, EffectorRows, Rig};
+
+/// A goal's error at a pose: what is left to move (target minus effector).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GoalError {
+    /// Target position minus the effector point (world).
+    pub position: DVec3,
+    /// For a pose goal, the rotation vector from the effector frame's rotation to the target's
+    /// (world): `log(target · current⁻¹)`.
+    pub orientation: Option<DVec3>,
+}
 
 /// A goal for one effector: a world position and, for pose goals, a world orientation.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Goal {
-    /// Joint whose origin (and frame) should reach the target.
+    /// Joint whose point (and frame) should reach the target.
     pub effector: usize,
+    /// The grabbed point in the effector joint's frame (the node frame, after the joint's motion
+    /// and scale): zero for the joint's origin, a bone's tip for a childless bone.
+    pub point: DVec3,
     /// Target origin, world space.
     pub position: DVec3,
     /// Target orientation of the effector frame, world space; `None` for a position goal.
@@ -38,6 +52,7 @@ impl Goal {
     pub fn position(effector: usize, position: DVec3) -> Self {
         Self {
             effector,
+            point: DVec3::ZERO,
             position,
             orientation: None,
             weight: 1.0,
@@ -66,11 +81,40 @@ impl Goal {
     pub fn pose(effector: usize, position: DVec3, orientation: DQuat) -> Self {
         Self {
             effector,
+            point: DVec3::ZERO,
             position,
             orientation: Some(orientation),
             weight: 1.0,
             priority: 0,
             root: None,
+        }
+    }
+
+    /// The same goal on another point of its effector (in the joint's frame).
+    #[must_use]
+    pub fn with_point(self, point: DVec3) -> Self {
+        Self { point, ..self }
+    }
+
+    /// The grabbed point in world space, given the world transforms.
+    #[must_use]
+    pub fn world_point(&self, world: &[DAffine3]) -> DVec3 {
+        world[self.effector].transform_point3(self.point)
+    }
+
+    /// How far the effector is from this goal at the world transforms `world` (whose rig is
+    /// `rig`): the one definition of a goal's error that every method's cost is built from.
+    #[must_use]
+    pub fn error(&self, rig: &Rig, world: &[DAffine3]) -> GoalError {
+        let w = &world[self.effector];
+        let position = self.position - w.transform_point3(self.point);
+        let orientation = self.orientation.map(|t| {
+            let r = frame_rotation(w.matrix3, rig.similar_world(self.effector));
+            so3::log(t * r.inverse())
+        });
+        GoalError {
+            position,
+            orientation,
         }
     }
 
@@ -97,6 +141,7 @@ impl Goal {
     pub fn rows(&self) -> EffectorRows {
         EffectorRows {
             joint: self.effector,
+            point: self.point,
             orientation: self.orientation.is_some(),
         }
     }
@@ -110,6 +155,7 @@ impl Goal {
             });
         }
         let finite = self.position.is_finite()
+            && self.point.is_finite()
             && self
                 .orientation
                 .is_none_or(|q| q.is_finite() && q.length() > 1e-9)

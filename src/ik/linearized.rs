@@ -10,7 +10,7 @@ use nalgebra::{linalg::Cholesky, DMatrix, DVector};
 
 use super::goal::{Goal, Tolerance};
 use super::limits::{limit_ball, limit_revolute, wraps};
-use super::solver::{frame_rotation, Problem, Residual, SearchMode, StepReport};
+use super::solver::{Problem, Residual, SearchMode, StepReport};
 use crate::kinematics::fk::forward_subset;
 use crate::kinematics::{
     so3, BallLimits, EffectorRows, JacobianPlan, JacobianSpace, JointKind, Limits,
@@ -157,8 +157,11 @@ impl Workspace {
         let rig = problem.rig;
         let rows: Vec<EffectorRows> = problem.goals.iter().map(Goal::rows).collect();
         let locked: Vec<bool> = (0..rig.len()).map(|j| problem.is_locked(j)).collect();
+        // joints off every goal's chain have no column: they never move
+        let on_chains = problem.on_chains();
         let plan = JacobianPlan::new(rig, &rows, |dof| {
-            rig.joint_of_dof(dof).is_some_and(|j| !locked[j])
+            rig.joint_of_dof(dof)
+                .is_some_and(|j| !locked[j] && on_chains[j])
         });
         let mut cols = Vec::with_capacity(plan.cols());
         let mut groups = Vec::new();
@@ -335,31 +338,21 @@ pub(crate) fn residual(
     for (k, g) in problem.goals.iter().enumerate() {
         let r0 = plan.row_offset(k);
         let sw = g.weight.sqrt();
-        let w = &world[g.effector];
-        let dp = g.position - w.translation;
+        let err = g.error(problem.rig, world);
+        let dp = err.position;
         e[r0] = sw * dp.x;
         e[r0 + 1] = sw * dp.y;
         e[r0 + 2] = sw * dp.z;
-        let d2 = dp.length_squared();
-        res.position = res.position.max(d2.sqrt());
-        res.add_cost(g.priority, 0.5 * g.weight * d2);
-        if let Some(t) = g.orientation {
-            let r = frame_rotation(w.matrix3, problem.rig.similar_world(g.effector));
-            let ph = so3::log(t * r.inverse());
+        if let Some(ph) = err.orientation {
             phi[k] = ph;
             let s = sw * ow;
             e[r0 + 3] = s * ph.x;
             e[r0 + 4] = s * ph.y;
             e[r0 + 5] = s * ph.z;
-            let a2 = ph.length_squared();
-            res.orientation = res.orientation.max(a2.sqrt());
-            res.add_cost(g.priority, 0.5 * g.weight * ow * ow * a2);
         }
+        res.add_goal(g, &err, ow);
     }
-    if !res.cost.is_finite() {
-        res.cost = f64::INFINITY;
-    }
-    res
+    res.finished()
 }
 
 fn is_at_limit(v: f64, bound: f64) -> bool {

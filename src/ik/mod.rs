@@ -4,6 +4,7 @@
 //!   as the one it was given (after projecting it onto the limits), never NaN.
 //! * [`solve`] — iterate to convergence, optionally with random restarts inside a time budget.
 
+pub mod body;
 mod ccd;
 mod dls;
 mod fabrik;
@@ -24,10 +25,11 @@ mod two_bone;
 /// (`jt`, `sdls`, `dls`; `lm` and `pinv` are nearly invariant to it and keep 1).
 pub const TOLERANCE_RATIO: f64 = 0.1;
 
+pub use body::{DefaultGoal, Hints, Role};
 pub use ccd::Ccd;
 pub use dls::{DampedLeastSquares, Damping, DlsSettings};
 pub use fabrik::Fabrik;
-pub use goal::{limb_root, Goal, Tolerance, MAX_PRIORITY, POLE_PRIORITY};
+pub use goal::{limb_root, Goal, GoalError, Tolerance, MAX_PRIORITY, POLE_PRIORITY};
 pub use jt::{JacobianTranspose, JtSettings, JtStepRule};
 pub use lm::{LevenbergMarquardt, LmSettings};
 pub use pinv::{PinvSettings, PseudoInverse};

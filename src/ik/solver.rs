@@ -141,6 +141,24 @@ impl<'a> Problem<'a> {
         }
     }
 
+    /// Per joint: whether it is on some goal's chain (from the goal's root, or the rig's root
+    /// when it has none, down to its effector). Joints off every chain never move.
+    #[must_use]
+    pub fn on_chains(&self) -> Vec<bool> {
+        let mut mark = vec![false; self.rig.len()];
+        for g in self.goals {
+            let mut j = Some(g.effector).filter(|&e| e < self.rig.len());
+            while let Some(i) = j {
+                mark[i] = true;
+                if Some(i) == g.root {
+                    break;
+                }
+                j = self.rig.joint(i).parent;
+            }
+        }
+        mark
+    }
+
     /// Whether joint `j` is locked.
     #[must_use]
     pub fn is_locked(&self, j: usize) -> bool {
@@ -214,6 +232,30 @@ impl Residual {
             }
         }
         false
+    }
+
+    /// Adds one goal's error `err` (weighted as the goal says, orientation errors by `ow`), and
+    /// returns the goal's cost.
+    pub(crate) fn add_goal(&mut self, g: &Goal, err: &super::goal::GoalError, ow: f64) -> f64 {
+        let d2 = err.position.length_squared();
+        self.position = self.position.max(d2.sqrt());
+        let mut cost = 0.5 * g.weight * d2;
+        if let Some(phi) = err.orientation {
+            let a2 = phi.length_squared();
+            self.orientation = self.orientation.max(a2.sqrt());
+            cost += 0.5 * g.weight * ow * ow * a2;
+        }
+        self.add_cost(g.priority, cost);
+        cost
+    }
+
+    /// The residual with an unmeasurable cost made infinite (a pose that is no better than any).
+    #[must_use]
+    pub(crate) fn finished(mut self) -> Self {
+        if !self.cost.is_finite() {
+            self.cost = f64::INFINITY;
+        }
+        self
     }
 
     /// Adds one goal's cost.
@@ -436,7 +478,8 @@ pub fn solve(
     Ok(out)
 }
 
-/// A random pose inside the limits for the unlocked joints (locked joints keep `keep`'s values):
+/// A random pose inside the limits for the unlocked joints on the goals' chains (every other
+/// joint keeps `keep`'s value):
 /// limited pin and prism joints uniform in their range, unlimited pins uniform in `[-π, π]`,
 /// unlimited prisms within ±1 of `keep`, ball joints a rotation vector uniform in the ball of
 /// radius π/2 (then projected onto their limits), free joints keep their translation.
@@ -444,8 +487,10 @@ pub fn sample_pose(problem: &Problem, keep: &[f64], rng: &mut SmallRng, out: &mu
     use std::f64::consts::{FRAC_PI_2, PI};
     let rig = problem.rig;
     out.copy_from_slice(keep);
+    let on_chains = problem.on_chains();
     for (i, j) in rig.joints().iter().enumerate() {
-        if problem.is_locked(i) {
+        // nothing off the goals' chains moves, restarts included
+        if problem.is_locked(i) || !on_chains[i] {
             continue;
         }
         let r = rig.dof_range(i);
@@ -536,21 +581,15 @@ pub(crate) fn frame_rotation(m: DMat3, similar: Option<(f64, f64)>) -> DQuat {
 pub fn evaluate(problem: &Problem, q: &[f64], orientation_weight: f64) -> Residual {
     let mut world: Vec<DAffine3> = Vec::new();
     forward_kinematics(problem.rig, q, &mut world);
+    residual_at(problem, &world, orientation_weight)
+}
+
+/// Residual of the pose whose world transforms are `world` (see [`evaluate`]).
+#[must_use]
+pub(crate) fn residual_at(problem: &Problem, world: &[DAffine3], ow: f64) -> Residual {
     let mut res = Residual::default();
     for g in problem.goals {
-        let w = &world[g.effector];
-        let dp = (g.position - w.translation).length();
-        res.position = res.position.max(dp);
-        res.add_cost(g.priority, 0.5 * g.weight * dp * dp);
-        if let Some(t) = g.orientation {
-            let r = frame_rotation(w.matrix3, problem.rig.similar_world(g.effector));
-            let a = crate::kinematics::so3::angle(t * r.inverse());
-            res.orientation = res.orientation.max(a);
-            res.add_cost(
-                g.priority,
-                0.5 * g.weight * (orientation_weight * a).powi(2),
-            );
-        }
+        res.add_goal(g, &g.error(problem.rig, world), ow);
     }
-    res
+    res.finished()
 }

@@ -412,6 +412,8 @@ struct Resolved {
     /// The problem's pole goal, if it has one (it overrides the solver's own pole).
     pole: Option<DVec3>,
     chain: TwoBoneChain,
+    /// The goal's point in the effector's frame (the chain's end).
+    point: DVec3,
     target: DVec3,
     weight: f64,
     root: RootDofs,
@@ -644,6 +646,17 @@ fn resolve(problem: &Problem) -> Result<Resolved, IkError> {
         }
         up = joint.parent;
     };
+    if let Some(r) = goal.root {
+        if !rig.is_ancestor_or_self(r, root) {
+            return Err(unsupported(format!(
+                "the goal's chain starts at '{}', below the two-bone root '{}' (give it a chain \
+                 that includes '{}', or use lm)",
+                name(r),
+                name(root),
+                name(root)
+            )));
+        }
+    }
     // The effector has a parent (mid is above it); a similar world there means every frame on
     // the chain is a similarity, so rotations keep bone lengths.
     if rig
@@ -679,6 +692,7 @@ fn resolve(problem: &Problem) -> Result<Resolved, IkError> {
             mid,
             effector,
         },
+        point: goal.point,
         target: goal.position,
         weight: goal.weight,
         root: root_dofs,
@@ -690,7 +704,7 @@ fn resolve(problem: &Problem) -> Result<Resolved, IkError> {
 
 /// Residual of pose `q` (whose world transforms `world` holds) against the one goal.
 fn residual(r: &Resolved, world: &[DAffine3]) -> Residual {
-    let d = (r.target - world[r.chain.effector].translation).length();
+    let d = (r.target - world[r.chain.effector].transform_point3(r.point)).length();
     let cost = 0.5 * r.weight * d * d;
     let mut res = Residual {
         position: d,
@@ -803,7 +817,7 @@ fn candidates(
     let tb = TwoBone {
         root: world[root].translation,
         mid: world[mid].translation,
-        end: world[effector].translation,
+        end: world[effector].transform_point3(r.point),
         hinge: rotation(mid) * r.mid_axis,
         target: r.target,
         pole,

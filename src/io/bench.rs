@@ -165,10 +165,19 @@ fn check_finite(path: &Path, values: &[f64], what: impl Fn() -> String) -> Resul
 /// A chain named by a bench file, resolved in the bench file's folder (and the allowed
 /// folders): the path to read it from, as spelled, once it is known to stay inside.
 fn resolve_chain(path: &Path, chain: &str, allowed: &[PathBuf]) -> Result<PathBuf, BenchError> {
-    files::Folders::beside(path, allowed)
+    let real = files::Folders::beside(path, allowed)
         .resolve(chain)
         .map_err(|e| BenchError::new(path, format!("chain: {e}")))?;
-    Ok(files::folder_of(path).join(chain))
+    let relative = !Path::new(chain).is_absolute()
+        && !chain
+            .get(..5)
+            .is_some_and(|p| p.eq_ignore_ascii_case("file:"));
+    // a relative chain is read as spelled (messages name it so); an absolute one where it is
+    Ok(if relative {
+        files::folder_of(path).join(chain)
+    } else {
+        real
+    })
 }
 
 impl Targets {
@@ -180,10 +189,14 @@ impl Targets {
     /// Reads and checks a targets file; also hands back the file read.
     pub fn read_file(path: &Path) -> Result<(Self, FileRef), BenchError> {
         let (t, file): (Targets, FileRef) = read_json(path)?;
+        let file = file.described("the targets file");
         if t.format != "ik-bench/1" {
             return Err(BenchError::new(
                 path,
-                format!("format is '{}', expected 'ik-bench/1'", t.format),
+                format!(
+                    "format is '{}', expected 'ik-bench/1'",
+                    t.format.escape_debug()
+                ),
             ));
         }
         check_names(path, &t.dofs, &t.effectors)?;
@@ -202,7 +215,7 @@ impl Targets {
                 return Err(BenchError::new(
                     path,
                     format!(
-                        "case {i}: seed has {} values for {} dofs",
+                        "case {i}: the seed has {} value(s) for {} DOF(s)",
                         c.seed.len(),
                         t.dofs.len()
                     ),
@@ -212,7 +225,7 @@ impl Targets {
                 return Err(BenchError::new(
                     path,
                     format!(
-                        "case {i}: {} targets for {} effectors",
+                        "case {i}: {} target(s) for {} effector(s)",
                         c.targets.len(),
                         t.effectors.len()
                     ),
@@ -230,7 +243,9 @@ impl Targets {
                     format!("case {i}: target {k}: position")
                 })?;
                 if let Some(o) = g.orientation {
-                    let norm = o.iter().map(|v| v * v).sum::<f64>().sqrt();
+                    // scaled first, so that huge but finite entries do not overflow
+                    let big = o.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                    let norm = big * o.iter().map(|v| (v / big).powi(2)).sum::<f64>().sqrt();
                     if !(norm.is_finite() && norm > 1e-9) {
                         return Err(BenchError::new(
                             path,
@@ -272,10 +287,14 @@ impl Track {
     /// Reads and checks a tracking file; also hands back the file read.
     pub fn read_file(path: &Path) -> Result<(Self, FileRef), BenchError> {
         let (t, file): (Track, FileRef) = read_json(path)?;
+        let file = file.described("the tracking file");
         if t.format != "ik-bench-track/1" {
             return Err(BenchError::new(
                 path,
-                format!("format is '{}', expected 'ik-bench-track/1'", t.format),
+                format!(
+                    "format is '{}', expected 'ik-bench-track/1'",
+                    t.format.escape_debug()
+                ),
             ));
         }
         check_names(path, &t.dofs, &t.effectors)?;
@@ -343,10 +362,12 @@ impl DofMap {
         let to_rig = suite
             .iter()
             .map(|s| {
-                names
-                    .iter()
-                    .position(|n| n == s)
-                    .ok_or_else(|| BenchError::new(path, format!("dof '{s}' is not in the chain")))
+                names.iter().position(|n| n == s).ok_or_else(|| {
+                    BenchError::new(
+                        path,
+                        format!("dof '{}' is not in the chain", s.escape_debug()),
+                    )
+                })
             })
             .collect::<Result<Vec<_>, _>>()?;
         Ok(Self { to_rig })
@@ -371,8 +392,12 @@ pub fn effector_joints(rig: &Rig, names: &[String], path: &Path) -> Result<Vec<u
     names
         .iter()
         .map(|n| {
-            rig.find(n)
-                .ok_or_else(|| BenchError::new(path, format!("effector '{n}' is not in the chain")))
+            rig.find(n).ok_or_else(|| {
+                BenchError::new(
+                    path,
+                    format!("effector '{}' is not in the chain", n.escape_debug()),
+                )
+            })
         })
         .collect()
 }

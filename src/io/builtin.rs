@@ -22,6 +22,8 @@ pub struct Builtin {
     pub name: &'static str,
     pub description: &'static str,
     pub gltf: &'static str,
+    /// The joints that get the default goals.
+    pub effectors: &'static [&'static str],
 }
 
 /// Every built-in rig; the first is the one the window opens with.
@@ -30,26 +32,31 @@ pub const BUILTINS: &[Builtin] = &[
         name: "humanoid",
         description: "humanoid with ball joints (hands and feet as effectors)",
         gltf: include_str!("../../assets/humanoid.gltf"),
+        effectors: &["hand_l", "hand_r", "foot_l", "foot_r"],
     },
     Builtin {
         name: "planar2",
         description: "the lecture's two-segment planar arm",
         gltf: include_str!("../../assets/planar2.gltf"),
+        effectors: &["tip"],
     },
     Builtin {
         name: "lecture4",
         description: "the lecture's pin-prism-pin-pin chain",
         gltf: include_str!("../../assets/lecture4.gltf"),
+        effectors: &["tip"],
     },
     Builtin {
         name: "arm7",
         description: "7-DOF robot arm",
         gltf: include_str!("../../assets/arm7.gltf"),
+        effectors: &["flange"],
     },
     Builtin {
         name: "tentacle",
         description: "120-joint tentacle",
         gltf: include_str!("../../assets/tentacle.gltf"),
+        effectors: &["tip"],
     },
 ];
 

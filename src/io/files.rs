@@ -15,23 +15,27 @@
 //!   the other. A symlink to a regular file is followed: its target is replaced, the link stays.
 
 use std::io::{Read, Write};
-use std::path::{Component, Path, PathBuf};
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// Largest glTF / GLB / VRM file read (1 GiB).
-pub const MAX_RIG_FILE: u64 = 1 << 30;
-/// Largest external glTF buffer read (1 GiB).
-pub const MAX_BUFFER_FILE: u64 = 1 << 30;
-/// Largest `ik-bench/1` targets or tracking file read (1 GiB).
-pub const MAX_BENCH_FILE: u64 = 1 << 30;
+/// Largest glTF / GLB / VRM file read (512 MiB).
+pub const MAX_RIG_FILE: u64 = 512 << 20;
+/// Largest external glTF buffer read (512 MiB).
+pub const MAX_BUFFER_FILE: u64 = 512 << 20;
+/// The most bytes all of one rig's external buffers may have together (512 MiB).
+pub const MAX_EXTERNAL_BUFFERS: u64 = 512 << 20;
+/// Largest `ik-bench/1` targets or tracking file read (256 MiB).
+pub const MAX_BENCH_FILE: u64 = 256 << 20;
 /// Largest image file read (256 MiB).
 pub const MAX_IMAGE_FILE: u64 = 256 << 20;
+/// The most bytes of image files one rig may have read, for its textures or a save (512 MiB).
+pub const MAX_IMAGES_TOTAL: u64 = 512 << 20;
 /// Largest side of a decoded image, in pixels (the window's texture budget).
 pub const MAX_IMAGE_SIDE: u32 = 8192;
 /// Largest URDF, SRDF or `package.xml` read (64 MiB).
 pub const MAX_XML_FILE: u64 = 64 << 20;
-/// Largest mesh file (STL, COLLADA, OBJ) read (1 GiB).
-pub const MAX_MESH_FILE: u64 = 1 << 30;
+/// Largest mesh file (STL, COLLADA, OBJ) read (256 MiB).
+pub const MAX_MESH_FILE: u64 = 256 << 20;
 
 /// What a file is read as: it sets the size cap and the noun in messages.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -64,16 +68,16 @@ impl Kind {
         }
     }
 
-    /// The kind's name in messages.
+    /// The kind's name in messages, with its article ("an image file").
     #[must_use]
     pub const fn noun(self) -> &'static str {
         match self {
-            Kind::Rig => "rig file",
-            Kind::Buffer => "buffer file",
-            Kind::Image => "image file",
-            Kind::Bench => "bench file",
-            Kind::Xml => "XML file",
-            Kind::Mesh => "mesh file",
+            Kind::Rig => "a rig file",
+            Kind::Buffer => "a buffer file",
+            Kind::Image => "an image file",
+            Kind::Bench => "a bench file",
+            Kind::Xml => "an XML file",
+            Kind::Mesh => "a mesh file",
         }
     }
 }
@@ -261,7 +265,7 @@ pub fn check_input(path: &Path, kind: Kind) -> Result<u64, FileError> {
         return Err(FileError::new(
             path,
             format!(
-                "is {} ({} bytes); a {} may have at most {}",
+                "is {} ({} bytes); {} may have at most {}",
                 human_bytes(meta.len()),
                 meta.len(),
                 kind.noun(),
@@ -291,7 +295,7 @@ fn read_with(
     if meta.len() > cap {
         return Err(FileError::new(
             path,
-            format!("a {} may have at most {}", kind.noun(), human_bytes(cap)),
+            format!("{} may have at most {}", kind.noun(), human_bytes(cap)),
         ));
     }
     let want = meta.len().min(limit);
@@ -315,7 +319,7 @@ fn read_with(
         return Err(FileError::new(
             path,
             format!(
-                "grew beyond {} while being read; a {} may have at most that",
+                "grew beyond {} while being read; {} may have at most that",
                 human_bytes(cap),
                 kind.noun()
             ),
@@ -326,7 +330,7 @@ fn read_with(
         bytes,
         file: FileRef {
             path: path.to_path_buf(),
-            what: format!("an input of this command (a {})", kind.noun()),
+            what: format!("an input of this command ({})", kind.noun()),
             id: FileId::of(&meta),
         },
     })
@@ -421,23 +425,42 @@ impl Folders {
             }
             None => (self.base.join(reference), false),
         };
-        let escapes = absolute || climbs_out(Path::new(reference));
-        let real = match std::fs::canonicalize(&candidate) {
-            Ok(r) => r,
-            // outside the folder, not even whether the file exists is said
-            Err(_) if escapes && !self.may_reach_outside() => return Err(outside()),
-            Err(e) => return Err(format!("cannot read '{shown}': {}", io_reason(&e))),
-        };
-        let in_base = !absolute && self.base_real.as_ref().is_some_and(|b| real.starts_with(b));
-        if in_base || self.inside_allowed(&real) {
-            Ok(real)
-        } else {
-            Err(outside())
+        // a reference that climbs out by its spelling is outside, unless another folder is
+        // allowed (then where it really leads decides)
+        if (absolute || climbs_out(Path::new(reference))) && self.allowed.is_empty() {
+            return Err(outside());
         }
-    }
-
-    fn may_reach_outside(&self) -> bool {
-        !self.allowed.is_empty()
+        let inside = |real: &Path| {
+            (!absolute && self.base_real.as_ref().is_some_and(|b| real.starts_with(b)))
+                || self.inside_allowed(real)
+        };
+        match std::fs::canonicalize(&candidate) {
+            Ok(real) if inside(&real) => Ok(real),
+            Ok(_) => Err(outside()),
+            Err(e) => {
+                // "cannot read" only for a file that would have been inside: where its nearest
+                // existing folder really is inside, and the name is no broken link; anything
+                // else reads as outside, so nothing is learnt about what exists out there
+                let is_link = std::fs::symlink_metadata(&candidate).is_ok();
+                let folder_inside = candidate
+                    .ancestors()
+                    .skip(1)
+                    .find_map(|a| {
+                        let a = if a.as_os_str().is_empty() {
+                            Path::new(".")
+                        } else {
+                            a
+                        };
+                        std::fs::canonicalize(a).ok()
+                    })
+                    .is_some_and(|r| inside(&r));
+                if !is_link && folder_inside {
+                    Err(format!("cannot read '{shown}': {}", io_reason(&e)))
+                } else {
+                    Err(outside())
+                }
+            }
+        }
     }
 }
 
@@ -469,15 +492,15 @@ fn climbs_out(rel: &Path) -> bool {
     let mut depth: i64 = 0;
     for c in rel.components() {
         match c {
-            Component::ParentDir => {
+            std::path::Component::ParentDir => {
                 depth -= 1;
                 if depth < 0 {
                     return true;
                 }
             }
-            Component::Normal(_) => depth += 1,
-            Component::CurDir => {}
-            Component::RootDir | Component::Prefix(_) => return true,
+            std::path::Component::Normal(_) => depth += 1,
+            std::path::Component::CurDir => {}
+            std::path::Component::RootDir | std::path::Component::Prefix(_) => return true,
         }
     }
     false
@@ -495,6 +518,19 @@ struct Target {
     real: PathBuf,
     /// The existing file's identity and permissions.
     existing: Option<(FileId, std::fs::Permissions)>,
+    /// The existing file's owner and group (kept when the process may keep them).
+    owner: Option<(u32, u32)>,
+}
+
+#[cfg(unix)]
+fn owner_of(meta: &std::fs::Metadata) -> Option<(u32, u32)> {
+    use std::os::unix::fs::MetadataExt;
+    Some((meta.uid(), meta.gid()))
+}
+
+#[cfg(not(unix))]
+fn owner_of(_: &std::fs::Metadata) -> Option<(u32, u32)> {
+    None
 }
 
 /// The outputs of one command, checked against its inputs and each other, written together.
@@ -509,7 +545,11 @@ fn plan(path: &Path) -> Result<Target, FileError> {
     if path.as_os_str().is_empty() {
         return Err(FileError::new(path, "an empty file name"));
     }
-    if path.file_name().is_none() {
+    let trailing_slash = path
+        .as_os_str()
+        .to_string_lossy()
+        .ends_with(std::path::MAIN_SEPARATOR);
+    if path.file_name().is_none() || trailing_slash {
         return Err(FileError::new(path, "names a folder, not a file"));
     }
     match std::fs::symlink_metadata(path) {
@@ -520,6 +560,7 @@ fn plan(path: &Path) -> Result<Target, FileError> {
                     asked: path.to_path_buf(),
                     real: path.to_path_buf(),
                     existing: None,
+                    owner: None,
                 }),
                 Ok(_) => Err(FileError::new(
                     path,
@@ -554,6 +595,7 @@ fn plan(path: &Path) -> Result<Target, FileError> {
                 asked: path.to_path_buf(),
                 real,
                 existing: Some((FileId::of(&meta), meta.permissions())),
+                owner: owner_of(&meta),
             })
         }
         Ok(meta) => {
@@ -564,6 +606,7 @@ fn plan(path: &Path) -> Result<Target, FileError> {
                 asked: path.to_path_buf(),
                 real: path.to_path_buf(),
                 existing: Some((FileId::of(&meta), meta.permissions())),
+                owner: owner_of(&meta),
             })
         }
     }
@@ -654,6 +697,7 @@ impl Outputs {
         let cleanup = |temps: &[PathBuf]| {
             for t in temps {
                 let _ = std::fs::remove_file(t);
+                pending(None, Some(t));
             }
         };
         for (k, (t, writer)) in targets.iter().zip(writers.iter_mut()).enumerate() {
@@ -666,7 +710,11 @@ impl Outputs {
             }
         }
         for (k, (t, tmp)) in targets.iter().zip(&temps).enumerate() {
-            if let Err(e) = std::fs::rename(tmp, &t.real) {
+            let renamed = std::fs::rename(tmp, &t.real);
+            if renamed.is_ok() {
+                pending(None, Some(tmp));
+            }
+            if let Err(e) = renamed {
                 cleanup(&temps[k..]);
                 let done: Vec<String> = targets[..k]
                     .iter()
@@ -718,6 +766,35 @@ fn check_against(t: &Target, inputs: &[FileRef]) -> Result<(), FileError> {
     }
 }
 
+/// Temporary files being written (removed by [`remove_pending_temporaries`] when the process
+/// is interrupted).
+static PENDING: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+fn pending(add: Option<&Path>, remove: Option<&Path>) {
+    let mut list = PENDING
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some(p) = remove {
+        list.retain(|x| x != p);
+    }
+    if let Some(p) = add {
+        list.push(p.to_path_buf());
+    }
+}
+
+/// Removes the temporary files of writes in progress: for a handler of Ctrl-C / SIGTERM, so an
+/// interrupted command leaves no temporary behind (the outputs stay as they were).
+pub fn remove_pending_temporaries() {
+    let list = std::mem::take(
+        &mut *PENDING
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner),
+    );
+    for p in list {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
 /// The temporary file's name for output `k`: hidden, beside the target, and short enough for
 /// the file system's 255-byte name limit however long the target's name is.
 fn temp_name(target: &Path, k: usize) -> PathBuf {
@@ -753,13 +830,19 @@ fn write_temp(t: &Target, k: usize, writer: &mut Box<Writer<'_>>) -> Result<Path
     let file = options
         .open(&tmp)
         .map_err(|e| FileError::io(&t.asked, "cannot write", &e))?;
+    pending(Some(&tmp), None);
     let written = (|| -> std::io::Result<()> {
         let mut w = std::io::BufWriter::new(&file);
         writer(&mut w)?;
         w.flush()?;
         drop(w);
+        #[cfg(unix)]
+        if let Some((uid, gid)) = t.owner {
+            // the replaced file keeps its owner where the process may give it (as root, say)
+            let _ = std::os::unix::fs::fchown(&file, Some(uid), Some(gid));
+        }
         if let Some((_, perms)) = &t.existing {
-            // the replaced file keeps its permissions
+            // and its permissions
             file.set_permissions(perms.clone())?;
         }
         file.sync_all()
@@ -768,6 +851,7 @@ fn write_temp(t: &Target, k: usize, writer: &mut Box<Writer<'_>>) -> Result<Path
         Ok(()) => Ok(tmp),
         Err(e) => {
             let _ = std::fs::remove_file(&tmp);
+            pending(None, Some(&tmp));
             Err(FileError::io(&t.asked, "cannot write", &e))
         }
     }
@@ -842,6 +926,47 @@ mod tests {
             .resolve("link.bin")
             .expect_err("refused");
         assert!(e.contains("is outside"), "{e}");
+    }
+
+    /// Whether a file outside exists is never told: through a symlinked folder, a broken link,
+    /// or with another folder allowed.
+    #[cfg(unix)]
+    #[test]
+    fn refusals_read_the_same_whether_the_outside_file_exists() {
+        let root = tempfile::tempdir().expect("temp dir");
+        let (dir, out, other) = (
+            root.path().join("rig"),
+            root.path().join("out"),
+            root.path().join("other"),
+        );
+        for d in [&dir, &out, &other] {
+            std::fs::create_dir_all(d).expect("mkdir");
+        }
+        std::fs::write(out.join("here.bin"), b"x").expect("write");
+        std::os::unix::fs::symlink(&out, dir.join("dirlink")).expect("symlink");
+        std::os::unix::fs::symlink(out.join("here.bin"), dir.join("to-here.bin")).expect("ln");
+        std::os::unix::fs::symlink(out.join("gone.bin"), dir.join("to-gone.bin")).expect("ln");
+        for allowed in [vec![], vec![other.clone()]] {
+            let f = Folders::new(&dir, &allowed);
+            let pairs = [
+                ("dirlink/../out/here.bin", "dirlink/../out/gone.bin"),
+                ("dirlink/here.bin", "dirlink/gone.bin"),
+                ("to-here.bin", "to-gone.bin"),
+                ("../out/here.bin", "../out/gone.bin"),
+            ];
+            for (a, b) in pairs {
+                let ea = f.resolve(a).expect_err(a);
+                let eb = f.resolve(b).expect_err(b);
+                assert!(ea.contains("is outside"), "{a}: {ea}");
+                assert_eq!(ea.replace(a, "X"), eb.replace(b, "X"), "{a} / {b}");
+            }
+        }
+        // a missing file in a real sub-folder inside is simply missing
+        std::fs::create_dir(dir.join("sub")).expect("mkdir");
+        let e = Folders::new(&dir, &[])
+            .resolve("sub/none/x.bin")
+            .expect_err("missing");
+        assert!(e.contains("cannot read"), "{e}");
     }
 
     #[cfg(unix)]

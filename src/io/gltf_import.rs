@@ -72,6 +72,7 @@ use glam::{DMat3, DMat4, DQuat, DVec3};
 use serde_json::{Map, Value};
 
 use super::files::{self, FileRef, Folders};
+use crate::ik::{Hints, Role};
 use crate::kinematics::{BallLimits, Joint, JointKind, Limits, Rig, Trs};
 
 /// A rig loaded from a glTF file, with its skins.
@@ -97,6 +98,10 @@ pub struct RigFile {
     /// Every file the rig was read from or refers to: the file itself (when loaded from a
     /// path), its external buffers and its external images. Outputs are checked against them.
     pub inputs: Vec<FileRef>,
+    /// What the file says about its joints beyond their kinds: bone tips (`extras.ik.tip`, end
+    /// nodes; the skinned mesh's, once [`super::mesh::add_body_hints`] has read it), and the
+    /// joints a VRM humanoid names.
+    pub hints: Hints,
 }
 
 /// A glTF skin in terms of rig joints.
@@ -374,8 +379,56 @@ fn load_core<'b>(bytes: &'b [u8], folders: Option<&Folders>, label: &str) -> R<L
     let container = split_container(bytes, label, &mut warnings)?;
     let root = parse_json(container.json, &mut warnings)?;
     let doc = Parsed::parse(&root, &container, folders, warnings)?;
-    let (rig_file, buffers) = doc.into_rig_file(label)?;
+    let (mut rig_file, buffers) = doc.into_rig_file(label)?;
+    rig_file.hints.named = vrm_roles(&root, &rig_file.joint_of_node);
     Ok((rig_file, container.json, buffers))
+}
+
+/// The joints a VRM humanoid names for the default goals' roles (VRM 0.x:
+/// `extensions.VRM.humanoid.humanBones[] {bone, node}`; VRM 1.0:
+/// `extensions.VRMC_vrm.humanoid.humanBones {bone: {node}}`). Anything malformed is ignored.
+fn vrm_roles(root: &Value, joint_of_node: &[Option<usize>]) -> Vec<(Role, usize)> {
+    let role = |bone: &str| match bone {
+        "leftHand" => Some(Role::HandLeft),
+        "rightHand" => Some(Role::HandRight),
+        "leftFoot" => Some(Role::FootLeft),
+        "rightFoot" => Some(Role::FootRight),
+        "head" => Some(Role::Head),
+        _ => None,
+    };
+    let joint = |node: Option<&Value>| {
+        node.and_then(Value::as_u64)
+            .and_then(|n| usize::try_from(n).ok())
+            .and_then(|n| joint_of_node.get(n).copied().flatten())
+    };
+    let ext = root.get("extensions");
+    let mut out = Vec::new();
+    if let Some(Value::Array(bones)) = ext
+        .and_then(|e| e.get("VRM"))
+        .and_then(|v| v.get("humanoid"))
+        .and_then(|h| h.get("humanBones"))
+    {
+        for b in bones {
+            if let (Some(r), Some(j)) = (
+                b.get("bone").and_then(Value::as_str).and_then(role),
+                joint(b.get("node")),
+            ) {
+                out.push((r, j));
+            }
+        }
+    }
+    if let Some(Value::Object(bones)) = ext
+        .and_then(|e| e.get("VRMC_vrm"))
+        .and_then(|v| v.get("humanoid"))
+        .and_then(|h| h.get("humanBones"))
+    {
+        for (name, b) in bones {
+            if let (Some(r), Some(j)) = (role(name), joint(b.get("node"))) {
+                out.push((r, j));
+            }
+        }
+    }
+    out
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -549,6 +602,14 @@ fn parse_json(json: &[u8], warnings: &mut Vec<String>) -> R<Value> {
     if json.iter().all(u8::is_ascii_whitespace) {
         return Err(LoadErrorKind::Json("the document is empty".into()));
     }
+    // counted before parsing: every value costs memory once parsed
+    let values = json_values(json);
+    if values > MAX_JSON_VALUES {
+        return Err(LoadErrorKind::Json(format!(
+            "the document has more than {MAX_JSON_VALUES} JSON values (about {values}), the most \
+             a rig file may have"
+        )));
+    }
     let v: Value = serde_json::from_slice(json).map_err(|e| LoadErrorKind::Json(e.to_string()))?;
     if !v.is_object() {
         return Err(bad(format!(
@@ -557,6 +618,37 @@ fn parse_json(json: &[u8], warnings: &mut Vec<String>) -> R<Value> {
         )));
     }
     Ok(v)
+}
+
+/// The most JSON values (objects, arrays, strings, numbers, …) a glTF document may have: about
+/// 400 MB once parsed.
+pub const MAX_JSON_VALUES: usize = 4_000_000;
+
+/// The most nodes a glTF document may have.
+pub const MAX_NODES: usize = 100_000;
+
+/// About how many values a JSON text holds (one per `,`, `:`, `[` and `{` outside strings, so
+/// a little more than there are), without parsing it.
+fn json_values(json: &[u8]) -> usize {
+    let (mut n, mut in_string, mut escaped) = (1usize, false, false);
+    for &b in json {
+        if in_string {
+            if escaped {
+                escaped = false;
+            } else if b == b'\\' {
+                escaped = true;
+            } else if b == b'"' {
+                in_string = false;
+            }
+        } else {
+            match b {
+                b'"' => in_string = true,
+                b',' | b':' | b'[' | b'{' => n += 1,
+                _ => {}
+            }
+        }
+    }
+    n
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -821,30 +913,76 @@ fn base64_decode(s: &str) -> Result<Vec<u8>, String> {
         .map_err(|e| format!("bad base64 data: {e}"))
 }
 
-/// Decodes `data:[<media type>][;base64],<data>`; the media type must be one glTF allows.
-fn decode_data_uri(uri: &str) -> Result<Vec<u8>, String> {
-    let rest = &uri[5..];
+/// A `data:` URI taken apart: its media type, and its data decoded (base64 or percent escapes).
+pub(crate) fn split_data_uri(uri: &str) -> Result<(String, Vec<u8>), String> {
+    let rest = uri
+        .get(5..)
+        .filter(|_| {
+            uri.get(..5)
+                .is_some_and(|p| p.eq_ignore_ascii_case("data:"))
+        })
+        .ok_or_else(|| "not a data URI".to_string())?;
     let comma = rest
         .find(',')
         .ok_or_else(|| "data URI has no ',' before its data".to_string())?;
     let (header, payload) = (&rest[..comma], &rest[comma + 1..]);
-    let (media, is_b64) = match header.len().checked_sub(7) {
-        Some(k) if header[k..].eq_ignore_ascii_case(";base64") => (&header[..k], true),
+    let (media, is_b64) = match header
+        .len()
+        .checked_sub(7)
+        .and_then(|k| Some((header.get(..k)?, header.get(k..)?)))
+    {
+        Some((m, tail)) if tail.eq_ignore_ascii_case(";base64") => (m, true),
         _ => (header, false),
     };
+    let data = if is_b64 {
+        base64_decode(payload)?
+    } else {
+        percent_decode(payload)
+    };
+    Ok((media.to_string(), data))
+}
+
+/// Decodes `data:[<media type>][;base64],<data>`; the media type must be one glTF allows.
+fn decode_data_uri(uri: &str) -> Result<Vec<u8>, String> {
+    let (media, data) = split_data_uri(uri)?;
     let ok = ["application/octet-stream", "application/gltf-buffer"]
         .iter()
         .any(|m| media.eq_ignore_ascii_case(m));
     if !ok {
         return Err(format!(
             "data URI media type {} is not application/octet-stream or application/gltf-buffer",
-            quoted(media)
+            quoted(&media)
         ));
     }
-    if is_b64 {
-        base64_decode(payload)
-    } else {
-        Ok(percent_decode(payload))
+    Ok(data)
+}
+
+/// What a URI in a glTF file (a buffer's or an image's) refers to. Every reader of the file's
+/// references (the loader, the mesh reader, saving) takes them apart here, so they agree.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) enum Reference {
+    /// A `data:` URI (any case).
+    Data,
+    /// A file: a relative path, percent-decoded, or a `file:` URI (for [`Folders::resolve`]).
+    File(String),
+    /// A URI with another scheme (`http:`, …), which is never read.
+    Other(String),
+}
+
+/// Takes a URI apart (see [`Reference`]); a malformed URI or percent escapes that are not UTF-8
+/// are an error.
+pub(crate) fn reference(uri: &str) -> Result<Reference, String> {
+    match uri_scheme(uri)? {
+        Some(s) if s.eq_ignore_ascii_case("data") => Ok(Reference::Data),
+        Some(s) if !s.eq_ignore_ascii_case("file") => Ok(Reference::Other(s.to_string())),
+        _ => String::from_utf8(percent_decode(uri))
+            .map(Reference::File)
+            .map_err(|_| {
+                format!(
+                    "{} is not a valid URI (its escapes are not UTF-8)",
+                    quoted(uri)
+                )
+            }),
     }
 }
 
@@ -977,6 +1115,8 @@ struct Parsed<'v> {
     /// The external files read or referred to (buffers, images).
     inputs: Vec<FileRef>,
     folders: Option<Folders>,
+    /// Bytes of external buffer files read so far (see [`files::MAX_EXTERNAL_BUFFERS`]).
+    external_bytes: u64,
     buffers: Vec<BufferInfo>,
     views: Vec<ViewInfo>,
     accessors: Vec<AccessorInfo>,
@@ -1025,6 +1165,12 @@ impl<'v> Parsed<'v> {
         let accessor_objs = collection(root, "accessors", "accessor", true, w)?;
         let mesh_objs = collection(root, "meshes", "mesh", true, w)?;
         let node_objs = collection(root, "nodes", "node", true, w)?;
+        if node_objs.len() > MAX_NODES {
+            return Err(bad(format!(
+                "the file has {} nodes, more than the {MAX_NODES} a rig file may have",
+                node_objs.len()
+            )));
+        }
         let scene_objs = collection(root, "scenes", "scene", true, w)?;
         let skin_objs = collection(root, "skins", "skin", true, w)?;
         let camera_count = collection(root, "cameras", "camera", false, w)?.len();
@@ -1042,6 +1188,7 @@ impl<'v> Parsed<'v> {
             warnings,
             inputs: Vec::new(),
             folders: folders.cloned(),
+            external_bytes: 0,
             buffers: Vec::new(),
             views: Vec::new(),
             accessors: Vec::new(),
@@ -1095,59 +1242,52 @@ impl<'v> Parsed<'v> {
                 unavailable: String::new(),
             };
             match b.string("uri")? {
-                Some(uri) => {
-                    let scheme = uri_scheme(uri).map_err(|e| bad(format!("{what}: {e}")))?;
-                    match scheme {
-                        Some(s) if s.eq_ignore_ascii_case("data") => {
-                            let data =
-                                decode_data_uri(uri).map_err(|e| bad(format!("{what}: {e}")))?;
-                            let len = data.len() as u64;
-                            info.data = Some(self.check_length(
-                                what,
-                                "data URI",
-                                (data, len),
-                                byte_length,
-                                0,
-                            )?);
-                        }
-                        Some(s) if !s.eq_ignore_ascii_case("file") => {
-                            info.unavailable = format!(
-                                "{what} has a non-relative URI ({s}:), which is not loaded"
-                            );
-                            self.warnings.push(info.unavailable.clone());
-                        }
-                        _ => {
-                            let decoded =
-                                String::from_utf8(percent_decode(uri)).ok().ok_or_else(|| {
-                                    bad(format!("{what}: {} is not a valid URI", quoted(uri)))
-                                })?;
-                            let Some(folders) = folders else {
-                                return Err(bad(format!(
-                                    "{what}: external file {} cannot be read without a base folder",
-                                    quoted(&decoded)
-                                )));
-                            };
-                            let path = folders
-                                .resolve(&decoded)
-                                .map_err(|e| bad(format!("{what}: {e}")))?;
-                            let read = files::read_at_most(&path, files::Kind::Buffer, byte_length)
-                                .map_err(|e| {
-                                    bad(format!("{what} {}: {}", quoted(&decoded), e.problem))
-                                })?;
-                            self.inputs.push(
-                                read.file
-                                    .described(format!("{what} ({}) of the rig", quoted(&decoded))),
-                            );
-                            info.data = Some(self.check_length(
-                                what,
-                                "the external file",
-                                (read.bytes, read.len),
-                                byte_length,
-                                0,
-                            )?);
-                        }
+                Some(uri) => match reference(uri).map_err(|e| bad(format!("{what}: {e}")))? {
+                    Reference::Data => {
+                        let data = decode_data_uri(uri).map_err(|e| bad(format!("{what}: {e}")))?;
+                        let len = data.len() as u64;
+                        info.data = Some(self.check_length(
+                            what,
+                            "data URI",
+                            (data, len),
+                            byte_length,
+                            0,
+                        )?);
                     }
-                }
+                    Reference::Other(s) => {
+                        // a valid glTF may name one; it is not loaded (and a save refuses it)
+                        info.unavailable =
+                            format!("{what} has a non-relative URI ({s}:), which is not loaded");
+                        self.warnings.push(info.unavailable.clone());
+                    }
+                    Reference::File(decoded) => {
+                        let Some(folders) = folders else {
+                            return Err(bad(format!(
+                                "{what}: external file {} cannot be read without a base folder",
+                                quoted(&decoded)
+                            )));
+                        };
+                        let path = folders
+                            .resolve(&decoded)
+                            .map_err(|e| bad(format!("{what}: {e}")))?;
+                        self.external_budget(&format!("{what} {}", quoted(&decoded)), &path)?;
+                        let read = files::read_at_most(&path, files::Kind::Buffer, byte_length)
+                            .map_err(|e| {
+                                bad(format!("{what} {}: {}", quoted(&decoded), e.problem))
+                            })?;
+                        self.inputs.push(
+                            read.file
+                                .described(format!("{what} ({}) of the rig", quoted(&decoded))),
+                        );
+                        info.data = Some(self.check_length(
+                            what,
+                            "the external file",
+                            (read.bytes, read.len),
+                            byte_length,
+                            0,
+                        )?);
+                    }
+                },
                 None if container.is_glb && i == 0 => {
                     let bin = container.bin.ok_or_else(|| {
                         bad(format!(
@@ -1187,11 +1327,22 @@ impl<'v> Parsed<'v> {
             let Some(uri) = img.get("uri").and_then(Value::as_str) else {
                 continue;
             };
-            if uri.len() >= 5 && uri[..5].eq_ignore_ascii_case("data:") {
-                continue;
-            }
-            let Ok(decoded) = String::from_utf8(percent_decode(uri)) else {
-                continue;
+            let decoded = match reference(uri) {
+                Ok(Reference::File(d)) => d,
+                Ok(Reference::Data) => continue,
+                Ok(Reference::Other(s)) => {
+                    self.warnings.push(format!(
+                        "image {k}: {} is a {s}: URI, which is never read; its material is \
+                         drawn untextured",
+                        quoted(uri)
+                    ));
+                    continue;
+                }
+                Err(e) => {
+                    self.warnings
+                        .push(format!("image {k}: {e}; its material is drawn untextured"));
+                    continue;
+                }
             };
             let Some(folders) = folders else {
                 continue;
@@ -1208,6 +1359,20 @@ impl<'v> Parsed<'v> {
                 Err(_) => {}
             }
         }
+    }
+
+    /// Counts the external file `path` against the rig's budget for external buffers.
+    fn external_budget(&mut self, what: &str, path: &Path) -> R<()> {
+        let size = files::check_input(path, files::Kind::Buffer)
+            .map_err(|e| bad(format!("{what}: {}", e.problem)))?;
+        self.external_bytes = self.external_bytes.saturating_add(size);
+        if self.external_bytes > files::MAX_EXTERNAL_BUFFERS {
+            return Err(bad(format!(
+                "{what}: the external buffers together are more than {}, the most a rig may have",
+                files::human_bytes(files::MAX_EXTERNAL_BUFFERS)
+            )));
+        }
+        Ok(())
     }
 
     fn check_length(
@@ -2232,6 +2397,27 @@ impl<'v> Parsed<'v> {
                 skeleton: s.skeleton.map(map).transpose()?,
             });
         }
+        // Bone tips: `extras.ik.tip`, else (for a joint with no child in the rig) an end node the
+        // rig leaves out.
+        let mut tips: Vec<Option<DVec3>> = vec![None; rig.len()];
+        for (j, tip) in tips.iter_mut().enumerate() {
+            let Some(i) = rig.joint(j).source_node else {
+                continue;
+            };
+            let nl = self.node_label(i);
+            *tip = match self.nodes[i].extras {
+                Some(e) => parse_ik_tip(&nl, e).map_err(bad)?,
+                None => None,
+            };
+            if tip.is_none() && rig.children(j).is_empty() {
+                *tip = self.nodes[i]
+                    .children
+                    .iter()
+                    .filter(|&&c| joint_of_node[c].is_none())
+                    .map(|&c| self.nodes[c].rest.translation)
+                    .find(|t| t.length() > 0.0 && t.is_finite());
+            }
+        }
         let buffers = self
             .buffers
             .into_iter()
@@ -2248,6 +2434,11 @@ impl<'v> Parsed<'v> {
                 pose,
                 folders: self.folders,
                 inputs: self.inputs,
+                hints: Hints {
+                    tips,
+                    deforms: None,
+                    named: Vec::new(),
+                },
             },
             buffers,
         ))
@@ -2499,6 +2690,29 @@ pub(crate) fn pose_from_trs(rig: &Rig, posed: &[Option<Trs>]) -> Vec<f64> {
     q
 }
 
+/// `extras.ik.tip`: the far end of the joint's bone in its own frame (the node frame), where a
+/// goal on the childless bone grabs it.
+pub(crate) fn parse_ik_tip(node_label: &str, extras: &Value) -> Result<Option<DVec3>, String> {
+    let Some(tip) = extras
+        .as_object()
+        .and_then(|m| m.get("ik"))
+        .and_then(Value::as_object)
+        .and_then(|ik| ik.get("tip"))
+    else {
+        return Ok(None);
+    };
+    let bad = || format!("{node_label}: extras.ik: tip must be an array of 3 finite numbers");
+    let a = tip.as_array().filter(|a| a.len() == 3).ok_or_else(bad)?;
+    let mut out = [0.0; 3];
+    for (k, x) in a.iter().enumerate() {
+        out[k] = x
+            .as_f64()
+            .filter(|f| f.is_finite() && f.abs() <= f64::from(f32::MAX))
+            .ok_or_else(bad)?;
+    }
+    Ok(Some(DVec3::from_array(out)))
+}
+
 /// `extras.ik.rest` of a file ik-playground saved posed: the node's rest transform (its TRS then
 /// holds the posed transform, which every other reader shows).
 pub(crate) fn parse_ik_rest(node_label: &str, extras: &Value) -> Result<Option<Trs>, String> {
@@ -2571,9 +2785,9 @@ fn parse_ik(node_label: &str, extras: &Value) -> Result<Option<(JointKind, bool)
         None => return Err(e("\"joint\" is missing".into())),
     };
     let allowed: &[&str] = match joint {
-        "revolute" | "pin" | "prismatic" | "prism" => &["joint", "axis", "limits", "rest"],
-        "ball" => &["joint", "swing", "twist", "twist_axis", "rest"],
-        "fixed" | "free" => &["joint", "rest"],
+        "revolute" | "pin" | "prismatic" | "prism" => &["joint", "axis", "limits", "rest", "tip"],
+        "ball" => &["joint", "swing", "twist", "twist_axis", "rest", "tip"],
+        "fixed" | "free" => &["joint", "rest", "tip"],
         other => {
             return Err(e(format!(
             "unknown joint type {} (expected revolute, prismatic, ball, fixed, free, pin or prism)",

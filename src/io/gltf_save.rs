@@ -175,42 +175,66 @@ pub fn posed_document(
 
     // External images: their bytes (embedded below), or a warning.
     let mut images: Vec<Option<(Vec<u8>, String)>> = Vec::new();
+    let mut image_bytes: u64 = 0;
     if let Some(list) = root.get("images").and_then(Value::as_array) {
         for (k, img) in list.iter().enumerate() {
             let uri = img.get("uri").and_then(Value::as_str);
-            let got = match uri {
-                Some(u) if !u.starts_with("data:") => {
-                    let rel = percent_encoding::percent_decode_str(u).decode_utf8_lossy();
-                    let read = folders
-                        .ok_or_else(|| "there is no folder to read it from".to_string())
-                        .and_then(|f| f.resolve(&rel))
-                        .and_then(|p| files::read(&p, files::Kind::Image).map_err(|e| e.problem));
-                    match read {
-                        Ok(files::ReadFile { bytes, .. }) => {
-                            let lower = u.to_ascii_lowercase();
-                            let mime = if lower.ends_with(".png") {
-                                "image/png"
-                            } else if lower.ends_with(".jpg") || lower.ends_with(".jpeg") {
-                                "image/jpeg"
-                            } else if lower.ends_with(".webp") {
-                                "image/webp"
-                            } else {
-                                "application/octet-stream"
-                            };
-                            Some((bytes, mime.to_string()))
-                        }
-                        Err(e) => {
-                            report.warnings.push(format!(
-                                "image {k}: '{}' could not be read ({e}); its URI is kept as it was",
-                                u.escape_debug()
-                            ));
-                            None
-                        }
-                    }
+            let rel = match uri.map(gltf_import::reference) {
+                Some(Ok(gltf_import::Reference::File(rel))) => rel,
+                // data: URIs stay as they are
+                None | Some(Ok(gltf_import::Reference::Data)) => {
+                    images.push(None);
+                    continue;
                 }
-                _ => None,
+                // nothing else is ever read
+                Some(Ok(gltf_import::Reference::Other(_))) | Some(Err(_)) => {
+                    report.warnings.push(format!(
+                        "image {k}: '{}' is not a file reference that is read; its URI is kept \
+                         as it was",
+                        uri.unwrap_or_default().escape_debug()
+                    ));
+                    images.push(None);
+                    continue;
+                }
             };
-            images.push(got);
+            let u = uri.unwrap_or_default();
+            let read = folders
+                .ok_or_else(|| "there is no folder to read it from".to_string())
+                .and_then(|f| f.resolve(&rel))
+                .and_then(|p| files::read(&p, files::Kind::Image).map_err(|e| e.problem))
+                .and_then(|r| {
+                    image_bytes = image_bytes.saturating_add(r.bytes.len() as u64);
+                    if image_bytes > files::MAX_IMAGES_TOTAL {
+                        Err(format!(
+                            "the images together are more than {}, the most a rig may have",
+                            files::human_bytes(files::MAX_IMAGES_TOTAL)
+                        ))
+                    } else {
+                        Ok(r)
+                    }
+                });
+            match read {
+                Ok(files::ReadFile { bytes, .. }) => {
+                    let lower = rel.to_ascii_lowercase();
+                    let mime = if lower.ends_with(".png") {
+                        "image/png"
+                    } else if lower.ends_with(".jpg") || lower.ends_with(".jpeg") {
+                        "image/jpeg"
+                    } else if lower.ends_with(".webp") {
+                        "image/webp"
+                    } else {
+                        "application/octet-stream"
+                    };
+                    images.push(Some((bytes, mime.to_string())));
+                }
+                Err(e) => {
+                    report.warnings.push(format!(
+                        "image {k}: '{}' could not be read ({e}); its URI is kept as it was",
+                        u.escape_debug()
+                    ));
+                    images.push(None);
+                }
+            }
         }
     }
 
@@ -229,6 +253,27 @@ pub fn posed_document(
                 .collect()
         })
         .unwrap_or_default();
+    // a buffer the loader could not read (a placeholder, an http: URI) cannot be embedded:
+    // saving it as zeros would write a broken file that looks whole
+    if let Some(k) = declared
+        .iter()
+        .enumerate()
+        .position(|(k, &len)| len > 0 && buffers.get(k).is_none_or(Vec::is_empty))
+    {
+        let uri = root
+            .get("buffers")
+            .and_then(|b| b.get(k))
+            .and_then(|b| b.get("uri"))
+            .and_then(Value::as_str)
+            .map_or_else(
+                || "no uri".to_string(),
+                |u| format!("'{}'", u.escape_debug()),
+            );
+        return Err(SaveError::Invalid(format!(
+            "{label}: buffer {k} ({uri}) was not read, so the posed rig cannot be written \
+             self-contained"
+        )));
+    }
     let data_of = |k: usize| -> Vec<u8> {
         let mut d = buffers.get(k).cloned().unwrap_or_default();
         // a buffer whose data the loader did not need (or could not have) keeps its size
@@ -343,14 +388,19 @@ pub fn posed_document(
 }
 
 /// The GLB container of `json` and `bin`.
-#[must_use]
-pub fn glb_bytes(json: &Value, bin: &[u8]) -> Vec<u8> {
+pub fn glb_bytes(json: &Value, bin: &[u8]) -> Result<Vec<u8>, SaveError> {
     let mut j = json.to_string().into_bytes();
     while j.len() % 4 != 0 {
         j.push(b' ');
     }
     let with_bin = !bin.is_empty();
     let total = 12 + 8 + j.len() + if with_bin { 8 + bin.len() } else { 0 };
+    if u32::try_from(total).is_err() {
+        return Err(SaveError::Invalid(format!(
+            "the posed rig would be {} bytes, more than a GLB can hold (4 GiB); save it as .gltf",
+            total
+        )));
+    }
     let mut out = Vec::with_capacity(total);
     out.extend_from_slice(b"glTF");
     out.extend_from_slice(&2u32.to_le_bytes());
@@ -363,7 +413,7 @@ pub fn glb_bytes(json: &Value, bin: &[u8]) -> Vec<u8> {
         out.extend_from_slice(b"BIN\0");
         out.extend_from_slice(bin);
     }
-    out
+    Ok(out)
 }
 
 /// The bytes of `rig` posed at `q` (see the module docs) as `container`. `source` is the file
@@ -378,7 +428,7 @@ pub fn posed_bytes(
 ) -> Result<(Vec<u8>, SaveReport), SaveError> {
     let (json, bin, report) = posed_document(source, folders, label, rig, q, container)?;
     let bytes = match container {
-        Container::Glb => glb_bytes(&json, &bin),
+        Container::Glb => glb_bytes(&json, &bin)?,
         Container::Gltf => {
             let mut s = serde_json::to_string_pretty(&json)
                 .map_err(|e| SaveError::Invalid(format!("{label}: {e}")))?

@@ -353,10 +353,100 @@ pub fn bind_pose(rf: &super::RigFile, prims: &[Primitive]) -> Vec<f64> {
     super::gltf_import::pose_from_trs(rig, &posed)
 }
 
+/// What the skinned meshes say about the rig's joints, added to `rf.hints`: which joints some
+/// vertex is weighted to (`deforms`), and for a childless bone without a tip of its own, its
+/// tip — the extent along the bone of the vertices it moves most (the 98th percentile of their
+/// bind-space positions along the bone's direction, so a stray vertex does not stretch it).
+pub fn add_body_hints(rf: &mut super::RigFile, prims: &[Primitive]) {
+    let rig = &rf.rig;
+    let n = rig.len();
+    let skinned: Vec<&Primitive> = prims.iter().filter(|p| p.skin.is_some()).collect();
+    if skinned.is_empty() {
+        return;
+    }
+    let mut deforms = vec![false; n];
+    // the childless bones that want a tip, with their directions
+    let mut dir: Vec<Option<DVec3>> = vec![None; n];
+    for (j, d) in dir.iter_mut().enumerate() {
+        let explicit = rf.hints.tips.get(j).copied().flatten().is_some();
+        if !explicit && rig.children(j).is_empty() {
+            *d = crate::ik::body::continued_bone(rig, j).and_then(DVec3::try_normalize);
+        }
+    }
+    let mut along: Vec<Vec<f64>> = vec![Vec::new(); n];
+    for p in skinned {
+        let Some(skin) = p.skin.and_then(|k| rf.skins.get(k)) else {
+            continue;
+        };
+        for (v, inf) in p.positions.iter().zip(&p.influences) {
+            let Some(&(main, _)) = inf.iter().max_by(|a, b| a.1.total_cmp(&b.1)) else {
+                continue;
+            };
+            for &(k, w) in inf {
+                if w > 0.0 {
+                    if let Some(&j) = skin.joints.get(k as usize) {
+                        deforms[j] = true;
+                    }
+                }
+            }
+            let (Some(&j), Some(ibm)) = (
+                skin.joints.get(main as usize),
+                skin.inverse_bind_matrices.get(main as usize),
+            ) else {
+                continue;
+            };
+            if let Some(d) = dir[j] {
+                let v = DVec3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]));
+                let local = ibm.transform_point3(v);
+                if local.is_finite() {
+                    along[j].push(local.dot(d));
+                }
+            }
+        }
+    }
+    let tips = &mut rf.hints.tips;
+    tips.resize(n, None);
+    for j in 0..n {
+        let (Some(d), list) = (dir[j], &mut along[j]) else {
+            continue;
+        };
+        if list.len() < 3 {
+            continue;
+        }
+        list.sort_by(f64::total_cmp);
+        let reach = list[(list.len() - 1) * 98 / 100];
+        if reach > 0.0 && reach.is_finite() {
+            tips[j] = Some(d * reach);
+        }
+    }
+    rf.hints.deforms = Some(deforms);
+}
+
+/// Adds what the skinned meshes of the file `bytes` say to `rf.hints` ([`add_body_hints`]): for
+/// a rig with skins only, and only as far as the `gltf` crate can read the meshes (a file it
+/// rejects, or meshes it cannot read, leave the hints as the rig had them).
+pub fn read_body_hints(
+    bytes: &[u8],
+    folders: Option<&super::files::Folders>,
+    label: &str,
+    rf: &mut super::RigFile,
+) {
+    if rf.skins.is_empty() {
+        return;
+    }
+    let Ok(asset) = super::gltf_import::load_gltf_from_slice(bytes, folders, label) else {
+        return;
+    };
+    if let Ok(Ok(prims)) =
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| primitives(&asset)))
+    {
+        add_body_hints(rf, &prims);
+    }
+}
+
 /// The encoded bytes (PNG, JPEG, …) of image `image` of the asset and its MIME type when the
 /// file names one: from a buffer view, a `data:` URI or a file beside the glTF.
 pub fn image_bytes(asset: &GltfAsset, image: usize) -> Result<(Vec<u8>, Option<String>), String> {
-    use base64::Engine as _;
     // Read the JSON itself: the `gltf` crate's `Image::source` unwraps a missing `uri` or
     // `mimeType`, which its validation lets through.
     let root = asset.document.as_json();
@@ -386,23 +476,21 @@ pub fn image_bytes(asset: &GltfAsset, image: usize) -> Result<(Vec<u8>, Option<S
         .uri
         .as_deref()
         .ok_or_else(|| format!("image {image} has neither a uri nor a bufferView"))?;
-    if let Some(rest) = uri.strip_prefix("data:") {
-        let comma = rest
-            .find(',')
-            .ok_or_else(|| format!("image {image}: its data URI has no ','"))?;
-        let (header, payload) = (&rest[..comma], &rest[comma + 1..]);
-        let media = header.split(';').next().unwrap_or_default();
-        let bytes = if header.to_ascii_lowercase().ends_with(";base64") {
-            base64::engine::general_purpose::STANDARD
-                .decode(payload)
-                .map_err(|e| format!("image {image}: bad base64 data: {e}"))?
-        } else {
-            percent_encoding::percent_decode_str(payload).collect()
-        };
-        let mime = mime.or_else(|| (!media.is_empty()).then(|| media.to_string()));
-        return Ok((bytes, mime));
-    }
-    let rel = percent_encoding::percent_decode_str(uri).decode_utf8_lossy();
+    let rel = match super::gltf_import::reference(uri).map_err(|e| format!("image {image}: {e}"))? {
+        super::gltf_import::Reference::Data => {
+            let (media, bytes) = super::gltf_import::split_data_uri(uri)
+                .map_err(|e| format!("image {image}: {e}"))?;
+            let mime = mime.or_else(|| (!media.is_empty()).then_some(media));
+            return Ok((bytes, mime));
+        }
+        super::gltf_import::Reference::Other(s) => {
+            return Err(format!(
+                "image {image}: '{}' is a {s}: URI, which is never read",
+                uri.escape_debug()
+            ))
+        }
+        super::gltf_import::Reference::File(rel) => rel,
+    };
     let folders = asset.rig_file.folders.as_ref().ok_or_else(|| {
         format!(
             "image {image}: '{}' cannot be read without a folder",

@@ -18,14 +18,34 @@ use nalgebra::DMatrix;
 use super::rig::{FrameScale, JointKind, Rig};
 use super::so3;
 
-/// One effector's rows in a Jacobian: 3 position rows, then 3 orientation rows if `orientation`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// One effector's rows in a Jacobian: 3 position rows (of the point `point`, given in the
+/// joint's frame — the node frame, after the joint's motion and scale), then 3 orientation rows
+/// if `orientation`.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EffectorRows {
     pub joint: usize,
+    /// The effector point in the joint's frame (zero: the joint's origin).
+    pub point: DVec3,
     pub orientation: bool,
 }
 
 impl EffectorRows {
+    /// Rows for the origin of `joint`.
+    #[must_use]
+    pub fn origin(joint: usize, orientation: bool) -> Self {
+        Self {
+            joint,
+            point: DVec3::ZERO,
+            orientation,
+        }
+    }
+
+    /// The effector point in world space, given the joint's world transform.
+    #[must_use]
+    pub fn world_point(&self, world: &[DAffine3]) -> DVec3 {
+        world[self.joint].transform_point3(self.point)
+    }
+
     /// Number of rows this effector contributes.
     #[must_use]
     pub fn rows(&self) -> usize {
@@ -262,7 +282,7 @@ impl JacobianPlan {
         if let (JacobianSpace::Tangent, Some(all_ops)) = (space, &self.tangent_ops) {
             for ((k, e), ops) in self.effectors.iter().enumerate().zip(all_ops) {
                 let r0 = self.row_offset[k];
-                let p = world[e.joint].translation;
+                let p = e.world_point(world);
                 for op in ops {
                     let f = &frames[op.joint];
                     let w = match op.principal {
@@ -289,7 +309,7 @@ impl JacobianPlan {
         }
         for (k, e) in self.effectors.iter().enumerate() {
             let r0 = self.row_offset[k];
-            let p = world[e.joint].translation;
+            let p = e.world_point(world);
             for &j in &self.chains[k] {
                 let joint = rig.joint(j);
                 let frame = frames[j];
@@ -477,22 +497,23 @@ mod tests {
         q
     }
 
-    fn effector_state(rig: &Rig, q: &[f64], e: usize) -> (DVec3, DQuat) {
+    fn effector_state(rig: &Rig, q: &[f64], eff: &EffectorRows) -> (DVec3, DQuat) {
         let mut w = Vec::new();
         forward_kinematics(rig, q, &mut w);
+        let e = eff.joint;
         let m = w[e].matrix3;
         // proper rotation of a similarity frame: sign(det) · M / s
         let det = m.determinant();
         let s = det.abs().cbrt();
         let r = m * (det.signum() / s);
-        (w[e].translation, DQuat::from_mat3(&r).normalize())
+        (eff.world_point(&w), DQuat::from_mat3(&r).normalize())
     }
 
     /// Central differences of position and orientation (as a world angular velocity).
     fn fd_column(
         rig: &Rig,
         q: &[f64],
-        e: usize,
+        e: &EffectorRows,
         perturb: impl Fn(&mut Vec<f64>, f64),
     ) -> (DVec3, DVec3) {
         let h = 1e-6;
@@ -513,14 +534,26 @@ mod tests {
     }
 
     fn check_rig(rig: &Rig, rng: &mut SmallRng, orientation: bool) {
-        for _trial in 0..20 {
+        for trial in 0..20 {
             let q = rand_pose(rng, rig);
             let mut world = Vec::new();
             forward_kinematics(rig, &q, &mut world);
             let leaves = rig.leaves();
+            // every other trial, points away from the joint origins (bone tips)
             let effs: Vec<EffectorRows> = leaves
                 .iter()
-                .map(|&joint| EffectorRows { joint, orientation })
+                .map(|&joint| EffectorRows {
+                    point: if trial % 2 == 1 {
+                        DVec3::new(
+                            rng.random_range(-0.3..0.3),
+                            rng.random_range(-0.3..0.3),
+                            rng.random_range(-0.3..0.3),
+                        )
+                    } else {
+                        DVec3::ZERO
+                    },
+                    ..EffectorRows::origin(joint, orientation)
+                })
                 .collect();
             let jc = jacobian(rig, &q, &world, &effs, JacobianSpace::Coordinates);
             let jt = jacobian(rig, &q, &world, &effs, JacobianSpace::Tangent);
@@ -528,7 +561,7 @@ mod tests {
             for e in &effs {
                 for dof in 0..rig.dof_count() {
                     // coordinates: plain central difference on the pose entry
-                    let (fp, fo) = fd_column(rig, &q, e.joint, |q, h| q[dof] += h);
+                    let (fp, fo) = fd_column(rig, &q, e, |q, h| q[dof] += h);
                     let col = |m: &DMatrix<f64>, r: usize| {
                         DVec3::new(m[(r, dof)], m[(r + 1, dof)], m[(r + 2, dof)])
                     };
@@ -555,7 +588,7 @@ mod tests {
                     let (tp, to) = match rot_start {
                         Some(s) if dof >= s => {
                             let a = dof - s;
-                            fd_column(rig, &q, e.joint, |q, h| {
+                            fd_column(rig, &q, e, |q, h| {
                                 let v = DVec3::new(q[s], q[s + 1], q[s + 2]);
                                 let mut d = DVec3::ZERO;
                                 d[a] = h;

@@ -211,8 +211,11 @@ fn mip_chain(image: RgbaImage) -> Vec<RgbaImage> {
     levels
 }
 
+/// The largest texture side drawn: larger images are scaled down to it once decoded.
+pub const MAX_TEXTURE_SIDE: u32 = 4096;
+
 /// Decodes an image of at most [`files::MAX_IMAGE_SIDE`] pixels a side (the dimensions are read
-/// from the header before any pixel is decoded).
+/// from the header before any pixel is decoded), scaled down to [`MAX_TEXTURE_SIDE`].
 pub fn decode_image(bytes: &[u8]) -> Result<RgbaImage, String> {
     let side = files::MAX_IMAGE_SIDE;
     let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
@@ -226,10 +229,28 @@ pub fn decode_image(bytes: &[u8]) -> Result<RgbaImage, String> {
     let mut reader = reader;
     reader.limits(limits);
     match reader.decode() {
-        Ok(i) => Ok(i.to_rgba8()),
+        Ok(i) => {
+            let i = i.into_rgba8();
+            // drawn at most this large: a bigger texture only costs memory
+            let (w, h) = i.dimensions();
+            let most = MAX_TEXTURE_SIDE;
+            if w.max(h) <= most {
+                return Ok(i);
+            }
+            let k = f64::from(most) / f64::from(w.max(h));
+            let (nw, nh) = (
+                ((f64::from(w) * k).round() as u32).clamp(1, most),
+                ((f64::from(h) * k).round() as u32).clamp(1, most),
+            );
+            Ok(image::imageops::resize(
+                &i,
+                nw,
+                nh,
+                image::imageops::FilterType::Triangle,
+            ))
+        }
         Err(image::ImageError::Limits(_)) => Err(format!(
-            "larger than {side} × {side} pixels, the most a texture may have here; drawn \
-             untextured"
+            "larger than {side} × {side} pixels, the most a texture may have here"
         )),
         Err(e) => Err(e.to_string()),
     }
@@ -240,15 +261,31 @@ impl MeshModel {
     /// cannot be decoded leaves its material untextured and adds a warning.
     pub fn from_asset(asset: &GltfAsset) -> Result<Self, MeshError> {
         let prims = primitives(asset)?;
-        Ok(Self::from_primitives(
-            &prims,
+        Ok(Self::from_asset_primitives(asset, &prims))
+    }
+
+    /// Like [`Self::from_asset`], with the asset's primitives already read.
+    #[must_use]
+    pub fn from_asset_primitives(asset: &GltfAsset, prims: &[Primitive]) -> Self {
+        // the bytes of the image files read, against the rig's budget for them
+        let mut read: u64 = 0;
+        Self::from_primitives(
+            prims,
             &asset.rig_file.skins,
             |image| {
                 let (bytes, _mime) = image_bytes(asset, image)?;
+                read = read.saturating_add(bytes.len() as u64);
+                if read > files::MAX_IMAGES_TOTAL {
+                    return Err(format!(
+                        "image {image}: the images together are more than {}, the most a rig \
+                         may have",
+                        files::human_bytes(files::MAX_IMAGES_TOTAL)
+                    ));
+                }
                 decode_image(&bytes).map_err(|e| format!("image {image}: {e}"))
             },
             &asset.rig_file.path.display().to_string(),
-        ))
+        )
     }
 
     /// Builds the model from primitives; `decode` gives the pixels of a glTF image.

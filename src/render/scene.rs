@@ -296,6 +296,8 @@ impl Selection {
 pub struct GoalMarker {
     /// Joint index of the effector.
     pub effector: usize,
+    /// The effector's grabbed point in its joint's frame (zero: the joint's origin).
+    pub point: DVec3,
     /// Target position (world).
     pub position: DVec3,
     /// Drawn red when set.
@@ -312,6 +314,7 @@ impl GoalMarker {
     pub fn new(effector: usize, position: DVec3) -> Self {
         Self {
             effector,
+            point: DVec3::ZERO,
             position,
             unreachable: false,
             pole: false,
@@ -322,7 +325,10 @@ impl GoalMarker {
 
 impl From<&crate::ik::Goal> for GoalMarker {
     fn from(g: &crate::ik::Goal) -> Self {
-        Self::new(g.effector, g.position)
+        Self {
+            point: g.point,
+            ..Self::new(g.effector, g.position)
+        }
     }
 }
 
@@ -875,7 +881,7 @@ impl SceneView {
                 palette::GOAL
             };
             if goal.effector < n {
-                let e = self.positions[goal.effector];
+                let e = v3(world[goal.effector].transform_point3(goal.point));
                 for axis in Axis::ALL {
                     self.push_circle(e, axis.unit(), 2.2 * r, base, 1.5, 0, 32);
                 }

@@ -9,6 +9,7 @@ use super::model::MeshModel;
 use super::offscreen::{describe_adapter, AdapterPreference, OffscreenRenderer};
 use super::scene::{guess_up, GoalMarker, SceneView, Selection, ViewMode};
 use crate::io::gltf_import::GltfAsset;
+use crate::io::RigFile;
 use crate::kinematics::forward_kinematics_frames;
 
 /// Radius of a goal sphere in a 720-pixel-high screenshot.
@@ -19,8 +20,10 @@ const MIN_MARKER_PIXELS: f32 = 3.0;
 /// What to draw: a rig from a glTF asset, posed, with its goals.
 #[derive(Clone, Copy, Debug)]
 pub struct RigShot<'a> {
-    /// The rig and its meshes.
-    pub asset: &'a GltfAsset,
+    /// The rig.
+    pub rig_file: &'a RigFile,
+    /// Its meshes, as the `gltf` crate reads them (`None`: the skeleton alone).
+    pub asset: Option<&'a GltfAsset>,
     /// The pose, in the rig's DOF layout.
     pub q: &'a [f64],
     /// Goal handles to draw.
@@ -47,7 +50,7 @@ pub struct Shot {
 
 /// Frames the rig (and its mesh) and renders it offscreen.
 pub fn render_rig(req: &RigShot<'_>) -> Result<Shot> {
-    let file = &req.asset.rig_file;
+    let file = req.rig_file;
     let rig = &file.rig;
     anyhow::ensure!(
         !rig.is_empty(),
@@ -68,10 +71,10 @@ pub fn render_rig(req: &RigShot<'_>) -> Result<Shot> {
     let mut notes = Vec::new();
     // (read through the `gltf` crate, whose readers assert on some malformed data: contained)
     let read = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        MeshModel::from_asset(req.asset)
+        req.asset.map(MeshModel::from_asset).transpose()
     }));
     let model = match read {
-        Ok(Ok(m)) if !m.is_empty() => {
+        Ok(Ok(Some(m))) if !m.is_empty() => {
             notes.extend(m.warnings.iter().cloned());
             Some(m)
         }

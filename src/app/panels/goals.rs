@@ -45,7 +45,7 @@ pub fn show(ui: &mut egui::Ui, doc: &Document, out: &mut Vec<Command>) {
                 {
                     out.push(Command::Select(Selection::Goal(k)));
                 }
-                let err = (world[g.effector].translation - g.position).length();
+                let err = (world[g.effector].transform_point3(g.point) - g.position).length();
                 if g.unreachable {
                     ui.colored_label(
                         egui::Color32::from_rgb(230, 90, 80),
