@@ -102,6 +102,7 @@ fn scene() -> (SceneView, Camera) {
             axis: Axis::Y,
         }),
         active: None,
+        chain: None,
     };
     let mut scene = SceneView::new();
     scene.fill_from_rig(&rig, &world, &frames, &selection, &goals);

@@ -250,7 +250,7 @@ fn the_app_idles_once_the_goals_are_met() {
         .expect("the app keeps repainting while settled short of an unreachable goal");
     let app = h.state();
     assert!(
-        app.stats.stalled && app.doc.goals[0].unreachable,
+        app.stats.stalled && app.chase.is_unreachable(0),
         "{:?}",
         app.stats
     );

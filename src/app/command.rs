@@ -62,6 +62,34 @@ pub enum Command {
         goal: usize,
         pinned: bool,
     },
+    /// Set a goal's chain: only the joints from `root` down to the effector move for it
+    /// (`None`: the whole body above the effector).
+    SetGoalChain {
+        goal: usize,
+        root: Option<usize>,
+    },
+    /// Put a goal's target frame at this orientation (world), for pose goals.
+    SetGoalOrientation {
+        goal: usize,
+        orientation: glam::DQuat,
+    },
+    /// Copy the pose of the limb `joint` is in onto the opposite limb, mirrored (rigs whose
+    /// names pair left and right).
+    MirrorPose {
+        joint: usize,
+    },
+    /// While a goal is dragged, move the goal of the opposite limb mirrored.
+    SetMirrorDrag(bool),
+    /// Ctrl-drag snapping: the grid step (rig units) a dragged goal snaps to.
+    SetSnapStep(f64),
+    /// Keep drags of planar chains in their plane.
+    SetPlaneLock(bool),
+    /// Add a pole goal on `joint` (an elbow, a knee) at `position`: it turns its limb, one
+    /// priority level below the goals.
+    AddPoleOn {
+        joint: usize,
+        position: DVec3,
+    },
     /// Add a pole goal for the limb of this goal's effector.
     AddPole {
         goal: usize,

@@ -56,8 +56,6 @@ pub struct GoalEntry {
     /// What the goal stands for (a hand, a foot, the head, or any other chain's tip).
     #[serde(default = "tip_role")]
     pub role: Role,
-    /// Set after the solver stopped short of this goal (shown as unreachable).
-    pub unreachable: bool,
 }
 
 impl GoalEntry {
@@ -77,7 +75,6 @@ impl GoalEntry {
             pole: false,
             root: None,
             role: Role::Tip,
-            unreachable: false,
         }
     }
 
@@ -86,7 +83,6 @@ impl GoalEntry {
         let here = Self::at(self.effector, self.point, &world[self.effector]);
         self.position = here.position;
         self.orientation = here.orientation;
-        self.unreachable = false;
     }
 
     /// The solver's view of this goal.
@@ -381,6 +377,51 @@ impl Document {
                 g.snap(world);
             }
         }
+    }
+
+    /// Adds a pole goal on `joint` at `position`, turning its limb one priority level below the
+    /// goals, and selects it; `false` (nothing added) for a joint or position that is no good.
+    pub fn add_pole(&mut self, joint: usize, position: DVec3) -> bool {
+        if joint >= self.rig().len() || !position.is_finite() {
+            return false;
+        }
+        let mut p = GoalEntry::at(joint, DVec3::ZERO, &self.world()[joint]);
+        p.position = position;
+        p.priority = crate::ik::POLE_PRIORITY;
+        p.pole = true;
+        p.root = crate::ik::limb_root(self.rig(), joint, &self.locked);
+        self.goals.push(p);
+        self.selection = Selection::Goal(self.goals.len() - 1);
+        true
+    }
+
+    /// The goal of the limb opposite goal `k`'s (by name: `hand.L` ↔ `hand.R`), if there is one.
+    #[must_use]
+    pub fn mirror_goal(&self, k: usize) -> Option<usize> {
+        let g = self.goals.get(k)?;
+        let name = body::mirrored_name(&self.rig().joint(g.effector).name)?;
+        let other = self.rig().find(&name)?;
+        self.goals
+            .iter()
+            .position(|o| o.effector == other && o.pole == g.pole && o.enabled)
+    }
+
+    /// Moves the goal mirroring goal `k` to the mirror image of `position` (across the body's
+    /// mid-plane through the rig's root, left and right along x), with its orientation mirrored
+    /// too.
+    pub fn move_mirror_goal(&mut self, k: usize, position: DVec3) {
+        let Some(m) = self.mirror_goal(k) else {
+            return;
+        };
+        let root = self.rig().roots().first().copied().unwrap_or(0);
+        let mid = self.world().get(root).map_or(0.0, |w| w.translation.x);
+        let o = self.goals[k].orientation;
+        let g = &mut self.goals[m];
+        if g.pinned || !position.is_finite() {
+            return;
+        }
+        g.position = DVec3::new(2.0 * mid - position.x, position.y, position.z);
+        g.orientation = DQuat::from_xyzw(o.x, -o.y, -o.z, o.w).normalize();
     }
 
     /// The rig.

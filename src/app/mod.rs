@@ -4,7 +4,9 @@
 //! GPU upload → draw. Panels and the viewport return [`Command`]s; [`PlaygroundApp::apply`] is
 //! the one place that changes the document.
 
+pub mod chase;
 pub mod command;
+pub mod dialogs;
 pub mod document;
 pub mod lab;
 pub mod loader;
@@ -23,7 +25,7 @@ pub use command::Command;
 pub use document::{Document, GoalEntry, GoalMode, Selection, Source};
 pub use session::{read_session, Session};
 
-use crate::ik::{self, limits, LevenbergMarquardt, Problem, Solver, StepReport, Tolerance};
+use crate::ik::{self, limits, LevenbergMarquardt, Tolerance};
 use crate::io::builtin::BUILTINS;
 
 /// Solver settings the user edits.
@@ -63,6 +65,27 @@ impl SolverSettings {
     }
 }
 
+/// How goals are dragged (editor options, not part of the document).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EditOptions {
+    /// A dragged goal moves the goal of the opposite limb mirrored.
+    pub mirror_drag: bool,
+    /// The grid step (rig units) a goal snaps to while Ctrl is held.
+    pub snap_step: f64,
+    /// A goal whose chain turns about one axis only is dragged in the chain's plane.
+    pub plane_lock: bool,
+}
+
+impl Default for EditOptions {
+    fn default() -> Self {
+        Self {
+            mirror_drag: false,
+            snap_step: 0.05,
+            plane_lock: true,
+        }
+    }
+}
+
 /// What the status bar shows.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Stats {
@@ -80,6 +103,8 @@ pub struct Stats {
     pub dump_ms: f64,
     /// Of `frame_cpu_ms`: the solver lab (its analyses, and building its windows).
     pub lab_ms: f64,
+    /// While a goal is Ctrl-dragged: the grid step it snaps to.
+    pub snap: Option<f64>,
 }
 
 /// How the window was asked to start.
@@ -119,11 +144,18 @@ pub struct PlaygroundApp {
     /// Folders that rig files' references may reach besides their own (`--allow-dir`).
     pub allowed_dirs: Vec<PathBuf>,
     allowed_window: panels::allowed::AllowedWindow,
+    /// The help overlay (F1 or ?) is open.
+    pub help_open: bool,
+    /// File dialogs: the desktop's, or the in-window browser where it has none.
+    pub dialogs: dialogs::Dialogs,
     pub recent: Vec<PathBuf>,
     pub viewport: viewport::Viewport,
     /// The solver lab's views (view state only; see [`lab`]).
     pub lab: lab::Lab,
-    solver: Box<dyn Solver>,
+    /// The solver chasing the goals, and its progress (runtime state).
+    pub chase: chase::Chase,
+    /// How goals are dragged.
+    pub edit: EditOptions,
     /// Undo / redo of the document's edits.
     pub history: undo::History,
     /// The animation clip and time picked in the Animation panel.
@@ -131,8 +163,6 @@ pub struct PlaygroundApp {
     /// "Overwrite this file?" is being asked, about this file (the document's source then).
     pub confirm_overwrite: Option<PathBuf>,
     outliner: panels::outliner::OutlinerState,
-    /// Whether the solver still has work (else the app idles).
-    active: bool,
     /// The joint whose slider is being dragged (held still for IK).
     slider_joint: Option<usize>,
     dump_state: Option<PathBuf>,
@@ -320,15 +350,17 @@ impl PlaygroundApp {
             loading: None,
             allowed_dirs: Vec::new(),
             allowed_window: panels::allowed::AllowedWindow::default(),
+            help_open: false,
+            dialogs: dialogs::Dialogs::new(),
             recent,
             viewport,
             lab: lab::Lab::default(),
-            solver: Box::new(LevenbergMarquardt::default()),
+            chase: chase::Chase::new(Box::new(LevenbergMarquardt::default())),
+            edit: EditOptions::default(),
             history: undo::History::default(),
             anim_pick: (0, 0.0),
             confirm_overwrite: None,
             outliner: panels::outliner::OutlinerState::default(),
-            active: true,
             slider_joint: None,
             dump_state: None,
             last_dump: String::new(),
@@ -359,24 +391,31 @@ impl PlaygroundApp {
                     if let Some(joint) = doc.file.rig.joint_of_dof(dof) {
                         doc.snap_goals_moved_by(joint);
                     }
-                    self.active = true;
+                    self.chase.wake();
                 }
             }
             Command::ResetPose => {
                 doc.q = doc.rig().rest_pose();
                 doc.update_fk();
-                self.active = true;
+                self.chase.restart();
             }
             Command::SetJointKind { joint, kind } => {
                 let old = doc.rig().clone();
                 let mut rig = old.clone();
                 match rig.set_joint_kind(joint, kind) {
                     Ok(()) => {
-                        // keep the values of every other joint
+                        // keep the values of every other joint, and this joint's motion as
+                        // closely as its new DOFs allow
                         let mut q = rig.rest_pose();
                         for j in 0..rig.len() {
-                            if j != joint {
-                                let (a, b) = (old.dof_range(j), rig.dof_range(j));
+                            let (a, b) = (old.dof_range(j), rig.dof_range(j));
+                            if j == joint {
+                                let motion =
+                                    crate::kinematics::joint_motion(&old.joint(j).kind, &doc.q[a]);
+                                let values =
+                                    crate::kinematics::joint_values(&rig.joint(j).kind, motion);
+                                q[b].copy_from_slice(&values);
+                            } else {
                                 q[b].copy_from_slice(&doc.q[a]);
                             }
                         }
@@ -384,7 +423,7 @@ impl PlaygroundApp {
                         doc.file.rig = rig;
                         doc.q = q;
                         doc.reset_fk();
-                        self.active = true;
+                        self.chase.restart();
                     }
                     Err(e) => self.error = Some(format!("joint edit refused: {e}")),
                 }
@@ -392,7 +431,7 @@ impl PlaygroundApp {
             Command::SetLocked { joint, locked } => {
                 if let Some(l) = doc.locked.get_mut(joint) {
                     *l = locked;
-                    self.active = true;
+                    self.chase.restart();
                 }
             }
             Command::AddGoal { effector } => {
@@ -404,6 +443,7 @@ impl PlaygroundApp {
                     g.role = ik::body::role_of(doc.rig(), effector);
                     doc.goals.push(g);
                     doc.selection = Selection::Goal(doc.goals.len() - 1);
+                    self.chase.restart();
                 }
             }
             Command::RemoveGoal(k) => {
@@ -414,14 +454,17 @@ impl PlaygroundApp {
                         Selection::Goal(s) if s > k => Selection::Goal(s - 1),
                         other => other,
                     };
+                    self.chase.restart();
                 }
             }
             Command::MoveGoal { goal, position } => {
+                if self.edit.mirror_drag {
+                    doc.move_mirror_goal(goal, position);
+                }
                 if let Some(g) = doc.goals.get_mut(goal) {
                     if position.is_finite() && !g.pinned {
                         g.position = position;
-                        g.unreachable = false;
-                        self.active = true;
+                        self.chase.wake();
                         log::info!(
                             "goal {goal} ({}) moved to ({:.4}, {:.4}, {:.4})",
                             doc.file.rig.joint(g.effector).name,
@@ -435,28 +478,31 @@ impl PlaygroundApp {
             Command::SetGoalMode { goal, mode } => {
                 if let Some(g) = doc.goals.get_mut(goal) {
                     g.mode = mode;
-                    self.active = true;
+                    self.chase.restart();
                 }
             }
             Command::SetGoalWeight { goal, weight } => {
                 if let Some(g) = doc.goals.get_mut(goal) {
                     if weight.is_finite() && weight > 0.0 {
                         g.weight = weight;
-                        self.active = true;
+                        self.chase.wake();
                     }
                 }
             }
             Command::SetGoalEnabled { goal, enabled } => {
                 if let Some(g) = doc.goals.get_mut(goal) {
                     g.enabled = enabled;
-                    self.active = true;
+                    self.chase.restart();
                 }
             }
-            Command::SnapGoal(k) => doc.snap_goal(k),
+            Command::SnapGoal(k) => {
+                doc.snap_goal(k);
+                self.chase.wake();
+            }
             Command::SetGoalPriority { goal, priority } => {
                 if let Some(g) = doc.goals.get_mut(goal) {
                     g.priority = priority.min(ik::MAX_PRIORITY);
-                    self.active = true;
+                    self.chase.restart();
                 }
             }
             Command::SetGoalPinned { goal, pinned } => {
@@ -468,23 +514,64 @@ impl PlaygroundApp {
                     if pinned {
                         g.mode = GoalMode::Pose;
                         g.priority = 0;
-                        g.unreachable = false;
                     }
-                    self.active = true;
+                    self.chase.restart();
                 }
             }
+            Command::SetGoalChain { goal, root } => {
+                let rig = &doc.file.rig;
+                if let Some(g) = doc.goals.get_mut(goal) {
+                    let fits = root
+                        .is_none_or(|r| r < rig.len() && rig.is_ancestor_or_self(r, g.effector));
+                    if fits && g.root != root {
+                        g.root = root;
+                        self.chase.restart();
+                    }
+                }
+            }
+            Command::SetGoalOrientation { goal, orientation } => {
+                if let Some(g) = doc.goals.get_mut(goal) {
+                    let q = orientation.normalize();
+                    if q.is_finite() && !g.pinned {
+                        g.orientation = q;
+                        self.chase.wake();
+                    }
+                }
+            }
+            Command::MirrorPose { joint } => {
+                if joint < doc.rig().len() {
+                    let pairs = ik::body::mirror_pairs(doc.rig(), joint);
+                    if pairs.is_empty() {
+                        self.error = Some(format!(
+                            "nothing to mirror: '{}' has no counterpart on the other side (its \
+                             name says no side, or no joint has the mirrored name)",
+                            doc.rig().joint(joint).name
+                        ));
+                    } else {
+                        let mut q = doc.q.clone();
+                        ik::body::mirror_motions(&doc.file.rig, &mut q, &pairs);
+                        doc.q = q;
+                        doc.update_fk();
+                        for &(_, to) in &pairs {
+                            doc.snap_goals_moved_by(to);
+                        }
+                        self.chase.restart();
+                    }
+                }
+            }
+            Command::SetMirrorDrag(on) => self.edit.mirror_drag = on,
+            Command::SetSnapStep(step) => {
+                if step.is_finite() && step > 0.0 {
+                    self.edit.snap_step = step;
+                }
+            }
+            Command::SetPlaneLock(on) => self.edit.plane_lock = on,
             Command::AddPole { goal } => {
                 let effector = doc.goals.get(goal).map(|g| g.effector);
                 match effector.and_then(|e| doc.pole_for(e)) {
                     Some((mid, at)) => {
-                        let mut p = GoalEntry::at(mid, DVec3::ZERO, &doc.world()[mid]);
-                        p.position = at;
-                        p.priority = ik::POLE_PRIORITY;
-                        p.pole = true;
-                        p.root = ik::limb_root(doc.rig(), mid, &doc.locked);
-                        doc.goals.push(p);
-                        doc.selection = Selection::Goal(doc.goals.len() - 1);
-                        self.active = true;
+                        doc.add_pole(mid, at);
+                        self.chase.restart();
                     }
                     None => {
                         self.error = Some(
@@ -494,23 +581,30 @@ impl PlaygroundApp {
                     }
                 }
             }
+            Command::AddPoleOn { joint, position } => {
+                if doc.add_pole(joint, position) {
+                    self.chase.restart();
+                }
+            }
             Command::SetSolverSettings(s) => {
                 if s.method != self.settings.method || s.params != self.settings.params {
                     match s.params.build(&s.method) {
-                        Ok(solver) => self.solver = solver,
+                        Ok(solver) => self.chase.set_solver(solver),
                         Err(e) => self.error = Some(e.to_string()),
                     }
                 }
                 self.settings = s;
-                self.active = true;
+                self.chase.wake();
             }
             Command::SetPlaying(p) => {
                 self.settings.playing = p;
-                self.active = p;
+                if p {
+                    self.chase.wake();
+                } else {
+                    self.chase.sleep();
+                }
             }
-            Command::StepOnce => {
-                self.ik_step();
-            }
+            Command::StepOnce => self.chase_step(),
             Command::Open(path) => self.open(&path),
             Command::CancelLoad => self.loading = None,
             Command::AllowDir(dir) => match std::fs::canonicalize(&dir) {
@@ -537,11 +631,15 @@ impl PlaygroundApp {
                 Err(e) => self.error = Some(format!("{e:#}")),
             },
             Command::OpenDialog => {
-                let picked = rfd::FileDialog::new()
-                    .add_filter("glTF rigs", &["gltf", "glb", "vrm"])
-                    .pick_file();
-                if let Some(path) = picked {
-                    self.open(&path);
+                let dir = match &self.doc.source {
+                    Source::File(p) => p.parent().map(Path::to_path_buf),
+                    Source::Builtin(_) => None,
+                };
+                if let Some(cmd) =
+                    self.dialogs
+                        .request(dialogs::Purpose::Open, dir.as_deref(), None)
+                {
+                    self.apply(cmd);
                 }
             }
             Command::DismissError => {
@@ -587,24 +685,20 @@ impl PlaygroundApp {
                 }
             }
             Command::SaveAsDialog => {
-                let stem = match &self.doc.source {
-                    Source::File(p) => p
-                        .file_stem()
-                        .map_or_else(|| "rig".into(), |s| s.to_string_lossy().into_owned()),
-                    Source::Builtin(n) => n.clone(),
+                let (stem, dir) = match &self.doc.source {
+                    Source::File(p) => (
+                        p.file_stem()
+                            .map_or_else(|| "rig".into(), |s| s.to_string_lossy().into_owned()),
+                        p.parent().map(Path::to_path_buf),
+                    ),
+                    Source::Builtin(n) => (n.clone(), None),
                 };
-                let mut dialog = rfd::FileDialog::new()
-                    .add_filter("glTF binary", &["glb"])
-                    .add_filter("glTF", &["gltf"])
-                    .add_filter("VRM", &["vrm"])
-                    .set_file_name(format!("{stem}-posed.glb"));
-                if let Source::File(p) = &self.doc.source {
-                    if let Some(d) = p.parent() {
-                        dialog = dialog.set_directory(d);
-                    }
-                }
-                if let Some(path) = dialog.save_file() {
-                    self.apply(Command::SaveAs(path));
+                let name = format!("{stem}-posed.glb");
+                if let Some(cmd) =
+                    self.dialogs
+                        .request(dialogs::Purpose::SaveAs, dir.as_deref(), Some(&name))
+                {
+                    self.apply(cmd);
                 }
             }
             Command::ExportPose(path) => match self.doc.export_pose(&path) {
@@ -612,32 +706,28 @@ impl PlaygroundApp {
                 Err(e) => self.error = Some(format!("exporting the pose failed: {e}")),
             },
             Command::ExportPoseDialog => {
-                let picked = rfd::FileDialog::new()
-                    .add_filter("JSON", &["json"])
-                    .set_file_name("pose.json")
-                    .save_file();
-                if let Some(path) = picked {
-                    self.apply(Command::ExportPose(path));
+                if let Some(cmd) =
+                    self.dialogs
+                        .request(dialogs::Purpose::ExportPose, None, Some("pose.json"))
+                {
+                    self.apply(cmd);
                 }
             }
             Command::PoseFromAnimation { clip, time } => {
                 if self.doc.pose_from_animation(clip, time) {
-                    self.solver.reset();
-                    self.active = true;
+                    self.chase.restart();
                 } else {
                     self.error = Some(format!("animation {clip} cannot pose this rig"));
                 }
             }
             Command::Undo => {
                 if self.history.undo(&mut self.doc) {
-                    self.solver.reset();
-                    self.active = true;
+                    self.chase.restart();
                 }
             }
             Command::Redo => {
                 if self.history.redo(&mut self.doc) {
-                    self.solver.reset();
-                    self.active = true;
+                    self.chase.restart();
                 }
             }
             Command::FrameCamera => self.viewport.frame_rig(&self.doc),
@@ -664,96 +754,36 @@ impl PlaygroundApp {
         self.confirm_overwrite = None;
         self.history.clear();
         self.lab.new_document();
-        self.solver.reset();
+        self.chase.restart();
         self.error = None;
-        self.active = true;
+        // what was left out of the file (missing textures, meshes not read) is said at once
+        self.warning = self.doc.model_note.clone();
         self.viewport.frame_rig(&self.doc);
     }
 
-    /// One IK step with the frame's iteration budget; returns whether the pose moved.
-    fn ik_step(&mut self) -> bool {
-        let goals = self.doc.solver_goals();
-        if goals.is_empty() {
-            self.stats.converged = true;
-            self.stats.iterations = 0;
-            self.stats.residual_mm = 0.0;
-            return false;
-        }
-        let mut locked = self.doc.locked.clone();
-        if let Some(j) = self.slider_joint {
-            if let Some(l) = locked.get_mut(j) {
-                *l = true;
+    /// One frame of the chase; its report goes to the status bar.
+    fn chase_step(&mut self) {
+        let visible = 0.5 * self.viewport.world_per_pixel();
+        match self.chase.step(
+            &mut self.doc,
+            &self.settings,
+            self.slider_joint,
+            visible,
+            &mut self.lab.history,
+        ) {
+            Ok(r) => {
+                self.stats.ik_us = r.ik_us;
+                self.stats.iterations = r.iterations;
+                self.stats.residual_mm = r.residual * 1e3;
+                self.stats.converged = r.converged;
+                self.stats.stalled = r.settled;
+            }
+            Err(e) => {
+                self.error = Some(format!("IK refused the goals: {e}"));
+                self.settings.playing = false;
+                self.chase.sleep();
             }
         }
-        let problem = Problem {
-            rig: &self.doc.file.rig,
-            goals: &goals,
-            locked: &locked,
-            tolerance: self.settings.tolerance(),
-        };
-        let before = self.doc.q.clone();
-        let t0 = Instant::now();
-        // The frame's budget as single-iteration steps, so the lab's residual plot sees every
-        // iteration (the solver keeps its damping between calls; the pose path is the same).
-        let mut report = StepReport::default();
-        let (mut iterations, mut stalled) = (0, false);
-        for _ in 0..self.settings.iterations_per_frame.max(1) {
-            match ik::step(self.solver.as_mut(), &problem, &mut self.doc.q, 1) {
-                Ok(r) => {
-                    iterations += r.iterations;
-                    stalled |= r.stalled;
-                    if r.iterations > 0 {
-                        self.lab.history.push(r.residual.position * 1e3);
-                    }
-                    report = r;
-                    if r.converged || r.iterations == 0 {
-                        break;
-                    }
-                }
-                Err(e) => {
-                    self.stats.ik_us = t0.elapsed().as_secs_f64() * 1e6;
-                    self.error = Some(format!("IK refused the goals: {e}"));
-                    self.settings.playing = false;
-                    return false;
-                }
-            }
-        }
-        report.iterations = iterations;
-        report.stalled = stalled;
-        self.stats.ik_us = t0.elapsed().as_secs_f64() * 1e6;
-        let moved = before
-            .iter()
-            .zip(&self.doc.q)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
-        self.doc.update_fk();
-        self.stats.iterations = report.iterations;
-        self.stats.residual_mm = report.residual.position * 1e3;
-        self.stats.converged = report.converged;
-        // settled: the step no longer moves the rig although a goal is not met
-        let settled = !report.converged && moved < 1e-9;
-        self.stats.stalled = settled || (report.stalled && !report.converged);
-        let tol = self.settings.tolerance().position;
-        let idx = self.doc.enabled_goal_indices();
-        let world = self.doc.world().to_vec();
-        let mut worst: f64 = 0.0;
-        for k in idx {
-            let g = &mut self.doc.goals[k];
-            let err = (world[g.effector].transform_point3(g.point) - g.position).length();
-            // a pole is a hint that is rarely met exactly: not "unreachable", not an error
-            g.unreachable = !g.pole && self.stats.stalled && err > tol;
-            if !g.pole {
-                worst = worst.max(err);
-            }
-        }
-        self.stats.residual_mm = worst * 1e3;
-        // with pole goals (hints, rarely met exactly) the goals proper being met is convergence
-        let poles = self.doc.goals.iter().any(|g| g.enabled && g.pole);
-        if poles && worst <= tol && !report.converged && self.stats.stalled {
-            self.stats.converged = true;
-            self.stats.stalled = false;
-        }
-        moved > 0.0
     }
 
     fn menu_bar(&mut self, ui: &mut egui::Ui, out: &mut Vec<Command>) {
@@ -888,6 +918,13 @@ impl PlaygroundApp {
                 }
             });
             ui.menu_button("Lab", |ui| self.lab_menu(ui));
+            if ui
+                .button("Help")
+                .on_hover_text("every control (F1)")
+                .clicked()
+            {
+                self.help_open = true;
+            }
             ui.separator();
             ui.label(egui::RichText::new(&self.doc.name).strong());
             if let Source::File(p) = &self.doc.source {
@@ -922,17 +959,24 @@ impl PlaygroundApp {
     /// needs another frame).
     fn lab_windows(&mut self, ctx: &egui::Context) -> bool {
         let before = self.lab.view_state();
-        // Default places: the Jacobian over the outliner, the race over the inspector, the
-        // residual plot bottom right (each can be moved).
-        let screen = ctx.content_rect();
+        // Default places inside the 3D view (never over the panels): the Jacobian top left,
+        // the race top right, the residual plot bottom right (each can be moved).
+        let screen = {
+            let v = self.viewport.rect();
+            if v.width() > 100.0 && v.height() > 100.0 {
+                v
+            } else {
+                ctx.content_rect()
+            }
+        };
         let mut open = self.lab.windows.residual;
         let history = &self.lab.history;
         let tolerance_mm = self.settings.tolerance_mm;
         egui::Window::new("Residual")
             .open(&mut open)
             .default_pos([
-                (screen.right() - 460.0).max(8.0),
-                (screen.bottom() - 300.0).max(36.0),
+                (screen.right() - 450.0).max(screen.left() + 8.0),
+                (screen.bottom() - 290.0).max(screen.top() + 8.0),
             ])
             .default_size([440.0, 230.0])
             .show(ctx, |ui| {
@@ -946,7 +990,10 @@ impl PlaygroundApp {
         let race = &mut self.lab.race;
         egui::Window::new("Race")
             .open(&mut open)
-            .default_pos([(screen.right() - 540.0).max(8.0), 36.0])
+            .default_pos([
+                (screen.right() - 530.0).max(screen.left() + 8.0),
+                screen.top() + 8.0,
+            ])
             .default_width(520.0)
             .show(ctx, |ui| {
                 run = panels::race::show(ui, race, goals);
@@ -962,8 +1009,8 @@ impl PlaygroundApp {
         let (jacobian, doc) = (&mut self.lab.jacobian, &self.doc);
         egui::Window::new("Jacobian")
             .open(&mut open)
-            .default_pos([8.0, 36.0])
-            .default_width(560.0)
+            .default_pos([screen.left() + 8.0, screen.top() + 8.0])
+            .default_width(560.0_f32.min(screen.width() - 16.0).max(200.0))
             .show(ctx, |ui| {
                 panels::jacobian::show(ui, jacobian, doc);
             });
@@ -986,7 +1033,8 @@ impl PlaygroundApp {
             .doc
             .goals
             .iter()
-            .map(|g| {
+            .enumerate()
+            .map(|(k, g)| {
                 let e = world[g.effector].transform_point3(g.point);
                 serde_json::json!({
                     "effector": rig.joint(g.effector).name,
@@ -994,7 +1042,9 @@ impl PlaygroundApp {
                     "effector_position": e.to_array(),
                     "error": (e - g.position).length(),
                     "screen": self.viewport.screen_position(g.position),
-                    "unreachable": g.unreachable,
+                    "unreachable": self.chase.is_unreachable(k),
+                    "role": g.role.name(),
+                    "chain_root": g.root.map(|r| rig.joint(r).name.clone()),
                 })
             })
             .collect();
@@ -1101,6 +1151,15 @@ impl eframe::App for PlaygroundApp {
             }) {
                 out.push(Command::Save);
             }
+            let help = ui.ctx().input(|i| {
+                i.key_pressed(Key::F1)
+                    || i.events
+                        .iter()
+                        .any(|e| matches!(e, egui::Event::Text(t) if t == "?"))
+            });
+            if help {
+                self.help_open = !self.help_open;
+            }
         }
         if self.confirm_overwrite.is_some() {
             let name = self.doc.name.clone();
@@ -1174,18 +1233,20 @@ impl eframe::App for PlaygroundApp {
         egui::Panel::left("outliner")
             .resizable(true)
             .default_size(220.0)
+            .size_range(140.0..=520.0)
             .show(ui, |ui| {
                 panels::outliner::show(ui, &self.doc, &mut self.outliner, &mut out)
             });
         let mut slider_joint = None;
         egui::Panel::right("inspector")
             .resizable(true)
-            .default_size(300.0)
+            .default_size(320.0)
+            .size_range(260.0..=560.0)
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| {
                     panels::inspector::show(ui, &self.doc, &mut out, &mut slider_joint);
                     ui.separator();
-                    panels::goals::show(ui, &self.doc, &mut out);
+                    panels::goals::show(ui, &self.doc, &self.chase, &self.edit, &mut out);
                     ui.separator();
                     if !self.doc.clips.is_empty() {
                         panels::animation::show(ui, &self.doc, &mut self.anim_pick, &mut out);
@@ -1201,22 +1262,22 @@ impl eframe::App for PlaygroundApp {
 
         let mut lab_ms = 0.0;
         egui::CentralPanel::no_frame().show(ui, |ui| {
-            let mut input = self.viewport.input(ui, &self.doc);
+            self.viewport.mark_unreachable(self.chase.marks());
+            let mut input = self.viewport.input(ui, &self.doc, &self.edit);
             for cmd in std::mem::take(&mut input.commands) {
                 self.apply(cmd);
             }
-            if self.settings.playing && (self.active || input.dragging) {
-                let moved = self.ik_step();
-                self.active =
-                    moved || input.dragging || !(self.stats.converged || self.stats.stalled);
+            if self.settings.playing && (self.chase.is_active() || input.dragging) {
+                self.chase_step();
             }
             let tl = Instant::now();
             self.lab.update(&self.doc, &mut self.viewport.lab);
             lab_ms = tl.elapsed().as_secs_f64() * 1e3;
             let tp = Instant::now();
+            self.viewport.mark_unreachable(self.chase.marks());
             self.viewport.paint(ui, &self.doc, &input);
             self.stats.paint_ms = tp.elapsed().as_secs_f64() * 1e3;
-            if self.active || input.animating {
+            if self.chase.is_active() || input.animating {
                 ui.ctx().request_repaint();
             }
         });
@@ -1235,6 +1296,7 @@ impl eframe::App for PlaygroundApp {
         }
         self.stats.lab_ms = lab_ms + tl.elapsed().as_secs_f64() * 1e3;
         self.stats.playing = self.settings.playing;
+        self.stats.snap = self.viewport.snapping.then_some(self.edit.snap_step);
         // our own per-frame work ends here; the state dump is test instrumentation
         self.stats.frame_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
         let td = Instant::now();

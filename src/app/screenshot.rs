@@ -48,6 +48,9 @@ pub struct WindowImage {
     pub outcome: String,
 }
 
+/// The most frames the chase runs before the window is captured.
+pub const MAX_CHASE_FRAMES: usize = 600;
+
 /// The largest window side rendered (the GPUs' common texture limit).
 pub const MAX_WINDOW_SIDE: u32 = 8192;
 
@@ -80,39 +83,38 @@ pub fn render_window(req: &WindowShot) -> Result<WindowImage> {
     let mut settings = h.state().settings.clone();
     settings.method.clone_from(&req.solver);
     h.state_mut().apply(Command::SetSolverSettings(settings));
-    for g in &req.goals {
+    // exactly the goals given (the default ones only when none are): each on its effector's
+    // grabbed point, moving the chain of the effector's default goal, as solve makes them
+    if !req.goals.is_empty() {
         let app = h.state_mut();
-        let rig = app.doc.rig();
-        let effector = rig.find(&g.joint).with_context(|| {
-            format!("--goal: the rig has no joint '{}'", g.joint.escape_debug())
-        })?;
-        let k = match app.doc.goals.iter().position(|x| x.effector == effector) {
-            Some(k) => k,
-            None => {
-                app.apply(Command::AddGoal { effector });
-                app.doc.goals.len() - 1
+        let defaults: Vec<(usize, Option<usize>)> =
+            app.doc.goals.iter().map(|g| (g.effector, g.root)).collect();
+        while !app.doc.goals.is_empty() {
+            app.apply(Command::RemoveGoal(app.doc.goals.len() - 1));
+        }
+        for g in &req.goals {
+            let rig = app.doc.rig();
+            let effector = rig.find(&g.joint).with_context(|| {
+                format!("--goal: the rig has no joint '{}'", g.joint.escape_debug())
+            })?;
+            app.apply(Command::AddGoal { effector });
+            let k = app.doc.goals.len() - 1;
+            if let Some(&(_, root)) = defaults.iter().find(|(e, _)| *e == effector) {
+                app.apply(Command::SetGoalChain { goal: k, root });
             }
-        };
-        app.apply(Command::MoveGoal {
-            goal: k,
-            position: g.position,
-        });
+            app.apply(Command::MoveGoal {
+                goal: k,
+                position: g.position,
+            });
+        }
     }
     for p in &req.poles {
         let app = h.state_mut();
         let joint = app.doc.rig().find(&p.joint).with_context(|| {
             format!("--pole: the rig has no joint '{}'", p.joint.escape_debug())
         })?;
-        app.apply(Command::AddGoal { effector: joint });
-        let k = app.doc.goals.len() - 1;
-        app.doc.goals[k].pole = true;
-        app.doc.goals[k].root = crate::ik::limb_root(app.doc.rig(), joint, &app.doc.locked);
-        app.apply(Command::SetGoalPriority {
-            goal: k,
-            priority: crate::ik::POLE_PRIORITY,
-        });
-        app.apply(Command::MoveGoal {
-            goal: k,
+        app.apply(Command::AddPoleOn {
+            joint,
             position: p.position,
         });
     }
@@ -125,11 +127,14 @@ pub fn render_window(req: &WindowShot) -> Result<WindowImage> {
         app.apply(Command::Select(Selection::Joint(j)));
     }
     apply_lab_views(h.state_mut(), &req.lab);
-    // let the solver chase the goals (it idles once converged or settled)
-    for _ in 0..300 {
+    // let the solver chase the goals until it converges (and the pose is still) or settles,
+    // within a cap
+    let mut frames = 0;
+    while frames < MAX_CHASE_FRAMES {
         h.run_steps(1);
-        let s = &h.state().stats;
-        if s.converged || s.stalled {
+        frames += 1;
+        let app = h.state();
+        if !app.chase.is_active() && (app.stats.converged || app.stats.stalled) {
             break;
         }
     }
@@ -143,16 +148,16 @@ pub fn render_window(req: &WindowShot) -> Result<WindowImage> {
         .map_err(|e| anyhow::anyhow!("rendering the window: {e}"))?;
     let stats = &h.state().stats;
     let outcome = if stats.converged {
-        "converged"
+        format!("converged after {frames} frames")
     } else if stats.stalled {
-        "settled short of a goal"
+        format!("settled after {frames} frames: a goal is out of reach")
     } else {
-        "still solving"
+        format!("still solving after {frames} frames (the cap)")
     };
     Ok(WindowImage {
         image,
         residual_mm: stats.residual_mm,
-        outcome: outcome.to_string(),
+        outcome,
     })
 }
 

@@ -214,8 +214,6 @@ fn check_goal(g: &GoalEntry, rig: &Rig, near: &dyn Fn(DVec3) -> bool) -> Result<
     }
     let mut g = *g;
     g.orientation = g.orientation.normalize();
-    // a runtime mark, never carried over
-    g.unreachable = false;
     Ok(g)
 }
 

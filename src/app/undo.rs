@@ -69,7 +69,11 @@ fn key(cmd: &Command) -> Option<((u8, usize), bool)> {
         Command::SetGoalPriority { goal, .. } => ((11, goal), false),
         Command::SetGoalPinned { goal, .. } => ((12, goal), false),
         Command::AddPole { goal } => ((13, goal), false),
+        Command::AddPoleOn { joint, .. } => ((18, joint), false),
         Command::PoseFromAnimation { clip, .. } => ((14, clip), false),
+        Command::SetGoalChain { goal, .. } => ((15, goal), false),
+        Command::SetGoalOrientation { goal, .. } => ((16, goal), false),
+        Command::MirrorPose { joint } => ((17, joint), false),
         _ => return None,
     };
     Some(k)

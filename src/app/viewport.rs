@@ -14,8 +14,9 @@
 use glam::{DVec3, Vec2, Vec3};
 
 use super::command::Command;
-use super::document::{Document, Selection};
+use super::document::{Document, GoalMode, Selection};
 use super::lab::LabOverlay;
+use super::EditOptions;
 use crate::render::{
     guess_up, pick, Axis, Camera, GoalMarker, PickTarget, Renderer, SceneView,
     Selection as SceneSelection, Up, ViewMode, ViewportTarget,
@@ -48,8 +49,23 @@ enum Drag {
         axis_grab: f32,
         /// The constraint in force last frame (to re-anchor when it changes).
         last_axis: Option<Axis>,
+        /// A plane the chase's chain moves in (a planar arm): the free drag stays in it.
+        chain_plane: Option<(Vec3, Vec3)>,
+    },
+    /// Turning a pose goal by one of its rings.
+    Rotate {
+        goal: usize,
+        /// The world axis turned about.
+        axis: Vec3,
+        /// The goal's orientation when the drag began.
+        start: glam::DQuat,
+        /// The pointer's angle about the axis when the drag began.
+        start_angle: f32,
     },
 }
+
+/// The angle step of a rotation drag with Shift held (15°).
+const ROTATION_STEP: f32 = std::f32::consts::PI / 12.0;
 
 /// What the viewport's input produced this frame.
 #[derive(Debug, Default)]
@@ -64,11 +80,19 @@ pub struct ViewportInput {
 /// The viewport widget's state.
 pub struct Viewport {
     pub camera: Camera,
+    /// Ctrl is held during a goal drag: the goal snaps to the grid (the status bar says so).
+    pub snapping: bool,
+    /// Frames left in which a change of the viewport's size frames the rig again.
+    frame_settle: u8,
+    /// The viewport's rectangle when the rig was last framed.
+    framed_for: egui::Rect,
     gpu: Option<Gpu>,
     scene: SceneView,
     markers: Vec<GoalMarker>,
     /// Document goal index of each marker.
     marker_goal: Vec<usize>,
+    /// Per goal of the document: marked unreachable by the chase.
+    unreachable: Vec<bool>,
     drag: Option<Drag>,
     hovered: Option<PickTarget>,
     /// Where the viewport was drawn last (points).
@@ -97,6 +121,52 @@ fn key_axis(i: &egui::InputState) -> Option<Axis> {
     } else {
         None
     }
+}
+
+/// The angle (about `axis`, through `centre`) at which `ray` crosses the plane of a ring.
+fn ring_angle(ray: crate::render::Ray, centre: Vec3, axis: Vec3) -> Option<f32> {
+    let hit = ray.hit_plane(centre, axis)?;
+    let (u, v) = axis.normalize_or(Vec3::Y).any_orthonormal_pair();
+    let d = hit - centre;
+    (d.length() > 1e-9).then(|| d.dot(v).atan2(d.dot(u)))
+}
+
+/// `p` on the grid of `step`: in `plane` (a point and a normal) when given, so the snapped point
+/// stays in it, else along the world axes.
+fn snap_to_grid(p: Vec3, step: f32, plane: Option<(Vec3, Vec3)>) -> Vec3 {
+    let step = step.max(1e-6);
+    let snapped = (p / step).round() * step;
+    match plane {
+        Some((o, n)) => {
+            let n = n.normalize_or(Vec3::Y);
+            snapped - n * (snapped - o).dot(n)
+        }
+        None => snapped,
+    }
+}
+
+/// The plane a goal's chain moves its effector in, when every joint of the chain turns about
+/// one world axis (a planar arm): through the chain's top joint, facing that axis.
+fn chain_plane(doc: &Document, goal: usize) -> Option<(Vec3, Vec3)> {
+    use crate::kinematics::JointKind;
+    let g = doc.goals.get(goal)?;
+    let rig = doc.rig();
+    let movers = crate::ik::body::chain_movers(rig, g.effector, g.root);
+    let mut axis: Option<glam::DVec3> = None;
+    for &j in &movers {
+        let JointKind::Revolute { axis: a, .. } = rig.joint(j).kind else {
+            return None;
+        };
+        let w = (doc.frames()[j] * a).normalize_or_zero();
+        match axis {
+            None => axis = Some(w),
+            Some(b) if b.cross(w).length() < 1e-6 => {}
+            Some(_) => return None,
+        }
+    }
+    let axis = axis?;
+    let top = *movers.last()?;
+    Some((v3(doc.world()[top].translation), axis.as_vec3()))
 }
 
 impl Viewport {
@@ -136,6 +206,10 @@ impl Viewport {
             scene: SceneView::new(),
             markers: Vec::new(),
             marker_goal: Vec::new(),
+            unreachable: Vec::new(),
+            snapping: false,
+            frame_settle: 0,
+            framed_for: egui::Rect::NOTHING,
             drag: None,
             hovered: None,
             rect: egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1280.0, 720.0)),
@@ -170,8 +244,24 @@ impl Viewport {
         self.gpu.is_some()
     }
 
+    /// World units per pixel of the view at the camera's target (what "visibly" means).
+    #[must_use]
+    pub fn world_per_pixel(&self) -> f64 {
+        f64::from(self.camera.world_per_pixel(self.size().y))
+    }
+
+    /// Which goals (the document's indices) the chase marked unreachable: drawn red.
+    pub fn mark_unreachable(&mut self, marks: &[bool]) {
+        self.unreachable.clear();
+        self.unreachable.extend_from_slice(marks);
+    }
+
     /// Points the camera at the whole rig (and picks its up axis).
     pub fn frame_rig(&mut self, doc: &Document) {
+        // framed again while the window's layout settles (panels take their sizes over the
+        // first frames), so the rig ends up inside the viewport that is finally shown
+        self.frame_settle = 12;
+        self.framed_for = self.rect;
         let up = guess_up(doc.rig(), doc.world(), doc.frames());
         if up != self.camera.up {
             self.camera = Camera::new(up);
@@ -208,8 +298,10 @@ impl Viewport {
                 self.markers.push(GoalMarker {
                     effector: g.effector,
                     point: g.point,
+                    rings: (g.mode == GoalMode::Pose && !g.pinned && !g.pole)
+                        .then_some(g.orientation),
                     position: g.position,
-                    unreachable: g.unreachable,
+                    unreachable: self.unreachable.get(k).copied().unwrap_or(false),
                     pole: g.pole,
                     pinned: g.pinned,
                 });
@@ -223,6 +315,19 @@ impl Viewport {
                 Some(axis) => PickTarget::GoalAxis { goal: m, axis },
                 None => PickTarget::Goal(m),
             }),
+            Some(Drag::Rotate { goal, .. }) => to_marker(goal).map(PickTarget::Goal),
+            _ => None,
+        };
+        // while a goal is dragged, the chain it moves is drawn highlighted
+        let chain = match self.drag {
+            Some(Drag::Goal { goal, .. } | Drag::Rotate { goal, .. }) => {
+                doc.goals.get(goal).map(|g| {
+                    let top = g
+                        .root
+                        .unwrap_or_else(|| doc.rig().path_to_root(g.effector)[0]);
+                    (top, g.effector)
+                })
+            }
             _ => None,
         };
         let selection = SceneSelection {
@@ -232,6 +337,7 @@ impl Viewport {
             },
             hovered: self.hovered.map(remap),
             active,
+            chain,
         };
         self.scene.options.up = self.camera.up;
         self.scene.options.view = if doc.model.is_some() {
@@ -240,6 +346,7 @@ impl Viewport {
             ViewMode::Skeleton
         };
         self.scene.options.handle_radius = Some(9.0 * self.camera.world_per_pixel(self.size().y));
+        self.scene.options.towards_viewer = Some(self.camera.backward());
         self.scene.fill_from_rig(
             doc.rig(),
             doc.world(),
@@ -285,9 +392,22 @@ impl Viewport {
     }
 
     /// Reads the pointer and keys over the viewport; returns the commands they mean.
-    pub fn input(&mut self, ui: &mut egui::Ui, doc: &Document) -> ViewportInput {
+    pub fn input(
+        &mut self,
+        ui: &mut egui::Ui,
+        doc: &Document,
+        edit: &EditOptions,
+    ) -> ViewportInput {
         let rect = ui.available_rect_before_wrap();
         self.rect = rect;
+        if self.frame_settle > 0 {
+            self.frame_settle -= 1;
+            let settled = self.frame_settle;
+            if rect != self.framed_for && rect.width() > 1.0 && self.drag.is_none() {
+                self.frame_rig(doc);
+                self.frame_settle = settled;
+            }
+        }
         let response = ui.interact(
             rect,
             ui.make_persistent_id("viewport"),
@@ -305,14 +425,16 @@ impl Viewport {
                 pointer.and_then(|p| pick(&self.scene, self.ray_at(p)).map(|h| h.target));
         }
 
-        let (shift, scroll, keys_axis, f_pressed) = ui.input(|i| {
+        let (shift, ctrl, scroll, keys_axis, f_pressed) = ui.input(|i| {
             (
                 i.modifiers.shift,
+                i.modifiers.command,
                 i.smooth_scroll_delta.y,
                 key_axis(i),
                 i.key_pressed(egui::Key::F),
             )
         });
+        self.snapping = ctrl && matches!(self.drag, Some(Drag::Goal { .. }));
         let typing = ui.ctx().egui_wants_keyboard_input();
 
         if response.drag_started() {
@@ -321,13 +443,34 @@ impl Viewport {
             let origin = ui.input(|i| i.pointer.press_origin()).or(pointer);
             let hit = origin.and_then(|p| pick(&self.scene, self.ray_at(p)));
             self.drag = match hit.map(|h| h.target) {
-                Some(PickTarget::Goal(m) | PickTarget::GoalAxis { goal: m, .. })
-                    if !middle && !shift && doc.goals[self.marker_goal[m]].pinned =>
-                {
+                Some(
+                    PickTarget::Goal(m)
+                    | PickTarget::GoalAxis { goal: m, .. }
+                    | PickTarget::GoalRing { goal: m, .. },
+                ) if !middle && !shift && doc.goals[self.marker_goal[m]].pinned => {
                     // a pinned goal holds still: select it, drag nothing
                     out.commands
                         .push(Command::Select(Selection::Goal(self.marker_goal[m])));
                     None
+                }
+                Some(PickTarget::GoalRing { goal: m, axis }) if !middle => {
+                    let goal = self.marker_goal[m];
+                    let g = &doc.goals[goal];
+                    out.commands.push(Command::Select(Selection::Goal(goal)));
+                    let axis = match axis {
+                        Some(a) => g.orientation.as_quat() * a.unit(),
+                        None => self.camera.backward(),
+                    };
+                    let centre = v3(g.position);
+                    let start_angle = origin
+                        .and_then(|p| ring_angle(self.ray_at(p), centre, axis))
+                        .unwrap_or(0.0);
+                    Some(Drag::Rotate {
+                        goal,
+                        axis,
+                        start: g.orientation,
+                        start_angle,
+                    })
                 }
                 Some(PickTarget::Goal(m) | PickTarget::GoalAxis { goal: m, .. })
                     if !middle && !shift =>
@@ -339,19 +482,26 @@ impl Viewport {
                     };
                     out.commands.push(Command::Select(Selection::Goal(goal)));
                     let start = v3(doc.goals[goal].position);
-                    let normal = self.camera.backward();
+                    let chain_plane = if edit.plane_lock {
+                        chain_plane(doc, goal)
+                    } else {
+                        None
+                    };
+                    let (plane_point, normal) =
+                        chain_plane.unwrap_or((start, self.camera.backward()));
                     let on_plane = origin
-                        .and_then(|p| self.ray_at(p).hit_plane(start, normal))
+                        .and_then(|p| self.ray_at(p).hit_plane(plane_point, normal))
                         .unwrap_or(start);
                     Some(Drag::Goal {
                         goal,
                         axis,
                         start,
-                        plane_point: start,
+                        plane_point,
                         plane_normal: normal,
                         grab: start - on_plane,
                         axis_grab: 0.0,
                         last_axis: None,
+                        chain_plane,
                     })
                 }
                 _ if middle || shift => Some(Drag::Pan),
@@ -385,6 +535,7 @@ impl Viewport {
                             grab,
                             axis_grab,
                             last_axis,
+                            chain_plane,
                         }) = &mut self.drag
                         {
                             let current = v3(doc.goals[*goal].position);
@@ -392,9 +543,10 @@ impl Viewport {
                             if constraint != *last_axis {
                                 // re-anchor at the goal's current place
                                 *start = current;
-                                *plane_point = current;
-                                *plane_normal = backward;
-                                let on_plane = ray.hit_plane(current, backward).unwrap_or(current);
+                                let (pp, pn) = chain_plane.unwrap_or((current, backward));
+                                *plane_point = pp;
+                                *plane_normal = pn;
+                                let on_plane = ray.hit_plane(pp, pn).unwrap_or(current);
                                 *grab = current - on_plane;
                                 if let Some(a) = constraint {
                                     *axis_grab =
@@ -403,7 +555,7 @@ impl Viewport {
                                 *last_axis = constraint;
                             }
                             // wheel while dragging: depth along the view direction
-                            if scroll != 0.0 && constraint.is_none() {
+                            if scroll != 0.0 && constraint.is_none() && chain_plane.is_none() {
                                 *plane_point -= backward * scroll * world_per_pixel;
                             }
                             let new = match constraint {
@@ -414,6 +566,15 @@ impl Viewport {
                                     .hit_plane(*plane_point, *plane_normal)
                                     .map(|h| h + *grab),
                             };
+                            // Ctrl: onto the grid (in the chain's plane when there is one)
+                            let new = match (new, ctrl) {
+                                (Some(p), true) => Some(snap_to_grid(
+                                    p,
+                                    edit.snap_step as f32,
+                                    chain_plane.filter(|_| constraint.is_none()),
+                                )),
+                                (p, _) => p,
+                            };
                             if let Some(new) = new.filter(|v| v.is_finite()) {
                                 if new != current {
                                     out.commands.push(Command::MoveGoal {
@@ -421,6 +582,32 @@ impl Viewport {
                                         position: new.as_dvec3(),
                                     });
                                 }
+                            }
+                        }
+                    }
+                    out.dragging = true;
+                }
+                Some(Drag::Rotate {
+                    goal,
+                    axis,
+                    start,
+                    start_angle,
+                }) => {
+                    let (goal, axis, start, start_angle) = (*goal, *axis, *start, *start_angle);
+                    if let Some(p) = pointer {
+                        let centre = v3(doc.goals[goal].position);
+                        if let Some(a) = ring_angle(self.ray_at(p), centre, axis) {
+                            let mut turn = a - start_angle;
+                            if shift {
+                                turn = (turn / ROTATION_STEP).round() * ROTATION_STEP;
+                            }
+                            let q = glam::DQuat::from_axis_angle(axis.as_dvec3(), f64::from(turn))
+                                * start;
+                            if q != doc.goals[goal].orientation {
+                                out.commands.push(Command::SetGoalOrientation {
+                                    goal,
+                                    orientation: q,
+                                });
                             }
                         }
                     }
@@ -436,11 +623,21 @@ impl Viewport {
         if response.clicked() {
             let hit = pointer.and_then(|p| pick(&self.scene, self.ray_at(p)));
             let sel = match hit.map(|h| h.target) {
-                Some(PickTarget::Goal(m) | PickTarget::GoalAxis { goal: m, .. }) => {
-                    Selection::Goal(self.marker_goal[m])
-                }
+                Some(
+                    PickTarget::Goal(m)
+                    | PickTarget::GoalAxis { goal: m, .. }
+                    | PickTarget::GoalRing { goal: m, .. },
+                ) => Selection::Goal(self.marker_goal[m]),
                 Some(PickTarget::Joint(j)) => Selection::Joint(j),
-                Some(PickTarget::Bone { parent, .. }) => Selection::Joint(parent),
+                // a bone hanging from a fixed helper node (a root, an armature) selects the
+                // joint it leads to
+                Some(PickTarget::Bone { parent, child }) => {
+                    if doc.rig().dof_range(parent).is_empty() {
+                        Selection::Joint(child)
+                    } else {
+                        Selection::Joint(parent)
+                    }
+                }
                 None => Selection::None,
             };
             out.commands.push(Command::Select(sel));
@@ -548,9 +745,22 @@ impl Viewport {
             egui::Color32::from_gray(170),
         );
         let hovered = self.hovered.map(|t| match t {
+            PickTarget::GoalRing { goal: m, axis } => {
+                let g = &doc.goals[self.marker_goal[m]];
+                let about = axis.map_or("the view", Axis::name);
+                format!(
+                    "turn the goal of {} about {about} (Shift: 15° steps)",
+                    doc.rig().joint(g.effector).name
+                )
+            }
             PickTarget::Goal(m) | PickTarget::GoalAxis { goal: m, .. } => {
                 let g = &doc.goals[self.marker_goal[m]];
-                let state = if g.unreachable { " (unreachable)" } else { "" };
+                let marked = self
+                    .unreachable
+                    .get(self.marker_goal[m])
+                    .copied()
+                    .unwrap_or(false);
+                let state = if marked { " (unreachable)" } else { "" };
                 format!("goal: {}{state}", doc.rig().joint(g.effector).name)
             }
             PickTarget::Joint(j) | PickTarget::Bone { parent: j, .. } => {

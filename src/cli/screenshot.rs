@@ -7,10 +7,10 @@ use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 
 use super::args::{image_format, parse_goal, parse_size, GoalArg, ImageFormat, ImageSize};
-use super::{solver_arg, RigSource};
+use super::{goals_for, solver_arg, RigSource};
 use crate::app::lab::LabView;
 use crate::app::screenshot::{NamedPoint, WindowShot};
-use crate::ik::{self, Goal, Problem, SolveOptions, SOLVER_NAMES};
+use crate::ik::{self, Problem, Restarts, SolveOptions, SOLVER_NAMES};
 use crate::io::files::Outputs;
 use crate::kinematics::{forward_kinematics, Rig};
 use crate::render::screenshot::{render_rig, RigShot};
@@ -192,15 +192,12 @@ pub(super) fn run(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
     }
     let rig = &file.rig;
     let label = &source.label;
-    let mut goals = Vec::with_capacity(a.goals.len());
-    for g in &a.goals {
-        let e = joint_index(rig, &g.effector, "--goal", label)?;
-        goals.push(Goal::position(e, g.position));
+    for g in a.goals.iter().chain(&a.poles) {
+        joint_index(rig, &g.effector, "--goal", label)?;
     }
-    for p in &a.poles {
-        let j = joint_index(rig, &p.effector, "--pole", label)?;
-        goals.push(Goal::pole(j, p.position).with_root(ik::limb_root(rig, j, &[])));
-    }
+    // the goals as solve makes them: on the grabbed points, each moving its default chain
+    let defaults = source.default_goals(file);
+    let goals = goals_for(file, &defaults, &a.goals, &a.poles, &[], false, label)?;
     let selected = a
         .select
         .as_deref()
@@ -211,7 +208,15 @@ pub(super) fn run(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
     let problem = Problem::new(rig, &goals);
     if !goals.is_empty() {
         let mut solver = ik::solver_by_name(&a.solver)?;
-        let report = ik::solve(solver.as_mut(), &problem, &mut q, &SolveOptions::default())
+        // as solve does: restarts within a budget when one search falls short
+        let opts = SolveOptions {
+            restarts: Some(Restarts {
+                budget: std::time::Duration::from_millis(50),
+                seed: 1,
+            }),
+            ..SolveOptions::default()
+        };
+        let report = ik::solve(solver.as_mut(), &problem, &mut q, &opts)
             .with_context(|| format!("{label}: solving towards the goals"))?;
         solved = format!(
             ", solver {}: {} after {} iterations",
@@ -308,7 +313,7 @@ fn run_window(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
     })?;
     outputs.write(&[&encode(&shot.image, &a.out)?])?;
     println!(
-        "{}: window {}x{}, {}, residual {:.3} mm -> {}",
+        "{}: window {}x{}, {}; residual {:.3} mm -> {}",
         a.rig.display(),
         shot.image.width(),
         shot.image.height(),

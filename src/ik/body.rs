@@ -445,6 +445,35 @@ pub fn topmost_moving(rig: &Rig, effector: usize, top: usize) -> usize {
         .unwrap_or(effector)
 }
 
+/// The joints with DOFs that a goal on `effector` moves when its chain starts at `root` (`None`:
+/// the whole body above it), the effector's end first.
+#[must_use]
+pub fn chain_movers(rig: &Rig, effector: usize, root: Option<usize>) -> Vec<usize> {
+    let mut out = Vec::new();
+    let mut at = Some(effector);
+    while let Some(j) = at {
+        if !rig.dof_range(j).is_empty() {
+            out.push(j);
+        }
+        if Some(j) == root {
+            break;
+        }
+        at = rig.joint(j).parent;
+    }
+    out
+}
+
+/// The chain root of a chain of `n` moving joints from `effector` up (as Blender's chain
+/// length; clamped to the joints there are).
+#[must_use]
+pub fn root_for_length(rig: &Rig, effector: usize, n: usize) -> usize {
+    let all = chain_movers(rig, effector, None);
+    match all.get(n.max(1) - 1) {
+        Some(&j) => j,
+        None => all.last().copied().unwrap_or(effector),
+    }
+}
+
 /// The depth of each joint (roots 0).
 fn depths(rig: &Rig) -> Vec<usize> {
     let mut d = vec![0; rig.len()];
@@ -736,6 +765,64 @@ fn assign_by_place(ends: &mut [(usize, Role)], world: &[DAffine3]) {
     }
 }
 
+/// The joints of the limb `joint` is in, paired with their mirror images on the other side by
+/// name (`hand.L` ↔ `hand.R`): the limb is the subtree of the topmost joint above `joint` whose
+/// name says the same side. Empty when `joint`'s name says no side or nothing pairs.
+#[must_use]
+pub fn mirror_pairs(rig: &Rig, joint: usize) -> Vec<(usize, usize)> {
+    let Some(s) = side(&rig.joint(joint).name) else {
+        return Vec::new();
+    };
+    let mut top = joint;
+    while let Some(p) = rig.joint(top).parent {
+        if side(&rig.joint(p).name) != Some(s) {
+            break;
+        }
+        top = p;
+    }
+    (top..rig.len())
+        .filter(|&j| rig.is_ancestor_or_self(top, j) && side(&rig.joint(j).name) == Some(s))
+        .filter_map(|j| {
+            let other = rig.find(&mirrored_name(&rig.joint(j).name)?)?;
+            (other != j).then_some((j, other))
+        })
+        .collect()
+}
+
+/// Writes into `q` each pair's mirror image: the second joint of every pair takes the motion
+/// of the first reflected across the body's mid-plane (world `x = 0`, through the rig's rest
+/// pose; the character's left and right lie along x), as closely as its kind allows.
+pub fn mirror_motions(rig: &Rig, q: &mut [f64], pairs: &[(usize, usize)]) {
+    use crate::kinematics::{forward_kinematics_frames, joint_motion, joint_values};
+    let (mut world, mut frames) = (Vec::new(), Vec::new());
+    forward_kinematics_frames(rig, &rig.rest_pose(), &mut world, &mut frames);
+    let rotation = |j: usize| {
+        let similar = rig
+            .joint(j)
+            .parent
+            .map_or(Some((1.0, 1.0)), |p| rig.similar_world(p));
+        super::solver::frame_rotation(frames[j], similar)
+    };
+    // reflection across x = 0 of a rotation (a pseudo-vector) and of a translation
+    let reflect_q = |r: glam::DQuat| glam::DQuat::from_xyzw(r.x, -r.y, -r.z, r.w);
+    let reflect_v = |v: DVec3| DVec3::new(-v.x, v.y, v.z);
+    for &(from, to) in pairs {
+        let (fa, fb) = (rotation(from), rotation(to));
+        let (r, t) = joint_motion(&rig.joint(from).kind, &q[rig.dof_range(from)]);
+        // the motion in world terms, mirrored, then in the partner's frame
+        let world_r = fa * r * fa.inverse();
+        let world_t = fa * t;
+        let r2 = fb.inverse() * reflect_q(world_r) * fb;
+        let t2 = fb.inverse() * reflect_v(world_t);
+        let values = joint_values(&rig.joint(to).kind, (r2.normalize(), t2));
+        let range = rig.dof_range(to);
+        if values.len() == range.len() {
+            q[range].copy_from_slice(&values);
+        }
+    }
+    super::limits::project(rig, q);
+}
+
 /// The role of a goal on joint `j` that is not a default goal: what its name says, else a tip.
 #[must_use]
 pub fn role_of(rig: &Rig, j: usize) -> Role {
@@ -960,6 +1047,36 @@ mod tests {
                 assert!(pa.distance(pb) > 0.05 * 2.0 * 0.5, "{names:?}");
             }
         }
+    }
+
+    #[test]
+    fn a_mirrored_limb_reaches_the_mirror_image() {
+        let rig = crate::io::builtin::generate("humanoid").expect("humanoid");
+        let pairs = mirror_pairs(&rig, rig.find("elbow_l").expect("elbow"));
+        let names: Vec<(&str, &str)> = pairs
+            .iter()
+            .map(|&(a, b)| (rig.joint(a).name.as_str(), rig.joint(b).name.as_str()))
+            .collect();
+        assert!(names.contains(&("shoulder_l", "shoulder_r")), "{names:?}");
+        assert!(names.contains(&("elbow_l", "elbow_r")), "{names:?}");
+        let mut q = rig.rest_pose();
+        for (a, _) in &pairs {
+            for (k, d) in rig.dof_range(*a).enumerate() {
+                q[d] = 0.3 - 0.2 * k as f64;
+            }
+        }
+        crate::ik::limits::project(&rig, &mut q);
+        mirror_motions(&rig, &mut q, &pairs);
+        let mut w = Vec::new();
+        forward_kinematics(&rig, &q, &mut w);
+        let (l, r) = (
+            w[rig.find("hand_l").expect("l")].translation,
+            w[rig.find("hand_r").expect("r")].translation,
+        );
+        assert!(
+            (r - DVec3::new(-l.x, l.y, l.z)).length() < 1e-9,
+            "left {l}, right {r}"
+        );
     }
 
     #[test]

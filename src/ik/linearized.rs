@@ -153,6 +153,11 @@ impl Workspace {
         take_buffer(&mut self.spare)
     }
 
+    /// Returns a buffer from [`Self::fallback_buffer`] for reuse.
+    pub(crate) fn recycle(&mut self, buffer: Vec<f64>) {
+        self.spare.push(buffer);
+    }
+
     pub(crate) fn new(problem: &Problem) -> Self {
         let rig = problem.rig;
         let rows: Vec<EffectorRows> = problem.goals.iter().map(Goal::rows).collect();
@@ -1078,9 +1083,39 @@ pub(crate) fn search_along_directions(
         let mut next_fallback = 0;
         let mut judge: Option<u8> = None;
         let greedy = problem.layered() || rest_bias;
+        // On layered problems the levels above the lowest take their whole step while only the
+        // lowest level's share is backtracked: scaling the whole step would scale away the
+        // repair of a level met only just, holding it at the edge of its tolerance while the
+        // lower level's curved step crawls along that edge.
+        let mut split = match fallbacks.first() {
+            Some(upper) if greedy && upper.below.is_some() => {
+                let mut base = ws.fallback_buffer();
+                base.extend_from_slice(&upper.dq);
+                let big = base.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                if big > max_step {
+                    base.iter_mut().for_each(|v| *v *= max_step / big);
+                }
+                let mut full = ws.fallback_buffer();
+                full.extend_from_slice(&ws.dq);
+                Some((base, full))
+            }
+            _ => None,
+        };
+        let try_at = |ws: &mut Workspace,
+                      q: &[f64],
+                      split: &Option<(Vec<f64>, Vec<f64>)>,
+                      t: f64| match split {
+            Some((base, full)) => {
+                for ((d, b), f) in ws.dq.iter_mut().zip(base).zip(full) {
+                    *d = b + t * (f - b);
+                }
+                ws.retract(q, 1.0);
+            }
+            None => ws.retract(q, t),
+        };
         loop {
             for _ in 0..=backtracks {
-                ws.retract(q, t);
+                try_at(ws, q, &split, t);
                 let trial = ws.evaluate_trial(problem, ow);
                 let better = match judge {
                     Some(below) => trial.raw_better_than(&res, below),
@@ -1100,7 +1135,7 @@ pub(crate) fn search_along_directions(
                     let mut kept = trial;
                     if greedy {
                         for _ in 0..backtracks {
-                            ws.retract(q, 0.5 * t);
+                            try_at(ws, q, &split, 0.5 * t);
                             let half = ws.evaluate_trial(problem, ow);
                             let improves = match judge {
                                 Some(below) => half.raw_better_than(&kept, below),
@@ -1108,7 +1143,7 @@ pub(crate) fn search_along_directions(
                             };
                             if !improves {
                                 // back to the better trial (re-evaluated: FK buffers moved on)
-                                ws.retract(q, t);
+                                try_at(ws, q, &split, t);
                                 kept = ws.evaluate_trial(problem, ow);
                                 break;
                             }
@@ -1135,6 +1170,10 @@ pub(crate) fn search_along_directions(
                 break;
             }
             // a lower level's curvature spoilt the step: drop that level and try again
+            if let Some((base, full)) = split.take() {
+                ws.recycle(base);
+                ws.recycle(full);
+            }
             std::mem::swap(&mut ws.dq, &mut fallbacks[next_fallback].dq);
             judge = fallbacks[next_fallback].below;
             next_fallback += 1;
@@ -1148,6 +1187,10 @@ pub(crate) fn search_along_directions(
                 biggest = max_step;
             }
             t = 1.0;
+        }
+        if let Some((base, full)) = split.take() {
+            ws.recycle(base);
+            ws.recycle(full);
         }
         ws.fallback = fallbacks;
         if !accepted {

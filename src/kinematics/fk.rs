@@ -3,7 +3,7 @@
 //! `M = T(parent) · R(θ) · T(−child)` generalised to glTF's TRS nodes: T places the joint on
 //! its parent body, J(q) is the joint motion, and the child body hangs off the joint origin.
 
-use glam::{DAffine3, DMat3, DVec3};
+use glam::{DAffine3, DMat3, DQuat, DVec3};
 
 use super::rig::{JointKind, Rig};
 use super::so3;
@@ -366,5 +366,90 @@ mod tests {
             assert!(a.abs_diff_eq(*b, 0.0));
         }
         assert_eq!(cache.update(&rig, &q), 0);
+    }
+}
+
+/// A joint's own motion at values `qj`: the rotation and the translation (in the joint frame,
+/// after its rest rotation, before its scale) that its kind applies — what `J(q)` does in
+/// `L(q) = T·R·J(q)·S`.
+#[must_use]
+pub fn joint_motion(kind: &JointKind, qj: &[f64]) -> (DQuat, DVec3) {
+    let v3 = |k: usize| DVec3::new(qj[k], qj[k + 1], qj[k + 2]);
+    match kind {
+        JointKind::Fixed => (DQuat::IDENTITY, DVec3::ZERO),
+        JointKind::Revolute { axis, .. } => (DQuat::from_axis_angle(*axis, qj[0]), DVec3::ZERO),
+        JointKind::Prismatic { axis, .. } => (DQuat::IDENTITY, *axis * qj[0]),
+        JointKind::Ball { .. } => (so3::exp(v3(0)), DVec3::ZERO),
+        JointKind::Free => (so3::exp(v3(3)), v3(0)),
+    }
+}
+
+/// The values of a joint of `kind` whose motion comes closest to `motion` ([`joint_motion`]):
+/// a pin takes the rotation's twist about its axis, a prism the translation along its axis, a
+/// ball the rotation, a free joint both; a fixed joint has none.
+#[must_use]
+pub fn joint_values(kind: &JointKind, motion: (DQuat, DVec3)) -> Vec<f64> {
+    let (rotation, translation) = motion;
+    let r = if rotation.w < 0.0 {
+        -rotation
+    } else {
+        rotation
+    };
+    match kind {
+        JointKind::Fixed => Vec::new(),
+        JointKind::Revolute { axis, .. } => {
+            // swing-twist: the twist about the axis is the rotation's part along it
+            let along = DVec3::new(r.x, r.y, r.z).dot(*axis);
+            vec![2.0 * along.atan2(r.w)]
+        }
+        JointKind::Prismatic { axis, .. } => vec![translation.dot(*axis)],
+        JointKind::Ball { .. } => so3::log(r).to_array().to_vec(),
+        JointKind::Free => {
+            let mut v = translation.to_array().to_vec();
+            v.extend_from_slice(&so3::log(r).to_array());
+            v
+        }
+    }
+}
+
+#[cfg(test)]
+mod motion_tests {
+    use super::*;
+
+    #[test]
+    fn a_kind_change_keeps_what_the_new_kind_can_express() {
+        let z = DVec3::Z;
+        let pin = JointKind::Revolute {
+            axis: z,
+            limits: None,
+        };
+        let ball = JointKind::Ball {
+            limits: crate::kinematics::BallLimits::FREE,
+        };
+        let prism = JointKind::Prismatic {
+            axis: DVec3::X,
+            limits: None,
+        };
+        // a 105° elbow switched to a ball and back
+        let bent = 105f64.to_radians();
+        let m = joint_motion(&pin, &[bent]);
+        let v = joint_values(&ball, m);
+        assert!(
+            (DVec3::new(v[0], v[1], v[2]) - z * bent).length() < 1e-12,
+            "{v:?}"
+        );
+        let back = joint_values(&pin, joint_motion(&ball, &v));
+        assert!((back[0] - bent).abs() < 1e-12, "{back:?}");
+        // a ball's swing is dropped by a pin, its twist kept
+        let twisted = DQuat::from_axis_angle(z, 0.4) * DQuat::from_axis_angle(DVec3::X, 0.3);
+        let t = joint_values(&pin, (twisted, DVec3::ZERO));
+        assert!((t[0] - 0.4).abs() < 0.05, "{t:?}");
+        // a free joint's translation becomes a prism's travel
+        let f = joint_values(
+            &prism,
+            joint_motion(&JointKind::Free, &[0.2, 0.1, 0.0, 0.0, 0.0, 0.0]),
+        );
+        assert!((f[0] - 0.2).abs() < 1e-12);
+        assert!(joint_values(&JointKind::Fixed, m).is_empty());
     }
 }

@@ -8,7 +8,10 @@ mod jacobian;
 mod rig;
 pub mod so3;
 
-pub use fk::{forward_kinematics, forward_kinematics_frames, local_transform, FkCache};
+pub use fk::{
+    forward_kinematics, forward_kinematics_frames, joint_motion, joint_values, local_transform,
+    FkCache,
+};
 pub use jacobian::{jacobian, EffectorRows, JacobianPlan, JacobianSpace};
 pub use rig::{BallLimits, Joint, JointKind, Limits, Rig, Trs};
 

@@ -17,10 +17,13 @@ pub struct Hit {
     pub point: Vec3,
 }
 
+/// A hit and the rank of what it hit ([`super::scene::Pickable::rank`]).
+type Ranked = Option<(u8, Hit)>;
+
 /// The thing `ray` hits first. Goal handles take priority (they are drawn on top): a goal
 /// sphere wins over everything — also over its own arrows, which start inside it, so grabbing
-/// the middle of a handle drags it freely — then the nearest goal arrow, then the nearest joint
-/// or bone.
+/// the middle of a handle drags it freely — then the nearest goal arrow or ring, then the rig's
+/// parts: moving joints and their bones before fixed helper nodes, the nearest first.
 #[must_use]
 pub fn pick(scene: &SceneView, ray: Ray) -> Option<Hit> {
     let dir = ray.dir.normalize_or_zero();
@@ -31,26 +34,30 @@ pub fn pick(scene: &SceneView, ray: Ray) -> Option<Hit> {
         origin: ray.origin,
         dir,
     };
-    let (mut sphere, mut arrow, mut other): (Option<Hit>, Option<Hit>, Option<Hit>) =
-        (None, None, None);
+    // the nearest best-ranked hit of each kind: goal spheres, then arrows and rings, then the rest
+    let (mut sphere, mut arrow, mut other): (Ranked, Ranked, Ranked) = (None, None, None);
     for p in &scene.pickables {
         let Some(t) = intersect(&p.shape, &ray) else {
             continue;
         };
         let slot = match p.target {
             PickTarget::Goal(_) => &mut sphere,
-            PickTarget::GoalAxis { .. } => &mut arrow,
+            PickTarget::GoalAxis { .. } | PickTarget::GoalRing { .. } => &mut arrow,
             _ => &mut other,
         };
-        if slot.is_none_or(|h| t < h.distance) {
-            *slot = Some(Hit {
-                target: p.target,
-                distance: t,
-                point: ray.at(t),
-            });
+        let better = slot.is_none_or(|(rank, h)| (p.rank, t) < (rank, h.distance));
+        if better {
+            *slot = Some((
+                p.rank,
+                Hit {
+                    target: p.target,
+                    distance: t,
+                    point: ray.at(t),
+                },
+            ));
         }
     }
-    sphere.or(arrow).or(other)
+    sphere.or(arrow).or(other).map(|(_, h)| h)
 }
 
 /// Distance along `ray` (unit direction) to `shape`, `None` on a miss or when the shape is
@@ -60,6 +67,12 @@ pub(crate) fn intersect(shape: &PickShape, ray: &Ray) -> Option<f32> {
     match *shape {
         PickShape::Sphere { centre, radius } => ray_sphere(ray.origin, ray.dir, centre, radius),
         PickShape::Capsule { a, b, radius } => ray_capsule(ray.origin, ray.dir, a, b, radius),
+        PickShape::Ring {
+            centre,
+            normal,
+            radius,
+            width,
+        } => ray_ring(ray.origin, ray.dir, centre, normal, radius, width),
         PickShape::Bone {
             bone_from_world, ..
         } => {
@@ -149,11 +162,34 @@ fn ray_triangle(o: Vec3, d: Vec3, a: Vec3, b: Vec3, c: Vec3) -> Option<f32> {
     (t >= 0.0).then_some(t)
 }
 
+/// Distance to where the ray crosses the ring's plane, when that point lies within `width` of
+/// the ring's line (a ring seen nearly edge-on is picked near its line too).
+fn ray_ring(o: Vec3, d: Vec3, c: Vec3, n: Vec3, radius: f32, width: f32) -> Option<f32> {
+    let n = n.normalize_or_zero();
+    let denom = d.dot(n);
+    if denom.abs() > 0.15 {
+        let t = (c - o).dot(n) / denom;
+        if t > 0.0 && ((o + d * t - c).length() - radius).abs() <= width {
+            return Some(t);
+        }
+        return None;
+    }
+    // edge-on: the ring is a segment across the view; pick near its two ends and its line
+    let t = (c - o).dot(d);
+    if t <= 0.0 {
+        return None;
+    }
+    let p = o + d * t;
+    let off = p - c;
+    let in_plane = off - n * off.dot(n);
+    (off.dot(n).abs() <= width && in_plane.length() <= radius + width).then_some(t)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::render::camera::{Camera, Up};
-    use crate::render::scene::{Axis, GoalMarker, Pickable, Selection};
+    use crate::render::scene::{Axis, GoalMarker, Pickable, Selection, RANK_HELPER, RANK_MOVING};
     use glam::{Affine3A, DVec3, Vec2};
 
     fn ray(o: Vec3, d: Vec3) -> Ray {
@@ -172,6 +208,7 @@ mod tests {
     fn sphere(target: PickTarget, centre: Vec3, radius: f32) -> Pickable {
         Pickable {
             target,
+            rank: RANK_MOVING,
             shape: PickShape::Sphere { centre, radius },
         }
     }
@@ -249,6 +286,7 @@ mod tests {
         );
         assert!(m.matrix3.determinant() > 0.0);
         let s = scene(&[Pickable {
+            rank: RANK_MOVING,
             target: PickTarget::Bone {
                 parent: 0,
                 child: 1,
@@ -285,13 +323,16 @@ mod tests {
         let (lo, hi) = s.bounds.expect("bounds");
         cam.frame_aspect(lo, hi, viewport.x / viewport.y);
 
-        // Each joint, clicked at its projection, picks itself (no goal is in the way there).
-        for i in [0usize, 2] {
-            let p = w[i].translation.as_vec3();
-            let px = cam.project(p, viewport).expect("in front");
-            let h = pick(&s, cam.ray(px, viewport)).expect("hit");
-            assert_eq!(h.target, PickTarget::Joint(i), "joint {i}");
-        }
+        // A moving joint, clicked at its projection, picks itself (no goal is in the way).
+        let p = w[2].translation.as_vec3();
+        let px = cam.project(p, viewport).expect("in front");
+        let h = pick(&s, cam.ray(px, viewport)).expect("hit");
+        assert_eq!(h.target, PickTarget::Joint(2));
+        // The fixed base, clicked there, gives way to the moving part beside it.
+        let p = w[0].translation.as_vec3();
+        let px = cam.project(p, viewport).expect("in front");
+        let h = pick(&s, cam.ray(px, viewport)).expect("hit");
+        assert_ne!(h.target, PickTarget::Joint(0), "{:?}", h.target);
         // The middle of a bone picks the bone.
         let mid = (w[1].translation + w[2].translation).as_vec3() * 0.5;
         let px = cam.project(mid, viewport).expect("in front");
@@ -321,5 +362,26 @@ mod tests {
         }
         // Empty sky picks nothing.
         assert!(pick(&s, cam.ray(Vec2::new(2.0, 2.0), viewport)).is_none());
+    }
+
+    #[test]
+    fn moving_joints_win_over_helper_nodes_on_one_ray() {
+        // a fixed helper in front, a moving joint behind it on the same ray
+        let helper = Pickable {
+            rank: RANK_HELPER,
+            ..sphere(PickTarget::Joint(0), Vec3::new(0.0, 0.0, 1.0), 0.3)
+        };
+        let moving = sphere(PickTarget::Joint(1), Vec3::new(0.0, 0.0, -1.0), 0.3);
+        let s = scene(&[helper, moving]);
+        let hit = pick(&s, ray(Vec3::new(0.0, 0.0, 5.0), -Vec3::Z)).expect("a hit");
+        assert_eq!(hit.target, PickTarget::Joint(1));
+        // and a goal before both
+        let goal = Pickable {
+            rank: 0,
+            ..sphere(PickTarget::Goal(0), Vec3::new(0.0, 0.0, -3.0), 0.3)
+        };
+        let s = scene(&[helper, moving, goal]);
+        let hit = pick(&s, ray(Vec3::new(0.0, 0.0, 5.0), -Vec3::Z)).expect("a hit");
+        assert_eq!(hit.target, PickTarget::Goal(0));
     }
 }

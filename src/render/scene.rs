@@ -22,6 +22,10 @@ pub mod palette {
     pub const BONE: Srgba = [0xc9, 0xc3, 0xb5, 0xff];
     /// Bones leaving the selected joint.
     pub const BONE_SELECTED: Srgba = [0xe4, 0xe2, 0xdb, 0xff];
+    /// The ring of a pose goal's handle that faces the viewer.
+    pub const VIEW_RING: Srgba = [0xe8, 0xe8, 0xe8, 0xff];
+    /// Bones of the chain a dragged goal moves.
+    pub const BONE_CHAIN: Srgba = [0xff, 0xc8, 0x6e, 0xff];
     /// Revolute (pin) joints and their limit arcs.
     pub const PIN: Srgba = [0xff, 0xa0, 0x28, 0xff];
     /// Ball joints and their swing cones.
@@ -194,6 +198,16 @@ impl Axis {
         }
     }
 
+    /// Its name: `x`, `y` or `z`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Axis::X => "x",
+            Axis::Y => "y",
+            Axis::Z => "z",
+        }
+    }
+
     /// The axis colour ([`palette::AXIS_X`] …).
     #[must_use]
     pub fn colour(self) -> Srgba {
@@ -217,6 +231,13 @@ pub enum PickTarget {
         /// The arrow's axis.
         axis: Axis,
     },
+    /// A rotation ring of a pose goal's handle: dragging turns the goal about the ring's axis
+    /// (`axis` one of the goal's own frame axes, `None` the ring facing the viewer).
+    GoalRing {
+        /// Goal index.
+        goal: usize,
+        axis: Option<Axis>,
+    },
     /// A joint marker.
     Joint(usize),
     /// The bone from joint `parent` to its child joint `child`.
@@ -232,7 +253,10 @@ impl PickTarget {
     /// Whether this is part of a goal handle (those win over rig parts when both are hit).
     #[must_use]
     pub fn is_goal(&self) -> bool {
-        matches!(self, PickTarget::Goal(_) | PickTarget::GoalAxis { .. })
+        matches!(
+            self,
+            PickTarget::Goal(_) | PickTarget::GoalAxis { .. } | PickTarget::GoalRing { .. }
+        )
     }
 }
 
@@ -255,6 +279,14 @@ pub enum PickShape {
         /// Radius.
         radius: f32,
     },
+    /// A ring (circle) of `radius` about `centre` in the plane facing `normal`, picked within
+    /// `width` of its line.
+    Ring {
+        centre: Vec3,
+        normal: Vec3,
+        radius: f32,
+        width: f32,
+    },
     /// The bone octahedron ([`MeshKind::Bone`]) mapped by `world_from_bone`.
     Bone {
         /// The instance transform.
@@ -271,7 +303,14 @@ pub struct Pickable {
     pub target: PickTarget,
     /// What the ray is tested against.
     pub shape: PickShape,
+    /// Of the rig's parts hit by one ray, the lowest rank wins (then the nearest): the moving
+    /// joints and their bones before fixed helper nodes (a root, an armature node).
+    pub rank: u8,
 }
+
+/// [`Pickable::rank`] of a rig part that moves, and of one that does not.
+pub const RANK_MOVING: u8 = 1;
+pub const RANK_HELPER: u8 = 2;
 
 /// What is selected, hovered or dragged; the scene highlights these.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -282,6 +321,9 @@ pub struct Selection {
     pub hovered: Option<PickTarget>,
     /// Being dragged.
     pub active: Option<PickTarget>,
+    /// A chain to highlight, `(root, effector)`: the bones from the root down to the effector
+    /// (the joints a dragged goal moves).
+    pub chain: Option<(usize, usize)>,
 }
 
 impl Selection {
@@ -306,6 +348,8 @@ pub struct GoalMarker {
     pub pole: bool,
     /// A pinned goal (holds still): drawn in its own colour.
     pub pinned: bool,
+    /// For a pose goal that can be turned: its target orientation, drawn as rotation rings.
+    pub rings: Option<glam::DQuat>,
 }
 
 impl GoalMarker {
@@ -319,6 +363,7 @@ impl GoalMarker {
             unreachable: false,
             pole: false,
             pinned: false,
+            rings: None,
         }
     }
 }
@@ -400,6 +445,9 @@ pub struct SceneOptions {
     /// Mesh and skeleton. [`SceneView::fill_from_rig`] leaves the skeleton out in
     /// [`ViewMode::Mesh`], so set [`ViewMode::Skeleton`] for rigs without a mesh.
     pub view: ViewMode,
+    /// The direction towards the viewer (the view ring of a pose goal's handle faces it);
+    /// `None`: no view ring.
+    pub towards_viewer: Option<Vec3>,
 }
 
 impl Default for SceneOptions {
@@ -412,6 +460,7 @@ impl Default for SceneOptions {
             marker_scale: 1.0,
             handle_radius: None,
             view: ViewMode::Skeleton,
+            towards_viewer: None,
         }
     }
 }
@@ -738,7 +787,12 @@ impl SceneView {
                 parent: p,
                 child: c,
             };
-            let mut colour = if selection.joint == Some(p) {
+            let on_chain = selection.chain.is_some_and(|(root, e)| {
+                c <= e && rig.is_ancestor_or_self(root, p) && rig.is_ancestor_or_self(c, e)
+            });
+            let mut colour = if on_chain {
+                palette::BONE_CHAIN
+            } else if selection.joint == Some(p) {
                 palette::BONE_SELECTED
             } else {
                 palette::BONE
@@ -752,6 +806,11 @@ impl SceneView {
                 shape: PickShape::Bone {
                     world_from_bone: m,
                     bone_from_world: m.inverse(),
+                },
+                rank: if rig.dof_range(p).is_empty() && rig.dof_range(c).is_empty() {
+                    RANK_HELPER
+                } else {
+                    RANK_MOVING
                 },
             });
         }
@@ -847,6 +906,11 @@ impl SceneView {
                     centre: p,
                     radius: 1.6 * s,
                 },
+                rank: if rig.dof_range(i).is_empty() {
+                    RANK_HELPER
+                } else {
+                    RANK_MOVING
+                },
             });
             self.grow_bounds(p, 1.6 * s);
         }
@@ -915,6 +979,7 @@ impl SceneView {
                     centre: gp,
                     radius: 1.15 * g,
                 },
+                rank: 0,
             });
             let (shaft_end, tip) = (3.6 * g, 5.0 * g);
             for axis in Axis::ALL {
@@ -951,7 +1016,38 @@ impl SceneView {
                         b: gp + axis.unit() * tip,
                         radius: 0.55 * g,
                     },
+                    rank: 0,
                 });
+            }
+            if let Some(o) = goal.rings {
+                let o = o.as_quat();
+                let rings = Axis::ALL
+                    .into_iter()
+                    .map(|a| (Some(a), o * a.unit(), 6.5 * g, a.colour()))
+                    .chain(
+                        self.options
+                            .towards_viewer
+                            .map(|v| (None, v, 7.6 * g, palette::VIEW_RING)),
+                    );
+                for (axis, normal, radius, colour) in rings {
+                    let target = PickTarget::GoalRing { goal: k, axis };
+                    let colour = if selection.highlights(target) {
+                        palette::AXIS_ACTIVE
+                    } else {
+                        colour
+                    };
+                    self.push_circle(gp, normal, radius, colour, 2.0, FLAG_OVERLAY, 48);
+                    self.pickables.push(Pickable {
+                        target,
+                        shape: PickShape::Ring {
+                            centre: gp,
+                            normal,
+                            radius,
+                            width: 0.5 * g,
+                        },
+                        rank: 0,
+                    });
+                }
             }
             self.grow_bounds(gp, tip);
         }

@@ -1,60 +1,38 @@
-//! Effectors and their goals: mode, weight, priority, pin, pole, enable, remove, snap to
-//! effector.
+//! Effectors and their goals: role, chain (length, or the whole body), typed position and
+//! orientation, mode, weight, priority, pin, pole, mirror, enable, remove, snap to effector;
+//! and how goals are dragged (mirror drag, plane lock, the snapping step).
 
+use glam::{DQuat, DVec3, EulerRot};
+
+use crate::app::chase::Chase;
 use crate::app::command::Command;
 use crate::app::document::{Document, GoalMode, Selection};
+use crate::app::EditOptions;
+use crate::ik::body;
 
 /// Draws the goals panel.
-pub fn show(ui: &mut egui::Ui, doc: &Document, out: &mut Vec<Command>) {
+pub fn show(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    chase: &Chase,
+    edit: &EditOptions,
+    out: &mut Vec<Command>,
+) {
     ui.heading("Goals");
+    drag_options(ui, edit, out);
     if doc.goals.is_empty() {
         ui.label("No goals. Right-click a joint in the outliner: Make effector.");
     }
-    let rig = doc.rig();
     let world = doc.world();
+    // a drag speed that suits the rig's size: about a thousandth of it per pixel
+    let extent = world
+        .iter()
+        .map(|w| w.translation.length())
+        .fold(0.0f64, f64::max)
+        .max(1e-3);
     for (k, g) in doc.goals.iter().enumerate() {
-        let name = &rig.joint(g.effector).name;
         ui.push_id(k, |ui| {
-            ui.horizontal(|ui| {
-                let mut enabled = g.enabled;
-                if ui
-                    .checkbox(&mut enabled, "")
-                    .on_hover_text("enable / disable")
-                    .changed()
-                {
-                    out.push(Command::SetGoalEnabled { goal: k, enabled });
-                }
-                let selected = doc.selection == Selection::Goal(k);
-                let label = match (g.pole, g.pinned) {
-                    (true, _) => format!("pole: {name}"),
-                    (false, true) => format!("pinned: {name}"),
-                    (false, false) => format!("goal: {name}"),
-                };
-                let tip = if g.pole {
-                    "a pole goal: pulls this joint towards the point in the null space of the \
-                     goals above it (the elbow or knee points at it)"
-                } else if g.pinned {
-                    "pinned: holds the effector's frame where it was pinned"
-                } else {
-                    "the effector's goal; drag its handle in the viewport"
-                };
-                if ui
-                    .selectable_label(selected, label)
-                    .on_hover_text(tip)
-                    .clicked()
-                {
-                    out.push(Command::Select(Selection::Goal(k)));
-                }
-                let err = (world[g.effector].transform_point3(g.point) - g.position).length();
-                if g.unreachable {
-                    ui.colored_label(
-                        egui::Color32::from_rgb(230, 90, 80),
-                        format!("unreachable ({:.1} mm)", err * 1e3),
-                    );
-                } else {
-                    ui.weak(format!("{:.2} mm", err * 1e3));
-                }
-            });
+            header(ui, doc, chase, k, out);
             ui.horizontal(|ui| {
                 let mut mode = g.mode;
                 egui::ComboBox::new("mode", "mode")
@@ -100,49 +78,268 @@ pub fn show(ui: &mut egui::Ui, doc: &Document, out: &mut Vec<Command>) {
                     out.push(Command::SetGoalPriority { goal: k, priority });
                 }
             });
-            ui.horizontal(|ui| {
-                let mut pinned = g.pinned;
-                if ui
-                    .checkbox(&mut pinned, "pin")
-                    .on_hover_text(
-                        "hold the effector where it is now (position and orientation, \
-                         priority 0); a pinned goal cannot be dragged",
-                    )
-                    .changed()
-                {
-                    out.push(Command::SetGoalPinned { goal: k, pinned });
-                }
-                if !g.pole
-                    && ui
-                        .add_enabled(
-                            doc.pole_for(g.effector).is_some(),
-                            egui::Button::new("pole").small(),
-                        )
-                        .on_hover_text(
-                            "add a pole goal for this limb: the joint above the effector (elbow, \
-                             knee) turns towards it, one priority level below",
-                        )
-                        .on_disabled_hover_text("a pole needs two moving joints above the effector")
-                        .clicked()
-                {
-                    out.push(Command::AddPole { goal: k });
-                }
-                if ui
-                    .small_button("snap")
-                    .on_hover_text("snap goal to effector")
-                    .clicked()
-                {
-                    out.push(Command::SnapGoal(k));
-                }
-                if ui
-                    .small_button("remove")
-                    .on_hover_text("remove goal")
-                    .clicked()
-                {
-                    out.push(Command::RemoveGoal(k));
-                }
-            });
+            chain(ui, doc, k, out);
+            typed_frame(ui, doc, k, extent, out);
+            actions(ui, doc, k, out);
         });
         ui.separator();
     }
+}
+
+/// Mirror drag, plane lock and the snapping step.
+fn drag_options(ui: &mut egui::Ui, edit: &EditOptions, out: &mut Vec<Command>) {
+    ui.horizontal_wrapped(|ui| {
+        let mut mirror = edit.mirror_drag;
+        if ui
+            .checkbox(&mut mirror, "mirror drag")
+            .on_hover_text(
+                "dragging a goal moves the goal of the opposite limb mirrored (hand.L ↔ hand.R)",
+            )
+            .changed()
+        {
+            out.push(Command::SetMirrorDrag(mirror));
+        }
+        let mut plane = edit.plane_lock;
+        if ui
+            .checkbox(&mut plane, "plane lock")
+            .on_hover_text(
+                "a goal whose chain turns about one axis only (a planar arm) is dragged in the \
+                 chain's plane, where it can be reached",
+            )
+            .changed()
+        {
+            out.push(Command::SetPlaneLock(plane));
+        }
+        let mut step = edit.snap_step;
+        if ui
+            .add(
+                egui::DragValue::new(&mut step)
+                    .range(0.001..=10.0)
+                    .speed(0.005)
+                    .prefix("snap "),
+            )
+            .on_hover_text("hold Ctrl while dragging a goal: it snaps to a grid of this step")
+            .changed()
+        {
+            out.push(Command::SetSnapStep(step));
+        }
+    });
+}
+
+/// The goal's name, role and how far its effector is from it.
+fn header(ui: &mut egui::Ui, doc: &Document, chase: &Chase, k: usize, out: &mut Vec<Command>) {
+    let g = &doc.goals[k];
+    let rig = doc.rig();
+    let name = &rig.joint(g.effector).name;
+    ui.horizontal(|ui| {
+        let mut enabled = g.enabled;
+        if ui
+            .checkbox(&mut enabled, "")
+            .on_hover_text("enable / disable")
+            .changed()
+        {
+            out.push(Command::SetGoalEnabled { goal: k, enabled });
+        }
+        let selected = doc.selection == Selection::Goal(k);
+        let label = match (g.pole, g.pinned) {
+            (true, _) => format!("pole: {name}"),
+            (false, true) => format!("pinned: {name}"),
+            (false, false) => format!("{}: {name}", g.role.name()),
+        };
+        let tip = if g.pole {
+            "a pole goal: pulls this joint towards the point in the null space of the goals \
+             above it (the elbow or knee points at it)"
+        } else if g.pinned {
+            "pinned: holds the effector's frame where it was pinned"
+        } else {
+            "the effector's goal; drag its handle in the viewport"
+        };
+        if ui
+            .selectable_label(selected, label)
+            .on_hover_text(tip)
+            .clicked()
+        {
+            out.push(Command::Select(Selection::Goal(k)));
+        }
+        let err = (doc.world()[g.effector].transform_point3(g.point) - g.position).length();
+        if chase.is_unreachable(k) {
+            ui.colored_label(
+                egui::Color32::from_rgb(230, 90, 80),
+                format!("unreachable ({:.1} mm)", err * 1e3),
+            );
+        } else {
+            ui.weak(format!("{:.2} mm", err * 1e3));
+        }
+    });
+}
+
+/// The chain: its length in moving joints from the effector up (as Blender's chain length), or
+/// the whole body.
+fn chain(ui: &mut egui::Ui, doc: &Document, k: usize, out: &mut Vec<Command>) {
+    let g = &doc.goals[k];
+    let rig = doc.rig();
+    let all = body::chain_movers(rig, g.effector, None);
+    let now = body::chain_movers(rig, g.effector, g.root);
+    ui.horizontal(|ui| {
+        let mut whole = g.root.is_none();
+        let mut n = now.len();
+        let root_name = now
+            .last()
+            .map_or("-".to_string(), |&j| rig.joint(j).name.clone());
+        let r = ui.add_enabled(
+            !whole && all.len() > 1,
+            egui::DragValue::new(&mut n)
+                .range(1..=all.len().max(1))
+                .prefix("chain "),
+        );
+        if r.on_hover_text(format!(
+            "how many moving joints the goal moves, from its effector up (now from '{root_name}' \
+             down); the rest of the body holds still"
+        ))
+        .changed()
+        {
+            out.push(Command::SetGoalChain {
+                goal: k,
+                root: Some(body::root_for_length(rig, g.effector, n)),
+            });
+        }
+        if ui
+            .checkbox(&mut whole, "whole body")
+            .on_hover_text("the goal moves every joint above its effector")
+            .changed()
+        {
+            let root = if whole {
+                None
+            } else {
+                let defaults = body::default_goals(rig, &doc.file.hints, &[]);
+                let others: Vec<usize> = doc
+                    .goals
+                    .iter()
+                    .filter(|o| !o.pole)
+                    .map(|o| o.effector)
+                    .chain(defaults.iter().map(|d| d.effector))
+                    .collect();
+                Some(body::chain_root(rig, g.effector, &others))
+            };
+            out.push(Command::SetGoalChain { goal: k, root });
+        }
+        ui.weak(format!("from {root_name}"));
+    });
+}
+
+/// The target position, and for a pose goal its orientation as Euler angles (degrees).
+fn typed_frame(ui: &mut egui::Ui, doc: &Document, k: usize, extent: f64, out: &mut Vec<Command>) {
+    let g = &doc.goals[k];
+    let speed = extent * 1e-3;
+    ui.horizontal(|ui| {
+        let mut p = g.position.to_array();
+        let mut changed = false;
+        for (v, axis) in p.iter_mut().zip(["x ", "y ", "z "]) {
+            changed |= ui
+                .add_enabled(
+                    !g.pinned,
+                    egui::DragValue::new(v)
+                        .speed(speed)
+                        .max_decimals(4)
+                        .prefix(axis),
+                )
+                .on_hover_text("the goal's position (world); type a value or drag")
+                .changed();
+        }
+        if changed {
+            out.push(Command::MoveGoal {
+                goal: k,
+                position: DVec3::from_array(p),
+            });
+        }
+    });
+    if g.mode == GoalMode::Pose {
+        ui.horizontal(|ui| {
+            let (x, y, z) = g.orientation.to_euler(EulerRot::XYZ);
+            let mut e = [x.to_degrees(), y.to_degrees(), z.to_degrees()];
+            let mut changed = false;
+            for (v, axis) in e.iter_mut().zip(["rx ", "ry ", "rz "]) {
+                changed |= ui
+                    .add_enabled(
+                        !g.pinned,
+                        egui::DragValue::new(v)
+                            .speed(0.5)
+                            .max_decimals(2)
+                            .suffix("°")
+                            .prefix(axis),
+                    )
+                    .on_hover_text(
+                        "the goal's orientation (world), as rotations about x, then y, then z",
+                    )
+                    .changed();
+            }
+            if changed {
+                out.push(Command::SetGoalOrientation {
+                    goal: k,
+                    orientation: DQuat::from_euler(
+                        EulerRot::XYZ,
+                        e[0].to_radians(),
+                        e[1].to_radians(),
+                        e[2].to_radians(),
+                    ),
+                });
+            }
+        });
+    }
+}
+
+/// Pin, pole, snap, mirror and remove.
+fn actions(ui: &mut egui::Ui, doc: &Document, k: usize, out: &mut Vec<Command>) {
+    let g = &doc.goals[k];
+    ui.horizontal(|ui| {
+        let mut pinned = g.pinned;
+        if ui
+            .checkbox(&mut pinned, "pin")
+            .on_hover_text(
+                "hold the effector where it is now (position and orientation, priority 0); a \
+                 pinned goal cannot be dragged",
+            )
+            .changed()
+        {
+            out.push(Command::SetGoalPinned { goal: k, pinned });
+        }
+        if !g.pole
+            && ui
+                .add_enabled(
+                    doc.pole_for(g.effector).is_some(),
+                    egui::Button::new("pole").small(),
+                )
+                .on_hover_text(
+                    "add a pole goal for this limb: the joint above the effector (elbow, knee) \
+                     turns towards it, one priority level below",
+                )
+                .on_disabled_hover_text("a pole needs two moving joints above the effector")
+                .clicked()
+        {
+            out.push(Command::AddPole { goal: k });
+        }
+        if ui
+            .small_button("snap")
+            .on_hover_text("snap goal to effector")
+            .clicked()
+        {
+            out.push(Command::SnapGoal(k));
+        }
+        let pairs = !body::mirror_pairs(doc.rig(), g.effector).is_empty();
+        if ui
+            .add_enabled(pairs, egui::Button::new("mirror").small())
+            .on_hover_text("copy this limb's pose onto the opposite limb, mirrored")
+            .on_disabled_hover_text("no joint on the other side pairs with this one by name")
+            .clicked()
+        {
+            out.push(Command::MirrorPose { joint: g.effector });
+        }
+        if ui
+            .small_button("remove")
+            .on_hover_text("remove goal")
+            .clicked()
+        {
+            out.push(Command::RemoveGoal(k));
+        }
+    });
 }

@@ -252,11 +252,28 @@ pub fn show(
             joint.name,
             labels.get(k).copied().unwrap_or("value")
         );
-        let slider = egui::Slider::new(&mut v, lo * scale..=hi * scale)
-            .text(name)
-            .suffix(if angular { "°" } else { "" })
-            .clamping(egui::SliderClamping::Always);
-        let r = ui.add(slider);
+        // at most 1° (or a 400th of a prism's travel) per pixel, finer with Shift
+        let rate = if angular { 1.0 } else { (hi - lo) / 400.0 };
+        let suffix = if angular { "°" } else { "" };
+        let r = ui
+            .horizontal(|ui| {
+                let mut typed = v;
+                let t = ui.add(
+                    egui::DragValue::new(&mut typed)
+                        .range(lo * scale..=hi * scale)
+                        .speed(rate)
+                        .max_decimals(3)
+                        .suffix(suffix),
+                );
+                let mut r =
+                    super::rate_slider(ui, &mut v, lo * scale..=hi * scale, rate, &name, suffix);
+                if t.changed() {
+                    v = typed;
+                    r.mark_changed();
+                }
+                r
+            })
+            .inner;
         if r.dragged() || r.has_focus() {
             *dragging = Some(i);
         }

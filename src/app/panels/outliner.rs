@@ -1,4 +1,6 @@
-//! The joint tree: select a joint; right-click to make it an effector or to lock it.
+//! The joint tree: select a joint; right-click to make it an effector or to lock it. A search
+//! field narrows the tree to the joints whose names hold the text; every row shows the joint's
+//! full name and its path on hover; the panel is resizable.
 
 use std::collections::HashSet;
 
@@ -12,6 +14,8 @@ const MAX_INDENT: usize = 12;
 #[derive(Debug, Default)]
 pub struct OutlinerState {
     pub collapsed: HashSet<usize>,
+    /// The search text (empty: the whole tree).
+    pub filter: String,
 }
 
 /// Draws the outliner.
@@ -19,7 +23,14 @@ pub fn show(ui: &mut egui::Ui, doc: &Document, state: &mut OutlinerState, out: &
     let rig = doc.rig();
     ui.heading("Outliner");
     ui.label(format!("{} joints, {} DOFs", rig.len(), rig.dof_count()));
+    ui.add(
+        egui::TextEdit::singleline(&mut state.filter)
+            .hint_text("search joints")
+            .desired_width(f32::INFINITY),
+    )
+    .on_hover_text("show the joints whose names hold this text (any case)");
     ui.separator();
+    let needle = state.filter.trim().to_lowercase();
     // depth of each joint (parents come first)
     let mut depth = vec![0usize; rig.len()];
     let mut hidden = vec![false; rig.len()];
@@ -30,7 +41,13 @@ pub fn show(ui: &mut egui::Ui, doc: &Document, state: &mut OutlinerState, out: &
         }
     }
     let goal_on: HashSet<usize> = doc.goals.iter().map(|g| g.effector).collect();
-    let visible: Vec<usize> = (0..rig.len()).filter(|&i| !hidden[i]).collect();
+    let visible: Vec<usize> = if needle.is_empty() {
+        (0..rig.len()).filter(|&i| !hidden[i]).collect()
+    } else {
+        (0..rig.len())
+            .filter(|&i| rig.joint(i).name.to_lowercase().contains(&needle))
+            .collect()
+    };
     let row_height = ui.spacing().interact_size.y.max(18.0);
     // Only the rows on screen are laid out (rigs can have a thousand joints); deep chains
     // stop indenting after a while, with the depth shown instead.
@@ -71,7 +88,20 @@ pub fn show(ui: &mut egui::Ui, doc: &Document, state: &mut OutlinerState, out: &
                         text = text.italics().weak();
                     }
                     let selected = doc.selection == Selection::Joint(i);
-                    let r = ui.selectable_label(selected, text);
+                    let path: Vec<&str> = rig
+                        .path_to_root(i)
+                        .iter()
+                        .map(|&j| rig.joint(j).name.as_str())
+                        .collect();
+                    let r = ui
+                        .add(egui::Button::selectable(selected, text).truncate())
+                        .on_hover_text(format!(
+                            "{} ({}, depth {})\n{}",
+                            joint.name,
+                            joint.kind.name(),
+                            depth[i],
+                            path.join(" / ")
+                        ));
                     if r.clicked() {
                         out.push(Command::Select(Selection::Joint(i)));
                     }

@@ -1,4 +1,5 @@
-//! The status bar: residual, iterations, IK time, frame CPU time, FPS.
+//! The status bar: residual, iterations, IK time, frame CPU time, FPS, the chase's state, the
+//! snapping grid while Ctrl-dragging.
 
 use crate::app::Stats;
 
@@ -24,5 +25,11 @@ pub fn show(ui: &mut egui::Ui, stats: &Stats) {
         } else {
             "solving"
         });
+        if let Some(step) = stats.snap {
+            ui.separator();
+            ui.label(format!("snapping to a {step} grid"));
+        }
+        ui.separator();
+        ui.weak("F1: help");
     });
 }

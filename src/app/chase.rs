@@ -1,0 +1,255 @@
+//! The chase: the solver running every frame towards the document's goals, and what it knows of
+//! its own progress — runtime state, never saved with the session.
+//!
+//! * **Converged** is judged on the goals proper: a pole (an elbow or knee hint) is rarely met
+//!   exactly and never keeps the status on "solving".
+//! * **Settled** (a goal out of reach): not converged, the pose no longer moves visibly (less
+//!   than half a pixel of the view per frame, for a few frames), and the goals' cost has not
+//!   fallen by 1 % over the last [`STALL_FRAMES`] frames — or the step cannot move at all. The
+//!   goals still short are then marked unreachable.
+//! * The chase keeps running while the pose moves visibly even once converged, or while a pole
+//!   still turns its limb (the poles' cost falls by more than 0.1 % a frame, however slowly the
+//!   elbow moves), and idles when nothing moves.
+//! * Its state follows the goals: adding, removing or enabling a goal, changing a chain or the
+//!   solver restarts it (the solver's warm start, the stall detector, the marks); moving a goal
+//!   wakes it.
+
+use std::time::Instant;
+
+use glam::DVec3;
+
+use super::document::Document;
+use super::lab::ResidualHistory;
+use super::SolverSettings;
+use crate::ik::{self, Problem, Solver};
+
+/// Frames over which the goals' cost must fall by 1 % for the chase to count as moving on.
+pub const STALL_FRAMES: usize = 10;
+/// Frames in a row without visible motion before a stall may be declared.
+const STILL_FRAMES: usize = 3;
+
+/// What one frame of the chase did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ChaseReport {
+    /// The largest position error of the goals proper (rig units).
+    pub residual: f64,
+    pub iterations: usize,
+    /// Wall time of the IK step (µs).
+    pub ik_us: f64,
+    /// Every goal proper is met.
+    pub converged: bool,
+    /// Not converged, and no longer getting closer: a goal is out of reach.
+    pub settled: bool,
+    /// The largest distance a joint moved this frame (rig units).
+    pub motion: f64,
+}
+
+/// The per-frame solver and its progress (see the module docs).
+pub struct Chase {
+    solver: Box<dyn Solver>,
+    /// Per goal of the document (its order): marked unreachable when the chase settled short.
+    unreachable: Vec<bool>,
+    /// The goals' cost over the last frames, newest last.
+    costs: Vec<f64>,
+    /// Frames in a row in which the pose did not move visibly.
+    still: usize,
+    /// Joint origins after the last frame, to measure motion.
+    last: Vec<DVec3>,
+    /// Whether the chase has work (else the app idles until the next input).
+    active: bool,
+    /// The poles' cost after the last frame (`None`: no poles, or a fresh start).
+    pole_cost: Option<f64>,
+}
+
+impl std::fmt::Debug for Chase {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Chase")
+            .field("solver", &self.solver.name())
+            .field("active", &self.active)
+            .field("unreachable", &self.unreachable)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Chase {
+    /// A chase with `solver`, active.
+    #[must_use]
+    pub fn new(solver: Box<dyn Solver>) -> Self {
+        Self {
+            solver,
+            unreachable: Vec::new(),
+            costs: Vec::with_capacity(STALL_FRAMES + 1),
+            still: 0,
+            last: Vec::new(),
+            active: true,
+            pole_cost: None,
+        }
+    }
+
+    /// The method now chasing.
+    #[must_use]
+    pub fn solver_name(&self) -> &'static str {
+        self.solver.name()
+    }
+
+    /// Another method (the chase restarts).
+    pub fn set_solver(&mut self, solver: Box<dyn Solver>) {
+        self.solver = solver;
+        self.restart();
+    }
+
+    /// The goals or the rig changed: forget the warm start, the stall detector and the marks.
+    pub fn restart(&mut self) {
+        self.solver.reset();
+        self.wake();
+    }
+
+    /// A goal moved or something else asks for frames: forget the stall detector and the marks.
+    pub fn wake(&mut self) {
+        self.unreachable.clear();
+        self.costs.clear();
+        self.still = 0;
+        self.active = true;
+        self.pole_cost = None;
+    }
+
+    /// Stops until woken (paused).
+    pub fn sleep(&mut self) {
+        self.active = false;
+    }
+
+    /// Whether the chase has work.
+    #[must_use]
+    pub fn is_active(&self) -> bool {
+        self.active
+    }
+
+    /// Per goal (the document's indices): marked unreachable.
+    #[must_use]
+    pub fn marks(&self) -> &[bool] {
+        &self.unreachable
+    }
+
+    /// Whether goal `k` (the document's index) was found out of reach.
+    #[must_use]
+    pub fn is_unreachable(&self, k: usize) -> bool {
+        self.unreachable.get(k).copied().unwrap_or(false)
+    }
+
+    /// One frame: up to `settings.iterations_per_frame` iterations towards the enabled goals
+    /// (joint `hold` held still: a slider being dragged), each iteration's residual pushed to
+    /// `history`; `visible` is the motion per frame (rig units) below which the pose does not
+    /// visibly move (half a pixel of the view).
+    pub fn step(
+        &mut self,
+        doc: &mut Document,
+        settings: &SolverSettings,
+        hold: Option<usize>,
+        visible: f64,
+        history: &mut ResidualHistory,
+    ) -> Result<ChaseReport, ik::IkError> {
+        let enabled = doc.enabled_goal_indices();
+        if enabled.is_empty() {
+            self.active = false;
+            return Ok(ChaseReport {
+                converged: true,
+                ..ChaseReport::default()
+            });
+        }
+        let goals = doc.solver_goals();
+        let mut locked = doc.locked.clone();
+        if let Some(l) = hold.and_then(|j| locked.get_mut(j)) {
+            *l = true;
+        }
+        let tolerance = settings.tolerance();
+        let problem = Problem {
+            rig: &doc.file.rig,
+            goals: &goals,
+            locked: &locked,
+            tolerance,
+        };
+        let before = doc.q.clone();
+        let t0 = Instant::now();
+        // The frame's budget as single-iteration steps, so the residual plot sees every
+        // iteration (the solver keeps its damping between calls; the pose path is the same).
+        let mut iterations = 0;
+        for _ in 0..settings.iterations_per_frame.max(1) {
+            let r = ik::step(self.solver.as_mut(), &problem, &mut doc.q, 1)?;
+            iterations += r.iterations;
+            if r.iterations > 0 {
+                history.push(r.residual.position * 1e3);
+            }
+            if r.converged || r.iterations == 0 {
+                break;
+            }
+        }
+        let ik_us = t0.elapsed().as_secs_f64() * 1e6;
+        let stuck = before == doc.q;
+        doc.update_fk();
+        let world = doc.world();
+        let motion = if self.last.len() == world.len() {
+            world
+                .iter()
+                .zip(&self.last)
+                .map(|(w, p)| (w.translation - *p).length())
+                .fold(0.0, f64::max)
+        } else {
+            f64::INFINITY
+        };
+        self.last.clear();
+        self.last.extend(world.iter().map(|w| w.translation));
+        // the goals proper: their largest error, their cost, whether they are met
+        let (mut residual, mut cost, mut met) = (0.0f64, 0.0f64, true);
+        let mut pole_cost = None;
+        for (&k, g) in enabled.iter().zip(&goals) {
+            let e = g.error(doc.rig(), world);
+            if doc.goals[k].pole {
+                *pole_cost.get_or_insert(0.0) += g.weight * e.position.length_squared();
+                continue;
+            }
+            let dp = e.position.length();
+            let da = e.orientation.map_or(0.0, DVec3::length);
+            residual = residual.max(dp);
+            cost += g.weight * (dp * dp + da * da);
+            met &= dp <= tolerance.position && da <= tolerance.orientation;
+        }
+        self.still = if motion < visible { self.still + 1 } else { 0 };
+        self.costs.push(cost);
+        if self.costs.len() > STALL_FRAMES + 1 {
+            self.costs.remove(0);
+        }
+        let no_progress =
+            self.costs.len() > STALL_FRAMES && self.costs[STALL_FRAMES] >= 0.99 * self.costs[0];
+        let settled = !met && (stuck || (self.still >= STILL_FRAMES && no_progress));
+        if settled {
+            let tol = tolerance.position;
+            self.unreachable = doc
+                .goals
+                .iter()
+                .map(|g| {
+                    g.enabled
+                        && !g.pole
+                        && (doc.world()[g.effector].transform_point3(g.point) - g.position).length()
+                            > tol
+                })
+                .collect();
+        }
+        // a pole still turning its limb: its cost fell by more than 0.1 % this frame
+        let turning = match (pole_cost, self.pole_cost) {
+            (Some(now), Some(before)) => !stuck && now < 0.999 * before,
+            (Some(_), None) => !stuck,
+            _ => false,
+        };
+        self.pole_cost = pole_cost;
+        // idle once nothing is left to do: met (or settled) and still, no pole turning
+        self.active = !(settled || (met && (self.still > 0 || stuck) && !turning));
+        Ok(ChaseReport {
+            residual,
+            iterations,
+            ik_us,
+            converged: met,
+            settled,
+            motion,
+        })
+    }
+}

@@ -1,0 +1,74 @@
+//! The help overlay (F1 or `?`): every control of the window in one table.
+
+/// Every control: what to do, and what it does.
+pub const CONTROLS: &[(&str, &str)] = &[
+    ("left-drag on empty space", "orbit the view"),
+    ("middle-drag, or Shift + left-drag", "pan"),
+    ("wheel", "zoom"),
+    (
+        "left-drag a goal sphere",
+        "move the goal in the view plane (a planar chain's plane with plane lock)",
+    ),
+    (
+        "left-drag a goal arrow, or hold X / Y / Z while dragging",
+        "move the goal along that world axis",
+    ),
+    ("wheel while dragging a goal", "move it in depth"),
+    (
+        "Ctrl while dragging a goal",
+        "snap it to the grid (the status bar shows the step)",
+    ),
+    (
+        "left-drag a ring of a pose goal",
+        "turn the goal about that axis (the outer ring: about the view)",
+    ),
+    ("Shift while turning a goal", "turn in 15° steps"),
+    (
+        "click a goal, joint or bone",
+        "select it (empty space clears the selection)",
+    ),
+    (
+        "right-click a joint in the outliner",
+        "make it an effector, or lock it",
+    ),
+    (
+        "drag a joint slider",
+        "1° per pixel; Shift: 0.1°; type a value in the box beside it",
+    ),
+    ("F", "frame the rig"),
+    ("F1 or ?", "this help"),
+    ("Ctrl+Z / Ctrl+Shift+Z (Ctrl+Y)", "undo / redo"),
+    ("Ctrl+S", "save over the source file (asks first)"),
+    (
+        "Goals panel: chain, whole body",
+        "how many joints a goal moves, from its effector up",
+    ),
+    (
+        "Goals panel: mirror, mirror drag",
+        "copy a limb's pose to the other side; drag both hands at once",
+    ),
+    ("drop a file on the window", "open it"),
+];
+
+/// Draws the help window while `open`.
+pub fn show(ctx: &egui::Context, open: &mut bool) {
+    egui::Window::new("Controls")
+        .open(open)
+        .collapsible(false)
+        .default_width(560.0)
+        .anchor(egui::Align2::CENTER_CENTER, egui::vec2(0.0, 0.0))
+        .show(ctx, |ui| {
+            egui::Grid::new("controls")
+                .num_columns(2)
+                .striped(true)
+                .spacing([16.0, 4.0])
+                .show(ui, |ui| {
+                    for (input, action) in CONTROLS {
+                        ui.strong(*input);
+                        ui.label(*action);
+                        ui.end_row();
+                    }
+                });
+            ui.weak("F1 or ? again (or the × above) closes this.");
+        });
+}
