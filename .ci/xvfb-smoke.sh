@@ -3,12 +3,12 @@
 # and check it shows the skeleton's colours; drag a goal handle with xdotool and check, through
 # the app's state dump, that the goal moved and its effector followed. Prints the time to the
 # first frame and the per-frame CPU time the app logs. The rig must have a goal on EFFECTOR
-# (default hand_l); COLOURS (comma-separated names from the list below) must be on screen.
+# (default wrist_l: the humanoid file read as any file, goals by role); COLOURS (comma-separated names from the list below) must be on screen.
 #   .ci/xvfb-smoke.sh [BINARY] [RIG] [EFFECTOR] [COLOURS]
 set -euo pipefail
 bin=${1:-target/release/ik-playground}
 rig=${2:-assets/humanoid.gltf}
-effector=${3:-hand_l}
+effector=${3:-wrist_l}
 colours=${4:-pin amber,ball cyan,bone ivory}
 work=$(mktemp -d)
 trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
@@ -53,7 +53,7 @@ g = next(g for g in d["goals"] if g["effector"] == sys.argv[2])
 print(int(g["screen"][0]), int(g["screen"][1]), json.dumps(g["effector_position"]))' "$work/state.json" "$effector")
 xdotool mousemove "$x" "$y"; sleep 0.3
 xdotool mousedown 1
-for _ in $(seq 12); do xdotool mousemove_relative -- -6 4; sleep 0.05; done
+for _ in $(seq 12); do xdotool mousemove_relative -- -4 -2; sleep 0.05; done
 # keep dragging in small circles (enough frames for the app's per-frame CPU log), then let go
 python3 -c '
 import math

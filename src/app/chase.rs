@@ -5,8 +5,11 @@
 //!   exactly and never keeps the status on "solving".
 //! * **Settled** (a goal out of reach): not converged, the pose no longer moves visibly (less
 //!   than half a pixel of the view per frame, for a few frames), and the goals' cost has not
-//!   fallen by 1 % over the last [`STALL_FRAMES`] frames — or the step cannot move at all. The
-//!   goals still short are then marked unreachable.
+//!   fallen by 1 % over the last [`STALL_FRAMES`] frames — or the step cannot move at all.
+//!   Such a stall may be a stationary point that is no solution (a straight arm whose goal lies
+//!   along it: the gradient is zero there), so the pose is first perturbed a little (up to
+//!   [`KICKS`] times, while each gains); a stall that no perturbation improves is settled, and
+//!   the goals still short are then marked unreachable.
 //! * The chase keeps running while the pose moves visibly even once converged, or while a pole
 //!   still turns its limb (the poles' cost falls by more than 0.1 % a frame, however slowly the
 //!   elbow moves), and idles when nothing moves.
@@ -17,6 +20,8 @@
 use std::time::Instant;
 
 use glam::DVec3;
+use rand::rngs::SmallRng;
+use rand::SeedableRng;
 
 use super::document::Document;
 use super::lab::ResidualHistory;
@@ -59,7 +64,21 @@ pub struct Chase {
     active: bool,
     /// The poles' cost after the last frame (`None`: no poles, or a fresh start).
     pole_cost: Option<f64>,
+    /// Perturbations left before a stall counts as settled (see [`KICKS`]).
+    kicks_left: usize,
+    /// The pose and goals' cost before the last perturbation, while its outcome is pending.
+    kicked_from: Option<(Vec<f64>, f64)>,
+    /// The perturbations' sampler (seeded: the same session gives the same chase).
+    rng: SmallRng,
 }
+
+/// Small perturbations tried when the chase stalls short of its goals, before the goals still
+/// short are marked unreachable: a stationary point that is no solution (a straight arm whose
+/// goal lies along it, a joint on its limit) is left this way, while a goal truly out of reach
+/// comes back to the same cost and is declared settled.
+const KICKS: usize = 2;
+/// How far a perturbation moves each DOF on the chains (radians; rig units for prism joints).
+const KICK_SIZE: f64 = 0.05;
 
 impl std::fmt::Debug for Chase {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -83,6 +102,9 @@ impl Chase {
             last: Vec::new(),
             active: true,
             pole_cost: None,
+            kicks_left: KICKS,
+            kicked_from: None,
+            rng: SmallRng::seed_from_u64(1),
         }
     }
 
@@ -111,6 +133,8 @@ impl Chase {
         self.still = 0;
         self.active = true;
         self.pole_cost = None;
+        self.kicks_left = KICKS;
+        self.kicked_from = None;
     }
 
     /// Stops until woken (paused).
@@ -134,6 +158,53 @@ impl Chase {
     #[must_use]
     pub fn is_unreachable(&self, k: usize) -> bool {
         self.unreachable.get(k).copied().unwrap_or(false)
+    }
+
+    /// A stall short of the goals: undoes the last perturbation if it made things worse (and
+    /// judges the stall again from there), else perturbs the pose while perturbations are left
+    /// and the last one gained; `true` while the chase goes on, `false` once settled.
+    fn kick(
+        &mut self,
+        doc: &mut Document,
+        goals: &[ik::Goal],
+        locked: &[bool],
+        tolerance: ik::Tolerance,
+        cost: f64,
+    ) -> bool {
+        let gained = self
+            .kicked_from
+            .as_ref()
+            .is_none_or(|(_, before)| cost < 0.99 * before);
+        if let Some((q, before)) = self.kicked_from.take() {
+            if cost > before {
+                // worse than before the perturbation: back there, and the stall is judged
+                // again from there (never declared on the frame of a jump)
+                doc.q = q;
+                doc.update_fk();
+                self.kicks_left = 0;
+                self.costs.clear();
+                self.still = 0;
+                return true;
+            }
+        }
+        if !gained || self.kicks_left == 0 {
+            return false;
+        }
+        self.kicks_left -= 1;
+        let problem = Problem {
+            rig: &doc.file.rig,
+            goals,
+            locked,
+            tolerance,
+        };
+        let mut q = doc.q.clone();
+        ik::perturb_pose(&problem, &doc.q, KICK_SIZE, &mut self.rng, &mut q);
+        self.kicked_from = Some((std::mem::replace(&mut doc.q, q), cost));
+        doc.update_fk();
+        self.solver.reset();
+        self.costs.clear();
+        self.still = 0;
+        true
     }
 
     /// One frame: up to `settings.iterations_per_frame` iterations towards the enabled goals
@@ -220,7 +291,10 @@ impl Chase {
         }
         let no_progress =
             self.costs.len() > STALL_FRAMES && self.costs[STALL_FRAMES] >= 0.99 * self.costs[0];
-        let settled = !met && (stuck || (self.still >= STILL_FRAMES && no_progress));
+        let mut settled = !met && (stuck || (self.still >= STILL_FRAMES && no_progress));
+        if settled && hold.is_none() {
+            settled = !self.kick(doc, &goals, &locked, tolerance, cost);
+        }
         if settled {
             let tol = tolerance.position;
             self.unreachable = doc

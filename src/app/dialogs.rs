@@ -74,20 +74,13 @@ impl std::fmt::Debug for Dialogs {
     }
 }
 
-impl Default for Dialogs {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
 impl Dialogs {
-    /// The dialogs, with the portal probe started (`IK_PLAYGROUND_IN_WINDOW_DIALOGS=1` skips it
-    /// and always uses the in-window browser).
+    /// The dialogs, with the portal probe started; `in_window` skips it and always uses the
+    /// in-window browser.
     #[must_use]
-    pub fn new() -> Self {
+    pub fn new(in_window: bool) -> Self {
         let portal = Arc::new(OnceLock::new());
-        let forced = std::env::var_os("IK_PLAYGROUND_IN_WINDOW_DIALOGS").is_some_and(|v| v == "1");
-        let probe = if forced {
+        let probe = if in_window {
             let _ = portal.set(false);
             None
         } else {

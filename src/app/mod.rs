@@ -119,6 +119,9 @@ pub struct AppOptions {
     pub allowed_dirs: Vec<PathBuf>,
     /// When the process started (to log the time to the first frame).
     pub launched: Option<Instant>,
+    /// Always use the in-window file browser, never the desktop's dialog (tests, headless
+    /// captures; `IK_PLAYGROUND_IN_WINDOW_DIALOGS=1` for the window).
+    pub in_window_dialogs: bool,
 }
 
 const RECENT_KEY: &str = "ik-playground.recent";
@@ -192,6 +195,7 @@ impl PlaygroundApp {
         );
         app.dump_state = opts.dump_state;
         app.launched = opts.launched;
+        app.dialogs = dialogs::Dialogs::new(opts.in_window_dialogs);
         // the folders allowed in earlier sessions, then those given now
         app.allowed_dirs = cc
             .storage
@@ -351,7 +355,8 @@ impl PlaygroundApp {
             allowed_dirs: Vec::new(),
             allowed_window: panels::allowed::AllowedWindow::default(),
             help_open: false,
-            dialogs: dialogs::Dialogs::new(),
+            // the desktop's dialogs are probed for by `new`
+            dialogs: dialogs::Dialogs::new(true),
             recent,
             viewport,
             lab: lab::Lab::default(),
@@ -1287,6 +1292,11 @@ impl eframe::App for PlaygroundApp {
             &self.allowed_dirs,
             &mut out,
         );
+        panels::help::show(ui.ctx(), &mut self.help_open);
+        // the in-window file browser, where the desktop has no dialog service
+        if let Some(cmd) = self.dialogs.show(ui.ctx()) {
+            out.push(cmd);
+        }
         for cmd in out.drain(..) {
             self.apply(cmd);
         }

@@ -71,6 +71,7 @@ pub fn render_window(req: &WindowShot) -> Result<WindowImage> {
                 cc,
                 AppOptions {
                     allowed_dirs: req.allowed.clone(),
+                    in_window_dialogs: true,
                     ..AppOptions::default()
                 },
             )

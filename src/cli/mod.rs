@@ -274,6 +274,8 @@ pub fn open_window(
         dump_state: dump_state.map(Path::to_path_buf),
         allowed_dirs: allowed.to_vec(),
         launched: Some(launched),
+        in_window_dialogs: std::env::var_os("IK_PLAYGROUND_IN_WINDOW_DIALOGS")
+            .is_some_and(|v| v == "1"),
     })
 }
 

@@ -35,9 +35,9 @@ pub use lm::{LevenbergMarquardt, LmSettings};
 pub use pinv::{PinvSettings, PseudoInverse};
 pub use sdls::{SdlsSettings, SelectivelyDampedLeastSquares};
 pub use solver::{
-    evaluate, sample_pose, solve, solver_by_name, solver_description, step, Problem, Residual,
-    Restarts, SearchMode, SolveOptions, SolveReport, Solver, SolverParams, StepReport, LEVELS,
-    SOLVER_NAMES,
+    evaluate, perturb_pose, sample_pose, solve, solver_by_name, solver_description, step, Problem,
+    Residual, Restarts, SearchMode, SolveOptions, SolveReport, Solver, SolverParams, StepReport,
+    LEVELS, SOLVER_NAMES,
 };
 pub use two_bone::{
     RootJoint, TwoBone, TwoBoneChain, TwoBoneOutput, TwoBoneSolution, TwoBoneSolver,

@@ -534,6 +534,32 @@ pub fn sample_pose(problem: &Problem, keep: &[f64], rng: &mut SmallRng, out: &mu
     }
 }
 
+/// A small random perturbation of `keep` into `out`, to leave a stationary point that is not a
+/// solution (a straight arm whose goal lies on the arm's line, a joint resting on its limit with
+/// the gradient pointing out of it): every unlocked DOF on the goals' chains moves by up to
+/// `size` (radians for pin and ball joints, rig units for prism joints; free joints keep their
+/// pose), then the pose is projected onto the limits.
+pub fn perturb_pose(
+    problem: &Problem,
+    keep: &[f64],
+    size: f64,
+    rng: &mut SmallRng,
+    out: &mut [f64],
+) {
+    let rig = problem.rig;
+    out.copy_from_slice(keep);
+    let on_chains = problem.on_chains();
+    for (i, j) in rig.joints().iter().enumerate() {
+        if problem.is_locked(i) || !on_chains[i] || matches!(j.kind, JointKind::Free) {
+            continue;
+        }
+        for v in &mut out[rig.dof_range(i)] {
+            *v += uniform(rng, -size, size);
+        }
+    }
+    limits::project(rig, out);
+}
+
 /// Where to sample a limited DOF: its whole range `[lo, hi]` when that is at most `2·half`
 /// wide, else the window `current ± half` clamped into the range (so that huge but finite
 /// limits, `±1e308`, neither overflow the sampler nor send the joint out of sight).

@@ -1,6 +1,6 @@
 //! Saving a rig posed: the source glTF with every joint's node set to its posed transform and
 //! its joint metadata in `extras.ik` (the schema the loader reads, plus `extras.ik.rest`, the
-//! node's rest transform), everything else in the file kept as it was (meshes, skins,
+//! node's rest transform; a bone tip the file gave in `extras.ik.tip` is kept), everything else in the file kept as it was (meshes, skins,
 //! materials, animations, unknown extensions), written self-contained and atomically.
 //!
 //! Any glTF reader shows the saved pose (the nodes hold it); ik-playground reads the rest
@@ -147,9 +147,19 @@ pub fn posed_document(
             if matches!(joint.kind, JointKind::Fixed) && !had_ik {
                 continue;
             }
+            // the file's own bone tip (`extras.ik.tip`, where goals grab a childless bone) is
+            // kept: the kind's metadata replaces the rest of `extras.ik`
+            let tip = node
+                .get("extras")
+                .and_then(|e| e.get("ik"))
+                .and_then(|ik| ik.get("tip"))
+                .cloned();
             let mut ik = ik_extras(&joint.kind);
             if let Some(o) = ik.as_object_mut() {
                 o.insert("rest".into(), trs_json(&joint.rest));
+                if let Some(t) = tip {
+                    o.insert("tip".into(), t);
+                }
             }
             match node.get_mut("extras") {
                 Some(Value::Object(e)) => {

@@ -72,3 +72,28 @@ pub fn show(ctx: &egui::Context, open: &mut bool) {
             ui.weak("F1 or ? again (or the × above) closes this.");
         });
 }
+
+#[cfg(test)]
+mod tests {
+    use super::CONTROLS;
+
+    /// The README's controls table lists every control of the overlay, in its order.
+    #[test]
+    fn the_readme_lists_every_control() {
+        let readme = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md"));
+        let rows: Vec<&str> = readme
+            .lines()
+            .filter_map(|l| l.strip_prefix("| "))
+            .filter_map(|l| l.split(" | ").next())
+            .collect();
+        let mut at = 0;
+        for (input, _) in CONTROLS {
+            let found = rows[at..].iter().position(|r| r == input);
+            assert!(
+                found.is_some(),
+                "README.md's controls table lacks (or misorders) {input:?}"
+            );
+            at += found.unwrap_or(0) + 1;
+        }
+    }
+}
