@@ -6,7 +6,7 @@ use std::hint::black_box;
 use std::path::{Path, PathBuf};
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use ik_playground::ik::{self, Problem, SearchMode};
+use ik_playground::ik::{self, Method, Problem, SearchMode};
 use ik_playground::io::bench::{self, DofMap, Targets};
 use ik_playground::kinematics::{forward_kinematics_frames, JacobianPlan, JacobianSpace, Rig};
 
@@ -70,10 +70,15 @@ fn benches(c: &mut Criterion) {
             })
         });
         // one iteration of each Jacobian method, from the same start pose each time
-        for name in ["lm", "dls", "jt", "pinv", "sdls"] {
-            let Ok(mut solver) = ik::solver_by_name(name) else {
-                continue;
-            };
+        for method in [
+            Method::Lm,
+            Method::Dls,
+            Method::Jt,
+            Method::Pinv,
+            Method::Sdls,
+        ] {
+            let name = method.name();
+            let mut solver = method.solver();
             let mut q = f.q.clone();
             c.bench_with_input(
                 BenchmarkId::new(format!("{name}_iteration"), chain),

@@ -2,7 +2,7 @@
 //!
 //! * [`ResidualHistory`] — the chase's residual, one entry per iteration (the app runs the
 //!   frame's budget as single-iteration [`ik::step`] calls and records each).
-//! * [`run_race`] — every method of [`SOLVER_NAMES`] from the same start towards the same goals,
+//! * [`run_race`] — every method of [`Method::ALL`] from the same start towards the same goals,
 //!   on copies of the document's pose, with a timed [`ik::solve`] per method.
 //! * [`JacobianAnalysis`] — the Jacobian of the current goals at the current pose, its singular
 //!   values and condition number, and the focus effector's manipulability ellipsoid and
@@ -25,9 +25,7 @@ use rand::SeedableRng;
 
 use super::document::{Document, GoalMode, Selection};
 use super::SolverSettings;
-use crate::ik::{
-    self, Goal, IkError, Problem, SolveOptions, Solver, Tolerance, TwoBoneSolver, SOLVER_NAMES,
-};
+use crate::ik::{self, Goal, IkError, Method, Problem, SolveOptions, Tolerance, TwoBoneSolver};
 use crate::kinematics::{jacobian, local_transform, EffectorRows, JacobianSpace, JointKind, Rig};
 use crate::render::{SceneView, Srgba};
 
@@ -89,11 +87,6 @@ pub fn method_colour(i: usize) -> Srgba {
         [0xff, 0x7c, 0xc8, 0xff],
     ];
     COLOURS.get(i).copied().unwrap_or_else(|| column_colour(i))
-}
-
-/// The solver the app (and the race) uses for `name`, with the user's settings for it.
-pub fn make_solver(name: &str, settings: &SolverSettings) -> Result<Box<dyn Solver>, IkError> {
-    settings.params.build(name)
 }
 
 /// The goal the lab's per-effector views follow: the selected goal, else the first enabled goal
@@ -247,8 +240,8 @@ pub enum RaceOutcome {
 /// One row of the race.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RaceEntry {
-    /// The method's name (one of [`SOLVER_NAMES`]).
-    pub method: &'static str,
+    /// The method.
+    pub method: Method,
     /// How it did.
     pub outcome: RaceOutcome,
 }
@@ -267,7 +260,7 @@ impl RaceEntry {
 /// A finished race.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RaceResults {
-    /// One per method of [`SOLVER_NAMES`], in that order.
+    /// One per method of [`Method::ALL`], in that order.
     pub entries: Vec<RaceEntry>,
     /// The cap every method ran under.
     pub iterations: usize,
@@ -282,7 +275,7 @@ pub struct RaceResults {
 /// Timed solves per method; the fastest counts (this machine is shared and noisy).
 pub const RACE_TIMING_REPEATS: usize = 3;
 
-/// Runs the race: for each method of [`SOLVER_NAMES`], a fresh solver, its `check`, then up to
+/// Runs the race: for each method of [`Method::ALL`], a fresh solver, its `check`, then up to
 /// `setup.iterations` single-iteration searches ([`crate::ik::SearchMode::Converge`]) from `setup.start`
 /// recording the residual after each, then timed [`ik::solve`] calls from the same start. Works
 /// on copies: nothing outside `setup` changes.
@@ -295,9 +288,9 @@ pub fn run_race(setup: &RaceSetup) -> RaceResults {
         locked: &setup.locked,
         tolerance: setup.tolerance,
     };
-    let entries = SOLVER_NAMES
-        .iter()
-        .map(|&method| RaceEntry {
+    let entries = Method::ALL
+        .into_iter()
+        .map(|method| RaceEntry {
             method,
             outcome: race_one(method, &problem, setup),
         })
@@ -311,15 +304,12 @@ pub fn run_race(setup: &RaceSetup) -> RaceResults {
     }
 }
 
-fn race_one(method: &str, problem: &Problem, setup: &RaceSetup) -> RaceOutcome {
+fn race_one(method: Method, problem: &Problem, setup: &RaceSetup) -> RaceOutcome {
     let fail = |e: IkError| match e {
         IkError::Unsupported { reason, .. } => RaceOutcome::Unsupported(reason),
         other => RaceOutcome::Failed(other.to_string()),
     };
-    let mut solver = match make_solver(method, &setup.settings) {
-        Ok(s) => s,
-        Err(e) => return fail(e),
-    };
+    let mut solver = setup.settings.params.build(method);
     if let Err(e) = problem
         .validate(&setup.start)
         .and_then(|()| solver.check(problem))

@@ -28,11 +28,13 @@ pub use session::{read_session, Session};
 use crate::ik::{self, limits, LevenbergMarquardt, Tolerance};
 use crate::io::builtin::BUILTINS;
 
-/// Solver settings the user edits.
+/// Solver settings the user edits, generic over how the method is held: [`SolverSettings`] holds
+/// an [`ik::Method`]; a saved session reads the method's name as text ([`SavedSettings`]), so a
+/// name this version does not know drops the settings with a message, not the whole session.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
-pub struct SolverSettings {
-    pub method: String,
+pub struct SolverSettingsOf<M> {
+    pub method: M,
     pub iterations_per_frame: usize,
     /// Every method's own settings (the panel shows the chosen method's).
     pub params: ik::SolverParams,
@@ -42,10 +44,15 @@ pub struct SolverSettings {
     pub playing: bool,
 }
 
-impl Default for SolverSettings {
+/// The settings the window runs with.
+pub type SolverSettings = SolverSettingsOf<ik::Method>;
+/// The settings as a session saves them (the method by name).
+pub type SavedSettings = SolverSettingsOf<String>;
+
+impl<M: From<ik::Method>> Default for SolverSettingsOf<M> {
     fn default() -> Self {
         Self {
-            method: ik::SOLVER_NAMES[0].to_string(),
+            method: ik::Method::default().into(),
             iterations_per_frame: 8,
             params: ik::SolverParams::default(),
             tolerance_mm: 0.01,
@@ -55,6 +62,29 @@ impl Default for SolverSettings {
 }
 
 impl SolverSettings {
+    /// These settings as a session saves them.
+    #[must_use]
+    pub fn saved(&self) -> SavedSettings {
+        SolverSettingsOf {
+            method: self.method.name().to_string(),
+            iterations_per_frame: self.iterations_per_frame,
+            params: self.params,
+            tolerance_mm: self.tolerance_mm,
+            playing: self.playing,
+        }
+    }
+
+    /// Saved settings read back, if their method is one this version knows.
+    pub fn from_saved(s: &SavedSettings) -> Result<Self, ik::IkError> {
+        Ok(SolverSettingsOf {
+            method: s.method.parse()?,
+            iterations_per_frame: s.iterations_per_frame,
+            params: s.params,
+            tolerance_mm: s.tolerance_mm,
+            playing: s.playing,
+        })
+    }
+
     /// When a goal counts as reached.
     #[must_use]
     pub fn tolerance(&self) -> Tolerance {
@@ -239,7 +269,7 @@ impl PlaygroundApp {
             locked: self.doc.locked.clone(),
             goals: self.doc.goals.clone(),
             camera: Some(self.viewport.camera),
-            settings: Some(self.settings.clone()),
+            settings: Some(self.settings.saved()),
             view: Some(self.viewport.view),
         }
     }
@@ -593,10 +623,7 @@ impl PlaygroundApp {
             }
             Command::SetSolverSettings(s) => {
                 if s.method != self.settings.method || s.params != self.settings.params {
-                    match s.params.build(&s.method) {
-                        Ok(solver) => self.chase.set_solver(solver),
-                        Err(e) => self.error = Some(e.to_string()),
-                    }
+                    self.chase.set_solver(s.params.build(s.method));
                 }
                 self.settings = s;
                 self.chase.wake();

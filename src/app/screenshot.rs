@@ -25,7 +25,7 @@ pub struct WindowShot {
     pub width: u32,
     pub height: u32,
     /// The IK method.
-    pub solver: String,
+    pub solver: crate::ik::Method,
     /// Goals for effectors (their default goals move there; others are added).
     pub goals: Vec<NamedPoint>,
     /// Pole goals for joints.
@@ -82,7 +82,7 @@ pub fn render_window(req: &WindowShot) -> Result<WindowImage> {
         anyhow::bail!("{err}");
     }
     let mut settings = h.state().settings.clone();
-    settings.method.clone_from(&req.solver);
+    settings.method = req.solver;
     h.state_mut().apply(Command::SetSolverSettings(settings));
     // exactly the goals given (the default ones only when none are): each on its effector's
     // grabbed point, moving the chain of the effector's default goal, as solve makes them

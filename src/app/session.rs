@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 
-use super::{GoalEntry, SolverSettings};
+use super::{GoalEntry, SavedSettings, SolverSettings};
 use crate::ik;
 use crate::kinematics::{forward_kinematics, Rig};
 use crate::render::Camera;
@@ -26,7 +26,7 @@ pub struct Session {
     pub locked: Vec<bool>,
     pub goals: Vec<GoalEntry>,
     pub camera: Option<Camera>,
-    pub settings: Option<SolverSettings>,
+    pub settings: Option<SavedSettings>,
     /// Mesh / skeleton / both / x-ray.
     pub view: Option<crate::render::ViewMode>,
 }
@@ -152,9 +152,10 @@ pub fn check(s: &Session, rig: &Rig) -> Checked {
             Err(why) => out.dropped.push(format!("the camera ({why})")),
         }
     }
-    if let Some(settings) = &s.settings {
-        match check_settings(settings) {
-            Ok(()) => out.settings = Some(settings.clone()),
+    if let Some(saved) = &s.settings {
+        let settings = SolverSettings::from_saved(saved).map_err(|e| e.to_string());
+        match settings.and_then(|s| check_settings(&s).map(|()| s)) {
+            Ok(settings) => out.settings = Some(settings),
             Err(why) => out.dropped.push(format!("the solver settings ({why})")),
         }
     }
@@ -218,9 +219,6 @@ fn check_goal(g: &GoalEntry, rig: &Rig, near: &dyn Fn(DVec3) -> bool) -> Result<
 }
 
 fn check_settings(s: &SolverSettings) -> Result<(), String> {
-    if !ik::SOLVER_NAMES.contains(&s.method.as_str()) {
-        return Err(format!("unknown method '{}'", s.method.escape_debug()));
-    }
     if !(1..=super::panels::solver::MAX_ITERATIONS_PER_FRAME).contains(&s.iterations_per_frame) {
         return Err(format!("{} iterations per frame", s.iterations_per_frame));
     }
@@ -248,7 +246,7 @@ mod tests {
         let good = Session {
             q: vec![0.1, 0.2],
             camera: Some(Camera::default()),
-            settings: Some(SolverSettings::default()),
+            settings: Some(SolverSettings::default().saved()),
             ..Session::default()
         };
         let c = check(&good, &rig);
@@ -293,19 +291,36 @@ mod tests {
             ..SolverSettings::default()
         };
         let s = Session {
-            settings: Some(settings),
+            settings: Some(settings.saved()),
             ..Session::default()
         };
         assert!(check(&s, &rig).settings.is_none());
-        let settings = SolverSettings {
-            method: "magic".into(),
-            ..SolverSettings::default()
-        };
-        let s = Session {
-            settings: Some(settings),
+        // a method this version does not know: the settings are dropped and said, the rest of
+        // the session is read
+        let mut text = ron::to_string(&Session {
+            q: vec![0.1, 0.2],
+            settings: Some(SolverSettings::default().saved()),
             ..Session::default()
-        };
-        assert!(check(&s, &rig).settings.is_none());
+        })
+        .expect("serialises");
+        assert!(text.contains("\"lm\""), "{text}");
+        let back: Session = ron::from_str(&text).expect("reads back");
+        assert_eq!(
+            back.settings,
+            Some(SolverSettings::default().saved()),
+            "{text}"
+        );
+        text = text.replace("\"lm\"", "\"magic\"");
+        let s: Session = ron::from_str(&text).expect("the session still reads");
+        let c = check(&s, &rig);
+        assert!(c.settings.is_none() && c.q.is_some());
+        assert!(
+            c.dropped
+                .iter()
+                .any(|d| d.contains("solver settings") && d.contains("magic")),
+            "{:?}",
+            c.dropped
+        );
     }
 
     #[test]

@@ -9,8 +9,8 @@ use anyhow::{Context, Result};
 use clap::Args;
 
 use super::args::{parse_budget_ms, parse_count, parse_iterations, parse_tolerance};
-use super::{figure, median, percentile, solver_arg};
-use crate::ik::{self, Problem, Restarts, SolveOptions, SOLVER_NAMES};
+use super::{figure, median, percentile};
+use crate::ik::{self, Method, Problem, Restarts, SolveOptions};
 use crate::io::bench::{self, DofMap, Frames, Mode, Solutions, Targets, Track};
 use crate::io::files::{FileRef, Outputs};
 use crate::io::load_rig_allowing;
@@ -21,8 +21,8 @@ pub struct BenchArgs {
     /// The targets file (ik-bench/1).
     pub targets: PathBuf,
     /// IK method.
-    #[arg(long, value_parser = solver_arg(), default_value = SOLVER_NAMES[0])]
-    pub solver: String,
+    #[arg(long, value_enum, default_value_t = Method::Lm)]
+    pub solver: Method,
     /// Random restarts after a stalled search, until solved or the budget is spent.
     #[arg(long)]
     pub restarts: bool,
@@ -49,8 +49,8 @@ pub struct TrackArgs {
     #[arg(long, value_parser = parse_iterations)]
     pub iterations: usize,
     /// IK method.
-    #[arg(long, value_parser = solver_arg(), default_value = SOLVER_NAMES[0])]
-    pub solver: String,
+    #[arg(long, value_enum, default_value_t = Method::Lm)]
+    pub solver: Method,
     /// Position error (rig units) below which a frame stops iterating early.
     #[arg(long, default_value_t = 1e-6, value_parser = parse_tolerance)]
     pub tolerance: f64,
@@ -109,7 +109,7 @@ pub(super) fn run_bench(a: &BenchArgs, allowed: &[PathBuf]) -> Result<()> {
     let n_cases = a
         .cases
         .map_or(targets.cases.len(), |n| n.min(targets.cases.len()));
-    let mut solver = ik::solver_by_name(&a.solver)?;
+    let mut solver = a.solver.solver();
     let opts = SolveOptions {
         max_iterations: a.max_iterations,
         ..SolveOptions::default()
@@ -117,7 +117,7 @@ pub(super) fn run_bench(a: &BenchArgs, allowed: &[PathBuf]) -> Result<()> {
     let budget = Duration::from_secs_f64(a.budget_ms / 1000.0);
     let mut stdout = std::io::stdout().lock();
     let mut out = Solutions {
-        solver: a.solver.clone(),
+        solver: a.solver.name().to_string(),
         cases_run: (n_cases < targets.cases.len()).then_some(n_cases),
         ..Default::default()
     };
@@ -137,10 +137,9 @@ pub(super) fn run_bench(a: &BenchArgs, allowed: &[PathBuf]) -> Result<()> {
         problem.tolerance.position *= 0.999;
         problem.tolerance.orientation *= 0.999;
         let opts = SolveOptions {
-            restarts: a.restarts.then_some(Restarts {
-                budget,
-                seed: 0x9e37_79b9_7f4a_7c15 ^ i as u64,
-            }),
+            restarts: a
+                .restarts
+                .then_some(Restarts::timed(budget, 0x9e37_79b9_7f4a_7c15 ^ i as u64)),
             ..opts
         };
         let t0 = Instant::now();
@@ -188,7 +187,7 @@ pub(super) fn run_track(a: &TrackArgs, allowed: &[PathBuf]) -> Result<()> {
     let Chain { rig, outputs } = load_chain(file, &a.track, &chain, a.out.as_deref(), allowed)?;
     let map = DofMap::new(&rig, &track.dofs, &a.track)?;
     let effectors = bench::effector_joints(&rig, &track.effectors, &a.track)?;
-    let mut solver = ik::solver_by_name(&a.solver)?;
+    let mut solver = a.solver.solver();
     let mut q = rig.rest_pose();
     map.to_rig(&track.start, &mut q);
     let mut goals: Vec<ik::Goal> = effectors
@@ -200,7 +199,7 @@ pub(super) fn run_track(a: &TrackArgs, allowed: &[PathBuf]) -> Result<()> {
         .with_context(|| a.track.display().to_string())?;
     let mut stdout = std::io::stdout().lock();
     let mut out = Frames {
-        solver: a.solver.clone(),
+        solver: a.solver.name().to_string(),
         ..Default::default()
     };
     let tolerance = ik::Tolerance {

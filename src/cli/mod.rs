@@ -15,7 +15,6 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use clap::builder::PossibleValuesParser;
 use clap::{Parser, Subcommand};
 
 pub use args::{parse_goal, GoalArg};
@@ -25,7 +24,7 @@ pub use info::InfoArgs;
 pub use screenshot::ScreenshotArgs;
 pub use solve::SolveArgs;
 
-use crate::ik::{DefaultGoal, Goal, SOLVER_NAMES};
+use crate::ik::{DefaultGoal, Goal};
 use crate::io::files::{FileRef, Folders};
 use crate::io::gltf_import::{self, GltfAsset};
 use crate::io::RigFile;
@@ -82,10 +81,6 @@ pub fn run(command: Command, allowed: &[PathBuf]) -> Result<()> {
         #[cfg(feature = "gui")]
         Command::Screenshot(a) => screenshot::run(&a, allowed),
     }
-}
-
-fn solver_arg() -> PossibleValuesParser {
-    PossibleValuesParser::new(SOLVER_NAMES)
 }
 
 /// A RIG argument, read: a file, or (when no such file exists) a built-in rig by name.

@@ -7,10 +7,10 @@ use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 
 use super::args::{image_format, parse_goal, parse_size, GoalArg, ImageFormat, ImageSize};
-use super::{goals_for, solver_arg, RigSource};
+use super::{goals_for, RigSource};
 use crate::app::lab::LabView;
 use crate::app::screenshot::{NamedPoint, WindowShot};
-use crate::ik::{self, Problem, Restarts, SolveOptions, SOLVER_NAMES};
+use crate::ik::{self, Method, Problem, Restarts, SolveOptions};
 use crate::io::files::Outputs;
 use crate::kinematics::{forward_kinematics, Rig};
 use crate::render::screenshot::{render_rig, RigShot};
@@ -106,8 +106,8 @@ pub struct ScreenshotArgs {
     #[arg(long = "pole", value_name = "JOINT=X,Y,Z", value_parser = parse_goal)]
     pub poles: Vec<GoalArg>,
     /// IK method.
-    #[arg(long, value_parser = solver_arg(), default_value = SOLVER_NAMES[0])]
-    pub solver: String,
+    #[arg(long, value_enum, default_value_t = Method::Lm)]
+    pub solver: Method,
     /// Up axis of the view and the ground grid.
     #[arg(long, value_enum, default_value_t = UpArg::Auto)]
     pub up: UpArg,
@@ -207,13 +207,10 @@ pub(super) fn run(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
     let mut solved = String::new();
     let problem = Problem::new(rig, &goals);
     if !goals.is_empty() {
-        let mut solver = ik::solver_by_name(&a.solver)?;
+        let mut solver = a.solver.solver();
         // as solve does: restarts within a budget when one search falls short
         let opts = SolveOptions {
-            restarts: Some(Restarts {
-                budget: std::time::Duration::from_millis(50),
-                seed: 1,
-            }),
+            restarts: Some(Restarts::timed(std::time::Duration::from_millis(50), 1)),
             ..SolveOptions::default()
         };
         let report = ik::solve(solver.as_mut(), &problem, &mut q, &opts)
@@ -304,7 +301,7 @@ fn run_window(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
         rig: a.rig.clone(),
         width: a.size.width,
         height: a.size.height,
-        solver: a.solver.clone(),
+        solver: a.solver,
         goals: named(&a.goals),
         poles: named(&a.poles),
         select: a.select.clone(),

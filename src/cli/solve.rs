@@ -14,8 +14,8 @@ use clap::Args;
 use serde_json::json;
 
 use super::args::{parse_budget_ms, parse_chain, parse_goal, ChainArg, GoalArg};
-use super::{goals_for, solver_arg, RigSource};
-use crate::ik::{self, Problem, Restarts, SolveOptions, SOLVER_NAMES};
+use super::{goals_for, RigSource};
+use crate::ik::{self, Method, Problem, Restarts, SolveOptions};
 use crate::io::files::Outputs;
 use crate::io::gltf_save::{self, Container};
 
@@ -38,8 +38,8 @@ pub struct SolveArgs {
     #[arg(long, conflicts_with = "chains")]
     pub whole_body: bool,
     /// IK method.
-    #[arg(long, value_parser = solver_arg(), default_value = SOLVER_NAMES[0])]
-    pub solver: String,
+    #[arg(long, value_enum, default_value_t = Method::Lm)]
+    pub solver: Method,
     /// Random restarts (within --budget-ms) if one search does not reach the goals: the
     /// default; kept for scripts that name it.
     #[arg(long, conflicts_with = "no_restarts")]
@@ -87,13 +87,11 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
     )?;
     let q0 = file.pose.clone().unwrap_or_else(|| rig.rest_pose());
     let mut q = q0.clone();
-    let mut solver = ik::solver_by_name(&a.solver)?;
+    let mut solver = a.solver.solver();
     let problem = Problem::new(rig, &goals);
     let opts = SolveOptions {
-        restarts: (!a.no_restarts).then(|| Restarts {
-            budget: std::time::Duration::from_secs_f64(a.budget_ms / 1e3),
-            seed: 1,
-        }),
+        restarts: (!a.no_restarts)
+            .then(|| Restarts::timed(std::time::Duration::from_secs_f64(a.budget_ms / 1e3), 1)),
         ..SolveOptions::default()
     };
     let report = ik::solve(solver.as_mut(), &problem, &mut q, &opts)

@@ -1073,8 +1073,8 @@ fn track_from_world(ws: &mut Workspace) {
 }
 
 impl Solver for Ccd {
-    fn name(&self) -> &'static str {
-        "ccd"
+    fn method(&self) -> super::Method {
+        super::Method::Ccd
     }
 
     /// Refuses goals on several priority levels (no null space to keep them apart).
@@ -1091,8 +1091,8 @@ impl Solver for Ccd {
         40
     }
 
-    /// 2 000 sweeps: CCD converges linearly, and on pose goals slowly (the suite's ur5 and
-    /// panda, single seed: 73.5 → 79.7 % and 47.2 → 51.5 % against 500 sweeps).
+    /// 2 000 sweeps: CCD converges linearly, and on pose goals slowly (500 sweeps leave many of
+    /// the suite's ur5 and panda cases unsolved that more sweeps finish).
     fn max_iterations(&self) -> usize {
         2000
     }

@@ -4,10 +4,11 @@
 //! `λ² = λ_max² (1 − (σ_min/ε)²)` (Maciejewski & Klein 1988), times `min(1, |e|²/ε²)` so that it
 //! fades as the residual e does (Sugihara 2011's error-dependent damping): near a solution the
 //! step is Gauss–Newton's even at a singularity, and converges quadratically rather than at the
-//! damped rate; far from one — an unreachable goal — it is as damped as before (goals on several
-//! priority levels use the plain rule in the task-priority step). Optionally a secondary task in
-//! the null space — joint-limit avoidance and a pull of ball joints towards rest — projected
-//! with the damped `I − J⁺J`. A backtracking search keeps every step downhill.
+//! damped rate; far from one — an unreachable goal — it is as damped as Maciejewski & Klein's
+//! rule alone (goals on several priority levels use the plain rule in the task-priority step).
+//! Optionally a secondary task in the null space — joint-limit avoidance and a pull of ball
+//! joints towards rest — projected with the damped `I − J⁺J`. A backtracking search keeps every
+//! step downhill.
 
 use nalgebra::SymmetricEigen;
 
@@ -47,15 +48,16 @@ impl Default for DlsSettings {
     fn default() -> Self {
         Self {
             // small: the line search already keeps steps downhill, so damping only has to tame
-            // the neighbourhood of a singularity (measured on the suite: 0.1 left ur5 at 80.8 %
-            // single-seed, 0.01 reaches 88.6 %; 0.003 no longer settles unreachable goals)
+            // the neighbourhood of a singularity (a larger λ_max, 0.1, solves clearly fewer of
+            // the suite's pose goals; a much smaller one, 0.003, no longer lets an unreachable
+            // goal settle)
             damping: Damping::Adaptive {
                 max: 0.01,
                 threshold: 0.01,
             },
             // errors counted in units of the default tolerances (1e-5 per 1e-4 rad): this
-            // method's direction depends on how the rows are scaled (measured on the suite's
-            // pose chains, single seed: ur5 89.2 → 89.9 %, panda 49.1 → 50.5 %)
+            // method's direction depends on how the rows are scaled, and this ratio solves more
+            // of the suite's pose goals (ur5, panda) than a weight of 1
             orientation_weight: TOLERANCE_RATIO,
             max_step: 0.5,
             null_space_gain: 0.0,
@@ -80,8 +82,8 @@ impl DampedLeastSquares {
 }
 
 impl Solver for DampedLeastSquares {
-    fn name(&self) -> &'static str {
-        "dls"
+    fn method(&self) -> super::Method {
+        super::Method::Dls
     }
 
     fn reset(&mut self) {}

@@ -510,8 +510,8 @@ impl Fabrik {
 }
 
 impl Solver for Fabrik {
-    fn name(&self) -> &'static str {
-        "fabrik"
+    fn method(&self) -> super::Method {
+        super::Method::Fabrik
     }
 
     /// Nothing to forget: FABRIK keeps no state between calls besides caches.

@@ -42,7 +42,8 @@ pub enum JtStepRule {
     /// the valley's direction that steepest descent forgets at every step. Steepest descent
     /// (with the model's step) whenever `β⁺` is zero, `d` is not downhill, the clamping loop
     /// has just frozen a joint, or as the fallback when the search refuses `d`. Never
-    /// restarted on a schedule (restarting every n iterations lost ur5 92.6 → 91.3 %).
+    /// restarted on a schedule (a restart every n iterations solves fewer of the suite's ur5
+    /// cases).
     ConjugateGradient,
 }
 
@@ -74,18 +75,15 @@ impl Default for JtSettings {
     fn default() -> Self {
         Self {
             // errors counted in units of the default tolerances (1e-5 per 1e-4 rad): this
-            // method's direction depends on how the rows are scaled (measured on the suite's
-            // pose chains, single seed: ur5 71.7 → 84.0 %, panda 42.3 → 48.2 %)
+            // method's direction depends on how the rows are scaled, and this ratio solves
+            // clearly more of the suite's pose goals (ur5, panda) than a weight of 1
             orientation_weight: TOLERANCE_RATIO,
-            // measured on the suite with conjugate directions (single seed): 0.5 → 1 rad takes
-            // panda from 53.4 to 55.7 %, ur5 from 92.6 to 92.5 %, snake10 from 95.5 to 96.5 %
-            // (a sensitive one: 96.0 % at 0.75 rad, 95.5 % at 1.5)
+            // with conjugate directions, 1 rad solves more of the suite's panda and snake10
+            // cases than 0.5 rad (snake10 is sensitive to it: 0.75 and 1.5 rad both do worse)
             max_step: 1.0,
-            // measured on the suite against Barzilai–Borwein (which took planar2 from 84.9 to
-            // 100 %, ur5 18.6 → 71.7 %, panda 10.3 → 42.3 %, humanoid 48 → 99.5 % over the
-            // model step), single seed: ur5 90.4 → 92.5 %, panda 52.6 → 55.7 %, humanoid 99.5
-            // → 100 %, snake10 96.0 → 96.5 %; with restarts ur5 99.4 → 100 %, panda 99.6 →
-            // 100 %; in about half the time
+            // conjugate directions solve more of the suite than Barzilai–Borwein (itself far
+            // ahead of the model step) — ur5, panda, snake10 and the humanoid from one seed,
+            // ur5 and panda with restarts — in about half the time
             step_rule: JtStepRule::ConjugateGradient,
             clamping_loop: true,
         }
@@ -213,8 +211,8 @@ fn conjugate_into_dq(ws: &mut Workspace, d: &[f64], model_alpha: f64) -> bool {
 }
 
 impl Solver for JacobianTranspose {
-    fn name(&self) -> &'static str {
-        "jt"
+    fn method(&self) -> super::Method {
+        super::Method::Jt
     }
 
     /// Refuses goals on several priority levels (no null space to keep them apart).
@@ -227,16 +225,15 @@ impl Solver for JacobianTranspose {
     }
 
     /// Steepest descent converges linearly, and more slowly still near a solution of a pose
-    /// goal: 120 iterations to halve the cost (measured on the suite with restarts: 60 → 120
-    /// takes ur5 from 96.6 to 97.8 % and panda from 98.6 to 99.0 %).
+    /// goal: 120 iterations to halve the cost (with restarts, a patience of 60 abandons
+    /// searches on the suite's ur5 and panda that would have converged).
     fn patience(&self) -> usize {
         120
     }
 
-    /// 2 000 iterations: on the suite's ur5 pose goals 82 of the 160 searches that 500
-    /// iterations leave unsolved end within 1 mm, still converging (single seed: 84.0 % at
-    /// 500, 88.8 % at 1 000, 90.4 % at 2 000 — the median time unchanged, as it is a solved
-    /// case's either way).
+    /// 2 000 iterations: on the suite's ur5 pose goals about half of the searches that 500
+    /// iterations leave unsolved end within 1 mm, still converging, and the longer cap solves
+    /// many of them (the median time is a solved case's, so the cap does not change it).
     fn max_iterations(&self) -> usize {
         2000
     }

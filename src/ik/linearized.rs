@@ -809,9 +809,9 @@ impl Workspace {
 }
 
 /// Within this many tolerances of every goal, a [`SearchMode::Patience`] search is not
-/// abandoned for slowness (measured on the suite with restarts: `jt` ur5 98.0 → 99.4 %, panda
-/// 99.5 → 99.7 %, `ccd` ur5 90.6 → 91.2 %, panda 92.6 → 93.7 %; the rates and times of `lm`,
-/// `dls`, `pinv`, `sdls` and `fabrik` did not change).
+/// abandoned for slowness: such a search is finishing, however slowly, and a fresh start would
+/// have to come that far first. It matters for the linearly converging methods (`jt`, `ccd`)
+/// on pose goals; the others rarely come this close without converging.
 const NEAR_TOLERANCES: f64 = 10.0;
 
 /// Stops a [`SearchMode::Patience`] search after that many iterations that fail to halve the

@@ -99,8 +99,8 @@ impl LevenbergMarquardt {
 }
 
 impl Solver for LevenbergMarquardt {
-    fn name(&self) -> &'static str {
-        "lm"
+    fn method(&self) -> super::Method {
+        super::Method::Lm
     }
 
     fn reset(&mut self) {

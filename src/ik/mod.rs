@@ -13,6 +13,7 @@ mod jt;
 pub mod limits;
 mod linearized;
 mod lm;
+mod method;
 mod pinv;
 mod sdls;
 mod solver;
@@ -32,12 +33,12 @@ pub use fabrik::Fabrik;
 pub use goal::{limb_root, Goal, GoalError, Tolerance, MAX_PRIORITY, POLE_PRIORITY};
 pub use jt::{JacobianTranspose, JtSettings, JtStepRule};
 pub use lm::{LevenbergMarquardt, LmSettings};
+pub use method::Method;
 pub use pinv::{PinvSettings, PseudoInverse};
 pub use sdls::{SdlsSettings, SelectivelyDampedLeastSquares};
 pub use solver::{
-    evaluate, perturb_pose, sample_pose, solve, solver_by_name, solver_description, step, Problem,
-    Residual, Restarts, SearchMode, SolveOptions, SolveReport, Solver, SolverParams, StepReport,
-    LEVELS, SOLVER_NAMES,
+    evaluate, perturb_pose, sample_pose, solve, step, Problem, Residual, Restarts, SearchMode,
+    SolveOptions, SolveReport, Solver, SolverParams, StepReport, LEVELS,
 };
 pub use two_bone::{
     RootJoint, TwoBone, TwoBoneChain, TwoBoneOutput, TwoBoneSolution, TwoBoneSolver,
@@ -64,11 +65,16 @@ pub enum IkError {
     NoSuchEffector { goal: usize, effector: usize },
     #[error(transparent)]
     Pose(#[from] crate::kinematics::KinematicsError),
-    #[error("unknown solver '{0}' (known: {known})", known = SOLVER_NAMES.join(", "))]
+    #[error("unknown solver '{0}' (known: {known})", known = method_names())]
     UnknownSolver(String),
     #[error("solver '{solver}' cannot do this: {reason}")]
     Unsupported {
         solver: &'static str,
         reason: String,
     },
+}
+
+/// Every method's name, comma-separated (for messages).
+fn method_names() -> String {
+    Method::ALL.map(Method::name).join(", ")
 }

@@ -49,9 +49,7 @@ impl Default for PinvSettings {
             // the pseudo-inverse's steps can fall into a two-cycle next to a singular pose —
             // a near-singular direction that flips sign each iteration, dominating the clamped
             // step so that only a sixteenth of it lowers the cost — which comparing with the
-            // worse of the last two costs breaks (measured on the suite, single seed: snake10
-            // 95.5 → 96.5 %, panda 47.6 → 48.7 %, ur5 88.6 → 88.2 %, the other chains
-            // unchanged; 5 costs: the same but panda 49.2 %)
+            // worse of the last two costs breaks (a longer memory, 5 costs, does about as well)
             nonmonotone: 2,
         }
     }
@@ -73,8 +71,8 @@ impl PseudoInverse {
 }
 
 impl Solver for PseudoInverse {
-    fn name(&self) -> &'static str {
-        "pinv"
+    fn method(&self) -> super::Method {
+        super::Method::Pinv
     }
 
     fn reset(&mut self) {}

@@ -44,17 +44,15 @@ impl Default for SdlsSettings {
         Self {
             gamma_max: std::f64::consts::FRAC_PI_4,
             // errors counted in units of the default tolerances (1e-5 per 1e-4 rad): this
-            // method's direction depends on how the rows are scaled (measured on the suite's
-            // pose chains, single seed: ur5 90.0 → 91.6 %, panda 55.5 → 57.4 %)
+            // method's direction depends on how the rows are scaled, and this ratio solves more
+            // of the suite's pose goals (ur5, panda) than a weight of 1
             orientation_weight: TOLERANCE_RATIO,
             clamping_loop: true,
             // SDLS's clamped steps press a snake's root joints onto their limits within a few
             // iterations, in a constrained local minimum a monotone search cannot leave; with
-            // Zhang & Hager's recommended η the search may rise a little on the way (measured
-            // on the suite, single seed: snake10 96.0 → 96.5 %, panda 57.4 → 58.5 %, ur5
-            // 91.6 → 91.0 %, lecture4 71.4 → 71.0 %, the other chains unchanged; Grippo et
-            // al.'s max of the last 20 or 30 costs, which also gains the snake10 case, lost
-            // ur5 → 90.5 % and lecture4 → 70.4 %)
+            // Zhang & Hager's recommended η the search may rise a little on the way and is
+            // sometimes not pressed into it (Grippo et al.'s maximum of the last 20 or 30
+            // costs escapes the same corner but solves fewer of the ur5 and lecture4 cases)
             nonmonotone_eta: 0.85,
         }
     }
@@ -84,8 +82,8 @@ fn clamp_max_abs(v: &mut [f64], limit: f64) {
 }
 
 impl Solver for SelectivelyDampedLeastSquares {
-    fn name(&self) -> &'static str {
-        "sdls"
+    fn method(&self) -> super::Method {
+        super::Method::Sdls
     }
 
     /// Refuses goals on several priority levels (no null space to keep them apart).

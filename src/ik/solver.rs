@@ -8,34 +8,8 @@ use rand::{Rng, SeedableRng};
 
 use super::goal::{Goal, Tolerance};
 use super::limits;
-use super::{IkError, LevenbergMarquardt};
+use super::{IkError, LevenbergMarquardt, Method};
 use crate::kinematics::{forward_kinematics, JointKind, Rig};
-
-/// Names accepted by [`solver_by_name`] (and `--solver`); the first is the default.
-pub const SOLVER_NAMES: &[&str] = &[
-    "lm", "dls", "jt", "pinv", "sdls", "ccd", "fabrik", "two-bone",
-];
-
-/// A one-line description of the method called `name` (for tooltips and `--help`).
-#[must_use]
-pub fn solver_description(name: &str) -> &'static str {
-    match name {
-        "lm" => "Levenberg–Marquardt: damped least squares with adaptive damping (gain-ratio rule) and a line search; the default",
-        "dls" => "damped least squares: Jᵀ(JJᵀ + λ²I)⁻¹e with λ growing only near singularities (or fixed)",
-        "jt" => "Jacobian transpose: descent from Jᵀe, no linear solve; conjugate directions (or steepest descent with Barzilai–Borwein, Dai–Yuan or the linear model's step lengths)",
-        "pinv" => "pseudo-inverse by SVD with a singular-value cut-off; optional null-space secondary task",
-        "sdls" => "selectively damped least squares (Buss & Kim 2005): each singular direction clamped on its own, the clamps lifted next to a solution; a non-monotone line search",
-        "ccd" => "cyclic coordinate descent: one joint at a time, tip to root, each rotated to its best",
-        "fabrik" => "FABRIK: forward and backward reaching along the chain's positions (position goals only)",
-        "two-bone" => "analytic two-bone IK (the lecture's direct IK): both elbow solutions, with a pole vector",
-        _ => "",
-    }
-}
-
-/// The solver called `name`, with its default settings.
-pub fn solver_by_name(name: &str) -> Result<Box<dyn Solver>, IkError> {
-    SolverParams::default().build(name)
-}
 
 /// The tunable settings of every method (what the app's solver panel edits); [`Self::build`]
 /// makes the solver of one method with its settings.
@@ -93,28 +67,26 @@ impl SolverParams {
         walk(&v, "params")
     }
 
-    /// The solver called `name` (one of [`SOLVER_NAMES`]) with these settings.
-    pub fn build(&self, name: &str) -> Result<Box<dyn Solver>, IkError> {
-        match name {
-            "lm" => Ok(Box::new(LevenbergMarquardt::new(self.lm))),
-            "dls" => Ok(Box::new(super::DampedLeastSquares::new(self.dls))),
-            "jt" => Ok(Box::new(super::JacobianTranspose::new(self.jt))),
-            "pinv" => Ok(Box::new(super::PseudoInverse::new(self.pinv))),
-            "sdls" => Ok(Box::new(super::SelectivelyDampedLeastSquares::new(
-                self.sdls,
-            ))),
-            "ccd" => {
+    /// The solver of `method` with these settings.
+    #[must_use]
+    pub fn build(&self, method: Method) -> Box<dyn Solver> {
+        match method {
+            Method::Lm => Box::new(LevenbergMarquardt::new(self.lm)),
+            Method::Dls => Box::new(super::DampedLeastSquares::new(self.dls)),
+            Method::Jt => Box::new(super::JacobianTranspose::new(self.jt)),
+            Method::Pinv => Box::new(super::PseudoInverse::new(self.pinv)),
+            Method::Sdls => Box::new(super::SelectivelyDampedLeastSquares::new(self.sdls)),
+            Method::Ccd => {
                 let mut s = super::Ccd::default();
                 s.extrapolate = self.ccd_extrapolate;
-                Ok(Box::new(s))
+                Box::new(s)
             }
-            "fabrik" => {
+            Method::Fabrik => {
                 let mut s = super::Fabrik::default();
                 s.extrapolate = self.fabrik_extrapolate;
-                Ok(Box::new(s))
+                Box::new(s)
             }
-            "two-bone" => Ok(Box::new(super::TwoBoneSolver::default())),
-            _ => Err(IkError::UnknownSolver(name.to_string())),
+            Method::TwoBone => Box::new(super::TwoBoneSolver::default()),
         }
     }
 }
@@ -322,8 +294,13 @@ pub enum SearchMode {
 
 /// A numeric IK method.
 pub trait Solver {
+    /// Which method this is.
+    fn method(&self) -> Method;
+
     /// The name `--solver` knows it by.
-    fn name(&self) -> &'static str;
+    fn name(&self) -> &'static str {
+        self.method().name()
+    }
 
     /// Iterates from `q` (first projected onto the limits) for at most `max_iterations`,
     /// leaving in `q` the best pose found — never worse than the projected start, never NaN.
@@ -389,13 +366,39 @@ pub fn step(
     solver.search(problem, q, iterations, SearchMode::Budget)
 }
 
-/// Random restarts for [`solve`].
+/// Random restarts for [`solve`]: until converged, the budget is spent, or (when set) the
+/// searches are counted out.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Restarts {
     /// Wall-clock budget for the whole solve, restarts included.
     pub budget: Duration,
     /// Seed of the restart sampler (the same seed gives the same restarts).
     pub seed: u64,
+    /// At most this many searches in all, the first included (`None`: as many as the budget
+    /// allows). A count does the same work however loaded the machine is.
+    pub searches: Option<usize>,
+}
+
+impl Restarts {
+    /// Restarts within a wall-clock `budget`.
+    #[must_use]
+    pub const fn timed(budget: Duration, seed: u64) -> Self {
+        Self {
+            budget,
+            seed,
+            searches: None,
+        }
+    }
+
+    /// At most `searches` searches in all, whatever time they take.
+    #[must_use]
+    pub const fn counted(searches: usize, seed: u64) -> Self {
+        Self {
+            budget: Duration::MAX,
+            seed,
+            searches: Some(searches),
+        }
+    }
 }
 
 /// Options for [`solve`] (the default: the method's own iteration cap, no restarts).
@@ -457,7 +460,10 @@ pub fn solve(
     let mut rng = SmallRng::seed_from_u64(restarts.seed);
     let mut best = q.to_vec();
     let mut trial = q.to_vec();
-    while !out.converged && start.elapsed() < restarts.budget {
+    while !out.converged
+        && start.elapsed() < restarts.budget
+        && restarts.searches.is_none_or(|n| out.searches < n)
+    {
         sample_pose(problem, &best, &mut rng, &mut trial);
         solver.reset();
         report = solver.search(problem, &mut trial, max_iterations, mode)?;

@@ -885,8 +885,8 @@ fn candidates(
 }
 
 impl Solver for TwoBoneSolver {
-    fn name(&self) -> &'static str {
-        NAME
+    fn method(&self) -> super::Method {
+        super::Method::TwoBone
     }
 
     fn reset(&mut self) {}

@@ -1,5 +1,5 @@
 //! The rigs the project makes itself: built here in code, written to `assets/*.gltf` by
-//! `IK_UPDATE_ASSETS=1 cargo test --test assets` (the test otherwise checks the committed files
+//! `IK_UPDATE_ASSETS=1 cargo test --release --test io assets` (the test otherwise checks the committed files
 //! equal what this module generates), and embedded in the binary.
 //!
 //! | name | what | DOFs | effectors |

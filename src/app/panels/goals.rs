@@ -183,19 +183,19 @@ fn chain(ui: &mut egui::Ui, doc: &Document, k: usize, out: &mut Vec<Command>) {
     ui.horizontal(|ui| {
         let mut whole = g.root.is_none();
         let mut n = now.len();
-        let root_name = now
-            .last()
-            .map_or("-".to_string(), |&j| rig.joint(j).name.clone());
+        let root_name = now.last().map_or("-", |&j| rig.joint(j).name.as_str());
         let r = ui.add_enabled(
             !whole && all.len() > 1,
             egui::DragValue::new(&mut n)
                 .range(1..=all.len().max(1))
                 .prefix("chain "),
         );
-        if r.on_hover_text(format!(
-            "how many moving joints the goal moves, from its effector up (now from '{root_name}' \
-             down); the rest of the body holds still"
-        ))
+        if r.on_hover_ui(|ui| {
+            ui.label(format!(
+                "how many moving joints the goal moves, from its effector up (now from \
+                 '{root_name}' down); the rest of the body holds still"
+            ));
+        })
         .changed()
         {
             out.push(Command::SetGoalChain {
@@ -325,7 +325,11 @@ fn actions(ui: &mut egui::Ui, doc: &Document, k: usize, out: &mut Vec<Command>) 
         {
             out.push(Command::SnapGoal(k));
         }
-        let pairs = !body::mirror_pairs(doc.rig(), g.effector).is_empty();
+        // the effector's own partner (by name) first: the common case, and cheap every frame
+        let rig = doc.rig();
+        let pairs = body::mirrored_name(&rig.joint(g.effector).name)
+            .is_some_and(|n| rig.find(&n).is_some())
+            || !body::mirror_pairs(rig, g.effector).is_empty();
         if ui
             .add_enabled(pairs, egui::Button::new("mirror").small())
             .on_hover_text("copy this limb's pose onto the opposite limb, mirrored")

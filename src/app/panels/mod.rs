@@ -90,7 +90,9 @@ pub fn rate_slider(
     );
     let (v, label) = (*value, text.to_string());
     response.widget_info(|| egui::WidgetInfo::slider(ui.is_enabled(), v, label.clone()));
-    response.on_hover_text(format!(
-        "drag: {rate}{suffix} per pixel (Shift: a tenth of it); arrow keys step"
-    ))
+    response.on_hover_ui(|ui| {
+        ui.label(format!(
+            "drag: {rate}{suffix} per pixel (Shift: a tenth of it); arrow keys step"
+        ));
+    })
 }

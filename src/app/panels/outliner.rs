@@ -88,20 +88,23 @@ pub fn show(ui: &mut egui::Ui, doc: &Document, state: &mut OutlinerState, out: &
                         text = text.italics().weak();
                     }
                     let selected = doc.selection == Selection::Joint(i);
-                    let path: Vec<&str> = rig
-                        .path_to_root(i)
-                        .iter()
-                        .map(|&j| rig.joint(j).name.as_str())
-                        .collect();
+                    // the hover text is built only while hovered (every visible row, every frame)
                     let r = ui
                         .add(egui::Button::selectable(selected, text).truncate())
-                        .on_hover_text(format!(
-                            "{} ({}, depth {})\n{}",
-                            joint.name,
-                            joint.kind.name(),
-                            depth[i],
-                            path.join(" / ")
-                        ));
+                        .on_hover_ui(|ui| {
+                            let path: Vec<&str> = rig
+                                .path_to_root(i)
+                                .iter()
+                                .map(|&j| rig.joint(j).name.as_str())
+                                .collect();
+                            ui.label(format!(
+                                "{} ({}, depth {})\n{}",
+                                joint.name,
+                                joint.kind.name(),
+                                depth[i],
+                                path.join(" / ")
+                            ));
+                        });
                     if r.clicked() {
                         out.push(Command::Select(Selection::Joint(i)));
                     }

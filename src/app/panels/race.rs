@@ -5,7 +5,6 @@ use egui_plot::{HLine, Legend, Line, Plot, PlotPoints};
 
 use super::residual_plot::{decade_label, decade_spacer, format_mm, hover_label, log_mm};
 use crate::app::lab::{method_colour, RaceOutcome, RaceState, RACE_TIMING_REPEATS};
-use crate::ik::solver_description;
 
 /// Largest iteration cap the window offers.
 pub const MAX_RACE_ITERATIONS: usize = 5000;
@@ -82,7 +81,7 @@ pub fn show(ui: &mut egui::Ui, state: &mut RaceState, goals: usize) -> bool {
                         .map(|(k, &mm)| [k as f64, log_mm(mm)])
                         .collect();
                     plot.line(
-                        Line::new(e.method, pts)
+                        Line::new(e.method.name(), pts)
                             .color(colour(method_colour(i)))
                             .width(1.8),
                     );
@@ -114,8 +113,8 @@ pub fn show(ui: &mut egui::Ui, state: &mut RaceState, goals: usize) -> bool {
             for (i, e) in results.entries.iter().enumerate() {
                 match &e.outcome {
                     RaceOutcome::Ran(r) => {
-                        ui.colored_label(colour(method_colour(i)), e.method)
-                            .on_hover_text(solver_description(e.method));
+                        ui.colored_label(colour(method_colour(i)), e.method.name())
+                            .on_hover_text(e.method.description());
                         ui.label(if r.converged { "yes" } else { "no" });
                         ui.label(match (r.iterations, r.stalled_at) {
                             (Some(n), _) => n.to_string(),
@@ -147,7 +146,7 @@ pub fn show(ui: &mut egui::Ui, state: &mut RaceState, goals: usize) -> bool {
                         ui.label(fin);
                     }
                     RaceOutcome::Unsupported(why) | RaceOutcome::Failed(why) => {
-                        ui.add_enabled(false, egui::Label::new(e.method))
+                        ui.add_enabled(false, egui::Label::new(e.method.name()))
                             .on_disabled_hover_text(why.as_str());
                         let what = if matches!(e.outcome, RaceOutcome::Unsupported(_)) {
                             "unsupported"

@@ -5,7 +5,7 @@
 use crate::app::command::Command;
 use crate::app::document::Document;
 use crate::app::SolverSettings;
-use crate::ik::{solver_description, Damping, JtStepRule, Problem, SolverParams, SOLVER_NAMES};
+use crate::ik::{Damping, JtStepRule, Method, Problem, SolverParams};
 
 /// The most iterations per frame the panel offers.
 pub const MAX_ITERATIONS_PER_FRAME: usize = 200;
@@ -13,10 +13,10 @@ pub const MAX_ITERATIONS_PER_FRAME: usize = 200;
 /// Why each of `names` cannot solve the document's current goals (`None`: it can). Built per
 /// call, so the panel asks only for what it shows: the chosen method every frame, the others
 /// while the method list is open.
-fn refusals(doc: &Document, settings: &SolverSettings, names: &[&str]) -> Vec<Option<String>> {
+fn refusals(doc: &Document, settings: &SolverSettings, methods: &[Method]) -> Vec<Option<String>> {
     let goals = doc.solver_goals();
     if goals.is_empty() {
-        return vec![None; names.len()];
+        return vec![None; methods.len()];
     }
     let problem = Problem {
         rig: doc.rig(),
@@ -24,11 +24,15 @@ fn refusals(doc: &Document, settings: &SolverSettings, names: &[&str]) -> Vec<Op
         locked: &doc.locked,
         tolerance: settings.tolerance(),
     };
-    names
+    methods
         .iter()
-        .map(|name| match settings.params.build(name) {
-            Ok(solver) => solver.check(&problem).err().map(|e| e.to_string()),
-            Err(e) => Some(e.to_string()),
+        .map(|&m| {
+            settings
+                .params
+                .build(m)
+                .check(&problem)
+                .err()
+                .map(|e| e.to_string())
         })
         .collect()
 }
@@ -63,9 +67,9 @@ const ORIENTATION_TIP: &str =
 const CLAMPING_TIP: &str = "when a step would push a joint further out through the limit it sits on, freeze that joint and compute the step again without it, so the other joints make up for it (Baerlocher & Boulic)";
 
 /// The parameters of `method`.
-fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
+fn method_params(ui: &mut egui::Ui, method: Method, p: &mut SolverParams) {
     match method {
-        "lm" => {
+        Method::Lm => {
             log_slider(
                 ui,
                 &mut p.lm.initial_damping,
@@ -103,7 +107,7 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
                 ORIENTATION_TIP,
             );
         }
-        "dls" => {
+        Method::Dls => {
             let mut adaptive = matches!(p.dls.damping, Damping::Adaptive { .. });
             ui.horizontal(|ui| {
                 ui.radio_value(&mut adaptive, true, "adaptive λ")
@@ -152,7 +156,7 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
             ui.checkbox(&mut p.dls.clamping_loop, "clamping loop")
                 .on_hover_text(CLAMPING_TIP);
         }
-        "jt" => {
+        Method::Jt => {
             slider(
                 ui,
                 &mut p.jt.max_step,
@@ -190,7 +194,7 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
             ui.checkbox(&mut p.jt.clamping_loop, "clamping loop")
                 .on_hover_text(CLAMPING_TIP);
         }
-        "pinv" => {
+        Method::Pinv => {
             log_slider(
                 ui,
                 &mut p.pinv.cutoff,
@@ -224,7 +228,7 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
             ui.add(egui::Slider::new(&mut p.pinv.nonmonotone, 1..=10).text("non-monotone memory"))
                 .on_hover_text("a step is accepted when it lowers the worst of the last N costs, not necessarily the current one (Grippo, Lampariello & Lucidi): it lets the pseudo-inverse out of a two-cycle next to a singular pose; the solve still ends on the best pose it saw (1 = monotone, 2 = the default). It acts within a solve (the race's timings, the CLI's bench and solve); the chase here, and track, take budgeted steps, which are monotone so that they settle on an unreachable goal");
         }
-        "sdls" => {
+        Method::Sdls => {
             slider(
                 ui,
                 &mut p.sdls.gamma_max,
@@ -249,20 +253,19 @@ fn method_params(ui: &mut egui::Ui, method: &str, p: &mut SolverParams) {
                 "a step is accepted when it lowers a running average of the costs so far, not necessarily the current one (Zhang & Hager; η is how slowly older costs fade from it): it lets SDLS's clamped steps rise a little on the way rather than pressing a chain into a joint-limit corner early; the solve still ends on the best pose it saw (0 = monotone, 0.85 = the default). It acts within a solve (the race's timings, the CLI's bench and solve); the chase here, and track, take budgeted steps, which are monotone so that they settle on an unreachable goal",
             );
         }
-        "ccd" => {
+        Method::Ccd => {
             ui.checkbox(&mut p.ccd_extrapolate, "extrapolate")
                 .on_hover_text("jump along the last two sweeps when their steps line up and shrink (CCD's slow tail)");
         }
-        "fabrik" => {
+        Method::Fabrik => {
             ui.checkbox(&mut p.fabrik_extrapolate, "extrapolate")
                 .on_hover_text(
                     "jump along the last two iterations when their steps line up and shrink",
                 );
         }
-        "two-bone" => {
+        Method::TwoBone => {
             ui.weak("No parameters: the chain comes from the goal's effector; a pole goal (the pole button in Goals) picks the elbow's side.");
         }
-        _ => {}
     }
 }
 
@@ -271,27 +274,24 @@ pub fn show(ui: &mut egui::Ui, settings: &SolverSettings, doc: &Document, out: &
     ui.heading("Solver");
     let mut s = settings.clone();
     egui::ComboBox::from_label("method")
-        .selected_text(s.method.as_str())
+        .selected_text(s.method.name())
         .show_ui(ui, |ui| {
-            let refused = refusals(doc, settings, SOLVER_NAMES);
-            for (name, why) in SOLVER_NAMES.iter().zip(&refused) {
+            let refused = refusals(doc, settings, &Method::ALL);
+            for (m, why) in Method::ALL.into_iter().zip(&refused) {
                 let tip = match why {
-                    Some(w) => format!(
-                        "{}\n\ncannot solve these goals: {w}",
-                        solver_description(name)
-                    ),
-                    None => solver_description(name).to_string(),
+                    Some(w) => format!("{}\n\ncannot solve these goals: {w}", m.description()),
+                    None => m.description().to_string(),
                 };
                 ui.add_enabled_ui(why.is_none(), |ui| {
-                    ui.selectable_value(&mut s.method, (*name).to_string(), *name)
+                    ui.selectable_value(&mut s.method, m, m.name())
                         .on_hover_text(tip.as_str())
                         .on_disabled_hover_text(tip.as_str());
                 });
             }
         })
         .response
-        .on_hover_text(solver_description(&settings.method));
-    if let Some(Some(why)) = refusals(doc, settings, &[settings.method.as_str()]).pop() {
+        .on_hover_text(settings.method.description());
+    if let Some(Some(why)) = refusals(doc, settings, &[settings.method]).pop() {
         ui.colored_label(
             egui::Color32::from_rgb(230, 150, 60),
             format!("{} cannot solve these goals: {why}", settings.method),
@@ -303,8 +303,8 @@ pub fn show(ui: &mut egui::Ui, settings: &SolverSettings, doc: &Document, out: &
             .text("iterations / frame"),
     )
     .on_hover_text("IK iterations run each frame while a goal is not met");
-    let method = s.method.clone();
-    method_params(ui, &method, &mut s.params);
+    let method = s.method;
+    method_params(ui, method, &mut s.params);
     ui.add(
         egui::Slider::new(&mut s.tolerance_mm, 0.001..=10.0)
             .logarithmic(true)
@@ -318,15 +318,15 @@ pub fn show(ui: &mut egui::Ui, settings: &SolverSettings, doc: &Document, out: &
         .clicked()
     {
         let d = SolverParams::default();
-        match method.as_str() {
-            "lm" => s.params.lm = d.lm,
-            "dls" => s.params.dls = d.dls,
-            "jt" => s.params.jt = d.jt,
-            "pinv" => s.params.pinv = d.pinv,
-            "sdls" => s.params.sdls = d.sdls,
-            "ccd" => s.params.ccd_extrapolate = d.ccd_extrapolate,
-            "fabrik" => s.params.fabrik_extrapolate = d.fabrik_extrapolate,
-            _ => {}
+        match method {
+            Method::Lm => s.params.lm = d.lm,
+            Method::Dls => s.params.dls = d.dls,
+            Method::Jt => s.params.jt = d.jt,
+            Method::Pinv => s.params.pinv = d.pinv,
+            Method::Sdls => s.params.sdls = d.sdls,
+            Method::Ccd => s.params.ccd_extrapolate = d.ccd_extrapolate,
+            Method::Fabrik => s.params.fabrik_extrapolate = d.fabrik_extrapolate,
+            Method::TwoBone => {}
         }
     }
     if s != *settings {

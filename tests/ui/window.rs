@@ -7,13 +7,11 @@ use egui_kittest::kittest::{NodeT, Queryable};
 use egui_kittest::Harness;
 use glam::DVec3;
 use ik_playground::app::{AppOptions, Command, PlaygroundApp, Selection};
+use ik_playground::ik::Method;
 use ik_playground::kinematics::forward_kinematics;
 
 fn harness() -> Harness<'static, PlaygroundApp> {
-    Harness::builder()
-        .with_size(egui::vec2(1280.0, 720.0))
-        .wgpu()
-        .build_eframe(|cc| PlaygroundApp::new(cc, AppOptions::default()))
+    crate::common::harness(1280.0, 720.0)
 }
 
 #[test]
@@ -337,14 +335,14 @@ fn solver_panel_shows_each_methods_parameters_and_refusals() {
         |h: &Harness<'static, PlaygroundApp>, label: &str| h.query_all_by_label(label).count() > 0;
     assert!(shown(&h, "rest bias") && shown(&h, "initial damping"));
     for (method, label) in [
-        ("dls", "null-space gain"),
-        ("pinv", "σ cut-off"),
-        ("sdls", "γ max"),
-        ("jt", "max step"),
-        ("ccd", "extrapolate"),
+        (Method::Dls, "null-space gain"),
+        (Method::Pinv, "σ cut-off"),
+        (Method::Sdls, "γ max"),
+        (Method::Jt, "max step"),
+        (Method::Ccd, "extrapolate"),
     ] {
         let mut s = h.state().settings.clone();
-        s.method = method.to_string();
+        s.method = method;
         h.state_mut().apply(Command::SetSolverSettings(s));
         h.run_steps(3);
         assert!(shown(&h, label), "{method}: no '{label}'");
@@ -352,7 +350,7 @@ fn solver_panel_shows_each_methods_parameters_and_refusals() {
         assert!(h.state().error.is_none(), "{method}: {:?}", h.state().error);
     }
     let mut s = h.state().settings.clone();
-    s.method = "two-bone".to_string();
+    s.method = Method::TwoBone;
     h.state_mut().apply(Command::SetSolverSettings(s));
     h.run_steps(3);
     let refusal = h
@@ -361,7 +359,7 @@ fn solver_panel_shows_each_methods_parameters_and_refusals() {
     assert_eq!(refusal, 1, "the panel must say why two-bone cannot run");
     // back to lm with a rest bias: the app's solver is rebuilt with it
     let mut s = h.state().settings.clone();
-    s.method = "lm".to_string();
+    s.method = Method::Lm;
     s.params.lm.rest_bias = 0.3;
     h.state_mut().apply(Command::SetSolverSettings(s));
     h.run_steps(3);
@@ -567,7 +565,7 @@ fn the_session_is_restored_after_a_restart() {
     h.run_steps(3);
     h.state_mut().nudge_goal(0, DVec3::new(0.05, -0.05, 0.02));
     let mut s = h.state().settings.clone();
-    s.method = "dls".to_string();
+    s.method = Method::Dls;
     s.iterations_per_frame = 13;
     h.state_mut().apply(Command::SetSolverSettings(s));
     h.run_steps(30);
@@ -585,7 +583,7 @@ fn the_session_is_restored_after_a_restart() {
     assert_eq!(b.doc.name, "arm7");
     assert_eq!(b.doc.goals.len(), a.doc.goals.len());
     assert_eq!(b.doc.goals[0].position, a.doc.goals[0].position);
-    assert_eq!(b.settings.method, "dls");
+    assert_eq!(b.settings.method, Method::Dls);
     assert_eq!(b.settings.iterations_per_frame, 13);
     assert!((b.viewport.camera.yaw - 1.234).abs() < 1e-6);
     for (x, y) in a.doc.q.iter().zip(&b.doc.q) {

@@ -6,7 +6,7 @@
 //!
 //! Each reference was looked at before it was committed. They were rendered by Mesa llvmpipe
 //! (LLVM 15.0.6, 256 bits; Mesa 22.3.6) through wgpu's Vulkan backend (lavapipe); rewrite them
-//! with `IK_UPDATE_GOLDEN=1 cargo test --release --test render_models` (and look at them).
+//! with `IK_UPDATE_GOLDEN=1 cargo test --release --test render models` (and look at them).
 //!
 //! Without any adapter this test fails (it does not skip): install `mesa-vulkan-drivers
 //! libvulkan1` (lavapipe) or `libegl1 libgl1-mesa-dri` (llvmpipe).
@@ -206,7 +206,7 @@ fn gpu_and_cpu_skinning_draw_the_same_picture() {
                 .iter()
                 .map(|(n, p)| Goal::position(rig.find(n).expect("joint"), (*p).into()))
                 .collect();
-            let mut solver = ik::solver_by_name("lm").expect("lm");
+            let mut solver = ik::Method::Lm.solver();
             ik::solve(
                 solver.as_mut(),
                 &Problem::new(rig, &goals),

@@ -4,7 +4,7 @@
 //! The reference `tests/golden/default_view.png` was rendered by Mesa llvmpipe (LLVM 15.0.6,
 //! 256 bits; Mesa 22.3.6) through wgpu's Vulkan backend (lavapipe). The GL backend on the same
 //! llvmpipe gives the same picture to within 1/255 on a few dozen pixels. Rewrite it with
-//! `IK_UPDATE_GOLDEN=1 cargo test --test render_golden`.
+//! `IK_UPDATE_GOLDEN=1 cargo test --release --test render golden`.
 //!
 //! Without any adapter this test fails (it does not skip): install
 //! `mesa-vulkan-drivers libvulkan1` (lavapipe) or `libegl1 libgl1-mesa-dri` (llvmpipe).

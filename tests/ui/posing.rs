@@ -19,19 +19,14 @@ use ik_playground::render::PickTarget;
 type H = Harness<'static, PlaygroundApp>;
 
 fn harness() -> H {
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 800.0))
-        .wgpu()
-        .build_eframe(|cc| PlaygroundApp::new(cc, AppOptions::default()));
+    let mut h = crate::common::harness(1280.0, 800.0);
     h.run_steps(3);
     h
 }
 
 /// A file of the shared corpus (`../shared/gltf`, beside the project).
 fn shared(rel: &str) -> PathBuf {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/gltf")
-        .join(rel);
+    let p = crate::common::shared("gltf").join(rel);
     assert!(p.is_file(), "{} is missing", p.display());
     p
 }
@@ -750,27 +745,20 @@ fn rotation_rings_turn_a_pose_goal() {
 /// A harness whose file dialogs are always the in-window browser (as where no desktop portal
 /// answers).
 fn harness_in_window_dialogs() -> H {
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 800.0))
-        .wgpu()
-        .build_eframe(|cc| {
-            PlaygroundApp::new(
-                cc,
-                AppOptions {
-                    in_window_dialogs: true,
-                    ..AppOptions::default()
-                },
-            )
-        });
+    let mut h = crate::common::harness_with(
+        1280.0,
+        800.0,
+        AppOptions {
+            in_window_dialogs: true,
+            ..AppOptions::default()
+        },
+    );
     h.run_steps(3);
     h
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("ui_posing-{name}"));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("scratch dir");
-    d
+    crate::common::scratch(&format!("ui_posing-{name}"))
 }
 
 /// File → Open… without a desktop dialog service opens the in-window browser in the current

@@ -13,7 +13,7 @@
 //! bone's tip continued from its parent, the extent of the mesh, the explicit tip.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use base64::Engine as _;
 use glam::{DAffine3, DMat4, DQuat, DVec3};
@@ -22,24 +22,9 @@ use serde_json::{json, Value};
 /// The solver's default position tolerance (rig units), which `reached` is judged on.
 const TOLERANCE: f64 = 1e-5;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_ik-playground"))
-}
+use crate::common::{bin, run, text};
 
-fn run(args: &[&str]) -> Output {
-    bin().args(args).output().expect("the binary runs")
-}
-
-/// A file of the shared corpus (`../shared`, beside the project; not copied into it).
-fn shared(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared")
-        .join(rel)
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
+use crate::common::shared;
 
 /// stdout as JSON, after checking the command succeeded.
 fn json_of(o: &Output, what: &str) -> Value {
@@ -353,7 +338,7 @@ impl Character {
             kids(None)
         };
         let mut doc = json!({
-            "asset": {"version": "2.0", "generator": "ik-playground tests/cli_posing.rs"},
+            "asset": {"version": "2.0", "generator": "ik-playground tests/cli/posing.rs"},
             "scene": 0,
         });
         if self.skinned {

@@ -274,8 +274,8 @@ struct Recording {
 }
 
 impl Solver for Recording {
-    fn name(&self) -> &'static str {
-        "recording"
+    fn method(&self) -> ik_playground::ik::Method {
+        self.inner.method()
     }
     fn search(
         &mut self,

@@ -6,12 +6,10 @@ use std::f64::consts::PI;
 
 use glam::DVec3;
 use ik_playground::ik::{
-    self, solver_by_name, Goal, IkError, LevenbergMarquardt, LmSettings, Problem, SolveOptions,
-    Solver, POLE_PRIORITY, SOLVER_NAMES,
+    self, Goal, IkError, LevenbergMarquardt, LmSettings, Method, Problem, SolveOptions, Solver,
+    POLE_PRIORITY,
 };
-use ik_playground::kinematics::{
-    forward_kinematics, BallLimits, Joint, JointKind, Limits, Rig, Trs,
-};
+use ik_playground::kinematics::{BallLimits, Joint, JointKind, Limits, Rig, Trs};
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
 
@@ -44,14 +42,10 @@ fn planar(n: usize) -> Rig {
     Rig::new(joints).expect("valid rig")
 }
 
-fn world(rig: &Rig, q: &[f64]) -> Vec<glam::DAffine3> {
-    let mut w = Vec::new();
-    forward_kinematics(rig, q, &mut w);
-    w
-}
+use crate::common::world;
 
 /// The methods with a null space, which take several priority levels.
-const LAYERED: &[&str] = &["lm", "dls", "pinv"];
+const LAYERED: &[Method] = &[Method::Lm, Method::Dls, Method::Pinv];
 
 fn converge() -> SolveOptions {
     SolveOptions {
@@ -72,8 +66,9 @@ fn a_lower_level_never_pulls_a_higher_one_off_its_goal() {
     let best_joint = tip + (pull - tip).normalize();
     assert!(best_joint.length() < 2.0, "the two-link base reaches it");
     let best = (pull - tip).length() - 1.0;
-    for name in LAYERED {
-        let mut solver = solver_by_name(name).expect("known solver");
+    for &method in LAYERED {
+        let name = method.name();
+        let mut solver = method.solver();
         // one level: a compromise
         let goals = [Goal::position(3, tip), Goal::position(2, pull)];
         let mut q = vec![0.3, 0.4, 0.5];
@@ -120,7 +115,8 @@ fn a_lower_level_never_pulls_a_higher_one_off_its_goal() {
 fn layered_steps_are_monotone_level_by_level() {
     let rig = planar(5);
     let mut rng = SmallRng::seed_from_u64(7);
-    for name in LAYERED {
+    for &method in LAYERED {
+        let name = method.name();
         for _case in 0..20 {
             let goals = [
                 Goal::position(
@@ -143,7 +139,7 @@ fn layered_steps_are_monotone_level_by_level() {
             ];
             let p = Problem::new(&rig, &goals);
             let mut q: Vec<f64> = (0..5).map(|_| rng.random_range(-PI..PI)).collect();
-            let mut solver = solver_by_name(name).expect("known solver");
+            let mut solver = method.solver();
             let mut prev = ik::evaluate(&p, &q, 1.0);
             let floor = 0.5 * (0.5 * p.tolerance.position).powi(2);
             for _frame in 0..30 {
@@ -224,8 +220,9 @@ fn pole_goals_turn_the_elbow_towards_the_pole() {
     ] {
         let goals = [Goal::position(2, hand), Goal::pole(1, pole)];
         assert_eq!(goals[1].priority, POLE_PRIORITY);
-        for name in ["lm", "dls", "pinv", "two-bone"] {
-            let mut solver = solver_by_name(name).expect("known solver");
+        for method in [Method::Lm, Method::Dls, Method::Pinv, Method::TwoBone] {
+            let name = method.name();
+            let mut solver = method.solver();
             let mut q = vec![0.05, 0.02, 0.01, 0.5];
             ik::solve(
                 solver.as_mut(),
@@ -316,11 +313,12 @@ fn methods_without_a_null_space_refuse_layered_goals() {
         Goal::position(2, DVec3::new(-1.0, 0.0, 0.0)).with_priority(1),
     ];
     let p = Problem::new(&rig, &goals);
-    for name in SOLVER_NAMES {
-        let mut solver: Box<dyn Solver> = solver_by_name(name).expect("known solver");
+    for method in Method::ALL {
+        let name = method.name();
+        let mut solver: Box<dyn Solver> = method.solver();
         let mut q = vec![0.1; 3];
         let r = ik::step(solver.as_mut(), &p, &mut q, 4);
-        if LAYERED.contains(name) || *name == "two-bone" {
+        if LAYERED.contains(&method) || method == Method::TwoBone {
             // two-bone reads the lower-priority goal, on its mid joint, as its pole
             assert!(r.is_ok(), "{name}: {r:?}");
         } else {
@@ -338,7 +336,7 @@ fn methods_without_a_null_space_refuse_layered_goals() {
         Goal::position(1, DVec3::new(-1.0, 0.0, 0.0)).with_priority(1),
     ];
     let r = ik::step(
-        solver_by_name("two-bone").expect("known").as_mut(),
+        Method::TwoBone.solver().as_mut(),
         &Problem::new(&rig, &off_mid),
         &mut [0.1; 3],
         4,
@@ -390,8 +388,9 @@ fn rooted_goals_move_only_their_limb() {
         Goal::pole(elbow, pole).with_root(ik::limb_root(&rig, elbow, &[])),
     ];
     assert_eq!(goals[1].root, Some(shoulder));
-    for name in LAYERED {
-        let mut solver = solver_by_name(name).expect("known solver");
+    for &method in LAYERED {
+        let name = method.name();
+        let mut solver = method.solver();
         let start = vec![0.1, -0.2, 0.05, 0.05, 0.02, 0.01, 0.5];
         let mut q = start.clone();
         ik::solve(

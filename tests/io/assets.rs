@@ -1,5 +1,5 @@
 //! The rigs in `assets/` are what `src/io/builtin.rs` generates, and each loads back as the same
-//! rig. `IK_UPDATE_ASSETS=1 cargo test --test assets` rewrites them.
+//! rig. `IK_UPDATE_ASSETS=1 cargo test --release --test io assets` rewrites them.
 
 use std::path::Path;
 
@@ -22,7 +22,7 @@ fn assets_are_generated_and_load_back() {
             std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         assert!(
             on_disk == text && b.gltf == text,
-            "{} differs from the generator: run IK_UPDATE_ASSETS=1 cargo test --test assets",
+            "{} differs from the generator: run IK_UPDATE_ASSETS=1 cargo test --release --test io assets",
             path.display()
         );
         let loaded =

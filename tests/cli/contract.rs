@@ -3,20 +3,14 @@
 //! `assets/`; the checks against `../shared` run when it is present.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use glam::DVec3;
 use ik_playground::io::{builtin, load_rig};
 use ik_playground::kinematics::forward_kinematics;
 use serde_json::{json, Value};
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_ik-playground"))
-}
-
-fn run(args: &[&str]) -> Output {
-    bin().args(args).output().expect("the binary runs")
-}
+use crate::common::{bin, run};
 
 fn asset(name: &str) -> String {
     Path::new(env!("CARGO_MANIFEST_DIR"))

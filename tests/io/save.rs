@@ -10,7 +10,7 @@ use ik_playground::io::files::{FileRef, Folders};
 use ik_playground::io::gltf_import::load_gltf;
 use ik_playground::io::gltf_save::{pose_json, save_posed};
 use ik_playground::io::{builtin, load_rig, load_rig_from_slice};
-use ik_playground::kinematics::{forward_kinematics, JointKind, Rig};
+use ik_playground::kinematics::{JointKind, Rig};
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
 
@@ -50,11 +50,7 @@ fn same_kind(a: &JointKind, b: &JointKind) -> bool {
     }
 }
 
-fn world(rig: &Rig, q: &[f64]) -> Vec<glam::DAffine3> {
-    let mut w = Vec::new();
-    forward_kinematics(rig, q, &mut w);
-    w
-}
+use crate::common::world;
 
 /// Saves `rig` (loaded from `bytes`) posed at a random pose into `dir` as .glb and .gltf and
 /// checks the reload.

@@ -10,17 +10,14 @@ use egui_kittest::Harness;
 use glam::{DMat3, DVec3, Vec3};
 use ik_playground::app::lab::{CLOUD_SAMPLES, GHOST_COLOURS};
 use ik_playground::app::panels::jacobian::format_condition;
-use ik_playground::app::{AppOptions, Command, GoalMode, PlaygroundApp, Selection};
-use ik_playground::ik::{self, Problem, SOLVER_NAMES};
+use ik_playground::app::{Command, GoalMode, PlaygroundApp, Selection};
+use ik_playground::ik::{self, Method, Problem};
 use ik_playground::kinematics::{forward_kinematics, jacobian, EffectorRows, JacobianSpace};
 use ik_playground::render::{MeshKind, SceneView, FLAG_OVERLAY};
 use nalgebra::DMatrix;
 
 fn harness() -> Harness<'static, PlaygroundApp> {
-    Harness::builder()
-        .with_size(egui::vec2(1280.0, 800.0))
-        .wgpu()
-        .build_eframe(|cc| PlaygroundApp::new(cc, AppOptions::default()))
+    crate::common::harness(1280.0, 800.0)
 }
 
 /// Clicks Lab → `item` (a checkbox in the menu).
@@ -124,7 +121,7 @@ fn the_race_runs_every_method_on_copies_and_tabulates_them() {
         app.doc.q, start,
         "the race must not move the document's pose"
     );
-    assert_eq!(results.entries.len(), SOLVER_NAMES.len());
+    assert_eq!(results.entries.len(), Method::ALL.len());
 
     let goals = app.doc.solver_goals();
     let problem = Problem {
@@ -138,8 +135,9 @@ fn the_race_runs_every_method_on_copies_and_tabulates_them() {
     };
     let start_mm = ik::evaluate(&problem, &start, 1.0).position * 1e3;
     let mut ran = 0;
-    for (entry, name) in results.entries.iter().zip(SOLVER_NAMES) {
-        assert_eq!(entry.method, *name);
+    for (entry, method) in results.entries.iter().zip(Method::ALL) {
+        assert_eq!(entry.method, method);
+        let name = method.name();
         // a table row for every method, supported or not
         let row = h.get_by_role_and_label(Role::Label, name);
         match entry.run() {

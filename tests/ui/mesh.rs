@@ -7,7 +7,7 @@
 
 use egui_kittest::Harness;
 use glam::{DVec3, Vec3};
-use ik_playground::app::{AppOptions, Command, PlaygroundApp};
+use ik_playground::app::{Command, PlaygroundApp};
 use ik_playground::render::ViewMode;
 
 /// (file under ../shared/gltf, a joint of the left hand: the wrist, or a finger where the hand is
@@ -21,10 +21,7 @@ const HUMANOIDS: &[(&str, &str)] = &[
 ];
 
 fn harness() -> Harness<'static, PlaygroundApp> {
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 720.0))
-        .wgpu()
-        .build_eframe(|cc| PlaygroundApp::new(cc, AppOptions::default()));
+    let mut h = crate::common::harness(1280.0, 720.0);
     h.run_steps(2);
     h
 }

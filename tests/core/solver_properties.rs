@@ -2,11 +2,9 @@
 //! and pose goals, reachable and unreachable. The per-frame step never makes the pose worse,
 //! never returns NaN and never leaves the limits; solves with restarts reach reachable goals.
 
-use std::time::Duration;
-
 use glam::{DQuat, DVec3};
 use ik_playground::ik::{
-    self, limits, Goal, LevenbergMarquardt, Problem, Restarts, SolveOptions, SOLVER_NAMES,
+    self, limits, Goal, LevenbergMarquardt, Method, Problem, Restarts, SolveOptions,
 };
 use ik_playground::kinematics::{
     forward_kinematics, BallLimits, Joint, JointKind, Limits, Rig, Trs,
@@ -107,24 +105,102 @@ fn random_goals(rng: &mut SmallRng, rig: &Rig, reachable: bool) -> Vec<Goal> {
         .collect()
 }
 
+/// A random limb every method takes: a ball (or a pin) root, a pin elbow, maybe a wrist, a
+/// fixed tip, on a random base; random lengths, axes and limits.
+fn random_limb(rng: &mut SmallRng) -> Rig {
+    let mut joints = Vec::new();
+    // `turn`: the axis the rest rotation turns about (random when `None`)
+    let add =
+        |joints: &mut Vec<Joint>, kind, length: f64, turn: Option<DVec3>, rng: &mut SmallRng| {
+            let parent = joints.len().checked_sub(1);
+            let axis = turn.unwrap_or_else(|| unit(rng));
+            let rest = Trs {
+                translation: unit(rng) * length,
+                rotation: DQuat::from_axis_angle(axis, rng.random_range(-0.5..0.5)),
+                scale: DVec3::ONE,
+            };
+            joints.push(Joint::new(format!("l{}", joints.len()), parent, rest, kind));
+        };
+    let hinge = unit(rng);
+    let pin = |rng: &mut SmallRng, axis| JointKind::Revolute {
+        axis,
+        limits: rng.random_bool(0.7).then(|| Limits {
+            lo: rng.random_range(-2.5..0.0),
+            hi: rng.random_range(0.0..2.5),
+        }),
+    };
+    if rng.random_bool(0.5) {
+        add(&mut joints, JointKind::Fixed, 0.3, None, rng);
+    }
+    let ball_root = rng.random_bool(0.7);
+    let root = if ball_root {
+        JointKind::Ball {
+            limits: BallLimits::FREE,
+        }
+    } else {
+        pin(rng, hinge)
+    };
+    add(&mut joints, root, 0.2, None, rng);
+    // a pin root's hinge stays parallel to the elbow's (the planar arm)
+    let elbow = pin(rng, hinge);
+    let turn = (!ball_root).then_some(hinge);
+    add(&mut joints, elbow, rng.random_range(0.2..0.5), turn, rng);
+    if rng.random_bool(0.3) {
+        let wrist = JointKind::Ball {
+            limits: BallLimits::FREE,
+        };
+        add(&mut joints, wrist, rng.random_range(0.2..0.5), None, rng);
+    }
+    add(
+        &mut joints,
+        JointKind::Fixed,
+        rng.random_range(0.1..0.4),
+        None,
+        rng,
+    );
+    Rig::new(joints).expect("valid limb")
+}
+
+/// A random rig and goals for `method`: [`random_rig`] with [`random_goals`], or where the
+/// method refuses those, a [`random_limb`] with one position goal on its tip.
+fn random_case(rng: &mut SmallRng, method: Method, n: usize, reachable: bool) -> (Rig, Vec<Goal>) {
+    let rig = random_rig(rng, n);
+    let goals = random_goals(rng, &rig, reachable);
+    if method.solver().check(&Problem::new(&rig, &goals)).is_ok() {
+        return (rig, goals);
+    }
+    let rig = random_limb(rng);
+    let q = random_pose(rng, &rig);
+    let mut world = Vec::new();
+    forward_kinematics(&rig, &q, &mut world);
+    let tip = rig.len() - 1;
+    let mut p = world[tip].translation;
+    if !reachable {
+        p += unit(rng) * 5.0;
+    }
+    (rig, vec![Goal::position(tip, p)])
+}
+
 #[test]
 fn step_is_monotone_finite_and_within_limits() {
-    for name in SOLVER_NAMES {
-        step_properties(name);
+    for method in Method::ALL {
+        let name = method.name();
+        assert_eq!(step_properties(method), 60, "{name}: every case runs");
     }
 }
 
-fn step_properties(name: &str) {
+fn step_properties(method: Method) -> usize {
+    let name = method.name();
     let mut rng = SmallRng::seed_from_u64(0x1cab);
+    let mut ran = 0;
     for trial in 0..60 {
         let n = rng.random_range(3..14);
-        let rig = random_rig(&mut rng, n);
-        let goals = random_goals(&mut rng, &rig, trial % 3 != 0);
+        let (rig, goals) = random_case(&mut rng, method, n, trial % 3 != 0);
         let problem = Problem::new(&rig, &goals);
-        let mut solver = ik::solver_by_name(name).expect("known solver");
-        if solver.check(&problem).is_err() {
-            continue;
-        }
+        let mut solver = method.solver();
+        solver
+            .check(&problem)
+            .unwrap_or_else(|e| panic!("{name} trial {trial} refuses a limb: {e}"));
         let mut q = random_pose(&mut rng, &rig);
         let mut prev = f64::INFINITY;
         for frame in 0..40 {
@@ -146,27 +222,31 @@ fn step_properties(name: &str) {
             );
             prev = r.residual.cost;
         }
+        ran += 1;
     }
+    ran
 }
 
 #[test]
 fn unreachable_goals_settle() {
-    for name in SOLVER_NAMES {
-        settles(name);
+    for method in Method::ALL {
+        let name = method.name();
+        assert_eq!(settles(method), 20, "{name}: every case runs");
     }
 }
 
-fn settles(name: &str) {
+fn settles(method: Method) -> usize {
+    let name = method.name();
     let mut rng = SmallRng::seed_from_u64(77);
+    let mut ran = 0;
     for trial in 0..20 {
         let n = rng.random_range(3..10);
-        let rig = random_rig(&mut rng, n);
-        let goals = random_goals(&mut rng, &rig, false);
+        let (rig, goals) = random_case(&mut rng, method, n, false);
         let problem = Problem::new(&rig, &goals);
-        let mut solver = ik::solver_by_name(name).expect("known solver");
-        if solver.check(&problem).is_err() {
-            continue;
-        }
+        let mut solver = method.solver();
+        solver
+            .check(&problem)
+            .unwrap_or_else(|e| panic!("{name} trial {trial} refuses a limb: {e}"));
         let mut q = random_pose(&mut rng, &rig);
         let mut moves = Vec::new();
         for _ in 0..300 {
@@ -186,7 +266,9 @@ fn settles(name: &str) {
             late < 1e-3,
             "{name} trial {trial}: still moving {late} rad over the last 20 frames"
         );
+        ran += 1;
     }
+    ran
 }
 
 #[test]
@@ -200,10 +282,7 @@ fn solve_with_restarts_reaches_reachable_goals() {
         let problem = Problem::new(&rig, &goals);
         let mut q = random_pose(&mut rng, &rig);
         let opts = SolveOptions {
-            restarts: Some(Restarts {
-                budget: Duration::from_millis(200),
-                seed: trial,
-            }),
+            restarts: Some(Restarts::counted(100, trial)),
             ..SolveOptions::default()
         };
         let r = ik::solve(&mut LevenbergMarquardt::default(), &problem, &mut q, &opts)
@@ -226,12 +305,13 @@ fn solve_with_restarts_reaches_reachable_goals() {
 
 #[test]
 fn non_finite_goals_are_rejected_with_a_message() {
-    for name in SOLVER_NAMES {
-        rejects_non_finite(name);
+    for method in Method::ALL {
+        rejects_non_finite(method);
     }
 }
 
-fn rejects_non_finite(name: &str) {
+fn rejects_non_finite(method: Method) {
+    let name = method.name();
     let mut rng = SmallRng::seed_from_u64(1);
     let rig = random_rig(&mut rng, 5);
     let leaf = rig.leaves()[0];
@@ -244,7 +324,7 @@ fn rejects_non_finite(name: &str) {
         let goals = [bad];
         let problem = Problem::new(&rig, &goals);
         let mut q = rig.rest_pose();
-        let mut solver = ik::solver_by_name(name).expect("known solver");
+        let mut solver = method.solver();
         let err = ik::step(solver.as_mut(), &problem, &mut q, 4).expect_err("must reject");
         assert!(err.to_string().contains("goal 0"), "{name}: {err}");
     }
@@ -332,11 +412,12 @@ fn huge_finite_limits_never_panic_any_method() {
     .expect("a valid chain");
     let tip = rig.len() - 1;
     let mut ran = 0;
-    for name in SOLVER_NAMES {
+    for method in Method::ALL {
+        let name = method.name();
         for target in [DVec3::new(0.4, 0.5, 0.0), DVec3::new(40.0, 0.0, 0.0)] {
             let goals = [Goal::position(tip, target)];
             let problem = Problem::new(&rig, &goals);
-            let mut solver = ik::solver_by_name(name).expect("known solver");
+            let mut solver = method.solver();
             if solver.check(&problem).is_err() {
                 continue; // (two-bone wants two bones)
             }
@@ -344,10 +425,7 @@ fn huge_finite_limits_never_panic_any_method() {
             ik::step(solver.as_mut(), &problem, &mut q, 4).expect("a step");
             assert!(q.iter().all(|v| v.is_finite()), "{name}: {q:?}");
             let opts = SolveOptions {
-                restarts: Some(Restarts {
-                    budget: Duration::from_millis(20),
-                    seed: 7,
-                }),
+                restarts: Some(Restarts::counted(20, 7)),
                 ..SolveOptions::default()
             };
             ik::solve(solver.as_mut(), &problem, &mut q, &opts).expect("a solve");
@@ -356,7 +434,7 @@ fn huge_finite_limits_never_panic_any_method() {
             ran += 1;
         }
     }
-    assert!(ran >= 2 * (SOLVER_NAMES.len() - 1), "only {ran} cases ran");
+    assert!(ran >= 2 * (Method::ALL.len() - 1), "only {ran} cases ran");
 }
 
 /// A goal on a point off its joint's origin (a childless bone's tip) is reached by that point,
@@ -402,7 +480,8 @@ fn goals_on_bone_tips_are_reached_by_the_tip() {
     let tip = DVec3::Y * 0.2;
     let mut rng = SmallRng::seed_from_u64(5);
     let mut ran = 0;
-    for name in SOLVER_NAMES {
+    for method in Method::ALL {
+        let name = method.name();
         for trial in 0..6 {
             // a target made by FK of a random pose, so it is reachable
             let truth = random_pose(&mut rng, &rig);
@@ -411,16 +490,13 @@ fn goals_on_bone_tips_are_reached_by_the_tip() {
             let target = w[2].transform_point3(tip);
             let goals = [Goal::position(2, target).with_point(tip)];
             let problem = Problem::new(&rig, &goals);
-            let mut solver = ik::solver_by_name(name).expect("known");
+            let mut solver = method.solver();
             if solver.check(&problem).is_err() {
                 continue;
             }
             let mut q = rig.rest_pose();
             let opts = SolveOptions {
-                restarts: Some(Restarts {
-                    budget: Duration::from_millis(100),
-                    seed: trial,
-                }),
+                restarts: Some(Restarts::counted(50, trial)),
                 ..SolveOptions::default()
             };
             let r = ik::solve(solver.as_mut(), &problem, &mut q, &opts).expect("solves");
@@ -435,13 +511,13 @@ fn goals_on_bone_tips_are_reached_by_the_tip() {
                 );
             }
             assert!(
-                r.converged || *name == "two-bone",
+                r.converged || method == Method::TwoBone,
                 "{name} trial {trial}: {r:?}"
             );
             ran += 1;
         }
     }
-    assert!(ran >= 6 * (SOLVER_NAMES.len() - 1), "only {ran} cases ran");
+    assert!(ran >= 6 * (Method::ALL.len() - 1), "only {ran} cases ran");
 }
 
 /// A goal's chain root: only the joints from the root down to the effector move, for every
@@ -463,17 +539,15 @@ fn nothing_above_a_goals_chain_root_moves() {
         let target = w[leaf].translation + DVec3::new(0.05, -0.03, 0.02);
         let goals = [Goal::position(leaf, target).with_root(Some(root))];
         let problem = Problem::new(&rig, &goals);
-        for name in SOLVER_NAMES {
-            let mut solver = ik::solver_by_name(name).expect("known");
+        for method in Method::ALL {
+            let name = method.name();
+            let mut solver = method.solver();
             if solver.check(&problem).is_err() {
                 continue;
             }
             let mut q = q0.clone();
             let opts = SolveOptions {
-                restarts: Some(Restarts {
-                    budget: Duration::from_millis(20),
-                    seed: trial,
-                }),
+                restarts: Some(Restarts::counted(20, trial)),
                 ..SolveOptions::default()
             };
             ik::solve(solver.as_mut(), &problem, &mut q, &opts).expect("solves");

@@ -1,0 +1,9 @@
+//! The command-line contract, file safety and posing through the CLI (the release binary).
+//! One test binary; its modules share `tests/common`.
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod contract;
+mod files;
+mod posing;

@@ -1,0 +1,69 @@
+//! Helpers shared by the integration-test binaries (`tests/{core,io,render,ui,cli}/main.rs`
+//! each include this module as `common`; not every binary uses every helper).
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use glam::DAffine3;
+use ik_playground::kinematics::{forward_kinematics, Rig};
+
+/// A path inside `../shared` (beside the project, read in place, never copied into it).
+pub fn shared(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared")
+        .join(rel)
+}
+
+/// A fresh, empty folder for one test under Cargo's target temporary folder.
+pub fn scratch(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("scratch dir");
+    d
+}
+
+/// The release binary under test.
+pub fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_ik-playground"))
+}
+
+/// Runs the binary with `args` and waits for it.
+pub fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("the binary runs")
+}
+
+/// Bytes (a process's stdout or stderr) as text.
+pub fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+/// World transforms of every joint of `rig` at pose `q`.
+pub fn world(rig: &Rig, q: &[f64]) -> Vec<DAffine3> {
+    let mut w = Vec::new();
+    forward_kinematics(rig, q, &mut w);
+    w
+}
+
+/// The real app in an egui_kittest harness of `width` × `height` points, rendered with wgpu
+/// (any adapter, a software one included), with `opts`.
+#[cfg(feature = "gui")]
+pub fn harness_with(
+    width: f32,
+    height: f32,
+    opts: ik_playground::app::AppOptions,
+) -> egui_kittest::Harness<'static, ik_playground::app::PlaygroundApp> {
+    egui_kittest::Harness::builder()
+        .with_size(egui::vec2(width, height))
+        .wgpu()
+        .build_eframe(move |cc| ik_playground::app::PlaygroundApp::new(cc, opts))
+}
+
+/// [`harness_with`] with the default options.
+#[cfg(feature = "gui")]
+pub fn harness(
+    width: f32,
+    height: f32,
+) -> egui_kittest::Harness<'static, ik_playground::app::PlaygroundApp> {
+    harness_with(width, height, ik_playground::app::AppOptions::default())
+}

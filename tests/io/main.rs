@@ -1,0 +1,14 @@
+//! Reading and writing files: the project's assets, the shared corpora, hostile files, saving,
+//! animations.
+//! One test binary; its modules share `tests/common`.
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod animation;
+mod assets;
+mod gltf_corpus;
+mod gltf_invalid;
+mod hostile;
+mod save;
+mod skinning_sets;

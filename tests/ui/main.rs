@@ -1,0 +1,10 @@
+//! The real window through egui_kittest (headless, wgpu on any adapter).
+//! One test binary; its modules share `tests/common`.
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod lab;
+mod mesh;
+mod posing;
+mod window;
