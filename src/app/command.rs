@@ -137,4 +137,27 @@ pub enum Command {
     Redo,
     /// Fit the camera to the rig.
     FrameCamera,
+    /// What the viewport draws of a rig with a mesh (View → Show).
+    SetViewMode(crate::render::ViewMode),
+    /// Open or close the help overlay (F1, `?`, Help).
+    SetHelpOpen(bool),
+    /// Open the window listing the folders references may reach (File → Allowed folders).
+    ShowAllowedFolders,
+    /// Show or hide one of the solver lab's windows or 3-D views (the Lab menu).
+    SetLab {
+        switch: LabSwitch,
+        on: bool,
+    },
+}
+
+/// A window or 3-D view of the solver lab.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LabSwitch {
+    ResidualWindow,
+    RaceWindow,
+    JacobianWindow,
+    Ellipsoid,
+    ColumnArrows,
+    TwoBoneGhosts,
+    ReachableWorkspace,
 }

@@ -78,7 +78,7 @@ pub fn render_window(req: &WindowShot) -> Result<WindowImage> {
         });
     h.state_mut().apply(Command::Open(req.rig.clone()));
     h.state_mut().wait_for_load();
-    if let Some(err) = h.state().error.clone() {
+    if let Some(err) = h.state().messages.error.clone() {
         anyhow::bail!("{err}");
     }
     let mut settings = h.state().settings.clone();

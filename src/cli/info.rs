@@ -1,7 +1,7 @@
 //! `ik-playground info RIG [--json]`: a rig's joints, kinds, axes, limits, DOFs, skins and
 //! candidate effectors.
 
-use std::io::Write as _;
+use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::Result;
@@ -9,6 +9,8 @@ use clap::Args;
 use serde_json::json;
 
 use super::RigSource;
+use crate::ik::DefaultGoal;
+use crate::io::RigFile;
 use crate::kinematics::{forward_kinematics, JointKind, Rig};
 
 #[derive(Debug, Args)]
@@ -125,54 +127,80 @@ pub(super) fn run(a: &InfoArgs, allowed: &[PathBuf]) -> Result<()> {
     let file = source.load()?;
     let mut out = std::io::stdout().lock();
     let rig = &file.rig;
-    let leaves = rig.leaves();
     // where every joint is at the file's pose, and the window's default goals
     let q = file.pose.clone().unwrap_or_else(|| rig.rest_pose());
     let mut world = Vec::new();
     forward_kinematics(rig, &q, &mut world);
     let goals = source.default_goals(&file);
     if a.json {
-        let mut joints: Vec<serde_json::Value> =
-            (0..rig.len()).map(|i| joint_json(rig, i)).collect();
-        for (j, v) in joints.iter_mut().enumerate() {
-            v["origin"] = json!(world[j].translation.to_array());
-        }
-        let goals: Vec<_> = goals
-            .iter()
-            .map(|g| {
-                json!({
-                    "effector": rig.joint(g.effector).name,
-                    "point": world[g.effector].transform_point3(g.point).to_array(),
-                    "chain_root": rig.joint(g.chain_root).name,
-                    "role": g.role.name(),
-                })
-            })
-            .collect();
-        let skins: Vec<_> = file
-            .skins
-            .iter()
-            .map(|s| {
-                json!({
-                    "name": s.name,
-                    "joints": s.joints.iter().map(|&j| rig.joint(j).name.clone()).collect::<Vec<_>>(),
-                    "skeleton": s.skeleton.map(|j| rig.joint(j).name.clone()),
-                })
-            })
-            .collect();
-        let doc = json!({
-            "file": a.rig.display().to_string(),
-            "joint_count": rig.len(),
-            "dof_count": rig.dof_count(),
-            "dof_names": rig.dof_names(),
-            "joints": joints,
-            "goals": goals,
-            "skins": skins,
-            "effectors": leaves.iter().map(|&j| rig.joint(j).name.clone()).collect::<Vec<_>>(),
-            "warnings": file.warnings,
-        });
+        let doc = info_json(a, &file, &world, &goals);
         writeln!(out, "{}", serde_json::to_string_pretty(&doc)?)?;
-        return Ok(());
+    } else {
+        info_text(&mut out, a, &file, &world, &goals)?;
     }
+    Ok(())
+}
+
+/// `info --json`: joints (with their origins at the file's pose), default goals, skins,
+/// candidate effectors, warnings.
+fn info_json(
+    a: &InfoArgs,
+    file: &RigFile,
+    world: &[glam::DAffine3],
+    goals: &[DefaultGoal],
+) -> serde_json::Value {
+    let rig = &file.rig;
+    let leaves = rig.leaves();
+    let mut joints: Vec<serde_json::Value> = (0..rig.len()).map(|i| joint_json(rig, i)).collect();
+    for (j, v) in joints.iter_mut().enumerate() {
+        v["origin"] = json!(world[j].translation.to_array());
+    }
+    let goals: Vec<_> = goals
+        .iter()
+        .map(|g| {
+            json!({
+                "effector": rig.joint(g.effector).name,
+                "point": world[g.effector].transform_point3(g.point).to_array(),
+                "chain_root": rig.joint(g.chain_root).name,
+                "role": g.role.name(),
+            })
+        })
+        .collect();
+    let skins: Vec<_> = file
+        .skins
+        .iter()
+        .map(|s| {
+            json!({
+                "name": s.name,
+                "joints": s.joints.iter().map(|&j| rig.joint(j).name.clone()).collect::<Vec<_>>(),
+                "skeleton": s.skeleton.map(|j| rig.joint(j).name.clone()),
+            })
+        })
+        .collect();
+    let doc = json!({
+        "file": a.rig.display().to_string(),
+        "joint_count": rig.len(),
+        "dof_count": rig.dof_count(),
+        "dof_names": rig.dof_names(),
+        "joints": joints,
+        "goals": goals,
+        "skins": skins,
+        "effectors": leaves.iter().map(|&j| rig.joint(j).name.clone()).collect::<Vec<_>>(),
+        "warnings": file.warnings,
+    });
+    doc
+}
+
+/// `info` as text: a table of the joints, the skins, the candidate effectors, the default goals.
+fn info_text(
+    out: &mut impl Write,
+    a: &InfoArgs,
+    file: &RigFile,
+    world: &[glam::DAffine3],
+    goals: &[DefaultGoal],
+) -> Result<()> {
+    let rig = &file.rig;
+    let leaves = rig.leaves();
     writeln!(
         out,
         "{}: {} joints, {} DOFs, {} skin(s)",
@@ -228,7 +256,7 @@ pub(super) fn run(a: &InfoArgs, allowed: &[PathBuf]) -> Result<()> {
         .map(|&j| printable(&rig.joint(j).name))
         .collect();
     writeln!(out, "candidate effectors (leaves): {}", names.join(", "))?;
-    for g in &goals {
+    for g in goals {
         let p = world[g.effector].transform_point3(g.point);
         writeln!(
             out,

@@ -62,7 +62,11 @@ fn dragging_a_hand_deforms_each_humanoids_mesh() {
         h.state_mut().wait_for_load();
         h.run_steps(3);
         let app = h.state();
-        assert!(app.error.is_none(), "{file}: {:?}", app.error);
+        assert!(
+            app.messages.error.is_none(),
+            "{file}: {:?}",
+            app.messages.error
+        );
         let model = app.doc.model.clone().unwrap_or_else(|| {
             panic!("{file}: no mesh ({:?})", app.doc.model_note);
         });

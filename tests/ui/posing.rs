@@ -34,7 +34,11 @@ fn shared(rel: &str) -> PathBuf {
 fn open(h: &mut H, path: &Path) {
     h.state_mut().open(path);
     h.state_mut().wait_for_load();
-    assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    assert!(
+        h.state().messages.error.is_none(),
+        "{:?}",
+        h.state().messages.error
+    );
     // let the layout settle and the camera frame the rig
     h.run_steps(8);
 }
@@ -609,17 +613,17 @@ fn planar2_is_framed_inside_the_viewport() {
 #[test]
 fn f1_and_question_mark_open_the_help() {
     let mut h = harness();
-    assert!(!h.state().help_open);
+    assert!(!h.state().panels.help_open);
     h.key_press(egui::Key::F1);
     h.run_steps(2);
-    assert!(h.state().help_open);
+    assert!(h.state().panels.help_open);
     assert!(h.query_by_label_contains("orbit the view").is_some());
     h.key_press(egui::Key::F1);
     h.run_steps(2);
-    assert!(!h.state().help_open);
+    assert!(!h.state().panels.help_open);
     h.event(egui::Event::Text("?".into()));
     h.run_steps(2);
-    assert!(h.state().help_open, "? does not open the help");
+    assert!(h.state().panels.help_open, "? does not open the help");
 }
 
 /// With a bent left arm, the hand goal's "mirror" button poses the right arm as its mirror
@@ -780,7 +784,7 @@ fn without_a_portal_the_in_window_browser_opens_and_saves() {
     h.run_steps(2);
     h.get_by_label("Open…").click();
     h.run_steps(4);
-    assert!(h.state().dialogs.is_open(), "no in-window browser");
+    assert!(h.state().files.dialogs.is_open(), "no in-window browser");
     assert!(h.query_by_label_contains("Open a rig").is_some());
     h.get_by_label_contains("lecture4.gltf").click();
     h.run_steps(2);
@@ -790,7 +794,7 @@ fn without_a_portal_the_in_window_browser_opens_and_saves() {
     h.state_mut().wait_for_load();
     h.run_steps(3);
     assert_eq!(h.state().doc.name, "lecture4.gltf");
-    assert!(!h.state().dialogs.is_open());
+    assert!(!h.state().files.dialogs.is_open());
 
     // Save As: a new name is written at once
     h.get_by_label("File").click();
@@ -838,7 +842,7 @@ fn without_a_portal_the_in_window_browser_opens_and_saves() {
         .click();
     h.run_steps(3);
     assert_eq!(std::fs::read(&out).expect("read"), first);
-    assert!(!h.state().dialogs.is_open());
+    assert!(!h.state().files.dialogs.is_open());
 }
 
 /// The lab's windows open inside the 3D view, never over the panels.
@@ -1021,6 +1025,7 @@ fn a_missing_texture_is_reported_in_the_message_bar() {
     open(&mut h, &file);
     let warning = h
         .state()
+        .messages
         .warning
         .clone()
         .expect("no warning about the missing image");

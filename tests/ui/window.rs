@@ -149,13 +149,13 @@ fn a_bad_file_shows_an_error_and_keeps_the_rig() {
     let app = h.state();
     assert_eq!(app.doc.name, before);
     assert_eq!(app.doc.rig().len(), joints);
-    let err = app.error.clone().expect("an error is shown");
+    let err = app.messages.error.clone().expect("an error is shown");
     assert!(err.contains("broken.glb"), "{err}");
     // it is on screen, and can be dismissed
     let _ = h.get_by_label_contains("broken.glb");
     h.get_by_label("Dismiss").click();
     h.run_steps(3);
-    assert!(h.state().error.is_none());
+    assert!(h.state().messages.error.is_none());
 }
 
 #[test]
@@ -205,7 +205,12 @@ fn every_shared_rig_opens_in_the_window() {
         h.state_mut().wait_for_load();
         h.run_steps(3);
         let app = h.state();
-        assert!(app.error.is_none(), "{}: {:?}", f.display(), app.error);
+        assert!(
+            app.messages.error.is_none(),
+            "{}: {:?}",
+            f.display(),
+            app.messages.error
+        );
         let name = f.file_name().and_then(|n| n.to_str()).unwrap_or_default();
         assert_eq!(app.doc.name, name);
         // drag the first goal a little, if the rig got one, and let IK run
@@ -220,7 +225,7 @@ fn every_shared_rig_opens_in_the_window() {
         }
     }
     // they all went into the recent-files list (newest first, at most 8)
-    assert_eq!(h.state().recent.len(), 8);
+    assert_eq!(h.state().files.recent.len(), 8);
 }
 
 #[test]
@@ -347,7 +352,11 @@ fn solver_panel_shows_each_methods_parameters_and_refusals() {
         h.run_steps(3);
         assert!(shown(&h, label), "{method}: no '{label}'");
         assert!(!shown(&h, "rest bias"), "{method} shows lm's parameters");
-        assert!(h.state().error.is_none(), "{method}: {:?}", h.state().error);
+        assert!(
+            h.state().messages.error.is_none(),
+            "{method}: {:?}",
+            h.state().messages.error
+        );
     }
     let mut s = h.state().settings.clone();
     s.method = Method::TwoBone;
@@ -469,9 +478,14 @@ fn save_as_writes_the_posed_rig_and_never_the_source() {
     let out = dir.path().join("posed.glb");
     h.state_mut().apply(Command::SaveAs(out.clone()));
     h.run_steps(2);
-    assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    assert!(
+        h.state().messages.error.is_none(),
+        "{:?}",
+        h.state().messages.error
+    );
     assert!(h
         .state()
+        .messages
         .notice
         .as_deref()
         .is_some_and(|n| n.contains("posed.glb")));
@@ -488,7 +502,7 @@ fn save_as_writes_the_posed_rig_and_never_the_source() {
     let before = std::fs::read(&out).expect("reads");
     h.state_mut().apply(Command::SaveAs(out.clone()));
     h.run_steps(2);
-    let err = h.state().error.clone().unwrap_or_default();
+    let err = h.state().messages.error.clone().unwrap_or_default();
     assert!(err.contains("the file the rig came from"), "{err}");
     assert_eq!(std::fs::read(&out).expect("reads"), before);
     // the pose as JSON
@@ -520,11 +534,14 @@ fn save_overwrites_the_source_only_when_the_user_confirms() {
     // Ctrl+S asks; Cancel keeps the file
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
     h.run_steps(2);
-    assert_eq!(h.state().confirm_overwrite.as_deref(), Some(src.as_path()));
+    assert_eq!(
+        h.state().files.confirm_overwrite.as_deref(),
+        Some(src.as_path())
+    );
     h.get_by_label("Overwrite the source file?");
     h.get_by_label("Cancel").click();
     h.run_steps(2);
-    assert!(h.state().confirm_overwrite.is_none());
+    assert!(h.state().files.confirm_overwrite.is_none());
     assert_eq!(std::fs::read(&src).expect("reads"), original);
 
     // File → Save… then Overwrite writes it
@@ -534,7 +551,11 @@ fn save_overwrites_the_source_only_when_the_user_confirms() {
     h.run_steps(2);
     h.get_by_label("Overwrite").click();
     h.run_steps(2);
-    assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    assert!(
+        h.state().messages.error.is_none(),
+        "{:?}",
+        h.state().messages.error
+    );
     assert_ne!(std::fs::read(&src).expect("reads"), original);
     h.state_mut().apply(Command::Open(src.clone()));
     h.state_mut().wait_for_load();
@@ -598,7 +619,7 @@ fn the_session_is_restored_after_a_restart() {
     });
     h3.state_mut().wait_for_load();
     assert_eq!(h3.state().doc.name, "humanoid");
-    assert!(h3.state().error.is_some());
+    assert!(h3.state().messages.error.is_some());
 }
 
 /// A file's animation as the starting pose: the Animation panel lists the clips; "Use as pose"
@@ -627,7 +648,11 @@ fn an_animation_clip_becomes_the_starting_pose() {
     h.state_mut()
         .apply(Command::PoseFromAnimation { clip, time: 0.5 });
     h.run_steps(2);
-    assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    assert!(
+        h.state().messages.error.is_none(),
+        "{:?}",
+        h.state().messages.error
+    );
     let q1 = h.state().doc.q.clone();
     let moved = q0
         .iter()
@@ -668,7 +693,7 @@ fn a_session_on_a_fifo_or_a_device_never_blocks_the_window() {
         assert!(t0.elapsed() < std::time::Duration::from_secs(5), "blocked");
         let app = h.state();
         assert_eq!(app.doc.name, "humanoid");
-        let err = app.error.clone().expect("a message");
+        let err = app.messages.error.clone().expect("a message");
         assert!(err.contains(needle), "{err}");
     }
 }
@@ -687,7 +712,7 @@ fn a_load_in_progress_is_shown_and_can_be_cancelled() {
     let mut h = harness();
     h.run_steps(2);
     h.state_mut().apply(Command::Open(path.to_path_buf()));
-    let status = h.state().loading.as_ref().map(|l| l.status());
+    let status = h.state().files.loading.as_ref().map(|l| l.status());
     assert!(
         status
             .as_deref()
@@ -695,7 +720,7 @@ fn a_load_in_progress_is_shown_and_can_be_cancelled() {
         "the load runs off the UI thread: {status:?}"
     );
     h.run_steps(1);
-    if h.state().loading.is_some() {
+    if h.state().files.loading.is_some() {
         // (a fast machine may have finished already)
         let _ = h.get_by_label_contains("loading Fox.glb");
         let _ = h.get_by_label("Cancel");
@@ -706,7 +731,7 @@ fn a_load_in_progress_is_shown_and_can_be_cancelled() {
     h.state_mut().apply(Command::CancelLoad);
     std::thread::sleep(std::time::Duration::from_millis(300));
     h.run_steps(3);
-    assert!(h.state().loading.is_none());
+    assert!(h.state().files.loading.is_none());
     assert_eq!(h.state().doc.name, "planar2", "cancelled: the rig stays");
     // opened again and waited for, it loads
     h.state_mut().apply(Command::Open(path.to_path_buf()));
@@ -735,7 +760,7 @@ fn a_session_out_of_range_is_dropped_field_by_field() {
     h.run_steps(2);
     let app = h.state();
     assert_eq!(app.doc.name, "arm7");
-    let warning = app.warning.clone().expect("a message");
+    let warning = app.messages.warning.clone().expect("a message");
     assert!(
         warning.contains("pose") && warning.contains("camera"),
         "{warning}"
@@ -776,7 +801,7 @@ fn the_state_dump_never_writes_over_the_rig() {
         h.run_steps(1);
     }
     assert_eq!(std::fs::read_to_string(&rig).expect("read"), b.gltf);
-    let err = h.state().error.clone().expect("a message");
+    let err = h.state().messages.error.clone().expect("a message");
     assert!(
         err.contains("the file the rig came from") || err.contains("the file being loaded"),
         "{err}"

@@ -49,10 +49,29 @@ pub fn show(
         ui.label(format!("parent: {}", rig.joint(p).name));
     }
 
-    // kind
     let kind = joint.kind.clone();
+    kind_menu(ui, doc, i, &kind, out);
+    if let JointKind::Revolute { axis, limits } | JointKind::Prismatic { axis, limits } = &kind {
+        let revolute = matches!(kind, JointKind::Revolute { .. });
+        axis_and_limits(ui, i, revolute, *axis, *limits, out);
+    }
+    if let JointKind::Ball { limits } = &kind {
+        ball_limits(ui, i, *limits, out);
+    }
+    dof_sliders(ui, doc, i, &kind, out, dragging);
+    joint_actions(ui, doc, i, out);
+}
+
+/// The kind menu; a new kind keeps the axis (and a ball twists about the bone).
+fn kind_menu(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    i: usize,
+    kind: &JointKind,
+    out: &mut Vec<Command>,
+) {
+    let rig = doc.rig();
     let current_axis = kind.axis().unwrap_or(DVec3::Z);
-    let current_limits = kind.limits();
     let mut chosen = kind.name();
     egui::ComboBox::from_label("kind")
         .selected_text(chosen)
@@ -85,162 +104,182 @@ pub fn show(
             kind: new,
         });
     }
+}
 
-    // axis and limits of pins and prisms
-    if let JointKind::Revolute { axis, limits } | JointKind::Prismatic { axis, limits } = &kind {
-        let revolute = matches!(kind, JointKind::Revolute { .. });
-        let make = |axis: DVec3, limits: Option<Limits>| {
-            if revolute {
-                JointKind::Revolute { axis, limits }
-            } else {
-                JointKind::Prismatic { axis, limits }
-            }
-        };
-        ui.horizontal(|ui| {
-            ui.label("axis");
-            for (name, a) in [
-                ("x", DVec3::X),
-                ("y", DVec3::Y),
-                ("z", DVec3::Z),
-                ("-x", -DVec3::X),
-                ("-y", -DVec3::Y),
-                ("-z", -DVec3::Z),
-            ] {
-                if ui.selectable_label(*axis == a, name).clicked() && *axis != a {
-                    out.push(Command::SetJointKind {
-                        joint: i,
-                        kind: make(a, *limits),
-                    });
-                }
-            }
-        });
-        let mut custom = axis.to_array();
-        ui.horizontal(|ui| {
-            ui.label(if axis_name(*axis) == "custom" {
-                "custom"
-            } else {
-                "exact"
-            });
-            let mut changed = false;
-            for c in &mut custom {
-                changed |= ui
-                    .add(egui::DragValue::new(c).speed(0.01).range(-1.0..=1.0))
-                    .changed();
-            }
-            let v = DVec3::from_array(custom);
-            if changed && v.length() > 1e-6 {
+/// A pin's or prism's axis (the six world axes, or typed) and limits.
+fn axis_and_limits(
+    ui: &mut egui::Ui,
+    i: usize,
+    revolute: bool,
+    axis: DVec3,
+    limits: Option<Limits>,
+    out: &mut Vec<Command>,
+) {
+    let make = |axis: DVec3, limits: Option<Limits>| {
+        if revolute {
+            JointKind::Revolute { axis, limits }
+        } else {
+            JointKind::Prismatic { axis, limits }
+        }
+    };
+    ui.horizontal(|ui| {
+        ui.label("axis");
+        for (name, a) in [
+            ("x", DVec3::X),
+            ("y", DVec3::Y),
+            ("z", DVec3::Z),
+            ("-x", -DVec3::X),
+            ("-y", -DVec3::Y),
+            ("-z", -DVec3::Z),
+        ] {
+            if ui.selectable_label(axis == a, name).clicked() && axis != a {
                 out.push(Command::SetJointKind {
                     joint: i,
-                    kind: make(v.normalize(), *limits),
+                    kind: make(a, limits),
+                });
+            }
+        }
+    });
+    let mut custom = axis.to_array();
+    ui.horizontal(|ui| {
+        ui.label(if axis_name(axis) == "custom" {
+            "custom"
+        } else {
+            "exact"
+        });
+        let mut changed = false;
+        for c in &mut custom {
+            changed |= ui
+                .add(egui::DragValue::new(c).speed(0.01).range(-1.0..=1.0))
+                .changed();
+        }
+        let v = DVec3::from_array(custom);
+        if changed && v.length() > 1e-6 {
+            out.push(Command::SetJointKind {
+                joint: i,
+                kind: make(v.normalize(), limits),
+            });
+        }
+    });
+    let mut limited = limits.is_some();
+    let (scale, unit) = if revolute { (DEG, "°") } else { (1.0, "") };
+    if ui.checkbox(&mut limited, "limited").changed() {
+        let l = limited.then(|| {
+            if revolute {
+                Limits {
+                    lo: -std::f64::consts::PI,
+                    hi: std::f64::consts::PI,
+                }
+            } else {
+                Limits { lo: -0.5, hi: 0.5 }
+            }
+        });
+        out.push(Command::SetJointKind {
+            joint: i,
+            kind: make(axis, l),
+        });
+    }
+    if let Some(l) = limits {
+        let (mut lo, mut hi) = (l.lo * scale, l.hi * scale);
+        ui.horizontal(|ui| {
+            ui.label("limits");
+            let a = ui
+                .add(egui::DragValue::new(&mut lo).speed(0.5).suffix(unit))
+                .changed();
+            let b = ui
+                .add(egui::DragValue::new(&mut hi).speed(0.5).suffix(unit))
+                .changed();
+            if (a || b) && lo <= hi {
+                out.push(Command::SetJointKind {
+                    joint: i,
+                    kind: make(
+                        axis,
+                        Some(Limits {
+                            lo: lo / scale,
+                            hi: hi / scale,
+                        }),
+                    ),
                 });
             }
         });
-        let mut limited = limits.is_some();
-        let (scale, unit) = if revolute { (DEG, "°") } else { (1.0, "") };
-        if ui.checkbox(&mut limited, "limited").changed() {
-            let l = limited.then(|| {
-                if revolute {
-                    Limits {
-                        lo: -std::f64::consts::PI,
-                        hi: std::f64::consts::PI,
-                    }
-                } else {
-                    Limits { lo: -0.5, hi: 0.5 }
-                }
-            });
-            out.push(Command::SetJointKind {
-                joint: i,
-                kind: make(*axis, l),
-            });
-        }
-        if let Some(l) = current_limits {
-            let (mut lo, mut hi) = (l.lo * scale, l.hi * scale);
-            ui.horizontal(|ui| {
-                ui.label("limits");
-                let a = ui
-                    .add(egui::DragValue::new(&mut lo).speed(0.5).suffix(unit))
-                    .changed();
-                let b = ui
-                    .add(egui::DragValue::new(&mut hi).speed(0.5).suffix(unit))
-                    .changed();
-                if (a || b) && lo <= hi {
-                    out.push(Command::SetJointKind {
-                        joint: i,
-                        kind: make(
-                            *axis,
-                            Some(Limits {
-                                lo: lo / scale,
-                                hi: hi / scale,
-                            }),
-                        ),
-                    });
-                }
-            });
-        }
     }
-    if let JointKind::Ball { limits } = &kind {
-        let mut l = *limits;
-        let mut changed = false;
-        let mut swing_on = l.swing.is_some();
-        ui.horizontal(|ui| {
-            changed |= ui.checkbox(&mut swing_on, "swing cone").changed();
-            let mut s = l.swing.unwrap_or(std::f64::consts::FRAC_PI_2) * DEG;
-            if swing_on {
-                changed |= ui
-                    .add(egui::DragValue::new(&mut s).range(0.0..=180.0).suffix("°"))
-                    .changed();
-            }
-            l.swing = swing_on.then_some(s / DEG);
-        });
-        let mut twist_on = l.twist.is_some();
-        ui.horizontal(|ui| {
-            changed |= ui.checkbox(&mut twist_on, "twist").changed();
-            let t = l.twist.unwrap_or(Limits { lo: -1.0, hi: 1.0 });
-            let (mut lo, mut hi) = (t.lo * DEG, t.hi * DEG);
-            if twist_on {
-                changed |= ui
-                    .add(
-                        egui::DragValue::new(&mut lo)
-                            .range(-180.0..=0.0)
-                            .suffix("°"),
-                    )
-                    .changed();
-                changed |= ui
-                    .add(egui::DragValue::new(&mut hi).range(0.0..=180.0).suffix("°"))
-                    .changed();
-            }
-            l.twist = twist_on.then_some(Limits {
-                lo: lo / DEG,
-                hi: hi / DEG,
-            });
-        });
-        ui.label(format!("twist axis {}", axis_name(l.twist_axis)));
-        if changed {
-            out.push(Command::SetJointKind {
-                joint: i,
-                kind: JointKind::Ball { limits: l },
-            });
-        }
-    }
+}
 
-    // one slider per DOF
+/// A ball's swing cone and twist range.
+fn ball_limits(ui: &mut egui::Ui, i: usize, limits: BallLimits, out: &mut Vec<Command>) {
+    let mut l = limits;
+    let mut changed = false;
+    let mut swing_on = l.swing.is_some();
+    ui.horizontal(|ui| {
+        changed |= ui.checkbox(&mut swing_on, "swing cone").changed();
+        let mut s = l.swing.unwrap_or(std::f64::consts::FRAC_PI_2) * DEG;
+        if swing_on {
+            changed |= ui
+                .add(egui::DragValue::new(&mut s).range(0.0..=180.0).suffix("°"))
+                .changed();
+        }
+        l.swing = swing_on.then_some(s / DEG);
+    });
+    let mut twist_on = l.twist.is_some();
+    ui.horizontal(|ui| {
+        changed |= ui.checkbox(&mut twist_on, "twist").changed();
+        let t = l.twist.unwrap_or(Limits { lo: -1.0, hi: 1.0 });
+        let (mut lo, mut hi) = (t.lo * DEG, t.hi * DEG);
+        if twist_on {
+            changed |= ui
+                .add(
+                    egui::DragValue::new(&mut lo)
+                        .range(-180.0..=0.0)
+                        .suffix("°"),
+                )
+                .changed();
+            changed |= ui
+                .add(egui::DragValue::new(&mut hi).range(0.0..=180.0).suffix("°"))
+                .changed();
+        }
+        l.twist = twist_on.then_some(Limits {
+            lo: lo / DEG,
+            hi: hi / DEG,
+        });
+    });
+    ui.label(format!("twist axis {}", axis_name(l.twist_axis)));
+    if changed {
+        out.push(Command::SetJointKind {
+            joint: i,
+            kind: JointKind::Ball { limits: l },
+        });
+    }
+}
+
+/// One slider (and a typed field) per DOF: at most 1° (or a 400th of a prism's travel) per
+/// pixel, finer with Shift. `dragging` receives the joint whose slider is held.
+fn dof_sliders(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    i: usize,
+    kind: &JointKind,
+    out: &mut Vec<Command>,
+    dragging: &mut Option<usize>,
+) {
+    let rig = doc.rig();
+    let joint = rig.joint(i);
     ui.separator();
     let range = rig.dof_range(i);
     if range.is_empty() {
         ui.label("no degrees of freedom");
     }
-    let labels: &[&str] = match kind {
+    let labels: &[&str] = match *kind {
         JointKind::Ball { .. } => &["rot x", "rot y", "rot z"],
         JointKind::Free => &["move x", "move y", "move z", "rot x", "rot y", "rot z"],
         _ => &["value"],
     };
     for (k, dof) in range.clone().enumerate() {
-        let angular = match kind {
+        let angular = match *kind {
             JointKind::Revolute { .. } | JointKind::Ball { .. } => true,
             JointKind::Free => k >= 3,
             _ => false,
         };
-        let (lo, hi) = match (&kind, current_limits) {
+        let (lo, hi) = match (kind, kind.limits()) {
             (_, Some(l)) => (l.lo, l.hi),
             (_, None) if angular => (-std::f64::consts::PI, std::f64::consts::PI),
             _ => (-1.0, 1.0),
@@ -284,6 +323,10 @@ pub fn show(
             });
         }
     }
+}
+
+/// Reset the pose, lock the joint, add a goal on it.
+fn joint_actions(ui: &mut egui::Ui, doc: &Document, i: usize, out: &mut Vec<Command>) {
     ui.horizontal(|ui| {
         if ui.button("Reset pose to rest").clicked() {
             out.push(Command::ResetPose);

@@ -4,7 +4,7 @@
 use egui_plot::{HLine, Legend, Line, Plot, PlotPoints};
 
 use super::residual_plot::{decade_label, decade_spacer, format_mm, hover_label, log_mm};
-use crate::app::lab::{method_colour, RaceOutcome, RaceState, RACE_TIMING_REPEATS};
+use crate::app::lab::{method_colour, RaceOutcome, RaceResults, RaceState, RACE_TIMING_REPEATS};
 
 /// Largest iteration cap the window offers.
 pub const MAX_RACE_ITERATIONS: usize = 5000;
@@ -17,6 +17,20 @@ fn colour(c: crate::render::Srgba) -> egui::Color32 {
 /// it: the race runs on copies of the document's pose and never changes the document).
 #[must_use]
 pub fn show(ui: &mut egui::Ui, state: &mut RaceState, goals: usize) -> bool {
+    let run = controls(ui, state, goals);
+    let Some(results) = &state.results else {
+        ui.label("No race yet.");
+        return run;
+    };
+    ui.separator();
+    plot(ui, results);
+    ui.separator();
+    table(ui, results);
+    run
+}
+
+/// The iteration cap and *Run race*; returns whether it was clicked.
+fn controls(ui: &mut egui::Ui, state: &mut RaceState, goals: usize) -> bool {
     let mut run = false;
     ui.horizontal(|ui| {
         ui.add(
@@ -50,11 +64,11 @@ pub fn show(ui: &mut egui::Ui, state: &mut RaceState, goals: usize) -> bool {
         "From the current pose to the current goals, up to K iterations each; µs: the fastest of \
          {RACE_TIMING_REPEATS} separate ik::solve calls (no restarts) from the same start."
     ));
-    let Some(results) = &state.results else {
-        ui.label("No race yet.");
-        return run;
-    };
-    ui.separator();
+    run
+}
+
+/// Every method's residual curve, the tolerance dashed.
+fn plot(ui: &mut egui::Ui, results: &RaceResults) {
     let tol = results.tolerance_mm;
     Plot::new("race plot")
         .height(220.0)
@@ -95,7 +109,10 @@ pub fn show(ui: &mut egui::Ui, state: &mut RaceState, goals: usize) -> bool {
         format_mm(tol),
         results.elapsed_ms
     ));
-    ui.separator();
+}
+
+/// Who converged, in how many iterations and µs, and the final residual.
+fn table(ui: &mut egui::Ui, results: &RaceResults) {
     egui::Grid::new("race table")
         .striped(true)
         .num_columns(5)
@@ -163,5 +180,4 @@ pub fn show(ui: &mut egui::Ui, state: &mut RaceState, goals: usize) -> bool {
                 ui.end_row();
             }
         });
-    run
 }

@@ -69,190 +69,11 @@ const CLAMPING_TIP: &str = "when a step would push a joint further out through t
 /// The parameters of `method`.
 fn method_params(ui: &mut egui::Ui, method: Method, p: &mut SolverParams) {
     match method {
-        Method::Lm => {
-            log_slider(
-                ui,
-                &mut p.lm.initial_damping,
-                1e-6..=1.0,
-                "initial damping",
-                "λ relative to the Jacobian's scale when a search starts; it then adapts (gain-ratio rule)",
-            );
-            slider(
-                ui,
-                &mut p.lm.rest_bias,
-                0.0..=1.0,
-                "rest bias",
-                "pull towards the rest pose in the null space of the goals, so redundant chains stay natural (0 = off; on, each iteration takes the task-priority step)",
-            );
-            slider(
-                ui,
-                &mut p.lm.max_step,
-                0.05..=3.0,
-                "max step",
-                "largest change of any joint in one iteration (rad, or m for prisms)",
-            );
-            ui.checkbox(&mut p.lm.line_search, "line search")
-                .on_hover_text(
-                    "after a refused step, try once the minimiser of the cost parabola along it",
-                );
-            ui.checkbox(&mut p.lm.scale_columns, "Marquardt scaling")
-                .on_hover_text(
-                "damp λ·diag(JᵀJ) instead of λ·I: every joint damped alike whatever its lever arm",
-            );
-            log_slider(
-                ui,
-                &mut p.lm.orientation_weight,
-                0.01..=10.0,
-                "orientation weight",
-                ORIENTATION_TIP,
-            );
-        }
-        Method::Dls => {
-            let mut adaptive = matches!(p.dls.damping, Damping::Adaptive { .. });
-            ui.horizontal(|ui| {
-                ui.radio_value(&mut adaptive, true, "adaptive λ")
-                    .on_hover_text("λ is 0 away from singularities and grows as the smallest singular value falls below the threshold; it fades again as the residual falls below the threshold (fast convergence next to a solution)");
-                ui.radio_value(&mut adaptive, false, "fixed λ")
-                    .on_hover_text("the same λ everywhere: robust, but slow near solutions");
-            });
-            match (&mut p.dls.damping, adaptive) {
-                (Damping::Adaptive { max, threshold }, true) => {
-                    log_slider(ui, max, 1e-4..=1.0, "λ max", "damping at a singularity (m)");
-                    log_slider(
-                        ui,
-                        threshold,
-                        1e-4..=1.0,
-                        "threshold",
-                        "smallest singular value below which damping starts",
-                    );
-                }
-                (Damping::Fixed(l), false) => {
-                    log_slider(ui, l, 1e-4..=1.0, "λ", "the damping (m)");
-                }
-                (d, true) => *d = crate::ik::DlsSettings::default().damping,
-                (d, false) => *d = Damping::Fixed(0.05),
-            }
-            slider(
-                ui,
-                &mut p.dls.null_space_gain,
-                0.0..=1.0,
-                "null-space gain",
-                "secondary task in the null space: keep joints away from their limits and balls near rest (0 = off)",
-            );
-            slider(
-                ui,
-                &mut p.dls.max_step,
-                0.05..=2.0,
-                "max step",
-                "largest change of any joint in one iteration",
-            );
-            log_slider(
-                ui,
-                &mut p.dls.orientation_weight,
-                0.01..=10.0,
-                "orientation weight",
-                ORIENTATION_TIP,
-            );
-            ui.checkbox(&mut p.dls.clamping_loop, "clamping loop")
-                .on_hover_text(CLAMPING_TIP);
-        }
-        Method::Jt => {
-            slider(
-                ui,
-                &mut p.jt.max_step,
-                0.05..=2.0,
-                "max step",
-                "largest change of any joint in one iteration; the step length itself minimises the linear model",
-            );
-            log_slider(
-                ui,
-                &mut p.jt.orientation_weight,
-                0.01..=10.0,
-                "orientation weight",
-                ORIENTATION_TIP,
-            );
-            let rules = [
-                (JtStepRule::ConjugateGradient, "conjugate directions", "Jᵀe plus a multiple of the last step (Hestenes–Stiefel β⁺), then the step that minimises the linear model along it: remembers the valley's direction instead of zig-zagging across it — a quadratic is finished in as many iterations as there are joints (falls back to plain steepest descent when refused; the default)"),
-                (JtStepRule::BarzilaiBorwein, "Barzilai–Borwein", "step length sᵀy/yᵀy from the last step and the change of the gradient it caused: a secant estimate of the curvature, far faster than the model step along ill-conditioned valleys (falls back to the model's step when refused)"),
-                (JtStepRule::DaiYuan, "Dai–Yuan", "two model (Cauchy) steps, then two of Yuan's steps built from the last two: monotone, a little faster than Barzilai–Borwein on pose goals, but slower to settle when the goal is out of reach"),
-                (JtStepRule::Model, "model minimiser", "the step length that minimises the linear model along Jᵀe (Buss): plain steepest descent, linear convergence"),
-            ];
-            let current = rules
-                .iter()
-                .find(|r| r.0 == p.jt.step_rule)
-                .map_or("", |r| r.1);
-            egui::ComboBox::from_label("step rule")
-                .selected_text(current)
-                .show_ui(ui, |ui| {
-                    for (rule, name, tip) in rules {
-                        ui.selectable_value(&mut p.jt.step_rule, rule, name)
-                            .on_hover_text(tip);
-                    }
-                })
-                .response
-                .on_hover_text("which way and how far to go from Jᵀe in each iteration");
-            ui.checkbox(&mut p.jt.clamping_loop, "clamping loop")
-                .on_hover_text(CLAMPING_TIP);
-        }
-        Method::Pinv => {
-            log_slider(
-                ui,
-                &mut p.pinv.cutoff,
-                1e-8..=1e-1,
-                "σ cut-off",
-                "singular values below this fraction of the largest count as zero (larger: steadier near singularities, less exact)",
-            );
-            slider(
-                ui,
-                &mut p.pinv.null_space_gain,
-                0.0..=1.0,
-                "null-space gain",
-                "secondary task in the null space I − J⁺J: joint-limit avoidance and balls towards rest (0 = off)",
-            );
-            slider(
-                ui,
-                &mut p.pinv.max_step,
-                0.05..=2.0,
-                "max step",
-                "largest change of any joint in one iteration",
-            );
-            log_slider(
-                ui,
-                &mut p.pinv.orientation_weight,
-                0.01..=10.0,
-                "orientation weight",
-                ORIENTATION_TIP,
-            );
-            ui.checkbox(&mut p.pinv.clamping_loop, "clamping loop")
-                .on_hover_text(CLAMPING_TIP);
-            ui.add(egui::Slider::new(&mut p.pinv.nonmonotone, 1..=10).text("non-monotone memory"))
-                .on_hover_text("a step is accepted when it lowers the worst of the last N costs, not necessarily the current one (Grippo, Lampariello & Lucidi): it lets the pseudo-inverse out of a two-cycle next to a singular pose; the solve still ends on the best pose it saw (1 = monotone, 2 = the default). It acts within a solve (the race's timings, the CLI's bench and solve); the chase here, and track, take budgeted steps, which are monotone so that they settle on an unreachable goal");
-        }
-        Method::Sdls => {
-            slider(
-                ui,
-                &mut p.sdls.gamma_max,
-                0.05..=std::f64::consts::PI,
-                "γ max",
-                "largest joint change per singular direction and step (π/4 in Buss & Kim)",
-            );
-            log_slider(
-                ui,
-                &mut p.sdls.orientation_weight,
-                0.01..=10.0,
-                "orientation weight",
-                ORIENTATION_TIP,
-            );
-            ui.checkbox(&mut p.sdls.clamping_loop, "clamping loop")
-                .on_hover_text(CLAMPING_TIP);
-            slider(
-                ui,
-                &mut p.sdls.nonmonotone_eta,
-                0.0..=0.99,
-                "non-monotone η",
-                "a step is accepted when it lowers a running average of the costs so far, not necessarily the current one (Zhang & Hager; η is how slowly older costs fade from it): it lets SDLS's clamped steps rise a little on the way rather than pressing a chain into a joint-limit corner early; the solve still ends on the best pose it saw (0 = monotone, 0.85 = the default). It acts within a solve (the race's timings, the CLI's bench and solve); the chase here, and track, take budgeted steps, which are monotone so that they settle on an unreachable goal",
-            );
-        }
+        Method::Lm => lm_params(ui, p),
+        Method::Dls => dls_params(ui, p),
+        Method::Jt => jt_params(ui, p),
+        Method::Pinv => pinv_params(ui, p),
+        Method::Sdls => sdls_params(ui, p),
         Method::Ccd => {
             ui.checkbox(&mut p.ccd_extrapolate, "extrapolate")
                 .on_hover_text("jump along the last two sweeps when their steps line up and shrink (CCD's slow tail)");
@@ -267,6 +88,200 @@ fn method_params(ui: &mut egui::Ui, method: Method, p: &mut SolverParams) {
             ui.weak("No parameters: the chain comes from the goal's effector; a pole goal (the pole button in Goals) picks the elbow's side.");
         }
     }
+}
+
+/// The parameters of `lm`.
+fn lm_params(ui: &mut egui::Ui, p: &mut SolverParams) {
+    log_slider(
+        ui,
+        &mut p.lm.initial_damping,
+        1e-6..=1.0,
+        "initial damping",
+        "λ relative to the Jacobian's scale when a search starts; it then adapts (gain-ratio rule)",
+    );
+    slider(
+        ui,
+        &mut p.lm.rest_bias,
+        0.0..=1.0,
+        "rest bias",
+        "pull towards the rest pose in the null space of the goals, so redundant chains stay natural (0 = off; on, each iteration takes the task-priority step)",
+    );
+    slider(
+        ui,
+        &mut p.lm.max_step,
+        0.05..=3.0,
+        "max step",
+        "largest change of any joint in one iteration (rad, or m for prisms)",
+    );
+    ui.checkbox(&mut p.lm.line_search, "line search")
+        .on_hover_text(
+            "after a refused step, try once the minimiser of the cost parabola along it",
+        );
+    ui.checkbox(&mut p.lm.scale_columns, "Marquardt scaling")
+        .on_hover_text(
+            "damp λ·diag(JᵀJ) instead of λ·I: every joint damped alike whatever its lever arm",
+        );
+    log_slider(
+        ui,
+        &mut p.lm.orientation_weight,
+        0.01..=10.0,
+        "orientation weight",
+        ORIENTATION_TIP,
+    );
+}
+
+/// The parameters of `dls`.
+fn dls_params(ui: &mut egui::Ui, p: &mut SolverParams) {
+    let mut adaptive = matches!(p.dls.damping, Damping::Adaptive { .. });
+    ui.horizontal(|ui| {
+        ui.radio_value(&mut adaptive, true, "adaptive λ")
+            .on_hover_text("λ is 0 away from singularities and grows as the smallest singular value falls below the threshold; it fades again as the residual falls below the threshold (fast convergence next to a solution)");
+        ui.radio_value(&mut adaptive, false, "fixed λ")
+            .on_hover_text("the same λ everywhere: robust, but slow near solutions");
+    });
+    match (&mut p.dls.damping, adaptive) {
+        (Damping::Adaptive { max, threshold }, true) => {
+            log_slider(ui, max, 1e-4..=1.0, "λ max", "damping at a singularity (m)");
+            log_slider(
+                ui,
+                threshold,
+                1e-4..=1.0,
+                "threshold",
+                "smallest singular value below which damping starts",
+            );
+        }
+        (Damping::Fixed(l), false) => {
+            log_slider(ui, l, 1e-4..=1.0, "λ", "the damping (m)");
+        }
+        (d, true) => *d = crate::ik::DlsSettings::default().damping,
+        (d, false) => *d = Damping::Fixed(0.05),
+    }
+    slider(
+        ui,
+        &mut p.dls.null_space_gain,
+        0.0..=1.0,
+        "null-space gain",
+        "secondary task in the null space: keep joints away from their limits and balls near rest (0 = off)",
+    );
+    slider(
+        ui,
+        &mut p.dls.max_step,
+        0.05..=2.0,
+        "max step",
+        "largest change of any joint in one iteration",
+    );
+    log_slider(
+        ui,
+        &mut p.dls.orientation_weight,
+        0.01..=10.0,
+        "orientation weight",
+        ORIENTATION_TIP,
+    );
+    ui.checkbox(&mut p.dls.clamping_loop, "clamping loop")
+        .on_hover_text(CLAMPING_TIP);
+}
+
+/// The parameters of `jt`.
+fn jt_params(ui: &mut egui::Ui, p: &mut SolverParams) {
+    slider(
+        ui,
+        &mut p.jt.max_step,
+        0.05..=2.0,
+        "max step",
+        "largest change of any joint in one iteration; the step length itself minimises the linear model",
+    );
+    log_slider(
+        ui,
+        &mut p.jt.orientation_weight,
+        0.01..=10.0,
+        "orientation weight",
+        ORIENTATION_TIP,
+    );
+    let rules = [
+        (JtStepRule::ConjugateGradient, "conjugate directions", "Jᵀe plus a multiple of the last step (Hestenes–Stiefel β⁺), then the step that minimises the linear model along it: remembers the valley's direction instead of zig-zagging across it — a quadratic is finished in as many iterations as there are joints (falls back to plain steepest descent when refused; the default)"),
+        (JtStepRule::BarzilaiBorwein, "Barzilai–Borwein", "step length sᵀy/yᵀy from the last step and the change of the gradient it caused: a secant estimate of the curvature, far faster than the model step along ill-conditioned valleys (falls back to the model's step when refused)"),
+        (JtStepRule::DaiYuan, "Dai–Yuan", "two model (Cauchy) steps, then two of Yuan's steps built from the last two: monotone, a little faster than Barzilai–Borwein on pose goals, but slower to settle when the goal is out of reach"),
+        (JtStepRule::Model, "model minimiser", "the step length that minimises the linear model along Jᵀe (Buss): plain steepest descent, linear convergence"),
+    ];
+    let current = rules
+        .iter()
+        .find(|r| r.0 == p.jt.step_rule)
+        .map_or("", |r| r.1);
+    egui::ComboBox::from_label("step rule")
+        .selected_text(current)
+        .show_ui(ui, |ui| {
+            for (rule, name, tip) in rules {
+                ui.selectable_value(&mut p.jt.step_rule, rule, name)
+                    .on_hover_text(tip);
+            }
+        })
+        .response
+        .on_hover_text("which way and how far to go from Jᵀe in each iteration");
+    ui.checkbox(&mut p.jt.clamping_loop, "clamping loop")
+        .on_hover_text(CLAMPING_TIP);
+}
+
+/// The parameters of `pinv`.
+fn pinv_params(ui: &mut egui::Ui, p: &mut SolverParams) {
+    log_slider(
+        ui,
+        &mut p.pinv.cutoff,
+        1e-8..=1e-1,
+        "σ cut-off",
+        "singular values below this fraction of the largest count as zero (larger: steadier near singularities, less exact)",
+    );
+    slider(
+        ui,
+        &mut p.pinv.null_space_gain,
+        0.0..=1.0,
+        "null-space gain",
+        "secondary task in the null space I − J⁺J: joint-limit avoidance and balls towards rest (0 = off)",
+    );
+    slider(
+        ui,
+        &mut p.pinv.max_step,
+        0.05..=2.0,
+        "max step",
+        "largest change of any joint in one iteration",
+    );
+    log_slider(
+        ui,
+        &mut p.pinv.orientation_weight,
+        0.01..=10.0,
+        "orientation weight",
+        ORIENTATION_TIP,
+    );
+    ui.checkbox(&mut p.pinv.clamping_loop, "clamping loop")
+        .on_hover_text(CLAMPING_TIP);
+    ui.add(egui::Slider::new(&mut p.pinv.nonmonotone, 1..=10).text("non-monotone memory"))
+        .on_hover_text("a step is accepted when it lowers the worst of the last N costs, not necessarily the current one (Grippo, Lampariello & Lucidi): it lets the pseudo-inverse out of a two-cycle next to a singular pose; the solve still ends on the best pose it saw (1 = monotone, 2 = the default). It acts within a solve (the race's timings, the CLI's bench and solve); the chase here, and track, take budgeted steps, which are monotone so that they settle on an unreachable goal");
+}
+
+/// The parameters of `sdls`.
+fn sdls_params(ui: &mut egui::Ui, p: &mut SolverParams) {
+    slider(
+        ui,
+        &mut p.sdls.gamma_max,
+        0.05..=std::f64::consts::PI,
+        "γ max",
+        "largest joint change per singular direction and step (π/4 in Buss & Kim)",
+    );
+    log_slider(
+        ui,
+        &mut p.sdls.orientation_weight,
+        0.01..=10.0,
+        "orientation weight",
+        ORIENTATION_TIP,
+    );
+    ui.checkbox(&mut p.sdls.clamping_loop, "clamping loop")
+        .on_hover_text(CLAMPING_TIP);
+    slider(
+        ui,
+        &mut p.sdls.nonmonotone_eta,
+        0.0..=0.99,
+        "non-monotone η",
+        "a step is accepted when it lowers a running average of the costs so far, not necessarily the current one (Zhang & Hager; η is how slowly older costs fade from it): it lets SDLS's clamped steps rise a little on the way rather than pressing a chain into a joint-limit corner early; the solve still ends on the best pose it saw (0 = monotone, 0.85 = the default). It acts within a solve (the race's timings, the CLI's bench and solve); the chase here, and track, take budgeted steps, which are monotone so that they settle on an unreachable goal",
+    );
 }
 
 /// Draws the solver panel.
