@@ -10,9 +10,8 @@
 //! * `selection` — what the app hands in and the picker gets back ([`Selection`],
 //!   [`GoalMarker`], [`PickTarget`], [`Pickable`]);
 //! * [`palette`] — the viewer's colours;
-//! * `rig` — [`SceneView::fill_from_rig`]: bones, joint markers, goal handles and the ground
-//!   grid;
-//! * `gizmos` — the selected joint's axis and limits;
+//! * `rig` — [`SceneView::fill_from_rig`]: bones, joint markers and the ground grid;
+//! * `gizmos` — the goal handles and the selected joint's axis and limits;
 //! * `overlays` — the solver lab's 3D views (ellipsoids, arrows, ghosts, point clouds).
 
 mod gizmos;

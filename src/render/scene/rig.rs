@@ -1,5 +1,5 @@
-//! Building the scene from a rig: bones, joint markers, the selected joint's limits, goal
-//! handles and the ground grid.
+//! Building the scene from a rig: bones, joint markers and the ground grid, calling on
+//! `gizmos` for the goal handles and the selected joint's limits.
 
 use glam::{Affine3A, DAffine3, DMat3, DVec3, Mat3, Vec3};
 
@@ -34,6 +34,92 @@ pub fn guess_up(rig: &Rig, world: &[DAffine3], frames: &[DMat3]) -> Up {
     Up::Y
 }
 
+/// The rig at one pose, as [`SceneView::fill_from_rig`] reads it.
+#[derive(Clone, Copy)]
+pub(super) struct Posed<'a> {
+    pub rig: &'a Rig,
+    /// `world_from_joint` per joint.
+    pub world: &'a [DAffine3],
+    /// Each joint's frame (may be empty, then `world` stands in).
+    pub frames: &'a [DMat3],
+    /// Joints drawn: those with a world transform.
+    pub n: usize,
+}
+
+impl Posed<'_> {
+    /// Joint `i`'s frame, in which its axis is expressed.
+    pub fn frame(&self, i: usize) -> Mat3 {
+        self.frames
+            .get(i)
+            .copied()
+            .unwrap_or(self.world[i].matrix3)
+            .as_mat3()
+    }
+}
+
+/// Sizes of things, from the rig's extent and its typical bone.
+#[derive(Clone, Copy)]
+struct Sizes {
+    /// The rig's box (zero when it has none).
+    lo: Vec3,
+    hi: Vec3,
+    /// Diagonal of that box (at least 1e-3).
+    extent: f32,
+    /// Mean bone length.
+    mean_bone: f32,
+    /// Joint marker radius.
+    r: f32,
+}
+
+/// The solid marking a joint of `kind` at `p`, `s` its radius, `frame` the joint's frame.
+fn joint_marker(kind: &JointKind, p: Vec3, s: f32, frame: Mat3) -> (MeshKind, Affine3A) {
+    let axis_dir = |axis: DVec3| (frame * axis.as_vec3()).normalize_or(Vec3::Y);
+    let hint = frame.x_axis;
+    match kind {
+        JointKind::Revolute { axis, .. } => {
+            let rot = basis_y(axis_dir(*axis), hint);
+            let len = 2.6 * s;
+            (
+                MeshKind::Cylinder,
+                Affine3A::from_mat3_translation(
+                    rot * Mat3::from_diagonal(Vec3::new(0.8 * s, len, 0.8 * s)),
+                    p - rot.y_axis * (0.5 * len),
+                ),
+            )
+        }
+        JointKind::Prismatic { axis, .. } => {
+            let rot = basis_y(axis_dir(*axis), hint);
+            (
+                MeshKind::Cube,
+                Affine3A::from_mat3_translation(
+                    rot * Mat3::from_diagonal(Vec3::new(0.7 * s, 1.5 * s, 0.7 * s)),
+                    p,
+                ),
+            )
+        }
+        JointKind::Ball { .. } => (
+            MeshKind::Sphere,
+            Affine3A::from_scale_rotation_translation(Vec3::splat(s), glam::Quat::IDENTITY, p),
+        ),
+        JointKind::Fixed => (
+            MeshKind::Sphere,
+            Affine3A::from_scale_rotation_translation(
+                Vec3::splat(0.7 * s),
+                glam::Quat::IDENTITY,
+                p,
+            ),
+        ),
+        JointKind::Free => (
+            MeshKind::Sphere,
+            Affine3A::from_scale_rotation_translation(
+                Vec3::splat(1.25 * s),
+                glam::Quat::IDENTITY,
+                p,
+            ),
+        ),
+    }
+}
+
 impl SceneView {
     /// Rebuilds the scene for `rig` at the pose given by `world` (`world_from_joint` per joint)
     /// and `frames` (each joint's frame `world(parent) · T · R`, in which its axis is
@@ -51,9 +137,50 @@ impl SceneView {
         self.positions.clear();
         self.positions
             .extend(world[..n].iter().map(|w| v3(w.translation)));
-        let frame_of = |i: usize| frames.get(i).copied().unwrap_or(world[i].matrix3).as_mat3();
+        let posed = Posed {
+            rig,
+            world,
+            frames,
+            n,
+        };
+        let size = self.measure(rig, n);
+        let r = size.r;
 
-        // Size of things, from the rig's extent and its typical bone.
+        if self.options.view.shows_skeleton() {
+            let flags = if self.options.view == ViewMode::XRay {
+                FLAG_OVERLAY
+            } else {
+                0
+            };
+            self.push_bones(posed, selection, size, flags);
+            self.push_joint_markers(posed, selection, r, flags);
+        }
+
+        // The selected joint's axis and limits.
+        if self.options.show_limits {
+            if let Some(i) = selection.joint.filter(|&i| i < n) {
+                let first_line = self.lines.len();
+                self.limit_gizmo(rig, world, i, posed.frame(i), r, size.mean_bone);
+                for k in first_line..self.lines.len() {
+                    let (a, b) = (Vec3::from(self.lines[k].a), Vec3::from(self.lines[k].b));
+                    self.grow_bounds(a, 0.0);
+                    self.grow_bounds(b, 0.0);
+                }
+            }
+        }
+
+        // Goals: effector ring, dashed link, sphere and three arrows, in the overlay layer.
+        let g = self.options.handle_radius.unwrap_or(1.5 * r).max(1e-6);
+        for (k, goal) in goals.iter().enumerate() {
+            self.push_goal_handle(k, goal, posed, selection, r, g);
+        }
+
+        self.ground(size.lo, size.hi, size.extent);
+    }
+
+    /// The rig's box, extent and mean bone, and the joint marker radius (kept in
+    /// [`SceneView::marker_radius`]), from the first `n` positions.
+    fn measure(&mut self, rig: &Rig, n: usize) -> Sizes {
         let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
         for p in &self.positions {
             lo = lo.min(*p);
@@ -84,15 +211,20 @@ impl SceneView {
         let r = (0.11 * mean_bone).min(0.011 * extent).max(0.002 * extent)
             * self.options.marker_scale.max(1e-3);
         self.marker_radius = r;
+        Sizes {
+            lo,
+            hi,
+            extent,
+            mean_bone,
+            r,
+        }
+    }
 
-        // Bones: an octahedron from each joint to each child, as wide as its length allows.
-        let skeleton = self.options.view.shows_skeleton();
-        let skeleton_flags = if self.options.view == ViewMode::XRay {
-            FLAG_OVERLAY
-        } else {
-            0
-        };
-        for c in (0..n).filter(|_| skeleton) {
+    /// Bones: an octahedron from each joint to each child, as wide as its length allows.
+    fn push_bones(&mut self, posed: Posed<'_>, selection: &Selection, size: Sizes, flags: u32) {
+        let Posed { rig, n, .. } = posed;
+        let (r, extent) = (size.r, size.extent);
+        for c in 0..n {
             let Some(p) = rig.joint(c).parent.filter(|&p| p < n) else {
                 continue;
             };
@@ -104,7 +236,7 @@ impl SceneView {
             }
             let dir = d / len;
             let half_width = (0.1 * len).min(2.0 * r);
-            let rot = basis_y(dir, frame_of(p).x_axis);
+            let rot = basis_y(dir, posed.frame(p).x_axis);
             let m = Affine3A::from_mat3_translation(
                 rot * Mat3::from_diagonal(Vec3::new(half_width, len, half_width)),
                 a,
@@ -126,7 +258,7 @@ impl SceneView {
             if selection.highlights(target) {
                 colour = palette::lighten(colour, 0.45);
             }
-            self.push_mesh(MeshKind::Bone, m, colour, skeleton_flags);
+            self.push_mesh(MeshKind::Bone, m, colour, flags);
             self.pickables.push(Pickable {
                 target,
                 shape: PickShape::Bone {
@@ -140,9 +272,12 @@ impl SceneView {
                 },
             });
         }
+    }
 
-        // Joint markers, shaped and coloured by kind.
-        for i in (0..n).filter(|_| skeleton) {
+    /// Joint markers, shaped and coloured by kind; the selected one larger, with a ring.
+    fn push_joint_markers(&mut self, posed: Posed<'_>, selection: &Selection, r: f32, flags: u32) {
+        let Posed { rig, n, .. } = posed;
+        for i in 0..n {
             let joint = rig.joint(i);
             let p = self.positions[i];
             let target = PickTarget::Joint(i);
@@ -154,56 +289,9 @@ impl SceneView {
                 colour = palette::lighten(colour, 0.35);
             }
             let s = if selected { 1.3 * r } else { r };
-            let axis_dir = |axis: DVec3| (frame_of(i) * axis.as_vec3()).normalize_or(Vec3::Y);
-            let hint = frame_of(i).x_axis;
-            let (kind, m) = match &joint.kind {
-                JointKind::Revolute { axis, .. } => {
-                    let rot = basis_y(axis_dir(*axis), hint);
-                    let len = 2.6 * s;
-                    (
-                        MeshKind::Cylinder,
-                        Affine3A::from_mat3_translation(
-                            rot * Mat3::from_diagonal(Vec3::new(0.8 * s, len, 0.8 * s)),
-                            p - rot.y_axis * (0.5 * len),
-                        ),
-                    )
-                }
-                JointKind::Prismatic { axis, .. } => {
-                    let rot = basis_y(axis_dir(*axis), hint);
-                    (
-                        MeshKind::Cube,
-                        Affine3A::from_mat3_translation(
-                            rot * Mat3::from_diagonal(Vec3::new(0.7 * s, 1.5 * s, 0.7 * s)),
-                            p,
-                        ),
-                    )
-                }
-                JointKind::Ball { .. } => (
-                    MeshKind::Sphere,
-                    Affine3A::from_scale_rotation_translation(
-                        Vec3::splat(s),
-                        glam::Quat::IDENTITY,
-                        p,
-                    ),
-                ),
-                JointKind::Fixed => (
-                    MeshKind::Sphere,
-                    Affine3A::from_scale_rotation_translation(
-                        Vec3::splat(0.7 * s),
-                        glam::Quat::IDENTITY,
-                        p,
-                    ),
-                ),
-                JointKind::Free => (
-                    MeshKind::Sphere,
-                    Affine3A::from_scale_rotation_translation(
-                        Vec3::splat(1.25 * s),
-                        glam::Quat::IDENTITY,
-                        p,
-                    ),
-                ),
-            };
-            self.push_mesh(kind, m, colour, skeleton_flags);
+            let axis_dir = |axis: DVec3| (posed.frame(i) * axis.as_vec3()).normalize_or(Vec3::Y);
+            let (kind, m) = joint_marker(&joint.kind, p, s, posed.frame(i));
+            self.push_mesh(kind, m, colour, flags);
             if selected {
                 // A white ring across the joint's axis (pin, prism) or its bone.
                 let normal = match &joint.kind {
@@ -216,15 +304,7 @@ impl SceneView {
                         .filter(|&&c| c < n)
                         .map_or(Vec3::Y, |&c| (self.positions[c] - p).normalize_or(Vec3::Y)),
                 };
-                self.push_circle(
-                    p,
-                    normal,
-                    2.4 * s,
-                    palette::SELECTED,
-                    2.0,
-                    skeleton_flags,
-                    40,
-                );
+                self.push_circle(p, normal, 2.4 * s, palette::SELECTED, 2.0, flags, 40);
             }
             self.pickables.push(Pickable {
                 target,
@@ -240,145 +320,6 @@ impl SceneView {
             });
             self.grow_bounds(p, 1.6 * s);
         }
-
-        // The selected joint's axis and limits.
-        if self.options.show_limits {
-            if let Some(i) = selection.joint.filter(|&i| i < n) {
-                let first_line = self.lines.len();
-                self.limit_gizmo(rig, world, i, frame_of(i), r, mean_bone);
-                for k in first_line..self.lines.len() {
-                    let (a, b) = (Vec3::from(self.lines[k].a), Vec3::from(self.lines[k].b));
-                    self.grow_bounds(a, 0.0);
-                    self.grow_bounds(b, 0.0);
-                }
-            }
-        }
-
-        // Goals: effector ring, dashed link, sphere and three arrows, in the overlay layer.
-        let g = self.options.handle_radius.unwrap_or(1.5 * r).max(1e-6);
-        for (k, goal) in goals.iter().enumerate() {
-            let gp = v3(goal.position);
-            if !gp.is_finite() {
-                continue;
-            }
-            let base = if goal.pole {
-                palette::POLE
-            } else if goal.pinned {
-                palette::PINNED
-            } else if goal.unreachable {
-                palette::GOAL_UNREACHABLE
-            } else {
-                palette::GOAL
-            };
-            if goal.effector < n {
-                let e = v3(world[goal.effector].transform_point3(goal.point));
-                for axis in Axis::ALL {
-                    self.push_circle(e, axis.unit(), 2.2 * r, base, 1.5, 0, 32);
-                }
-                if e.distance(gp) > g {
-                    let dir = (e - gp).normalize();
-                    self.push_dashed_line(
-                        gp + dir * g,
-                        e,
-                        palette::with_alpha(base, 0xe0),
-                        1.6,
-                        2.0 * r,
-                        FLAG_OVERLAY,
-                    );
-                }
-            }
-            let target = PickTarget::Goal(k);
-            let colour = if selection.highlights(target) {
-                palette::lighten(base, 0.5)
-            } else {
-                base
-            };
-            self.push_mesh(
-                MeshKind::Sphere,
-                Affine3A::from_scale_rotation_translation(Vec3::splat(g), glam::Quat::IDENTITY, gp),
-                colour,
-                FLAG_OVERLAY,
-            );
-            self.pickables.push(Pickable {
-                target,
-                shape: PickShape::Sphere {
-                    centre: gp,
-                    radius: 1.15 * g,
-                },
-                rank: 0,
-            });
-            let (shaft_end, tip) = (3.6 * g, 5.0 * g);
-            for axis in Axis::ALL {
-                let target = PickTarget::GoalAxis { goal: k, axis };
-                let colour = if selection.highlights(target) {
-                    palette::AXIS_ACTIVE
-                } else {
-                    axis.colour()
-                };
-                let rot = basis_y(axis.unit(), axis.unit().any_orthogonal_vector());
-                let start = 0.9 * g;
-                self.push_mesh(
-                    MeshKind::Cylinder,
-                    Affine3A::from_mat3_translation(
-                        rot * Mat3::from_diagonal(Vec3::new(0.16 * g, shaft_end - start, 0.16 * g)),
-                        gp + axis.unit() * start,
-                    ),
-                    colour,
-                    FLAG_OVERLAY,
-                );
-                self.push_mesh(
-                    MeshKind::Cone,
-                    Affine3A::from_mat3_translation(
-                        rot * Mat3::from_diagonal(Vec3::new(0.45 * g, tip - shaft_end, 0.45 * g)),
-                        gp + axis.unit() * shaft_end,
-                    ),
-                    colour,
-                    FLAG_OVERLAY,
-                );
-                self.pickables.push(Pickable {
-                    target,
-                    shape: PickShape::Capsule {
-                        a: gp + axis.unit() * g,
-                        b: gp + axis.unit() * tip,
-                        radius: 0.55 * g,
-                    },
-                    rank: 0,
-                });
-            }
-            if let Some(o) = goal.rings {
-                let o = o.as_quat();
-                let rings = Axis::ALL
-                    .into_iter()
-                    .map(|a| (Some(a), o * a.unit(), 6.5 * g, a.colour()))
-                    .chain(
-                        self.options
-                            .towards_viewer
-                            .map(|v| (None, v, 7.6 * g, palette::VIEW_RING)),
-                    );
-                for (axis, normal, radius, colour) in rings {
-                    let target = PickTarget::GoalRing { goal: k, axis };
-                    let colour = if selection.highlights(target) {
-                        palette::AXIS_ACTIVE
-                    } else {
-                        colour
-                    };
-                    self.push_circle(gp, normal, radius, colour, 2.0, FLAG_OVERLAY, 48);
-                    self.pickables.push(Pickable {
-                        target,
-                        shape: PickShape::Ring {
-                            centre: gp,
-                            normal,
-                            radius,
-                            width: 0.5 * g,
-                        },
-                        rank: 0,
-                    });
-                }
-            }
-            self.grow_bounds(gp, tip);
-        }
-
-        self.ground(lo, hi, extent);
     }
 
     /// Ground grid (across the up axis) and the world axis triad.
