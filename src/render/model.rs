@@ -256,6 +256,85 @@ pub fn decode_image(bytes: &[u8]) -> Result<RgbaImage, String> {
     }
 }
 
+/// The palette slots of primitive `p`: the first of its skin's joints (added once per skin;
+/// `skin_base` remembers where) and its own, which vertices without influences keep.
+fn primitive_slots(
+    p: &Primitive,
+    skins: &[Skin],
+    slots: &mut Vec<Slot>,
+    skin_base: &mut [Option<u32>],
+) -> (Option<u32>, u32) {
+    let own_slot = |slot: Slot, slots: &mut Vec<Slot>| {
+        slots.push(slot);
+        (slots.len() - 1) as u32
+    };
+    match (p.skin, p.rigid) {
+        (Some(k), _) if k < skins.len() => {
+            let first = *skin_base[k].get_or_insert_with(|| {
+                let first = slots.len() as u32;
+                for (&j, ibm) in skins[k].joints.iter().zip(&skins[k].inverse_bind_matrices) {
+                    slots.push(Slot::Skin {
+                        joint: j,
+                        inverse_bind: *ibm,
+                    });
+                }
+                first
+            });
+            // Vertices without influences stay at their rest place.
+            let fixed = own_slot(Slot::Fixed(DMat4::from(p.node_world)), slots);
+            (Some(first), fixed)
+        }
+        (None, Some((joint, offset))) => (None, own_slot(Slot::Rigid { joint, offset }, slots)),
+        _ => (
+            None,
+            own_slot(Slot::Fixed(DMat4::from(p.node_world)), slots),
+        ),
+    }
+}
+
+/// One vertex: on slot `single` with weight 1, unless `influences` gives its skin's first slot
+/// and its `(joint, weight)` pairs (the heaviest eight are kept, renormalised).
+fn skin_vertex(
+    position: [f32; 3],
+    normal: [f32; 3],
+    uv: [f32; 2],
+    single: u32,
+    influences: Option<(u32, &[(u32, f32)])>,
+) -> SkinVertex {
+    let mut vert = SkinVertex {
+        position,
+        normal,
+        uv,
+        slots: [single; MAX_INFLUENCES],
+        weights: [0.0; MAX_INFLUENCES],
+    };
+    vert.weights[0] = 1.0;
+    if let Some((first, inf)) = influences {
+        if !inf.is_empty() {
+            // the heaviest eight (a copy only when there are more)
+            let heaviest;
+            let inf: &[(u32, f32)] = if inf.len() > MAX_INFLUENCES {
+                let mut all = inf.to_vec();
+                all.sort_by(|a, b| b.1.total_cmp(&a.1));
+                all.truncate(MAX_INFLUENCES);
+                heaviest = all;
+                &heaviest
+            } else {
+                inf
+            };
+            let sum: f32 = inf.iter().map(|(_, w)| w).sum();
+            if sum > 0.0 && sum.is_finite() {
+                vert.weights = [0.0; MAX_INFLUENCES];
+                for (k, &(j, w)) in inf.iter().enumerate() {
+                    vert.slots[k] = first + j;
+                    vert.weights[k] = w / sum;
+                }
+            }
+        }
+    }
+    vert
+}
+
 impl MeshModel {
     /// The meshes of `asset` (skinned and rigid); images are decoded here. An image that
     /// cannot be decoded leaves its material untextured and adds a warning.
@@ -321,70 +400,12 @@ impl MeshModel {
             } else {
                 generated_normals(&p.positions, &p.indices)
             };
-            // Palette slots of this primitive.
-            let own_slot = |slot: Slot, slots: &mut Vec<Slot>| {
-                slots.push(slot);
-                (slots.len() - 1) as u32
-            };
-            let (skin_first, single) = match (p.skin, p.rigid) {
-                (Some(k), _) if k < skins.len() => {
-                    let first = *skin_base[k].get_or_insert_with(|| {
-                        let first = slots.len() as u32;
-                        for (&j, ibm) in skins[k].joints.iter().zip(&skins[k].inverse_bind_matrices)
-                        {
-                            slots.push(Slot::Skin {
-                                joint: j,
-                                inverse_bind: *ibm,
-                            });
-                        }
-                        first
-                    });
-                    // Vertices without influences stay at their rest place.
-                    let fixed = own_slot(Slot::Fixed(DMat4::from(p.node_world)), &mut slots);
-                    (Some(first), fixed)
-                }
-                (None, Some((joint, offset))) => {
-                    (None, own_slot(Slot::Rigid { joint, offset }, &mut slots))
-                }
-                _ => (
-                    None,
-                    own_slot(Slot::Fixed(DMat4::from(p.node_world)), &mut slots),
-                ),
-            };
+            let (skin_first, single) = primitive_slots(p, skins, &mut slots, &mut skin_base);
             let uv_ok = p.uv.len() == n;
             for (v, (&position, &normal)) in p.positions.iter().zip(&normals).enumerate() {
-                let mut vert = SkinVertex {
-                    position,
-                    normal,
-                    uv: if uv_ok { p.uv[v] } else { [0.0; 2] },
-                    slots: [single; MAX_INFLUENCES],
-                    weights: [0.0; MAX_INFLUENCES],
-                };
-                vert.weights[0] = 1.0;
-                if let (Some(first), Some(inf)) = (skin_first, p.influences.get(v)) {
-                    if !inf.is_empty() {
-                        // the heaviest eight (a copy only when there are more)
-                        let heaviest;
-                        let inf: &[(u32, f32)] = if inf.len() > MAX_INFLUENCES {
-                            let mut all = inf.clone();
-                            all.sort_by(|a, b| b.1.total_cmp(&a.1));
-                            all.truncate(MAX_INFLUENCES);
-                            heaviest = all;
-                            &heaviest
-                        } else {
-                            inf
-                        };
-                        let sum: f32 = inf.iter().map(|(_, w)| w).sum();
-                        if sum > 0.0 && sum.is_finite() {
-                            vert.weights = [0.0; MAX_INFLUENCES];
-                            for (k, &(j, w)) in inf.iter().enumerate() {
-                                vert.slots[k] = first + j;
-                                vert.weights[k] = w / sum;
-                            }
-                        }
-                    }
-                }
-                vertices.push(vert);
+                let uv = if uv_ok { p.uv[v] } else { [0.0; 2] };
+                let influences = skin_first.zip(p.influences.get(v).map(Vec::as_slice));
+                vertices.push(skin_vertex(position, normal, uv, single, influences));
             }
             // Material (deduplicated) and texture (decoded once per image).
             let texture = p.image.and_then(|image| {
