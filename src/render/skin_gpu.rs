@@ -4,7 +4,9 @@
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
-use super::model::{skin_vertices, MeshDraw, MeshModel, PreskinnedVertex, SkinVertex};
+use super::model::{
+    skin_vertices, MeshDraw, MeshMaterial, MeshModel, MeshTexture, PreskinnedVertex, SkinVertex,
+};
 
 /// `struct Material` in `shaders/skin.wgsl`.
 #[repr(C)]
@@ -183,65 +185,8 @@ impl SkinResources {
         queue: &wgpu::Queue,
         model: &MeshModel,
     ) -> Result<GpuModel, String> {
-        let limits = device.limits();
-        let vertex_size = match self.path {
-            SkinPath::Gpu => std::mem::size_of::<SkinVertex>(),
-            SkinPath::Cpu => std::mem::size_of::<PreskinnedVertex>(),
-        } as u64;
-        let needs = [
-            (
-                "vertex",
-                model.vertices.len() as u64 * vertex_size,
-                limits.max_buffer_size,
-            ),
-            (
-                "index",
-                model.indices.len() as u64 * 4,
-                limits.max_buffer_size,
-            ),
-            (
-                "palette",
-                model.palette_len() as u64 * PALETTE_STRIDE,
-                match self.path {
-                    SkinPath::Gpu => limits.max_storage_buffer_binding_size,
-                    SkinPath::Cpu => limits.max_buffer_size,
-                },
-            ),
-        ];
-        for (what, bytes, max) in needs {
-            if bytes > max {
-                return Err(format!(
-                    "the mesh needs a {bytes}-byte {what} buffer; this GPU allows {max}"
-                ));
-            }
-        }
-        let (vertices, cpu) = match self.path {
-            SkinPath::Gpu => (
-                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some("ik model vertices"),
-                    contents: if model.vertices.is_empty() {
-                        &[0u8; std::mem::size_of::<SkinVertex>()]
-                    } else {
-                        bytemuck::cast_slice(&model.vertices)
-                    },
-                    usage: wgpu::BufferUsages::VERTEX,
-                }),
-                None,
-            ),
-            SkinPath::Cpu => (
-                device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some("ik model vertices (skinned on the CPU)"),
-                    size: (model.vertices.len().max(1) * std::mem::size_of::<PreskinnedVertex>())
-                        as u64,
-                    usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
-                    mapped_at_creation: false,
-                }),
-                Some(CpuSkin {
-                    source: model.vertices.clone(),
-                    skinned: Vec::with_capacity(model.vertices.len()),
-                }),
-            ),
-        };
+        self.check_limits(device, model)?;
+        let (vertices, cpu) = self.vertex_buffer(device, model);
         let indices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("ik model indices"),
             contents: if model.indices.is_empty() {
@@ -255,89 +200,12 @@ impl SkinResources {
         let textures: Vec<Option<wgpu::TextureView>> = model
             .textures
             .iter()
-            .map(|t| {
-                // Skip levels larger than the device allows.
-                let levels: Vec<_> = t
-                    .levels
-                    .iter()
-                    .skip_while(|l| l.width() > max_side || l.height() > max_side)
-                    .collect();
-                let first = levels.first()?;
-                let texture = device.create_texture(&wgpu::TextureDescriptor {
-                    label: Some("ik base colour"),
-                    size: wgpu::Extent3d {
-                        width: first.width(),
-                        height: first.height(),
-                        depth_or_array_layers: 1,
-                    },
-                    mip_level_count: levels.len() as u32,
-                    sample_count: 1,
-                    dimension: wgpu::TextureDimension::D2,
-                    format: wgpu::TextureFormat::Rgba8UnormSrgb,
-                    usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-                    view_formats: &[],
-                });
-                for (mip, level) in levels.iter().enumerate() {
-                    queue.write_texture(
-                        wgpu::TexelCopyTextureInfo {
-                            texture: &texture,
-                            mip_level: mip as u32,
-                            origin: wgpu::Origin3d::ZERO,
-                            aspect: wgpu::TextureAspect::All,
-                        },
-                        level.as_raw(),
-                        wgpu::TexelCopyBufferLayout {
-                            offset: 0,
-                            bytes_per_row: Some(4 * level.width()),
-                            rows_per_image: Some(level.height()),
-                        },
-                        wgpu::Extent3d {
-                            width: level.width(),
-                            height: level.height(),
-                            depth_or_array_layers: 1,
-                        },
-                    );
-                }
-                Some(texture.create_view(&wgpu::TextureViewDescriptor::default()))
-            })
+            .map(|t| upload_texture(device, queue, t, max_side))
             .collect();
         let materials = model
             .materials
             .iter()
-            .map(|m| {
-                let own = m
-                    .texture
-                    .and_then(|t| textures.get(t))
-                    .and_then(Option::as_ref);
-                let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some("ik material"),
-                    contents: bytemuck::bytes_of(&MaterialUniform {
-                        base_color: m.base_color,
-                        params: [u32::from(m.double_sided), 0, 0, 0],
-                    }),
-                    usage: wgpu::BufferUsages::UNIFORM,
-                });
-                device.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("ik material bind group"),
-                    layout: &self.material_layout,
-                    entries: &[
-                        wgpu::BindGroupEntry {
-                            binding: 0,
-                            resource: uniform.as_entire_binding(),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: 1,
-                            resource: wgpu::BindingResource::TextureView(
-                                own.unwrap_or(&self.white),
-                            ),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: 2,
-                            resource: wgpu::BindingResource::Sampler(&self.sampler),
-                        },
-                    ],
-                })
-            })
+            .map(|m| self.material_group(device, m, &textures))
             .collect();
         let palette_len = model.palette_len().max(1);
         let palette = device.create_buffer(&wgpu::BufferDescriptor {
@@ -370,4 +238,171 @@ impl SkinResources {
             palette_len: model.palette_len(),
         })
     }
+
+    /// Whether `model`'s vertex, index and palette buffers fit this device; if not, which
+    /// does not.
+    fn check_limits(&self, device: &wgpu::Device, model: &MeshModel) -> Result<(), String> {
+        let limits = device.limits();
+        let vertex_size = match self.path {
+            SkinPath::Gpu => std::mem::size_of::<SkinVertex>(),
+            SkinPath::Cpu => std::mem::size_of::<PreskinnedVertex>(),
+        } as u64;
+        let needs = [
+            (
+                "vertex",
+                model.vertices.len() as u64 * vertex_size,
+                limits.max_buffer_size,
+            ),
+            (
+                "index",
+                model.indices.len() as u64 * 4,
+                limits.max_buffer_size,
+            ),
+            (
+                "palette",
+                model.palette_len() as u64 * PALETTE_STRIDE,
+                match self.path {
+                    SkinPath::Gpu => limits.max_storage_buffer_binding_size,
+                    SkinPath::Cpu => limits.max_buffer_size,
+                },
+            ),
+        ];
+        for (what, bytes, max) in needs {
+            if bytes > max {
+                return Err(format!(
+                    "the mesh needs a {bytes}-byte {what} buffer; this GPU allows {max}"
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The model's vertex buffer: its `SkinVertex`es (GPU path), or room for the vertices the
+    /// CPU skins each frame, with what that needs.
+    fn vertex_buffer(
+        &self,
+        device: &wgpu::Device,
+        model: &MeshModel,
+    ) -> (wgpu::Buffer, Option<CpuSkin>) {
+        match self.path {
+            SkinPath::Gpu => (
+                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("ik model vertices"),
+                    contents: if model.vertices.is_empty() {
+                        &[0u8; std::mem::size_of::<SkinVertex>()]
+                    } else {
+                        bytemuck::cast_slice(&model.vertices)
+                    },
+                    usage: wgpu::BufferUsages::VERTEX,
+                }),
+                None,
+            ),
+            SkinPath::Cpu => (
+                device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("ik model vertices (skinned on the CPU)"),
+                    size: (model.vertices.len().max(1) * std::mem::size_of::<PreskinnedVertex>())
+                        as u64,
+                    usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                }),
+                Some(CpuSkin {
+                    source: model.vertices.clone(),
+                    skinned: Vec::with_capacity(model.vertices.len()),
+                }),
+            ),
+        }
+    }
+
+    /// The bind group of material `m`: its uniform, its texture (from `textures`; white
+    /// without one) and the sampler.
+    fn material_group(
+        &self,
+        device: &wgpu::Device,
+        m: &MeshMaterial,
+        textures: &[Option<wgpu::TextureView>],
+    ) -> wgpu::BindGroup {
+        let own = m
+            .texture
+            .and_then(|t| textures.get(t))
+            .and_then(Option::as_ref);
+        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("ik material"),
+            contents: bytemuck::bytes_of(&MaterialUniform {
+                base_color: m.base_color,
+                params: [u32::from(m.double_sided), 0, 0, 0],
+            }),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("ik material bind group"),
+            layout: &self.material_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniform.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(own.unwrap_or(&self.white)),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::Sampler(&self.sampler),
+                },
+            ],
+        })
+    }
+}
+
+/// Uploads texture `t` with its mip levels, leaving out levels larger than `max_side`; `None`
+/// when none is small enough.
+fn upload_texture(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    t: &MeshTexture,
+    max_side: u32,
+) -> Option<wgpu::TextureView> {
+    // Skip levels larger than the device allows.
+    let levels: Vec<_> = t
+        .levels
+        .iter()
+        .skip_while(|l| l.width() > max_side || l.height() > max_side)
+        .collect();
+    let first = levels.first()?;
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("ik base colour"),
+        size: wgpu::Extent3d {
+            width: first.width(),
+            height: first.height(),
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: levels.len() as u32,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8UnormSrgb,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    for (mip, level) in levels.iter().enumerate() {
+        queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: &texture,
+                mip_level: mip as u32,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            level.as_raw(),
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(4 * level.width()),
+                rows_per_image: Some(level.height()),
+            },
+            wgpu::Extent3d {
+                width: level.width(),
+                height: level.height(),
+                depth_or_array_layers: 1,
+            },
+        );
+    }
+    Some(texture.create_view(&wgpu::TextureViewDescriptor::default()))
 }
