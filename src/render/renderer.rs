@@ -189,6 +189,248 @@ struct PipelineSpec<'a> {
     blend: Option<wgpu::BlendState>,
 }
 
+/// What a pipeline draws into: the colour format and the sample count.
+#[derive(Clone, Copy)]
+struct Target {
+    colour_format: wgpu::TextureFormat,
+    sample_count: u32,
+}
+
+/// The per-frame uniform buffer, its bind group layout (group 0 of every pipeline) and its
+/// bind group.
+fn frame_bindings(device: &wgpu::Device) -> (wgpu::Buffer, wgpu::BindGroupLayout, wgpu::BindGroup) {
+    let frame_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("ik frame uniforms"),
+        size: std::mem::size_of::<FrameUniforms>() as u64,
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let layout =
+        device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("ik frame layout"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: wgpu::BufferSize::new(
+                        std::mem::size_of::<FrameUniforms>() as u64
+                    ),
+                },
+                count: None,
+            }],
+        });
+    let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("ik frame bind group"),
+        layout: &layout,
+        entries: &[wgpu::BindGroupEntry {
+            binding: 0,
+            resource: frame_buffer.as_entire_binding(),
+        }],
+    });
+    (frame_buffer, layout, bind_group)
+}
+
+/// A triangle-list pipeline as `spec` says, drawing into `target` with [`DEPTH_FORMAT`] depth.
+fn create_pipeline(
+    device: &wgpu::Device,
+    target: Target,
+    spec: PipelineSpec<'_>,
+) -> wgpu::RenderPipeline {
+    let Target {
+        colour_format,
+        sample_count,
+    } = target;
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(spec.label),
+        layout: Some(spec.layout),
+        vertex: wgpu::VertexState {
+            module: spec.module,
+            entry_point: Some(spec.vs),
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+            buffers: spec.buffers,
+        },
+        primitive: wgpu::PrimitiveState {
+            topology: wgpu::PrimitiveTopology::TriangleList,
+            strip_index_format: None,
+            front_face: wgpu::FrontFace::Ccw,
+            cull_mode: spec.cull,
+            unclipped_depth: false,
+            polygon_mode: wgpu::PolygonMode::Fill,
+            conservative: false,
+        },
+        depth_stencil: Some(wgpu::DepthStencilState {
+            format: DEPTH_FORMAT,
+            depth_write_enabled: Some(spec.depth_write),
+            depth_compare: Some(spec.depth_compare),
+            stencil: wgpu::StencilState::default(),
+            bias: wgpu::DepthBiasState::default(),
+        }),
+        multisample: wgpu::MultisampleState {
+            count: sample_count,
+            mask: !0,
+            alpha_to_coverage_enabled: false,
+        },
+        fragment: Some(wgpu::FragmentState {
+            module: spec.module,
+            entry_point: Some(spec.fs),
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+            targets: &[Some(wgpu::ColorTargetState {
+                format: colour_format,
+                blend: spec.blend,
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+/// A shader module from WGSL source.
+fn shader_module(
+    device: &wgpu::Device,
+    label: &'static str,
+    source: &'static str,
+) -> wgpu::ShaderModule {
+    device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(label),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    })
+}
+
+/// The scene's pipelines: background, solids, translucent triangles and lines.
+fn scene_pipelines(
+    device: &wgpu::Device,
+    pipeline_layout: &wgpu::PipelineLayout,
+    target: Target,
+) -> [wgpu::RenderPipeline; 4] {
+    let background_module = shader_module(device, "background.wgsl", super::BACKGROUND_WGSL);
+    let mesh_module = shader_module(device, "mesh.wgsl", super::MESH_WGSL);
+    let line_module = shader_module(device, "line.wgsl", super::LINE_WGSL);
+    let pipeline = |spec: PipelineSpec<'_>| create_pipeline(device, target, spec);
+    let background = pipeline(PipelineSpec {
+        label: "ik background",
+        layout: pipeline_layout,
+        module: &background_module,
+        vs: "vs_main",
+        fs: "fs_main",
+        buffers: &[],
+        cull: None,
+        depth_write: false,
+        depth_compare: wgpu::CompareFunction::Always,
+        blend: None,
+    });
+    let solids = pipeline(PipelineSpec {
+        label: "ik solids",
+        layout: pipeline_layout,
+        module: &mesh_module,
+        vs: "vs_solid",
+        fs: "fs_solid",
+        buffers: &[
+            Some(wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<Vertex>() as u64,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &MESH_VERTEX_ATTRIBUTES,
+            }),
+            Some(wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<MeshInstance>() as u64,
+                step_mode: wgpu::VertexStepMode::Instance,
+                attributes: &MESH_INSTANCE_ATTRIBUTES,
+            }),
+        ],
+        cull: Some(wgpu::Face::Back),
+        depth_write: true,
+        depth_compare: wgpu::CompareFunction::Less,
+        blend: None,
+    });
+    let tris = pipeline(PipelineSpec {
+        label: "ik translucent triangles",
+        layout: pipeline_layout,
+        module: &mesh_module,
+        vs: "vs_tri",
+        fs: "fs_tri",
+        buffers: &[Some(wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<TriVertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &TRI_ATTRIBUTES,
+        })],
+        cull: None,
+        depth_write: false,
+        depth_compare: wgpu::CompareFunction::LessEqual,
+        blend: Some(BLEND),
+    });
+    let lines = pipeline(PipelineSpec {
+        label: "ik lines",
+        layout: pipeline_layout,
+        module: &line_module,
+        vs: "vs_line",
+        fs: "fs_line",
+        buffers: &[Some(wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<LineInstance>() as u64,
+            step_mode: wgpu::VertexStepMode::Instance,
+            attributes: &LINE_ATTRIBUTES,
+        })],
+        cull: None,
+        depth_write: false,
+        depth_compare: wgpu::CompareFunction::LessEqual,
+        blend: Some(BLEND),
+    });
+
+    [background, solids, tris, lines]
+}
+
+/// The skinned-mesh pipeline for `resources`' path; `frame_layout` is group 0.
+fn skin_pipeline(
+    device: &wgpu::Device,
+    frame_layout: &wgpu::BindGroupLayout,
+    resources: &SkinResources,
+    target: Target,
+) -> wgpu::RenderPipeline {
+    let module = shader_module(device, "skin.wgsl", super::SKIN_WGSL);
+    let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("ik skin pipeline layout"),
+        bind_group_layouts: &[
+            Some(frame_layout),
+            Some(&resources.palette_layout),
+            Some(&resources.material_layout),
+        ],
+        immediate_size: 0,
+    });
+    create_pipeline(
+        device,
+        target,
+        PipelineSpec {
+            label: "ik skinned meshes",
+            layout: &layout,
+            module: &module,
+            vs: match resources.path {
+                SkinPath::Gpu => "vs_skin",
+                SkinPath::Cpu => "vs_preskinned",
+            },
+            fs: "fs_skin",
+            buffers: &[Some(match resources.path {
+                SkinPath::Gpu => wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<SkinVertex>() as u64,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &SKIN_VERTEX_ATTRIBUTES,
+                },
+                SkinPath::Cpu => wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<PreskinnedVertex>() as u64,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &PRESKINNED_VERTEX_ATTRIBUTES,
+                },
+            })],
+            // Files mix windings (negative scale, double-sided materials): lit from
+            // both sides, nothing culled.
+            cull: None,
+            depth_write: true,
+            depth_compare: wgpu::CompareFunction::Less,
+            blend: None,
+        },
+    )
+}
+
 impl Renderer {
     /// A renderer drawing into `colour_format` targets without multisampling.
     #[must_use]
@@ -254,214 +496,24 @@ impl Renderer {
         sample_count: u32,
     ) -> Self {
         let sample_count = sample_count.max(1);
-        let frame_buffer = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("ik frame uniforms"),
-            size: std::mem::size_of::<FrameUniforms>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("ik frame layout"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: false,
-                    min_binding_size: wgpu::BufferSize::new(
-                        std::mem::size_of::<FrameUniforms>() as u64
-                    ),
-                },
-                count: None,
-            }],
-        });
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("ik frame bind group"),
-            layout: &layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: frame_buffer.as_entire_binding(),
-            }],
-        });
+        let (frame_buffer, layout, bind_group) = frame_bindings(device);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("ik pipeline layout"),
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let module = |label: &'static str, source: &'static str| {
-            device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(label),
-                source: wgpu::ShaderSource::Wgsl(source.into()),
-            })
+        let target = Target {
+            colour_format,
+            sample_count,
         };
-        let background_module = module("background.wgsl", super::BACKGROUND_WGSL);
-        let mesh_module = module("mesh.wgsl", super::MESH_WGSL);
-        let line_module = module("line.wgsl", super::LINE_WGSL);
-        let skin_resources =
-            skin_queue.map(|(queue, path)| SkinResources::new(device, queue, path));
-        let skin_module = skin_resources
-            .as_ref()
-            .map(|_| module("skin.wgsl", super::SKIN_WGSL));
-        let skin_pipeline_layout = skin_resources.as_ref().map(|r| {
-            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("ik skin pipeline layout"),
-                bind_group_layouts: &[
-                    Some(&layout),
-                    Some(&r.palette_layout),
-                    Some(&r.material_layout),
-                ],
-                immediate_size: 0,
-            })
-        });
-
-        let pipeline = |spec: PipelineSpec<'_>| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(spec.label),
-                layout: Some(spec.layout),
-                vertex: wgpu::VertexState {
-                    module: spec.module,
-                    entry_point: Some(spec.vs),
-                    compilation_options: wgpu::PipelineCompilationOptions::default(),
-                    buffers: spec.buffers,
-                },
-                primitive: wgpu::PrimitiveState {
-                    topology: wgpu::PrimitiveTopology::TriangleList,
-                    strip_index_format: None,
-                    front_face: wgpu::FrontFace::Ccw,
-                    cull_mode: spec.cull,
-                    unclipped_depth: false,
-                    polygon_mode: wgpu::PolygonMode::Fill,
-                    conservative: false,
-                },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(spec.depth_write),
-                    depth_compare: Some(spec.depth_compare),
-                    stencil: wgpu::StencilState::default(),
-                    bias: wgpu::DepthBiasState::default(),
-                }),
-                multisample: wgpu::MultisampleState {
-                    count: sample_count,
-                    mask: !0,
-                    alpha_to_coverage_enabled: false,
-                },
-                fragment: Some(wgpu::FragmentState {
-                    module: spec.module,
-                    entry_point: Some(spec.fs),
-                    compilation_options: wgpu::PipelineCompilationOptions::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: colour_format,
-                        blend: spec.blend,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        };
-
-        let background = pipeline(PipelineSpec {
-            label: "ik background",
-            layout: &pipeline_layout,
-            module: &background_module,
-            vs: "vs_main",
-            fs: "fs_main",
-            buffers: &[],
-            cull: None,
-            depth_write: false,
-            depth_compare: wgpu::CompareFunction::Always,
-            blend: None,
-        });
-        let solids = pipeline(PipelineSpec {
-            label: "ik solids",
-            layout: &pipeline_layout,
-            module: &mesh_module,
-            vs: "vs_solid",
-            fs: "fs_solid",
-            buffers: &[
-                Some(wgpu::VertexBufferLayout {
-                    array_stride: std::mem::size_of::<Vertex>() as u64,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &MESH_VERTEX_ATTRIBUTES,
-                }),
-                Some(wgpu::VertexBufferLayout {
-                    array_stride: std::mem::size_of::<MeshInstance>() as u64,
-                    step_mode: wgpu::VertexStepMode::Instance,
-                    attributes: &MESH_INSTANCE_ATTRIBUTES,
-                }),
-            ],
-            cull: Some(wgpu::Face::Back),
-            depth_write: true,
-            depth_compare: wgpu::CompareFunction::Less,
-            blend: None,
-        });
-        let tris = pipeline(PipelineSpec {
-            label: "ik translucent triangles",
-            layout: &pipeline_layout,
-            module: &mesh_module,
-            vs: "vs_tri",
-            fs: "fs_tri",
-            buffers: &[Some(wgpu::VertexBufferLayout {
-                array_stride: std::mem::size_of::<TriVertex>() as u64,
-                step_mode: wgpu::VertexStepMode::Vertex,
-                attributes: &TRI_ATTRIBUTES,
-            })],
-            cull: None,
-            depth_write: false,
-            depth_compare: wgpu::CompareFunction::LessEqual,
-            blend: Some(BLEND),
-        });
-        let lines = pipeline(PipelineSpec {
-            label: "ik lines",
-            layout: &pipeline_layout,
-            module: &line_module,
-            vs: "vs_line",
-            fs: "fs_line",
-            buffers: &[Some(wgpu::VertexBufferLayout {
-                array_stride: std::mem::size_of::<LineInstance>() as u64,
-                step_mode: wgpu::VertexStepMode::Instance,
-                attributes: &LINE_ATTRIBUTES,
-            })],
-            cull: None,
-            depth_write: false,
-            depth_compare: wgpu::CompareFunction::LessEqual,
-            blend: Some(BLEND),
-        });
-
-        let skin = match (skin_resources, &skin_module, &skin_pipeline_layout) {
-            (Some(resources), Some(module), Some(layout)) => Some((
-                pipeline(PipelineSpec {
-                    label: "ik skinned meshes",
-                    layout,
-                    module,
-                    vs: match resources.path {
-                        SkinPath::Gpu => "vs_skin",
-                        SkinPath::Cpu => "vs_preskinned",
-                    },
-                    fs: "fs_skin",
-                    buffers: &[Some(match resources.path {
-                        SkinPath::Gpu => wgpu::VertexBufferLayout {
-                            array_stride: std::mem::size_of::<SkinVertex>() as u64,
-                            step_mode: wgpu::VertexStepMode::Vertex,
-                            attributes: &SKIN_VERTEX_ATTRIBUTES,
-                        },
-                        SkinPath::Cpu => wgpu::VertexBufferLayout {
-                            array_stride: std::mem::size_of::<PreskinnedVertex>() as u64,
-                            step_mode: wgpu::VertexStepMode::Vertex,
-                            attributes: &PRESKINNED_VERTEX_ATTRIBUTES,
-                        },
-                    })],
-                    // Files mix windings (negative scale, double-sided materials): lit from
-                    // both sides, nothing culled.
-                    cull: None,
-                    depth_write: true,
-                    depth_compare: wgpu::CompareFunction::Less,
-                    blend: None,
-                }),
+        let [background, solids, tris, lines] = scene_pipelines(device, &pipeline_layout, target);
+        let skin = skin_queue.map(|(queue, path)| {
+            let resources = SkinResources::new(device, queue, path);
+            (
+                skin_pipeline(device, &layout, &resources, target),
                 resources,
-            )),
-            _ => None,
-        };
+            )
+        });
 
         let (vertices, mesh_ranges) = build_meshes();
         let unit_meshes = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
