@@ -67,6 +67,20 @@ enum Drag {
 /// The angle step of a rotation drag with Shift held (15°).
 const ROTATION_STEP: f32 = std::f32::consts::PI / 12.0;
 
+/// The keys and wheel the viewport reads each frame.
+#[derive(Clone, Copy, Debug)]
+struct Keys {
+    shift: bool,
+    /// Ctrl (Cmd on macOS): snapping.
+    ctrl: bool,
+    /// Wheel, in points.
+    scroll: f32,
+    /// An axis held down (X / Y / Z).
+    axis: Option<Axis>,
+    /// F was pressed.
+    frame: bool,
+}
+
 /// What the viewport's input produced this frame.
 #[derive(Debug, Default)]
 pub struct ViewportInput {
@@ -425,93 +439,26 @@ impl Viewport {
                 pointer.and_then(|p| pick(&self.scene, self.ray_at(p)).map(|h| h.target));
         }
 
-        let (shift, ctrl, scroll, keys_axis, f_pressed) = ui.input(|i| {
-            (
-                i.modifiers.shift,
-                i.modifiers.command,
-                i.smooth_scroll_delta.y,
-                key_axis(i),
-                i.key_pressed(egui::Key::F),
-            )
+        let keys = ui.input(|i| Keys {
+            shift: i.modifiers.shift,
+            ctrl: i.modifiers.command,
+            scroll: i.smooth_scroll_delta.y,
+            axis: key_axis(i),
+            frame: i.key_pressed(egui::Key::F),
         });
-        self.snapping = ctrl && matches!(self.drag, Some(Drag::Goal { .. }));
+        self.snapping = keys.ctrl && matches!(self.drag, Some(Drag::Goal { .. }));
         let typing = ui.ctx().egui_wants_keyboard_input();
 
         if response.drag_started() {
             let middle = response.dragged_by(egui::PointerButton::Middle);
             // pick where the button went down, not where the drag threshold was crossed
             let origin = ui.input(|i| i.pointer.press_origin()).or(pointer);
-            let hit = origin.and_then(|p| pick(&self.scene, self.ray_at(p)));
-            self.drag = match hit.map(|h| h.target) {
-                Some(
-                    PickTarget::Goal(m)
-                    | PickTarget::GoalAxis { goal: m, .. }
-                    | PickTarget::GoalRing { goal: m, .. },
-                ) if !middle && !shift && doc.goals[self.marker_goal[m]].pinned => {
-                    // a pinned goal holds still: select it, drag nothing
-                    out.commands
-                        .push(Command::Select(Selection::Goal(self.marker_goal[m])));
-                    None
-                }
-                Some(PickTarget::GoalRing { goal: m, axis }) if !middle => {
-                    let goal = self.marker_goal[m];
-                    let g = &doc.goals[goal];
-                    out.commands.push(Command::Select(Selection::Goal(goal)));
-                    let axis = match axis {
-                        Some(a) => g.orientation.as_quat() * a.unit(),
-                        None => self.camera.backward(),
-                    };
-                    let centre = v3(g.position);
-                    let start_angle = origin
-                        .and_then(|p| ring_angle(self.ray_at(p), centre, axis))
-                        .unwrap_or(0.0);
-                    Some(Drag::Rotate {
-                        goal,
-                        axis,
-                        start: g.orientation,
-                        start_angle,
-                    })
-                }
-                Some(PickTarget::Goal(m) | PickTarget::GoalAxis { goal: m, .. })
-                    if !middle && !shift =>
-                {
-                    let goal = self.marker_goal[m];
-                    let axis = match hit.map(|h| h.target) {
-                        Some(PickTarget::GoalAxis { axis, .. }) => Some(axis),
-                        _ => None,
-                    };
-                    out.commands.push(Command::Select(Selection::Goal(goal)));
-                    let start = v3(doc.goals[goal].position);
-                    let chain_plane = if edit.plane_lock {
-                        chain_plane(doc, goal)
-                    } else {
-                        None
-                    };
-                    let (plane_point, normal) =
-                        chain_plane.unwrap_or((start, self.camera.backward()));
-                    let on_plane = origin
-                        .and_then(|p| self.ray_at(p).hit_plane(plane_point, normal))
-                        .unwrap_or(start);
-                    Some(Drag::Goal {
-                        goal,
-                        axis,
-                        start,
-                        plane_point,
-                        plane_normal: normal,
-                        grab: start - on_plane,
-                        axis_grab: 0.0,
-                        last_axis: None,
-                        chain_plane,
-                    })
-                }
-                _ if middle || shift => Some(Drag::Pan),
-                _ => Some(Drag::Orbit),
-            };
+            self.drag = self.begin_drag(origin, middle, keys.shift, doc, edit, &mut out.commands);
         }
 
         if response.dragged() {
             let d = response.drag_delta();
-            match &mut self.drag {
+            match self.drag {
                 Some(Drag::Orbit) => {
                     self.camera.orbit(d.x, d.y);
                     out.animating = true;
@@ -523,93 +470,13 @@ impl Viewport {
                 }
                 Some(Drag::Goal { .. }) => {
                     if let Some(p) = pointer {
-                        let ray = self.ray_at(p);
-                        let world_per_pixel = self.camera.world_per_pixel(self.size().y);
-                        let backward = self.camera.backward();
-                        if let Some(Drag::Goal {
-                            goal,
-                            axis,
-                            start,
-                            plane_point,
-                            plane_normal,
-                            grab,
-                            axis_grab,
-                            last_axis,
-                            chain_plane,
-                        }) = &mut self.drag
-                        {
-                            let current = v3(doc.goals[*goal].position);
-                            let constraint = keys_axis.or(*axis);
-                            if constraint != *last_axis {
-                                // re-anchor at the goal's current place
-                                *start = current;
-                                let (pp, pn) = chain_plane.unwrap_or((current, backward));
-                                *plane_point = pp;
-                                *plane_normal = pn;
-                                let on_plane = ray.hit_plane(pp, pn).unwrap_or(current);
-                                *grab = current - on_plane;
-                                if let Some(a) = constraint {
-                                    *axis_grab =
-                                        ray.closest_on_line(current, a.unit()).unwrap_or(0.0);
-                                }
-                                *last_axis = constraint;
-                            }
-                            // wheel while dragging: depth along the view direction
-                            if scroll != 0.0 && constraint.is_none() && chain_plane.is_none() {
-                                *plane_point -= backward * scroll * world_per_pixel;
-                            }
-                            let new = match constraint {
-                                Some(a) => ray
-                                    .closest_on_line(*start, a.unit())
-                                    .map(|s| *start + a.unit() * (s - *axis_grab)),
-                                None => ray
-                                    .hit_plane(*plane_point, *plane_normal)
-                                    .map(|h| h + *grab),
-                            };
-                            // Ctrl: onto the grid (in the chain's plane when there is one)
-                            let new = match (new, ctrl) {
-                                (Some(p), true) => Some(snap_to_grid(
-                                    p,
-                                    edit.snap_step as f32,
-                                    chain_plane.filter(|_| constraint.is_none()),
-                                )),
-                                (p, _) => p,
-                            };
-                            if let Some(new) = new.filter(|v| v.is_finite()) {
-                                if new != current {
-                                    out.commands.push(Command::MoveGoal {
-                                        goal: *goal,
-                                        position: new.as_dvec3(),
-                                    });
-                                }
-                            }
-                        }
+                        self.drag_goal(p, keys, doc, edit, &mut out.commands);
                     }
                     out.dragging = true;
                 }
-                Some(Drag::Rotate {
-                    goal,
-                    axis,
-                    start,
-                    start_angle,
-                }) => {
-                    let (goal, axis, start, start_angle) = (*goal, *axis, *start, *start_angle);
+                Some(Drag::Rotate { .. }) => {
                     if let Some(p) = pointer {
-                        let centre = v3(doc.goals[goal].position);
-                        if let Some(a) = ring_angle(self.ray_at(p), centre, axis) {
-                            let mut turn = a - start_angle;
-                            if shift {
-                                turn = (turn / ROTATION_STEP).round() * ROTATION_STEP;
-                            }
-                            let q = glam::DQuat::from_axis_angle(axis.as_dvec3(), f64::from(turn))
-                                * start;
-                            if q != doc.goals[goal].orientation {
-                                out.commands.push(Command::SetGoalOrientation {
-                                    goal,
-                                    orientation: q,
-                                });
-                            }
-                        }
+                        self.drag_rotate(p, keys.shift, doc, &mut out.commands);
                     }
                     out.dragging = true;
                 }
@@ -621,39 +488,223 @@ impl Viewport {
         }
 
         if response.clicked() {
-            let hit = pointer.and_then(|p| pick(&self.scene, self.ray_at(p)));
-            let sel = match hit.map(|h| h.target) {
-                Some(
-                    PickTarget::Goal(m)
-                    | PickTarget::GoalAxis { goal: m, .. }
-                    | PickTarget::GoalRing { goal: m, .. },
-                ) => Selection::Goal(self.marker_goal[m]),
-                Some(PickTarget::Joint(j)) => Selection::Joint(j),
-                // a bone hanging from a fixed helper node (a root, an armature) selects the
-                // joint it leads to
-                Some(PickTarget::Bone { parent, child }) => {
-                    if doc.rig().dof_range(parent).is_empty() {
-                        Selection::Joint(child)
-                    } else {
-                        Selection::Joint(parent)
-                    }
-                }
-                None => Selection::None,
-            };
+            let sel = self.clicked(pointer, doc);
             out.commands.push(Command::Select(sel));
         }
 
-        if response.hovered() && scroll != 0.0 && !matches!(self.drag, Some(Drag::Goal { .. })) {
-            self.camera.zoom((scroll * 0.0025).exp());
+        if response.hovered() && keys.scroll != 0.0 && !matches!(self.drag, Some(Drag::Goal { .. }))
+        {
+            self.camera.zoom((keys.scroll * 0.0025).exp());
             out.animating = true;
         }
-        if f_pressed && !typing {
+        if keys.frame && !typing {
             out.commands.push(Command::FrameCamera);
         }
         if out.dragging {
             out.animating = true;
         }
         out
+    }
+
+    /// What a drag starting at `origin` (window points) grabs: a goal (moved, or turned by a
+    /// ring), else the camera (orbit, or pan with the middle button or Shift). Grabbing a goal
+    /// selects it.
+    fn begin_drag(
+        &self,
+        origin: Option<egui::Pos2>,
+        middle: bool,
+        shift: bool,
+        doc: &Document,
+        edit: &EditOptions,
+        commands: &mut Vec<Command>,
+    ) -> Option<Drag> {
+        let hit = origin.and_then(|p| pick(&self.scene, self.ray_at(p)));
+        match hit.map(|h| h.target) {
+            Some(
+                PickTarget::Goal(m)
+                | PickTarget::GoalAxis { goal: m, .. }
+                | PickTarget::GoalRing { goal: m, .. },
+            ) if !middle && !shift && doc.goals[self.marker_goal[m]].pinned => {
+                // a pinned goal holds still: select it, drag nothing
+                commands.push(Command::Select(Selection::Goal(self.marker_goal[m])));
+                None
+            }
+            Some(PickTarget::GoalRing { goal: m, axis }) if !middle => {
+                let goal = self.marker_goal[m];
+                let g = &doc.goals[goal];
+                commands.push(Command::Select(Selection::Goal(goal)));
+                let axis = match axis {
+                    Some(a) => g.orientation.as_quat() * a.unit(),
+                    None => self.camera.backward(),
+                };
+                let centre = v3(g.position);
+                let start_angle = origin
+                    .and_then(|p| ring_angle(self.ray_at(p), centre, axis))
+                    .unwrap_or(0.0);
+                Some(Drag::Rotate {
+                    goal,
+                    axis,
+                    start: g.orientation,
+                    start_angle,
+                })
+            }
+            Some(PickTarget::Goal(m) | PickTarget::GoalAxis { goal: m, .. })
+                if !middle && !shift =>
+            {
+                let goal = self.marker_goal[m];
+                let axis = match hit.map(|h| h.target) {
+                    Some(PickTarget::GoalAxis { axis, .. }) => Some(axis),
+                    _ => None,
+                };
+                commands.push(Command::Select(Selection::Goal(goal)));
+                let start = v3(doc.goals[goal].position);
+                let chain_plane = if edit.plane_lock {
+                    chain_plane(doc, goal)
+                } else {
+                    None
+                };
+                let (plane_point, normal) = chain_plane.unwrap_or((start, self.camera.backward()));
+                let on_plane = origin
+                    .and_then(|p| self.ray_at(p).hit_plane(plane_point, normal))
+                    .unwrap_or(start);
+                Some(Drag::Goal {
+                    goal,
+                    axis,
+                    start,
+                    plane_point,
+                    plane_normal: normal,
+                    grab: start - on_plane,
+                    axis_grab: 0.0,
+                    last_axis: None,
+                    chain_plane,
+                })
+            }
+            _ if middle || shift => Some(Drag::Pan),
+            _ => Some(Drag::Orbit),
+        }
+    }
+
+    /// Moves the dragged goal after the pointer at `p`: in its plane, along an axis (an arrow
+    /// or a held X / Y / Z), deeper with the wheel, onto the grid with Ctrl.
+    fn drag_goal(
+        &mut self,
+        p: egui::Pos2,
+        keys: Keys,
+        doc: &Document,
+        edit: &EditOptions,
+        commands: &mut Vec<Command>,
+    ) {
+        let ray = self.ray_at(p);
+        let world_per_pixel = self.camera.world_per_pixel(self.size().y);
+        let backward = self.camera.backward();
+        let Some(Drag::Goal {
+            goal,
+            axis,
+            start,
+            plane_point,
+            plane_normal,
+            grab,
+            axis_grab,
+            last_axis,
+            chain_plane,
+        }) = &mut self.drag
+        else {
+            return;
+        };
+        let current = v3(doc.goals[*goal].position);
+        let constraint = keys.axis.or(*axis);
+        if constraint != *last_axis {
+            // re-anchor at the goal's current place
+            *start = current;
+            let (pp, pn) = chain_plane.unwrap_or((current, backward));
+            *plane_point = pp;
+            *plane_normal = pn;
+            let on_plane = ray.hit_plane(pp, pn).unwrap_or(current);
+            *grab = current - on_plane;
+            if let Some(a) = constraint {
+                *axis_grab = ray.closest_on_line(current, a.unit()).unwrap_or(0.0);
+            }
+            *last_axis = constraint;
+        }
+        // wheel while dragging: depth along the view direction
+        if keys.scroll != 0.0 && constraint.is_none() && chain_plane.is_none() {
+            *plane_point -= backward * keys.scroll * world_per_pixel;
+        }
+        let new = match constraint {
+            Some(a) => ray
+                .closest_on_line(*start, a.unit())
+                .map(|s| *start + a.unit() * (s - *axis_grab)),
+            None => ray
+                .hit_plane(*plane_point, *plane_normal)
+                .map(|h| h + *grab),
+        };
+        // Ctrl: onto the grid (in the chain's plane when there is one)
+        let new = match (new, keys.ctrl) {
+            (Some(p), true) => Some(snap_to_grid(
+                p,
+                edit.snap_step as f32,
+                chain_plane.filter(|_| constraint.is_none()),
+            )),
+            (p, _) => p,
+        };
+        if let Some(new) = new.filter(|v| v.is_finite()) {
+            if new != current {
+                commands.push(Command::MoveGoal {
+                    goal: *goal,
+                    position: new.as_dvec3(),
+                });
+            }
+        }
+    }
+
+    /// Turns the goal dragged by a ring after the pointer at `p` (in 15° steps with Shift).
+    fn drag_rotate(&self, p: egui::Pos2, shift: bool, doc: &Document, commands: &mut Vec<Command>) {
+        let Some(Drag::Rotate {
+            goal,
+            axis,
+            start,
+            start_angle,
+        }) = self.drag
+        else {
+            return;
+        };
+        let centre = v3(doc.goals[goal].position);
+        if let Some(a) = ring_angle(self.ray_at(p), centre, axis) {
+            let mut turn = a - start_angle;
+            if shift {
+                turn = (turn / ROTATION_STEP).round() * ROTATION_STEP;
+            }
+            let q = glam::DQuat::from_axis_angle(axis.as_dvec3(), f64::from(turn)) * start;
+            if q != doc.goals[goal].orientation {
+                commands.push(Command::SetGoalOrientation {
+                    goal,
+                    orientation: q,
+                });
+            }
+        }
+    }
+
+    /// What a click at `pointer` selects: a goal, a joint, a bone's joint, or nothing.
+    fn clicked(&self, pointer: Option<egui::Pos2>, doc: &Document) -> Selection {
+        let hit = pointer.and_then(|p| pick(&self.scene, self.ray_at(p)));
+        match hit.map(|h| h.target) {
+            Some(
+                PickTarget::Goal(m)
+                | PickTarget::GoalAxis { goal: m, .. }
+                | PickTarget::GoalRing { goal: m, .. },
+            ) => Selection::Goal(self.marker_goal[m]),
+            Some(PickTarget::Joint(j)) => Selection::Joint(j),
+            // a bone hanging from a fixed helper node (a root, an armature) selects the
+            // joint it leads to
+            Some(PickTarget::Bone { parent, child }) => {
+                if doc.rig().dof_range(parent).is_empty() {
+                    Selection::Joint(child)
+                } else {
+                    Selection::Joint(parent)
+                }
+            }
+            None => Selection::None,
+        }
     }
 
     /// Draws the scene (after the frame's IK step) into the rect [`Self::input`] reserved.
@@ -663,6 +714,19 @@ impl Viewport {
         self.fill_palette(doc);
         let painter = ui.painter_at(rect);
         let ppp = ui.ctx().pixels_per_point();
+        self.render_scene(&painter, rect, ppp, doc);
+        self.paint_texts(&painter, doc, input, rect);
+    }
+
+    /// Renders the scene into the viewport's texture and shows it in `rect` (uploading a new
+    /// mesh model first), or says there is no GPU renderer.
+    fn render_scene(
+        &mut self,
+        painter: &egui::Painter,
+        rect: egui::Rect,
+        ppp: f32,
+        doc: &Document,
+    ) {
         if let Some(gpu) = &mut self.gpu {
             let size = [
                 (rect.width() * ppp).round().max(1.0) as u32,
@@ -731,6 +795,16 @@ impl Viewport {
                 egui::Color32::GRAY,
             );
         }
+    }
+
+    /// The hints, the lab's note and what the pointer is over.
+    fn paint_texts(
+        &self,
+        painter: &egui::Painter,
+        doc: &Document,
+        input: &ViewportInput,
+        rect: egui::Rect,
+    ) {
         // hints and the hovered item
         let hint = if input.dragging {
             "drag: view plane | X / Y / Z or an arrow: along that axis | wheel: depth"
