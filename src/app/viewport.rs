@@ -91,22 +91,37 @@ pub struct ViewportInput {
     pub animating: bool,
 }
 
+/// Framing the rig again while the viewport settles to its size (the panels take a few frames
+/// to lay out).
+#[derive(Debug, Clone, Copy)]
+struct Framing {
+    /// Frames left in which a change of the viewport's size frames the rig again.
+    settle: u8,
+    /// The viewport's rectangle when the rig was last framed.
+    framed_for: egui::Rect,
+}
+
+/// The goal handles of a frame.
+#[derive(Debug, Default)]
+struct GoalHandles {
+    markers: Vec<GoalMarker>,
+    /// The document's goal index of each marker.
+    goal_of: Vec<usize>,
+    /// Per goal of the document: marked unreachable by the chase.
+    unreachable: Vec<bool>,
+}
+
 /// The viewport widget's state.
 pub struct Viewport {
     pub camera: Camera,
     /// Ctrl is held during a goal drag: the goal snaps to the grid (the status bar says so).
     pub snapping: bool,
-    /// Frames left in which a change of the viewport's size frames the rig again.
-    frame_settle: u8,
-    /// The viewport's rectangle when the rig was last framed.
-    framed_for: egui::Rect,
+    /// Framing the rig again while the viewport settles to its size.
+    framing: Framing,
     gpu: Option<Gpu>,
     scene: SceneView,
-    markers: Vec<GoalMarker>,
-    /// Document goal index of each marker.
-    marker_goal: Vec<usize>,
-    /// Per goal of the document: marked unreachable by the chase.
-    unreachable: Vec<bool>,
+    /// The goal handles drawn this frame.
+    handles: GoalHandles,
     drag: Option<Drag>,
     hovered: Option<PickTarget>,
     /// Where the viewport was drawn last (points).
@@ -218,12 +233,12 @@ impl Viewport {
             camera: Camera::new(Up::Y),
             gpu,
             scene: SceneView::new(),
-            markers: Vec::new(),
-            marker_goal: Vec::new(),
-            unreachable: Vec::new(),
+            handles: GoalHandles::default(),
             snapping: false,
-            frame_settle: 0,
-            framed_for: egui::Rect::NOTHING,
+            framing: Framing {
+                settle: 0,
+                framed_for: egui::Rect::NOTHING,
+            },
             drag: None,
             hovered: None,
             rect: egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1280.0, 720.0)),
@@ -266,16 +281,16 @@ impl Viewport {
 
     /// Which goals (the document's indices) the chase marked unreachable: drawn red.
     pub fn mark_unreachable(&mut self, marks: &[bool]) {
-        self.unreachable.clear();
-        self.unreachable.extend_from_slice(marks);
+        self.handles.unreachable.clear();
+        self.handles.unreachable.extend_from_slice(marks);
     }
 
     /// Points the camera at the whole rig (and picks its up axis).
     pub fn frame_rig(&mut self, doc: &Document) {
         // framed again while the window's layout settles (panels take their sizes over the
         // first frames), so the rig ends up inside the viewport that is finally shown
-        self.frame_settle = 12;
-        self.framed_for = self.rect;
+        self.framing.settle = 12;
+        self.framing.framed_for = self.rect;
         let up = guess_up(doc.rig(), doc.world(), doc.frames());
         if up != self.camera.up {
             self.camera = Camera::new(up);
@@ -305,24 +320,24 @@ impl Viewport {
     }
 
     fn fill_scene(&mut self, doc: &Document) {
-        self.markers.clear();
-        self.marker_goal.clear();
+        self.handles.markers.clear();
+        self.handles.goal_of.clear();
         for (k, g) in doc.goals.iter().enumerate() {
             if g.enabled {
-                self.markers.push(GoalMarker {
+                self.handles.markers.push(GoalMarker {
                     effector: g.effector,
                     point: g.point,
                     rings: (g.mode == GoalMode::Pose && !g.pinned && !g.pole)
                         .then_some(g.orientation),
                     position: g.position,
-                    unreachable: self.unreachable.get(k).copied().unwrap_or(false),
+                    unreachable: self.handles.unreachable.get(k).copied().unwrap_or(false),
                     pole: g.pole,
                     pinned: g.pinned,
                 });
-                self.marker_goal.push(k);
+                self.handles.goal_of.push(k);
             }
         }
-        let to_marker = |goal: usize| self.marker_goal.iter().position(|&k| k == goal);
+        let to_marker = |goal: usize| self.handles.goal_of.iter().position(|&k| k == goal);
         let remap = |t: PickTarget| -> PickTarget { t };
         let active = match self.drag {
             Some(Drag::Goal { goal, axis, .. }) => to_marker(goal).map(|m| match axis {
@@ -366,7 +381,7 @@ impl Viewport {
             doc.world(),
             doc.frames(),
             &selection,
-            &self.markers,
+            &self.handles.markers,
         );
         self.lab.push_into(&mut self.scene, doc.rig());
     }
@@ -414,12 +429,12 @@ impl Viewport {
     ) -> ViewportInput {
         let rect = ui.available_rect_before_wrap();
         self.rect = rect;
-        if self.frame_settle > 0 {
-            self.frame_settle -= 1;
-            let settled = self.frame_settle;
-            if rect != self.framed_for && rect.width() > 1.0 && self.drag.is_none() {
+        if self.framing.settle > 0 {
+            self.framing.settle -= 1;
+            let settled = self.framing.settle;
+            if rect != self.framing.framed_for && rect.width() > 1.0 && self.drag.is_none() {
                 self.frame_rig(doc);
-                self.frame_settle = settled;
+                self.framing.settle = settled;
             }
         }
         let response = ui.interact(
@@ -524,13 +539,13 @@ impl Viewport {
                 PickTarget::Goal(m)
                 | PickTarget::GoalAxis { goal: m, .. }
                 | PickTarget::GoalRing { goal: m, .. },
-            ) if !middle && !shift && doc.goals[self.marker_goal[m]].pinned => {
+            ) if !middle && !shift && doc.goals[self.handles.goal_of[m]].pinned => {
                 // a pinned goal holds still: select it, drag nothing
-                commands.push(Command::Select(Selection::Goal(self.marker_goal[m])));
+                commands.push(Command::Select(Selection::Goal(self.handles.goal_of[m])));
                 None
             }
             Some(PickTarget::GoalRing { goal: m, axis }) if !middle => {
-                let goal = self.marker_goal[m];
+                let goal = self.handles.goal_of[m];
                 let g = &doc.goals[goal];
                 commands.push(Command::Select(Selection::Goal(goal)));
                 let axis = match axis {
@@ -551,7 +566,7 @@ impl Viewport {
             Some(PickTarget::Goal(m) | PickTarget::GoalAxis { goal: m, .. })
                 if !middle && !shift =>
             {
-                let goal = self.marker_goal[m];
+                let goal = self.handles.goal_of[m];
                 let axis = match hit.map(|h| h.target) {
                     Some(PickTarget::GoalAxis { axis, .. }) => Some(axis),
                     _ => None,
@@ -692,7 +707,7 @@ impl Viewport {
                 PickTarget::Goal(m)
                 | PickTarget::GoalAxis { goal: m, .. }
                 | PickTarget::GoalRing { goal: m, .. },
-            ) => Selection::Goal(self.marker_goal[m]),
+            ) => Selection::Goal(self.handles.goal_of[m]),
             Some(PickTarget::Joint(j)) => Selection::Joint(j),
             // a bone hanging from a fixed helper node (a root, an armature) selects the
             // joint it leads to
@@ -820,7 +835,7 @@ impl Viewport {
         );
         let hovered = self.hovered.map(|t| match t {
             PickTarget::GoalRing { goal: m, axis } => {
-                let g = &doc.goals[self.marker_goal[m]];
+                let g = &doc.goals[self.handles.goal_of[m]];
                 let about = axis.map_or("the view", Axis::name);
                 format!(
                     "turn the goal of {} about {about} (Shift: 15° steps)",
@@ -828,10 +843,11 @@ impl Viewport {
                 )
             }
             PickTarget::Goal(m) | PickTarget::GoalAxis { goal: m, .. } => {
-                let g = &doc.goals[self.marker_goal[m]];
+                let g = &doc.goals[self.handles.goal_of[m]];
                 let marked = self
+                    .handles
                     .unreachable
-                    .get(self.marker_goal[m])
+                    .get(self.handles.goal_of[m])
                     .copied()
                     .unwrap_or(false);
                 let state = if marked { " (unreachable)" } else { "" };
