@@ -5,7 +5,7 @@
 //! their skinning at rest, the images' bytes — must not panic either.
 #![no_main]
 
-use ik_playground::io::gltf_import::load_gltf_from_slice;
+use ik_playground::io::gltf::load_gltf_from_slice;
 use ik_playground::io::{animation, load_rig_from_slice, mesh};
 use ik_playground::kinematics::forward_kinematics;
 use libfuzzer_sys::fuzz_target;

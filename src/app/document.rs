@@ -147,7 +147,7 @@ pub struct Document {
     /// Why the meshes are not drawn, or what was left out of them (undecodable images, …).
     pub model_note: Option<String>,
     /// The file as the `gltf` crate reads it (meshes, animations), parsed once on open.
-    asset: Option<std::sync::Arc<io::gltf_import::GltfAsset>>,
+    asset: Option<std::sync::Arc<io::gltf::GltfAsset>>,
     fk: FkCache,
 }
 
@@ -229,7 +229,7 @@ impl Document {
         // The animations and meshes are read through the `gltf` crate (its document parsed
         // once and kept), whose readers assert on some malformed data our checks may not have
         // foreseen: a panic in one costs the file that part (with a note), not the session.
-        let asset = io::gltf_import::load_gltf_from_slice(&bytes, Some(&folders), &label).ok();
+        let asset = io::gltf::load_gltf_from_slice(&bytes, Some(&folders), &label).ok();
         let mut notes = Vec::new();
         let mut clips = Vec::new();
         let mut model = None;
@@ -279,7 +279,7 @@ impl Document {
     /// open; `None` for a built-in rig or when the `gltf` crate does not accept the file (the rig
     /// itself loaded through our own checks).
     #[must_use]
-    pub fn asset(&self) -> Option<&io::gltf_import::GltfAsset> {
+    pub fn asset(&self) -> Option<&io::gltf::GltfAsset> {
         self.asset.as_deref()
     }
 

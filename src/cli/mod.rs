@@ -26,7 +26,7 @@ pub use solve::SolveArgs;
 
 use crate::ik::{DefaultGoal, Goal};
 use crate::io::files::{FileRef, Folders};
-use crate::io::gltf_import::{self, GltfAsset};
+use crate::io::gltf::{self, GltfAsset};
 use crate::io::RigFile;
 
 /// Command line of `ik-playground`.
@@ -110,7 +110,7 @@ impl RigSource {
                 });
             }
         }
-        let read = gltf_import::read_file(path)?;
+        let read = gltf::read_file(path)?;
         Ok(Self {
             bytes: read.bytes,
             folders: Some(Folders::beside(path, allowed)),
@@ -122,8 +122,7 @@ impl RigSource {
 
     /// The rig, with what its skinned meshes say about its bones in its hints.
     pub fn load(&self) -> Result<RigFile> {
-        let mut rf =
-            gltf_import::load_rig_from_slice(&self.bytes, self.folders.as_ref(), &self.label)?;
+        let mut rf = gltf::load_rig_from_slice(&self.bytes, self.folders.as_ref(), &self.label)?;
         rf.inputs.splice(0..0, self.input.clone());
         crate::io::mesh::read_body_hints(&self.bytes, self.folders.as_ref(), &self.label, &mut rf);
         Ok(rf)
@@ -132,7 +131,7 @@ impl RigSource {
     /// The rig with its glTF document (for meshes), and the meshes' word on its bones.
     pub fn load_gltf(&self) -> Result<GltfAsset> {
         let mut asset =
-            gltf_import::load_gltf_from_slice(&self.bytes, self.folders.as_ref(), &self.label)?;
+            gltf::load_gltf_from_slice(&self.bytes, self.folders.as_ref(), &self.label)?;
         asset.rig_file.inputs.splice(0..0, self.input.clone());
         if let Ok(Ok(prims)) = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             crate::io::mesh::primitives(&asset)

@@ -1,14 +1,14 @@
 //! A file's animations as starting poses: sample a clip at a time (glTF's STEP, LINEAR — slerp
 //! for rotations — and CUBICSPLINE interpolation), take the sampled local transforms of the
 //! rig's joints, and read the joint values back from them (see
-//! `gltf_import::pose_from_trs`). Translation and scale channels only count where the
+//! `gltf::pose_from_trs`). Translation and scale channels only count where the
 //! joint can express them (a prism's travel, a free joint's translation); morph weights are
 //! not part of a pose.
 
 use glam::{DQuat, DVec3};
 use gltf::animation::{Interpolation, Property};
 
-use super::gltf_import::{pose_from_trs, GltfAsset};
+use super::gltf::{pose_from_trs, GltfAsset};
 use crate::kinematics::Trs;
 
 /// One animation of a file.

@@ -8,7 +8,7 @@
 
 use glam::{DAffine3, DMat4, DVec3};
 
-use super::gltf_import::GltfAsset;
+use super::gltf::GltfAsset;
 use super::Skin;
 
 /// One primitive of a mesh instance (a mesh on a node).
@@ -350,7 +350,7 @@ pub fn bind_pose(rf: &super::RigFile, prims: &[Primitive]) -> Vec<f64> {
             scale,
         });
     }
-    super::gltf_import::pose_from_trs(rig, &posed)
+    super::gltf::pose_from_trs(rig, &posed)
 }
 
 /// What the skinned meshes say about the rig's joints, added to `rf.hints`: which joints some
@@ -434,7 +434,7 @@ pub fn read_body_hints(
     if rf.skins.is_empty() {
         return;
     }
-    let Ok(asset) = super::gltf_import::load_gltf_from_slice(bytes, folders, label) else {
+    let Ok(asset) = super::gltf::load_gltf_from_slice(bytes, folders, label) else {
         return;
     };
     if let Ok(Ok(prims)) =
@@ -476,20 +476,20 @@ pub fn image_bytes(asset: &GltfAsset, image: usize) -> Result<(Vec<u8>, Option<S
         .uri
         .as_deref()
         .ok_or_else(|| format!("image {image} has neither a uri nor a bufferView"))?;
-    let rel = match super::gltf_import::reference(uri).map_err(|e| format!("image {image}: {e}"))? {
-        super::gltf_import::Reference::Data => {
-            let (media, bytes) = super::gltf_import::split_data_uri(uri)
-                .map_err(|e| format!("image {image}: {e}"))?;
+    let rel = match super::gltf::reference(uri).map_err(|e| format!("image {image}: {e}"))? {
+        super::gltf::Reference::Data => {
+            let (media, bytes) =
+                super::gltf::split_data_uri(uri).map_err(|e| format!("image {image}: {e}"))?;
             let mime = mime.or_else(|| (!media.is_empty()).then_some(media));
             return Ok((bytes, mime));
         }
-        super::gltf_import::Reference::Other(s) => {
+        super::gltf::Reference::Other(s) => {
             return Err(format!(
                 "image {image}: '{}' is a {s}: URI, which is never read",
                 uri.escape_debug()
             ))
         }
-        super::gltf_import::Reference::File(rel) => rel,
+        super::gltf::Reference::File(rel) => rel,
     };
     let folders = asset.rig_file.folders.as_ref().ok_or_else(|| {
         format!(

@@ -5,9 +5,9 @@ pub mod animation;
 pub mod bench;
 pub mod builtin;
 pub mod files;
+pub mod gltf;
 pub mod gltf_export;
-pub mod gltf_import;
 pub mod gltf_save;
 pub mod mesh;
 
-pub use gltf_import::{load_rig, load_rig_allowing, load_rig_from_slice, LoadError, RigFile, Skin};
+pub use gltf::{load_rig, load_rig_allowing, load_rig_from_slice, LoadError, RigFile, Skin};

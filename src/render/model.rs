@@ -24,7 +24,7 @@ use image::RgbaImage;
 
 use crate::io::files;
 
-use crate::io::gltf_import::GltfAsset;
+use crate::io::gltf::GltfAsset;
 use crate::io::mesh::{image_bytes, primitives, MeshError, Primitive};
 use crate::io::Skin;
 

@@ -8,7 +8,7 @@ use super::camera::{Camera, Up};
 use super::model::MeshModel;
 use super::offscreen::{describe_adapter, AdapterPreference, OffscreenRenderer};
 use super::scene::{guess_up, GoalMarker, SceneView, Selection, ViewMode};
-use crate::io::gltf_import::GltfAsset;
+use crate::io::gltf::GltfAsset;
 use crate::io::RigFile;
 use crate::kinematics::forward_kinematics_frames;
 

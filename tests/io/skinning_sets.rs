@@ -4,7 +4,7 @@
 //! and blends them as the vertex shader does.
 
 use base64::Engine as _;
-use ik_playground::io::gltf_import::load_gltf_from_slice;
+use ik_playground::io::gltf::load_gltf_from_slice;
 use ik_playground::io::mesh::primitives;
 
 const JOINTS: usize = 12;

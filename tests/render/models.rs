@@ -165,7 +165,7 @@ fn every_corpus_model_matches_its_golden_image() {
 #[test]
 fn gpu_and_cpu_skinning_draw_the_same_picture() {
     use ik_playground::ik::{self, Goal, Problem, SolveOptions};
-    use ik_playground::io::gltf_import::load_gltf;
+    use ik_playground::io::gltf::load_gltf;
     use ik_playground::kinematics::forward_kinematics_frames;
     use ik_playground::render::{
         AdapterPreference, Camera, MeshModel, OffscreenRenderer, SceneView, Selection, SkinPath,

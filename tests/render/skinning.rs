@@ -6,7 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
-use ik_playground::io::gltf_import::load_gltf;
+use ik_playground::io::gltf::load_gltf;
 use ik_playground::io::mesh::{bind_pose, bind_world, joint_matrices, primitives, skin_positions};
 use ik_playground::kinematics::forward_kinematics;
 

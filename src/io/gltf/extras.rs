@@ -1,0 +1,346 @@
+//! `extras.ik` on a node: the joint kind (the `ik-bench/1` schema and its extensions), and
+//! what ik-playground writes beside it (`rest` of a file saved posed, a bone's `tip`).
+
+use glam::{DQuat, DVec3};
+use serde_json::Value;
+
+use super::error::quoted;
+use super::json::kind_name;
+use crate::kinematics::{BallLimits, JointKind, Limits, Trs};
+
+pub(super) fn has_ik(extras: Option<&Value>) -> bool {
+    extras
+        .and_then(Value::as_object)
+        .is_some_and(|m| m.contains_key("ik"))
+}
+
+/// Reads the joint kind from a node's `extras` (the `ik-bench/1` schema); `Ok(None)` when
+/// there is no `"ik"` key (or `extras` is not an object).
+///
+/// | `extras.ik` | kind |
+/// |---|---|
+/// | `{"joint":"revolute","axis":[x,y,z],"limits":[lo,hi]}` | [`JointKind::Revolute`] (`limits` optional) |
+/// | `{"joint":"prismatic","axis":[x,y,z],"limits":[lo,hi]}` | [`JointKind::Prismatic`] (`limits` optional) |
+/// | `{"joint":"ball"}` | [`JointKind::Ball`], unlimited |
+/// | `{"joint":"fixed"}` | [`JointKind::Fixed`] |
+///
+/// Extensions beyond `ik-bench/1`: `"pin"` = revolute, `"prism"` = prismatic, `"free"` (6 DOF,
+/// [`JointKind::Free`]), and for ball joints the optional `"swing"` (largest cone angle, rad,
+/// ≥ 0), `"twist"` (`[lo, hi]`, rad) and `"twist_axis"` (`[x, y, z]`). Here a ball's twist axis
+/// defaults to +Y; the loader replaces that default with the bone direction.
+///
+/// Errors (the message starts with `node_label`): `ik` not an object, a missing or unknown
+/// `joint`, keys that do not belong to the joint type, axes that are not 3 finite numbers or
+/// have zero length, limits that are not 2 finite numbers or have `lo > hi`, negative or
+/// non-finite swing.
+pub fn parse_ik_extras(node_label: &str, extras: &Value) -> Result<Option<JointKind>, String> {
+    parse_ik(node_label, extras).map(|o| o.map(|(k, _)| k))
+}
+
+/// `extras.ik.tip`: the far end of the joint's bone in its own frame (the node frame), where a
+/// goal on the childless bone grabs it.
+pub(super) fn parse_ik_tip(node_label: &str, extras: &Value) -> Result<Option<DVec3>, String> {
+    let Some(tip) = extras
+        .as_object()
+        .and_then(|m| m.get("ik"))
+        .and_then(Value::as_object)
+        .and_then(|ik| ik.get("tip"))
+    else {
+        return Ok(None);
+    };
+    let bad = || format!("{node_label}: extras.ik: tip must be an array of 3 finite numbers");
+    let a = tip.as_array().filter(|a| a.len() == 3).ok_or_else(bad)?;
+    let mut out = [0.0; 3];
+    for (k, x) in a.iter().enumerate() {
+        out[k] = x
+            .as_f64()
+            .filter(|f| f.is_finite() && f.abs() <= f64::from(f32::MAX))
+            .ok_or_else(bad)?;
+    }
+    Ok(Some(DVec3::from_array(out)))
+}
+
+/// `extras.ik.rest` of a file ik-playground saved posed: the node's rest transform (its TRS then
+/// holds the posed transform, which every other reader shows).
+pub(super) fn parse_ik_rest(node_label: &str, extras: &Value) -> Result<Option<Trs>, String> {
+    let Some(rest) = extras
+        .as_object()
+        .and_then(|m| m.get("ik"))
+        .and_then(|ik| ik.as_object())
+        .and_then(|ik| ik.get("rest"))
+    else {
+        return Ok(None);
+    };
+    let e = |m: String| format!("{node_label}: extras.ik.rest: {m}");
+    let o = rest
+        .as_object()
+        .ok_or_else(|| e(format!("must be an object, not {}", kind_name(rest))))?;
+    let nums = |key: &str, n: usize| -> Result<Vec<f64>, String> {
+        let a = o
+            .get(key)
+            .and_then(Value::as_array)
+            .filter(|a| a.len() == n)
+            .ok_or_else(|| e(format!("{key} must be an array of {n} numbers")))?;
+        a.iter()
+            .map(|x| x.as_f64().filter(|f| f.is_finite()))
+            .collect::<Option<Vec<f64>>>()
+            .ok_or_else(|| e(format!("{key} must hold finite numbers")))
+    };
+    if let Some(k) = o
+        .keys()
+        .find(|k| !["translation", "rotation", "scale"].contains(&k.as_str()))
+    {
+        return Err(e(format!("unexpected key {}", quoted(k))));
+    }
+    let t = nums("translation", 3)?;
+    let r = nums("rotation", 4)?;
+    let sc = nums("scale", 3)?;
+    let rotation = DQuat::from_xyzw(r[0], r[1], r[2], r[3]);
+    if (rotation.length() - 1.0).abs() > 1e-3 {
+        return Err(e("rotation is not a unit quaternion".into()));
+    }
+    // what was written was already unit: renormalising would only move the last bits
+    let rotation = if (rotation.length_squared() - 1.0).abs() <= 1e-14 {
+        rotation
+    } else {
+        rotation.normalize()
+    };
+    Ok(Some(Trs {
+        translation: DVec3::new(t[0], t[1], t[2]),
+        rotation,
+        scale: DVec3::new(sc[0], sc[1], sc[2]),
+    }))
+}
+
+/// As [`parse_ik_extras`], plus whether a ball joint still needs its twist axis (none given).
+pub(super) fn parse_ik(
+    node_label: &str,
+    extras: &Value,
+) -> Result<Option<(JointKind, bool)>, String> {
+    let Some(ik) = extras.as_object().and_then(|m| m.get("ik")) else {
+        return Ok(None);
+    };
+    let e = |m: String| format!("{node_label}: extras.ik: {m}");
+    let ik = ik
+        .as_object()
+        .ok_or_else(|| e(format!("must be an object, not {}", kind_name(ik))))?;
+    let joint = match ik.get("joint") {
+        Some(Value::String(s)) => s.as_str(),
+        Some(v) => {
+            return Err(e(format!(
+                "\"joint\" must be a string, not {}",
+                kind_name(v)
+            )))
+        }
+        None => return Err(e("\"joint\" is missing".into())),
+    };
+    let allowed: &[&str] = match joint {
+        "revolute" | "pin" | "prismatic" | "prism" => &["joint", "axis", "limits", "rest", "tip"],
+        "ball" => &["joint", "swing", "twist", "twist_axis", "rest", "tip"],
+        "fixed" | "free" => &["joint", "rest", "tip"],
+        other => {
+            return Err(e(format!(
+            "unknown joint type {} (expected revolute, prismatic, ball, fixed, free, pin or prism)",
+            quoted(other)
+        )))
+        }
+    };
+    if let Some(k) = ik.keys().find(|k| !allowed.contains(&k.as_str())) {
+        return Err(e(format!(
+            "unexpected key {} for a {joint} joint (allowed: {})",
+            quoted(k),
+            allowed.join(", ")
+        )));
+    }
+    let vec3 = |key: &str| -> Result<Option<DVec3>, String> {
+        let Some(v) = ik.get(key) else {
+            return Ok(None);
+        };
+        let a = v
+            .as_array()
+            .filter(|a| a.len() == 3)
+            .ok_or_else(|| e(format!("{key} must be an array of 3 numbers")))?;
+        let mut out = [0.0; 3];
+        for (k, x) in a.iter().enumerate() {
+            out[k] = x
+                .as_f64()
+                .filter(|f| f.is_finite())
+                .ok_or_else(|| e(format!("{key}[{k}] is not a finite number")))?;
+        }
+        let v = DVec3::from_array(out);
+        let len = v.length();
+        if !len.is_finite() || len <= 1e-12 {
+            return Err(e(format!("{key} {out:?} has zero (or non-finite) length")));
+        }
+        Ok(Some(v.normalize()))
+    };
+    let range = |key: &str| -> Result<Option<Limits>, String> {
+        let Some(v) = ik.get(key) else {
+            return Ok(None);
+        };
+        let a = v
+            .as_array()
+            .filter(|a| a.len() == 2)
+            .ok_or_else(|| e(format!("{key} must be an array [lo, hi]")))?;
+        let lo = a[0].as_f64().filter(|f| f.is_finite());
+        let hi = a[1].as_f64().filter(|f| f.is_finite());
+        let (Some(lo), Some(hi)) = (lo, hi) else {
+            return Err(e(format!("{key} must hold 2 finite numbers")));
+        };
+        Limits::new(lo, hi)
+            .map(Some)
+            .map_err(|_| e(format!("{key} [{lo}, {hi}] has lo > hi")))
+    };
+    let kind = match joint {
+        "revolute" | "pin" | "prismatic" | "prism" => {
+            let axis = vec3("axis")?.ok_or_else(|| e(format!("a {joint} joint needs an axis")))?;
+            let limits = range("limits")?;
+            if matches!(joint, "revolute" | "pin") {
+                JointKind::Revolute { axis, limits }
+            } else {
+                JointKind::Prismatic { axis, limits }
+            }
+        }
+        "ball" => {
+            let swing = match ik.get("swing") {
+                None => None,
+                Some(v) => Some(
+                    v.as_f64()
+                        .filter(|f| f.is_finite() && *f >= 0.0)
+                        .ok_or_else(|| e("swing must be a finite angle >= 0".into()))?,
+                ),
+            };
+            let twist = range("twist")?;
+            let axis = vec3("twist_axis")?;
+            let limits = BallLimits {
+                swing,
+                twist,
+                twist_axis: axis.unwrap_or(DVec3::Y),
+            };
+            return Ok(Some((JointKind::Ball { limits }, axis.is_none())));
+        }
+        "free" => JointKind::Free,
+        _ => JointKind::Fixed,
+    };
+    Ok(Some((kind, false)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_util::err;
+    use super::*;
+    use serde_json::json;
+
+    fn ik(v: Value) -> Result<Option<JointKind>, String> {
+        parse_ik_extras("node 1 ('elbow')", &json!({ "ik": v }))
+    }
+
+    #[test]
+    fn ik_kinds() {
+        assert_eq!(parse_ik_extras("n", &json!({})), Ok(None));
+        assert_eq!(parse_ik_extras("n", &json!("text")), Ok(None));
+        assert_eq!(
+            ik(json!({"joint":"revolute","axis":[0,0,2],"limits":[-1,1]})),
+            Ok(Some(JointKind::Revolute {
+                axis: DVec3::Z,
+                limits: Some(Limits { lo: -1.0, hi: 1.0 })
+            }))
+        );
+        assert_eq!(
+            ik(json!({"joint":"pin","axis":[1,0,0]})),
+            Ok(Some(JointKind::Revolute {
+                axis: DVec3::X,
+                limits: None
+            }))
+        );
+        assert_eq!(
+            ik(json!({"joint":"prismatic","axis":[0,-1,0],"limits":[0,0.3]})),
+            Ok(Some(JointKind::Prismatic {
+                axis: -DVec3::Y,
+                limits: Some(Limits { lo: 0.0, hi: 0.3 })
+            }))
+        );
+        assert!(matches!(
+            ik(json!({"joint":"prism","axis":[0,0,1]})),
+            Ok(Some(JointKind::Prismatic { .. }))
+        ));
+        assert_eq!(
+            ik(json!({"joint":"ball"})),
+            Ok(Some(JointKind::Ball {
+                limits: BallLimits::FREE
+            }))
+        );
+        assert_eq!(
+            ik(json!({"joint":"ball","swing":0.5,"twist":[-0.2,0.3],"twist_axis":[2,0,0]})),
+            Ok(Some(JointKind::Ball {
+                limits: BallLimits {
+                    swing: Some(0.5),
+                    twist: Some(Limits { lo: -0.2, hi: 0.3 }),
+                    twist_axis: DVec3::X
+                }
+            }))
+        );
+        assert_eq!(ik(json!({"joint":"fixed"})), Ok(Some(JointKind::Fixed)));
+        assert_eq!(ik(json!({"joint":"free"})), Ok(Some(JointKind::Free)));
+    }
+
+    #[test]
+    fn ik_errors_name_the_node() {
+        let cases = [
+            (json!({"joint":"hinge"}), "unknown joint type 'hinge'"),
+            (json!({"axis":[0,0,1]}), "\"joint\" is missing"),
+            (json!({"joint":3}), "\"joint\" must be a string"),
+            (json!("revolute"), "must be an object"),
+            (json!({"joint":"revolute"}), "needs an axis"),
+            (json!({"joint":"revolute","axis":[0,0,0]}), "has zero"),
+            (
+                json!({"joint":"revolute","axis":[0,0]}),
+                "array of 3 numbers",
+            ),
+            (
+                json!({"joint":"revolute","axis":["x",0,0]}),
+                "axis[0] is not a finite number",
+            ),
+            (
+                json!({"joint":"revolute","axis":[0,0,1],"limits":[1,-1]}),
+                "lo > hi",
+            ),
+            (
+                json!({"joint":"revolute","axis":[0,0,1],"limits":[1]}),
+                "[lo, hi]",
+            ),
+            (
+                json!({"joint":"prismatic","axis":[0,0,1],"limits":[0,"a"]}),
+                "finite numbers",
+            ),
+            (json!({"joint":"ball","swing":-1}), "swing"),
+            (json!({"joint":"ball","twist":[2,1]}), "lo > hi"),
+            (json!({"joint":"ball","twist_axis":[0,0,0]}), "has zero"),
+            (
+                json!({"joint":"ball","limits":[0,1]}),
+                "unexpected key 'limits'",
+            ),
+            (
+                json!({"joint":"fixed","axis":[0,0,1]}),
+                "unexpected key 'axis'",
+            ),
+        ];
+        for (v, want) in cases {
+            let e = ik(v.clone()).expect_err(&format!("{v} should fail"));
+            assert!(e.starts_with("node 1 ('elbow'): extras.ik: "), "{e}");
+            assert!(e.contains(want), "{v}: {e} should contain {want}");
+        }
+    }
+
+    #[test]
+    fn bad_extras_in_a_file_names_the_node() {
+        let e = err(
+            r#"{"asset":{"version":"2.0"},"nodes":[{"name":"base","children":[1]},
+            {"name":"elbow","extras":{"ik":{"joint":"hinge"}}}]}"#,
+        );
+        assert!(
+            e.starts_with("test.gltf: node 1 ('elbow'): extras.ik: unknown joint type"),
+            "{e}"
+        );
+    }
+}

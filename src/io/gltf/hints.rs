@@ -1,0 +1,52 @@
+//! What a file says about its joints beyond their kinds: the joints a VRM humanoid names.
+
+use serde_json::Value;
+
+use crate::ik::Role;
+
+/// The joints a VRM humanoid names for the default goals' roles (VRM 0.x:
+/// `extensions.VRM.humanoid.humanBones[] {bone, node}`; VRM 1.0:
+/// `extensions.VRMC_vrm.humanoid.humanBones {bone: {node}}`). Anything malformed is ignored.
+pub(super) fn vrm_roles(root: &Value, joint_of_node: &[Option<usize>]) -> Vec<(Role, usize)> {
+    let role = |bone: &str| match bone {
+        "leftHand" => Some(Role::HandLeft),
+        "rightHand" => Some(Role::HandRight),
+        "leftFoot" => Some(Role::FootLeft),
+        "rightFoot" => Some(Role::FootRight),
+        "head" => Some(Role::Head),
+        _ => None,
+    };
+    let joint = |node: Option<&Value>| {
+        node.and_then(Value::as_u64)
+            .and_then(|n| usize::try_from(n).ok())
+            .and_then(|n| joint_of_node.get(n).copied().flatten())
+    };
+    let ext = root.get("extensions");
+    let mut out = Vec::new();
+    if let Some(Value::Array(bones)) = ext
+        .and_then(|e| e.get("VRM"))
+        .and_then(|v| v.get("humanoid"))
+        .and_then(|h| h.get("humanBones"))
+    {
+        for b in bones {
+            if let (Some(r), Some(j)) = (
+                b.get("bone").and_then(Value::as_str).and_then(role),
+                joint(b.get("node")),
+            ) {
+                out.push((r, j));
+            }
+        }
+    }
+    if let Some(Value::Object(bones)) = ext
+        .and_then(|e| e.get("VRMC_vrm"))
+        .and_then(|v| v.get("humanoid"))
+        .and_then(|h| h.get("humanBones"))
+    {
+        for (name, b) in bones {
+            if let (Some(r), Some(j)) = (role(name), joint(b.get("node"))) {
+                out.push((r, j));
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,175 @@
+//! The loader's entry points: a rig from a path or from bytes, with or without the `gltf`
+//! crate's document, and the steps every load takes (container, JSON, checks, rig).
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
+
+use super::container::split_container;
+use super::error::{bad, LoadError, LoadErrorKind, R};
+use super::hints::vrm_roles;
+use super::json::parse_json;
+use super::parsed::Parsed;
+use super::{GltfAsset, RigFile};
+use crate::io::files::{self, Folders};
+
+/// Loads a rig from a `.gltf`, `.glb` or `.vrm` file; external buffers are read from the file's
+/// folder (see [`crate::io::files`] for the rules).
+pub fn load_rig(path: &Path) -> Result<RigFile, LoadError> {
+    load_rig_allowing(path, &[])
+}
+
+/// Like [`load_rig`], with `allowed` folders that the file's references may reach besides its
+/// own (`--allow-dir`).
+pub fn load_rig_allowing(path: &Path, allowed: &[PathBuf]) -> Result<RigFile, LoadError> {
+    let (input, folders, label) = read_input(path, allowed)?;
+    let mut rf = load_rig_from_slice(&input.bytes, Some(&folders), &label)?;
+    rf.path = path.to_path_buf();
+    rf.inputs
+        .insert(0, input.file.described("the file the rig came from"));
+    Ok(rf)
+}
+
+/// Loads a rig from the bytes of a glTF or GLB file. `folders` is where external buffer URIs
+/// are resolved, and what they may reach (without it, a file with external buffers is an
+/// error); `label` starts every error message and becomes [`RigFile::path`].
+pub fn load_rig_from_slice(
+    bytes: &[u8],
+    folders: Option<&Folders>,
+    label: &str,
+) -> Result<RigFile, LoadError> {
+    guarded(label, || {
+        load_core(bytes, folders, label).map(|(rf, _, _)| rf)
+    })
+}
+
+/// Like [`load_rig`], and also hands back the `gltf::Document` and the buffer data.
+///
+/// Stricter than [`load_rig`]: the `gltf` crate must accept the document too (its validation,
+/// less its complaint about accessors without a buffer view, which glTF allows).
+pub fn load_gltf(path: &Path) -> Result<GltfAsset, LoadError> {
+    load_gltf_allowing(path, &[])
+}
+
+/// Like [`load_gltf`], with `allowed` folders besides the file's own.
+pub fn load_gltf_allowing(path: &Path, allowed: &[PathBuf]) -> Result<GltfAsset, LoadError> {
+    let (input, folders, label) = read_input(path, allowed)?;
+    let mut asset = load_gltf_from_slice(&input.bytes, Some(&folders), &label)?;
+    asset.rig_file.path = path.to_path_buf();
+    asset
+        .rig_file
+        .inputs
+        .insert(0, input.file.described("the file the rig came from"));
+    Ok(asset)
+}
+
+/// Like [`load_rig_from_slice`], and also hands back the `gltf::Document` and buffers.
+pub fn load_gltf_from_slice(
+    bytes: &[u8],
+    folders: Option<&Folders>,
+    label: &str,
+) -> Result<GltfAsset, LoadError> {
+    guarded(label, || {
+        let (rig_file, json, buffers) = load_core(bytes, folders, label)?;
+        let document = gltf_document(json)?;
+        Ok(GltfAsset {
+            rig_file,
+            document,
+            buffers,
+        })
+    })
+}
+
+/// The bytes of a rig file (checked as [`files::read`] does), or the load error that says why
+/// they cannot be read.
+pub fn read_file(path: &Path) -> Result<files::ReadFile, LoadError> {
+    files::read(path, files::Kind::Rig).map_err(|e| LoadError::file(&path.display().to_string(), e))
+}
+
+fn read_input(
+    path: &Path,
+    allowed: &[PathBuf],
+) -> Result<(files::ReadFile, Folders, String), LoadError> {
+    let label = path.display().to_string();
+    let input = read_file(path)?;
+    Ok((input, Folders::beside(path, allowed), label))
+}
+
+/// Runs `f`, turning an error or (as a last line of defence) a panic into a [`LoadError`].
+fn guarded<T>(label: &str, f: impl FnOnce() -> R<T>) -> Result<T, LoadError> {
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(Ok(v)) => Ok(v),
+        Ok(Err(kind)) => Err(LoadError::new(label, kind)),
+        Err(payload) => {
+            let msg = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            Err(LoadError::new(
+                label,
+                LoadErrorKind::Internal(format!("panic while loading: {msg}")),
+            ))
+        }
+    }
+}
+
+fn gltf_document(json: &[u8]) -> R<gltf::Document> {
+    use gltf::json::validation::{Error as VError, Validate};
+    let root: gltf::json::Root = gltf::json::deserialize::from_slice(json)
+        .map_err(|e| bad(format!("the gltf crate cannot read this document: {e}")))?;
+    let mut errors = Vec::new();
+    root.validate(&root, gltf::json::Path::new, &mut |path, error| {
+        let p = path().to_string();
+        // glTF allows accessors without a buffer view (all zeros); gltf-json calls it missing.
+        let allowed =
+            error == VError::Missing && p.starts_with("accessors[") && p.ends_with("].bufferView");
+        if !allowed {
+            errors.push(format!("{p}: {error:?}"));
+        }
+    });
+    if !errors.is_empty() {
+        return Err(bad(format!(
+            "the gltf crate rejects this document: {}",
+            errors.join("; ")
+        )));
+    }
+    Ok(gltf::Document::from_json_without_validation(root))
+}
+
+/// The rig, the JSON text and every buffer's data of a glTF or GLB file (for saving it back).
+pub(crate) fn load_parts<'b>(
+    bytes: &'b [u8],
+    folders: Option<&Folders>,
+    label: &str,
+) -> Result<Loaded<'b>, LoadError> {
+    guarded(label, || load_core(bytes, folders, label))
+}
+
+/// A rig file, the JSON it came from and the buffers' data.
+type Loaded<'b> = (RigFile, &'b [u8], Vec<Vec<u8>>);
+
+fn load_core<'b>(bytes: &'b [u8], folders: Option<&Folders>, label: &str) -> R<Loaded<'b>> {
+    let mut warnings = Vec::new();
+    let container = split_container(bytes, label, &mut warnings)?;
+    let root = parse_json(container.json, &mut warnings)?;
+    let doc = Parsed::parse(&root, &container, folders, warnings)?;
+    let (mut rig_file, buffers) = doc.into_rig_file(label)?;
+    rig_file.hints.named = vrm_roles(&root, &rig_file.joint_of_node);
+    Ok((rig_file, container.json, buffers))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_util::skin_json;
+    use super::*;
+
+    #[test]
+    fn gltf_asset_hands_back_document_and_buffers() {
+        let json = skin_json(2);
+        let asset = load_gltf_from_slice(json.as_bytes(), None, "skin.gltf").expect("loads");
+        assert_eq!(asset.document.skins().count(), 1);
+        assert_eq!(asset.buffers.len(), 1);
+        assert_eq!(asset.buffers[0].len(), 128);
+        assert_eq!(asset.rig_file.rig.len(), 3);
+    }
+}

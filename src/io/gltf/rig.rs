@@ -1,0 +1,416 @@
+//! Building the rig from the parsed document: which nodes become joints and in what order,
+//! their names and kinds, the skins in terms of joints, and a saved pose read back.
+
+use std::collections::HashSet;
+use std::path::PathBuf;
+
+use glam::{DMat4, DVec3};
+
+use super::error::{bad, quoted, LoadErrorKind, R};
+use super::extras::{has_ik, parse_ik, parse_ik_rest, parse_ik_tip};
+use super::parsed::Parsed;
+use super::{RigFile, Skin};
+use crate::ik::Hints;
+use crate::kinematics::{BallLimits, Joint, JointKind, Rig, Trs};
+
+impl Parsed<'_> {
+    pub(super) fn inverse_bind_matrices(&self, k: usize) -> R<Vec<DMat4>> {
+        let skin = &self.skins[k];
+        let n = skin.joints.len();
+        let Some(a) = skin.ibm else {
+            return Ok(vec![DMat4::IDENTITY; n]);
+        };
+        let ctx = format!("{}: inverseBindMatrices accessor {a}", self.skin_label(k));
+        let elems = self.read_elements(a, n, &ctx)?;
+        let mut out = Vec::with_capacity(n);
+        for (j, e) in elems.iter().enumerate() {
+            let mut cols = [0.0; 16];
+            cols.copy_from_slice(&e[..16]);
+            if cols.iter().any(|v| !v.is_finite()) {
+                return Err(bad(format!("{ctx}: matrix {j} has non-finite entries")));
+            }
+            let affine = cols[3].abs() <= 1e-5
+                && cols[7].abs() <= 1e-5
+                && cols[11].abs() <= 1e-5
+                && (cols[15] - 1.0).abs() <= 1e-5;
+            // An accessor without bufferView is all zeros, which glTF allows.
+            let all_zero = cols.iter().all(|&v| v == 0.0);
+            if !affine && !all_zero {
+                return Err(bad(format!(
+                    "{ctx}: matrix {j} is not affine (last row [{}, {}, {}, {}])",
+                    cols[3], cols[7], cols[11], cols[15]
+                )));
+            }
+            out.push(DMat4::from_cols_array(&cols));
+        }
+        Ok(out)
+    }
+
+    pub(super) fn into_rig_file(mut self, label: &str) -> R<(RigFile, Vec<Vec<u8>>)> {
+        let n = self.nodes.len();
+        let roots = self.scene_roots();
+        if n > 0 && roots.is_empty() {
+            self.warnings.push("the loaded scene has no nodes".into());
+        }
+        // Nodes of the loaded scene.
+        let mut in_scene = vec![false; n];
+        let mut stack = roots.clone();
+        while let Some(i) = stack.pop() {
+            in_scene[i] = true;
+            stack.extend(self.nodes[i].children.iter().copied());
+        }
+        // Skins of the loaded scene.
+        let mut used_skins = Vec::new();
+        for k in 0..self.skins.len() {
+            if in_scene[self.skins[k].joints[0]] {
+                used_skins.push(k);
+            } else {
+                let msg = format!(
+                    "{}: its joints are not in the loaded scene; skipped",
+                    self.skin_label(k)
+                );
+                self.warnings.push(msg);
+            }
+        }
+        let mut is_joint = vec![false; n];
+        for &k in &used_skins {
+            for &j in &self.skins[k].joints {
+                is_joint[j] = true;
+            }
+        }
+        let selected: Vec<bool> = if used_skins.is_empty() {
+            if !self.skins.is_empty() {
+                self.warnings
+                    .push("no skin in the loaded scene; the rig is its node hierarchy".into());
+            }
+            in_scene
+        } else {
+            let mut sel = vec![false; n];
+            for j in (0..n).filter(|&j| is_joint[j]) {
+                let mut i = Some(j);
+                while let Some(k) = i {
+                    if sel[k] {
+                        break;
+                    }
+                    sel[k] = true;
+                    i = self.parent[k];
+                }
+            }
+            sel
+        };
+        // Order: the nodes array when it is parent-first, else DFS pre-order from the roots.
+        let parent_first = (0..n)
+            .filter(|&i| selected[i])
+            .all(|i| self.parent[i].is_none_or(|p| p < i));
+        let order: Vec<usize> = if parent_first {
+            (0..n).filter(|&i| selected[i]).collect()
+        } else {
+            let mut order = Vec::new();
+            let mut stack: Vec<usize> = roots.iter().rev().copied().collect();
+            while let Some(i) = stack.pop() {
+                if !selected[i] {
+                    continue;
+                }
+                order.push(i);
+                stack.extend(self.nodes[i].children.iter().rev().copied());
+            }
+            order
+        };
+        let mut joint_of_node: Vec<Option<usize>> = vec![None; n];
+        for (j, &i) in order.iter().enumerate() {
+            joint_of_node[i] = Some(j);
+        }
+        // Extras on nodes that are not joints.
+        for (i, joint) in joint_of_node.iter().enumerate() {
+            if joint.is_none() && has_ik(self.nodes[i].extras) {
+                let msg = format!(
+                    "{}: extras.ik ignored (the node is not part of the rig)",
+                    self.node_label(i)
+                );
+                self.warnings.push(msg);
+            }
+        }
+        // Names, kinds, joints.
+        let mut taken: HashSet<String> = HashSet::with_capacity(order.len());
+        let mut joints = Vec::with_capacity(order.len());
+        let mut bone_axis = Vec::with_capacity(order.len());
+        // for files saved posed: each joint's posed transform (its node's TRS)
+        let mut posed: Vec<Option<Trs>> = Vec::with_capacity(order.len());
+        for &i in &order {
+            let node = &self.nodes[i];
+            let base = match node.name {
+                Some(s) if !s.is_empty() => s.to_string(),
+                _ => format!("node{i}"),
+            };
+            let mut name = base.clone();
+            if taken.contains(&name) {
+                name = format!("{base}#{i}");
+                while taken.contains(&name) {
+                    name.push('#');
+                }
+                self.warnings.push(format!(
+                    "{}: name already used by another joint; renamed to {}",
+                    self.node_label(i),
+                    quoted(&name)
+                ));
+            }
+            taken.insert(name.clone());
+            let nl = self.node_label(i);
+            let parsed = match node.extras {
+                Some(e) => parse_ik(&nl, e).map_err(bad)?,
+                None => None,
+            };
+            let (kind, needs_axis) = match parsed {
+                Some(p) => p,
+                None if is_joint[i] => (
+                    JointKind::Ball {
+                        limits: BallLimits::FREE,
+                    },
+                    true,
+                ),
+                None => (JointKind::Fixed, false),
+            };
+            if node.rest.scale.abs().min_element() == 0.0 {
+                return Err(LoadErrorKind::Rig(format!(
+                    "{nl} has a zero scale, which a rig joint cannot have"
+                )));
+            }
+            let parent = match self.parent[i] {
+                None => None,
+                Some(p) => Some(joint_of_node[p].ok_or_else(|| {
+                    LoadErrorKind::Internal(format!("parent of {nl} is not in the rig"))
+                })?),
+            };
+            let saved_rest = match node.extras {
+                Some(e) => parse_ik_rest(&nl, e).map_err(bad)?,
+                None => None,
+            };
+            posed.push(saved_rest.map(|_| node.rest));
+            joints.push(Joint {
+                name,
+                parent,
+                rest: saved_rest.unwrap_or(node.rest),
+                kind,
+                source_node: Some(i),
+            });
+            bone_axis.push(needs_axis);
+        }
+        let rig_err = |e: crate::kinematics::KinematicsError| LoadErrorKind::Rig(e.to_string());
+        let mut rig = Rig::new(joints.clone()).map_err(rig_err)?;
+        if bone_axis.iter().any(|&b| b) {
+            for (j, joint) in joints.iter_mut().enumerate() {
+                if let (true, JointKind::Ball { limits }) = (bone_axis[j], &mut joint.kind) {
+                    limits.twist_axis = rig.bone_direction(j);
+                }
+            }
+            rig = Rig::new(joints).map_err(rig_err)?;
+        }
+        // Every transform is a finite float32, yet their products can overflow (scales of 1e37
+        // ten deep): a rig whose rest pose has no finite world transforms is no rig.
+        let mut world = Vec::new();
+        crate::kinematics::forward_kinematics(&rig, &rig.rest_pose(), &mut world);
+        if let Some(j) = world.iter().position(|w| !w.is_finite()) {
+            let joint = rig.joint(j);
+            let node = joint
+                .source_node
+                .map_or_else(String::new, |n| format!("node {n} "));
+            return Err(LoadErrorKind::Invalid(format!(
+                "{node}('{}'): its world transform overflows (the product of the transforms above \
+                 it is not finite)",
+                joint.name.escape_debug()
+            )));
+        }
+        let pose = posed
+            .iter()
+            .any(Option::is_some)
+            .then(|| pose_from_trs(&rig, &posed));
+        // Skins.
+        let mut skins = Vec::with_capacity(used_skins.len());
+        for &k in &used_skins {
+            let s = &self.skins[k];
+            let map = |node: usize| {
+                joint_of_node[node].ok_or_else(|| {
+                    LoadErrorKind::Internal(format!("skin {k}: node {node} is not in the rig"))
+                })
+            };
+            skins.push(Skin {
+                name: s.name.clone().unwrap_or_else(|| format!("skin{k}")),
+                source_skin: k,
+                joints: s.joints.iter().map(|&j| map(j)).collect::<R<Vec<_>>>()?,
+                inverse_bind_matrices: self.inverse_bind_matrices(k)?,
+                skeleton: s.skeleton.map(map).transpose()?,
+            });
+        }
+        // Bone tips: `extras.ik.tip`, else (for a joint with no child in the rig) an end node the
+        // rig leaves out.
+        let mut tips: Vec<Option<DVec3>> = vec![None; rig.len()];
+        for (j, tip) in tips.iter_mut().enumerate() {
+            let Some(i) = rig.joint(j).source_node else {
+                continue;
+            };
+            let nl = self.node_label(i);
+            *tip = match self.nodes[i].extras {
+                Some(e) => parse_ik_tip(&nl, e).map_err(bad)?,
+                None => None,
+            };
+            if tip.is_none() && rig.children(j).is_empty() {
+                *tip = self.nodes[i]
+                    .children
+                    .iter()
+                    .filter(|&&c| joint_of_node[c].is_none())
+                    .map(|&c| self.nodes[c].rest.translation)
+                    .find(|t| t.length() > 0.0 && t.is_finite());
+            }
+        }
+        let buffers = self
+            .buffers
+            .into_iter()
+            .map(|b| b.data.unwrap_or_default())
+            .collect();
+        Ok((
+            RigFile {
+                path: PathBuf::from(label),
+                rig,
+                skins,
+                scene: self.scene,
+                warnings: self.warnings,
+                joint_of_node,
+                pose,
+                folders: self.folders,
+                inputs: self.inputs,
+                hints: Hints {
+                    tips,
+                    deforms: None,
+                    named: Vec::new(),
+                },
+            },
+            buffers,
+        ))
+    }
+}
+/// The pose whose local transforms are `posed` (per joint; `None`: at rest): each joint's value
+/// read back from `L(q) = T·R·J(q)·S` — a pin's angle about its axis, a prism's travel, a ball's
+/// rotation vector, a free joint's translation and rotation — then projected onto the limits.
+pub(crate) fn pose_from_trs(rig: &Rig, posed: &[Option<Trs>]) -> Vec<f64> {
+    use crate::kinematics::so3;
+    let mut q = rig.rest_pose();
+    for (i, p) in posed.iter().enumerate() {
+        let Some(p) = p else { continue };
+        let j = rig.joint(i);
+        let d = rig.dof_range(i).start;
+        let rel = (j.rest.rotation.inverse() * p.rotation).normalize();
+        let moved = j.rest.rotation.inverse() * (p.translation - j.rest.translation);
+        match &j.kind {
+            JointKind::Fixed => {}
+            JointKind::Revolute { axis, .. } => {
+                let v = so3::log(rel);
+                q[d] = v.dot(*axis);
+            }
+            JointKind::Prismatic { axis, .. } => q[d] = moved.dot(*axis),
+            JointKind::Ball { .. } => {
+                q[d..d + 3].copy_from_slice(&so3::log(rel).to_array());
+            }
+            JointKind::Free => {
+                q[d..d + 3].copy_from_slice(&moved.to_array());
+                q[d + 3..d + 6].copy_from_slice(&so3::log(rel).to_array());
+            }
+        }
+    }
+    crate::ik::limits::project(rig, &mut q);
+    q
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_util::{load, skin_json};
+    use super::*;
+
+    #[test]
+    fn chain_keeps_node_order_and_kinds() {
+        let rf = load(
+            r#"{"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[
+            {"name":"j1","children":[1],"extras":{"ik":{"joint":"revolute","axis":[0,0,1],"limits":[-3,3]}}},
+            {"name":"j2","translation":[0,0,1],"children":[2],"extras":{"ik":{"joint":"prismatic","axis":[0,0,1]}}},
+            {"name":"j3","translation":[1,0,0],"children":[3],"extras":{"ik":{"joint":"ball"}}},
+            {"name":"tip","translation":[1,0,0]}]}"#,
+        )
+        .expect("loads");
+        let names: Vec<&str> = rf.rig.joints().iter().map(|j| j.name.as_str()).collect();
+        assert_eq!(names, ["j1", "j2", "j3", "tip"]);
+        assert_eq!(rf.rig.dof_names(), ["j1", "j2", "j3.x", "j3.y", "j3.z"]);
+        assert_eq!(rf.rig.joint(3).kind, JointKind::Fixed);
+        assert_eq!(rf.scene, Some(0));
+        assert!(rf.skins.is_empty());
+        assert_eq!(rf.joint_of_node, vec![Some(0), Some(1), Some(2), Some(3)]);
+    }
+
+    #[test]
+    fn children_before_parents_are_reordered_depth_first() {
+        let rf = load(
+            r#"{"asset":{"version":"2.0"},"nodes":[
+            {"name":"leaf"},{"name":"mid","children":[0]},{"name":"root","children":[3,1]},{"name":"side"}]}"#,
+        )
+        .expect("loads");
+        let names: Vec<&str> = rf.rig.joints().iter().map(|j| j.name.as_str()).collect();
+        assert_eq!(names, ["root", "side", "mid", "leaf"]);
+        assert_eq!(rf.rig.joint(2).parent, Some(0));
+        assert_eq!(rf.rig.joint(3).parent, Some(2));
+        assert_eq!(rf.rig.joint(3).source_node, Some(0));
+        assert_eq!(rf.scene, None);
+    }
+
+    #[test]
+    fn unnamed_and_duplicate_names() {
+        let rf = load(
+            r#"{"asset":{"version":"2.0"},"nodes":[
+            {"name":"a","children":[1,2,3,4]},{"name":"a"},{},{"name":"node2"},{"name":""}]}"#,
+        )
+        .expect("loads");
+        let names: Vec<&str> = rf.rig.joints().iter().map(|j| j.name.as_str()).collect();
+        assert_eq!(names, ["a", "a#1", "node2", "node2#3", "node4"]);
+        assert_eq!(rf.warnings.len(), 2, "{:?}", rf.warnings);
+    }
+
+    #[test]
+    fn small_skin_from_data_uri() {
+        let rf = load(&skin_json(2)).expect("loads");
+        let names: Vec<&str> = rf.rig.joints().iter().map(|j| j.name.as_str()).collect();
+        // Armature is the hip's ancestor (kept, fixed); the mesh node is not a joint.
+        assert_eq!(names, ["Armature", "hip", "knee"]);
+        assert_eq!(rf.rig.joint(0).kind, JointKind::Fixed);
+        assert_eq!(rf.skins.len(), 1);
+        let s = &rf.skins[0];
+        assert_eq!(s.name, "legs");
+        assert_eq!(s.joints, vec![2, 1]);
+        assert_eq!(s.skeleton, Some(1));
+        assert_eq!(s.inverse_bind_matrices[1].w_axis.y, -1.0);
+        // Default balls twist about the bone direction (+Y for the hip, leaf default for knee).
+        match &rf.rig.joint(1).kind {
+            JointKind::Ball { limits } => assert!((limits.twist_axis - DVec3::Y).length() < 1e-12),
+            k => panic!("hip is {k:?}"),
+        }
+        assert_eq!(rf.rig.dof_count(), 6);
+        assert_eq!(rf.joint_of_node[3], None);
+    }
+
+    #[test]
+    fn skins_outside_the_loaded_scene_are_skipped() {
+        let rf = load(
+            r#"{"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]},{"nodes":[1,3]}],
+            "nodes":[{"name":"prop"},{"name":"hip","children":[2]},{"name":"knee"},{"mesh":0,"skin":0}],
+            "skins":[{"joints":[1,2]}],
+            "meshes":[{"primitives":[{"attributes":{"POSITION":0,"JOINTS_0":1,"WEIGHTS_0":2}}]}],
+            "accessors":[{"componentType":5126,"count":1,"type":"VEC3","min":[0,0,0],"max":[0,0,0]},
+                         {"componentType":5121,"count":1,"type":"VEC4"},
+                         {"componentType":5126,"count":1,"type":"VEC4"}]}"#,
+        )
+        .expect("loads");
+        assert_eq!(rf.rig.len(), 1);
+        assert_eq!(rf.rig.joint(0).name, "prop");
+        assert!(rf.skins.is_empty());
+        assert!(rf
+            .warnings
+            .iter()
+            .any(|w| w.contains("skin 0") && w.contains("skipped")));
+    }
+}
