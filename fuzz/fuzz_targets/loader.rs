@@ -5,8 +5,8 @@
 //! their skinning at rest, the images' bytes — must not panic either.
 #![no_main]
 
-use ik_playground::io::gltf::load_gltf_from_slice;
-use ik_playground::io::{animation, load_rig_from_slice, mesh};
+use ik_playground::io::gltf::{animation, load_gltf_from_slice, mesh, skinning};
+use ik_playground::io::load_rig_from_slice;
 use ik_playground::kinematics::forward_kinematics;
 use libfuzzer_sys::fuzz_target;
 
@@ -27,11 +27,11 @@ fuzz_target!(|data: &[u8]| {
     if let Ok(prims) = mesh::primitives(&asset) {
         for p in &prims {
             if let Some(k) = p.skin {
-                let m = mesh::joint_matrices(&asset.rig_file.skins[k], &world);
-                let _ = mesh::skin_positions(p, &m);
+                let m = skinning::joint_matrices(&asset.rig_file.skins[k], &world);
+                let _ = skinning::skin_positions(p, &m);
             }
         }
-        let _ = mesh::bind_pose(&asset.rig_file, &prims);
+        let _ = skinning::bind_pose(&asset.rig_file, &prims);
     }
     for i in 0..asset.document.images().len() {
         let _ = mesh::image_bytes(&asset, i);

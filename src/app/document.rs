@@ -140,7 +140,7 @@ pub struct Document {
     /// The bytes the rig was loaded from (what Save As writes back, posed).
     pub source_bytes: std::sync::Arc<[u8]>,
     /// The file's animations that move the rig (starting poses).
-    pub clips: Vec<io::animation::Clip>,
+    pub clips: Vec<io::gltf::animation::Clip>,
     /// The file's meshes, skinned by the viewport (`None`: the file has none, or they could
     /// not be read — then [`Document::model_note`] says why).
     pub model: Option<std::sync::Arc<crate::render::MeshModel>>,
@@ -235,7 +235,7 @@ impl Document {
         let mut model = None;
         if let Some(asset) = &asset {
             match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                io::animation::clips(asset)
+                io::gltf::animation::clips(asset)
             })) {
                 Ok(c) => clips = c,
                 Err(_) => {
@@ -243,7 +243,7 @@ impl Document {
                 }
             }
             let read = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                io::mesh::primitives(asset).map(|prims| {
+                io::gltf::mesh::primitives(asset).map(|prims| {
                     let model = crate::render::MeshModel::from_asset_primitives(asset, &prims);
                     (prims, model)
                 })
@@ -251,7 +251,7 @@ impl Document {
             match read {
                 Ok(Ok((prims, m))) => {
                     // what the skinned meshes say about the bones (their tips, which deform)
-                    io::mesh::add_body_hints(&mut file, &prims);
+                    io::gltf::skinning::add_body_hints(&mut file, &prims);
                     notes.extend(m.warnings.iter().cloned());
                     if !m.is_empty() {
                         model = Some(std::sync::Arc::new(m));
@@ -290,7 +290,7 @@ impl Document {
             return false;
         };
         let sampled = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            io::animation::pose_at(&asset, clip, time)
+            io::gltf::animation::pose_at(&asset, clip, time)
         }));
         let Ok(Some(q)) = sampled else {
             return false;
@@ -312,7 +312,7 @@ impl Document {
     pub fn save_as(
         &self,
         out: &Path,
-    ) -> Result<io::gltf_save::SaveReport, io::gltf_save::SaveError> {
+    ) -> Result<io::gltf::save::SaveReport, io::gltf::save::SaveError> {
         self.save_to(out, &self.file.inputs)
     }
 
@@ -320,7 +320,7 @@ impl Document {
     /// crash leaves the old file). `None` for a built-in rig, which has no file.
     pub fn save_over_source(
         &self,
-    ) -> Option<Result<io::gltf_save::SaveReport, io::gltf_save::SaveError>> {
+    ) -> Option<Result<io::gltf::save::SaveReport, io::gltf::save::SaveError>> {
         match &self.source {
             Source::File(p) => {
                 // every input but the source itself stays protected
@@ -342,8 +342,8 @@ impl Document {
         &self,
         out: &Path,
         inputs: &[files::FileRef],
-    ) -> Result<io::gltf_save::SaveReport, io::gltf_save::SaveError> {
-        io::gltf_save::save_posed(
+    ) -> Result<io::gltf::save::SaveReport, io::gltf::save::SaveError> {
+        io::gltf::save::save_posed(
             &self.source_bytes,
             self.file.folders.as_ref(),
             &self.name,
@@ -356,7 +356,7 @@ impl Document {
 
     /// Writes the pose as JSON (`ik-playground-pose/1`), atomically, never over an input.
     pub fn export_pose(&self, out: &Path) -> Result<(), files::FileError> {
-        let v = io::gltf_save::pose_json(self.rig(), &self.q, &self.name);
+        let v = io::gltf::save::pose_json(self.rig(), &self.q, &self.name);
         let bytes = io::bench::json_bytes(&v)
             .map_err(|e| files::FileError::new(out, format!("cannot write the pose: {e}")))?;
         files::write_one(out, &bytes, &self.file.inputs)

@@ -124,7 +124,12 @@ impl RigSource {
     pub fn load(&self) -> Result<RigFile> {
         let mut rf = gltf::load_rig_from_slice(&self.bytes, self.folders.as_ref(), &self.label)?;
         rf.inputs.splice(0..0, self.input.clone());
-        crate::io::mesh::read_body_hints(&self.bytes, self.folders.as_ref(), &self.label, &mut rf);
+        crate::io::gltf::skinning::read_body_hints(
+            &self.bytes,
+            self.folders.as_ref(),
+            &self.label,
+            &mut rf,
+        );
         Ok(rf)
     }
 
@@ -134,9 +139,9 @@ impl RigSource {
             gltf::load_gltf_from_slice(&self.bytes, self.folders.as_ref(), &self.label)?;
         asset.rig_file.inputs.splice(0..0, self.input.clone());
         if let Ok(Ok(prims)) = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            crate::io::mesh::primitives(&asset)
+            crate::io::gltf::mesh::primitives(&asset)
         })) {
-            crate::io::mesh::add_body_hints(&mut asset.rig_file, &prims);
+            crate::io::gltf::skinning::add_body_hints(&mut asset.rig_file, &prims);
         }
         Ok(asset)
     }

@@ -17,7 +17,7 @@ use super::args::{parse_budget_ms, parse_chain, parse_goal, ChainArg, GoalArg};
 use super::{goals_for, RigSource};
 use crate::ik::{self, Method, Problem, Restarts, SolveOptions};
 use crate::io::files::Outputs;
-use crate::io::gltf_save::{self, Container};
+use crate::io::gltf::save::{self, Container};
 
 #[derive(Debug, Args)]
 pub struct SolveArgs {
@@ -96,7 +96,7 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
     };
     let report = ik::solve(solver.as_mut(), &problem, &mut q, &opts)
         .with_context(|| format!("{label}: solving towards the goals"))?;
-    let (glb, saved) = gltf_save::posed_bytes(
+    let (glb, saved) = save::posed_bytes(
         &source.bytes,
         source.folders.as_ref(),
         label,
@@ -106,7 +106,7 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
     )?;
     let mut contents: Vec<Vec<u8>> = vec![glb];
     if a.pose_json.is_some() {
-        let v = gltf_save::pose_json(rig, &q, label);
+        let v = save::pose_json(rig, &q, label);
         contents.push(crate::io::bench::json_bytes(&v)?);
     }
     let slices: Vec<&[u8]> = contents.iter().map(Vec::as_slice).collect();

@@ -351,7 +351,7 @@ fn tentacle() -> Vec<Joint> {
 #[must_use]
 pub fn generate_gltf(name: &str) -> Option<String> {
     let rig = generate(name)?;
-    let doc = super::gltf_export::rig_to_gltf(
+    let doc = super::gltf::export::rig_to_gltf(
         &rig,
         "ik-playground built-in rig generator (src/io/builtin.rs)",
     );

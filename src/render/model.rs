@@ -24,8 +24,8 @@ use image::RgbaImage;
 
 use crate::io::files;
 
+use crate::io::gltf::mesh::{image_bytes, primitives, MeshError, Primitive};
 use crate::io::gltf::GltfAsset;
-use crate::io::mesh::{image_bytes, primitives, MeshError, Primitive};
 use crate::io::Skin;
 
 /// Influences per vertex the GPU takes (two JOINTS/WEIGHTS sets); a vertex with more keeps its

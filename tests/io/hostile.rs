@@ -214,7 +214,7 @@ fn a_2_gb_declared_buffer_is_refused_without_allocating_it() {
 #[test]
 fn broken_images_are_reported_not_fatal() {
     use ik_playground::io::gltf::load_gltf;
-    use ik_playground::io::mesh::image_bytes;
+    use ik_playground::io::gltf::mesh::image_bytes;
     let dir = tempfile::tempdir().expect("tempdir");
     let text = doc(
         json!([{"name": "root"}]),
@@ -249,7 +249,7 @@ fn broken_images_are_reported_not_fatal() {
 /// are read; nothing panics.
 #[test]
 fn broken_animation_channels_are_skipped() {
-    use ik_playground::io::animation::{clips, pose_at};
+    use ik_playground::io::gltf::animation::{clips, pose_at};
     use ik_playground::io::gltf::load_gltf;
     let dir = tempfile::tempdir().expect("tempdir");
     use std::f32::consts::FRAC_1_SQRT_2;
@@ -310,7 +310,7 @@ fn broken_animation_channels_are_skipped() {
 #[test]
 fn mistyped_mesh_attributes_are_refused() {
     use ik_playground::io::gltf::load_gltf;
-    use ik_playground::io::mesh::primitives;
+    use ik_playground::io::gltf::mesh::primitives;
     let dir = tempfile::tempdir().expect("tempdir");
     let bytes = vec![0u8; 48];
     let uri = data(&bytes);

@@ -5,7 +5,7 @@
 
 use base64::Engine as _;
 use ik_playground::io::gltf::load_gltf_from_slice;
-use ik_playground::io::mesh::primitives;
+use ik_playground::io::gltf::mesh::primitives;
 
 const JOINTS: usize = 12;
 

@@ -7,7 +7,8 @@
 use std::path::{Path, PathBuf};
 
 use ik_playground::io::gltf::load_gltf;
-use ik_playground::io::mesh::{bind_pose, bind_world, joint_matrices, primitives, skin_positions};
+use ik_playground::io::gltf::mesh::primitives;
+use ik_playground::io::gltf::skinning::{bind_pose, bind_world, joint_matrices, skin_positions};
 use ik_playground::kinematics::forward_kinematics;
 
 fn models() -> Option<Vec<PathBuf>> {
@@ -33,7 +34,10 @@ fn models() -> Option<Vec<PathBuf>> {
 
 /// How far `got` is from the primitive's bind positions (`node_world · v`), and the largest of
 /// those positions' distances from the origin (the model's size).
-fn off_bind_positions(p: &ik_playground::io::mesh::Primitive, got: &[glam::DVec3]) -> (f64, f64) {
+fn off_bind_positions(
+    p: &ik_playground::io::gltf::mesh::Primitive,
+    got: &[glam::DVec3],
+) -> (f64, f64) {
     let (mut worst, mut size) = (0.0f64, 0.0f64);
     for (v, g) in p.positions.iter().zip(got) {
         let v =

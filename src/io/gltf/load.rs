@@ -137,7 +137,7 @@ fn gltf_document(json: &[u8]) -> R<gltf::Document> {
 }
 
 /// The rig, the JSON text and every buffer's data of a glTF or GLB file (for saving it back).
-pub(crate) fn load_parts<'b>(
+pub(super) fn load_parts<'b>(
     bytes: &'b [u8],
     folders: Option<&Folders>,
     label: &str,

@@ -65,16 +65,21 @@
 //! so hostile files neither exhaust memory nor the stack.
 
 mod accessors;
+pub mod animation;
 mod buffers;
 mod container;
 mod error;
+pub mod export;
 mod extras;
 mod hints;
 mod json;
 mod load;
+pub mod mesh;
 mod nodes;
 mod parsed;
 mod rig;
+pub mod save;
+pub mod skinning;
 mod uri;
 mod validate;
 
@@ -89,14 +94,11 @@ use crate::kinematics::Rig;
 pub use error::{LoadError, LoadErrorKind};
 pub use extras::parse_ik_extras;
 pub use json::MAX_JSON_VALUES;
-pub(crate) use load::load_parts;
 pub use load::{
     load_gltf, load_gltf_allowing, load_gltf_from_slice, load_rig, load_rig_allowing,
     load_rig_from_slice, read_file,
 };
 pub use parsed::MAX_NODES;
-pub(crate) use rig::pose_from_trs;
-pub(crate) use uri::{reference, split_data_uri, Reference};
 
 /// A rig loaded from a glTF file, with its skins.
 #[derive(Clone, Debug)]
@@ -122,7 +124,7 @@ pub struct RigFile {
     /// path), its external buffers and its external images. Outputs are checked against them.
     pub inputs: Vec<FileRef>,
     /// What the file says about its joints beyond their kinds: bone tips (`extras.ik.tip`, end
-    /// nodes; the skinned mesh's, once [`super::mesh::add_body_hints`] has read it), and the
+    /// nodes; the skinned mesh's, once [`skinning::add_body_hints`] has read it), and the
     /// joints a VRM humanoid names.
     pub hints: Hints,
 }

@@ -291,7 +291,7 @@ impl Parsed<'_> {
 /// The pose whose local transforms are `posed` (per joint; `None`: at rest): each joint's value
 /// read back from `L(q) = T·R·J(q)·S` — a pin's angle about its axis, a prism's travel, a ball's
 /// rotation vector, a free joint's translation and rotation — then projected onto the limits.
-pub(crate) fn pose_from_trs(rig: &Rig, posed: &[Option<Trs>]) -> Vec<f64> {
+pub(super) fn pose_from_trs(rig: &Rig, posed: &[Option<Trs>]) -> Vec<f64> {
     use crate::kinematics::so3;
     let mut q = rig.rest_pose();
     for (i, p) in posed.iter().enumerate() {

@@ -33,7 +33,7 @@ fn base64_decode(s: &str) -> Result<Vec<u8>, String> {
 }
 
 /// A `data:` URI taken apart: its media type, and its data decoded (base64 or percent escapes).
-pub(crate) fn split_data_uri(uri: &str) -> Result<(String, Vec<u8>), String> {
+pub(super) fn split_data_uri(uri: &str) -> Result<(String, Vec<u8>), String> {
     let rest = uri
         .get(5..)
         .filter(|_| {
@@ -79,7 +79,7 @@ pub(super) fn decode_data_uri(uri: &str) -> Result<Vec<u8>, String> {
 /// What a URI in a glTF file (a buffer's or an image's) refers to. Every reader of the file's
 /// references (the loader, the mesh reader, saving) takes them apart here, so they agree.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub(crate) enum Reference {
+pub(super) enum Reference {
     /// A `data:` URI (any case).
     Data,
     /// A file: a relative path, percent-decoded, or a `file:` URI (for [`Folders::resolve`]).
@@ -90,7 +90,7 @@ pub(crate) enum Reference {
 
 /// Takes a URI apart (see [`Reference`]); a malformed URI or percent escapes that are not UTF-8
 /// are an error.
-pub(crate) fn reference(uri: &str) -> Result<Reference, String> {
+pub(super) fn reference(uri: &str) -> Result<Reference, String> {
     match uri_scheme(uri)? {
         Some(s) if s.eq_ignore_ascii_case("data") => Ok(Reference::Data),
         Some(s) if !s.eq_ignore_ascii_case("file") => Ok(Reference::Other(s.to_string())),

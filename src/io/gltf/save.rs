@@ -17,9 +17,11 @@ use base64::Engine;
 use glam::{DQuat, DVec3};
 use serde_json::{json, Value};
 
-use super::files::{self, FileRef, Folders};
-use super::gltf::{self, LoadError};
-use super::gltf_export::ik_extras;
+use super::export::ik_extras;
+use super::load::load_parts;
+use super::uri::{reference, Reference};
+use super::LoadError;
+use crate::io::files::{self, FileRef, Folders};
 use crate::kinematics::{so3, JointKind, Rig, Trs};
 
 /// Why a save failed.
@@ -113,7 +115,7 @@ pub fn posed_document(
     q: &[f64],
     container: Container,
 ) -> Result<(Value, Vec<u8>, SaveReport), SaveError> {
-    let (loaded, json_bytes, buffers) = gltf::load_parts(source, folders, label)?;
+    let (loaded, json_bytes, buffers) = load_parts(source, folders, label)?;
     let mut report = SaveReport::default();
     if loaded.rig.len() != rig.len() {
         return Err(SaveError::Invalid(format!(
@@ -189,15 +191,15 @@ pub fn posed_document(
     if let Some(list) = root.get("images").and_then(Value::as_array) {
         for (k, img) in list.iter().enumerate() {
             let uri = img.get("uri").and_then(Value::as_str);
-            let rel = match uri.map(gltf::reference) {
-                Some(Ok(gltf::Reference::File(rel))) => rel,
+            let rel = match uri.map(reference) {
+                Some(Ok(Reference::File(rel))) => rel,
                 // data: URIs stay as they are
-                None | Some(Ok(gltf::Reference::Data)) => {
+                None | Some(Ok(Reference::Data)) => {
                     images.push(None);
                     continue;
                 }
                 // nothing else is ever read
-                Some(Ok(gltf::Reference::Other(_))) | Some(Err(_)) => {
+                Some(Ok(Reference::Other(_))) | Some(Err(_)) => {
                     report.warnings.push(format!(
                         "image {k}: '{}' is not a file reference that is read; its URI is kept \
                          as it was",

@@ -1,15 +1,14 @@
 //! The meshes of a loaded file, ready to draw and to skin: per primitive its positions and
 //! normals, every JOINTS_n / WEIGHTS_n set (u8 and u16 indices, weights normalised over all
 //! sets), indices, base colour factor and texture coordinates; skinned primitives name their
-//! skin, rigid ones the rig joint they move with (the nearest joint at or above their node).
-//!
-//! Skinning is linear blend skinning: `v' = Σᵢ wᵢ · (World(jointᵢ) · InverseBind(jointᵢ)) · v`
-//! ([`joint_matrices`], [`skin_positions`]; the renderer does the same in its vertex shader).
+//! skin, rigid ones the rig joint they move with (the nearest joint at or above their node);
+//! and the bytes of the file's images. How they are skinned: [`super::skinning`].
 
-use glam::{DAffine3, DMat4, DVec3};
+use glam::{DAffine3, DMat4};
 
-use super::gltf::GltfAsset;
-use super::Skin;
+use super::uri::{reference, split_data_uri, Reference};
+use super::GltfAsset;
+use crate::io::files;
 
 /// One primitive of a mesh instance (a mesh on a node).
 #[derive(Clone, Debug, PartialEq)]
@@ -275,175 +274,6 @@ fn check_accessor_types(
     Ok(())
 }
 
-/// The skinning matrices of `skin` for the rig's world transforms `world`:
-/// `World(joint) · InverseBind(joint)`, one per skin joint.
-#[must_use]
-pub fn joint_matrices(skin: &Skin, world: &[DAffine3]) -> Vec<DMat4> {
-    skin.joints
-        .iter()
-        .zip(&skin.inverse_bind_matrices)
-        .map(|(&j, ibm)| DMat4::from(world[j]) * *ibm)
-        .collect()
-}
-
-/// The skinned (world) positions of a skinned primitive for the joint matrices `m`; a vertex
-/// without influences stays where its mesh node puts it at rest (`node_world · v`).
-#[must_use]
-pub fn skin_positions(p: &Primitive, m: &[DMat4]) -> Vec<DVec3> {
-    p.positions
-        .iter()
-        .zip(&p.influences)
-        .map(|(v, inf)| {
-            let v = DVec3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]));
-            if inf.is_empty() {
-                return p.node_world.transform_point3(v);
-            }
-            inf.iter()
-                .map(|&(j, w)| m[j as usize].transform_point3(v) * f64::from(w))
-                .sum()
-        })
-        .collect()
-}
-
-/// Each skin joint's bind transform in the world, `MeshNode · InverseBind⁻¹` (the mesh node
-/// being the first of `prims` the skin deforms; the first skin naming a joint wins); `None` for
-/// joints of no skin.
-#[must_use]
-pub fn bind_world(rf: &super::RigFile, prims: &[Primitive]) -> Vec<Option<DAffine3>> {
-    let mut out: Vec<Option<DAffine3>> = vec![None; rf.rig.len()];
-    for (k, s) in rf.skins.iter().enumerate() {
-        let mesh_world = prims
-            .iter()
-            .find(|p| p.skin == Some(k))
-            .map_or(DAffine3::IDENTITY, |p| p.node_world);
-        for (&j, ibm) in s.joints.iter().zip(&s.inverse_bind_matrices) {
-            let w = DMat4::from(mesh_world) * ibm.inverse();
-            if w.is_finite() && out[j].is_none() {
-                out[j] = Some(DAffine3::from_mat4(w));
-            }
-        }
-    }
-    out
-}
-
-/// The pose in which every skin joint sits at its bind transform ([`bind_world`]), read back as
-/// joint values: the pose the mesh was modelled in — as far as the rig's joints can express it
-/// (a ball only rotates: a bind transform that also moves or scales a joint is not a pose).
-#[must_use]
-pub fn bind_pose(rf: &super::RigFile, prims: &[Primitive]) -> Vec<f64> {
-    let rig = &rf.rig;
-    let mut rest_world = Vec::new();
-    crate::kinematics::forward_kinematics(rig, &rig.rest_pose(), &mut rest_world);
-    let bind = bind_world(rf, prims);
-    let world_of = |j: usize| bind[j].unwrap_or(rest_world[j]);
-    let mut posed: Vec<Option<crate::kinematics::Trs>> = vec![None; rig.len()];
-    for j in 0..rig.len() {
-        if bind[j].is_none() {
-            continue;
-        }
-        let parent = rig.joint(j).parent.map_or(DAffine3::IDENTITY, world_of);
-        let local = parent.inverse() * world_of(j);
-        let (scale, rotation, translation) = DMat4::from(local).to_scale_rotation_translation();
-        posed[j] = Some(crate::kinematics::Trs {
-            translation,
-            rotation: rotation.normalize(),
-            scale,
-        });
-    }
-    super::gltf::pose_from_trs(rig, &posed)
-}
-
-/// What the skinned meshes say about the rig's joints, added to `rf.hints`: which joints some
-/// vertex is weighted to (`deforms`), and for a childless bone without a tip of its own, its
-/// tip — the extent along the bone of the vertices it moves most (the 98th percentile of their
-/// bind-space positions along the bone's direction, so a stray vertex does not stretch it).
-pub fn add_body_hints(rf: &mut super::RigFile, prims: &[Primitive]) {
-    let rig = &rf.rig;
-    let n = rig.len();
-    let skinned: Vec<&Primitive> = prims.iter().filter(|p| p.skin.is_some()).collect();
-    if skinned.is_empty() {
-        return;
-    }
-    let mut deforms = vec![false; n];
-    // the childless bones that want a tip, with their directions
-    let mut dir: Vec<Option<DVec3>> = vec![None; n];
-    for (j, d) in dir.iter_mut().enumerate() {
-        let explicit = rf.hints.tips.get(j).copied().flatten().is_some();
-        if !explicit && rig.children(j).is_empty() {
-            *d = crate::ik::body::continued_bone(rig, j).and_then(DVec3::try_normalize);
-        }
-    }
-    let mut along: Vec<Vec<f64>> = vec![Vec::new(); n];
-    for p in skinned {
-        let Some(skin) = p.skin.and_then(|k| rf.skins.get(k)) else {
-            continue;
-        };
-        for (v, inf) in p.positions.iter().zip(&p.influences) {
-            let Some(&(main, _)) = inf.iter().max_by(|a, b| a.1.total_cmp(&b.1)) else {
-                continue;
-            };
-            for &(k, w) in inf {
-                if w > 0.0 {
-                    if let Some(&j) = skin.joints.get(k as usize) {
-                        deforms[j] = true;
-                    }
-                }
-            }
-            let (Some(&j), Some(ibm)) = (
-                skin.joints.get(main as usize),
-                skin.inverse_bind_matrices.get(main as usize),
-            ) else {
-                continue;
-            };
-            if let Some(d) = dir[j] {
-                let v = DVec3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]));
-                let local = ibm.transform_point3(v);
-                if local.is_finite() {
-                    along[j].push(local.dot(d));
-                }
-            }
-        }
-    }
-    let tips = &mut rf.hints.tips;
-    tips.resize(n, None);
-    for j in 0..n {
-        let (Some(d), list) = (dir[j], &mut along[j]) else {
-            continue;
-        };
-        if list.len() < 3 {
-            continue;
-        }
-        list.sort_by(f64::total_cmp);
-        let reach = list[(list.len() - 1) * 98 / 100];
-        if reach > 0.0 && reach.is_finite() {
-            tips[j] = Some(d * reach);
-        }
-    }
-    rf.hints.deforms = Some(deforms);
-}
-
-/// Adds what the skinned meshes of the file `bytes` say to `rf.hints` ([`add_body_hints`]): for
-/// a rig with skins only, and only as far as the `gltf` crate can read the meshes (a file it
-/// rejects, or meshes it cannot read, leave the hints as the rig had them).
-pub fn read_body_hints(
-    bytes: &[u8],
-    folders: Option<&super::files::Folders>,
-    label: &str,
-    rf: &mut super::RigFile,
-) {
-    if rf.skins.is_empty() {
-        return;
-    }
-    let Ok(asset) = super::gltf::load_gltf_from_slice(bytes, folders, label) else {
-        return;
-    };
-    if let Ok(Ok(prims)) =
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| primitives(&asset)))
-    {
-        add_body_hints(rf, &prims);
-    }
-}
-
 /// The encoded bytes (PNG, JPEG, …) of image `image` of the asset and its MIME type when the
 /// file names one: from a buffer view, a `data:` URI or a file beside the glTF.
 pub fn image_bytes(asset: &GltfAsset, image: usize) -> Result<(Vec<u8>, Option<String>), String> {
@@ -476,20 +306,19 @@ pub fn image_bytes(asset: &GltfAsset, image: usize) -> Result<(Vec<u8>, Option<S
         .uri
         .as_deref()
         .ok_or_else(|| format!("image {image} has neither a uri nor a bufferView"))?;
-    let rel = match super::gltf::reference(uri).map_err(|e| format!("image {image}: {e}"))? {
-        super::gltf::Reference::Data => {
-            let (media, bytes) =
-                super::gltf::split_data_uri(uri).map_err(|e| format!("image {image}: {e}"))?;
+    let rel = match reference(uri).map_err(|e| format!("image {image}: {e}"))? {
+        Reference::Data => {
+            let (media, bytes) = split_data_uri(uri).map_err(|e| format!("image {image}: {e}"))?;
             let mime = mime.or_else(|| (!media.is_empty()).then_some(media));
             return Ok((bytes, mime));
         }
-        super::gltf::Reference::Other(s) => {
+        Reference::Other(s) => {
             return Err(format!(
                 "image {image}: '{}' is a {s}: URI, which is never read",
                 uri.escape_debug()
             ))
         }
-        super::gltf::Reference::File(rel) => rel,
+        Reference::File(rel) => rel,
     };
     let folders = asset.rig_file.folders.as_ref().ok_or_else(|| {
         format!(
@@ -500,7 +329,7 @@ pub fn image_bytes(asset: &GltfAsset, image: usize) -> Result<(Vec<u8>, Option<S
     let path = folders
         .resolve(&rel)
         .map_err(|e| format!("image {image}: {e}"))?;
-    let read = super::files::read(&path, super::files::Kind::Image)
+    let read = files::read(&path, files::Kind::Image)
         .map_err(|e| format!("image {image} '{}': {}", rel.escape_debug(), e.problem))?;
     Ok((read.bytes, mime))
 }

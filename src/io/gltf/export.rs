@@ -1,5 +1,5 @@
 //! Writing rigs as glTF 2.0 JSON: every joint a node with its rest TRS and its joint metadata in
-//! `extras.ik` (the schema [`super::gltf::parse_ik_extras`] reads), so a written file
+//! `extras.ik` (the schema [`super::parse_ik_extras`] reads), so a written file
 //! loads back as the same rig.
 
 use serde_json::{json, Map, Value};
