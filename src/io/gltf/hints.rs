@@ -1,8 +1,45 @@
-//! What a file says about its joints beyond their kinds: the joints a VRM humanoid names.
+//! What a file says about its joints beyond their kinds: bone tips (`extras.ik.tip`, end
+//! nodes) and the joints a VRM humanoid names.
 
+use glam::DVec3;
 use serde_json::Value;
 
+use super::error::{bad, R};
+use super::extras::parse_ik_tip;
+use super::parsed::Parsed;
 use crate::ik::Role;
+use crate::kinematics::Rig;
+
+impl Parsed<'_> {
+    /// Each joint's bone tip: `extras.ik.tip`, else (for a joint with no child in the rig) an
+    /// end node the rig leaves out.
+    pub(super) fn bone_tips(
+        &self,
+        rig: &Rig,
+        joint_of_node: &[Option<usize>],
+    ) -> R<Vec<Option<DVec3>>> {
+        let mut tips: Vec<Option<DVec3>> = vec![None; rig.len()];
+        for (j, tip) in tips.iter_mut().enumerate() {
+            let Some(i) = rig.joint(j).source_node else {
+                continue;
+            };
+            let nl = self.node_label(i);
+            *tip = match self.nodes[i].extras {
+                Some(e) => parse_ik_tip(&nl, e).map_err(bad)?,
+                None => None,
+            };
+            if tip.is_none() && rig.children(j).is_empty() {
+                *tip = self.nodes[i]
+                    .children
+                    .iter()
+                    .filter(|&&c| joint_of_node[c].is_none())
+                    .map(|&c| self.nodes[c].rest.translation)
+                    .find(|t| t.length() > 0.0 && t.is_finite());
+            }
+        }
+        Ok(tips)
+    }
+}
 
 /// The joints a VRM humanoid names for the default goals' roles (VRM 0.x:
 /// `extensions.VRM.humanoid.humanBones[] {bone, node}`; VRM 1.0:

@@ -54,55 +54,28 @@ pub fn primitives(asset: &GltfAsset) -> Result<Vec<Primitive>, MeshError> {
     let rf = &asset.rig_file;
     let label = rf.path.display().to_string();
     let doc = &asset.document;
-    // parents of nodes (for rigid meshes on nodes that are not joints)
-    let mut parent = vec![None; doc.nodes().len()];
-    for n in doc.nodes() {
-        for c in n.children() {
-            parent[c.index()] = Some(n.index());
-        }
-    }
-    let local = |n: usize| {
-        doc.nodes().nth(n).map_or(DAffine3::IDENTITY, |nn| {
-            DAffine3::from_mat4(DMat4::from_cols_array_2d(
-                &nn.transform().matrix().map(|c| c.map(f64::from)),
-            ))
-        })
-    };
-    let global = |n: usize| {
-        let mut m = local(n);
-        let mut at = parent[n];
-        let mut guard = 0;
-        while let Some(p) = at {
-            m = local(p) * m;
-            at = parent[p];
-            guard += 1;
-            if guard > parent.len() {
-                break;
-            }
-        }
-        m
-    };
+    let tree = Tree::new(doc);
     let mut out = Vec::new();
     for node in doc.nodes() {
         let Some(mesh) = node.mesh() else { continue };
         // only nodes of the loaded scene: those with a joint at or above them
-        let mut offset = DAffine3::IDENTITY;
-        let mut at = Some(node.index());
-        let mut joint = None;
-        while let Some(n) = at {
-            if let Some(Some(j)) = rf.joint_of_node.get(n) {
-                joint = Some(*j);
-                break;
-            }
-            offset = local(n) * offset;
-            at = parent[n];
-        }
+        let (joint, offset) = tree.joint_above(node.index(), &rf.joint_of_node);
         let skin = node
             .skin()
             .and_then(|s| rf.skins.iter().position(|k| k.source_skin == s.index()));
         if joint.is_none() && skin.is_none() {
             continue;
         }
+        let instance = Instance {
+            node: node.index(),
+            node_world: tree.global(node.index()),
+            skin: skin.map(|k| (k, rf.skins[k].joints.len())),
+            rigid: if skin.is_none() {
+                joint.map(|j| (j, offset))
+            } else {
+                None
+            },
+        };
         for (pi, prim) in mesh.primitives().enumerate() {
             if prim.mode() != gltf::mesh::Mode::Triangles {
                 continue;
@@ -113,102 +86,187 @@ pub fn primitives(asset: &GltfAsset) -> Result<Vec<Primitive>, MeshError> {
                 primitive: pi,
                 what,
             };
-            let tex_set = prim
-                .material()
-                .pbr_metallic_roughness()
-                .base_color_texture()
-                .map(|t| t.tex_coord());
-            check_accessor_types(&prim, skin.is_some(), tex_set).map_err(err)?;
-            let reader = prim.reader(|b| asset.buffers.get(b.index()).map(Vec::as_slice));
-            let Some(pos) = reader.read_positions() else {
-                continue;
-            };
-            let positions: Vec<[f32; 3]> = pos.collect();
-            let n = positions.len();
-            let normals: Vec<[f32; 3]> = reader
-                .read_normals()
-                .map(Iterator::collect)
-                .filter(|v: &Vec<[f32; 3]>| v.len() == n)
-                .unwrap_or_default();
-            let indices: Vec<u32> = match reader.read_indices() {
-                Some(i) => i.into_u32().collect(),
-                None => {
-                    (0..u32::try_from(n).map_err(|_| err("too many vertices".into()))?).collect()
-                }
-            };
-            if let Some(bad) = indices.iter().find(|&&i| i as usize >= n) {
-                return Err(err(format!("index {bad} is out of range ({n} vertices)")));
+            if let Some(p) = read_primitive(asset, &prim, &instance).map_err(err)? {
+                out.push(p);
             }
-            let mut influences: Vec<Vec<(u32, f32)>> = Vec::new();
-            if let Some(k) = skin {
-                let joints_len = rf.skins[k].joints.len();
-                influences = vec![Vec::new(); n];
-                let mut set = 0;
-                while let (Some(js), Some(ws)) = (reader.read_joints(set), reader.read_weights(set))
-                {
-                    let js: Vec<[u16; 4]> = js.into_u16().collect();
-                    let ws: Vec<[f32; 4]> = ws.into_f32().collect();
-                    if js.len() != n || ws.len() != n {
-                        return Err(err(format!(
-                            "JOINTS_{set} / WEIGHTS_{set} do not have one entry per vertex"
-                        )));
-                    }
-                    for (v, (j4, w4)) in js.iter().zip(&ws).enumerate() {
-                        for (&j, &w) in j4.iter().zip(w4) {
-                            if w > 0.0 {
-                                if usize::from(j) >= joints_len {
-                                    return Err(err(format!(
-                                        "vertex {v}: JOINTS_{set} names joint {j}, but the skin has {joints_len}"
-                                    )));
-                                }
-                                influences[v].push((u32::from(j), w));
-                            }
-                        }
-                    }
-                    set += 1;
-                }
-                for inf in &mut influences {
-                    let sum: f32 = inf.iter().map(|(_, w)| w).sum();
-                    if sum > 0.0 && sum.is_finite() {
-                        for (_, w) in inf.iter_mut() {
-                            *w /= sum;
-                        }
-                    } else {
-                        inf.clear();
-                    }
-                }
-            }
-            let pbr = prim.material().pbr_metallic_roughness();
-            let tex = pbr.base_color_texture();
-            let uv: Vec<[f32; 2]> = tex
-                .as_ref()
-                .and_then(|t| reader.read_tex_coords(t.tex_coord()))
-                .map(|t| t.into_f32().collect())
-                .filter(|v: &Vec<[f32; 2]>| v.len() == n)
-                .unwrap_or_default();
-            out.push(Primitive {
-                node: node.index(),
-                node_world: global(node.index()),
-                skin,
-                rigid: if skin.is_none() {
-                    joint.map(|j| (j, offset))
-                } else {
-                    None
-                },
-                positions,
-                normals,
-                influences,
-                indices,
-                base_color: pbr.base_color_factor(),
-                double_sided: prim.material().double_sided(),
-                image: tex
-                    .map(|t| t.texture().source().index())
-                    .filter(|_| !uv.is_empty()),
-                uv,
-            });
         }
     }
     Ok(out)
+}
+
+/// The node hierarchy as the `gltf` crate reads it, for rigid meshes on nodes that are not
+/// joints.
+struct Tree<'d> {
+    doc: &'d gltf::Document,
+    parent: Vec<Option<usize>>,
+}
+
+impl<'d> Tree<'d> {
+    fn new(doc: &'d gltf::Document) -> Self {
+        let mut parent = vec![None; doc.nodes().len()];
+        for n in doc.nodes() {
+            for c in n.children() {
+                parent[c.index()] = Some(n.index());
+            }
+        }
+        Self { doc, parent }
+    }
+
+    /// Node `n`'s local transform.
+    fn local(&self, n: usize) -> DAffine3 {
+        self.doc.nodes().nth(n).map_or(DAffine3::IDENTITY, |nn| {
+            DAffine3::from_mat4(DMat4::from_cols_array_2d(
+                &nn.transform().matrix().map(|c| c.map(f64::from)),
+            ))
+        })
+    }
+
+    /// Node `n`'s world transform.
+    fn global(&self, n: usize) -> DAffine3 {
+        let mut m = self.local(n);
+        let mut at = self.parent[n];
+        let mut guard = 0;
+        while let Some(p) = at {
+            m = self.local(p) * m;
+            at = self.parent[p];
+            guard += 1;
+            if guard > self.parent.len() {
+                break;
+            }
+        }
+        m
+    }
+
+    /// The rig joint at or above node `n` and `n`'s fixed offset below it (`None`: no joint).
+    fn joint_above(&self, n: usize, joint_of_node: &[Option<usize>]) -> (Option<usize>, DAffine3) {
+        let mut offset = DAffine3::IDENTITY;
+        let mut at = Some(n);
+        while let Some(n) = at {
+            if let Some(Some(j)) = joint_of_node.get(n) {
+                return (Some(*j), offset);
+            }
+            offset = self.local(n) * offset;
+            at = self.parent[n];
+        }
+        (None, offset)
+    }
+}
+
+/// A mesh instance: the node its mesh hangs on, and what moves it.
+struct Instance {
+    node: usize,
+    node_world: DAffine3,
+    /// The skin deforming it (index into the rig file's skins) and the skin's joint count.
+    skin: Option<(usize, usize)>,
+    rigid: Option<(usize, DAffine3)>,
+}
+
+/// One triangle primitive of a mesh instance; `None` when it has no positions.
+fn read_primitive(
+    asset: &GltfAsset,
+    prim: &gltf::Primitive<'_>,
+    instance: &Instance,
+) -> Result<Option<Primitive>, String> {
+    let tex_set = prim
+        .material()
+        .pbr_metallic_roughness()
+        .base_color_texture()
+        .map(|t| t.tex_coord());
+    check_accessor_types(prim, instance.skin.is_some(), tex_set)?;
+    let reader = prim.reader(|b| asset.buffers.get(b.index()).map(Vec::as_slice));
+    let Some(pos) = reader.read_positions() else {
+        return Ok(None);
+    };
+    let positions: Vec<[f32; 3]> = pos.collect();
+    let n = positions.len();
+    let normals: Vec<[f32; 3]> = reader
+        .read_normals()
+        .map(Iterator::collect)
+        .filter(|v: &Vec<[f32; 3]>| v.len() == n)
+        .unwrap_or_default();
+    let indices: Vec<u32> = match reader.read_indices() {
+        Some(i) => i.into_u32().collect(),
+        None => (0..u32::try_from(n).map_err(|_| "too many vertices".to_string())?).collect(),
+    };
+    if let Some(bad) = indices.iter().find(|&&i| i as usize >= n) {
+        return Err(format!("index {bad} is out of range ({n} vertices)"));
+    }
+    let influences = match instance.skin {
+        Some((_, joints_len)) => influences(&reader, n, joints_len)?,
+        None => Vec::new(),
+    };
+    let pbr = prim.material().pbr_metallic_roughness();
+    let tex = pbr.base_color_texture();
+    let uv: Vec<[f32; 2]> = tex
+        .as_ref()
+        .and_then(|t| reader.read_tex_coords(t.tex_coord()))
+        .map(|t| t.into_f32().collect())
+        .filter(|v: &Vec<[f32; 2]>| v.len() == n)
+        .unwrap_or_default();
+    Ok(Some(Primitive {
+        node: instance.node,
+        node_world: instance.node_world,
+        skin: instance.skin.map(|(k, _)| k),
+        rigid: instance.rigid,
+        positions,
+        normals,
+        influences,
+        indices,
+        base_color: pbr.base_color_factor(),
+        double_sided: prim.material().double_sided(),
+        image: tex
+            .map(|t| t.texture().source().index())
+            .filter(|_| !uv.is_empty()),
+        uv,
+    }))
+}
+
+/// Per vertex (of `n`) its influences from every JOINTS_n / WEIGHTS_n set, the weights
+/// normalised (none where they do not sum to a positive number); joint indices must lie within
+/// the skin's `joints_len`.
+fn influences<'a, 's, F>(
+    reader: &gltf::mesh::Reader<'a, 's, F>,
+    n: usize,
+    joints_len: usize,
+) -> Result<Vec<Vec<(u32, f32)>>, String>
+where
+    F: Clone + Fn(gltf::Buffer<'a>) -> Option<&'s [u8]>,
+{
+    let mut influences: Vec<Vec<(u32, f32)>> = vec![Vec::new(); n];
+    let mut set = 0;
+    while let (Some(js), Some(ws)) = (reader.read_joints(set), reader.read_weights(set)) {
+        let js: Vec<[u16; 4]> = js.into_u16().collect();
+        let ws: Vec<[f32; 4]> = ws.into_f32().collect();
+        if js.len() != n || ws.len() != n {
+            return Err(format!(
+                "JOINTS_{set} / WEIGHTS_{set} do not have one entry per vertex"
+            ));
+        }
+        for (v, (j4, w4)) in js.iter().zip(&ws).enumerate() {
+            for (&j, &w) in j4.iter().zip(w4) {
+                if w > 0.0 {
+                    if usize::from(j) >= joints_len {
+                        return Err(format!(
+                            "vertex {v}: JOINTS_{set} names joint {j}, but the skin has {joints_len}"
+                        ));
+                    }
+                    influences[v].push((u32::from(j), w));
+                }
+            }
+        }
+        set += 1;
+    }
+    for inf in &mut influences {
+        let sum: f32 = inf.iter().map(|(_, w)| w).sum();
+        if sum > 0.0 && sum.is_finite() {
+            for (_, w) in inf.iter_mut() {
+                *w /= sum;
+            }
+        } else {
+            inf.clear();
+        }
+    }
+    Ok(influences)
 }
 
 /// The attributes this module reads (the weights only of skinned meshes, the texture coordinates

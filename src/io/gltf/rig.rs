@@ -4,10 +4,10 @@
 use std::collections::HashSet;
 use std::path::PathBuf;
 
-use glam::{DMat4, DVec3};
+use glam::DMat4;
 
 use super::error::{bad, quoted, LoadErrorKind, R};
-use super::extras::{has_ik, parse_ik, parse_ik_rest, parse_ik_tip};
+use super::extras::{has_ik, parse_ik, parse_ik_rest};
 use super::parsed::Parsed;
 use super::{RigFile, Skin};
 use crate::ik::Hints;
@@ -46,7 +46,47 @@ impl Parsed<'_> {
         Ok(out)
     }
 
+    /// The rig file of the loaded scene, and every buffer's data (empty where unavailable).
     pub(super) fn into_rig_file(mut self, label: &str) -> R<(RigFile, Vec<Vec<u8>>)> {
+        let sel = self.select();
+        self.warn_ignored_extras(&sel.joint_of_node);
+        let made = self.joints(&sel)?;
+        let rig = rig_of(made.joints, &made.bone_axis)?;
+        let pose = made
+            .posed
+            .iter()
+            .any(Option::is_some)
+            .then(|| pose_from_trs(&rig, &made.posed));
+        let skins = self.rig_skins(&sel)?;
+        let tips = self.bone_tips(&rig, &sel.joint_of_node)?;
+        let buffers = self
+            .buffers
+            .into_iter()
+            .map(|b| b.data.unwrap_or_default())
+            .collect();
+        Ok((
+            RigFile {
+                path: PathBuf::from(label),
+                rig,
+                skins,
+                scene: self.scene,
+                warnings: self.warnings,
+                joint_of_node: sel.joint_of_node,
+                pose,
+                folders: self.folders,
+                inputs: self.inputs,
+                hints: Hints {
+                    tips,
+                    deforms: None,
+                    named: Vec::new(),
+                },
+            },
+            buffers,
+        ))
+    }
+
+    /// Which nodes of the loaded scene become joints (see the module docs of [`super`]).
+    fn select(&mut self) -> Selection {
         let n = self.nodes.len();
         let roots = self.scene_roots();
         if n > 0 && roots.is_empty() {
@@ -98,29 +138,43 @@ impl Parsed<'_> {
             }
             sel
         };
-        // Order: the nodes array when it is parent-first, else DFS pre-order from the roots.
-        let parent_first = (0..n)
-            .filter(|&i| selected[i])
-            .all(|i| self.parent[i].is_none_or(|p| p < i));
-        let order: Vec<usize> = if parent_first {
-            (0..n).filter(|&i| selected[i]).collect()
-        } else {
-            let mut order = Vec::new();
-            let mut stack: Vec<usize> = roots.iter().rev().copied().collect();
-            while let Some(i) = stack.pop() {
-                if !selected[i] {
-                    continue;
-                }
-                order.push(i);
-                stack.extend(self.nodes[i].children.iter().rev().copied());
-            }
-            order
-        };
+        let order = self.joint_order(&roots, &selected);
         let mut joint_of_node: Vec<Option<usize>> = vec![None; n];
         for (j, &i) in order.iter().enumerate() {
             joint_of_node[i] = Some(j);
         }
-        // Extras on nodes that are not joints.
+        Selection {
+            used_skins,
+            is_joint,
+            order,
+            joint_of_node,
+        }
+    }
+
+    /// The `selected` nodes in the order of the nodes array when it is parent-first, else in a
+    /// depth-first pre-order from the `roots`.
+    fn joint_order(&self, roots: &[usize], selected: &[bool]) -> Vec<usize> {
+        let n = self.nodes.len();
+        let parent_first = (0..n)
+            .filter(|&i| selected[i])
+            .all(|i| self.parent[i].is_none_or(|p| p < i));
+        if parent_first {
+            return (0..n).filter(|&i| selected[i]).collect();
+        }
+        let mut order = Vec::new();
+        let mut stack: Vec<usize> = roots.iter().rev().copied().collect();
+        while let Some(i) = stack.pop() {
+            if !selected[i] {
+                continue;
+            }
+            order.push(i);
+            stack.extend(self.nodes[i].children.iter().rev().copied());
+        }
+        order
+    }
+
+    /// Warns about `extras.ik` on nodes that are not joints.
+    fn warn_ignored_extras(&mut self, joint_of_node: &[Option<usize>]) {
         for (i, joint) in joint_of_node.iter().enumerate() {
             if joint.is_none() && has_ik(self.nodes[i].extras) {
                 let msg = format!(
@@ -130,31 +184,18 @@ impl Parsed<'_> {
                 self.warnings.push(msg);
             }
         }
-        // Names, kinds, joints.
+    }
+
+    /// The joints of the selected nodes: names, kinds, parents, rest transforms.
+    fn joints(&mut self, sel: &Selection) -> R<Joints> {
+        let order = &sel.order;
         let mut taken: HashSet<String> = HashSet::with_capacity(order.len());
         let mut joints = Vec::with_capacity(order.len());
         let mut bone_axis = Vec::with_capacity(order.len());
-        // for files saved posed: each joint's posed transform (its node's TRS)
         let mut posed: Vec<Option<Trs>> = Vec::with_capacity(order.len());
-        for &i in &order {
+        for &i in order {
+            let name = self.joint_name(i, &mut taken);
             let node = &self.nodes[i];
-            let base = match node.name {
-                Some(s) if !s.is_empty() => s.to_string(),
-                _ => format!("node{i}"),
-            };
-            let mut name = base.clone();
-            if taken.contains(&name) {
-                name = format!("{base}#{i}");
-                while taken.contains(&name) {
-                    name.push('#');
-                }
-                self.warnings.push(format!(
-                    "{}: name already used by another joint; renamed to {}",
-                    self.node_label(i),
-                    quoted(&name)
-                ));
-            }
-            taken.insert(name.clone());
             let nl = self.node_label(i);
             let parsed = match node.extras {
                 Some(e) => parse_ik(&nl, e).map_err(bad)?,
@@ -162,7 +203,7 @@ impl Parsed<'_> {
             };
             let (kind, needs_axis) = match parsed {
                 Some(p) => p,
-                None if is_joint[i] => (
+                None if sel.is_joint[i] => (
                     JointKind::Ball {
                         limits: BallLimits::FREE,
                     },
@@ -177,7 +218,7 @@ impl Parsed<'_> {
             }
             let parent = match self.parent[i] {
                 None => None,
-                Some(p) => Some(joint_of_node[p].ok_or_else(|| {
+                Some(p) => Some(sel.joint_of_node[p].ok_or_else(|| {
                     LoadErrorKind::Internal(format!("parent of {nl} is not in the rig"))
                 })?),
             };
@@ -195,41 +236,43 @@ impl Parsed<'_> {
             });
             bone_axis.push(needs_axis);
         }
-        let rig_err = |e: crate::kinematics::KinematicsError| LoadErrorKind::Rig(e.to_string());
-        let mut rig = Rig::new(joints.clone()).map_err(rig_err)?;
-        if bone_axis.iter().any(|&b| b) {
-            for (j, joint) in joints.iter_mut().enumerate() {
-                if let (true, JointKind::Ball { limits }) = (bone_axis[j], &mut joint.kind) {
-                    limits.twist_axis = rig.bone_direction(j);
-                }
+        Ok(Joints {
+            joints,
+            bone_axis,
+            posed,
+        })
+    }
+
+    /// Node `i`'s joint name: its own, else `node<i>`; one already `taken` becomes `name#<i>`
+    /// (with more `#` until unique), with a warning.
+    fn joint_name(&mut self, i: usize, taken: &mut HashSet<String>) -> String {
+        let base = match self.nodes[i].name {
+            Some(s) if !s.is_empty() => s.to_string(),
+            _ => format!("node{i}"),
+        };
+        let mut name = base.clone();
+        if taken.contains(&name) {
+            name = format!("{base}#{i}");
+            while taken.contains(&name) {
+                name.push('#');
             }
-            rig = Rig::new(joints).map_err(rig_err)?;
+            self.warnings.push(format!(
+                "{}: name already used by another joint; renamed to {}",
+                self.node_label(i),
+                quoted(&name)
+            ));
         }
-        // Every transform is a finite float32, yet their products can overflow (scales of 1e37
-        // ten deep): a rig whose rest pose has no finite world transforms is no rig.
-        let mut world = Vec::new();
-        crate::kinematics::forward_kinematics(&rig, &rig.rest_pose(), &mut world);
-        if let Some(j) = world.iter().position(|w| !w.is_finite()) {
-            let joint = rig.joint(j);
-            let node = joint
-                .source_node
-                .map_or_else(String::new, |n| format!("node {n} "));
-            return Err(LoadErrorKind::Invalid(format!(
-                "{node}('{}'): its world transform overflows (the product of the transforms above \
-                 it is not finite)",
-                joint.name.escape_debug()
-            )));
-        }
-        let pose = posed
-            .iter()
-            .any(Option::is_some)
-            .then(|| pose_from_trs(&rig, &posed));
-        // Skins.
-        let mut skins = Vec::with_capacity(used_skins.len());
-        for &k in &used_skins {
+        taken.insert(name.clone());
+        name
+    }
+
+    /// The skins of the loaded scene in terms of rig joints.
+    fn rig_skins(&self, sel: &Selection) -> R<Vec<Skin>> {
+        let mut skins = Vec::with_capacity(sel.used_skins.len());
+        for &k in &sel.used_skins {
             let s = &self.skins[k];
             let map = |node: usize| {
-                joint_of_node[node].ok_or_else(|| {
+                sel.joint_of_node[node].ok_or_else(|| {
                     LoadErrorKind::Internal(format!("skin {k}: node {node} is not in the rig"))
                 })
             };
@@ -241,53 +284,62 @@ impl Parsed<'_> {
                 skeleton: s.skeleton.map(map).transpose()?,
             });
         }
-        // Bone tips: `extras.ik.tip`, else (for a joint with no child in the rig) an end node the
-        // rig leaves out.
-        let mut tips: Vec<Option<DVec3>> = vec![None; rig.len()];
-        for (j, tip) in tips.iter_mut().enumerate() {
-            let Some(i) = rig.joint(j).source_node else {
-                continue;
-            };
-            let nl = self.node_label(i);
-            *tip = match self.nodes[i].extras {
-                Some(e) => parse_ik_tip(&nl, e).map_err(bad)?,
-                None => None,
-            };
-            if tip.is_none() && rig.children(j).is_empty() {
-                *tip = self.nodes[i]
-                    .children
-                    .iter()
-                    .filter(|&&c| joint_of_node[c].is_none())
-                    .map(|&c| self.nodes[c].rest.translation)
-                    .find(|t| t.length() > 0.0 && t.is_finite());
-            }
-        }
-        let buffers = self
-            .buffers
-            .into_iter()
-            .map(|b| b.data.unwrap_or_default())
-            .collect();
-        Ok((
-            RigFile {
-                path: PathBuf::from(label),
-                rig,
-                skins,
-                scene: self.scene,
-                warnings: self.warnings,
-                joint_of_node,
-                pose,
-                folders: self.folders,
-                inputs: self.inputs,
-                hints: Hints {
-                    tips,
-                    deforms: None,
-                    named: Vec::new(),
-                },
-            },
-            buffers,
-        ))
+        Ok(skins)
     }
 }
+
+/// Which nodes become joints, and in what order.
+struct Selection {
+    /// The skins of the loaded scene.
+    used_skins: Vec<usize>,
+    /// Per node: a joint of one of those skins.
+    is_joint: Vec<bool>,
+    /// The joints' nodes, parents first.
+    order: Vec<usize>,
+    /// For each node, its joint (`None` for nodes not in the rig).
+    joint_of_node: Vec<Option<usize>>,
+}
+
+/// The joints as their nodes give them, before the rig is made of them.
+struct Joints {
+    joints: Vec<Joint>,
+    /// Per joint: a default ball, whose twist axis becomes the bone direction.
+    bone_axis: Vec<bool>,
+    /// For files saved posed: each joint's posed transform (its node's TRS).
+    posed: Vec<Option<Trs>>,
+}
+
+/// The rig of `joints`, default balls (`bone_axis`) twisting about their bone direction; a rig
+/// whose rest pose has no finite world transforms is refused.
+fn rig_of(mut joints: Vec<Joint>, bone_axis: &[bool]) -> R<Rig> {
+    let rig_err = |e: crate::kinematics::KinematicsError| LoadErrorKind::Rig(e.to_string());
+    let mut rig = Rig::new(joints.clone()).map_err(rig_err)?;
+    if bone_axis.iter().any(|&b| b) {
+        for (j, joint) in joints.iter_mut().enumerate() {
+            if let (true, JointKind::Ball { limits }) = (bone_axis[j], &mut joint.kind) {
+                limits.twist_axis = rig.bone_direction(j);
+            }
+        }
+        rig = Rig::new(joints).map_err(rig_err)?;
+    }
+    // Every transform is a finite float32, yet their products can overflow (scales of 1e37
+    // ten deep): a rig whose rest pose has no finite world transforms is no rig.
+    let mut world = Vec::new();
+    crate::kinematics::forward_kinematics(&rig, &rig.rest_pose(), &mut world);
+    if let Some(j) = world.iter().position(|w| !w.is_finite()) {
+        let joint = rig.joint(j);
+        let node = joint
+            .source_node
+            .map_or_else(String::new, |n| format!("node {n} "));
+        return Err(LoadErrorKind::Invalid(format!(
+            "{node}('{}'): its world transform overflows (the product of the transforms above \
+             it is not finite)",
+            joint.name.escape_debug()
+        )));
+    }
+    Ok(rig)
+}
+
 /// The pose whose local transforms are `posed` (per joint; `None`: at rest): each joint's value
 /// read back from `L(q) = T·R·J(q)·S` — a pin's angle about its axis, a prism's travel, a ball's
 /// rotation vector, a free joint's translation and rotation — then projected onto the limits.
@@ -324,6 +376,7 @@ pub(super) fn pose_from_trs(rig: &Rig, posed: &[Option<Trs>]) -> Vec<f64> {
 mod tests {
     use super::super::test_util::{load, skin_json};
     use super::*;
+    use glam::DVec3;
 
     #[test]
     fn chain_keeps_node_order_and_kinds() {

@@ -15,7 +15,7 @@ use std::path::Path;
 
 use base64::Engine;
 use glam::{DQuat, DVec3};
-use serde_json::{json, Value};
+use serde_json::{json, Map, Value};
 
 use super::export::ik_extras;
 use super::load::load_parts;
@@ -131,128 +131,173 @@ pub fn posed_document(
     let Some(root) = doc.as_object_mut() else {
         return Err(SaveError::Invalid(format!("{label}: not a JSON object")));
     };
-
-    // Joints: posed TRS, metadata, rest.
-    let nodes = root.get_mut("nodes").and_then(Value::as_array_mut);
-    if let Some(nodes) = nodes {
-        for (i, joint) in rig.joints().iter().enumerate() {
-            let Some(n) = joint.source_node else { continue };
-            let Some(node) = nodes.get_mut(n).and_then(Value::as_object_mut) else {
-                continue;
-            };
-            let had_ik = node.get("extras").and_then(|e| e.get("ik")).is_some();
-            let posed = posed_local(rig, i, q);
-            node.remove("matrix");
-            node.insert("translation".into(), json!(posed.translation.to_array()));
-            node.insert("rotation".into(), json!(posed.rotation.to_array()));
-            node.insert("scale".into(), json!(posed.scale.to_array()));
-            if matches!(joint.kind, JointKind::Fixed) && !had_ik {
-                continue;
-            }
-            // the file's own bone tip (`extras.ik.tip`, where goals grab a childless bone) is
-            // kept: the kind's metadata replaces the rest of `extras.ik`
-            let tip = node
-                .get("extras")
-                .and_then(|e| e.get("ik"))
-                .and_then(|ik| ik.get("tip"))
-                .cloned();
-            let mut ik = ik_extras(&joint.kind);
-            if let Some(o) = ik.as_object_mut() {
-                o.insert("rest".into(), trs_json(&joint.rest));
-                if let Some(t) = tip {
-                    o.insert("tip".into(), t);
-                }
-            }
-            match node.get_mut("extras") {
-                Some(Value::Object(e)) => {
-                    e.insert("ik".into(), ik);
-                }
-                Some(other) => {
-                    report.warnings.push(format!(
-                        "node {n}: its extras were {}, not an object; they are kept under extras.value",
-                        if other.is_array() { "an array" } else { "a value" }
-                    ));
-                    let old = other.take();
-                    *other = json!({ "value": old, "ik": ik });
-                }
-                None => {
-                    node.insert("extras".into(), json!({ "ik": ik }));
-                }
-            }
-        }
-    }
+    pose_nodes(root, rig, q, &mut report);
     if let Some(asset) = root.get_mut("asset").and_then(Value::as_object_mut) {
         asset.insert("generator".into(), json!("ik-playground (posed)"));
     }
+    let images = external_images(root, folders, &mut report);
+    let declared = declared_lengths(root);
+    check_buffers_read(root, &declared, &buffers, label)?;
+    let data_of = |k: usize| -> Vec<u8> {
+        let mut d = buffers.get(k).cloned().unwrap_or_default();
+        // a buffer whose data the loader did not need (or could not have) keeps its size
+        let want = declared.get(k).copied().unwrap_or(0);
+        if d.len() < want {
+            d.resize(want, 0);
+        }
+        d
+    };
+    let bin = match container {
+        Container::Gltf => {
+            embed_as_data_uris(root, data_of, &images);
+            Vec::new()
+        }
+        Container::Glb => embed_in_bin_chunk(root, declared.len(), data_of, &images, label)?,
+    };
+    Ok((doc, bin, report))
+}
 
-    // External images: their bytes (embedded below), or a warning.
-    let mut images: Vec<Option<(Vec<u8>, String)>> = Vec::new();
-    let mut image_bytes: u64 = 0;
-    if let Some(list) = root.get("images").and_then(Value::as_array) {
-        for (k, img) in list.iter().enumerate() {
-            let uri = img.get("uri").and_then(Value::as_str);
-            let rel = match uri.map(reference) {
-                Some(Ok(Reference::File(rel))) => rel,
-                // data: URIs stay as they are
-                None | Some(Ok(Reference::Data)) => {
-                    images.push(None);
-                    continue;
-                }
-                // nothing else is ever read
-                Some(Ok(Reference::Other(_))) | Some(Err(_)) => {
-                    report.warnings.push(format!(
-                        "image {k}: '{}' is not a file reference that is read; its URI is kept \
-                         as it was",
-                        uri.unwrap_or_default().escape_debug()
-                    ));
-                    images.push(None);
-                    continue;
-                }
-            };
-            let u = uri.unwrap_or_default();
-            let read = folders
-                .ok_or_else(|| "there is no folder to read it from".to_string())
-                .and_then(|f| f.resolve(&rel))
-                .and_then(|p| files::read(&p, files::Kind::Image).map_err(|e| e.problem))
-                .and_then(|r| {
-                    image_bytes = image_bytes.saturating_add(r.bytes.len() as u64);
-                    if image_bytes > files::MAX_IMAGES_TOTAL {
-                        Err(format!(
-                            "the images together are more than {}, the most a rig may have",
-                            files::human_bytes(files::MAX_IMAGES_TOTAL)
-                        ))
+/// The encoded bytes and MIME type of an external image, to embed.
+type Embedded = Option<(Vec<u8>, String)>;
+
+/// Sets every joint's node to its posed TRS, with the joint's metadata and rest transform in
+/// `extras.ik`.
+fn pose_nodes(root: &mut Map<String, Value>, rig: &Rig, q: &[f64], report: &mut SaveReport) {
+    let Some(nodes) = root.get_mut("nodes").and_then(Value::as_array_mut) else {
+        return;
+    };
+    for (i, joint) in rig.joints().iter().enumerate() {
+        let Some(n) = joint.source_node else { continue };
+        let Some(node) = nodes.get_mut(n).and_then(Value::as_object_mut) else {
+            continue;
+        };
+        let had_ik = node.get("extras").and_then(|e| e.get("ik")).is_some();
+        let posed = posed_local(rig, i, q);
+        node.remove("matrix");
+        node.insert("translation".into(), json!(posed.translation.to_array()));
+        node.insert("rotation".into(), json!(posed.rotation.to_array()));
+        node.insert("scale".into(), json!(posed.scale.to_array()));
+        if matches!(joint.kind, JointKind::Fixed) && !had_ik {
+            continue;
+        }
+        // the file's own bone tip (`extras.ik.tip`, where goals grab a childless bone) is
+        // kept: the kind's metadata replaces the rest of `extras.ik`
+        let tip = node
+            .get("extras")
+            .and_then(|e| e.get("ik"))
+            .and_then(|ik| ik.get("tip"))
+            .cloned();
+        let mut ik = ik_extras(&joint.kind);
+        if let Some(o) = ik.as_object_mut() {
+            o.insert("rest".into(), trs_json(&joint.rest));
+            if let Some(t) = tip {
+                o.insert("tip".into(), t);
+            }
+        }
+        match node.get_mut("extras") {
+            Some(Value::Object(e)) => {
+                e.insert("ik".into(), ik);
+            }
+            Some(other) => {
+                report.warnings.push(format!(
+                    "node {n}: its extras were {}, not an object; they are kept under extras.value",
+                    if other.is_array() {
+                        "an array"
                     } else {
-                        Ok(r)
+                        "a value"
                     }
-                });
-            match read {
-                Ok(files::ReadFile { bytes, .. }) => {
-                    let lower = rel.to_ascii_lowercase();
-                    let mime = if lower.ends_with(".png") {
-                        "image/png"
-                    } else if lower.ends_with(".jpg") || lower.ends_with(".jpeg") {
-                        "image/jpeg"
-                    } else if lower.ends_with(".webp") {
-                        "image/webp"
-                    } else {
-                        "application/octet-stream"
-                    };
-                    images.push(Some((bytes, mime.to_string())));
-                }
-                Err(e) => {
-                    report.warnings.push(format!(
-                        "image {k}: '{}' could not be read ({e}); its URI is kept as it was",
-                        u.escape_debug()
-                    ));
-                    images.push(None);
-                }
+                ));
+                let old = other.take();
+                *other = json!({ "value": old, "ik": ik });
+            }
+            None => {
+                node.insert("extras".into(), json!({ "ik": ik }));
             }
         }
     }
+}
 
-    let b64 = |bytes: &[u8]| base64::engine::general_purpose::STANDARD.encode(bytes);
-    let declared: Vec<usize> = root
-        .get("buffers")
+/// Per image, the bytes of the external file it refers to (embedded by the caller), or `None`
+/// with a warning when it cannot be read (`None` too for `data:` URIs, which stay as they are).
+fn external_images(
+    root: &Map<String, Value>,
+    folders: Option<&Folders>,
+    report: &mut SaveReport,
+) -> Vec<Embedded> {
+    let mut images: Vec<Embedded> = Vec::new();
+    let mut image_bytes: u64 = 0;
+    let Some(list) = root.get("images").and_then(Value::as_array) else {
+        return images;
+    };
+    for (k, img) in list.iter().enumerate() {
+        let uri = img.get("uri").and_then(Value::as_str);
+        let rel = match uri.map(reference) {
+            Some(Ok(Reference::File(rel))) => rel,
+            // data: URIs stay as they are
+            None | Some(Ok(Reference::Data)) => {
+                images.push(None);
+                continue;
+            }
+            // nothing else is ever read
+            Some(Ok(Reference::Other(_))) | Some(Err(_)) => {
+                report.warnings.push(format!(
+                    "image {k}: '{}' is not a file reference that is read; its URI is kept \
+                     as it was",
+                    uri.unwrap_or_default().escape_debug()
+                ));
+                images.push(None);
+                continue;
+            }
+        };
+        let u = uri.unwrap_or_default();
+        let read = folders
+            .ok_or_else(|| "there is no folder to read it from".to_string())
+            .and_then(|f| f.resolve(&rel))
+            .and_then(|p| files::read(&p, files::Kind::Image).map_err(|e| e.problem))
+            .and_then(|r| {
+                image_bytes = image_bytes.saturating_add(r.bytes.len() as u64);
+                if image_bytes > files::MAX_IMAGES_TOTAL {
+                    Err(format!(
+                        "the images together are more than {}, the most a rig may have",
+                        files::human_bytes(files::MAX_IMAGES_TOTAL)
+                    ))
+                } else {
+                    Ok(r)
+                }
+            });
+        match read {
+            Ok(files::ReadFile { bytes, .. }) => {
+                images.push(Some((bytes, mime_of(&rel).to_string())));
+            }
+            Err(e) => {
+                report.warnings.push(format!(
+                    "image {k}: '{}' could not be read ({e}); its URI is kept as it was",
+                    u.escape_debug()
+                ));
+                images.push(None);
+            }
+        }
+    }
+    images
+}
+
+/// The MIME type of an image file, from its name.
+fn mime_of(rel: &str) -> &'static str {
+    let lower = rel.to_ascii_lowercase();
+    if lower.ends_with(".png") {
+        "image/png"
+    } else if lower.ends_with(".jpg") || lower.ends_with(".jpeg") {
+        "image/jpeg"
+    } else if lower.ends_with(".webp") {
+        "image/webp"
+    } else {
+        "application/octet-stream"
+    }
+}
+
+/// Each buffer's `byteLength` (0 where it has none).
+fn declared_lengths(root: &Map<String, Value>) -> Vec<usize> {
+    root.get("buffers")
         .and_then(Value::as_array)
         .map(|bs| {
             bs.iter()
@@ -264,139 +309,166 @@ pub fn posed_document(
                 })
                 .collect()
         })
-        .unwrap_or_default();
-    // a buffer the loader could not read (a placeholder, an http: URI) cannot be embedded:
-    // saving it as zeros would write a broken file that looks whole
-    if let Some(k) = declared
+        .unwrap_or_default()
+}
+
+/// A buffer the loader could not read (a placeholder, an http: URI) cannot be embedded: saving
+/// it as zeros would write a broken file that looks whole.
+fn check_buffers_read(
+    root: &Map<String, Value>,
+    declared: &[usize],
+    buffers: &[Vec<u8>],
+    label: &str,
+) -> Result<(), SaveError> {
+    let Some(k) = declared
         .iter()
         .enumerate()
         .position(|(k, &len)| len > 0 && buffers.get(k).is_none_or(Vec::is_empty))
-    {
-        let uri = root
-            .get("buffers")
-            .and_then(|b| b.get(k))
-            .and_then(|b| b.get("uri"))
-            .and_then(Value::as_str)
-            .map_or_else(
-                || "no uri".to_string(),
-                |u| format!("'{}'", u.escape_debug()),
-            );
-        return Err(SaveError::Invalid(format!(
-            "{label}: buffer {k} ({uri}) was not read, so the posed rig cannot be written \
-             self-contained"
-        )));
-    }
-    let data_of = |k: usize| -> Vec<u8> {
-        let mut d = buffers.get(k).cloned().unwrap_or_default();
-        // a buffer whose data the loader did not need (or could not have) keeps its size
-        let want = declared.get(k).copied().unwrap_or(0);
-        if d.len() < want {
-            d.resize(want, 0);
-        }
-        d
+    else {
+        return Ok(());
     };
-    let mut bin = Vec::new();
-    match container {
-        Container::Gltf => {
-            if let Some(bs) = root.get_mut("buffers").and_then(Value::as_array_mut) {
-                for (k, b) in bs.iter_mut().enumerate() {
-                    if let Some(o) = b.as_object_mut() {
-                        let data = data_of(k);
-                        o.insert("byteLength".into(), json!(data.len()));
-                        o.insert(
-                            "uri".into(),
-                            json!(format!(
-                                "data:application/octet-stream;base64,{}",
-                                b64(&data)
-                            )),
-                        );
-                    }
-                }
-            }
-            if let Some(list) = root.get_mut("images").and_then(Value::as_array_mut) {
-                for (img, got) in list.iter_mut().zip(&images) {
-                    if let (Some(o), Some((bytes, mime))) = (img.as_object_mut(), got) {
-                        o.insert(
-                            "uri".into(),
-                            json!(format!("data:{mime};base64,{}", b64(bytes))),
-                        );
-                    }
-                }
+    let uri = root
+        .get("buffers")
+        .and_then(|b| b.get(k))
+        .and_then(|b| b.get("uri"))
+        .and_then(Value::as_str)
+        .map_or_else(
+            || "no uri".to_string(),
+            |u| format!("'{}'", u.escape_debug()),
+        );
+    Err(SaveError::Invalid(format!(
+        "{label}: buffer {k} ({uri}) was not read, so the posed rig cannot be written \
+         self-contained"
+    )))
+}
+
+fn b64(bytes: &[u8]) -> String {
+    base64::engine::general_purpose::STANDARD.encode(bytes)
+}
+
+/// `.gltf`: every buffer (`data_of` gives its bytes) and every external image as a base64
+/// `data:` URI.
+fn embed_as_data_uris(
+    root: &mut Map<String, Value>,
+    data_of: impl Fn(usize) -> Vec<u8>,
+    images: &[Embedded],
+) {
+    if let Some(bs) = root.get_mut("buffers").and_then(Value::as_array_mut) {
+        for (k, b) in bs.iter_mut().enumerate() {
+            if let Some(o) = b.as_object_mut() {
+                let data = data_of(k);
+                o.insert("byteLength".into(), json!(data.len()));
+                o.insert(
+                    "uri".into(),
+                    json!(format!(
+                        "data:application/octet-stream;base64,{}",
+                        b64(&data)
+                    )),
+                );
             }
         }
-        Container::Glb => {
-            let count = declared.len();
-            let mut base = Vec::with_capacity(count);
-            for k in 0..count {
+    }
+    if let Some(list) = root.get_mut("images").and_then(Value::as_array_mut) {
+        for (img, got) in list.iter_mut().zip(images) {
+            if let (Some(o), Some((bytes, mime))) = (img.as_object_mut(), got) {
+                o.insert(
+                    "uri".into(),
+                    json!(format!("data:{mime};base64,{}", b64(bytes))),
+                );
+            }
+        }
+    }
+}
+
+/// `.glb`: the `count` buffers (`data_of` gives their bytes) one after the other in the binary
+/// chunk, 4-byte aligned, their views re-pointed, and every external image as a view of its
+/// own; gives the chunk.
+fn embed_in_bin_chunk(
+    root: &mut Map<String, Value>,
+    count: usize,
+    data_of: impl Fn(usize) -> Vec<u8>,
+    images: &[Embedded],
+    label: &str,
+) -> Result<Vec<u8>, SaveError> {
+    let mut bin = Vec::new();
+    let mut base = Vec::with_capacity(count);
+    for k in 0..count {
+        while bin.len() % 4 != 0 {
+            bin.push(0);
+        }
+        base.push(bin.len());
+        bin.extend_from_slice(&data_of(k));
+    }
+    if let Some(views) = root.get_mut("bufferViews").and_then(Value::as_array_mut) {
+        for v in views.iter_mut().filter_map(Value::as_object_mut) {
+            let b = v
+                .get("buffer")
+                .and_then(Value::as_u64)
+                .and_then(|b| usize::try_from(b).ok())
+                .unwrap_or(0);
+            let off = v.get("byteOffset").and_then(Value::as_u64).unwrap_or(0);
+            let shifted = base.get(b).copied().unwrap_or(0) as u64 + off;
+            v.insert("buffer".into(), json!(0));
+            v.insert("byteOffset".into(), json!(shifted));
+        }
+    }
+    let mut new_views = Vec::new();
+    if let Some(list) = root.get_mut("images").and_then(Value::as_array_mut) {
+        for (img, got) in list.iter_mut().zip(images) {
+            if let (Some(o), Some((bytes, mime))) = (img.as_object_mut(), got) {
                 while bin.len() % 4 != 0 {
                     bin.push(0);
                 }
-                base.push(bin.len());
-                bin.extend_from_slice(&data_of(k));
-            }
-            if let Some(views) = root.get_mut("bufferViews").and_then(Value::as_array_mut) {
-                for v in views.iter_mut().filter_map(Value::as_object_mut) {
-                    let b = v
-                        .get("buffer")
-                        .and_then(Value::as_u64)
-                        .and_then(|b| usize::try_from(b).ok())
-                        .unwrap_or(0);
-                    let off = v.get("byteOffset").and_then(Value::as_u64).unwrap_or(0);
-                    let shifted = base.get(b).copied().unwrap_or(0) as u64 + off;
-                    v.insert("buffer".into(), json!(0));
-                    v.insert("byteOffset".into(), json!(shifted));
-                }
-            }
-            let mut new_views = Vec::new();
-            if let Some(list) = root.get_mut("images").and_then(Value::as_array_mut) {
-                for (img, got) in list.iter_mut().zip(&images) {
-                    if let (Some(o), Some((bytes, mime))) = (img.as_object_mut(), got) {
-                        while bin.len() % 4 != 0 {
-                            bin.push(0);
-                        }
-                        new_views.push((bin.len(), bytes.len()));
-                        bin.extend_from_slice(bytes);
-                        o.remove("uri");
-                        o.insert("mimeType".into(), json!(mime));
-                    }
-                }
-            }
-            if !new_views.is_empty() {
-                let views = root
-                    .entry("bufferViews")
-                    .or_insert_with(|| json!([]))
-                    .as_array_mut()
-                    .ok_or_else(|| {
-                        SaveError::Invalid(format!("{label}: bufferViews is not an array"))
-                    })?;
-                let first = views.len();
-                for &(off, len) in &new_views {
-                    views.push(json!({"buffer": 0, "byteOffset": off, "byteLength": len}));
-                }
-                // point each embedded image at its view (by order of appearance)
-                if let Some(list) = root.get_mut("images").and_then(Value::as_array_mut) {
-                    let mut next = first;
-                    for (img, got) in list.iter_mut().zip(&images) {
-                        if got.is_some() {
-                            if let Some(o) = img.as_object_mut() {
-                                o.insert("bufferView".into(), json!(next));
-                            }
-                            next += 1;
-                        }
-                    }
-                }
-            }
-            while bin.len() % 4 != 0 {
-                bin.push(0);
-            }
-            if bin.is_empty() {
-                root.remove("buffers");
-            } else {
-                root.insert("buffers".into(), json!([{ "byteLength": bin.len() }]));
+                new_views.push((bin.len(), bytes.len()));
+                bin.extend_from_slice(bytes);
+                o.remove("uri");
+                o.insert("mimeType".into(), json!(mime));
             }
         }
     }
-    Ok((doc, bin, report))
+    if !new_views.is_empty() {
+        add_image_views(root, &new_views, images, label)?;
+    }
+    while bin.len() % 4 != 0 {
+        bin.push(0);
+    }
+    if bin.is_empty() {
+        root.remove("buffers");
+    } else {
+        root.insert("buffers".into(), json!([{ "byteLength": bin.len() }]));
+    }
+    Ok(bin)
+}
+
+/// Appends a buffer view for each embedded image (`new_views`: offset and length in the binary
+/// chunk) and points the image at it (by order of appearance).
+fn add_image_views(
+    root: &mut Map<String, Value>,
+    new_views: &[(usize, usize)],
+    images: &[Embedded],
+    label: &str,
+) -> Result<(), SaveError> {
+    let views = root
+        .entry("bufferViews")
+        .or_insert_with(|| json!([]))
+        .as_array_mut()
+        .ok_or_else(|| SaveError::Invalid(format!("{label}: bufferViews is not an array")))?;
+    let first = views.len();
+    for &(off, len) in new_views {
+        views.push(json!({"buffer": 0, "byteOffset": off, "byteLength": len}));
+    }
+    if let Some(list) = root.get_mut("images").and_then(Value::as_array_mut) {
+        let mut next = first;
+        for (img, got) in list.iter_mut().zip(images) {
+            if got.is_some() {
+                if let Some(o) = img.as_object_mut() {
+                    o.insert("bufferView".into(), json!(next));
+                }
+                next += 1;
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The GLB container of `json` and `bin`.
