@@ -20,7 +20,7 @@ fuzz_target!(|data: &[u8]| {
     let Ok(asset) = load_gltf_from_slice(data, None, "fuzz-input") else {
         return;
     };
-    let clips = animation::clips(&asset);
+    let clips = animation::clips(&asset).unwrap_or_default();
     if !clips.is_empty() {
         let _ = animation::pose_at(&asset, 0, 0.5);
     }

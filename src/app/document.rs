@@ -227,29 +227,21 @@ impl Document {
             |n| n.to_string_lossy().into_owned(),
         );
         // The animations and meshes are read through the `gltf` crate (its document parsed
-        // once and kept), whose readers assert on some malformed data our checks may not have
-        // foreseen: a panic in one costs the file that part (with a note), not the session.
+        // once and kept); malformed data in one costs the file that part (with a note).
         let asset = io::gltf::load_gltf_from_slice(&bytes, Some(&folders), &label).ok();
         let mut notes = Vec::new();
         let mut clips = Vec::new();
         let mut model = None;
         if let Some(asset) = &asset {
-            match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                io::gltf::animation::clips(asset)
-            })) {
+            match io::gltf::animation::clips(asset) {
                 Ok(c) => clips = c,
                 Err(_) => {
                     notes.push("its animations could not be read (malformed data)".to_string())
                 }
             }
-            let read = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                io::gltf::mesh::primitives(asset).map(|prims| {
-                    let model = crate::render::MeshModel::from_asset_primitives(asset, &prims);
-                    (prims, model)
-                })
-            }));
-            match read {
-                Ok(Ok((prims, m))) => {
+            match io::gltf::mesh::primitives(asset) {
+                Ok(prims) => {
+                    let m = crate::render::MeshModel::from_asset_primitives(asset, &prims);
                     // what the skinned meshes say about the bones (their tips, which deform)
                     io::gltf::skinning::add_body_hints(&mut file, &prims);
                     notes.extend(m.warnings.iter().cloned());
@@ -257,11 +249,7 @@ impl Document {
                         model = Some(std::sync::Arc::new(m));
                     }
                 }
-                Ok(Err(e)) => notes.push(format!("{e}; the skeleton is drawn alone")),
-                Err(_) => notes.push(format!(
-                    "{}: its meshes could not be read (malformed data); the skeleton is drawn alone",
-                    path.display()
-                )),
+                Err(e) => notes.push(format!("{e}; the skeleton is drawn alone")),
             }
         }
         let mut doc = Self::new(name, Source::File(path.to_path_buf()), file, &[]);
@@ -289,10 +277,7 @@ impl Document {
         let Some(asset) = self.asset.clone() else {
             return false;
         };
-        let sampled = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            io::gltf::animation::pose_at(&asset, clip, time)
-        }));
-        let Ok(Some(q)) = sampled else {
+        let Some(q) = io::gltf::animation::pose_at(&asset, clip, time) else {
             return false;
         };
         if q.len() != self.q.len() || asset.rig_file.rig.len() != self.rig().len() {

@@ -138,9 +138,7 @@ impl RigSource {
         let mut asset =
             gltf::load_gltf_from_slice(&self.bytes, self.folders.as_ref(), &self.label)?;
         asset.rig_file.inputs.splice(0..0, self.input.clone());
-        if let Ok(Ok(prims)) = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            crate::io::gltf::mesh::primitives(&asset)
-        })) {
+        if let Ok(prims) = crate::io::gltf::mesh::primitives(&asset) {
             crate::io::gltf::skinning::add_body_hints(&mut asset.rig_file, &prims);
         }
         Ok(asset)

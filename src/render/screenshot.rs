@@ -69,25 +69,14 @@ pub fn render_rig(req: &RigShot<'_>) -> Result<Shot> {
     let up = req.up.unwrap_or_else(|| guess_up(rig, &world, &frames));
     // The mesh (a file whose meshes cannot be read is still drawn as a skeleton).
     let mut notes = Vec::new();
-    // (read through the `gltf` crate, whose readers assert on some malformed data: contained)
-    let read = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        req.asset.map(MeshModel::from_asset).transpose()
-    }));
-    let model = match read {
-        Ok(Ok(Some(m))) if !m.is_empty() => {
+    let model = match req.asset.map(MeshModel::from_asset).transpose() {
+        Ok(Some(m)) if !m.is_empty() => {
             notes.extend(m.warnings.iter().cloned());
             Some(m)
         }
-        Ok(Ok(_)) => None,
-        Ok(Err(e)) => {
+        Ok(_) => None,
+        Err(e) => {
             notes.push(format!("{e}; drawing the skeleton only"));
-            None
-        }
-        Err(_) => {
-            notes.push(format!(
-                "{}: its meshes could not be read (malformed data); drawing the skeleton only",
-                file.path.display()
-            ));
             None
         }
     };

@@ -29,7 +29,7 @@ fn keyframe_rotations_come_back_as_joint_values() {
             continue;
         }
         let asset = load_gltf(&path).unwrap_or_else(|e| panic!("{e}"));
-        let list = clips(&asset);
+        let list = clips(&asset).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert!(!list.is_empty(), "{name}: no clip moves the rig");
         let rig = &asset.rig_file.rig;
         for clip in &list {

@@ -296,7 +296,7 @@ fn broken_animation_channels_are_skipped() {
     );
     let path = write(dir.path(), "anim.gltf", &text);
     let asset = load_gltf(&path).expect("loads");
-    let c = clips(&asset);
+    let c = clips(&asset).expect("the clips are read");
     assert_eq!(c.len(), 1, "the clip with one good channel");
     let q = pose_at(&asset, 0, 1.0).expect("samples");
     let arm = asset.rig_file.rig.find("arm").expect("arm");

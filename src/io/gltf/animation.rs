@@ -8,6 +8,7 @@
 use glam::{DQuat, DVec3};
 use gltf::animation::{Interpolation, Property};
 
+use super::guard::{contain, Panicked};
 use super::rig::pose_from_trs;
 use super::GltfAsset;
 use crate::kinematics::Trs;
@@ -77,9 +78,13 @@ fn channel_resolves(asset: &GltfAsset, anim: usize, ch: usize) -> bool {
     times_ok && values_ok
 }
 
-/// The file's animations that move at least one joint of its rig.
-#[must_use]
-pub fn clips(asset: &GltfAsset) -> Vec<Clip> {
+/// The file's animations that move at least one joint of its rig (read through [`contain`]:
+/// malformed data is an error, never a panic).
+pub fn clips(asset: &GltfAsset) -> Result<Vec<Clip>, Panicked> {
+    contain(|| read_clips(asset))
+}
+
+fn read_clips(asset: &GltfAsset) -> Vec<Clip> {
     let joint_of = &asset.rig_file.joint_of_node;
     let mut out = Vec::new();
     for a in asset.document.animations() {
@@ -197,9 +202,14 @@ fn sample(
 
 /// The rig's pose in animation `clip` at time `t` (s): the sampled local transforms of the
 /// joints the clip moves, the rest transforms of the others, read back as joint values and
-/// projected onto the limits. `None` when the file has no such animation.
+/// projected onto the limits. `None` when the file has no such animation, or its data cannot be
+/// read (a panic of the `gltf` crate's readers, contained by [`contain`]).
 #[must_use]
 pub fn pose_at(asset: &GltfAsset, clip: usize, t: f64) -> Option<Vec<f64>> {
+    contain(|| sample_pose(asset, clip, t)).ok().flatten()
+}
+
+fn sample_pose(asset: &GltfAsset, clip: usize, t: f64) -> Option<Vec<f64>> {
     let anim = asset.document.animations().nth(clip)?;
     let rig = &asset.rig_file.rig;
     let mut posed: Vec<Option<Trs>> = vec![None; rig.len()];

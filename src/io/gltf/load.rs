@@ -1,11 +1,11 @@
 //! The loader's entry points: a rig from a path or from bytes, with or without the `gltf`
 //! crate's document, and the steps every load takes (container, JSON, checks, rig).
 
-use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 
 use super::container::split_container;
 use super::error::{bad, LoadError, LoadErrorKind, R};
+use super::guard::{contain, Panicked};
 use super::hints::vrm_roles;
 use super::json::parse_json;
 use super::parsed::Parsed;
@@ -96,20 +96,13 @@ fn read_input(
 
 /// Runs `f`, turning an error or (as a last line of defence) a panic into a [`LoadError`].
 fn guarded<T>(label: &str, f: impl FnOnce() -> R<T>) -> Result<T, LoadError> {
-    match catch_unwind(AssertUnwindSafe(f)) {
+    match contain(f) {
         Ok(Ok(v)) => Ok(v),
         Ok(Err(kind)) => Err(LoadError::new(label, kind)),
-        Err(payload) => {
-            let msg = payload
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| payload.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown panic".into());
-            Err(LoadError::new(
-                label,
-                LoadErrorKind::Internal(format!("panic while loading: {msg}")),
-            ))
-        }
+        Err(Panicked(msg)) => Err(LoadError::new(
+            label,
+            LoadErrorKind::Internal(format!("panic while loading: {msg}")),
+        )),
     }
 }
 

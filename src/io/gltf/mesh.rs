@@ -6,6 +6,7 @@
 
 use glam::{DAffine3, DMat4};
 
+use super::guard::contain;
 use super::uri::{reference, split_data_uri, Reference};
 use super::GltfAsset;
 use crate::io::files;
@@ -41,18 +42,33 @@ pub struct Primitive {
 
 /// Why a file's meshes could not be read (the rig itself may still be fine).
 #[derive(Debug, thiserror::Error)]
-#[error("{label}: mesh {mesh} primitive {primitive}: {what}")]
-pub struct MeshError {
-    pub label: String,
-    pub mesh: usize,
-    pub primitive: usize,
-    pub what: String,
+pub enum MeshError {
+    /// A primitive the `gltf` crate's readers would misread.
+    #[error("{label}: mesh {mesh} primitive {primitive}: {what}")]
+    Primitive {
+        label: String,
+        mesh: usize,
+        primitive: usize,
+        what: String,
+    },
+    /// The `gltf` crate's readers panicked on data the checks did not foresee.
+    #[error("{label}: its meshes could not be read (malformed data)")]
+    Malformed { label: String },
 }
 
-/// Every triangle primitive of every mesh instance of the loaded scene.
+/// Every triangle primitive of every mesh instance of the loaded scene (read through
+/// [`contain`], so malformed data is an error, never a panic).
 pub fn primitives(asset: &GltfAsset) -> Result<Vec<Primitive>, MeshError> {
+    let label = asset.rig_file.path.display().to_string();
+    contain(|| read_primitives(asset, &label)).unwrap_or_else(|_| {
+        Err(MeshError::Malformed {
+            label: label.clone(),
+        })
+    })
+}
+
+fn read_primitives(asset: &GltfAsset, label: &str) -> Result<Vec<Primitive>, MeshError> {
     let rf = &asset.rig_file;
-    let label = rf.path.display().to_string();
     let doc = &asset.document;
     let tree = Tree::new(doc);
     let mut out = Vec::new();
@@ -80,8 +96,8 @@ pub fn primitives(asset: &GltfAsset) -> Result<Vec<Primitive>, MeshError> {
             if prim.mode() != gltf::mesh::Mode::Triangles {
                 continue;
             }
-            let err = |what: String| MeshError {
-                label: label.clone(),
+            let err = |what: String| MeshError::Primitive {
+                label: label.to_string(),
                 mesh: mesh.index(),
                 primitive: pi,
                 what,

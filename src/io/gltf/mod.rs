@@ -71,6 +71,7 @@ mod container;
 mod error;
 pub mod export;
 mod extras;
+mod guard;
 mod hints;
 mod json;
 mod load;
@@ -93,6 +94,7 @@ use crate::kinematics::Rig;
 
 pub use error::{LoadError, LoadErrorKind};
 pub use extras::parse_ik_extras;
+pub use guard::Panicked;
 pub use json::MAX_JSON_VALUES;
 pub use load::{
     load_gltf, load_gltf_allowing, load_gltf_from_slice, load_rig, load_rig_allowing,

@@ -168,9 +168,7 @@ pub fn read_body_hints(bytes: &[u8], folders: Option<&Folders>, label: &str, rf:
     let Ok(asset) = load_gltf_from_slice(bytes, folders, label) else {
         return;
     };
-    if let Ok(Ok(prims)) =
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| primitives(&asset)))
-    {
+    if let Ok(prims) = primitives(&asset) {
         add_body_hints(rf, &prims);
     }
 }
