@@ -146,7 +146,8 @@ pub struct Document {
     pub model: Option<std::sync::Arc<crate::render::MeshModel>>,
     /// Why the meshes are not drawn, or what was left out of them (undecodable images, …).
     pub model_note: Option<String>,
-    /// The file as the `gltf` crate reads it (meshes, animations), parsed once on open.
+    /// The file as the `gltf` crate reads it (meshes, animations), parsed with the rig on open
+    /// and shared from then on.
     asset: Option<std::sync::Arc<io::gltf::GltfAsset>>,
     fk: FkCache,
 }
@@ -218,7 +219,12 @@ impl Document {
             .map_err(|e| io::LoadError::file(&label, e))?;
         let bytes = read.bytes;
         let folders = files::Folders::beside(path, allowed);
-        let mut file = io::load_rig_from_slice(&bytes, Some(&folders), &label)?;
+        // the rig and the `gltf` crate's document (for meshes and animations) from one parse
+        let loaded = io::gltf::load_from_slice(&bytes, Some(&folders), &label)?;
+        let (mut file, asset) = match loaded.into_asset() {
+            Ok(asset) => (asset.rig_file.clone(), Some(asset)),
+            Err((file, _)) => (*file, None),
+        };
         file.path = path.to_path_buf();
         file.inputs
             .insert(0, read.file.described("the file the rig came from"));
@@ -226,9 +232,8 @@ impl Document {
             || path.display().to_string(),
             |n| n.to_string_lossy().into_owned(),
         );
-        // The animations and meshes are read through the `gltf` crate (its document parsed
-        // once and kept); malformed data in one costs the file that part (with a note).
-        let asset = io::gltf::load_gltf_from_slice(&bytes, Some(&folders), &label).ok();
+        // The animations and meshes are read through the `gltf` crate (its document kept);
+        // malformed data in one costs the file that part (with a note).
         let mut notes = Vec::new();
         let mut clips = Vec::new();
         let mut model = None;
@@ -263,9 +268,9 @@ impl Document {
         Ok(doc)
     }
 
-    /// The source file as a `gltf` document with its buffers (for animations), parsed once on
-    /// open; `None` for a built-in rig or when the `gltf` crate does not accept the file (the rig
-    /// itself loaded through our own checks).
+    /// The source file as a `gltf` document with its buffers (for animations), parsed with the
+    /// rig on open; `None` for a built-in rig or when the `gltf` crate does not accept the file
+    /// (the rig itself loaded through our own checks).
     #[must_use]
     pub fn asset(&self) -> Option<&io::gltf::GltfAsset> {
         self.asset.as_deref()

@@ -26,7 +26,8 @@ pub use solve::SolveArgs;
 
 use crate::ik::{DefaultGoal, Goal};
 use crate::io::files::{FileRef, Folders};
-use crate::io::gltf::{self, GltfAsset};
+use crate::io::gltf::skinning::read_body_hints;
+use crate::io::gltf::{self, Loaded};
 use crate::io::RigFile;
 
 /// Command line of `ik-playground`.
@@ -120,28 +121,27 @@ impl RigSource {
         })
     }
 
-    /// The rig, with what its skinned meshes say about its bones in its hints.
+    /// The rig, with what its skinned meshes say about its bones in its hints (for a rig with
+    /// skins, as far as the `gltf` crate reads its meshes).
     pub fn load(&self) -> Result<RigFile> {
-        let mut rf = gltf::load_rig_from_slice(&self.bytes, self.folders.as_ref(), &self.label)?;
-        rf.inputs.splice(0..0, self.input.clone());
-        crate::io::gltf::skinning::read_body_hints(
-            &self.bytes,
-            self.folders.as_ref(),
-            &self.label,
-            &mut rf,
-        );
-        Ok(rf)
+        let loaded = self.load_rig()?;
+        if loaded.rig_file.skins.is_empty() {
+            return Ok(loaded.rig_file);
+        }
+        Ok(match loaded.into_asset() {
+            Ok(mut asset) => {
+                read_body_hints(&mut asset);
+                asset.rig_file
+            }
+            Err((rf, _)) => *rf,
+        })
     }
 
-    /// The rig with its glTF document (for meshes), and the meshes' word on its bones.
-    pub fn load_gltf(&self) -> Result<GltfAsset> {
-        let mut asset =
-            gltf::load_gltf_from_slice(&self.bytes, self.folders.as_ref(), &self.label)?;
-        asset.rig_file.inputs.splice(0..0, self.input.clone());
-        if let Ok(prims) = crate::io::gltf::mesh::primitives(&asset) {
-            crate::io::gltf::skinning::add_body_hints(&mut asset.rig_file, &prims);
-        }
-        Ok(asset)
+    /// The rig and what its glTF asset is made from (see [`gltf::Loaded`]), read once.
+    pub fn load_rig(&self) -> Result<Loaded<'_>> {
+        let mut loaded = gltf::load_from_slice(&self.bytes, self.folders.as_ref(), &self.label)?;
+        loaded.rig_file.inputs.splice(0..0, self.input.clone());
+        Ok(loaded)
     }
 
     /// The default goals of the rig (as the window makes them).

@@ -12,6 +12,7 @@ use crate::app::lab::LabView;
 use crate::app::screenshot::{NamedPoint, WindowShot};
 use crate::ik::{self, Method, Problem, Restarts, SolveOptions};
 use crate::io::files::Outputs;
+use crate::io::gltf::skinning::read_body_hints;
 use crate::kinematics::{forward_kinematics, Rig};
 use crate::render::screenshot::{render_rig, RigShot};
 use crate::render::{GoalMarker, Up, ViewMode};
@@ -174,12 +175,14 @@ pub(super) fn run(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
     }
     let source = RigSource::read(&a.rig, allowed)?;
     // the meshes as the gltf crate reads them; a file it refuses is drawn as a skeleton
-    let (asset, rig_file) = match source.load_gltf() {
-        Ok(asset) => (Some(asset), None),
-        Err(e) => {
-            let rf = source.load()?;
-            eprintln!("warning: {e:#}; drawing the skeleton only");
-            (None, Some(rf))
+    let (asset, rig_file) = match source.load_rig()?.into_asset() {
+        Ok(mut asset) => {
+            read_body_hints(&mut asset);
+            (Some(asset), None)
+        }
+        Err((rf, e)) => {
+            eprintln!("warning: {e}; drawing the skeleton only");
+            (None, Some(*rf))
         }
     };
     let Some(file) = asset.as_ref().map(|a| &a.rig_file).or(rig_file.as_ref()) else {

@@ -68,14 +68,49 @@ pub fn load_gltf_from_slice(
     folders: Option<&Folders>,
     label: &str,
 ) -> Result<GltfAsset, LoadError> {
-    guarded(label, || {
-        let (rig_file, json, buffers) = load_core(bytes, folders, label)?;
-        let document = gltf_document(json)?;
-        Ok(GltfAsset {
-            rig_file,
-            document,
-            buffers,
-        })
+    load_from_slice(bytes, folders, label)?
+        .into_asset()
+        .map_err(|(_, e)| e)
+}
+
+/// A file's rig, with what the `gltf` crate's document is made from (the JSON and the buffers'
+/// data), so that the file is parsed once whether or not the document is wanted.
+#[derive(Debug)]
+pub struct Loaded<'b> {
+    pub rig_file: RigFile,
+    label: String,
+    json: &'b [u8],
+    buffers: Vec<Vec<u8>>,
+}
+
+impl Loaded<'_> {
+    /// The asset (as [`load_gltf_from_slice`] makes it); when the `gltf` crate refuses the
+    /// document, the rig file alone and why.
+    pub fn into_asset(self) -> Result<GltfAsset, (Box<RigFile>, LoadError)> {
+        match guarded(&self.label, || gltf_document(self.json)) {
+            Ok(document) => Ok(GltfAsset {
+                rig_file: self.rig_file,
+                document,
+                buffers: self.buffers,
+            }),
+            Err(e) => Err((Box::new(self.rig_file), e)),
+        }
+    }
+}
+
+/// Loads the rig from the bytes of a glTF or GLB file, as [`load_rig_from_slice`] does, keeping
+/// what [`Loaded::into_asset`] needs for the `gltf` crate's document.
+pub fn load_from_slice<'b>(
+    bytes: &'b [u8],
+    folders: Option<&Folders>,
+    label: &str,
+) -> Result<Loaded<'b>, LoadError> {
+    let (rig_file, json, buffers) = load_parts(bytes, folders, label)?;
+    Ok(Loaded {
+        rig_file,
+        label: label.to_string(),
+        json,
+        buffers,
     })
 }
 
@@ -134,14 +169,14 @@ pub(super) fn load_parts<'b>(
     bytes: &'b [u8],
     folders: Option<&Folders>,
     label: &str,
-) -> Result<Loaded<'b>, LoadError> {
+) -> Result<Parts<'b>, LoadError> {
     guarded(label, || load_core(bytes, folders, label))
 }
 
 /// A rig file, the JSON it came from and the buffers' data.
-type Loaded<'b> = (RigFile, &'b [u8], Vec<Vec<u8>>);
+type Parts<'b> = (RigFile, &'b [u8], Vec<Vec<u8>>);
 
-fn load_core<'b>(bytes: &'b [u8], folders: Option<&Folders>, label: &str) -> R<Loaded<'b>> {
+fn load_core<'b>(bytes: &'b [u8], folders: Option<&Folders>, label: &str) -> R<Parts<'b>> {
     let mut warnings = Vec::new();
     let container = split_container(bytes, label, &mut warnings)?;
     let root = parse_json(container.json, &mut warnings)?;
@@ -164,5 +199,29 @@ mod tests {
         assert_eq!(asset.buffers.len(), 1);
         assert_eq!(asset.buffers[0].len(), 128);
         assert_eq!(asset.rig_file.rig.len(), 3);
+    }
+
+    #[test]
+    fn one_load_gives_the_rig_and_the_asset_or_why_not() {
+        let json = skin_json(2);
+        let loaded = load_from_slice(json.as_bytes(), None, "skin.gltf").expect("loads");
+        assert_eq!(loaded.rig_file.rig.len(), 3);
+        let asset = loaded.into_asset().expect("the gltf crate accepts it");
+        assert_eq!(asset.document.skins().count(), 1);
+        assert_eq!(asset.buffers[0].len(), 128);
+        // an index written as 1.0 is valid JSON and glTF, but not to gltf-json
+        let json =
+            r#"{"asset":{"version":"2.0"},"nodes":[{"name":"a","children":[1.0]},{"name":"b"}]}"#;
+        let loaded = load_from_slice(json.as_bytes(), None, "float.gltf").expect("the rig loads");
+        let Err((rf, e)) = loaded.into_asset() else {
+            panic!("the gltf crate should refuse it");
+        };
+        assert_eq!(rf.rig.joint(1).parent, Some(0));
+        assert!(
+            e.to_string().starts_with("float.gltf: the gltf crate"),
+            "{e}"
+        );
+        let again = load_gltf_from_slice(json.as_bytes(), None, "float.gltf").expect_err("refused");
+        assert_eq!(again.to_string(), e.to_string());
     }
 }

@@ -97,8 +97,8 @@ pub use extras::parse_ik_extras;
 pub use guard::Panicked;
 pub use json::MAX_JSON_VALUES;
 pub use load::{
-    load_gltf, load_gltf_allowing, load_gltf_from_slice, load_rig, load_rig_allowing,
-    load_rig_from_slice, read_file,
+    load_from_slice, load_gltf, load_gltf_allowing, load_gltf_from_slice, load_rig,
+    load_rig_allowing, load_rig_from_slice, read_file, Loaded,
 };
 pub use parsed::MAX_NODES;
 

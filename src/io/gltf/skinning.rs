@@ -7,8 +7,7 @@ use glam::{DAffine3, DMat4, DVec3};
 
 use super::mesh::{primitives, Primitive};
 use super::rig::pose_from_trs;
-use super::{load_gltf_from_slice, RigFile, Skin};
-use crate::io::files::Folders;
+use super::{GltfAsset, RigFile, Skin};
 use crate::kinematics::{forward_kinematics, Trs};
 
 /// The skinning matrices of `skin` for the rig's world transforms `world`:
@@ -158,17 +157,14 @@ pub fn add_body_hints(rf: &mut RigFile, prims: &[Primitive]) {
     rf.hints.deforms = Some(deforms);
 }
 
-/// Adds what the skinned meshes of the file `bytes` say to `rf.hints` ([`add_body_hints`]): for
-/// a rig with skins only, and only as far as the `gltf` crate can read the meshes (a file it
-/// rejects, or meshes it cannot read, leave the hints as the rig had them).
-pub fn read_body_hints(bytes: &[u8], folders: Option<&Folders>, label: &str, rf: &mut RigFile) {
-    if rf.skins.is_empty() {
+/// Adds what the asset's skinned meshes say to its rig file's hints ([`add_body_hints`]): for a
+/// rig with skins only, and only as far as the meshes can be read (meshes that cannot be read
+/// leave the hints as the rig had them).
+pub fn read_body_hints(asset: &mut GltfAsset) {
+    if asset.rig_file.skins.is_empty() {
         return;
     }
-    let Ok(asset) = load_gltf_from_slice(bytes, folders, label) else {
-        return;
-    };
-    if let Ok(prims) = primitives(&asset) {
-        add_body_hints(rf, &prims);
+    if let Ok(prims) = primitives(asset) {
+        add_body_hints(&mut asset.rig_file, &prims);
     }
 }
