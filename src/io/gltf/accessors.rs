@@ -5,6 +5,7 @@ use super::error::{bad, quoted, R};
 use super::json::{check_name, Obj};
 use super::parsed::Parsed;
 
+/// How an accessor's elements lie in memory: component type and size, rows and columns.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Layout {
     pub(super) comp_type: u64,
@@ -62,6 +63,7 @@ impl Layout {
     }
 }
 
+/// An accessor's sparse overrides: where their indices and values are.
 pub(super) struct SparseInfo {
     pub(super) count: u64,
     pub(super) idx_view: usize,
@@ -71,6 +73,7 @@ pub(super) struct SparseInfo {
     pub(super) val_offset: u64,
 }
 
+/// An accessor, checked against its buffer view (`layout`: `None` for an unknown type).
 pub(super) struct AccessorInfo {
     pub(super) layout: Option<Layout>,
     pub(super) type_desc: String,

@@ -78,8 +78,8 @@ fn channel_resolves(asset: &GltfAsset, anim: usize, ch: usize) -> bool {
     times_ok && values_ok
 }
 
-/// The file's animations that move at least one joint of its rig (read through [`contain`]:
-/// malformed data is an error, never a panic).
+/// The file's animations that move at least one joint of its rig (read through the module's
+/// panic guard: malformed data is an error, never a panic).
 pub fn clips(asset: &GltfAsset) -> Result<Vec<Clip>, Panicked> {
     contain(|| read_clips(asset))
 }
@@ -203,7 +203,7 @@ fn sample(
 /// The rig's pose in animation `clip` at time `t` (s): the sampled local transforms of the
 /// joints the clip moves, the rest transforms of the others, read back as joint values and
 /// projected onto the limits. `None` when the file has no such animation, or its data cannot be
-/// read (a panic of the `gltf` crate's readers, contained by [`contain`]).
+/// read (a panic of the `gltf` crate's readers, contained by the module's guard).
 #[must_use]
 pub fn pose_at(asset: &GltfAsset, clip: usize, t: f64) -> Option<Vec<f64>> {
     contain(|| sample_pose(asset, clip, t)).ok().flatten()

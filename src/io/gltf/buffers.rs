@@ -13,6 +13,7 @@ use super::parsed::Parsed;
 use super::uri::{decode_data_uri, reference, Reference};
 use crate::io::files::{self, FileRef, Folders};
 
+/// A buffer: its declared length and its data, or why the data is not available.
 pub(super) struct BufferInfo {
     pub(super) byte_length: u64,
     /// `None` when the data is not available (placeholder or non-relative URI).
@@ -20,6 +21,7 @@ pub(super) struct BufferInfo {
     pub(super) unavailable: String,
 }
 
+/// A buffer view: a range of a buffer, with its stride.
 pub(super) struct ViewInfo {
     pub(super) buffer: usize,
     pub(super) offset: u64,

@@ -3,6 +3,7 @@
 
 use super::error::{LoadErrorKind, R};
 
+/// A file's JSON and BIN chunk (a `.gltf` is all JSON, without BIN).
 pub(super) struct Container<'b> {
     pub(super) json: &'b [u8],
     pub(super) bin: Option<&'b [u8]>,

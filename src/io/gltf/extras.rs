@@ -8,6 +8,7 @@ use super::error::quoted;
 use super::json::kind_name;
 use crate::kinematics::{BallLimits, JointKind, Limits, Trs};
 
+/// Whether a node's `extras` has an `ik` key.
 pub(super) fn has_ik(extras: Option<&Value>) -> bool {
     extras
         .and_then(Value::as_object)

@@ -5,7 +5,7 @@
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-/// A panic caught by [`contain`], with its message.
+/// A panic of the `gltf` crate caught by the module's guard, with its message.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("malformed data (panic: {0})")]
 pub struct Panicked(pub String);

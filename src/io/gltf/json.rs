@@ -90,6 +90,7 @@ pub(super) fn as_uint(v: &Value) -> Option<u64> {
     (f >= 0.0 && f.fract() == 0.0 && f <= 9_007_199_254_740_992.0).then_some(f as u64)
 }
 
+/// A JSON object and what error messages call it (`node 3 ('Hips')`).
 pub(super) struct Obj<'v> {
     pub(super) map: &'v Map<String, Value>,
     pub(super) what: String,

@@ -56,8 +56,8 @@ pub enum MeshError {
     Malformed { label: String },
 }
 
-/// Every triangle primitive of every mesh instance of the loaded scene (read through
-/// [`contain`], so malformed data is an error, never a panic).
+/// Every triangle primitive of every mesh instance of the loaded scene (read through the
+/// module's panic guard: malformed data is an error, never a panic).
 pub fn primitives(asset: &GltfAsset) -> Result<Vec<Primitive>, MeshError> {
     let label = asset.rig_file.path.display().to_string();
     contain(|| read_primitives(asset, &label)).unwrap_or_else(|_| {

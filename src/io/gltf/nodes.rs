@@ -9,6 +9,7 @@ use super::json::{check_name, Obj};
 use super::parsed::Parsed;
 use crate::kinematics::Trs;
 
+/// A node: its references, its children and its rest transform.
 pub(super) struct NodeInfo<'v> {
     pub(super) name: Option<&'v str>,
     pub(super) children: Vec<usize>,

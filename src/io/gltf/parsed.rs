@@ -16,12 +16,14 @@ use crate::io::files::{FileRef, Folders};
 /// The most nodes a glTF document may have.
 pub const MAX_NODES: usize = 100_000;
 
+/// A glTF document as the rig is made from it: every object it needs, parsed and checked, with
+/// the warnings so far.
 pub(super) struct Parsed<'v> {
     pub(super) warnings: Vec<String>,
     /// The external files read or referred to (buffers, images).
     pub(super) inputs: Vec<FileRef>,
     pub(super) folders: Option<Folders>,
-    /// Bytes of external buffer files read so far (see [`files::MAX_EXTERNAL_BUFFERS`]).
+    /// Bytes of external buffer files read so far (see [`crate::io::files::MAX_EXTERNAL_BUFFERS`]).
     pub(super) external_bytes: u64,
     pub(super) buffers: Vec<BufferInfo>,
     pub(super) views: Vec<ViewInfo>,

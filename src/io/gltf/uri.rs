@@ -82,7 +82,7 @@ pub(super) fn decode_data_uri(uri: &str) -> Result<Vec<u8>, String> {
 pub(super) enum Reference {
     /// A `data:` URI (any case).
     Data,
-    /// A file: a relative path, percent-decoded, or a `file:` URI (for [`Folders::resolve`]).
+    /// A file: a relative path, percent-decoded, or a `file:` URI (for [`crate::io::files::Folders::resolve`]).
     File(String),
     /// A URI with another scheme (`http:`, …), which is never read.
     Other(String),

@@ -8,6 +8,7 @@ use super::error::{bad, R};
 use super::json::{check_name, Obj};
 use super::parsed::Parsed;
 
+/// A mesh primitive's attributes: name and accessor.
 pub(super) struct PrimInfo {
     pub(super) attributes: Vec<(String, usize)>,
 }
@@ -18,11 +19,13 @@ impl PrimInfo {
     }
 }
 
+/// A mesh: its primitives and its number of morph targets.
 pub(super) struct MeshInfo {
     pub(super) prims: Vec<PrimInfo>,
     pub(super) targets: usize,
 }
 
+/// A skin: its joints' nodes, its inverse bind matrices' accessor and its skeleton node.
 pub(super) struct SkinInfo {
     pub(super) name: Option<String>,
     pub(super) joints: Vec<usize>,
