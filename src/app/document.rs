@@ -140,14 +140,15 @@ pub struct Document {
     /// The bytes the rig was loaded from (what Save As writes back, posed).
     pub source_bytes: std::sync::Arc<[u8]>,
     /// The file's animations that move the rig (starting poses).
-    pub clips: Vec<io::animation::Clip>,
+    pub clips: Vec<io::gltf::animation::Clip>,
     /// The file's meshes, skinned by the viewport (`None`: the file has none, or they could
     /// not be read — then [`Document::model_note`] says why).
     pub model: Option<std::sync::Arc<crate::render::MeshModel>>,
     /// Why the meshes are not drawn, or what was left out of them (undecodable images, …).
     pub model_note: Option<String>,
-    /// The file as the `gltf` crate reads it (meshes, animations), parsed once on open.
-    asset: Option<std::sync::Arc<io::gltf_import::GltfAsset>>,
+    /// The file as the `gltf` crate reads it (meshes, animations), parsed with the rig on open
+    /// and shared from then on.
+    asset: Option<std::sync::Arc<io::gltf::GltfAsset>>,
     fk: FkCache,
 }
 
@@ -218,7 +219,12 @@ impl Document {
             .map_err(|e| io::LoadError::file(&label, e))?;
         let bytes = read.bytes;
         let folders = files::Folders::beside(path, allowed);
-        let mut file = io::load_rig_from_slice(&bytes, Some(&folders), &label)?;
+        // the rig and the `gltf` crate's document (for meshes and animations) from one parse
+        let loaded = io::gltf::load_from_slice(&bytes, Some(&folders), &label)?;
+        let (mut file, asset) = match loaded.into_asset() {
+            Ok(asset) => (asset.rig_file.clone(), Some(asset)),
+            Err((file, _)) => (*file, None),
+        };
         file.path = path.to_path_buf();
         file.inputs
             .insert(0, read.file.described("the file the rig came from"));
@@ -226,42 +232,29 @@ impl Document {
             || path.display().to_string(),
             |n| n.to_string_lossy().into_owned(),
         );
-        // The animations and meshes are read through the `gltf` crate (its document parsed
-        // once and kept), whose readers assert on some malformed data our checks may not have
-        // foreseen: a panic in one costs the file that part (with a note), not the session.
-        let asset = io::gltf_import::load_gltf_from_slice(&bytes, Some(&folders), &label).ok();
+        // The animations and meshes are read through the `gltf` crate (its document kept);
+        // malformed data in one costs the file that part (with a note).
         let mut notes = Vec::new();
         let mut clips = Vec::new();
         let mut model = None;
         if let Some(asset) = &asset {
-            match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                io::animation::clips(asset)
-            })) {
+            match io::gltf::animation::clips(asset) {
                 Ok(c) => clips = c,
                 Err(_) => {
                     notes.push("its animations could not be read (malformed data)".to_string())
                 }
             }
-            let read = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                io::mesh::primitives(asset).map(|prims| {
-                    let model = crate::render::MeshModel::from_asset_primitives(asset, &prims);
-                    (prims, model)
-                })
-            }));
-            match read {
-                Ok(Ok((prims, m))) => {
+            match io::gltf::mesh::primitives(asset) {
+                Ok(prims) => {
+                    let m = crate::render::MeshModel::from_asset_primitives(asset, &prims);
                     // what the skinned meshes say about the bones (their tips, which deform)
-                    io::mesh::add_body_hints(&mut file, &prims);
+                    io::gltf::skinning::add_body_hints(&mut file, &prims);
                     notes.extend(m.warnings.iter().cloned());
                     if !m.is_empty() {
                         model = Some(std::sync::Arc::new(m));
                     }
                 }
-                Ok(Err(e)) => notes.push(format!("{e}; the skeleton is drawn alone")),
-                Err(_) => notes.push(format!(
-                    "{}: its meshes could not be read (malformed data); the skeleton is drawn alone",
-                    path.display()
-                )),
+                Err(e) => notes.push(format!("{e}; the skeleton is drawn alone")),
             }
         }
         let mut doc = Self::new(name, Source::File(path.to_path_buf()), file, &[]);
@@ -275,11 +268,11 @@ impl Document {
         Ok(doc)
     }
 
-    /// The source file as a `gltf` document with its buffers (for animations), parsed once on
-    /// open; `None` for a built-in rig or when the `gltf` crate does not accept the file (the rig
-    /// itself loaded through our own checks).
+    /// The source file as a `gltf` document with its buffers (for animations), parsed with the
+    /// rig on open; `None` for a built-in rig or when the `gltf` crate does not accept the file
+    /// (the rig itself loaded through our own checks).
     #[must_use]
-    pub fn asset(&self) -> Option<&io::gltf_import::GltfAsset> {
+    pub fn asset(&self) -> Option<&io::gltf::GltfAsset> {
         self.asset.as_deref()
     }
 
@@ -289,10 +282,7 @@ impl Document {
         let Some(asset) = self.asset.clone() else {
             return false;
         };
-        let sampled = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            io::animation::pose_at(&asset, clip, time)
-        }));
-        let Ok(Some(q)) = sampled else {
+        let Some(q) = io::gltf::animation::pose_at(&asset, clip, time) else {
             return false;
         };
         if q.len() != self.q.len() || asset.rig_file.rig.len() != self.rig().len() {
@@ -312,7 +302,7 @@ impl Document {
     pub fn save_as(
         &self,
         out: &Path,
-    ) -> Result<io::gltf_save::SaveReport, io::gltf_save::SaveError> {
+    ) -> Result<io::gltf::save::SaveReport, io::gltf::save::SaveError> {
         self.save_to(out, &self.file.inputs)
     }
 
@@ -320,7 +310,7 @@ impl Document {
     /// crash leaves the old file). `None` for a built-in rig, which has no file.
     pub fn save_over_source(
         &self,
-    ) -> Option<Result<io::gltf_save::SaveReport, io::gltf_save::SaveError>> {
+    ) -> Option<Result<io::gltf::save::SaveReport, io::gltf::save::SaveError>> {
         match &self.source {
             Source::File(p) => {
                 // every input but the source itself stays protected
@@ -342,8 +332,8 @@ impl Document {
         &self,
         out: &Path,
         inputs: &[files::FileRef],
-    ) -> Result<io::gltf_save::SaveReport, io::gltf_save::SaveError> {
-        io::gltf_save::save_posed(
+    ) -> Result<io::gltf::save::SaveReport, io::gltf::save::SaveError> {
+        io::gltf::save::save_posed(
             &self.source_bytes,
             self.file.folders.as_ref(),
             &self.name,
@@ -356,7 +346,7 @@ impl Document {
 
     /// Writes the pose as JSON (`ik-playground-pose/1`), atomically, never over an input.
     pub fn export_pose(&self, out: &Path) -> Result<(), files::FileError> {
-        let v = io::gltf_save::pose_json(self.rig(), &self.q, &self.name);
+        let v = io::gltf::save::pose_json(self.rig(), &self.q, &self.name);
         let bytes = io::bench::json_bytes(&v)
             .map_err(|e| files::FileError::new(out, format!("cannot write the pose: {e}")))?;
         files::write_one(out, &bytes, &self.file.inputs)

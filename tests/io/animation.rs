@@ -6,8 +6,8 @@ use std::path::Path;
 
 use glam::{DAffine3, DQuat};
 use gltf::animation::util::ReadOutputs;
-use ik_playground::io::animation::{clips, pose_at};
-use ik_playground::io::gltf_import::load_gltf;
+use ik_playground::io::gltf::animation::{clips, pose_at};
+use ik_playground::io::gltf::load_gltf;
 use ik_playground::kinematics::{forward_kinematics, JointKind};
 
 #[test]
@@ -29,7 +29,7 @@ fn keyframe_rotations_come_back_as_joint_values() {
             continue;
         }
         let asset = load_gltf(&path).unwrap_or_else(|e| panic!("{e}"));
-        let list = clips(&asset);
+        let list = clips(&asset).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert!(!list.is_empty(), "{name}: no clip moves the rig");
         let rig = &asset.rig_file.rig;
         for clip in &list {

@@ -213,8 +213,8 @@ fn a_2_gb_declared_buffer_is_refused_without_allocating_it() {
 /// image: the file opens, the image is reported, nothing panics.
 #[test]
 fn broken_images_are_reported_not_fatal() {
-    use ik_playground::io::gltf_import::load_gltf;
-    use ik_playground::io::mesh::image_bytes;
+    use ik_playground::io::gltf::load_gltf;
+    use ik_playground::io::gltf::mesh::image_bytes;
     let dir = tempfile::tempdir().expect("tempdir");
     let text = doc(
         json!([{"name": "root"}]),
@@ -249,8 +249,8 @@ fn broken_images_are_reported_not_fatal() {
 /// are read; nothing panics.
 #[test]
 fn broken_animation_channels_are_skipped() {
-    use ik_playground::io::animation::{clips, pose_at};
-    use ik_playground::io::gltf_import::load_gltf;
+    use ik_playground::io::gltf::animation::{clips, pose_at};
+    use ik_playground::io::gltf::load_gltf;
     let dir = tempfile::tempdir().expect("tempdir");
     use std::f32::consts::FRAC_1_SQRT_2;
     // times [0, 1]; rotations (x, y, z, w) identity and a quarter turn about z
@@ -296,7 +296,7 @@ fn broken_animation_channels_are_skipped() {
     );
     let path = write(dir.path(), "anim.gltf", &text);
     let asset = load_gltf(&path).expect("loads");
-    let c = clips(&asset);
+    let c = clips(&asset).expect("the clips are read");
     assert_eq!(c.len(), 1, "the clip with one good channel");
     let q = pose_at(&asset, 0, 1.0).expect("samples");
     let arm = asset.rig_file.rig.find("arm").expect("arm");
@@ -309,8 +309,8 @@ fn broken_animation_channels_are_skipped() {
 /// still loads.
 #[test]
 fn mistyped_mesh_attributes_are_refused() {
-    use ik_playground::io::gltf_import::load_gltf;
-    use ik_playground::io::mesh::primitives;
+    use ik_playground::io::gltf::load_gltf;
+    use ik_playground::io::gltf::mesh::primitives;
     let dir = tempfile::tempdir().expect("tempdir");
     let bytes = vec![0u8; 48];
     let uri = data(&bytes);
