@@ -215,8 +215,21 @@ fn mip_chain(image: RgbaImage) -> Vec<RgbaImage> {
 pub const MAX_TEXTURE_SIDE: u32 = 4096;
 
 /// Decodes an image of at most [`files::MAX_IMAGE_SIDE`] pixels a side (the dimensions are read
-/// from the header before any pixel is decoded), scaled down to [`MAX_TEXTURE_SIDE`].
+/// from the header before any pixel is decoded), scaled down to [`MAX_TEXTURE_SIDE`]. A panic
+/// of a decoder on hostile data is an error for this image, never the process's end.
 pub fn decode_image(bytes: &[u8]) -> Result<RgbaImage, String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| decode_unguarded(bytes)))
+        .unwrap_or_else(|payload| {
+            let why = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            Err(format!("the image decoder failed (panic: {why})"))
+        })
+}
+
+fn decode_unguarded(bytes: &[u8]) -> Result<RgbaImage, String> {
     let side = files::MAX_IMAGE_SIDE;
     let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
