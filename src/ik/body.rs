@@ -1051,7 +1051,7 @@ mod tests {
 
     #[test]
     fn a_mirrored_limb_reaches_the_mirror_image() {
-        let rig = crate::io::builtin::generate("humanoid").expect("humanoid");
+        let rig = crate::ik::test_kit::humanoid();
         let pairs = mirror_pairs(&rig, rig.find("elbow_l").expect("elbow"));
         let names: Vec<(&str, &str)> = pairs
             .iter()

@@ -597,8 +597,8 @@ impl Solver for Fabrik {
 
 #[cfg(test)]
 mod tests {
-    use super::super::ccd::testkit::*;
     use super::*;
+    use crate::ik::test_kit::*;
     use crate::ik::{self, limits, Goal, SolveOptions};
     use crate::kinematics::{BallLimits, Joint, JointKind, Rig, Trs};
     use glam::DQuat;
@@ -786,7 +786,7 @@ mod tests {
 
     #[test]
     fn seven_dof_arm_reaches_positions() {
-        let rig = crate::io::builtin::generate("arm7").expect("built-in arm7");
+        let rig = arm7();
         let flange = rig.find("flange").expect("flange");
         reaches_reachable_goals(fabrik, &rig, &[flange], false, 7, 20);
     }
@@ -797,7 +797,7 @@ mod tests {
         for effectors in [&[4, 8][..], &[4, 8, 12], &[4, 8, 12, 14]] {
             reaches_reachable_goals(fabrik, &rig, effectors, false, 9, 10);
         }
-        let human = crate::io::builtin::generate("humanoid").expect("built-in humanoid");
+        let human = humanoid();
         let ids: Vec<usize> = ["hand_l", "hand_r", "foot_l", "foot_r"]
             .iter()
             .map(|n| human.find(n).expect("joint"))

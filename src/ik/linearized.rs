@@ -1512,8 +1512,8 @@ impl Workspace {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ik::ccd::testkit::planar;
     use crate::ik::solver::level_floor;
+    use crate::ik::test_kit::planar;
     use crate::kinematics::{Joint, Rig, Trs};
 
     /// A non-monotone search that ends within the tolerance keeps that pose, although it passed

@@ -18,6 +18,8 @@ mod pinv;
 mod sdls;
 mod solver;
 pub(crate) mod svd;
+#[cfg(test)]
+mod test_kit;
 mod two_bone;
 
 /// Rig units per radian that weigh an orientation error like a position error of the same

@@ -1598,10 +1598,7 @@ mod tests {
 
     #[test]
     fn lecture_and_planar_assets() {
-        let dir = env!("CARGO_MANIFEST_DIR");
-        let rig = crate::io::load_rig(std::path::Path::new(&format!("{dir}/assets/planar2.gltf")))
-            .unwrap()
-            .rig;
+        let rig = crate::ik::test_kit::planar2();
         let tip = rig.find("tip").unwrap();
         let goal = [Goal::position(tip, DVec3::new(0.5, 0.9, 0.0))];
         let p = Problem::new(&rig, &goal);
@@ -1616,9 +1613,7 @@ mod tests {
         assert!(r.converged && r.iterations == 1, "{r:?}");
 
         // lecture4: theta3 bends, theta2b (parallel) swings; theta1 and the prism are the base
-        let rig = crate::io::load_rig(std::path::Path::new(&format!("{dir}/assets/lecture4.gltf")))
-            .unwrap()
-            .rig;
+        let rig = crate::ik::test_kit::lecture4();
         let tip = rig.find("tip").unwrap();
         let goal = [Goal::position(tip, DVec3::ZERO)];
         let chain = TwoBoneSolver::chain(&Problem::new(&rig, &goal)).unwrap();
@@ -1651,10 +1646,7 @@ mod tests {
     /// followed one analytic step per frame, without jumps.
     #[test]
     fn chase_is_smooth() {
-        let dir = env!("CARGO_MANIFEST_DIR");
-        let rig = crate::io::load_rig(std::path::Path::new(&format!("{dir}/assets/humanoid.gltf")))
-            .unwrap()
-            .rig;
+        let rig = crate::ik::test_kit::humanoid();
         let hand = rig.find("hand_l").unwrap();
         let shoulder = rig.find("shoulder_l").unwrap();
         let mut q = rig.rest_pose();
@@ -1683,10 +1675,7 @@ mod tests {
 
     #[test]
     fn humanoid_arm_and_leg() {
-        let dir = env!("CARGO_MANIFEST_DIR");
-        let rig = crate::io::load_rig(std::path::Path::new(&format!("{dir}/assets/humanoid.gltf")))
-            .unwrap()
-            .rig;
+        let rig = crate::ik::test_kit::humanoid();
         let mut rng = SmallRng::seed_from_u64(21);
         for (effector, root, mid) in [
             ("hand_l", "shoulder_l", "elbow_l"),
