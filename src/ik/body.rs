@@ -23,6 +23,7 @@
 
 use glam::{DAffine3, DVec3};
 
+use super::frame::{frame_rotation, frame_similar};
 use crate::kinematics::{forward_kinematics, Rig};
 
 /// What a default goal stands for.
@@ -796,13 +797,7 @@ pub fn mirror_motions(rig: &Rig, q: &mut [f64], pairs: &[(usize, usize)]) {
     use crate::kinematics::{forward_kinematics_frames, joint_motion, joint_values};
     let (mut world, mut frames) = (Vec::new(), Vec::new());
     forward_kinematics_frames(rig, &rig.rest_pose(), &mut world, &mut frames);
-    let rotation = |j: usize| {
-        let similar = rig
-            .joint(j)
-            .parent
-            .map_or(Some((1.0, 1.0)), |p| rig.similar_world(p));
-        super::solver::frame_rotation(frames[j], similar)
-    };
+    let rotation = |j: usize| frame_rotation(frames[j], frame_similar(rig, j));
     // reflection across x = 0 of a rotation (a pseudo-vector) and of a translation
     let reflect_q = |r: glam::DQuat| glam::DQuat::from_xyzw(r.x, -r.y, -r.z, r.w);
     let reflect_v = |v: DVec3| DVec3::new(-v.x, v.y, v.z);

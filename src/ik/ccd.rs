@@ -67,10 +67,12 @@
 use glam::{DAffine3, DMat3, DQuat, DVec3};
 use nalgebra::Matrix3;
 
+use super::frame::{frame_similar, proper_rotation};
 use super::goal::Goal;
 use super::limits::{limit_ball, limit_revolute, wraps};
 use super::linearized::Progress;
-use super::solver::{frame_rotation, Problem, Residual, SearchMode, Solver, StepReport};
+use super::residual::{goal_cost, residual_at, Residual};
+use super::solver::{Problem, SearchMode, Solver, StepReport};
 use super::IkError;
 use crate::kinematics::fk::{axis_rotation, forward_subset};
 use crate::kinematics::{so3, BallLimits, JointKind, Limits, Rig};
@@ -156,22 +158,6 @@ pub(super) fn effector_ancestors(rig: &Rig, goals: &[Goal]) -> Vec<usize> {
         }
     }
     (0..rig.len()).filter(|&i| mark[i]).collect()
-}
-
-/// `(scale, sign)` of joint `j`'s frame `world(parent) · T · R` when it is a similarity.
-pub(super) fn frame_similar(rig: &Rig, j: usize) -> Option<(f64, f64)> {
-    match rig.joint(j).parent {
-        Some(p) => rig.similar_world(p),
-        None => Some((1.0, 1.0)),
-    }
-}
-
-/// The proper rotation of a (possibly scaled or mirrored) frame, as a matrix.
-pub(super) fn proper_rotation(m: DMat3, similar: Option<(f64, f64)>) -> DMat3 {
-    match similar {
-        Some((scale, sign)) => m * (sign / scale),
-        None => DMat3::from_quat(frame_rotation(m, None)),
-    }
 }
 
 /// What a joint can do, with its limits.
@@ -587,12 +573,6 @@ fn rodrigues(u: DVec3, c: f64, s: f64) -> DMat3 {
     )
 }
 
-/// Residual of the pose whose world transforms are `world` (as LM and [`super::evaluate`]
-/// define it, with orientation weight `ow`).
-pub(super) fn residual(problem: &Problem, world: &[DAffine3], ow: f64) -> Residual {
-    super::solver::residual_at(problem, world, ow)
-}
-
 /// One method's iteration, for [`Driver::search_loop`].
 pub(super) trait Sweep {
     /// One iteration on `q`, whose FK is current; leaves the FK of the new `q` current and
@@ -891,7 +871,7 @@ impl Sweep for Workspace {
         track_from_world(self);
         let moved = ccd_sweep(self, q);
         self.fk(problem, q);
-        (residual(problem, &self.world, self.ow), moved)
+        (residual_at(problem, &self.world, self.ow), moved)
     }
 
     fn evaluate_trial(&mut self, problem: &Problem, q: &[f64]) -> Residual {
@@ -902,7 +882,7 @@ impl Sweep for Workspace {
             &mut self.world_trial,
             &mut self.frames_trial,
         );
-        residual(problem, &self.world_trial, self.ow)
+        residual_at(problem, &self.world_trial, self.ow)
     }
 
     fn accept_trial(&mut self) {
@@ -1019,15 +999,17 @@ fn ccd_sweep(ws: &mut Workspace, q: &mut [f64]) -> bool {
                 let tg = &targets[g];
                 let s = &tracked[g];
                 let position = o + m * (s.position - o) + d;
-                let mut c = 0.5 * tg.weight * (tg.position - position).length_squared();
                 let mut angle = 0.0;
+                let mut angle2 = None;
                 if let Some(tr) = tg.rotation {
                     let linear = m * frame[g].linear;
                     let rotation;
                     (rotation, angle) = orient(linear, effector_similar[g], tr);
                     frame_trial[g] = Frame { linear, rotation };
-                    c += 0.5 * tg.weight * (ow * angle).powi(2);
+                    angle2 = Some(angle * angle);
                 }
+                let d2 = (tg.position - position).length_squared();
+                let c = goal_cost(tg.weight, d2, angle2, ow);
                 after += c;
                 trial[g] = Tracked {
                     position,
@@ -1059,7 +1041,7 @@ fn track_from_world(ws: &mut Workspace) {
         let e = ws.layout.effectors[g];
         let w = &ws.world[e];
         s.position = w.transform_point3(t.point);
-        s.cost = 0.5 * t.weight * (t.position - s.position).length_squared();
+        let mut angle2 = None;
         if let Some(tr) = t.rotation {
             let (rotation, angle) = orient(w.matrix3, ws.effector_similar[g], tr);
             ws.frame[g] = Frame {
@@ -1067,8 +1049,10 @@ fn track_from_world(ws: &mut Workspace) {
                 rotation,
             };
             s.angle = angle;
-            s.cost += 0.5 * t.weight * (ow * angle).powi(2);
+            angle2 = Some(angle * angle);
         }
+        let d2 = (t.position - s.position).length_squared();
+        s.cost = goal_cost(t.weight, d2, angle2, ow);
     }
 }
 
@@ -1127,7 +1111,7 @@ impl Solver for Ccd {
             ws.world_q.extend_from_slice(q);
             ws.world_valid = true;
         }
-        let start = residual(problem, &ws.world, ow);
+        let start = residual_at(problem, &ws.world, ow);
         if ws.joints.is_empty() {
             let converged = start.within(&problem.tolerance);
             return Ok(StepReport {

@@ -15,7 +15,8 @@ use nalgebra::SymmetricEigen;
 use super::linearized::{
     run_direction_method, DirectionSearch, NonMonotone, PriorityOptions, Workspace,
 };
-use super::solver::{level_floor, Problem, SearchMode, Solver, StepReport};
+use super::residual::level_floor;
+use super::solver::{Problem, SearchMode, Solver, StepReport};
 use super::{IkError, TOLERANCE_RATIO};
 
 /// How λ is chosen.

@@ -46,10 +46,11 @@
 use glam::{DAffine3, DMat3, DVec3};
 
 use super::ccd::{
-    effector_ancestors, outer, proper_rotation, propose, residual, Driver, Fit, JointFrame, Layout,
-    Motion, MovingJoint, Sweep,
+    effector_ancestors, outer, propose, Driver, Fit, JointFrame, Layout, Motion, MovingJoint, Sweep,
 };
-use super::solver::{Problem, Residual, SearchMode, Solver, StepReport};
+use super::frame::proper_rotation;
+use super::residual::{residual_at, Residual};
+use super::solver::{Problem, SearchMode, Solver, StepReport};
 use super::IkError;
 use crate::kinematics::fk::{eval_joint, forward_subset};
 use crate::kinematics::Limits;
@@ -455,7 +456,7 @@ impl Sweep for Workspace {
         let origin = self.world[self.nodes[0]].translation;
         self.sum_subtrees(origin);
         let moved = self.forward(problem, q, origin);
-        (residual(problem, &self.world, 1.0), moved)
+        (residual_at(problem, &self.world, 1.0), moved)
     }
 
     fn evaluate_trial(&mut self, problem: &Problem, q: &[f64]) -> Residual {
@@ -466,7 +467,7 @@ impl Sweep for Workspace {
             &mut self.world_trial,
             &mut self.frames_trial,
         );
-        residual(problem, &self.world_trial, 1.0)
+        residual_at(problem, &self.world_trial, 1.0)
     }
 
     fn accept_trial(&mut self) {
@@ -572,7 +573,7 @@ impl Solver for Fabrik {
             ws.world_q.extend_from_slice(q);
             ws.world_valid = true;
         }
-        let start = residual(problem, &ws.world, 1.0);
+        let start = residual_at(problem, &ws.world, 1.0);
         if ws.moving.iter().all(Option::is_none) {
             let converged = start.within(&problem.tolerance);
             return Ok(StepReport {

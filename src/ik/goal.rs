@@ -2,7 +2,8 @@
 
 use glam::{DAffine3, DQuat, DVec3};
 
-use super::solver::frame_rotation;
+use super::frame::frame_rotation;
+use super::residual::goal_cost;
 use super::IkError;
 use crate::kinematics::{so3, EffectorRows, Rig};
 
@@ -14,6 +15,17 @@ pub struct GoalError {
     /// For a pose goal, the rotation vector from the effector frame's rotation to the target's
     /// (world): `log(target · current⁻¹)`.
     pub orientation: Option<DVec3>,
+}
+
+impl GoalError {
+    /// The cost of this error for a goal of weight `weight`, orientation errors weighted by `ow`
+    /// (rig units per radian): `½ w (|Δp|² + (ow·|Δθ|)²)`, as every method and
+    /// [`Residual`](super::Residual) count it.
+    #[must_use]
+    pub fn cost(&self, weight: f64, ow: f64) -> f64 {
+        let a2 = self.orientation.map(|phi| phi.length_squared());
+        goal_cost(weight, self.position.length_squared(), a2, ow)
+    }
 }
 
 /// A goal for one effector: a world position and, for pose goals, a world orientation.

@@ -10,7 +10,8 @@ use nalgebra::{linalg::Cholesky, DMatrix, DVector};
 
 use super::goal::{Goal, Tolerance};
 use super::limits::{limit_ball, limit_revolute, wraps};
-use super::solver::{Problem, Residual, SearchMode, StepReport};
+use super::residual::Residual;
+use super::solver::{Problem, SearchMode, StepReport};
 use crate::kinematics::fk::forward_subset;
 use crate::kinematics::{
     so3, BallLimits, EffectorRows, JacobianPlan, JacobianSpace, JointKind, Limits,
@@ -433,7 +434,7 @@ impl Workspace {
         // priority levels, "pushed" means by the first level not yet met: a lower level must not
         // freeze a joint that a higher one needs to move off its bound.
         let masked: Option<Vec<f64>> = (self.level_rows.len() > 1).then(|| {
-            let floor = super::solver::level_floor(&problem.tolerance);
+            let floor = super::residual::level_floor(&problem.tolerance);
             let cost = |rows: &[usize]| 0.5 * rows.iter().map(|&r| self.e[r].powi(2)).sum::<f64>();
             let driving = self
                 .level_rows
@@ -1512,7 +1513,7 @@ impl Workspace {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ik::solver::level_floor;
+    use crate::ik::residual::level_floor;
     use crate::ik::test_kit::planar;
     use crate::kinematics::{Joint, Rig, Trs};
 

@@ -24,7 +24,8 @@ use super::linearized::{
     run_direction_method, DirectionSearch, LinearizeOptions, NonMonotone, PriorityOptions,
     Progress, Workspace,
 };
-use super::solver::{level_floor, Problem, SearchMode, Solver, StepReport};
+use super::residual::level_floor;
+use super::solver::{Problem, SearchMode, Solver, StepReport};
 use super::IkError;
 
 /// Tuning of [`LevenbergMarquardt`].

@@ -8,6 +8,7 @@ pub mod body;
 mod ccd;
 mod dls;
 mod fabrik;
+mod frame;
 mod goal;
 mod jt;
 pub mod limits;
@@ -15,6 +16,7 @@ mod linearized;
 mod lm;
 mod method;
 mod pinv;
+mod residual;
 mod sdls;
 mod solver;
 pub(crate) mod svd;
@@ -37,10 +39,11 @@ pub use jt::{JacobianTranspose, JtSettings, JtStepRule};
 pub use lm::{LevenbergMarquardt, LmSettings};
 pub use method::Method;
 pub use pinv::{PinvSettings, PseudoInverse};
+pub use residual::{evaluate, Residual, LEVELS};
 pub use sdls::{SdlsSettings, SelectivelyDampedLeastSquares};
 pub use solver::{
-    evaluate, perturb_pose, sample_pose, solve, step, Problem, Residual, Restarts, SearchMode,
-    SolveOptions, SolveReport, Solver, SolverParams, StepReport, LEVELS,
+    perturb_pose, sample_pose, solve, step, Problem, Restarts, SearchMode, SolveOptions,
+    SolveReport, Solver, SolverParams, StepReport,
 };
 pub use two_bone::{
     RootJoint, TwoBone, TwoBoneChain, TwoBoneOutput, TwoBoneSolution, TwoBoneSolver,

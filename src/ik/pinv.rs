@@ -11,7 +11,8 @@ use nalgebra::DVector;
 use super::linearized::{
     run_direction_method, DirectionSearch, NonMonotone, PriorityOptions, Workspace,
 };
-use super::solver::{level_floor, Problem, SearchMode, Solver, StepReport};
+use super::residual::level_floor;
+use super::solver::{Problem, SearchMode, Solver, StepReport};
 use super::IkError;
 
 /// Tuning of [`PseudoInverse`].

@@ -2,14 +2,15 @@
 
 use std::time::{Duration, Instant};
 
-use glam::{DAffine3, DMat3, DQuat, DVec3};
+use glam::DVec3;
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
 
 use super::goal::{Goal, Tolerance};
 use super::limits;
+use super::residual::Residual;
 use super::{IkError, LevenbergMarquardt, Method};
-use crate::kinematics::{forward_kinematics, JointKind, Rig};
+use crate::kinematics::{JointKind, Rig};
 
 /// The tunable settings of every method (what the app's solver panel edits); [`Self::build`]
 /// makes the solver of one method with its settings.
@@ -152,116 +153,6 @@ impl<'a> Problem<'a> {
             g.validate(self.rig, i)?;
         }
         Ok(())
-    }
-}
-
-/// How far a pose is from its goals.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Residual {
-    /// Largest position error over the goals.
-    pub position: f64,
-    /// Largest orientation error (rad) over the pose goals.
-    pub orientation: f64,
-    /// Weighted least-squares cost `½ Σ w (|Δp|² + (ow·|Δθ|)²)` the solver minimises.
-    pub cost: f64,
-    /// The cost of each priority level's goals (index = [`Goal::priority`]).
-    pub levels: [f64; LEVELS],
-    /// Whether some goal has a priority below 0: poses then compare level by level.
-    pub layered: bool,
-}
-
-/// The cost below which a priority level counts as met: that of a position error of half the
-/// tolerance.
-#[must_use]
-pub(crate) fn level_floor(tol: &Tolerance) -> f64 {
-    0.5 * (0.5 * tol.position).powi(2)
-}
-
-/// Number of priority levels.
-pub const LEVELS: usize = super::goal::MAX_PRIORITY as usize + 1;
-
-impl Residual {
-    /// Whether every goal is within tolerance.
-    #[must_use]
-    pub fn within(&self, tol: &Tolerance) -> bool {
-        self.position <= tol.position && self.orientation <= tol.orientation
-    }
-
-    /// Whether the goals of priority below `below` are lexicographically better on their raw
-    /// costs (no floor): a repair step for levels that count as met, but only just.
-    #[must_use]
-    pub(crate) fn raw_better_than(&self, other: &Residual, below: u8) -> bool {
-        if !self.cost.is_finite() {
-            return false;
-        }
-        let n = usize::from(below).min(LEVELS);
-        for (a, b) in self.levels[..n].iter().zip(&other.levels[..n]) {
-            if a < b {
-                return true;
-            }
-            if a > b {
-                return false;
-            }
-        }
-        false
-    }
-
-    /// Adds one goal's error `err` (weighted as the goal says, orientation errors by `ow`), and
-    /// returns the goal's cost.
-    pub(crate) fn add_goal(&mut self, g: &Goal, err: &super::goal::GoalError, ow: f64) -> f64 {
-        let d2 = err.position.length_squared();
-        self.position = self.position.max(d2.sqrt());
-        let mut cost = 0.5 * g.weight * d2;
-        if let Some(phi) = err.orientation {
-            let a2 = phi.length_squared();
-            self.orientation = self.orientation.max(a2.sqrt());
-            cost += 0.5 * g.weight * ow * ow * a2;
-        }
-        self.add_cost(g.priority, cost);
-        cost
-    }
-
-    /// The residual with an unmeasurable cost made infinite (a pose that is no better than any).
-    #[must_use]
-    pub(crate) fn finished(mut self) -> Self {
-        if !self.cost.is_finite() {
-            self.cost = f64::INFINITY;
-        }
-        self
-    }
-
-    /// Adds one goal's cost.
-    pub(crate) fn add_cost(&mut self, priority: u8, cost: f64) {
-        self.cost += cost;
-        self.levels[usize::from(priority).min(LEVELS - 1)] += cost;
-        if priority > 0 {
-            self.layered = true;
-        }
-    }
-
-    /// Whether this residual is better than `other`: a lower cost or, for layered problems,
-    /// lexicographically better level by level — a level whose cost is below the tolerance
-    /// floor (that of a position error of half the tolerance) counts as met, and equal within a
-    /// relative 1e-9, so a lower level may improve while the ones above stay met.
-    #[must_use]
-    pub fn better_than(&self, other: &Residual, tol: &Tolerance) -> bool {
-        if !(self.layered || other.layered) {
-            return self.cost < other.cost;
-        }
-        if !self.cost.is_finite() {
-            return false;
-        }
-        let floor = level_floor(tol);
-        for (a, b) in self.levels.iter().zip(&other.levels) {
-            let (a, b) = (a.max(floor), b.max(floor));
-            if a < b * (1.0 - 1e-9) {
-                return true;
-            }
-            if a > b * (1.0 + 1e-9) {
-                return false;
-            }
-        }
-        false
     }
 }
 
@@ -589,39 +480,4 @@ fn uniform(rng: &mut SmallRng, lo: f64, hi: f64) -> f64 {
     } else {
         lo
     }
-}
-
-/// The proper rotation of a world frame: `σ · M / s` for a similarity (σ = ±1 makes mirrored
-/// frames proper), the orthonormalised columns otherwise.
-#[must_use]
-pub(crate) fn frame_rotation(m: DMat3, similar: Option<(f64, f64)>) -> DQuat {
-    let r = match similar {
-        Some((scale, sign)) => m * (sign / scale),
-        None => {
-            let x = m.x_axis.normalize_or_zero();
-            let y = (m.y_axis - x * x.dot(m.y_axis)).normalize_or_zero();
-            let z = x.cross(y);
-            DMat3::from_cols(x, y, z)
-        }
-    };
-    DQuat::from_mat3(&r).normalize()
-}
-
-/// Residual of pose `q` against the goals of `problem` (unweighted maxima and the weighted cost
-/// with orientation weight `orientation_weight`).
-#[must_use]
-pub fn evaluate(problem: &Problem, q: &[f64], orientation_weight: f64) -> Residual {
-    let mut world: Vec<DAffine3> = Vec::new();
-    forward_kinematics(problem.rig, q, &mut world);
-    residual_at(problem, &world, orientation_weight)
-}
-
-/// Residual of the pose whose world transforms are `world` (see [`evaluate`]).
-#[must_use]
-pub(crate) fn residual_at(problem: &Problem, world: &[DAffine3], ow: f64) -> Residual {
-    let mut res = Residual::default();
-    for g in problem.goals {
-        res.add_goal(g, &g.error(problem.rig, world), ow);
-    }
-    res.finished()
 }

@@ -19,9 +19,11 @@ use std::f64::consts::PI;
 
 use glam::{DAffine3, DMat3, DQuat, DVec3};
 
+use super::frame::{frame_rotation, frame_similar};
 use super::goal::Goal;
 use super::limits::{ball_within, limit_ball, limit_revolute};
-use super::solver::{frame_rotation, Problem, Residual, SearchMode, Solver, StepReport};
+use super::residual::{goal_cost, Residual};
+use super::solver::{Problem, SearchMode, Solver, StepReport};
 use super::IkError;
 use crate::kinematics::{
     forward_kinematics_frames, so3, BallLimits, JointKind, KinematicsError, Limits, Rig,
@@ -523,14 +525,6 @@ impl TwoBoneSolver {
     }
 }
 
-/// The similarity of joint `i`'s frame `world(parent) · T · R`.
-fn frame_similar(rig: &Rig, i: usize) -> Option<(f64, f64)> {
-    match rig.joint(i).parent {
-        Some(p) => rig.similar_world(p),
-        None => Some((1.0, 1.0)),
-    }
-}
-
 /// Whether pin `root`'s axis is parallel to pin `mid`'s, through the (non-rotating) joints
 /// between them.
 fn parallel_axes(rig: &Rig, root: usize, mid: usize, root_axis: DVec3, mid_axis: DVec3) -> bool {
@@ -704,10 +698,10 @@ fn resolve(problem: &Problem) -> Result<Resolved, IkError> {
 
 /// Residual of pose `q` (whose world transforms `world` holds) against the one goal.
 fn residual(r: &Resolved, world: &[DAffine3]) -> Residual {
-    let d = (r.target - world[r.chain.effector].transform_point3(r.point)).length();
-    let cost = 0.5 * r.weight * d * d;
+    let d2 = (r.target - world[r.chain.effector].transform_point3(r.point)).length_squared();
+    let cost = goal_cost(r.weight, d2, None, 1.0);
     let mut res = Residual {
-        position: d,
+        position: d2.sqrt(),
         ..Residual::default()
     };
     res.add_cost(
