@@ -13,10 +13,11 @@
 use nalgebra::SymmetricEigen;
 
 use super::linearized::{
-    run_direction_method, DirectionSearch, NonMonotone, PriorityOptions, Workspace,
+    run_direction_method, DirectionSearch, JacobianWorkspace, NonMonotone, PriorityOptions,
 };
 use super::residual::level_floor;
-use super::solver::{Problem, SearchMode, Solver, StepReport};
+use super::search::SearchMode;
+use super::solver::{Problem, Solver, StepReport};
 use super::{IkError, TOLERANCE_RATIO};
 
 /// How λ is chosen.
@@ -71,7 +72,7 @@ impl Default for DlsSettings {
 #[derive(Debug, Default)]
 pub struct DampedLeastSquares {
     pub settings: DlsSettings,
-    ws: Option<Workspace>,
+    ws: Option<JacobianWorkspace>,
 }
 
 impl DampedLeastSquares {

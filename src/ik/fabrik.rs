@@ -45,12 +45,14 @@
 
 use glam::{DAffine3, DMat3, DVec3};
 
-use super::ccd::{
-    effector_ancestors, outer, propose, Driver, Fit, JointFrame, Layout, Motion, MovingJoint, Sweep,
+use super::chain::{
+    effector_ancestors, outer, propose, Fit, JointFrame, Layout, Motion, MovingJoint,
 };
 use super::frame::proper_rotation;
 use super::residual::{residual_at, Residual};
-use super::solver::{Problem, SearchMode, Solver, StepReport};
+use super::search::SearchMode;
+use super::solver::{Problem, Solver, StepReport};
+use super::sweep::{Driver, Sweep};
 use super::IkError;
 use crate::kinematics::fk::{eval_joint, forward_subset};
 use crate::kinematics::Limits;
@@ -90,7 +92,7 @@ impl std::ops::AddAssign for Sums {
 
 /// Buffers for one goal layout, reused across iterations and calls.
 #[derive(Debug)]
-struct Workspace {
+struct FabrikWorkspace {
     layout: Layout,
     /// Joints of the chain tree (the effectors and their ancestors), increasing: the first
     /// nodes, and what forward kinematics evaluates.
@@ -158,7 +160,7 @@ enum Bone {
     Free,
 }
 
-impl Workspace {
+impl FabrikWorkspace {
     fn new(problem: &Problem) -> Self {
         let rig = problem.rig;
         let nodes = effector_ancestors(rig, problem.goals);
@@ -450,7 +452,7 @@ fn carried_fit(s: &Sums, moved_by: DAffine3, origin: DVec3, joint: DAffine3) -> 
     Fit::from_sums(m, s.w, sx - o * s.w, s.b - o * s.w)
 }
 
-impl Sweep for Workspace {
+impl Sweep for FabrikWorkspace {
     fn sweep(&mut self, problem: &Problem, q: &mut [f64]) -> (Residual, bool) {
         self.backward(problem, q);
         let origin = self.world[self.nodes[0]].translation;
@@ -487,7 +489,7 @@ pub struct Fabrik {
     /// Extrapolate along the last two iterations when their steps line up and shrink (on by
     /// default; see [`super::Ccd`]).
     pub extrapolate: bool,
-    ws: Option<Workspace>,
+    ws: Option<FabrikWorkspace>,
     driver: Driver,
 }
 
@@ -561,7 +563,7 @@ impl Solver for Fabrik {
         problem.validate(q)?;
         self.check(problem)?;
         if !self.ws.as_ref().is_some_and(|w| w.layout.matches(problem)) {
-            self.ws = Some(Workspace::new(problem));
+            self.ws = Some(FabrikWorkspace::new(problem));
         }
         let Some(ws) = self.ws.as_mut() else {
             unreachable!("workspace was just created")

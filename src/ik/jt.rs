@@ -10,8 +10,11 @@
 //! as an active set like every Jacobian method, with the clamping loop; a backtracking search
 //! keeps every step downhill.
 use super::goal::Goal;
-use super::linearized::{run_direction_method, DirectionSearch, Fallback, NonMonotone, Workspace};
-use super::solver::{Problem, SearchMode, Solver, StepReport};
+use super::linearized::{
+    run_direction_method, DirectionSearch, Fallback, JacobianWorkspace, NonMonotone,
+};
+use super::search::SearchMode;
+use super::solver::{Problem, Solver, StepReport};
 use super::{IkError, TOLERANCE_RATIO};
 
 /// How the step along `Jᵀe` is chosen: its length, and (conjugate gradients) a correction of
@@ -94,7 +97,7 @@ impl Default for JtSettings {
 #[derive(Debug, Default)]
 pub struct JacobianTranspose {
     pub settings: JtSettings,
-    ws: Option<Workspace>,
+    ws: Option<JacobianWorkspace>,
     memory: Memory,
 }
 
@@ -188,7 +191,7 @@ fn hestenes_stiefel(s: &[f64], d_old: &[f64], d_new: &[f64]) -> Option<f64> {
 /// Sets `ws.dq` to the conjugate direction `d` scaled by the linear model's minimiser along
 /// it, with the steepest-descent step (`Jᵀe`, in `ws.dq`, times `model_alpha`) as the fallback;
 /// `false` (and `ws.dq` untouched) if `d` is not downhill.
-fn conjugate_into_dq(ws: &mut Workspace, d: &[f64], model_alpha: f64) -> bool {
+fn conjugate_into_dq(ws: &mut JacobianWorkspace, d: &[f64], model_alpha: f64) -> bool {
     let gd: f64 = d.iter().zip(&ws.dq).map(|(a, b)| a * b).sum();
     if gd <= 0.0 || !gd.is_finite() {
         return false;

@@ -11,7 +11,8 @@ use nalgebra::{linalg::Cholesky, DMatrix, DVector};
 use super::goal::{Goal, Tolerance};
 use super::limits::{limit_ball, limit_revolute, wraps};
 use super::residual::Residual;
-use super::solver::{Problem, SearchMode, StepReport};
+use super::search::{Progress, SearchMode};
+use super::solver::{Problem, StepReport};
 use crate::kinematics::fk::forward_subset;
 use crate::kinematics::{
     so3, BallLimits, EffectorRows, JacobianPlan, JacobianSpace, JointKind, Limits,
@@ -55,7 +56,7 @@ pub(crate) struct RotGroup {
 
 /// Buffers for one goal layout, reused across iterations and calls.
 #[derive(Debug)]
-pub(crate) struct Workspace {
+pub(crate) struct JacobianWorkspace {
     pub(crate) rig_id: u64,
     pub(crate) rows: Vec<EffectorRows>,
     /// Priority of each goal (part of the layout: it decides the levels).
@@ -134,7 +135,7 @@ fn push_unscaled(
     fallback.push(Fallback { below, dq: v });
 }
 
-/// A direction to try when the step proper is refused (see [`Workspace::fallback`]).
+/// A direction to try when the step proper is refused (see [`JacobianWorkspace::fallback`]).
 #[derive(Clone, Debug)]
 pub(crate) struct Fallback {
     /// Goals of priority below this are judged on their raw costs, level by level (a repair
@@ -143,7 +144,7 @@ pub(crate) struct Fallback {
     pub(crate) dq: Vec<f64>,
 }
 
-impl Workspace {
+impl JacobianWorkspace {
     /// Drops every fallback, keeping its buffer for [`Self::fallback_buffer`].
     pub(crate) fn clear_fallbacks(&mut self) {
         self.spare.extend(self.fallback.drain(..).map(|f| f.dq));
@@ -384,7 +385,7 @@ fn bounded_scalars(cols: &[Col]) -> impl Iterator<Item = (usize, usize, Limits)>
     })
 }
 
-impl Workspace {
+impl JacobianWorkspace {
     /// Jacobian at `q` (whose transforms are in `world`), weighted, with orientation rows mapped
     /// through `J_r⁻¹(φ)`, blocked entries frozen, optionally column-scaled; then the Gram matrix.
     pub(crate) fn linearize(&mut self, problem: &Problem, q: &[f64], opts: &LinearizeOptions) {
@@ -748,7 +749,7 @@ impl Workspace {
     }
 }
 
-impl Workspace {
+impl JacobianWorkspace {
     /// Starts a search: projects `q` onto the limits, brings the world transforms up to date
     /// (skipped when `q` is the pose the last search ended on) and evaluates the residual.
     /// Returns the start's report, and whether there is anything to do.
@@ -800,70 +801,27 @@ impl Workspace {
 
     /// The workspace for `problem`, made anew when the goal layout, locks or rig changed.
     /// Returns whether it was made anew.
-    pub(crate) fn ensure(slot: &mut Option<Workspace>, problem: &Problem) -> bool {
+    pub(crate) fn ensure(slot: &mut Option<JacobianWorkspace>, problem: &Problem) -> bool {
         if slot.as_ref().is_some_and(|w| w.matches(problem)) {
             return false;
         }
-        *slot = Some(Workspace::new(problem));
+        *slot = Some(JacobianWorkspace::new(problem));
         true
-    }
-}
-
-/// Within this many tolerances of every goal, a [`SearchMode::Patience`] search is not
-/// abandoned for slowness: such a search is finishing, however slowly, and a fresh start would
-/// have to come that far first. It matters for the linearly converging methods (`jt`, `ccd`)
-/// on pose goals; the others rarely come this close without converging.
-const NEAR_TOLERANCES: f64 = 10.0;
-
-/// Stops a [`SearchMode::Patience`] search after that many iterations that fail to halve the
-/// cost, unless it is within [`NEAR_TOLERANCES`] of the goals.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Progress {
-    reference: f64,
-    since: usize,
-}
-
-impl Progress {
-    pub(crate) fn new(cost: f64) -> Self {
-        Self {
-            reference: cost,
-            since: 0,
-        }
-    }
-
-    /// Records the residual after an iteration; `true` when the search should give up.
-    pub(crate) fn stalled(&mut self, res: &Residual, tol: &Tolerance, mode: SearchMode) -> bool {
-        let SearchMode::Patience(patience) = mode else {
-            return false;
-        };
-        let cost = res.cost;
-        // within a few tolerances the search is finishing, however slowly: a fresh start
-        // would have to come this far first (a first-order method's near misses)
-        let near = res.position <= NEAR_TOLERANCES * tol.position
-            && res.orientation <= NEAR_TOLERANCES * tol.orientation;
-        if cost < 0.5 * self.reference || near {
-            self.reference = cost;
-            self.since = 0;
-            false
-        } else {
-            self.since += 1;
-            self.since >= patience
-        }
     }
 }
 
 /// The whole `search` of a direction method: validates the input, makes (or reuses) the
 /// workspace in `slot`, and runs [`search_along_directions`] with `direction`.
 pub(crate) fn run_direction_method(
-    slot: &mut Option<Workspace>,
+    slot: &mut Option<JacobianWorkspace>,
     problem: &Problem,
     q: &mut [f64],
     how: DirectionSearch,
     orientation_weight: f64,
-    direction: impl FnMut(&mut Workspace) -> bool,
+    direction: impl FnMut(&mut JacobianWorkspace) -> bool,
 ) -> Result<StepReport, super::IkError> {
     problem.validate(q)?;
-    Workspace::ensure(slot, problem);
+    JacobianWorkspace::ensure(slot, problem);
     let Some(ws) = slot.as_mut() else {
         unreachable!("workspace was just created")
     };
@@ -988,12 +946,12 @@ impl Reference {
 /// kept; a non-monotone search ends on the best pose it saw), so `step` never makes the pose
 /// worse.
 pub(crate) fn search_along_directions(
-    ws: &mut Workspace,
+    ws: &mut JacobianWorkspace,
     problem: &Problem,
     q: &mut [f64],
     how: DirectionSearch,
     ow: f64,
-    mut direction: impl FnMut(&mut Workspace) -> bool,
+    mut direction: impl FnMut(&mut JacobianWorkspace) -> bool,
 ) -> StepReport {
     let DirectionSearch {
         max_iterations,
@@ -1102,7 +1060,7 @@ pub(crate) fn search_along_directions(
             }
             _ => None,
         };
-        let try_at = |ws: &mut Workspace,
+        let try_at = |ws: &mut JacobianWorkspace,
                       q: &[f64],
                       split: &Option<(Vec<f64>, Vec<f64>)>,
                       t: f64| match split {
@@ -1237,7 +1195,7 @@ pub(crate) fn search_along_directions(
     report
 }
 
-impl Workspace {
+impl JacobianWorkspace {
     /// Zeroes the column of every limited entry that sits at a bound and that `dq` moves
     /// outwards (and whose column is not zero already); `true` if there was one.
     pub(crate) fn freeze_pushed_out(&mut self, q: &[f64]) -> bool {
@@ -1300,7 +1258,7 @@ impl Workspace {
     }
 }
 
-/// How [`Workspace::prioritized_direction`] inverts each level.
+/// How [`JacobianWorkspace::prioritized_direction`] inverts each level.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct PriorityOptions {
     /// Damping of each level's pseudo-inverse: λ² = `max_damping²·(1 − (σ_min/threshold)²)`
@@ -1317,7 +1275,7 @@ pub(crate) struct PriorityOptions {
     pub met_below: f64,
 }
 
-impl Workspace {
+impl JacobianWorkspace {
     /// The task-priority direction (Siciliano & Slotine 1991, with damped inverses): level by
     /// level, highest first,
     ///
@@ -1730,52 +1688,5 @@ mod tests {
         }
         // two levels and the rest bias: at most two fallbacks alive per direction
         assert!(most <= 2, "{most} fallback buffers after 50 frames");
-    }
-
-    fn residual(position: f64, orientation: f64, cost: f64) -> Residual {
-        Residual {
-            position,
-            orientation,
-            cost,
-            ..Residual::default()
-        }
-    }
-
-    /// A slow search is abandoned after `patience` iterations that fail to halve the cost, a
-    /// halving starts the count again, and one within a few tolerances is never abandoned for
-    /// slowness; the other modes never give up.
-    #[test]
-    fn patience_spares_a_search_that_is_nearly_there() {
-        let tol = Tolerance {
-            position: 1e-5,
-            orientation: 1e-4,
-        };
-        let mode = SearchMode::Patience(3);
-        let far = residual(1e-2, 1e-2, 1.0);
-        let mut p = Progress::new(1.0);
-        assert!(!p.stalled(&far, &tol, mode));
-        assert!(!p.stalled(&far, &tol, mode));
-        // a halving resets the count
-        assert!(!p.stalled(&residual(1e-2, 1e-2, 0.4), &tol, mode));
-        let far = residual(1e-2, 1e-2, 0.39);
-        assert!(!p.stalled(&far, &tol, mode));
-        assert!(!p.stalled(&far, &tol, mode));
-        assert!(p.stalled(&far, &tol, mode));
-        // within NEAR_TOLERANCES of the goals: never abandoned however slow
-        let near = residual(
-            0.9 * NEAR_TOLERANCES * tol.position,
-            0.9 * NEAR_TOLERANCES * tol.orientation,
-            1e-9,
-        );
-        let mut p = Progress::new(1e-9);
-        assert!((0..100).all(|_| !p.stalled(&near, &tol, mode)));
-        // near in position only is not near
-        let half = residual(tol.position, 2.0 * NEAR_TOLERANCES * tol.orientation, 1e-9);
-        let mut p = Progress::new(1e-9);
-        assert!((0..3).any(|_| p.stalled(&half, &tol, mode)));
-        for mode in [SearchMode::Budget, SearchMode::Converge] {
-            let mut p = Progress::new(1.0);
-            assert!((0..100).all(|_| !p.stalled(&far, &tol, mode)));
-        }
     }
 }

@@ -21,11 +21,12 @@
 //! joints still make full progress.
 
 use super::linearized::{
-    run_direction_method, DirectionSearch, LinearizeOptions, NonMonotone, PriorityOptions,
-    Progress, Workspace,
+    run_direction_method, DirectionSearch, JacobianWorkspace, LinearizeOptions, NonMonotone,
+    PriorityOptions,
 };
 use super::residual::level_floor;
-use super::solver::{Problem, SearchMode, Solver, StepReport};
+use super::search::{Progress, SearchMode};
+use super::solver::{Problem, Solver, StepReport};
 use super::IkError;
 
 /// Tuning of [`LevenbergMarquardt`].
@@ -76,7 +77,7 @@ impl Default for LmSettings {
 #[derive(Debug, Default)]
 pub struct LevenbergMarquardt {
     pub settings: LmSettings,
-    ws: Option<Workspace>,
+    ws: Option<JacobianWorkspace>,
     /// Damping carried between calls (0 = start afresh).
     lambda: f64,
 }
@@ -144,7 +145,7 @@ impl Solver for LevenbergMarquardt {
             );
         }
         problem.validate(q)?;
-        if Workspace::ensure(&mut self.ws, problem) {
+        if JacobianWorkspace::ensure(&mut self.ws, problem) {
             self.lambda = 0.0;
         }
         let Some(ws) = self.ws.as_mut() else {

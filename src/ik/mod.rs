@@ -6,6 +6,7 @@
 
 pub mod body;
 mod ccd;
+mod chain;
 mod dls;
 mod fabrik;
 mod frame;
@@ -18,8 +19,10 @@ mod method;
 mod pinv;
 mod residual;
 mod sdls;
+mod search;
 mod solver;
 pub(crate) mod svd;
+mod sweep;
 #[cfg(test)]
 mod test_kit;
 mod two_bone;
@@ -41,9 +44,10 @@ pub use method::Method;
 pub use pinv::{PinvSettings, PseudoInverse};
 pub use residual::{evaluate, Residual, LEVELS};
 pub use sdls::{SdlsSettings, SelectivelyDampedLeastSquares};
+pub use search::SearchMode;
 pub use solver::{
-    perturb_pose, sample_pose, solve, step, Problem, Restarts, SearchMode, SolveOptions,
-    SolveReport, Solver, SolverParams, StepReport,
+    perturb_pose, sample_pose, solve, step, Problem, Restarts, SolveOptions, SolveReport, Solver,
+    SolverParams, StepReport,
 };
 pub use two_bone::{
     RootJoint, TwoBone, TwoBoneChain, TwoBoneOutput, TwoBoneSolution, TwoBoneSolver,

@@ -9,10 +9,11 @@
 use nalgebra::DVector;
 
 use super::linearized::{
-    run_direction_method, DirectionSearch, NonMonotone, PriorityOptions, Workspace,
+    run_direction_method, DirectionSearch, JacobianWorkspace, NonMonotone, PriorityOptions,
 };
 use super::residual::level_floor;
-use super::solver::{Problem, SearchMode, Solver, StepReport};
+use super::search::SearchMode;
+use super::solver::{Problem, Solver, StepReport};
 use super::IkError;
 
 /// Tuning of [`PseudoInverse`].
@@ -60,7 +61,7 @@ impl Default for PinvSettings {
 #[derive(Debug, Default)]
 pub struct PseudoInverse {
     pub settings: PinvSettings,
-    ws: Option<Workspace>,
+    ws: Option<JacobianWorkspace>,
 }
 
 impl PseudoInverse {

@@ -16,8 +16,9 @@
 
 use nalgebra::DVector;
 
-use super::linearized::{run_direction_method, DirectionSearch, NonMonotone, Workspace};
-use super::solver::{Problem, SearchMode, Solver, StepReport};
+use super::linearized::{run_direction_method, DirectionSearch, JacobianWorkspace, NonMonotone};
+use super::search::SearchMode;
+use super::solver::{Problem, Solver, StepReport};
 use super::{IkError, TOLERANCE_RATIO};
 
 /// Tuning of [`SelectivelyDampedLeastSquares`].
@@ -62,7 +63,7 @@ impl Default for SdlsSettings {
 #[derive(Debug, Default)]
 pub struct SelectivelyDampedLeastSquares {
     pub settings: SdlsSettings,
-    ws: Option<Workspace>,
+    ws: Option<JacobianWorkspace>,
 }
 
 impl SelectivelyDampedLeastSquares {

@@ -9,6 +9,7 @@ use rand::{Rng, SeedableRng};
 use super::goal::{Goal, Tolerance};
 use super::limits;
 use super::residual::Residual;
+use super::search::SearchMode;
 use super::{IkError, LevenbergMarquardt, Method};
 use crate::kinematics::{JointKind, Rig};
 
@@ -168,19 +169,6 @@ pub struct StepReport {
     /// Whether the search stopped because it stopped making progress (a local minimum, or an
     /// unreachable goal at its closest pose).
     pub stalled: bool,
-}
-
-/// How [`Solver::search`] decides to stop (besides converging or using up its iterations).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SearchMode {
-    /// Use the whole budget: the per-frame chase (a stalled chase keeps trying next frame).
-    Budget,
-    /// Stop once no step can lower the cost (a local minimum, or the closest pose to an
-    /// unreachable goal).
-    Converge,
-    /// Also stop after this many iterations that fail to halve the cost: one attempt of a
-    /// restarted solve, where a slow search is better abandoned for a fresh start.
-    Patience(usize),
 }
 
 /// A numeric IK method.

@@ -23,7 +23,8 @@ use super::frame::{frame_rotation, frame_similar};
 use super::goal::Goal;
 use super::limits::{ball_within, limit_ball, limit_revolute};
 use super::residual::{goal_cost, Residual};
-use super::solver::{Problem, SearchMode, Solver, StepReport};
+use super::search::SearchMode;
+use super::solver::{Problem, Solver, StepReport};
 use super::IkError;
 use crate::kinematics::{
     forward_kinematics_frames, so3, BallLimits, JointKind, KinematicsError, Limits, Rig,

@@ -1,0 +1,173 @@
+//! The iteration loop that CCD and FABRIK share ([`Driver::search_loop`]): one method's
+//! iteration ([`Sweep`]) repeated, the best pose seen kept, extrapolation along iterations
+//! that line up, and the stopping rules (see the module docs of [`super::ccd`]).
+
+use super::residual::Residual;
+use super::search::Progress;
+use super::search::SearchMode;
+use super::solver::{Problem, StepReport};
+
+/// A change counts as a decrease of the cost only beyond this relative rounding margin (so
+/// rounding noise never moves a joint).
+pub(super) const DECREASE_EPS: f64 = 1e-13;
+
+/// One method's iteration, for [`Driver::search_loop`].
+pub(super) trait Sweep {
+    /// One iteration on `q`, whose FK is current; leaves the FK of the new `q` current and
+    /// returns its residual and whether any joint moved.
+    fn sweep(&mut self, problem: &Problem, q: &mut [f64]) -> (Residual, bool);
+    /// FK and residual of a trial pose, kept aside (the current FK stays current).
+    fn evaluate_trial(&mut self, problem: &Problem, q: &[f64]) -> Residual;
+    /// Makes the last trial's FK the current one.
+    fn accept_trial(&mut self);
+}
+
+/// Settings and scratch of [`Driver::search_loop`].
+#[derive(Debug, Default)]
+pub(super) struct Driver {
+    /// In `Converge` and `Patience` modes: stop after this many iterations in a row without a
+    /// new best cost.
+    pub(super) non_improving: usize,
+    /// Extrapolate along the last two iterations' steps when they line up (see the CCD docs).
+    pub(super) extrapolate: bool,
+    best: Vec<f64>,
+    before: Vec<f64>,
+    step: Vec<f64>,
+    last_step: Vec<f64>,
+    trial: Vec<f64>,
+}
+
+/// Largest extrapolation factor.
+const MAX_EXTRAPOLATION: f64 = 1000.0;
+
+/// Extrapolation factor along steps that line up without shrinking.
+const VALLEY_STEPS: f64 = 4.0;
+
+impl Driver {
+    pub(super) fn new(non_improving: usize, extrapolate: bool) -> Self {
+        Self {
+            non_improving,
+            extrapolate,
+            ..Self::default()
+        }
+    }
+
+    /// The iteration loop shared by CCD and FABRIK, from `q` (projected, its FK current in
+    /// `it`, residual `start`). The best pose seen (the start included) ends in `q`. Returns
+    /// the report and whether `it`'s current FK is that of the returned `q`.
+    pub(super) fn search_loop(
+        &mut self,
+        problem: &Problem,
+        it: &mut impl Sweep,
+        q: &mut [f64],
+        start: Residual,
+        max_iterations: usize,
+        mode: SearchMode,
+    ) -> (StepReport, bool) {
+        let tol = &problem.tolerance;
+        let mut report = StepReport {
+            iterations: 0,
+            residual: start,
+            converged: start.within(tol),
+            stalled: false,
+        };
+        if report.converged || max_iterations == 0 {
+            return (report, true);
+        }
+        for b in [
+            &mut self.best,
+            &mut self.before,
+            &mut self.step,
+            &mut self.last_step,
+            &mut self.trial,
+        ] {
+            b.clear();
+            b.extend_from_slice(q);
+        }
+        let mut best = start;
+        let mut last_is_best = true;
+        let mut have_step = false;
+        let mut progress = Progress::new(start.cost);
+        let mut since_best = 0usize;
+        while report.iterations < max_iterations {
+            report.iterations += 1;
+            self.before.copy_from_slice(q);
+            let (mut res, moved) = it.sweep(problem, q);
+            if self.extrapolate && moved {
+                for ((d, a), b) in self.step.iter_mut().zip(&*q).zip(&self.before) {
+                    *d = a - b;
+                }
+                if have_step {
+                    let (mut dot, mut dd, mut pp) = (0.0, 0.0, 0.0);
+                    for (a, b) in self.step.iter().zip(&self.last_step) {
+                        dot += a * b;
+                        dd += a * a;
+                        pp += b * b;
+                    }
+                    let r = dot / pp;
+                    if dot > 0.95 * (dd * pp).sqrt() {
+                        // Steps that line up: if they shrink geometrically, jump to the limit
+                        // of the series, q + d·r/(1 − r); if they do not (a drift along a flat
+                        // valley), try a few steps' worth; while that helps, go twice as far.
+                        let mut s = if r < 1.0 {
+                            (r / (1.0 - r)).min(MAX_EXTRAPOLATION)
+                        } else {
+                            VALLEY_STEPS
+                        };
+                        for _ in 0..3 {
+                            for ((t, a), d) in self.trial.iter_mut().zip(&*q).zip(&self.step) {
+                                *t = a + s * d;
+                            }
+                            super::limits::project(problem.rig, &mut self.trial);
+                            let tr = it.evaluate_trial(problem, &self.trial);
+                            if !(tr.cost < res.cost * (1.0 - DECREASE_EPS)
+                                && self.trial.iter().all(|v| v.is_finite()))
+                            {
+                                break;
+                            }
+                            it.accept_trial();
+                            q.copy_from_slice(&self.trial);
+                            res = tr;
+                            if res.within(tol) {
+                                break;
+                            }
+                            s *= 2.0;
+                        }
+                    }
+                }
+                std::mem::swap(&mut self.step, &mut self.last_step);
+                have_step = true;
+            }
+            last_is_best = res.cost < best.cost;
+            if last_is_best {
+                best = res;
+                self.best.copy_from_slice(q);
+                since_best = 0;
+            } else {
+                since_best += 1;
+            }
+            if best.within(tol) {
+                report.converged = true;
+                break;
+            }
+            if !moved {
+                // a fixed point: every further iteration would repeat this one
+                report.stalled = true;
+                break;
+            }
+            if mode != SearchMode::Budget && since_best >= self.non_improving {
+                report.stalled = true;
+                break;
+            }
+            if progress.stalled(&best, &problem.tolerance, mode) {
+                report.stalled = true;
+                break;
+            }
+        }
+        if !last_is_best {
+            q.copy_from_slice(&self.best);
+        }
+        report.residual = best;
+        (report, last_is_best)
+    }
+}
