@@ -222,35 +222,7 @@ impl FabrikWorkspace {
                 _ => Bone::Rigid,
             })
             .collect();
-        // The bone parent(c) → c turns rigidly with the nearest pin at or above the parent when
-        // only prisms, fixed or locked joints lie in between (and c's origin is rigid in its
-        // parent's frame).
-        let hinge = (0..n)
-            .map(|c| {
-                if parent[c] == NONE || matches!(bone[c], Bone::Prism { .. } | Bone::Free) {
-                    return None;
-                }
-                let mut x = parent[c];
-                loop {
-                    match moving[x].map(|m| m.motion) {
-                        Some(Motion::Pin { axis, .. }) => {
-                            return moving[x].map(|m| Hinge {
-                                node: x,
-                                axis,
-                                similar: m.similar,
-                            });
-                        }
-                        Some(Motion::Ball { .. } | Motion::Free) => return None,
-                        Some(Motion::Prism { .. }) | None => {
-                            if parent[x] == NONE {
-                                return None;
-                            }
-                            x = parent[x];
-                        }
-                    }
-                }
-            })
-            .collect();
+        let hinge = hinges(&parent, &bone, &moving);
         let size: f64 = nodes
             .iter()
             .map(|&j| rig.joint(j).rest.translation.length())
@@ -435,6 +407,38 @@ impl FabrikWorkspace {
         }
         moved
     }
+}
+
+/// Per node `c`: the pin that turns the bone `parent(c) → c` rigidly — the nearest pin at or
+/// above the parent when only prisms, fixed or locked joints lie in between (and `c`'s origin
+/// is rigid in its parent's frame).
+fn hinges(parent: &[usize], bone: &[Bone], moving: &[Option<MovingJoint>]) -> Vec<Option<Hinge>> {
+    (0..parent.len())
+        .map(|c| {
+            if parent[c] == NONE || matches!(bone[c], Bone::Prism { .. } | Bone::Free) {
+                return None;
+            }
+            let mut x = parent[c];
+            loop {
+                match moving[x].map(|m| m.motion) {
+                    Some(Motion::Pin { axis, .. }) => {
+                        return moving[x].map(|m| Hinge {
+                            node: x,
+                            axis,
+                            similar: m.similar,
+                        });
+                    }
+                    Some(Motion::Ball { .. } | Motion::Free) => return None,
+                    Some(Motion::Prism { .. }) | None => {
+                        if parent[x] == NONE {
+                            return None;
+                        }
+                        x = parent[x];
+                    }
+                }
+            }
+        })
+        .collect()
 }
 
 /// The fit of the nodes of a subtree (sums `s`, relative to `origin`) onto their backward-pass

@@ -412,3 +412,15 @@ pub fn degenerate_geometry(make: fn() -> Box<dyn Solver>) {
         }
     }
 }
+
+/// The reason of an [`ik::IkError::Unsupported`] from the method named `solver` (any other error
+/// fails the test).
+pub fn unsupported_reason(solver: &str, e: ik::IkError) -> String {
+    match e {
+        ik::IkError::Unsupported { solver: s, reason } => {
+            assert_eq!(s, solver);
+            reason
+        }
+        other => panic!("expected Unsupported, got {other:?}"),
+    }
+}

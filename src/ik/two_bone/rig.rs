@@ -1,387 +1,21 @@
-//! Analytic two-bone IK: the lecture's *direct IK* for a two-segment arm, in closed form.
-//!
-//! Two layers:
-//!
-//! * [`TwoBone`] — a plain struct of world-space inputs (root, mid and end positions, the mid
-//!   joint's hinge axis, the target, an optional pole) with [`TwoBone::validate`] and
-//!   [`TwoBone::solve`], which returns **both** elbow solutions (the lecture's "multiple
-//!   disconnected solutions") as world rotations to apply at the mid and root joints. Targets out
-//!   of reach ("solutions don't always exist") get the closest reachable point: the chain
-//!   stretched (or folded) and pointed straight at the target.
-//! * [`TwoBoneSolver`] — the [`Solver`] named `two-bone`: finds the two-bone chain of a rig for a
-//!   single position goal, maps the analytic answer onto joint values within the joint limits,
-//!   and exposes both full poses for the UI's ghosts ([`TwoBoneSolver::solutions`]).
-//!
-//! The hinge equation is on [`TwoBone`]; chain selection, poles and limits on
-//! [`TwoBoneSolver`].
+//! The two-bone [`Solver`] of a rig ([`TwoBoneSolver`]): finding the chain for the goal,
+//! mapping the analytic answer onto joint values within the limits, and choosing between the
+//! two elbows.
 
 use std::f64::consts::PI;
 
 use glam::{DAffine3, DMat3, DQuat, DVec3};
 
-use super::frame::{frame_rotation, frame_similar};
-use super::goal::Goal;
-use super::limits::{ball_within, limit_ball, limit_revolute};
-use super::residual::{goal_cost, Residual};
-use super::search::SearchMode;
-use super::solver::{Problem, Solver, StepReport};
-use super::IkError;
-use crate::kinematics::{
-    forward_kinematics_frames, so3, BallLimits, JointKind, KinematicsError, Limits, Rig,
-};
-
-/// The name `--solver` knows [`TwoBoneSolver`] by.
-const NAME: &str = "two-bone";
-
-/// Relative size below which a length or direction counts as zero.
-const TINY: f64 = 1e-12;
-
-/// Relative size below which the elbow counts as lying on the root→target line.
-const COLLINEAR: f64 = 1e-9;
-
-/// How far inside its range a collinear (stretched or folded) solution is bent to learn which
-/// side its elbow is on (rad).
-const NUDGE: f64 = 1e-6;
-
-/// Relative distance (of `l1 + l2`) within which [`TwoBoneOutput::reached`] holds.
-const REACHED: f64 = 1e-9;
-
-fn unsupported(reason: impl Into<String>) -> IkError {
-    IkError::Unsupported {
-        solver: NAME,
-        reason: reason.into(),
-    }
-}
-
-/// `a` wrapped into `(−π, π]`.
-fn wrap(a: f64) -> f64 {
-    so3::wrap_angle(a)
-}
-
-/// `v` normalised, or a [`KinematicsError::BadAxis`] naming `joint`.
-fn unit_axis(v: DVec3, joint: &str) -> Result<DVec3, IkError> {
-    v.try_normalize().ok_or_else(|| {
-        KinematicsError::BadAxis {
-            joint: joint.to_string(),
-            axis: v.to_array(),
-        }
-        .into()
-    })
-}
-
-/// Which bone is degenerate, if any: 1 for the upper (root→mid), 2 for the lower (mid→end).
-fn zero_bone(l1: f64, l2: f64) -> Option<u8> {
-    let scale = l1 + l2;
-    if l1 <= TINY * scale || scale == 0.0 {
-        Some(1)
-    } else if l2 <= TINY * scale {
-        Some(2)
-    } else {
-        None
-    }
-}
-
-/// How the root joint of a [`TwoBone`] may turn.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum RootJoint {
-    /// Any rotation about the root position (a shoulder or hip ball joint).
-    Ball,
-    /// Rotation about one axis through the root position (a pin). Parallel to the hinge, this is
-    /// the lecture's planar arm, solved exactly; otherwise the answer is a best effort
-    /// ([`TwoBoneOutput::reached`] says whether it got there).
-    Pin {
-        /// Direction of the pin axis, world space (any nonzero length).
-        axis: DVec3,
-    },
-}
-
-/// Inputs of the analytic two-bone solve. Every field is world space.
-///
-/// The chain is `root → mid → end`: the upper bone from the root joint to the mid joint (the
-/// shoulder → elbow, hip → knee) and the lower bone from the mid joint to the end point (elbow →
-/// wrist, knee → ankle). The mid joint is a hinge; the root turns as [`RootJoint`] says.
-///
-/// # The hinge equation
-///
-/// With `u = root − mid`, `e = end − mid` and the unit hinge axis `a`, turning the lower bone by
-/// `δ` about the hinge gives `|root − end(δ)|² = k − 2ρ cos(δ − φ)`, where `e = e_a + e_p` splits
-/// `e` along and across `a`, `k = |u|² + |e|² − 2 u·e_a`, `ρ cos φ = u·e_p` and
-/// `ρ sin φ = u·(a × e_p)`. For the lecture's planar arm (hinge perpendicular to both bones) this
-/// is the law of cosines, `θ2 = ±acos((p² − l1² − l2²) / (2 l1 l2))`; the general form also
-/// handles bones offset along the hinge and hinges that are not perpendicular to the bones. The
-/// two solutions are `δ = φ ∓ acos((k − d²) / 2ρ)`; clamping the cosine to `[−1, 1]` is the
-/// fully folded / fully stretched closest pose.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TwoBone {
-    /// Position of the root joint, world space; it stays where it is.
-    pub root: DVec3,
-    /// Position of the mid joint (the hinge), world space.
-    pub mid: DVec3,
-    /// Position of the end point (what should reach the target), world space.
-    pub end: DVec3,
-    /// Hinge axis of the mid joint, world space (any nonzero length). A positive mid angle turns
-    /// the lower bone right-handedly about it.
-    pub hinge: DVec3,
-    /// Where the end point should go, world space.
-    pub target: DVec3,
-    /// A world-space point the mid joint should point toward (ball root); `None` keeps the mid
-    /// joint on the side it is on now. Ignored for a pin root.
-    pub pole: Option<DVec3>,
-    /// How the root may turn.
-    pub root_joint: RootJoint,
-}
-
-/// One solution of a [`TwoBone`] solve: what to apply, and where the joints end up.
-///
-/// To pose the chain, turn the lower bone (everything outboard of mid) by `mid_rotation` about
-/// `mid`, then the whole chain (everything outboard of root) by `root_rotation` about `root`:
-/// a world point `x` of the lower bone goes to
-/// `root + root_rotation · (mid − root + mid_rotation · (x − mid))`, a point `x` of the upper bone
-/// to `root + root_rotation · (x − root)`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TwoBoneSolution {
-    /// Angle (rad) to add at the mid joint, about [`TwoBone::hinge`] (world, right-handed), in
-    /// `(−π, π]`.
-    pub mid_angle: f64,
-    /// `mid_angle` as a world-space rotation about the hinge, applied about the mid position
-    /// before `root_rotation`.
-    pub mid_rotation: DQuat,
-    /// World-space rotation about the root position, applied after `mid_rotation`.
-    pub root_rotation: DQuat,
-    /// For a pin root, the angle (rad) of `root_rotation` about the pin axis (world,
-    /// right-handed); 0 for a ball root.
-    pub root_angle: f64,
-    /// Position of the mid joint after the solve, world space.
-    pub mid: DVec3,
-    /// Position of the end point after the solve, world space.
-    pub end: DVec3,
-}
-
-/// Output of [`TwoBone::solve`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TwoBoneOutput {
-    /// The two elbow solutions. `[0]` bends the lower bone positively about the hinge relative to
-    /// the upper bone (the lecture's `θ2 = +acos(…)`), `[1]` negatively (`θ2 = −acos(…)`). For a
-    /// pin root they are mirror images across the root→target line; for a ball root with the
-    /// same pole they put the mid joint at the same place, `[1]` with the hinge turned over.
-    /// When the target is out of reach both are the stretched (or folded) closest pose.
-    pub solutions: [TwoBoneSolution; 2],
-    /// Whether the end reaches the target (within `1e-9 · (l1 + l2)`): the target lies within
-    /// reach — between the fully folded and fully stretched distance, and for a pin root in the
-    /// plane the chain sweeps.
-    pub reached: bool,
-    /// Distance (world units) from the solved end point to the target: rounding when `reached`,
-    /// else the gap from the closest reachable point.
-    pub error: f64,
-}
-
-/// Derived quantities of a validated [`TwoBone`].
-#[derive(Clone, Copy, Debug)]
-struct Geometry {
-    /// Unit hinge axis, world.
-    hinge: DVec3,
-    /// Unit pin axis of a pin root, world.
-    root_axis: Option<DVec3>,
-    /// `mid − root`.
-    upper: DVec3,
-    /// `end − mid`.
-    lower: DVec3,
-    /// `|root − end(δ)|² = k − 2ρ cos(δ − φ)`.
-    k: f64,
-    rho: f64,
-    phi: f64,
-    /// `l1 + l2`.
-    scale: f64,
-}
-
-impl Geometry {
-    /// Whether the hinge can change the root–end distance at all.
-    fn bends(&self) -> bool {
-        self.rho > TINY * self.upper.length() * self.lower.length()
-    }
-
-    /// `end − root` after turning the lower bone by `delta` about the hinge.
-    fn end_at(&self, delta: f64) -> DVec3 {
-        self.upper + DQuat::from_axis_angle(self.hinge, delta) * self.lower
-    }
-}
-
-impl TwoBone {
-    /// Checks the inputs: every position finite, the hinge (and a pin root's axis) nonzero and
-    /// finite, both bones of nonzero length.
-    pub fn validate(&self) -> Result<(), IkError> {
-        for (joint, p) in [("root", self.root), ("mid", self.mid), ("end", self.end)] {
-            if !p.is_finite() {
-                return Err(KinematicsError::NonFinite {
-                    joint: joint.to_string(),
-                    what: "position",
-                }
-                .into());
-            }
-        }
-        if !self.target.is_finite() || self.pole.is_some_and(|p| !p.is_finite()) {
-            return Err(IkError::NonFiniteGoal(0));
-        }
-        unit_axis(self.hinge, "mid")?;
-        if let RootJoint::Pin { axis } = self.root_joint {
-            unit_axis(axis, "root")?;
-        }
-        let l1 = (self.mid - self.root).length();
-        let l2 = (self.end - self.mid).length();
-        match zero_bone(l1, l2) {
-            Some(1) => Err(unsupported("the upper bone (root → mid) has zero length")),
-            Some(_) => Err(unsupported("the lower bone (mid → end) has zero length")),
-            None => Ok(()),
-        }
-    }
-
-    /// Both solutions (see [`TwoBoneOutput`]), after [`TwoBone::validate`].
-    pub fn solve(&self) -> Result<TwoBoneOutput, IkError> {
-        self.validate()?;
-        let g = self.geometry();
-        let [d0, d1] = self.mid_angles(&g);
-        let solutions = [self.solution(&g, d0, -1.0), self.solution(&g, d1, 1.0)];
-        let error = solutions
-            .iter()
-            .map(|s| (s.end - self.target).length())
-            .fold(0.0, f64::max);
-        Ok(TwoBoneOutput {
-            solutions,
-            reached: error <= REACHED * g.scale,
-            error,
-        })
-    }
-
-    /// The derived geometry; the inputs must be valid.
-    fn geometry(&self) -> Geometry {
-        let hinge = self.hinge.normalize();
-        let upper = self.mid - self.root;
-        let lower = self.end - self.mid;
-        let u = -upper;
-        let e_axial = hinge * hinge.dot(lower);
-        let e_across = lower - e_axial;
-        let (ca, cb) = (u.dot(e_across), u.dot(hinge.cross(e_across)));
-        Geometry {
-            hinge,
-            root_axis: match self.root_joint {
-                RootJoint::Ball => None,
-                RootJoint::Pin { axis } => Some(axis.normalize()),
-            },
-            upper,
-            lower,
-            k: lower.length_squared() + upper.length_squared() - 2.0 * u.dot(e_axial),
-            rho: ca.hypot(cb),
-            phi: cb.atan2(ca),
-            scale: upper.length() + lower.length(),
-        }
-    }
-
-    /// The root–end distance² to aim for: to the target for a ball root; for a pin root the one
-    /// that matches the target's distance from the pin axis (the chain's height along the axis
-    /// does not change in the planar case).
-    fn wanted_distance2(&self, g: &Geometry) -> f64 {
-        let w = self.target - self.root;
-        match g.root_axis {
-            None => w.length_squared(),
-            Some(axis) => {
-                let h = axis.dot(g.upper + g.lower);
-                let wa = axis.dot(w);
-                (w.length_squared() - wa * wa).max(0.0) + h * h
-            }
-        }
-    }
-
-    /// The two mid angles `φ ∓ acos(…)` (equal when out of reach; 0 when the hinge cannot bend
-    /// the chain).
-    fn mid_angles(&self, g: &Geometry) -> [f64; 2] {
-        if !g.bends() {
-            return [0.0, 0.0];
-        }
-        let c = ((g.k - self.wanted_distance2(g)) / (2.0 * g.rho)).clamp(-1.0, 1.0);
-        let alpha = c.acos();
-        [wrap(g.phi - alpha), wrap(g.phi + alpha)]
-    }
-
-    /// The pose for mid angle `delta`: the root aimed at the target. `branch` (−1 for solution
-    /// 0, +1 for solution 1) tells which side the elbow is on when the chain is collinear.
-    fn solution(&self, g: &Geometry, delta: f64, branch: f64) -> TwoBoneSolution {
-        let (root_rotation, root_angle) = match g.root_axis {
-            Some(axis) => self.aim_pin(g, axis, delta),
-            None => (self.aim_ball(g, delta, branch), 0.0),
-        };
-        let mid_rotation = DQuat::from_axis_angle(g.hinge, delta);
-        TwoBoneSolution {
-            mid_angle: delta,
-            mid_rotation,
-            root_rotation,
-            root_angle,
-            mid: self.root + root_rotation * g.upper,
-            end: self.root + root_rotation * g.end_at(delta),
-        }
-    }
-
-    /// The pin angle that turns the end (after the mid angle) toward the target about `axis`.
-    fn aim_pin(&self, g: &Geometry, axis: DVec3, delta: f64) -> (DQuat, f64) {
-        let across = |v: DVec3| v - axis * axis.dot(v);
-        let v = across(g.end_at(delta));
-        let w = across(self.target - self.root);
-        let tiny = TINY * g.scale;
-        if v.length() <= tiny || w.length() <= tiny {
-            return (DQuat::IDENTITY, 0.0);
-        }
-        let angle = axis.dot(v.cross(w)).atan2(v.dot(w));
-        (DQuat::from_axis_angle(axis, angle), angle)
-    }
-
-    /// The ball rotation that points the end (after the mid angle) at the target and swings the
-    /// mid joint toward the pole.
-    fn aim_ball(&self, g: &Geometry, delta: f64, branch: f64) -> DQuat {
-        let w = self.target - self.root;
-        let v = g.end_at(delta);
-        let tiny = TINY * g.scale;
-        if w.length() <= tiny || v.length() <= tiny {
-            // no direction to aim along (target at the root, or the end folded onto it)
-            return DQuat::IDENTITY;
-        }
-        let t = w.normalize();
-        let aim = DQuat::from_rotation_arc(v.normalize(), t);
-        let across = |x: DVec3| x - t * t.dot(x);
-        let l1 = g.upper.length();
-        let mut side = across(aim * g.upper);
-        if side.length() <= COLLINEAR * l1 && g.bends() {
-            // Stretched or folded flat: the elbow's side is the one this solution takes just
-            // inside its range, so the hinge does not flip as the target crosses the reach.
-            let s = wrap(delta - g.phi);
-            let sign = if s != 0.0 && s.abs() < PI {
-                s.signum()
-            } else {
-                branch
-            };
-            let nudged = g.phi + sign * s.abs().clamp(NUDGE, PI - NUDGE);
-            let vn = g.end_at(nudged);
-            if vn.length() > tiny {
-                side = across(DQuat::from_rotation_arc(vn.normalize(), t) * g.upper);
-            }
-        }
-        if side.length() <= COLLINEAR * l1 {
-            return aim;
-        }
-        let pole_side = |p: DVec3| {
-            let p = p - self.root;
-            let a = across(p);
-            (a.length() > COLLINEAR * p.length().max(g.scale)).then_some(a)
-        };
-        let Some(pole) = self
-            .pole
-            .and_then(pole_side)
-            .or_else(|| pole_side(self.mid))
-        else {
-            return aim;
-        };
-        let swing = t.dot(side.cross(pole)).atan2(side.dot(pole));
-        DQuat::from_axis_angle(t, swing) * aim
-    }
-}
+use super::analytic::{RootJoint, TwoBone};
+use super::{unsupported, wrap, zero_bone};
+use crate::ik::frame::{frame_rotation, frame_similar};
+use crate::ik::goal::Goal;
+use crate::ik::limits::{ball_within, limit_ball, limit_revolute};
+use crate::ik::residual::{goal_cost, Residual};
+use crate::ik::search::SearchMode;
+use crate::ik::solver::{Problem, Solver, StepReport};
+use crate::ik::IkError;
+use crate::kinematics::{forward_kinematics_frames, so3, BallLimits, JointKind, Limits, Rig};
 
 /// The chain [`TwoBoneSolver`] moves, as joint indices of the rig.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -512,7 +146,7 @@ impl TwoBoneSolver {
         problem.validate(q)?;
         let resolved = resolve(problem)?;
         let mut start = q.to_vec();
-        super::limits::project(problem.rig, &mut start);
+        crate::ik::limits::project(problem.rig, &mut start);
         let (mut world, mut frames) = (Vec::new(), Vec::new());
         let cands = candidates(
             resolved.pole.or(self.pole),
@@ -549,7 +183,41 @@ fn parallel_axes(rig: &Rig, root: usize, mid: usize, root_axis: DVec3, mid_axis:
 /// Finds the two-bone chain of `problem` (see [`TwoBoneSolver`]), or says why there is none.
 fn resolve(problem: &Problem) -> Result<Resolved, IkError> {
     let rig = problem.rig;
-    // the goal is the one of the highest priority; a lower-priority goal is a pole
+    let (goal, pole_goal) = goal_and_pole(problem)?;
+    let effector = goal.effector;
+    if effector >= rig.len() {
+        return Err(IkError::NoSuchEffector { goal: 0, effector });
+    }
+    if goal.orientation.is_some() {
+        return Err(unsupported(
+            "the goal is a pose goal; a two-bone chain places the end point only (use a position \
+             goal, or lm)",
+        ));
+    }
+    let (mid, mid_axis, mid_limits) = find_mid(problem, effector)?;
+    let (root, root_dofs) = find_root(problem, mid, mid_axis)?;
+    check_chain(problem, goal, pole_goal, root, mid)?;
+    Ok(Resolved {
+        pole: pole_goal.map(|p| p.position),
+        chain: TwoBoneChain {
+            root,
+            mid,
+            effector,
+        },
+        point: goal.point,
+        target: goal.position,
+        weight: goal.weight,
+        root: root_dofs,
+        mid_dof: rig.dof_range(mid).start,
+        mid_axis,
+        mid_limits,
+    })
+}
+
+/// The goal (the one of the highest priority) and the pole goal (the one of a lower priority,
+/// if any) of `problem`, or why it has not exactly one of the first and at most one of the
+/// second.
+fn goal_and_pole<'p>(problem: &Problem<'p>) -> Result<(&'p Goal, Option<&'p Goal>), IkError> {
     let top = problem.goals.iter().map(|g| g.priority).min().unwrap_or(0);
     let (main, lower): (Vec<&Goal>, Vec<&Goal>) =
         problem.goals.iter().partition(|g| g.priority == top);
@@ -578,61 +246,63 @@ fn resolve(problem: &Problem) -> Result<Resolved, IkError> {
             )))
         }
     };
-    let effector = goal.effector;
-    if effector >= rig.len() {
-        return Err(IkError::NoSuchEffector { goal: 0, effector });
-    }
-    if goal.orientation.is_some() {
-        return Err(unsupported(
-            "the goal is a pose goal; a two-bone chain places the end point only (use a position \
-             goal, or lm)",
-        ));
-    }
-    let name = |j: usize| rig.joint(j).name.as_str();
+    Ok((goal, pole_goal))
+}
+
+/// The mid joint above `effector` (the nearest unlocked pin), with its axis and limits.
+fn find_mid(problem: &Problem, effector: usize) -> Result<(usize, DVec3, Option<Limits>), IkError> {
+    let rig = problem.rig;
     let mut up = rig.joint(effector).parent;
-    let (mid, mid_axis, mid_limits) = loop {
+    loop {
         let Some(j) = up else {
             return Err(unsupported(format!(
                 "no unlocked pin (revolute) joint above effector '{}' to bend as the mid joint \
                  (a two-bone chain is a pin with a ball, free or parallel pin joint above it)",
-                name(effector)
+                rig.joint(effector).name
             )));
         };
         if let JointKind::Revolute { axis, limits } = rig.joint(j).kind {
             if !problem.is_locked(j) {
-                break (j, axis, limits);
+                return Ok((j, axis, limits));
             }
         }
         up = rig.joint(j).parent;
-    };
+    }
+}
+
+/// The root joint above `mid` (hinge `mid_axis` in its frame) and its pose entries.
+fn find_root(problem: &Problem, mid: usize, mid_axis: DVec3) -> Result<(usize, RootDofs), IkError> {
+    let rig = problem.rig;
     let mut up = rig.joint(mid).parent;
     let mut rotating_between = false;
-    let (root, root_dofs) = loop {
+    loop {
         let Some(j) = up else {
             return Err(unsupported(format!(
                 "no unlocked ball, free or parallel pin joint above the mid joint '{}' to act as \
                  the root (a pin root must be parallel to the hinge, with no rotating joint \
                  between them)",
-                name(mid)
+                rig.joint(mid).name
             )));
         };
         let joint = rig.joint(j);
         let start = rig.dof_range(j).start;
         let free = !problem.is_locked(j);
         match joint.kind {
-            JointKind::Ball { limits } if free => break (j, RootDofs::Ball { dof: start, limits }),
-            JointKind::Free if free => break (j, RootDofs::Free { dof: start + 3 }),
+            JointKind::Ball { limits } if free => {
+                return Ok((j, RootDofs::Ball { dof: start, limits }))
+            }
+            JointKind::Free if free => return Ok((j, RootDofs::Free { dof: start + 3 })),
             JointKind::Revolute { axis, limits }
                 if free && !rotating_between && parallel_axes(rig, j, mid, axis, mid_axis) =>
             {
-                break (
+                return Ok((
                     j,
                     RootDofs::Pin {
                         dof: start,
                         axis,
                         limits,
                     },
-                )
+                ))
             }
             JointKind::Revolute { .. } | JointKind::Ball { .. } | JointKind::Free => {
                 rotating_between = true;
@@ -640,7 +310,22 @@ fn resolve(problem: &Problem) -> Result<Resolved, IkError> {
             JointKind::Fixed | JointKind::Prismatic { .. } => {}
         }
         up = joint.parent;
-    };
+    }
+}
+
+/// Why the chain `root`–`mid` cannot serve `goal` and `pole_goal`, if it cannot: the goal's own
+/// root lies below the chain's, a scale on the chain is not uniform, or the pole goal is not a
+/// position goal on the mid joint.
+fn check_chain(
+    problem: &Problem,
+    goal: &Goal,
+    pole_goal: Option<&Goal>,
+    root: usize,
+    mid: usize,
+) -> Result<(), IkError> {
+    let rig = problem.rig;
+    let effector = goal.effector;
+    let name = |j: usize| rig.joint(j).name.as_str();
     if let Some(r) = goal.root {
         if !rig.is_ancestor_or_self(r, root) {
             return Err(unsupported(format!(
@@ -680,21 +365,7 @@ fn resolve(problem: &Problem) -> Result<Resolved, IkError> {
             )));
         }
     }
-    Ok(Resolved {
-        pole: pole_goal.map(|p| p.position),
-        chain: TwoBoneChain {
-            root,
-            mid,
-            effector,
-        },
-        point: goal.point,
-        target: goal.position,
-        weight: goal.weight,
-        root: root_dofs,
-        mid_dof: rig.dof_range(mid).start,
-        mid_axis,
-        mid_limits,
-    })
+    Ok(())
 }
 
 /// Residual of pose `q` (whose world transforms `world` holds) against the one goal.
@@ -880,8 +551,8 @@ fn candidates(
 }
 
 impl Solver for TwoBoneSolver {
-    fn method(&self) -> super::Method {
-        super::Method::TwoBone
+    fn method(&self) -> crate::ik::Method {
+        crate::ik::Method::TwoBone
     }
 
     fn reset(&mut self) {}
@@ -900,7 +571,7 @@ impl Solver for TwoBoneSolver {
         problem.validate(q)?;
         let r = resolve(problem)?;
         let rig = problem.rig;
-        super::limits::project(rig, q);
+        crate::ik::limits::project(rig, q);
         forward_kinematics_frames(rig, q, &mut self.world, &mut self.frames);
         let start = residual(&r, &self.world);
         let mut report = StepReport {
@@ -952,6 +623,8 @@ impl Solver for TwoBoneSolver {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ik::test_kit::unsupported_reason;
+    use crate::ik::two_bone::NAME;
     use crate::ik::{limits::within_limits, solve, step, Goal, SolveOptions};
     use crate::kinematics::{forward_kinematics, Joint, Trs};
     use rand::rngs::SmallRng;
@@ -1022,16 +695,6 @@ mod tests {
         r
     }
 
-    fn unsupported_reason(e: IkError) -> String {
-        match e {
-            IkError::Unsupported { solver, reason } => {
-                assert_eq!(solver, "two-bone");
-                reason
-            }
-            other => panic!("expected Unsupported, got {other:?}"),
-        }
-    }
-
     #[test]
     fn planar_arm_matches_the_lecture_formula() {
         let (l1, l2) = (1.0, 0.7);
@@ -1070,58 +733,6 @@ mod tests {
         let mut q = vec![0.3, -0.4];
         search_once(&mut TwoBoneSolver::new(), &p, &mut q);
         assert!((q[1] + theta2).abs() < 1e-9);
-    }
-
-    #[test]
-    fn core_solutions_apply_as_documented() {
-        let tb = TwoBone {
-            root: DVec3::new(0.1, 1.0, -0.2),
-            mid: DVec3::new(0.3, 0.7, -0.1),
-            end: DVec3::new(0.5, 0.5, 0.2),
-            hinge: DVec3::new(0.2, 1.0, -0.4),
-            target: DVec3::new(-0.1, 0.6, 0.1),
-            pole: Some(DVec3::new(0.0, 1.0, 2.0)),
-            root_joint: RootJoint::Ball,
-        };
-        let out = tb.solve().unwrap();
-        assert!(out.reached, "{out:?}");
-        for s in out.solutions {
-            let lower = |x: DVec3| {
-                tb.root + s.root_rotation * (tb.mid - tb.root + s.mid_rotation * (x - tb.mid))
-            };
-            assert!((lower(tb.end) - tb.target).length() < 1e-12);
-            assert!((lower(tb.end) - s.end).length() < 1e-12);
-            assert!((tb.root + s.root_rotation * (tb.mid - tb.root) - s.mid).length() < 1e-12);
-            // bone lengths kept
-            assert!(((s.mid - tb.root).length() - (tb.mid - tb.root).length()).abs() < 1e-12);
-            assert!(((s.end - s.mid).length() - (tb.end - tb.mid).length()).abs() < 1e-12);
-        }
-        // validate: non-finite, zero hinge, zero bones
-        let bad = TwoBone {
-            mid: DVec3::new(f64::NAN, 0.0, 0.0),
-            ..tb
-        };
-        assert!(matches!(
-            bad.solve(),
-            Err(IkError::Pose(KinematicsError::NonFinite { .. }))
-        ));
-        let bad = TwoBone {
-            target: DVec3::INFINITY,
-            ..tb
-        };
-        assert_eq!(bad.validate(), Err(IkError::NonFiniteGoal(0)));
-        let bad = TwoBone {
-            hinge: DVec3::ZERO,
-            ..tb
-        };
-        assert!(matches!(
-            bad.validate(),
-            Err(IkError::Pose(KinematicsError::BadAxis { .. }))
-        ));
-        let bad = TwoBone { mid: tb.root, ..tb };
-        assert!(unsupported_reason(bad.validate().unwrap_err()).contains("upper bone"));
-        let bad = TwoBone { end: tb.mid, ..tb };
-        assert!(unsupported_reason(bad.validate().unwrap_err()).contains("lower bone"));
     }
 
     #[test]
@@ -1450,12 +1061,12 @@ mod tests {
         let e = TwoBoneSolver::new()
             .search(&p, &mut q, 1, SearchMode::Budget)
             .unwrap_err();
-        assert!(unsupported_reason(e).contains("'j1' to 'j2' has zero length"));
+        assert!(unsupported_reason(NAME, e).contains("'j1' to 'j2' has zero length"));
         assert_eq!(q, vec![0.1, 0.2]);
         let rig = planar(0.7, 0.0, None);
         let p = Problem::new(&rig, &goal);
         let e = TwoBoneSolver::new().solutions(&p, &q).unwrap_err();
-        assert!(unsupported_reason(e).contains("'j2' to 'tip' has zero length"));
+        assert!(unsupported_reason(NAME, e).contains("'j2' to 'tip' has zero length"));
 
         // target at the root with equal bones: folded onto it exactly
         let rig = planar(0.5, 0.5, None);
@@ -1506,12 +1117,12 @@ mod tests {
         let goals = [Goal::position(2, DVec3::X), Goal::position(1, DVec3::Y)];
         let solver = TwoBoneSolver::new();
         let e = solver.check(&Problem::new(&rig, &goals)).unwrap_err();
-        assert!(unsupported_reason(e).contains("one goal at a time, and there are 2"));
+        assert!(unsupported_reason(NAME, e).contains("one goal at a time, and there are 2"));
         let e = solver.check(&Problem::new(&rig, &[])).unwrap_err();
-        assert!(unsupported_reason(e).contains("there is none"));
+        assert!(unsupported_reason(NAME, e).contains("there is none"));
         let pose = [Goal::pose(2, DVec3::X, DQuat::IDENTITY)];
         let e = solver.check(&Problem::new(&rig, &pose)).unwrap_err();
-        assert!(unsupported_reason(e).contains("pose goal"));
+        assert!(unsupported_reason(NAME, e).contains("pose goal"));
         // step and solve check before iterating
         let mut q = vec![0.0, 0.0];
         assert!(step(
@@ -1538,7 +1149,7 @@ mod tests {
         .unwrap();
         let goal = [Goal::position(2, DVec3::X)];
         let e = solver.check(&Problem::new(&balls, &goal)).unwrap_err();
-        let msg = unsupported_reason(e);
+        let msg = unsupported_reason(NAME, e);
         assert!(
             msg.contains("no unlocked pin") && msg.contains("'tip'"),
             "{msg}"
@@ -1551,7 +1162,7 @@ mod tests {
             locked: &locked,
             ..Problem::new(&rig, &goal)
         };
-        let msg = unsupported_reason(solver.check(&p).unwrap_err());
+        let msg = unsupported_reason(NAME, solver.check(&p).unwrap_err());
         assert!(msg.contains("above the mid joint 'j2'"), "{msg}");
 
         // a root pin not parallel to the hinge is not a planar two-bone chain
@@ -1561,7 +1172,7 @@ mod tests {
             Joint::new("tip", Some(1), at(DVec3::X), JointKind::Fixed),
         ])
         .unwrap();
-        let msg = unsupported_reason(solver.check(&Problem::new(&skew, &goal)).unwrap_err());
+        let msg = unsupported_reason(NAME, solver.check(&Problem::new(&skew, &goal)).unwrap_err());
         assert!(msg.contains("parallel"), "{msg}");
 
         // a locked elbow is held: the next pin up becomes the mid joint, if there is one
@@ -1722,6 +1333,7 @@ mod tests {
         // the head has no pin above it; four goals are not one
         let head = [Goal::position(rig.find("head").unwrap(), DVec3::Y)];
         let msg = unsupported_reason(
+            NAME,
             TwoBoneSolver::new()
                 .check(&Problem::new(&rig, &head))
                 .unwrap_err(),
