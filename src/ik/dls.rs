@@ -14,11 +14,17 @@ use nalgebra::SymmetricEigen;
 
 use super::linearized::{
     run_direction_method, DirectionSearch, JacobianWorkspace, NonMonotone, PriorityOptions,
+    BACKTRACKS, LAYERED_BACKTRACKS, PRIORITY_CUTOFF,
 };
 use super::residual::level_floor;
 use super::search::SearchMode;
 use super::solver::{Problem, Solver, StepReport};
 use super::{IkError, TOLERANCE_RATIO};
+
+/// The smallest λ², relative to the mean diagonal entry of the Gram matrix (plus one), that
+/// keeps the damped system solvable exactly at a rank loss (relative, so rigs in cm or mm stay
+/// solvable too).
+const RANK_LOSS_FLOOR: f64 = 1e-12;
 
 /// How λ is chosen.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -41,8 +47,7 @@ pub struct DlsSettings {
     pub max_step: f64,
     /// Gain of the null-space secondary task (0 = none).
     pub null_space_gain: f64,
-    /// The clamping loop: a joint at a limit that a step would push further out is frozen and
-    /// the step computed again without it (Baerlocher & Boulic 2004).
+    /// Run [the clamping loop](crate::ik#the-clamping-loop).
     pub clamping_loop: bool,
 }
 
@@ -114,7 +119,11 @@ impl Solver for DampedLeastSquares {
                 max_iterations,
                 mode,
                 max_step: f64::INFINITY,
-                backtracks: if layered { 16 } else { 8 },
+                backtracks: if layered {
+                    LAYERED_BACKTRACKS
+                } else {
+                    BACKTRACKS
+                },
                 clamping_loop: st.clamping_loop,
                 needs_gram: true,
                 rest_bias: layered && st.null_space_gain > 0.0,
@@ -130,7 +139,7 @@ impl Solver for DampedLeastSquares {
                     return ws.prioritized_direction(&PriorityOptions {
                         max_damping,
                         threshold,
-                        cutoff: 1e-9,
+                        cutoff: PRIORITY_CUTOFF,
                         rest_gain: st.null_space_gain,
                         met_below: level_floor(&problem.tolerance),
                     });
@@ -160,7 +169,8 @@ impl Solver for DampedLeastSquares {
                 };
                 // keep the system solvable even exactly at rank loss
                 // (a floor relative to J's scale, so rigs in cm or mm stay solvable too)
-                let floor = 1e-12 * (1.0 + ws.gram.trace() / ws.gram.nrows().max(1) as f64);
+                let floor =
+                    RANK_LOSS_FLOOR * (1.0 + ws.gram.trace() / ws.gram.nrows().max(1) as f64);
                 let lambda2 = lambda2.max(floor);
                 if !ws.damped_step(lambda2, f64::INFINITY) {
                     return false;

@@ -11,7 +11,7 @@
 //! keeps every step downhill.
 use super::goal::Goal;
 use super::linearized::{
-    run_direction_method, DirectionSearch, Fallback, JacobianWorkspace, NonMonotone,
+    run_direction_method, DirectionSearch, Fallback, JacobianWorkspace, NonMonotone, BACKTRACKS,
 };
 use super::search::SearchMode;
 use super::solver::{Problem, Solver, StepReport};
@@ -69,8 +69,7 @@ pub struct JtSettings {
     pub max_step: f64,
     /// The step length along `Jᵀe`.
     pub step_rule: JtStepRule,
-    /// The clamping loop: a joint at a limit that a step would push further out is frozen and
-    /// the step computed again without it (Baerlocher & Boulic 2004).
+    /// Run [the clamping loop](crate::ik#the-clamping-loop).
     pub clamping_loop: bool,
 }
 
@@ -277,7 +276,7 @@ impl Solver for JacobianTranspose {
                 max_iterations,
                 mode,
                 max_step: settings.max_step,
-                backtracks: 8,
+                backtracks: BACKTRACKS,
                 clamping_loop: settings.clamping_loop,
                 needs_gram: false,
                 rest_bias: false,

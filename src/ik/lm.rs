@@ -22,12 +22,40 @@
 
 use super::linearized::{
     run_direction_method, DirectionSearch, JacobianWorkspace, LinearizeOptions, NonMonotone,
-    PriorityOptions,
+    PriorityOptions, LAYERED_BACKTRACKS, PRIORITY_CUTOFF,
 };
-use super::residual::level_floor;
+use super::residual::{level_floor, Residual};
 use super::search::{Progress, SearchMode};
 use super::solver::{Problem, Solver, StepReport};
 use super::IkError;
+
+/// The task-priority path (goals on several levels, or a rest bias): each level's
+/// pseudo-inverse is damped by up to this λ ...
+const PRIORITY_DAMPING: f64 = 0.1;
+
+/// ... while the level's smallest singular value is below this.
+const PRIORITY_THRESHOLD: f64 = 0.1;
+
+/// The task-priority path's largest change of any pose entry in one iteration, when
+/// [`LmSettings::max_step`] is larger: its step is not damped adaptively, so it is kept short.
+const PRIORITY_MAX_STEP: f64 = 0.5;
+
+/// λ's growth after a damped system that could not be solved (a non-finite Jacobian).
+const UNSOLVABLE_GROWTH: f64 = 10.0;
+
+/// The line search after a refused step tries the minimiser of the cost parabola, kept within
+/// this fraction of the step ...
+const LINE_SEARCH_MIN: f64 = 0.1;
+
+/// ... and this one.
+const LINE_SEARCH_MAX: f64 = 0.5;
+
+/// Nielsen's (1999) gain-ratio rule: after an accepted step of gain ratio ρ, λ is multiplied by
+/// `1 − (2ρ − 1)³` kept within these factors; after a refused one by ν, which starts at
+/// [`NIELSEN_NU`] and doubles with every refusal in a row.
+const NIELSEN_MIN_FACTOR: f64 = 1.0 / 3.0;
+const NIELSEN_MAX_FACTOR: f64 = 2.0;
+const NIELSEN_NU: f64 = 2.0;
 
 /// Tuning of [`LevenbergMarquardt`].
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -117,32 +145,8 @@ impl Solver for LevenbergMarquardt {
         mode: SearchMode,
     ) -> Result<StepReport, IkError> {
         let st = self.settings;
-        let ow = st.orientation_weight;
         if problem.layered() || st.rest_bias > 0.0 {
-            let opts = PriorityOptions {
-                max_damping: 0.1,
-                threshold: 0.1,
-                cutoff: 1e-9,
-                rest_gain: st.rest_bias,
-                met_below: level_floor(&problem.tolerance),
-            };
-            return run_direction_method(
-                &mut self.ws,
-                problem,
-                q,
-                DirectionSearch {
-                    max_iterations,
-                    mode,
-                    max_step: st.max_step.min(0.5),
-                    backtracks: 16,
-                    clamping_loop: false,
-                    needs_gram: true,
-                    rest_bias: st.rest_bias > 0.0,
-                    nonmonotone: NonMonotone::Off,
-                },
-                ow,
-                |ws| ws.prioritized_direction(&opts),
-            );
+            return self.search_prioritized(problem, q, max_iterations, mode);
         }
         problem.validate(q)?;
         if JacobianWorkspace::ensure(&mut self.ws, problem) {
@@ -151,85 +155,167 @@ impl Solver for LevenbergMarquardt {
         let Some(ws) = self.ws.as_mut() else {
             unreachable!("workspace was just created")
         };
-        let (mut report, work) = ws.begin(problem, q, ow);
+        let (mut report, work) = ws.begin(problem, q, st.orientation_weight);
         if !work {
             return Ok(report);
         }
-        let mut res = report.residual;
-        let opts = LinearizeOptions {
-            orientation_weight: ow,
-            limit_weighting: st.limit_weighting && mode != SearchMode::Budget,
-            scale_columns: st.scale_columns,
-            gram: true,
+        let mut lm = Marquardt {
+            st,
+            opts: LinearizeOptions {
+                orientation_weight: st.orientation_weight,
+                limit_weighting: st.limit_weighting && mode != SearchMode::Budget,
+                scale_columns: st.scale_columns,
+                gram: true,
+            },
+            mode,
+            lambda: self.lambda,
+            nu: NIELSEN_NU,
+            need_jacobian: true,
+            res: report.residual,
+            progress: Progress::new(report.residual.cost),
         };
-        let mut progress = Progress::new(res.cost);
-        let mut lambda = self.lambda;
-        let mut nu = 2.0;
-        let mut need_jacobian = true;
         while report.iterations < max_iterations {
             report.iterations += 1;
-            if need_jacobian {
-                ws.linearize(problem, q, &opts);
-                if lambda <= 0.0 {
-                    let k = ws.gram.nrows();
-                    let dmax = (0..k).map(|i| ws.gram[(i, i)]).fold(0.0, f64::max);
-                    lambda = (st.initial_damping * dmax).max(st.min_damping);
-                }
-                need_jacobian = false;
-            }
-            if !ws.damped_step(lambda, st.max_step) {
-                lambda = (lambda * 10.0).min(st.max_damping);
-                continue;
-            }
-            ws.retract(q, 1.0);
-            let mut trial = ws.evaluate_trial(problem, ow);
-            let (slope, curv) = ws.model_along_step();
-            let mut accepted = trial.cost < res.cost;
-            let mut rho = if slope - curv > 0.0 {
-                (res.cost - trial.cost) / (slope - curv)
-            } else {
-                0.0
-            };
-            if !accepted && st.line_search && slope > 0.0 && trial.cost.is_finite() {
-                // The full step overshot: minimise the parabola through C(0), C'(0) = −slope
-                // and C(1) along the same direction, and try that point once.
-                let c2 = trial.cost - res.cost + slope;
-                let t = (slope / (2.0 * c2)).clamp(0.1, 0.5);
-                ws.retract(q, t);
-                trial = ws.evaluate_trial(problem, ow);
-                accepted = trial.cost < res.cost;
-                rho = 0.0;
-            }
-            if accepted {
-                ws.accept(q);
-                res = trial;
-                need_jacobian = true;
-                let f = 1.0 - (2.0 * rho - 1.0).powi(3);
-                lambda = (lambda * f.clamp(1.0 / 3.0, 2.0)).max(st.min_damping);
-                nu = 2.0;
-                if res.within(&problem.tolerance) {
-                    report.converged = true;
-                    break;
-                }
-            } else {
-                lambda = (lambda * nu).min(st.max_damping);
-                nu *= 2.0;
-                if lambda >= st.max_damping {
-                    report.stalled = true;
-                    if mode != SearchMode::Budget {
-                        break;
-                    }
-                }
-            }
-            if progress.stalled(&res, &problem.tolerance, mode) {
-                report.stalled = true;
+            if !lm.iterate(ws, problem, q, &mut report) {
                 break;
             }
         }
-        self.lambda = lambda;
+        self.lambda = lm.lambda;
         ws.finish(q);
-        report.residual = res;
+        report.residual = lm.res;
         Ok(report)
+    }
+}
+
+impl LevenbergMarquardt {
+    /// With goals on several priority levels or a rest bias: the task-priority step (damped,
+    /// level by level) in the direction methods' loop.
+    fn search_prioritized(
+        &mut self,
+        problem: &Problem,
+        q: &mut [f64],
+        max_iterations: usize,
+        mode: SearchMode,
+    ) -> Result<StepReport, IkError> {
+        let st = self.settings;
+        let opts = PriorityOptions {
+            max_damping: PRIORITY_DAMPING,
+            threshold: PRIORITY_THRESHOLD,
+            cutoff: PRIORITY_CUTOFF,
+            rest_gain: st.rest_bias,
+            met_below: level_floor(&problem.tolerance),
+        };
+        run_direction_method(
+            &mut self.ws,
+            problem,
+            q,
+            DirectionSearch {
+                max_iterations,
+                mode,
+                max_step: st.max_step.min(PRIORITY_MAX_STEP),
+                backtracks: LAYERED_BACKTRACKS,
+                clamping_loop: false,
+                needs_gram: true,
+                rest_bias: st.rest_bias > 0.0,
+                nonmonotone: NonMonotone::Off,
+            },
+            st.orientation_weight,
+            |ws| ws.prioritized_direction(&opts),
+        )
+    }
+}
+
+/// What a Levenberg–Marquardt search carries from one iteration to the next.
+struct Marquardt {
+    st: LmSettings,
+    opts: LinearizeOptions,
+    mode: SearchMode,
+    /// The damping λ and Nielsen's factor ν by which it grows after a refused step.
+    lambda: f64,
+    nu: f64,
+    /// The pose changed since the last linearisation.
+    need_jacobian: bool,
+    /// Residual of the current pose.
+    res: Residual,
+    progress: Progress,
+}
+
+impl Marquardt {
+    /// One iteration from `q`: the damped step, tried once (and once more at the minimiser of
+    /// the cost parabola along it); λ adapted by the gain ratio. Records a convergence or a
+    /// stall in `report`; `false` when the search ends.
+    fn iterate(
+        &mut self,
+        ws: &mut JacobianWorkspace,
+        problem: &Problem,
+        q: &mut [f64],
+        report: &mut StepReport,
+    ) -> bool {
+        let st = &self.st;
+        let ow = st.orientation_weight;
+        if self.need_jacobian {
+            ws.linearize(problem, q, &self.opts);
+            if self.lambda <= 0.0 {
+                let k = ws.gram.nrows();
+                let dmax = (0..k).map(|i| ws.gram[(i, i)]).fold(0.0, f64::max);
+                self.lambda = (st.initial_damping * dmax).max(st.min_damping);
+            }
+            self.need_jacobian = false;
+        }
+        if !ws.damped_step(self.lambda, st.max_step) {
+            self.lambda = (self.lambda * UNSOLVABLE_GROWTH).min(st.max_damping);
+            return true;
+        }
+        ws.retract(q, 1.0);
+        let mut trial = ws.evaluate_trial(problem, ow);
+        let (slope, curv) = ws.model_along_step();
+        let res = self.res;
+        let mut accepted = trial.cost < res.cost;
+        let mut rho = if slope - curv > 0.0 {
+            (res.cost - trial.cost) / (slope - curv)
+        } else {
+            0.0
+        };
+        if !accepted && st.line_search && slope > 0.0 && trial.cost.is_finite() {
+            // The full step overshot: minimise the parabola through C(0), C'(0) = −slope
+            // and C(1) along the same direction, and try that point once.
+            let c2 = trial.cost - res.cost + slope;
+            let t = (slope / (2.0 * c2)).clamp(LINE_SEARCH_MIN, LINE_SEARCH_MAX);
+            ws.retract(q, t);
+            trial = ws.evaluate_trial(problem, ow);
+            accepted = trial.cost < res.cost;
+            rho = 0.0;
+        }
+        if accepted {
+            ws.accept(q);
+            self.res = trial;
+            self.need_jacobian = true;
+            let f = 1.0 - (2.0 * rho - 1.0).powi(3);
+            self.lambda =
+                (self.lambda * f.clamp(NIELSEN_MIN_FACTOR, NIELSEN_MAX_FACTOR)).max(st.min_damping);
+            self.nu = NIELSEN_NU;
+            if self.res.within(&problem.tolerance) {
+                report.converged = true;
+                return false;
+            }
+        } else {
+            self.lambda = (self.lambda * self.nu).min(st.max_damping);
+            self.nu *= 2.0;
+            if self.lambda >= st.max_damping {
+                report.stalled = true;
+                if self.mode != SearchMode::Budget {
+                    return false;
+                }
+            }
+        }
+        if self
+            .progress
+            .stalled(&self.res, &problem.tolerance, self.mode)
+        {
+            report.stalled = true;
+            return false;
+        }
+        true
     }
 }
 

@@ -3,6 +3,17 @@
 //! * [`step`] — a fixed iteration budget, for the per-frame chase: returns a pose at least as good
 //!   as the one it was given (after projecting it onto the limits), never NaN.
 //! * [`solve`] — iterate to convergence, optionally with random restarts inside a time budget.
+//!
+//! # The clamping loop
+//!
+//! The Jacobian methods keep joint limits as an active set: a limited joint that sits at a bound
+//! and that the descent pushes outwards is frozen before the direction is computed. The
+//! clamping loop (Baerlocher & Boulic 2004; `clamping_loop` in the settings of `dls`, `jt`,
+//! `pinv` and `sdls`) goes one step further: a joint at a limit that the computed step would
+//! push further out is frozen and the step computed again without it, so that the other joints
+//! make up for it instead of the projection onto the limits bending the step. Each round
+//! freezes a joint that was not frozen, so the loop ends within as many rounds as there are
+//! joints.
 
 pub mod body;
 mod ccd;

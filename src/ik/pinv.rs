@@ -10,6 +10,7 @@ use nalgebra::DVector;
 
 use super::linearized::{
     run_direction_method, DirectionSearch, JacobianWorkspace, NonMonotone, PriorityOptions,
+    BACKTRACKS, LAYERED_BACKTRACKS,
 };
 use super::residual::level_floor;
 use super::search::SearchMode;
@@ -28,8 +29,7 @@ pub struct PinvSettings {
     pub max_step: f64,
     /// Gain of the null-space secondary task (0 = none).
     pub null_space_gain: f64,
-    /// The clamping loop: a joint at a limit that a step would push further out is frozen and
-    /// the step computed again without it (Baerlocher & Boulic 2004).
+    /// Run [the clamping loop](crate::ik#the-clamping-loop).
     pub clamping_loop: bool,
     /// Non-monotone line search (Grippo, Lampariello & Lucidi 1986, made for Newton's method):
     /// a step is accepted when it lowers the largest of the last this-many costs, not
@@ -102,7 +102,11 @@ impl Solver for PseudoInverse {
                 max_iterations,
                 mode,
                 max_step: st.max_step,
-                backtracks: if layered { 16 } else { 8 },
+                backtracks: if layered {
+                    LAYERED_BACKTRACKS
+                } else {
+                    BACKTRACKS
+                },
                 clamping_loop: st.clamping_loop,
                 needs_gram: false,
                 rest_bias: layered && st.null_space_gain > 0.0,

@@ -16,10 +16,20 @@
 
 use nalgebra::DVector;
 
-use super::linearized::{run_direction_method, DirectionSearch, JacobianWorkspace, NonMonotone};
+use super::linearized::{
+    run_direction_method, DirectionSearch, JacobianWorkspace, NonMonotone, BACKTRACKS,
+};
 use super::search::SearchMode;
 use super::solver::{Problem, Solver, StepReport};
 use super::{IkError, TOLERANCE_RATIO};
+
+/// Singular values below this times the largest count as zero (their directions take no part
+/// in the step).
+const SINGULAR_CUTOFF: f64 = 1e-12;
+
+/// The largest η of the non-monotone search: at η → 1 its reference becomes the mean of every
+/// cost so far and stops following the search.
+const MAX_ETA: f64 = 0.99;
 
 /// Tuning of [`SelectivelyDampedLeastSquares`].
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -29,8 +39,7 @@ pub struct SdlsSettings {
     pub gamma_max: f64,
     /// Weight of orientation errors against position errors (rig units per radian).
     pub orientation_weight: f64,
-    /// The clamping loop: a joint at a limit that a step would push further out is frozen and
-    /// the step computed again without it (Baerlocher & Boulic 2004).
+    /// Run [the clamping loop](crate::ik#the-clamping-loop).
     pub clamping_loop: bool,
     /// Non-monotone line search (Zhang & Hager 2004): a step is accepted when it lowers a
     /// running average of the costs so far, weighted by η towards the recent ones, not
@@ -117,11 +126,11 @@ impl Solver for SelectivelyDampedLeastSquares {
                 max_iterations,
                 mode,
                 max_step: st.gamma_max,
-                backtracks: 8,
+                backtracks: BACKTRACKS,
                 clamping_loop: st.clamping_loop,
                 needs_gram: false,
                 rest_bias: false,
-                nonmonotone: NonMonotone::Average(st.nonmonotone_eta.clamp(0.0, 0.99)),
+                nonmonotone: NonMonotone::Average(st.nonmonotone_eta.clamp(0.0, MAX_ETA)),
             },
             orientation_weight,
             |ws| {
@@ -153,7 +162,7 @@ impl Solver for SelectivelyDampedLeastSquares {
                 ws.dq.iter_mut().for_each(|v| *v = 0.0);
                 phi.resize(n, 0.0);
                 for (i, &s) in svd.singular_values.iter().enumerate() {
-                    if s <= 1e-12 * smax {
+                    if s <= SINGULAR_CUTOFF * smax {
                         continue;
                     }
                     let ui = u.column(i);

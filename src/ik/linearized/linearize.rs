@@ -13,6 +13,10 @@ use crate::ik::solver::Problem;
 use crate::kinematics::fk::forward_subset;
 use crate::kinematics::{so3, JacobianPlan, JacobianSpace};
 
+/// Marquardt scaling divides each column by its length, but by no less than this times the
+/// longest column's: a column that is (nearly) zero is not blown up.
+const COLUMN_FLOOR: f64 = 1e-6;
+
 /// How a Jacobian is built and conditioned.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct LinearizeOptions {
@@ -125,7 +129,7 @@ impl JacobianWorkspace {
         let biggest = (0..n)
             .map(|c| self.j.column(c).norm())
             .fold(0.0f64, f64::max);
-        let floor = 1e-6 * biggest.max(1e-300);
+        let floor = COLUMN_FLOOR * biggest.max(1e-300);
         for c in 0..n {
             let s = 1.0 / self.j.column(c).norm().max(floor);
             self.scale[c] *= s;

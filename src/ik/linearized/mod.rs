@@ -20,8 +20,10 @@ mod search_loop;
 mod workspace;
 
 pub(crate) use linearize::LinearizeOptions;
-pub(crate) use priority::PriorityOptions;
-pub(crate) use search_loop::{run_direction_method, DirectionSearch, NonMonotone};
+pub(crate) use priority::{PriorityOptions, PRIORITY_CUTOFF};
+pub(crate) use search_loop::{
+    run_direction_method, DirectionSearch, NonMonotone, BACKTRACKS, LAYERED_BACKTRACKS,
+};
 pub(crate) use workspace::{Fallback, JacobianWorkspace};
 
 /// `½|e_k|²` over the rows `rows` of the weighted residual `e`: the cost of one priority level.

@@ -10,6 +10,14 @@ use super::level_cost;
 use super::workspace::{take_buffer, Col, Fallback, JacobianWorkspace};
 use crate::ik::svd::svd;
 
+/// The singular-value cut-off of the damped task-priority steps (`lm`, `dls`): singular values
+/// below this times the first level's largest count as zero.
+pub(crate) const PRIORITY_CUTOFF: f64 = 1e-9;
+
+/// A level is held (its error taken as zero) below this fraction of the cost at which it counts
+/// as met ([`PriorityOptions::met_below`]).
+const HELD_BELOW: f64 = 0.25;
+
 /// How [`JacobianWorkspace::prioritized_direction`] inverts each level.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct PriorityOptions {
@@ -119,7 +127,7 @@ impl JacobianWorkspace {
         let dq = DVector::from_column_slice(&self.dq);
         // held below a quarter of the floor at which it counts as met: in between it is
         // still driven down (by a repair step if need be), so it never sits at the edge
-        let met = level_cost(&self.e, rows) < 0.25 * opts.met_below;
+        let met = level_cost(&self.e, rows) < HELD_BELOW * opts.met_below;
         let ek = DVector::from_fn(k, |r, _| if met { 0.0 } else { self.e[rows[r]] });
         let r = ek - &jk * &dq;
         // A level whose goals all have roots moves only their limbs' joints: its step lives

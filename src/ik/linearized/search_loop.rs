@@ -10,6 +10,13 @@ use crate::ik::search::{Progress, SearchMode};
 use crate::ik::solver::{Problem, StepReport};
 use crate::ik::IkError;
 
+/// Halvings of a step the direction methods try before its direction counts as refused.
+pub(crate) const BACKTRACKS: usize = 8;
+
+/// Halvings on problems with several priority levels (and with a null-space pull towards rest),
+/// where a lower level's curved step needs more of them to find a fraction that is accepted.
+pub(crate) const LAYERED_BACKTRACKS: usize = 16;
+
 /// On layered or rest-biased problems, an accepted step shorter than this (largest entry)
 /// counts as creeping ...
 const CREEP_STEP: f64 = 1e-4;
