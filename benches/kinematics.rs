@@ -6,7 +6,7 @@ use std::hint::black_box;
 use std::path::{Path, PathBuf};
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use ik_playground::ik::{self, Method, Problem, SearchMode};
+use ik_playground::ik::{self, Method, Problem, Search};
 use ik_playground::io::bench::{self, DofMap, Targets};
 use ik_playground::kinematics::{forward_kinematics_frames, JacobianPlan, JacobianSpace, Rig};
 
@@ -87,7 +87,7 @@ fn benches(c: &mut Criterion) {
                     let problem = Problem::new(&f.rig, &f.goals);
                     b.iter(|| {
                         q.copy_from_slice(&f.q);
-                        solver.search(&problem, black_box(&mut q), 1, SearchMode::Budget)
+                        solver.search(&problem, black_box(&mut q), Search::budget(1))
                     })
                 },
             );

@@ -6,7 +6,7 @@ use std::hint::black_box;
 use std::path::{Path, PathBuf};
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use ik_playground::ik::{self, Ccd, Fabrik, Problem, SearchMode, SolveOptions, Solver};
+use ik_playground::ik::{self, Ccd, Fabrik, Problem, Search, SolveOptions, Solver};
 use ik_playground::io::bench::{self, DofMap, Targets};
 use ik_playground::kinematics::Rig;
 
@@ -65,7 +65,7 @@ fn benches(c: &mut Criterion) {
                     b.iter(|| {
                         // one iteration from the same start pose each time
                         q.copy_from_slice(&f.q);
-                        solver.search(&problem, black_box(&mut q), 1, SearchMode::Budget)
+                        solver.search(&problem, black_box(&mut q), Search::budget(1))
                     })
                 },
             );

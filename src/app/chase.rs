@@ -70,6 +70,9 @@ pub struct Chase {
     kicked_from: Option<(Vec<f64>, f64)>,
     /// The perturbations' sampler (seeded: the same session gives the same chase).
     rng: SmallRng,
+    /// How the next frame's search starts: continuing the last frame's, unless the goals, the
+    /// pose or the solver changed since (a restart, a wake, a perturbation).
+    start: ik::Start,
 }
 
 /// Small perturbations tried when the chase stalls short of its goals, before the goals still
@@ -105,6 +108,7 @@ impl Chase {
             kicks_left: KICKS,
             kicked_from: None,
             rng: SmallRng::seed_from_u64(1),
+            start: ik::Start::Fresh,
         }
     }
 
@@ -128,6 +132,7 @@ impl Chase {
 
     /// A goal moved or something else asks for frames: forget the stall detector and the marks.
     pub fn wake(&mut self) {
+        self.start = ik::Start::Fresh;
         self.unreachable.clear();
         self.costs.clear();
         self.still = 0;
@@ -181,6 +186,7 @@ impl Chase {
                 // again from there (never declared on the frame of a jump)
                 doc.q = q;
                 doc.update_fk();
+                self.start = ik::Start::Fresh;
                 self.kicks_left = 0;
                 self.costs.clear();
                 self.still = 0;
@@ -202,15 +208,17 @@ impl Chase {
         self.kicked_from = Some((std::mem::replace(&mut doc.q, q), cost));
         doc.update_fk();
         self.solver.reset();
+        self.start = ik::Start::Fresh;
         self.costs.clear();
         self.still = 0;
         true
     }
 
-    /// One frame: up to `settings.iterations_per_frame` iterations towards the enabled goals
-    /// (joint `hold` held still: a slider being dragged), each iteration's residual pushed to
-    /// `history`; `visible` is the motion per frame (rig units) below which the pose does not
-    /// visibly move (half a pixel of the view).
+    /// One frame: one search of up to `settings.iterations_per_frame` iterations towards the
+    /// enabled goals (joint `hold` held still: a slider being dragged), continuing the last
+    /// frame's search unless something changed since, each iteration's residual pushed to
+    /// `history` by the search's observer; `visible` is the motion per frame (rig units) below
+    /// which the pose does not visibly move (half a pixel of the view).
     pub fn step(
         &mut self,
         doc: &mut Document,
@@ -241,19 +249,13 @@ impl Chase {
         };
         let before = doc.q.clone();
         let t0 = Instant::now();
-        // The frame's budget as single-iteration steps, so the residual plot sees every
-        // iteration (the solver keeps its damping between calls; the pose path is the same).
-        let mut iterations = 0;
-        for _ in 0..settings.iterations_per_frame.max(1) {
-            let r = ik::step(self.solver.as_mut(), &problem, &mut doc.q, 1)?;
-            iterations += r.iterations;
-            if r.iterations > 0 {
-                history.push(r.residual.position * 1e3);
-            }
-            if r.converged || r.iterations == 0 {
-                break;
-            }
-        }
+        let mut plot = |r: &ik::Residual| history.push(r.position * 1e3);
+        let search = ik::Search::budget(settings.iterations_per_frame.max(1))
+            .starting(self.start)
+            .observed(&mut plot);
+        let iterations =
+            ik::step_with(self.solver.as_mut(), &problem, &mut doc.q, search)?.iterations;
+        self.start = ik::Start::Continue;
         let ik_us = t0.elapsed().as_secs_f64() * 1e6;
         let stuck = before == doc.q;
         doc.update_fk();
@@ -275,13 +277,13 @@ impl Chase {
         for (&k, g) in enabled.iter().zip(&goals) {
             let e = g.error(doc.rig(), world);
             if doc.goals[k].pole {
-                *pole_cost.get_or_insert(0.0) += g.weight * e.position.length_squared();
+                *pole_cost.get_or_insert(0.0) += e.cost(g.weight, 1.0);
                 continue;
             }
             let dp = e.position.length();
             let da = e.orientation.map_or(0.0, DVec3::length);
             residual = residual.max(dp);
-            cost += g.weight * (dp * dp + da * da);
+            cost += e.cost(g.weight, 1.0);
             met &= dp <= tolerance.position && da <= tolerance.orientation;
         }
         self.still = if motion < visible { self.still + 1 } else { 0 };

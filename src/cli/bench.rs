@@ -213,7 +213,19 @@ pub(super) fn run_track(a: &TrackArgs, allowed: &[PathBuf]) -> Result<()> {
         }
         let mut problem = Problem::new(&rig, &goals);
         problem.tolerance = tolerance;
-        let report = ik::step(solver.as_mut(), &problem, &mut q, a.iterations)
+        // a frame that holds the last frame's targets continues its search
+        let held = i > 0
+            && frame
+                .iter()
+                .map(|t| t.position)
+                .eq(track.frames[i - 1].iter().map(|t| t.position));
+        let start = if held {
+            ik::Start::Continue
+        } else {
+            ik::Start::Fresh
+        };
+        let search = ik::Search::budget(a.iterations).starting(start);
+        let report = ik::step_with(solver.as_mut(), &problem, &mut q, search)
             .with_context(|| format!("{}: frame {i}", a.track.display()))?;
         let us = t0.elapsed().as_secs_f64() * 1e6;
         out.frames.push(map.from_rig(&q));

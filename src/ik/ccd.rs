@@ -58,10 +58,10 @@
 //!
 //! # Stopping
 //!
-//! [`SearchMode::Budget`] runs the whole budget unless the goals are reached — or a sweep moves
+//! [`SearchMode::Budget`](super::SearchMode::Budget) runs the whole budget unless the goals are reached — or a sweep moves
 //! no joint at all: that pose is a fixed point, and the rest of the budget would repeat it.
-//! [`SearchMode::Converge`] also stops at the first sweep that does not lower the cost, and
-//! [`SearchMode::Patience`]`(n)` after `n` sweeps that fail to halve it (unless it is within a
+//! [`SearchMode::Converge`](super::SearchMode::Converge) also stops at the first sweep that does not lower the cost, and
+//! [`SearchMode::Patience`](super::SearchMode::Patience)`(n)` after `n` sweeps that fail to halve it (unless it is within a
 //! few tolerances of the goals: the same rule as the Jacobian methods').
 
 use glam::{DAffine3, DMat3, DQuat, DVec3};
@@ -72,7 +72,7 @@ use super::chain::{
 use super::frame::proper_rotation;
 use super::goal::Goal;
 use super::residual::{goal_cost, residual_at, Residual};
-use super::search::SearchMode;
+use super::search::Search;
 use super::solver::{Problem, Solver, StepReport};
 use super::sweep::{Driver, Sweep, DECREASE_EPS};
 use super::IkError;
@@ -428,8 +428,7 @@ impl Solver for Ccd {
         &mut self,
         problem: &Problem,
         q: &mut [f64],
-        max_iterations: usize,
-        mode: SearchMode,
+        search: Search<'_>,
     ) -> Result<StepReport, IkError> {
         problem.validate(q)?;
         let ow = self.orientation_weight;
@@ -466,9 +465,7 @@ impl Solver for Ccd {
         }
         ws.ow = ow;
         self.driver.extrapolate = self.extrapolate;
-        let (report, current) =
-            self.driver
-                .search_loop(problem, ws, q, start, max_iterations, mode);
+        let (report, current) = self.driver.search_loop(problem, ws, q, start, search);
         ws.world_q.clear();
         ws.world_q.extend_from_slice(q);
         ws.world_valid = current;

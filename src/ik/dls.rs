@@ -17,7 +17,7 @@ use super::linearized::{
     BACKTRACKS, LAYERED_BACKTRACKS, PRIORITY_CUTOFF,
 };
 use super::residual::level_floor;
-use super::search::SearchMode;
+use super::search::Search;
 use super::solver::{Problem, Solver, StepReport};
 use super::{IkError, TOLERANCE_RATIO};
 
@@ -103,8 +103,7 @@ impl Solver for DampedLeastSquares {
         &mut self,
         problem: &Problem,
         q: &mut [f64],
-        max_iterations: usize,
-        mode: SearchMode,
+        search: Search<'_>,
     ) -> Result<StepReport, IkError> {
         let st = self.settings;
         let orientation_weight = st.orientation_weight;
@@ -115,9 +114,8 @@ impl Solver for DampedLeastSquares {
             &mut self.ws,
             problem,
             q,
+            search,
             DirectionSearch {
-                max_iterations,
-                mode,
                 max_step: f64::INFINITY,
                 backtracks: if layered {
                     LAYERED_BACKTRACKS

@@ -34,7 +34,7 @@
 //! After every iteration the pose is an exact FK pose of the rig inside every limit (the
 //! positions of the backward pass are only targets). Locked joints never move. The search keeps
 //! the best pose seen and returns it — FABRIK is not a descent method; under joint constraints
-//! an iteration can raise the cost, so [`SearchMode::Converge`] stops only after
+//! an iteration can raise the cost, so [`SearchMode::Converge`](super::SearchMode::Converge) stops only after
 //! [`Fabrik::non_improving`] iterations in a row without a new best — and it extrapolates along
 //! the last two iterations when they line up, as [`super::Ccd`] does.
 //!
@@ -50,7 +50,7 @@ use super::chain::{
 };
 use super::frame::proper_rotation;
 use super::residual::{residual_at, Residual};
-use super::search::SearchMode;
+use super::search::Search;
 use super::solver::{Problem, Solver, StepReport};
 use super::sweep::{Driver, Sweep};
 use super::IkError;
@@ -486,7 +486,7 @@ impl Sweep for FabrikWorkspace {
 /// only: [`Solver::check`] refuses pose goals.
 #[derive(Debug)]
 pub struct Fabrik {
-    /// In [`SearchMode::Converge`] and [`SearchMode::Patience`]: stop after this many
+    /// In [`SearchMode::Converge`](super::SearchMode::Converge) and [`SearchMode::Patience`](super::SearchMode::Patience): stop after this many
     /// iterations in a row without a new best pose (FABRIK's cost is not monotone under joint
     /// constraints, so one bad iteration is not yet a stall).
     pub non_improving: usize,
@@ -561,8 +561,7 @@ impl Solver for Fabrik {
         &mut self,
         problem: &Problem,
         q: &mut [f64],
-        max_iterations: usize,
-        mode: SearchMode,
+        search: Search<'_>,
     ) -> Result<StepReport, IkError> {
         problem.validate(q)?;
         self.check(problem)?;
@@ -592,9 +591,7 @@ impl Solver for Fabrik {
         ws.weigh(problem);
         self.driver.non_improving = self.non_improving.max(1);
         self.driver.extrapolate = self.extrapolate;
-        let (report, current) =
-            self.driver
-                .search_loop(problem, ws, q, start, max_iterations, mode);
+        let (report, current) = self.driver.search_loop(problem, ws, q, start, search);
         ws.world_q.clear();
         ws.world_q.extend_from_slice(q);
         ws.world_valid = current;
@@ -638,7 +635,7 @@ mod tests {
             ik::solve(fabrik().as_mut(), &p, &mut q, &SolveOptions::default())
                 .expect_err("pose goal"),
             Fabrik::default()
-                .search(&p, &mut q, 4, SearchMode::Budget)
+                .search(&p, &mut q, Search::budget(4))
                 .expect_err("pose goal"),
         ] {
             let IkError::Unsupported { solver, reason } = &err else {

@@ -9,11 +9,10 @@
 //! `Jᵀ` and one with `J` — and the last three converge far faster than the first. Joint limits
 //! as an active set like every Jacobian method, with the clamping loop; a backtracking search
 //! keeps every step downhill.
-use super::goal::Goal;
 use super::linearized::{
     run_direction_method, DirectionSearch, Fallback, JacobianWorkspace, NonMonotone, BACKTRACKS,
 };
-use super::search::SearchMode;
+use super::search::{Search, Start};
 use super::solver::{Problem, Solver, StepReport};
 use super::{IkError, TOLERANCE_RATIO};
 
@@ -113,9 +112,10 @@ impl JacobianTranspose {
 }
 
 /// What the step rules carry from one iteration to the next. It outlives a call of `search`
-/// when the next call continues it — from the pose it ended on, after a step, towards the same
-/// goals — so that single-iteration steps (the window's chase) take the same path as one longer
-/// search; anything else, and [`Solver::reset`], starts afresh.
+/// when the caller says the next call continues it ([`Start::Continue`]: the pose the search
+/// ended on, towards the same goals), so that a search split over several calls (the window's
+/// chase, one call a frame) takes the same path as one longer search; a fresh start, a changed
+/// goal layout and [`Solver::reset`] start afresh.
 #[derive(Debug, Default)]
 struct Memory {
     /// Barzilai–Borwein and conjugate directions: the gradient at the previous iterate, the one
@@ -131,10 +131,8 @@ struct Memory {
     cauchy_cur: Option<(f64, f64)>,
     /// Scratch for directions.
     scratch: Vec<f64>,
-    /// Where and towards what the last search ended, and whether its last iteration took a
-    /// step (so that the workspace's last applied step is the one this memory follows).
-    end_q: Vec<f64>,
-    goals: Vec<Goal>,
+    /// Whether the last search ended on a step, neither converged nor stalled: only then is the
+    /// workspace's last applied step the one this memory follows, and worth continuing.
     live: bool,
 }
 
@@ -149,8 +147,81 @@ impl Memory {
         self.live = false;
     }
 
-    fn continues(&self, problem: &Problem, q: &[f64]) -> bool {
-        self.live && self.end_q == q && self.goals == problem.goals
+    /// The direction of `rule` into `ws.dq` (see [`JtStepRule`]); `false` when there is none
+    /// (a zero gradient, or one the linear model says cannot lower the cost).
+    fn direction(&mut self, ws: &mut JacobianWorkspace, rule: JtStepRule) -> bool {
+        let Memory {
+            prev_d,
+            cur_d,
+            iter_q,
+            k,
+            cauchy_prev,
+            cauchy_cur,
+            scratch,
+            ..
+        } = self;
+        ws.gradient_into_dq();
+        scratch.clear();
+        scratch.extend_from_slice(&ws.dq);
+        ws.j_times(scratch);
+        let jg2: f64 = ws.jdq.iter().map(|v| v * v).sum();
+        let ejg: f64 = ws.e.iter().zip(&ws.jdq).map(|(a, b)| a * b).sum();
+        if jg2 <= 0.0 || ejg <= 0.0 {
+            return false;
+        }
+        let model_alpha = ejg / jg2;
+        let mut alpha = model_alpha;
+        let new_iterate = ws.q_trial != *iter_q;
+        if new_iterate {
+            iter_q.clear();
+            iter_q.extend_from_slice(&ws.q_trial);
+            *k += 1;
+            *cauchy_prev = *cauchy_cur;
+        }
+        if rule == JtStepRule::DaiYuan {
+            // ejg = |Jᵀe|²: the gradient norm squared
+            let g = ejg.sqrt();
+            *cauchy_cur = Some((model_alpha, g));
+            if *k % 4 >= 2 {
+                if let Some((a0, g0)) = *cauchy_prev {
+                    if let Some(y) = yuan_step(a0, g0, model_alpha, g) {
+                        alpha = y;
+                    }
+                }
+            }
+        }
+        if rule == JtStepRule::ConjugateGradient && new_iterate {
+            // a new iterate: its gradient becomes the memory of the next (a second call for
+            // the same iterate comes from the clamping loop, which has just frozen a joint:
+            // steepest descent then)
+            std::mem::swap(prev_d, cur_d);
+            cur_d.clear();
+            cur_d.extend_from_slice(&ws.dq);
+            if let Some(beta) = hestenes_stiefel(&ws.applied, prev_d, &ws.dq) {
+                scratch.clear();
+                scratch.extend(ws.dq.iter().zip(&ws.applied).map(|(g, s)| g + beta * s));
+                if conjugate_into_dq(ws, scratch, model_alpha) {
+                    return true;
+                }
+            }
+        }
+        if rule == JtStepRule::BarzilaiBorwein {
+            if new_iterate {
+                // a new iterate: its gradient becomes the memory of the next
+                std::mem::swap(prev_d, cur_d);
+                cur_d.clear();
+                cur_d.extend_from_slice(&ws.dq);
+            }
+            if let Some(a) = barzilai_borwein(&ws.applied, prev_d, &ws.dq) {
+                // the model's step stays as the fallback when this one is refused
+                let mut dq = ws.fallback_buffer();
+                dq.extend(ws.dq.iter().map(|v| v * model_alpha));
+                ws.fallback.push(Fallback { below: None, dq });
+                alpha = a;
+            }
+        }
+        ws.dq.iter_mut().for_each(|v| *v *= alpha);
+        true
     }
 }
 
@@ -244,37 +315,24 @@ impl Solver for JacobianTranspose {
         &mut self,
         problem: &Problem,
         q: &mut [f64],
-        max_iterations: usize,
-        mode: SearchMode,
+        search: Search<'_>,
     ) -> Result<StepReport, IkError> {
         let Self {
             settings,
             ws: slot,
             memory,
         } = self;
-        let orientation_weight = settings.orientation_weight;
         let rule = settings.step_rule;
         let same_layout = slot.as_ref().is_some_and(|w| w.matches(problem));
-        if !(same_layout && memory.continues(problem, q)) {
+        if !(same_layout && search.start == Start::Continue && memory.live) {
             memory.forget();
         }
-        let Memory {
-            prev_d,
-            cur_d,
-            iter_q,
-            k,
-            cauchy_prev,
-            cauchy_cur,
-            scratch,
-            ..
-        } = memory;
         let report = run_direction_method(
             slot,
             problem,
             q,
+            search,
             DirectionSearch {
-                max_iterations,
-                mode,
                 max_step: settings.max_step,
                 backtracks: BACKTRACKS,
                 clamping_loop: settings.clamping_loop,
@@ -282,76 +340,9 @@ impl Solver for JacobianTranspose {
                 rest_bias: false,
                 nonmonotone: NonMonotone::Off,
             },
-            orientation_weight,
-            |ws| {
-                ws.gradient_into_dq();
-                scratch.clear();
-                scratch.extend_from_slice(&ws.dq);
-                ws.j_times(scratch);
-                let jg2: f64 = ws.jdq.iter().map(|v| v * v).sum();
-                let ejg: f64 = ws.e.iter().zip(&ws.jdq).map(|(a, b)| a * b).sum();
-                if jg2 <= 0.0 || ejg <= 0.0 {
-                    return false;
-                }
-                let model_alpha = ejg / jg2;
-                let mut alpha = model_alpha;
-                let new_iterate = ws.q_trial != *iter_q;
-                if new_iterate {
-                    iter_q.clear();
-                    iter_q.extend_from_slice(&ws.q_trial);
-                    *k += 1;
-                    *cauchy_prev = *cauchy_cur;
-                }
-                if rule == JtStepRule::DaiYuan {
-                    // ejg = |Jᵀe|²: the gradient norm squared
-                    let g = ejg.sqrt();
-                    *cauchy_cur = Some((model_alpha, g));
-                    if *k % 4 >= 2 {
-                        if let Some((a0, g0)) = *cauchy_prev {
-                            if let Some(y) = yuan_step(a0, g0, model_alpha, g) {
-                                alpha = y;
-                            }
-                        }
-                    }
-                }
-                if rule == JtStepRule::ConjugateGradient && new_iterate {
-                    // a new iterate: its gradient becomes the memory of the next (a second call
-                    // for the same iterate comes from the clamping loop, which has just frozen
-                    // a joint: steepest descent then)
-                    std::mem::swap(prev_d, cur_d);
-                    cur_d.clear();
-                    cur_d.extend_from_slice(&ws.dq);
-                    if let Some(beta) = hestenes_stiefel(&ws.applied, prev_d, &ws.dq) {
-                        scratch.clear();
-                        scratch.extend(ws.dq.iter().zip(&ws.applied).map(|(g, s)| g + beta * s));
-                        if conjugate_into_dq(ws, scratch, model_alpha) {
-                            return true;
-                        }
-                    }
-                }
-                if rule == JtStepRule::BarzilaiBorwein {
-                    if new_iterate {
-                        // a new iterate: its gradient becomes the memory of the next
-                        std::mem::swap(prev_d, cur_d);
-                        cur_d.clear();
-                        cur_d.extend_from_slice(&ws.dq);
-                    }
-                    if let Some(a) = barzilai_borwein(&ws.applied, prev_d, &ws.dq) {
-                        // the model's step stays as the fallback when this one is refused
-                        let mut dq = ws.fallback_buffer();
-                        dq.extend(ws.dq.iter().map(|v| v * model_alpha));
-                        ws.fallback.push(Fallback { below: None, dq });
-                        alpha = a;
-                    }
-                }
-                ws.dq.iter_mut().for_each(|v| *v *= alpha);
-                true
-            },
+            settings.orientation_weight,
+            |ws| memory.direction(ws, rule),
         )?;
-        memory.end_q.clear();
-        memory.end_q.extend_from_slice(q);
-        memory.goals.clear();
-        memory.goals.extend_from_slice(problem.goals);
         memory.live = report.iterations > 0 && !report.stalled && !report.converged;
         Ok(report)
     }

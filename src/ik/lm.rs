@@ -25,7 +25,7 @@ use super::linearized::{
     PriorityOptions, LAYERED_BACKTRACKS, PRIORITY_CUTOFF,
 };
 use super::residual::{level_floor, Residual};
-use super::search::{Progress, SearchMode};
+use super::search::{Progress, Search, SearchMode};
 use super::solver::{Problem, Solver, StepReport};
 use super::IkError;
 
@@ -141,13 +141,13 @@ impl Solver for LevenbergMarquardt {
         &mut self,
         problem: &Problem,
         q: &mut [f64],
-        max_iterations: usize,
-        mode: SearchMode,
+        mut search: Search<'_>,
     ) -> Result<StepReport, IkError> {
         let st = self.settings;
         if problem.layered() || st.rest_bias > 0.0 {
-            return self.search_prioritized(problem, q, max_iterations, mode);
+            return self.search_prioritized(problem, q, search);
         }
+        let mode = search.mode;
         problem.validate(q)?;
         if JacobianWorkspace::ensure(&mut self.ws, problem) {
             self.lambda = 0.0;
@@ -174,9 +174,11 @@ impl Solver for LevenbergMarquardt {
             res: report.residual,
             progress: Progress::new(report.residual.cost),
         };
-        while report.iterations < max_iterations {
+        while report.iterations < search.max_iterations {
             report.iterations += 1;
-            if !lm.iterate(ws, problem, q, &mut report) {
+            let go_on = lm.iterate(ws, problem, q, &mut report);
+            search.observe(&lm.res);
+            if !go_on {
                 break;
             }
         }
@@ -194,8 +196,7 @@ impl LevenbergMarquardt {
         &mut self,
         problem: &Problem,
         q: &mut [f64],
-        max_iterations: usize,
-        mode: SearchMode,
+        search: Search<'_>,
     ) -> Result<StepReport, IkError> {
         let st = self.settings;
         let opts = PriorityOptions {
@@ -209,9 +210,8 @@ impl LevenbergMarquardt {
             &mut self.ws,
             problem,
             q,
+            search,
             DirectionSearch {
-                max_iterations,
-                mode,
                 max_step: st.max_step.min(PRIORITY_MAX_STEP),
                 backtracks: LAYERED_BACKTRACKS,
                 clamping_loop: false,

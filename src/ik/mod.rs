@@ -1,7 +1,9 @@
 //! Inverse kinematics: goals, solvers, joint limits, the per-frame step and solve-to-convergence.
 //!
 //! * [`step`] — a fixed iteration budget, for the per-frame chase: returns a pose at least as good
-//!   as the one it was given (after projecting it onto the limits), never NaN.
+//!   as the one it was given (after projecting it onto the limits), never NaN. [`step_with`]
+//!   takes a [`Search`]: whether the step continues the last one ([`Start`]), and an observer
+//!   that sees every iteration's residual.
 //! * [`solve`] — iterate to convergence, optionally with random restarts inside a time budget.
 //!
 //! # The clamping loop
@@ -55,10 +57,10 @@ pub use method::Method;
 pub use pinv::{PinvSettings, PseudoInverse};
 pub use residual::{evaluate, Residual, LEVELS};
 pub use sdls::{SdlsSettings, SelectivelyDampedLeastSquares};
-pub use search::SearchMode;
+pub use search::{Search, SearchMode, Start};
 pub use solver::{
-    perturb_pose, sample_pose, solve, step, Problem, Restarts, SolveOptions, SolveReport, Solver,
-    SolverParams, StepReport,
+    perturb_pose, sample_pose, solve, step, step_with, Problem, Restarts, SolveOptions,
+    SolveReport, Solver, SolverParams, StepReport,
 };
 pub use two_bone::{
     RootJoint, TwoBone, TwoBoneChain, TwoBoneOutput, TwoBoneSolution, TwoBoneSolver,

@@ -13,7 +13,7 @@ use super::linearized::{
     BACKTRACKS, LAYERED_BACKTRACKS,
 };
 use super::residual::level_floor;
-use super::search::SearchMode;
+use super::search::Search;
 use super::solver::{Problem, Solver, StepReport};
 use super::IkError;
 
@@ -87,8 +87,7 @@ impl Solver for PseudoInverse {
         &mut self,
         problem: &Problem,
         q: &mut [f64],
-        max_iterations: usize,
-        mode: SearchMode,
+        search: Search<'_>,
     ) -> Result<StepReport, IkError> {
         let st = self.settings;
         let orientation_weight = st.orientation_weight;
@@ -98,9 +97,8 @@ impl Solver for PseudoInverse {
             &mut self.ws,
             problem,
             q,
+            search,
             DirectionSearch {
-                max_iterations,
-                mode,
                 max_step: st.max_step,
                 backtracks: if layered {
                     LAYERED_BACKTRACKS

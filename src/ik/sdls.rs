@@ -19,7 +19,7 @@ use nalgebra::DVector;
 use super::linearized::{
     run_direction_method, DirectionSearch, JacobianWorkspace, NonMonotone, BACKTRACKS,
 };
-use super::search::SearchMode;
+use super::search::Search;
 use super::solver::{Problem, Solver, StepReport};
 use super::{IkError, TOLERANCE_RATIO};
 
@@ -111,8 +111,7 @@ impl Solver for SelectivelyDampedLeastSquares {
         &mut self,
         problem: &Problem,
         q: &mut [f64],
-        max_iterations: usize,
-        mode: SearchMode,
+        search: Search<'_>,
     ) -> Result<StepReport, IkError> {
         let st = self.settings;
         let orientation_weight = st.orientation_weight;
@@ -122,9 +121,8 @@ impl Solver for SelectivelyDampedLeastSquares {
             &mut self.ws,
             problem,
             q,
+            search,
             DirectionSearch {
-                max_iterations,
-                mode,
                 max_step: st.gamma_max,
                 backtracks: BACKTRACKS,
                 clamping_loop: st.clamping_loop,

@@ -1,10 +1,12 @@
-//! How a search runs and when it stops: [`SearchMode`], and [`Progress`], the patience rule of
-//! a restarted solve that every method applies alike.
+//! How a search runs and when it stops: [`Search`] (its budget, [`SearchMode`], whether it
+//! continues the last search — [`Start`] — and the observer of its iterations), and
+//! [`Progress`], the patience rule of a restarted solve that every method applies alike.
 
 use super::goal::Tolerance;
 use super::residual::Residual;
 
-/// How [`Solver::search`](super::Solver::search) decides to stop (besides converging or using up its iterations).
+/// How [`Solver::search`](super::Solver::search) decides to stop (besides converging or using
+/// up its iterations).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SearchMode {
     /// Use the whole budget: the per-frame chase (a stalled chase keeps trying next frame).
@@ -15,6 +17,89 @@ pub enum SearchMode {
     /// Also stop after this many iterations that fail to halve the cost: one attempt of a
     /// restarted solve, where a slow search is better abandoned for a fresh start.
     Patience(usize),
+}
+
+/// Whether a search continues the solver's last one.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Start {
+    /// A new search. A method's memory of its earlier iterations (the step rules of `jt`) is
+    /// dropped; warm-start values that suit any search from the given pose, such as `lm`'s
+    /// damping, are kept ([`Solver::reset`](super::Solver::reset) drops those too).
+    #[default]
+    Fresh,
+    /// The continuation of this solver's last search: the caller passes the pose that search
+    /// returned and the same goals, so that a method with a memory carries it on and a search
+    /// split over several calls (the window's chase, one call a frame) takes the path of one
+    /// longer search. The caller vouches for it; the method still starts afresh when its memory
+    /// has nothing to go on (the last search converged, stalled or took no step, or the goal
+    /// layout changed).
+    Continue,
+}
+
+/// One call of [`Solver::search`](super::Solver::search): at most `max_iterations`
+/// iterations under `mode`, starting as `start` says, and optionally an observer that sees
+/// every iteration.
+pub struct Search<'o> {
+    pub max_iterations: usize,
+    pub mode: SearchMode,
+    pub start: Start,
+    observer: Option<&'o mut dyn FnMut(&Residual)>,
+}
+
+impl std::fmt::Debug for Search<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Search")
+            .field("max_iterations", &self.max_iterations)
+            .field("mode", &self.mode)
+            .field("start", &self.start)
+            .field("observed", &self.observer.is_some())
+            .finish()
+    }
+}
+
+impl<'o> Search<'o> {
+    /// A fresh search of at most `max_iterations` iterations under `mode`, unobserved.
+    #[must_use]
+    pub fn new(max_iterations: usize, mode: SearchMode) -> Self {
+        Self {
+            max_iterations,
+            mode,
+            start: Start::Fresh,
+            observer: None,
+        }
+    }
+
+    /// A per-frame step: a fresh [`SearchMode::Budget`] search of `iterations` iterations.
+    #[must_use]
+    pub fn budget(iterations: usize) -> Self {
+        Self::new(iterations, SearchMode::Budget)
+    }
+
+    /// The same search, starting as `start` says.
+    #[must_use]
+    pub fn starting(self, start: Start) -> Self {
+        Self { start, ..self }
+    }
+
+    /// The same search, showing `observer` every iteration: after each one, the residual of
+    /// the pose the search would return if it stopped there (its best pose so far, for the
+    /// searches that may pass worse ones). It is called exactly once per iteration the report
+    /// counts ([`StepReport::iterations`](super::StepReport::iterations)), the last time with
+    /// the report's residual.
+    #[must_use]
+    pub fn observed(self, observer: &'o mut dyn FnMut(&Residual)) -> Self {
+        Self {
+            observer: Some(observer),
+            ..self
+        }
+    }
+
+    /// Shows the observer (if any) the residual after an iteration.
+    pub(crate) fn observe(&mut self, residual: &Residual) {
+        if let Some(o) = self.observer.as_mut() {
+            o(residual);
+        }
+    }
 }
 
 /// Within this many tolerances of every goal, a [`SearchMode::Patience`] search is not

@@ -9,7 +9,7 @@ use rand::{Rng, SeedableRng};
 use super::goal::{Goal, Tolerance};
 use super::limits;
 use super::residual::Residual;
-use super::search::SearchMode;
+use super::search::{Search, SearchMode};
 use super::{IkError, LevenbergMarquardt, Method};
 use crate::kinematics::{JointKind, Rig};
 
@@ -181,17 +181,20 @@ pub trait Solver {
         self.method().name()
     }
 
-    /// Iterates from `q` (first projected onto the limits) for at most `max_iterations`,
-    /// leaving in `q` the best pose found — never worse than the projected start, never NaN.
+    /// Iterates from `q` (first projected onto the limits) for at most
+    /// `search.max_iterations` under `search.mode`, leaving in `q` the best pose found — never
+    /// worse than the projected start, never NaN — and showing every iteration to the search's
+    /// observer. A method with a memory of its iterations carries it on only when
+    /// `search.start` is [`Start::Continue`](super::Start::Continue).
     fn search(
         &mut self,
         problem: &Problem,
         q: &mut [f64],
-        max_iterations: usize,
-        mode: SearchMode,
+        search: Search<'_>,
     ) -> Result<StepReport, IkError>;
 
-    /// Forgets warm-start state (damping), e.g. before a restart from an unrelated pose.
+    /// Forgets warm-start state (damping) and any memory of earlier searches, e.g. before a
+    /// restart from an unrelated pose.
     fn reset(&mut self);
 
     /// Whether this method can solve `problem` at all (e.g. an analytic two-bone solver needs a
@@ -233,16 +236,30 @@ pub(crate) fn refuse_layered(solver: &'static str, problem: &Problem) -> Result<
     Ok(())
 }
 
-/// One per-frame IK step: at most `iterations` iterations, warm-started from `q`.
+/// One per-frame IK step: at most `iterations` iterations, warm-started from `q`, a fresh
+/// search ([`Start::Fresh`](super::Start::Fresh)), unobserved.
 pub fn step(
     solver: &mut dyn Solver,
     problem: &Problem,
     q: &mut [f64],
     iterations: usize,
 ) -> Result<StepReport, IkError> {
+    step_with(solver, problem, q, Search::budget(iterations))
+}
+
+/// A per-frame step with the caller's [`Search`] (normally [`Search::budget`]): whether it
+/// continues the last frame's search, and an observer that sees every iteration — the window's
+/// chase runs its frame budget as one such call, its residual plot fed by the observer. Checks
+/// the input and the method's [`Solver::check`] first, as [`step`] does.
+pub fn step_with(
+    solver: &mut dyn Solver,
+    problem: &Problem,
+    q: &mut [f64],
+    search: Search<'_>,
+) -> Result<StepReport, IkError> {
     problem.validate(q)?;
     solver.check(problem)?;
-    solver.search(problem, q, iterations, SearchMode::Budget)
+    solver.search(problem, q, search)
 }
 
 /// Random restarts for [`solve`]: until converged, the budget is spent, or (when set) the
@@ -325,7 +342,7 @@ pub fn solve(
     } else {
         SearchMode::Converge
     };
-    let mut report = solver.search(problem, q, max_iterations, mode)?;
+    let mut report = solver.search(problem, q, Search::new(max_iterations, mode))?;
     let mut out = SolveReport {
         residual: report.residual,
         converged: report.converged,
@@ -345,7 +362,7 @@ pub fn solve(
     {
         sample_pose(problem, &best, &mut rng, &mut trial);
         solver.reset();
-        report = solver.search(problem, &mut trial, max_iterations, mode)?;
+        report = solver.search(problem, &mut trial, Search::new(max_iterations, mode))?;
         out.iterations += report.iterations;
         out.searches += 1;
         if report.converged
@@ -467,5 +484,60 @@ fn uniform(rng: &mut SmallRng, lo: f64, hi: f64) -> f64 {
         rng.random_range(lo..=hi)
     } else {
         lo
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::rngs::SmallRng;
+    use rand::{Rng, SeedableRng};
+
+    use super::*;
+    use crate::ik::test_kit::{planar, random_goals, random_pose, random_rig};
+    use crate::ik::Goal;
+
+    /// Every method shows the observer each iteration its report counts, in every mode, the
+    /// last time with the report's residual (what the window's residual plot relies on).
+    #[test]
+    fn the_observer_sees_every_iteration_and_ends_on_the_report() {
+        for method in Method::ALL {
+            let mut rng = SmallRng::seed_from_u64(0x0b5e);
+            let mut ran = 0;
+            for trial in 0..30 {
+                let (rig, goals) = if trial == 0 {
+                    let rig = planar(2, 1.0, None);
+                    (rig, vec![Goal::position(2, DVec3::new(0.3, 1.2, 0.0))])
+                } else {
+                    let n = rng.random_range(3..10);
+                    let rig = random_rig(&mut rng, n, false);
+                    let goals = random_goals(&mut rng, &rig, trial % 2 == 0, 0.3);
+                    (rig, goals)
+                };
+                let problem = Problem::new(&rig, &goals);
+                let mut solver = method.solver();
+                if solver.check(&problem).is_err() {
+                    continue;
+                }
+                let start = random_pose(&mut rng, &rig);
+                for mode in [
+                    SearchMode::Budget,
+                    SearchMode::Converge,
+                    SearchMode::Patience(3),
+                ] {
+                    let mut seen = Vec::new();
+                    let mut observe = |r: &Residual| seen.push(*r);
+                    let search = Search::new(12, mode).observed(&mut observe);
+                    let mut q = start.clone();
+                    let r = solver.search(&problem, &mut q, search).expect("valid");
+                    let name = method.name();
+                    assert_eq!(seen.len(), r.iterations, "{name} trial {trial} {mode:?}");
+                    if let Some(last) = seen.last() {
+                        assert_eq!(*last, r.residual, "{name} trial {trial} {mode:?}");
+                    }
+                }
+                ran += 1;
+            }
+            assert!(ran > 0, "{}: no case ran", method.name());
+        }
     }
 }

@@ -3,8 +3,7 @@
 //! that line up, and the stopping rules (see the module docs of [`super::ccd`]).
 
 use super::residual::Residual;
-use super::search::Progress;
-use super::search::SearchMode;
+use super::search::{Progress, Search, SearchMode};
 use super::solver::{Problem, StepReport};
 
 /// A change counts as a decrease of the cost only beyond this relative rounding margin (so
@@ -43,6 +42,12 @@ const MAX_EXTRAPOLATION: f64 = 1000.0;
 /// Extrapolation factor along steps that line up without shrinking.
 const VALLEY_STEPS: f64 = 4.0;
 
+/// Two iterations' steps line up when the cosine of their angle is above this.
+const ALIGNED: f64 = 0.95;
+
+/// Extrapolations tried (each twice as far as the last) while they help.
+const EXTRAPOLATION_TRIES: usize = 3;
+
 impl Driver {
     pub(super) fn new(non_improving: usize, extrapolate: bool) -> Self {
         Self {
@@ -53,7 +58,8 @@ impl Driver {
     }
 
     /// The iteration loop shared by CCD and FABRIK, from `q` (projected, its FK current in
-    /// `it`, residual `start`). The best pose seen (the start included) ends in `q`. Returns
+    /// `it`, residual `start`), under `search` (whose observer sees the best residual so far
+    /// after every iteration). The best pose seen (the start included) ends in `q`. Returns
     /// the report and whether `it`'s current FK is that of the returned `q`.
     pub(super) fn search_loop(
         &mut self,
@@ -61,9 +67,9 @@ impl Driver {
         it: &mut impl Sweep,
         q: &mut [f64],
         start: Residual,
-        max_iterations: usize,
-        mode: SearchMode,
+        mut search: Search<'_>,
     ) -> (StepReport, bool) {
+        let (max_iterations, mode) = (search.max_iterations, search.mode);
         let tol = &problem.tolerance;
         let mut report = StepReport {
             iterations: 0,
@@ -98,42 +104,7 @@ impl Driver {
                     *d = a - b;
                 }
                 if have_step {
-                    let (mut dot, mut dd, mut pp) = (0.0, 0.0, 0.0);
-                    for (a, b) in self.step.iter().zip(&self.last_step) {
-                        dot += a * b;
-                        dd += a * a;
-                        pp += b * b;
-                    }
-                    let r = dot / pp;
-                    if dot > 0.95 * (dd * pp).sqrt() {
-                        // Steps that line up: if they shrink geometrically, jump to the limit
-                        // of the series, q + d·r/(1 − r); if they do not (a drift along a flat
-                        // valley), try a few steps' worth; while that helps, go twice as far.
-                        let mut s = if r < 1.0 {
-                            (r / (1.0 - r)).min(MAX_EXTRAPOLATION)
-                        } else {
-                            VALLEY_STEPS
-                        };
-                        for _ in 0..3 {
-                            for ((t, a), d) in self.trial.iter_mut().zip(&*q).zip(&self.step) {
-                                *t = a + s * d;
-                            }
-                            super::limits::project(problem.rig, &mut self.trial);
-                            let tr = it.evaluate_trial(problem, &self.trial);
-                            if !(tr.cost < res.cost * (1.0 - DECREASE_EPS)
-                                && self.trial.iter().all(|v| v.is_finite()))
-                            {
-                                break;
-                            }
-                            it.accept_trial();
-                            q.copy_from_slice(&self.trial);
-                            res = tr;
-                            if res.within(tol) {
-                                break;
-                            }
-                            s *= 2.0;
-                        }
-                    }
+                    res = self.extrapolate_along_steps(problem, it, q, res);
                 }
                 std::mem::swap(&mut self.step, &mut self.last_step);
                 have_step = true;
@@ -146,6 +117,7 @@ impl Driver {
             } else {
                 since_best += 1;
             }
+            search.observe(&best);
             if best.within(tol) {
                 report.converged = true;
                 break;
@@ -169,5 +141,55 @@ impl Driver {
         }
         report.residual = best;
         (report, last_is_best)
+    }
+
+    /// When this iteration's step (`step`) and the last one's (`last_step`) line up: if they
+    /// shrink geometrically, the pose at the limit of their series, `q + d·r/(1 − r)`; if they
+    /// do not (a drift along a flat valley), a few steps' worth; while that helps, twice as far.
+    /// Each trial is projected onto the limits and kept (in `q`, its FK current in `it`) only
+    /// if it lowers the cost of `res`, the residual of `q`. Returns the residual of `q`.
+    fn extrapolate_along_steps(
+        &mut self,
+        problem: &Problem,
+        it: &mut impl Sweep,
+        q: &mut [f64],
+        mut res: Residual,
+    ) -> Residual {
+        let (mut dot, mut dd, mut pp) = (0.0, 0.0, 0.0);
+        for (a, b) in self.step.iter().zip(&self.last_step) {
+            dot += a * b;
+            dd += a * a;
+            pp += b * b;
+        }
+        let r = dot / pp;
+        let aligned = dot > ALIGNED * (dd * pp).sqrt();
+        if !aligned {
+            return res;
+        }
+        let mut s = if r < 1.0 {
+            (r / (1.0 - r)).min(MAX_EXTRAPOLATION)
+        } else {
+            VALLEY_STEPS
+        };
+        for _ in 0..EXTRAPOLATION_TRIES {
+            for ((t, a), d) in self.trial.iter_mut().zip(&*q).zip(&self.step) {
+                *t = a + s * d;
+            }
+            crate::ik::limits::project(problem.rig, &mut self.trial);
+            let tr = it.evaluate_trial(problem, &self.trial);
+            if !(tr.cost < res.cost * (1.0 - DECREASE_EPS)
+                && self.trial.iter().all(|v| v.is_finite()))
+            {
+                break;
+            }
+            it.accept_trial();
+            q.copy_from_slice(&self.trial);
+            res = tr;
+            if res.within(&problem.tolerance) {
+                break;
+            }
+            s *= 2.0;
+        }
+        res
     }
 }

@@ -4,8 +4,9 @@
 
 use glam::DVec3;
 use ik_playground::ik::{
-    solve, Goal, JacobianTranspose, JtSettings, JtStepRule, PinvSettings, Problem, PseudoInverse,
-    SdlsSettings, SearchMode, SelectivelyDampedLeastSquares, SolveOptions, Solver,
+    solve, step_with, Goal, JacobianTranspose, JtSettings, JtStepRule, PinvSettings, Problem,
+    PseudoInverse, Residual, SdlsSettings, Search, SelectivelyDampedLeastSquares, SolveOptions,
+    Solver, Start,
 };
 use ik_playground::kinematics::{forward_kinematics, Joint, JointKind, Limits, Rig, Trs};
 use rand::rngs::SmallRng;
@@ -186,7 +187,7 @@ fn the_clamping_loop_lets_the_free_joints_make_up_for_a_limited_one() {
             });
             let mut q = start.to_vec();
             let r = s
-                .search(&p, &mut q, 1, SearchMode::Budget)
+                .search(&p, &mut q, Search::budget(1))
                 .expect("valid input");
             assert!(q[0] <= lim.hi && q[0] >= lim.lo);
             r.residual.cost
@@ -281,11 +282,10 @@ impl Solver for Recording {
         &mut self,
         problem: &Problem,
         q: &mut [f64],
-        max_iterations: usize,
-        mode: SearchMode,
+        search: Search<'_>,
     ) -> Result<ik_playground::ik::StepReport, ik_playground::ik::IkError> {
-        self.caps.push(max_iterations);
-        self.inner.search(problem, q, max_iterations, mode)
+        self.caps.push(search.max_iterations);
+        self.inner.search(problem, q, search)
     }
     fn reset(&mut self) {
         self.inner.reset();
@@ -410,10 +410,12 @@ fn the_averaged_non_monotone_search_keeps_sdls_out_of_a_limit_corner() {
     assert!(default.converged, "{default:?}");
 }
 
-/// `jt`'s step rules remember the last steps; that memory carries over between calls of
-/// `step` that continue one another, so the window's chase — single-iteration steps, so that the
-/// residual plot sees each — takes the same path as one longer search; moving a goal starts it
-/// afresh. (Without it every single-iteration step would be plain steepest descent.)
+/// `jt`'s step rules remember the last steps; that memory carries over between calls that the
+/// caller says continue one another (`Start::Continue`), so that a search split over several
+/// calls — the window's chase, one call a frame — takes the same path as one longer search; a
+/// fresh start (plain `step`, or a moved goal) forgets it. (Without it every single-iteration
+/// step would be plain steepest descent.) The observer of the longer search sees each of its
+/// iterations, the last one with the report's residual.
 #[test]
 fn single_iteration_jt_steps_follow_one_longer_search() {
     let rig = planar(&[1.0, 0.6, 0.4, 0.25, 0.15, 0.1], &[None; 6]);
@@ -429,27 +431,51 @@ fn single_iteration_jt_steps_follow_one_longer_search() {
         let p = Problem::new(&rig, &goal);
         let start = [0.2, 0.4, -0.3, 0.1, 0.3, -0.2];
         let mut long = start.to_vec();
-        let one = ik_playground::ik::step(&mut jt(rule), &p, &mut long, 6).expect("valid");
+        let mut seen = Vec::new();
+        let mut observe = |r: &Residual| seen.push(r.cost);
+        let one = step_with(
+            &mut jt(rule),
+            &p,
+            &mut long,
+            Search::budget(6).observed(&mut observe),
+        )
+        .expect("valid");
         assert_eq!(one.iterations, 6, "{rule:?}: {one:?}");
+        assert_eq!(seen.len(), 6, "{rule:?}: {seen:?}");
+        assert_eq!(seen.last(), Some(&one.residual.cost), "{rule:?}");
+        assert!(seen.windows(2).all(|w| w[1] <= w[0]), "{rule:?}: {seen:?}");
         let mut solver = jt(rule);
         let mut short = start.to_vec();
-        for _ in 0..6 {
-            ik_playground::ik::step(&mut solver, &p, &mut short, 1).expect("valid");
+        for i in 0..6 {
+            let start = if i == 0 {
+                Start::Fresh
+            } else {
+                Start::Continue
+            };
+            step_with(
+                &mut solver,
+                &p,
+                &mut short,
+                Search::budget(1).starting(start),
+            )
+            .expect("valid");
         }
         for (a, b) in long.iter().zip(&short) {
             assert!((a - b).abs() < 1e-12, "{rule:?}: {long:?} vs {short:?}");
         }
-        // the model step alone (memory lost at every call) ends elsewhere
+        // the same solver told that every call is a fresh start: the model step alone (memory
+        // lost at every call) ends elsewhere
         let mut forgetful = start.to_vec();
+        let mut solver_fresh = jt(rule);
         for _ in 0..6 {
-            ik_playground::ik::step(&mut jt(rule), &p, &mut forgetful, 1).expect("valid");
+            ik_playground::ik::step(&mut solver_fresh, &p, &mut forgetful, 1).expect("valid");
         }
         let apart = long
             .iter()
             .zip(&forgetful)
             .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
         assert!(apart > 1e-6, "{rule:?}: no memory made no difference");
-        // a moved goal: the next step starts afresh, as a new search would
+        // a moved goal: the caller starts afresh, and the step is a new search's
         let moved = [Goal::position(
             3,
             tip(&rig, &[1.7, -1.0, 0.9, 0.2, -0.5, 0.8]),
@@ -457,7 +483,13 @@ fn single_iteration_jt_steps_follow_one_longer_search() {
         let p2 = Problem::new(&rig, &moved);
         let mut fresh = short.clone();
         ik_playground::ik::step(&mut jt(rule), &p2, &mut fresh, 1).expect("valid");
-        ik_playground::ik::step(&mut solver, &p2, &mut short, 1).expect("valid");
+        step_with(
+            &mut solver,
+            &p2,
+            &mut short,
+            Search::budget(1).starting(Start::Fresh),
+        )
+        .expect("valid");
         assert_eq!(fresh, short, "{rule:?}");
     }
 }

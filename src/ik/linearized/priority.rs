@@ -313,7 +313,7 @@ mod tests {
     use crate::ik::goal::Goal;
     use crate::ik::linearized::{run_direction_method, DirectionSearch, NonMonotone};
     use crate::ik::residual::level_floor;
-    use crate::ik::search::SearchMode;
+    use crate::ik::search::Search;
     use crate::ik::solver::Problem;
     use crate::ik::test_kit::planar;
     use glam::DVec3;
@@ -336,8 +336,6 @@ mod tests {
         let mut most = 0;
         for _frame in 0..50 {
             let how = DirectionSearch {
-                max_iterations: 8,
-                mode: SearchMode::Budget,
                 max_step: 0.5,
                 backtracks: 16,
                 clamping_loop: true,
@@ -352,7 +350,8 @@ mod tests {
                 rest_gain: 0.1,
                 met_below: level_floor(&problem.tolerance),
             };
-            run_direction_method(&mut slot, &problem, &mut q, how, 1.0, |ws| {
+            let search = Search::budget(8);
+            run_direction_method(&mut slot, &problem, &mut q, search, how, 1.0, |ws| {
                 ws.prioritized_direction(&opts)
             })
             .expect("valid");

@@ -6,7 +6,7 @@ use super::linearize::LinearizeOptions;
 use super::workspace::{Fallback, JacobianWorkspace};
 use crate::ik::goal::Tolerance;
 use crate::ik::residual::Residual;
-use crate::ik::search::{Progress, SearchMode};
+use crate::ik::search::{Progress, Search, SearchMode};
 use crate::ik::solver::{Problem, StepReport};
 use crate::ik::IkError;
 
@@ -35,6 +35,7 @@ pub(crate) fn run_direction_method(
     slot: &mut Option<JacobianWorkspace>,
     problem: &Problem,
     q: &mut [f64],
+    search: Search<'_>,
     how: DirectionSearch,
     orientation_weight: f64,
     direction: impl FnMut(&mut JacobianWorkspace) -> bool,
@@ -48,17 +49,16 @@ pub(crate) fn run_direction_method(
         ws,
         problem,
         q,
+        search,
         how,
         orientation_weight,
         direction,
     ))
 }
 
-/// Budget and stopping rules of [`search_along_directions`].
+/// How a direction method searches along its directions ([`search_along_directions`]).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct DirectionSearch {
-    pub max_iterations: usize,
-    pub mode: SearchMode,
     /// Largest change of any pose entry in one iteration.
     pub max_step: f64,
     /// Halvings of a step that does not lower the cost, before giving up.
@@ -177,6 +177,7 @@ pub(crate) fn search_along_directions(
     ws: &mut JacobianWorkspace,
     problem: &Problem,
     q: &mut [f64],
+    mut search: Search<'_>,
     how: DirectionSearch,
     ow: f64,
     mut direction: impl FnMut(&mut JacobianWorkspace) -> bool,
@@ -186,10 +187,12 @@ pub(crate) fn search_along_directions(
     if !work && !relax {
         return report;
     }
-    let mut descent = Descent::new(ws, problem, q, how, ow, report.residual);
-    while report.iterations < how.max_iterations {
+    let mut descent = Descent::new(ws, problem, q, how, search.mode, ow, report.residual);
+    while report.iterations < search.max_iterations {
         report.iterations += 1;
-        match descent.iterate(ws, problem, q, &mut direction) {
+        let flow = descent.iterate(ws, problem, q, &mut direction);
+        search.observe(&descent.outcome());
+        match flow {
             Flow::Go => {}
             Flow::Stalled => {
                 report.stalled = !descent.res.within(&descent.tol);
@@ -233,6 +236,7 @@ enum Flow {
 /// What a direction search carries from one iteration to the next.
 struct Descent {
     how: DirectionSearch,
+    mode: SearchMode,
     ow: f64,
     opts: LinearizeOptions,
     tol: Tolerance,
@@ -259,6 +263,7 @@ impl Descent {
         problem: &Problem,
         q: &[f64],
         how: DirectionSearch,
+        mode: SearchMode,
         ow: f64,
         start: Residual,
     ) -> Self {
@@ -266,7 +271,7 @@ impl Descent {
         // A budgeted step (the per-frame chase, `track`) is monotone: it must settle where a
         // goal is out of reach, where a non-monotone search keeps trading tiny rises for
         // tinier falls and creeps on for hundreds of frames.
-        let budgeted = matches!(how.mode, SearchMode::Budget);
+        let budgeted = matches!(mode, SearchMode::Budget);
         let rule = if budgeted || problem.layered() || how.rest_bias || !how.nonmonotone.active() {
             NonMonotone::Off
         } else {
@@ -280,6 +285,7 @@ impl Descent {
         }
         Self {
             how,
+            mode,
             ow,
             opts: LinearizeOptions {
                 orientation_weight: ow,
@@ -298,6 +304,16 @@ impl Descent {
             creeping: 0,
             relaxed,
             greedy: problem.layered() || how.rest_bias,
+        }
+    }
+
+    /// The residual of the pose the search would end on if it stopped now: the current one, or
+    /// for a non-monotone search outside the tolerance the best it saw.
+    fn outcome(&self) -> Residual {
+        if self.relaxed && !self.res.within(&self.tol) && self.best.cost < self.res.cost {
+            self.best
+        } else {
+            self.res
         }
     }
 
@@ -340,7 +356,7 @@ impl Descent {
         if self.res.within(&self.tol) && (!self.how.rest_bias || t * biggest < REST_SETTLED_STEP) {
             return Flow::Converged;
         }
-        if self.progress.stalled(&self.res, &self.tol, self.how.mode) {
+        if self.progress.stalled(&self.res, &self.tol, self.mode) {
             return Flow::Stalled;
         }
         Flow::Go
@@ -614,8 +630,6 @@ mod tests {
             let mut q = vec![0.0, 3.0];
             let mut k = 0;
             let how = DirectionSearch {
-                max_iterations: 3,
-                mode: SearchMode::Converge,
                 max_step: 10.0,
                 backtracks: 0,
                 clamping_loop: false,
@@ -623,7 +637,8 @@ mod tests {
                 rest_bias: false,
                 nonmonotone,
             };
-            let r = run_direction_method(&mut slot, &problem, &mut q, how, 1.0, |ws| {
+            let search = Search::new(3, SearchMode::Converge);
+            let r = run_direction_method(&mut slot, &problem, &mut q, search, how, 1.0, |ws| {
                 let to = path[k.min(path.len() - 1)];
                 k += 1;
                 for (d, (t, now)) in ws.dq.iter_mut().zip(to.iter().zip(&ws.q_trial)) {
@@ -678,8 +693,6 @@ mod tests {
         let mut q = vec![3.0];
         let mut k = 0;
         let how = DirectionSearch {
-            max_iterations: path.len(),
-            mode,
             max_step: 10.0,
             backtracks: 0,
             clamping_loop: false,
@@ -687,7 +700,8 @@ mod tests {
             rest_bias: false,
             nonmonotone: rule,
         };
-        let r = run_direction_method(&mut slot, &problem, &mut q, how, 1.0, |ws| {
+        let search = Search::new(path.len(), mode);
+        let r = run_direction_method(&mut slot, &problem, &mut q, search, how, 1.0, |ws| {
             ws.dq[0] = path[k.min(path.len() - 1)] - ws.q_trial[0];
             k += 1;
             true

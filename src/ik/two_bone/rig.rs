@@ -12,10 +12,14 @@ use crate::ik::frame::{frame_rotation, frame_similar};
 use crate::ik::goal::Goal;
 use crate::ik::limits::{ball_within, limit_ball, limit_revolute};
 use crate::ik::residual::{goal_cost, Residual};
-use crate::ik::search::SearchMode;
+use crate::ik::search::Search;
 use crate::ik::solver::{Problem, Solver, StepReport};
 use crate::ik::IkError;
 use crate::kinematics::{forward_kinematics_frames, so3, BallLimits, JointKind, Limits, Rig};
+
+/// Relative difference of two elbows' distances from the pole within which the pole does not
+/// choose between them (the smaller change of the mid angle does).
+const POLE_TIE: f64 = 1e-9;
 
 /// The chain [`TwoBoneSolver`] moves, as joint indices of the rig.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -76,7 +80,7 @@ struct Candidate {
 /// below a pin "mid" joint and a ball, free or parallel-pin "root" joint above it.
 ///
 /// One iteration is one analytic solve; [`Solver::search`] returns after it in every
-/// [`SearchMode`], with a pose within limits, never NaN, and never worse than the start.
+/// [`SearchMode`](crate::ik::SearchMode), with a pose within limits, never NaN, and never worse than the start.
 ///
 /// # Chain selection (the rig solver)
 ///
@@ -565,8 +569,7 @@ impl Solver for TwoBoneSolver {
         &mut self,
         problem: &Problem,
         q: &mut [f64],
-        max_iterations: usize,
-        _mode: SearchMode,
+        mut search: Search<'_>,
     ) -> Result<StepReport, IkError> {
         problem.validate(q)?;
         let r = resolve(problem)?;
@@ -580,7 +583,7 @@ impl Solver for TwoBoneSolver {
             converged: start.within(&problem.tolerance),
             stalled: false,
         };
-        if report.converged || max_iterations == 0 {
+        if report.converged || search.max_iterations == 0 {
             report.stalled = !report.converged;
             return Ok(report);
         }
@@ -603,7 +606,7 @@ impl Solver for TwoBoneSolver {
                 let key = |c: &Candidate| (pole_distance(c), c.mid_change);
                 let (k0, k1) = (key(&cands[0]), key(&cands[1]));
                 // a pole decides unless both elbows are (all but) equally close to it
-                let tie = (k0.0 - k1.0).abs() <= 1e-9 * k0.0.max(k1.0).max(1e-300);
+                let tie = (k0.0 - k1.0).abs() <= POLE_TIE * k0.0.max(k1.0).max(1e-300);
                 let first = if tie { k0.1 <= k1.1 } else { k0.0 < k1.0 };
                 usize::from(!first)
             }
@@ -616,6 +619,7 @@ impl Solver for TwoBoneSolver {
         }
         report.converged = report.residual.within(&problem.tolerance);
         report.stalled = !report.converged;
+        search.observe(&report.residual);
         Ok(report)
     }
 }
@@ -625,6 +629,7 @@ mod tests {
     use super::*;
     use crate::ik::test_kit::unsupported_reason;
     use crate::ik::two_bone::NAME;
+    use crate::ik::SearchMode;
     use crate::ik::{limits::within_limits, solve, step, Goal, SolveOptions};
     use crate::kinematics::{forward_kinematics, Joint, Trs};
     use rand::rngs::SmallRng;
@@ -689,7 +694,9 @@ mod tests {
     }
 
     fn search_once(solver: &mut TwoBoneSolver, problem: &Problem, q: &mut [f64]) -> StepReport {
-        let r = solver.search(problem, q, 10, SearchMode::Converge).unwrap();
+        let r = solver
+            .search(problem, q, Search::new(10, SearchMode::Converge))
+            .unwrap();
         assert!(q.iter().all(|v| v.is_finite()), "{q:?}");
         assert!(within_limits(problem.rig, q, 1e-9), "{q:?}");
         r
@@ -1059,7 +1066,7 @@ mod tests {
         let p = Problem::new(&rig, &goal);
         let mut q = vec![0.1, 0.2];
         let e = TwoBoneSolver::new()
-            .search(&p, &mut q, 1, SearchMode::Budget)
+            .search(&p, &mut q, Search::budget(1))
             .unwrap_err();
         assert!(unsupported_reason(NAME, e).contains("'j1' to 'j2' has zero length"));
         assert_eq!(q, vec![0.1, 0.2]);
