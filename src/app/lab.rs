@@ -1,7 +1,7 @@
 //! The solver lab: what the lab views compute, apart from how they are drawn.
 //!
-//! * [`ResidualHistory`] — the chase's residual, one entry per iteration (the app runs the
-//!   frame's budget as single-iteration [`ik::step`] calls and records each).
+//! * [`ResidualHistory`] — the chase's residual, one entry per iteration (the chase's search
+//!   records each through its observer, [`ik::Search::observed`]).
 //! * [`run_race`] — every method of [`Method::ALL`] from the same start towards the same goals,
 //!   on copies of the document's pose, with a timed [`ik::solve`] per method.
 //! * [`JacobianAnalysis`] — the Jacobian of the current goals at the current pose, its singular

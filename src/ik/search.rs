@@ -94,8 +94,9 @@ impl<'o> Search<'o> {
         }
     }
 
-    /// Shows the observer (if any) the residual after an iteration.
-    pub(crate) fn observe(&mut self, residual: &Residual) {
+    /// Shows the observer (if any) the residual after an iteration: what every
+    /// [`Solver::search`](super::Solver::search) calls once per iteration it counts.
+    pub fn observe(&mut self, residual: &Residual) {
         if let Some(o) = self.observer.as_mut() {
             o(residual);
         }
