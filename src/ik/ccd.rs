@@ -22,7 +22,7 @@
 //!   the SVD of `M`, pulled towards the identity by `10⁻⁷·Σω|a||b|` so that free directions —
 //!   the twist about a single effector's line — stay where they are), applied in the joint
 //!   frame as `exp(v) ← exp(δ)·exp(v)`, then projected onto the swing cone and twist range with
-//!   [`limit_ball`].
+//!   [`limit_ball`](super::limits::limit_ball).
 //! * **free** — the weighted rigid fit (Kabsch about the centroids): rotation as for a ball,
 //!   translation to match the centroids.
 //!

@@ -76,7 +76,7 @@ impl Layout {
 }
 
 /// Joints the goals depend on (every effector and its ancestors), increasing: an
-/// ancestor-closed list for [`forward_subset`].
+/// ancestor-closed list for [`forward_subset`](crate::kinematics::fk::forward_subset).
 pub(super) fn effector_ancestors(rig: &Rig, goals: &[Goal]) -> Vec<usize> {
     let mut mark = vec![false; rig.len()];
     for g in goals {

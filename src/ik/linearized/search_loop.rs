@@ -159,20 +159,11 @@ impl Reference {
 /// The loop of the methods that compute a direction and then search along it: linearise
 /// (orientation errors weighted by `ow`, no limit weighting or column scaling, the Gram matrix
 /// only if `direction` reads it), let `direction` fill `ws.dq` (tangent units; return `false`
-/// when it has none), clamp it to `max_step`, and halve it until the cost drops (at most
-/// `backtracks` times; with a [`NonMonotone`] rule, until it drops below that rule's reference
-/// cost). A direction that nowhere lowers the cost ends the search as stalled (the pose is
-/// kept; a non-monotone search ends on the best pose it saw), so `step` never makes the pose
-/// worse.
-
-/// The loop of the methods that compute a direction and then search along it: linearise
-/// (orientation errors weighted by `ow`, no limit weighting or column scaling, the Gram matrix
-/// only if `direction` reads it), let `direction` fill `ws.dq` (tangent units; return `false`
 /// when it has none), run the clamping loop if asked, clamp `dq` to `max_step`, and halve it
 /// until the cost drops (at most `backtracks` times; with a [`NonMonotone`] rule, until it
 /// drops below that rule's reference cost). A direction that nowhere lowers the cost ends the
 /// search as stalled (the pose is kept; a non-monotone search ends on the best pose it saw),
-/// so `step` never makes the pose worse.
+/// so `step` never makes the pose worse. `search`'s observer sees every iteration.
 pub(crate) fn search_along_directions(
     ws: &mut JacobianWorkspace,
     problem: &Problem,

@@ -467,7 +467,7 @@ fn fit_pin(want: f64, limits: Option<Limits>) -> (f64, bool) {
     }
 }
 
-/// The two candidate poses from `q` (within limits; solution order as in [`TwoBoneOutput`]).
+/// The two candidate poses from `q` (within limits; solution order as in [`TwoBoneOutput`](super::TwoBoneOutput)).
 fn candidates(
     pole: Option<DVec3>,
     rig: &Rig,
