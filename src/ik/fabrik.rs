@@ -34,7 +34,7 @@
 //! After every iteration the pose is an exact FK pose of the rig inside every limit (the
 //! positions of the backward pass are only targets). Locked joints never move. The search keeps
 //! the best pose seen and returns it — FABRIK is not a descent method; under joint constraints
-//! an iteration can raise the cost, so [`SearchMode::Converge`] stops only after
+//! an iteration can raise the cost, so [`SearchMode::Converge`](super::SearchMode::Converge) stops only after
 //! [`Fabrik::non_improving`] iterations in a row without a new best — and it extrapolates along
 //! the last two iterations when they line up, as [`super::Ccd`] does.
 //!
@@ -45,11 +45,14 @@
 
 use glam::{DAffine3, DMat3, DVec3};
 
-use super::ccd::{
-    effector_ancestors, outer, proper_rotation, propose, residual, Driver, Fit, JointFrame, Layout,
-    Motion, MovingJoint, Sweep,
+use super::chain::{
+    effector_ancestors, outer, propose, Fit, JointFrame, Layout, Motion, MovingJoint,
 };
-use super::solver::{Problem, Residual, SearchMode, Solver, StepReport};
+use super::frame::proper_rotation;
+use super::residual::{residual_at, Residual};
+use super::search::Search;
+use super::solver::{Problem, Solver, StepReport};
+use super::sweep::{Driver, Sweep};
 use super::IkError;
 use crate::kinematics::fk::{eval_joint, forward_subset};
 use crate::kinematics::Limits;
@@ -89,7 +92,7 @@ impl std::ops::AddAssign for Sums {
 
 /// Buffers for one goal layout, reused across iterations and calls.
 #[derive(Debug)]
-struct Workspace {
+struct FabrikWorkspace {
     layout: Layout,
     /// Joints of the chain tree (the effectors and their ancestors), increasing: the first
     /// nodes, and what forward kinematics evaluates.
@@ -157,7 +160,7 @@ enum Bone {
     Free,
 }
 
-impl Workspace {
+impl FabrikWorkspace {
     fn new(problem: &Problem) -> Self {
         let rig = problem.rig;
         let nodes = effector_ancestors(rig, problem.goals);
@@ -219,35 +222,7 @@ impl Workspace {
                 _ => Bone::Rigid,
             })
             .collect();
-        // The bone parent(c) → c turns rigidly with the nearest pin at or above the parent when
-        // only prisms, fixed or locked joints lie in between (and c's origin is rigid in its
-        // parent's frame).
-        let hinge = (0..n)
-            .map(|c| {
-                if parent[c] == NONE || matches!(bone[c], Bone::Prism { .. } | Bone::Free) {
-                    return None;
-                }
-                let mut x = parent[c];
-                loop {
-                    match moving[x].map(|m| m.motion) {
-                        Some(Motion::Pin { axis, .. }) => {
-                            return moving[x].map(|m| Hinge {
-                                node: x,
-                                axis,
-                                similar: m.similar,
-                            });
-                        }
-                        Some(Motion::Ball { .. } | Motion::Free) => return None,
-                        Some(Motion::Prism { .. }) | None => {
-                            if parent[x] == NONE {
-                                return None;
-                            }
-                            x = parent[x];
-                        }
-                    }
-                }
-            })
-            .collect();
+        let hinge = hinges(&parent, &bone, &moving);
         let size: f64 = nodes
             .iter()
             .map(|&j| rig.joint(j).rest.translation.length())
@@ -434,6 +409,38 @@ impl Workspace {
     }
 }
 
+/// Per node `c`: the pin that turns the bone `parent(c) → c` rigidly — the nearest pin at or
+/// above the parent when only prisms, fixed or locked joints lie in between (and `c`'s origin
+/// is rigid in its parent's frame).
+fn hinges(parent: &[usize], bone: &[Bone], moving: &[Option<MovingJoint>]) -> Vec<Option<Hinge>> {
+    (0..parent.len())
+        .map(|c| {
+            if parent[c] == NONE || matches!(bone[c], Bone::Prism { .. } | Bone::Free) {
+                return None;
+            }
+            let mut x = parent[c];
+            loop {
+                match moving[x].map(|m| m.motion) {
+                    Some(Motion::Pin { axis, .. }) => {
+                        return moving[x].map(|m| Hinge {
+                            node: x,
+                            axis,
+                            similar: m.similar,
+                        });
+                    }
+                    Some(Motion::Ball { .. } | Motion::Free) => return None,
+                    Some(Motion::Prism { .. }) | None => {
+                        if parent[x] == NONE {
+                            return None;
+                        }
+                        x = parent[x];
+                    }
+                }
+            }
+        })
+        .collect()
+}
+
 /// The fit of the nodes of a subtree (sums `s`, relative to `origin`) onto their backward-pass
 /// positions for a joint whose transform is now `joint`, after the subtree has moved rigidly by
 /// `moved_by` (in world coordinates) since the sums were taken.
@@ -449,13 +456,13 @@ fn carried_fit(s: &Sums, moved_by: DAffine3, origin: DVec3, joint: DAffine3) -> 
     Fit::from_sums(m, s.w, sx - o * s.w, s.b - o * s.w)
 }
 
-impl Sweep for Workspace {
+impl Sweep for FabrikWorkspace {
     fn sweep(&mut self, problem: &Problem, q: &mut [f64]) -> (Residual, bool) {
         self.backward(problem, q);
         let origin = self.world[self.nodes[0]].translation;
         self.sum_subtrees(origin);
         let moved = self.forward(problem, q, origin);
-        (residual(problem, &self.world, 1.0), moved)
+        (residual_at(problem, &self.world, 1.0), moved)
     }
 
     fn evaluate_trial(&mut self, problem: &Problem, q: &[f64]) -> Residual {
@@ -466,7 +473,7 @@ impl Sweep for Workspace {
             &mut self.world_trial,
             &mut self.frames_trial,
         );
-        residual(problem, &self.world_trial, 1.0)
+        residual_at(problem, &self.world_trial, 1.0)
     }
 
     fn accept_trial(&mut self) {
@@ -479,14 +486,14 @@ impl Sweep for Workspace {
 /// only: [`Solver::check`] refuses pose goals.
 #[derive(Debug)]
 pub struct Fabrik {
-    /// In [`SearchMode::Converge`] and [`SearchMode::Patience`]: stop after this many
+    /// In [`SearchMode::Converge`](super::SearchMode::Converge) and [`SearchMode::Patience`](super::SearchMode::Patience): stop after this many
     /// iterations in a row without a new best pose (FABRIK's cost is not monotone under joint
     /// constraints, so one bad iteration is not yet a stall).
     pub non_improving: usize,
     /// Extrapolate along the last two iterations when their steps line up and shrink (on by
     /// default; see [`super::Ccd`]).
     pub extrapolate: bool,
-    ws: Option<Workspace>,
+    ws: Option<FabrikWorkspace>,
     driver: Driver,
 }
 
@@ -554,13 +561,12 @@ impl Solver for Fabrik {
         &mut self,
         problem: &Problem,
         q: &mut [f64],
-        max_iterations: usize,
-        mode: SearchMode,
+        search: Search<'_>,
     ) -> Result<StepReport, IkError> {
         problem.validate(q)?;
         self.check(problem)?;
         if !self.ws.as_ref().is_some_and(|w| w.layout.matches(problem)) {
-            self.ws = Some(Workspace::new(problem));
+            self.ws = Some(FabrikWorkspace::new(problem));
         }
         let Some(ws) = self.ws.as_mut() else {
             unreachable!("workspace was just created")
@@ -572,7 +578,7 @@ impl Solver for Fabrik {
             ws.world_q.extend_from_slice(q);
             ws.world_valid = true;
         }
-        let start = residual(problem, &ws.world, 1.0);
+        let start = residual_at(problem, &ws.world, 1.0);
         if ws.moving.iter().all(Option::is_none) {
             let converged = start.within(&problem.tolerance);
             return Ok(StepReport {
@@ -585,9 +591,7 @@ impl Solver for Fabrik {
         ws.weigh(problem);
         self.driver.non_improving = self.non_improving.max(1);
         self.driver.extrapolate = self.extrapolate;
-        let (report, current) =
-            self.driver
-                .search_loop(problem, ws, q, start, max_iterations, mode);
+        let (report, current) = self.driver.search_loop(problem, ws, q, start, search);
         ws.world_q.clear();
         ws.world_q.extend_from_slice(q);
         ws.world_valid = current;
@@ -597,8 +601,8 @@ impl Solver for Fabrik {
 
 #[cfg(test)]
 mod tests {
-    use super::super::ccd::testkit::*;
     use super::*;
+    use crate::ik::test_kit::*;
     use crate::ik::{self, limits, Goal, SolveOptions};
     use crate::kinematics::{BallLimits, Joint, JointKind, Rig, Trs};
     use glam::DQuat;
@@ -631,7 +635,7 @@ mod tests {
             ik::solve(fabrik().as_mut(), &p, &mut q, &SolveOptions::default())
                 .expect_err("pose goal"),
             Fabrik::default()
-                .search(&p, &mut q, 4, SearchMode::Budget)
+                .search(&p, &mut q, Search::budget(4))
                 .expect_err("pose goal"),
         ] {
             let IkError::Unsupported { solver, reason } = &err else {
@@ -786,7 +790,7 @@ mod tests {
 
     #[test]
     fn seven_dof_arm_reaches_positions() {
-        let rig = crate::io::builtin::generate("arm7").expect("built-in arm7");
+        let rig = arm7();
         let flange = rig.find("flange").expect("flange");
         reaches_reachable_goals(fabrik, &rig, &[flange], false, 7, 20);
     }
@@ -797,7 +801,7 @@ mod tests {
         for effectors in [&[4, 8][..], &[4, 8, 12], &[4, 8, 12, 14]] {
             reaches_reachable_goals(fabrik, &rig, effectors, false, 9, 10);
         }
-        let human = crate::io::builtin::generate("humanoid").expect("built-in humanoid");
+        let human = humanoid();
         let ids: Vec<usize> = ["hand_l", "hand_r", "foot_l", "foot_r"]
             .iter()
             .map(|n| human.find(n).expect("joint"))

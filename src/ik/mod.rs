@@ -1,13 +1,28 @@
 //! Inverse kinematics: goals, solvers, joint limits, the per-frame step and solve-to-convergence.
 //!
 //! * [`step`] — a fixed iteration budget, for the per-frame chase: returns a pose at least as good
-//!   as the one it was given (after projecting it onto the limits), never NaN.
+//!   as the one it was given (after projecting it onto the limits), never NaN. [`step_with`]
+//!   takes a [`Search`]: whether the step continues the last one ([`Start`]), and an observer
+//!   that sees every iteration's residual.
 //! * [`solve`] — iterate to convergence, optionally with random restarts inside a time budget.
+//!
+//! # The clamping loop
+//!
+//! The Jacobian methods keep joint limits as an active set: a limited joint that sits at a bound
+//! and that the descent pushes outwards is frozen before the direction is computed. The
+//! clamping loop (Baerlocher & Boulic 2004; `clamping_loop` in the settings of `dls`, `jt`,
+//! `pinv` and `sdls`) goes one step further: a joint at a limit that the computed step would
+//! push further out is frozen and the step computed again without it, so that the other joints
+//! make up for it instead of the projection onto the limits bending the step. Each round
+//! freezes a joint that was not frozen, so the loop ends within as many rounds as there are
+//! joints.
 
 pub mod body;
 mod ccd;
+mod chain;
 mod dls;
 mod fabrik;
+mod frame;
 mod goal;
 mod jt;
 pub mod limits;
@@ -15,9 +30,14 @@ mod linearized;
 mod lm;
 mod method;
 mod pinv;
+mod residual;
 mod sdls;
+mod search;
 mod solver;
 pub(crate) mod svd;
+mod sweep;
+#[cfg(test)]
+mod test_kit;
 mod two_bone;
 
 /// Rig units per radian that weigh an orientation error like a position error of the same
@@ -35,10 +55,12 @@ pub use jt::{JacobianTranspose, JtSettings, JtStepRule};
 pub use lm::{LevenbergMarquardt, LmSettings};
 pub use method::Method;
 pub use pinv::{PinvSettings, PseudoInverse};
+pub use residual::{evaluate, Residual, LEVELS};
 pub use sdls::{SdlsSettings, SelectivelyDampedLeastSquares};
+pub use search::{Search, SearchMode, Start};
 pub use solver::{
-    evaluate, perturb_pose, sample_pose, solve, step, Problem, Residual, Restarts, SearchMode,
-    SolveOptions, SolveReport, Solver, SolverParams, StepReport, LEVELS,
+    perturb_pose, sample_pose, solve, step, step_with, Problem, Restarts, SolveOptions,
+    SolveReport, Solver, SolverParams, StepReport,
 };
 pub use two_bone::{
     RootJoint, TwoBone, TwoBoneChain, TwoBoneOutput, TwoBoneSolution, TwoBoneSolver,

@@ -9,9 +9,12 @@
 use nalgebra::DVector;
 
 use super::linearized::{
-    run_direction_method, DirectionSearch, NonMonotone, PriorityOptions, Workspace,
+    run_direction_method, DirectionSearch, JacobianWorkspace, NonMonotone, PriorityOptions,
+    BACKTRACKS, LAYERED_BACKTRACKS,
 };
-use super::solver::{level_floor, Problem, SearchMode, Solver, StepReport};
+use super::residual::level_floor;
+use super::search::Search;
+use super::solver::{Problem, Solver, StepReport};
 use super::IkError;
 
 /// Tuning of [`PseudoInverse`].
@@ -26,8 +29,7 @@ pub struct PinvSettings {
     pub max_step: f64,
     /// Gain of the null-space secondary task (0 = none).
     pub null_space_gain: f64,
-    /// The clamping loop: a joint at a limit that a step would push further out is frozen and
-    /// the step computed again without it (Baerlocher & Boulic 2004).
+    /// Run [the clamping loop](crate::ik#the-clamping-loop).
     pub clamping_loop: bool,
     /// Non-monotone line search (Grippo, Lampariello & Lucidi 1986, made for Newton's method):
     /// a step is accepted when it lowers the largest of the last this-many costs, not
@@ -59,7 +61,7 @@ impl Default for PinvSettings {
 #[derive(Debug, Default)]
 pub struct PseudoInverse {
     pub settings: PinvSettings,
-    ws: Option<Workspace>,
+    ws: Option<JacobianWorkspace>,
 }
 
 impl PseudoInverse {
@@ -85,8 +87,7 @@ impl Solver for PseudoInverse {
         &mut self,
         problem: &Problem,
         q: &mut [f64],
-        max_iterations: usize,
-        mode: SearchMode,
+        search: Search<'_>,
     ) -> Result<StepReport, IkError> {
         let st = self.settings;
         let orientation_weight = st.orientation_weight;
@@ -96,11 +97,14 @@ impl Solver for PseudoInverse {
             &mut self.ws,
             problem,
             q,
+            search,
             DirectionSearch {
-                max_iterations,
-                mode,
                 max_step: st.max_step,
-                backtracks: if layered { 16 } else { 8 },
+                backtracks: if layered {
+                    LAYERED_BACKTRACKS
+                } else {
+                    BACKTRACKS
+                },
                 clamping_loop: st.clamping_loop,
                 needs_gram: false,
                 rest_bias: layered && st.null_space_gain > 0.0,

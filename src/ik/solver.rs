@@ -2,14 +2,16 @@
 
 use std::time::{Duration, Instant};
 
-use glam::{DAffine3, DMat3, DQuat, DVec3};
+use glam::DVec3;
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
 
 use super::goal::{Goal, Tolerance};
 use super::limits;
+use super::residual::Residual;
+use super::search::{Search, SearchMode};
 use super::{IkError, LevenbergMarquardt, Method};
-use crate::kinematics::{forward_kinematics, JointKind, Rig};
+use crate::kinematics::{JointKind, Rig};
 
 /// The tunable settings of every method (what the app's solver panel edits); [`Self::build`]
 /// makes the solver of one method with its settings.
@@ -155,116 +157,6 @@ impl<'a> Problem<'a> {
     }
 }
 
-/// How far a pose is from its goals.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Residual {
-    /// Largest position error over the goals.
-    pub position: f64,
-    /// Largest orientation error (rad) over the pose goals.
-    pub orientation: f64,
-    /// Weighted least-squares cost `½ Σ w (|Δp|² + (ow·|Δθ|)²)` the solver minimises.
-    pub cost: f64,
-    /// The cost of each priority level's goals (index = [`Goal::priority`]).
-    pub levels: [f64; LEVELS],
-    /// Whether some goal has a priority below 0: poses then compare level by level.
-    pub layered: bool,
-}
-
-/// The cost below which a priority level counts as met: that of a position error of half the
-/// tolerance.
-#[must_use]
-pub(crate) fn level_floor(tol: &Tolerance) -> f64 {
-    0.5 * (0.5 * tol.position).powi(2)
-}
-
-/// Number of priority levels.
-pub const LEVELS: usize = super::goal::MAX_PRIORITY as usize + 1;
-
-impl Residual {
-    /// Whether every goal is within tolerance.
-    #[must_use]
-    pub fn within(&self, tol: &Tolerance) -> bool {
-        self.position <= tol.position && self.orientation <= tol.orientation
-    }
-
-    /// Whether the goals of priority below `below` are lexicographically better on their raw
-    /// costs (no floor): a repair step for levels that count as met, but only just.
-    #[must_use]
-    pub(crate) fn raw_better_than(&self, other: &Residual, below: u8) -> bool {
-        if !self.cost.is_finite() {
-            return false;
-        }
-        let n = usize::from(below).min(LEVELS);
-        for (a, b) in self.levels[..n].iter().zip(&other.levels[..n]) {
-            if a < b {
-                return true;
-            }
-            if a > b {
-                return false;
-            }
-        }
-        false
-    }
-
-    /// Adds one goal's error `err` (weighted as the goal says, orientation errors by `ow`), and
-    /// returns the goal's cost.
-    pub(crate) fn add_goal(&mut self, g: &Goal, err: &super::goal::GoalError, ow: f64) -> f64 {
-        let d2 = err.position.length_squared();
-        self.position = self.position.max(d2.sqrt());
-        let mut cost = 0.5 * g.weight * d2;
-        if let Some(phi) = err.orientation {
-            let a2 = phi.length_squared();
-            self.orientation = self.orientation.max(a2.sqrt());
-            cost += 0.5 * g.weight * ow * ow * a2;
-        }
-        self.add_cost(g.priority, cost);
-        cost
-    }
-
-    /// The residual with an unmeasurable cost made infinite (a pose that is no better than any).
-    #[must_use]
-    pub(crate) fn finished(mut self) -> Self {
-        if !self.cost.is_finite() {
-            self.cost = f64::INFINITY;
-        }
-        self
-    }
-
-    /// Adds one goal's cost.
-    pub(crate) fn add_cost(&mut self, priority: u8, cost: f64) {
-        self.cost += cost;
-        self.levels[usize::from(priority).min(LEVELS - 1)] += cost;
-        if priority > 0 {
-            self.layered = true;
-        }
-    }
-
-    /// Whether this residual is better than `other`: a lower cost or, for layered problems,
-    /// lexicographically better level by level — a level whose cost is below the tolerance
-    /// floor (that of a position error of half the tolerance) counts as met, and equal within a
-    /// relative 1e-9, so a lower level may improve while the ones above stay met.
-    #[must_use]
-    pub fn better_than(&self, other: &Residual, tol: &Tolerance) -> bool {
-        if !(self.layered || other.layered) {
-            return self.cost < other.cost;
-        }
-        if !self.cost.is_finite() {
-            return false;
-        }
-        let floor = level_floor(tol);
-        for (a, b) in self.levels.iter().zip(&other.levels) {
-            let (a, b) = (a.max(floor), b.max(floor));
-            if a < b * (1.0 - 1e-9) {
-                return true;
-            }
-            if a > b * (1.0 + 1e-9) {
-                return false;
-            }
-        }
-        false
-    }
-}
-
 /// What one call of [`Solver::search`] did.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StepReport {
@@ -279,19 +171,6 @@ pub struct StepReport {
     pub stalled: bool,
 }
 
-/// How [`Solver::search`] decides to stop (besides converging or using up its iterations).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SearchMode {
-    /// Use the whole budget: the per-frame chase (a stalled chase keeps trying next frame).
-    Budget,
-    /// Stop once no step can lower the cost (a local minimum, or the closest pose to an
-    /// unreachable goal).
-    Converge,
-    /// Also stop after this many iterations that fail to halve the cost: one attempt of a
-    /// restarted solve, where a slow search is better abandoned for a fresh start.
-    Patience(usize),
-}
-
 /// A numeric IK method.
 pub trait Solver {
     /// Which method this is.
@@ -302,17 +181,20 @@ pub trait Solver {
         self.method().name()
     }
 
-    /// Iterates from `q` (first projected onto the limits) for at most `max_iterations`,
-    /// leaving in `q` the best pose found — never worse than the projected start, never NaN.
+    /// Iterates from `q` (first projected onto the limits) for at most
+    /// `search.max_iterations` under `search.mode`, leaving in `q` the best pose found — never
+    /// worse than the projected start, never NaN — and showing every iteration to the search's
+    /// observer. A method with a memory of its iterations carries it on only when
+    /// `search.start` is [`Start::Continue`](super::Start::Continue).
     fn search(
         &mut self,
         problem: &Problem,
         q: &mut [f64],
-        max_iterations: usize,
-        mode: SearchMode,
+        search: Search<'_>,
     ) -> Result<StepReport, IkError>;
 
-    /// Forgets warm-start state (damping), e.g. before a restart from an unrelated pose.
+    /// Forgets warm-start state (damping) and any memory of earlier searches, e.g. before a
+    /// restart from an unrelated pose.
     fn reset(&mut self);
 
     /// Whether this method can solve `problem` at all (e.g. an analytic two-bone solver needs a
@@ -354,16 +236,30 @@ pub(crate) fn refuse_layered(solver: &'static str, problem: &Problem) -> Result<
     Ok(())
 }
 
-/// One per-frame IK step: at most `iterations` iterations, warm-started from `q`.
+/// One per-frame IK step: at most `iterations` iterations, warm-started from `q`, a fresh
+/// search ([`Start::Fresh`](super::Start::Fresh)), unobserved.
 pub fn step(
     solver: &mut dyn Solver,
     problem: &Problem,
     q: &mut [f64],
     iterations: usize,
 ) -> Result<StepReport, IkError> {
+    step_with(solver, problem, q, Search::budget(iterations))
+}
+
+/// A per-frame step with the caller's [`Search`] (normally [`Search::budget`]): whether it
+/// continues the last frame's search, and an observer that sees every iteration — the window's
+/// chase runs its frame budget as one such call, its residual plot fed by the observer. Checks
+/// the input and the method's [`Solver::check`] first, as [`step`] does.
+pub fn step_with(
+    solver: &mut dyn Solver,
+    problem: &Problem,
+    q: &mut [f64],
+    search: Search<'_>,
+) -> Result<StepReport, IkError> {
     problem.validate(q)?;
     solver.check(problem)?;
-    solver.search(problem, q, iterations, SearchMode::Budget)
+    solver.search(problem, q, search)
 }
 
 /// Random restarts for [`solve`]: until converged, the budget is spent, or (when set) the
@@ -446,7 +342,7 @@ pub fn solve(
     } else {
         SearchMode::Converge
     };
-    let mut report = solver.search(problem, q, max_iterations, mode)?;
+    let mut report = solver.search(problem, q, Search::new(max_iterations, mode))?;
     let mut out = SolveReport {
         residual: report.residual,
         converged: report.converged,
@@ -466,7 +362,7 @@ pub fn solve(
     {
         sample_pose(problem, &best, &mut rng, &mut trial);
         solver.reset();
-        report = solver.search(problem, &mut trial, max_iterations, mode)?;
+        report = solver.search(problem, &mut trial, Search::new(max_iterations, mode))?;
         out.iterations += report.iterations;
         out.searches += 1;
         if report.converged
@@ -591,37 +487,57 @@ fn uniform(rng: &mut SmallRng, lo: f64, hi: f64) -> f64 {
     }
 }
 
-/// The proper rotation of a world frame: `σ · M / s` for a similarity (σ = ±1 makes mirrored
-/// frames proper), the orthonormalised columns otherwise.
-#[must_use]
-pub(crate) fn frame_rotation(m: DMat3, similar: Option<(f64, f64)>) -> DQuat {
-    let r = match similar {
-        Some((scale, sign)) => m * (sign / scale),
-        None => {
-            let x = m.x_axis.normalize_or_zero();
-            let y = (m.y_axis - x * x.dot(m.y_axis)).normalize_or_zero();
-            let z = x.cross(y);
-            DMat3::from_cols(x, y, z)
+#[cfg(test)]
+mod tests {
+    use rand::rngs::SmallRng;
+    use rand::{Rng, SeedableRng};
+
+    use super::*;
+    use crate::ik::test_kit::{planar, random_goals, random_pose, random_rig};
+    use crate::ik::Goal;
+
+    /// Every method shows the observer each iteration its report counts, in every mode, the
+    /// last time with the report's residual (what the window's residual plot relies on).
+    #[test]
+    fn the_observer_sees_every_iteration_and_ends_on_the_report() {
+        for method in Method::ALL {
+            let mut rng = SmallRng::seed_from_u64(0x0b5e);
+            let mut ran = 0;
+            for trial in 0..30 {
+                let (rig, goals) = if trial == 0 {
+                    let rig = planar(2, 1.0, None);
+                    (rig, vec![Goal::position(2, DVec3::new(0.3, 1.2, 0.0))])
+                } else {
+                    let n = rng.random_range(3..10);
+                    let rig = random_rig(&mut rng, n, false);
+                    let goals = random_goals(&mut rng, &rig, trial % 2 == 0, 0.3);
+                    (rig, goals)
+                };
+                let problem = Problem::new(&rig, &goals);
+                let mut solver = method.solver();
+                if solver.check(&problem).is_err() {
+                    continue;
+                }
+                let start = random_pose(&mut rng, &rig);
+                for mode in [
+                    SearchMode::Budget,
+                    SearchMode::Converge,
+                    SearchMode::Patience(3),
+                ] {
+                    let mut seen = Vec::new();
+                    let mut observe = |r: &Residual| seen.push(*r);
+                    let search = Search::new(12, mode).observed(&mut observe);
+                    let mut q = start.clone();
+                    let r = solver.search(&problem, &mut q, search).expect("valid");
+                    let name = method.name();
+                    assert_eq!(seen.len(), r.iterations, "{name} trial {trial} {mode:?}");
+                    if let Some(last) = seen.last() {
+                        assert_eq!(*last, r.residual, "{name} trial {trial} {mode:?}");
+                    }
+                }
+                ran += 1;
+            }
+            assert!(ran > 0, "{}: no case ran", method.name());
         }
-    };
-    DQuat::from_mat3(&r).normalize()
-}
-
-/// Residual of pose `q` against the goals of `problem` (unweighted maxima and the weighted cost
-/// with orientation weight `orientation_weight`).
-#[must_use]
-pub fn evaluate(problem: &Problem, q: &[f64], orientation_weight: f64) -> Residual {
-    let mut world: Vec<DAffine3> = Vec::new();
-    forward_kinematics(problem.rig, q, &mut world);
-    residual_at(problem, &world, orientation_weight)
-}
-
-/// Residual of the pose whose world transforms are `world` (see [`evaluate`]).
-#[must_use]
-pub(crate) fn residual_at(problem: &Problem, world: &[DAffine3], ow: f64) -> Residual {
-    let mut res = Residual::default();
-    for g in problem.goals {
-        res.add_goal(g, &g.error(problem.rig, world), ow);
     }
-    res.finished()
 }

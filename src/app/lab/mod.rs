@@ -1,8 +1,8 @@
 //! The solver lab: what the lab views compute, apart from how they are drawn. One file per
 //! view:
 //!
-//! * `history` — [`ResidualHistory`], the chase's residual, one entry per iteration (the app
-//!   runs the frame's budget as single-iteration [`crate::ik::step`] calls and records each).
+//! * `history` — [`ResidualHistory`], the chase's residual, one entry per iteration (the chase's
+//!   search records each through its observer, [`crate::ik::Search::observed`]).
 //! * `race` — [`run_race`]: every method of [`crate::ik::Method::ALL`] from the same start
 //!   towards the same goals, on copies of the document's pose, with a timed
 //!   [`crate::ik::solve`] per method.
