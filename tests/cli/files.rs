@@ -24,6 +24,7 @@ struct Run {
 }
 
 const LIMIT: Duration = Duration::from_secs(10);
+#[cfg(feature = "gui")]
 const WINDOW_LIMIT: Duration = Duration::from_secs(60);
 const MEMORY: u64 = 1 << 30;
 

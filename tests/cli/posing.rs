@@ -22,7 +22,7 @@ use serde_json::{json, Value};
 /// The solver's default position tolerance (rig units), which `reached` is judged on.
 const TOLERANCE: f64 = 1e-5;
 
-use crate::common::{bin, run, text};
+use crate::common::{run, text};
 
 use crate::common::shared;
 
@@ -1885,7 +1885,7 @@ fn screenshot(args: &[&str]) -> String {
         use std::os::unix::fs::PermissionsExt;
         std::fs::set_permissions(&xdg, std::fs::Permissions::from_mode(0o700)).expect("chmod");
     }
-    let mut cmd = bin();
+    let mut cmd = crate::common::bin();
     cmd.arg("screenshot").args(args).args(["--size", "320x240"]);
     if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
         cmd.env("XDG_RUNTIME_DIR", &xdg);
