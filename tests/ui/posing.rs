@@ -394,9 +394,12 @@ fn removing_a_goal_restarts_the_chase() {
         "held by the chest, the hand's goal should be marked unreachable: {:?}",
         h.state().stats
     );
+    // the chest's goal selected: its row shows its details
+    h.state_mut().apply(Command::Select(Selection::Goal(c)));
+    h.run_steps(2);
     h.query_all_by_label("remove")
-        .nth(c)
-        .expect("a remove button per goal")
+        .next()
+        .expect("the selected goal's remove button")
         .click();
     h.run_steps(2);
     assert_eq!(h.state().doc.goals.len(), c);

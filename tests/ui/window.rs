@@ -173,8 +173,13 @@ fn goals_panel_adds_snaps_and_removes() {
     let app = h.state();
     let g = app.doc.goals[n];
     assert!((app.doc.world()[head].translation - g.position).length() < 1e-4);
-    let removes = h.query_all_by_label("remove").count();
-    assert_eq!(removes, n + 1);
+    // with nothing selected every goal shows its details; with one selected, only that one
+    h.state_mut().apply(Command::Select(Selection::None));
+    h.run_steps(2);
+    assert_eq!(h.query_all_by_label("remove").count(), n + 1);
+    h.state_mut().apply(Command::Select(Selection::Goal(n)));
+    h.run_steps(2);
+    assert_eq!(h.query_all_by_label("remove").count(), 1);
 }
 
 #[test]
@@ -318,9 +323,11 @@ fn goals_panel_adds_a_pole_that_turns_the_elbow_and_pins_goals() {
     let angle = off(w[elbow].translation).angle_between(off(pole));
     assert!(angle < 2e-2, "elbow {angle} rad off the pole's side");
     // pin the hand's goal: moving it is refused
+    h.state_mut().apply(Command::Select(Selection::Goal(k)));
+    h.run_steps(2);
     h.query_all_by_label("pin")
-        .nth(k)
-        .expect("a pin checkbox per goal")
+        .next()
+        .expect("the selected goal's pin checkbox")
         .click();
     h.run_steps(3);
     assert!(h.state().doc.goals[k].pinned);

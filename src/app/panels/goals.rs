@@ -33,6 +33,9 @@ pub fn show(
     for (k, g) in doc.goals.iter().enumerate() {
         ui.push_id(k, |ui| {
             header(ui, doc, chase, k, out);
+            if !expanded(doc, k) {
+                return;
+            }
             ui.horizontal(|ui| {
                 let mut mode = g.mode;
                 egui::ComboBox::new("mode", "mode")
@@ -127,6 +130,19 @@ fn drag_options(ui: &mut egui::Ui, edit: &EditOptions, out: &mut Vec<Command>) {
 }
 
 /// The goal's name, role and how far its effector is from it.
+/// Whether goal `k` shows its details (mode, chain, typed frame, actions): every goal does while
+/// nothing, or a joint without a goal, is selected; else only the selected goal, or the goals of
+/// the selected joint — the others keep their one-line header (click it to select the goal).
+fn expanded(doc: &Document, k: usize) -> bool {
+    match doc.selection {
+        Selection::None => true,
+        Selection::Goal(s) => s == k || s >= doc.goals.len(),
+        Selection::Joint(j) => {
+            doc.goals[k].effector == j || doc.goals.iter().all(|g| g.effector != j)
+        }
+    }
+}
+
 fn header(ui: &mut egui::Ui, doc: &Document, chase: &Chase, k: usize, out: &mut Vec<Command>) {
     let g = &doc.goals[k];
     let rig = doc.rig();
