@@ -18,8 +18,8 @@ use super::document::{Document, GoalMode, Selection};
 use super::lab::LabOverlay;
 use super::EditOptions;
 use crate::render::{
-    guess_up, pick, Axis, Camera, GoalMarker, PickTarget, Renderer, SceneView,
-    Selection as SceneSelection, Up, ViewMode, ViewportTarget,
+    guess_up, pick, Axis, Camera, GoalMarker, Highlights, PickTarget, Renderer, SceneView, Up,
+    ViewMode, ViewportTarget,
 };
 
 /// GPU resources of the viewport (absent when the app runs without wgpu).
@@ -359,7 +359,7 @@ impl Viewport {
             }
             _ => None,
         };
-        let selection = SceneSelection {
+        let selection = Highlights {
             joint: match doc.selection {
                 Selection::Joint(j) => Some(j),
                 _ => None,

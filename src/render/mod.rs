@@ -8,7 +8,7 @@
 //!
 //! 1. Fill a [`SceneView`] from the rig (plain data; its `Vec`s keep their capacity):
 //!    [`SceneView::fill_from_rig`] with the world transforms, the joint frames, a
-//!    [`Selection`] and the [`GoalMarker`]s.
+//!    [`Highlights`] and the [`GoalMarker`]s.
 //! 2. [`Renderer::prepare`] uploads it with the [`Camera`]'s matrices.
 //! 3. [`Renderer::render_to_target`] (or [`Renderer::render`] inside your own pass) draws it.
 //! 4. [`pick`] answers "what is under the pointer" from the same `SceneView`, on the CPU.
@@ -20,7 +20,7 @@
 //!
 //! ```no_run
 //! use ik_playground::kinematics::{forward_kinematics_frames, Rig};
-//! use ik_playground::render::{Camera, Renderer, SceneView, Selection, ViewportTarget};
+//! use ik_playground::render::{Camera, Renderer, SceneView, Highlights, ViewportTarget};
 //!
 //! fn setup(device: &wgpu::Device) -> (Renderer, ViewportTarget) {
 //!     // Once: pipelines for the viewport's format, and the viewport's own textures.
@@ -43,7 +43,7 @@
 //! ) {
 //!     let (mut world, mut frames) = (Vec::new(), Vec::new()); // keep these across frames
 //!     forward_kinematics_frames(rig, q, &mut world, &mut frames);
-//!     scene.fill_from_rig(rig, &world, &frames, &Selection::default(), &[]);
+//!     scene.fill_from_rig(rig, &world, &frames, &Highlights::default(), &[]);
 //!     if target.resize(device, viewport_px) {
 //!         // New textures: register target.colour_view() with egui again.
 //!     }
@@ -86,8 +86,8 @@ pub use offscreen::{render_offscreen, AdapterPreference, HeadlessGpu, OffscreenR
 pub use pick::{pick, Hit};
 pub use renderer::{gpu_skinning_supported, FrameUniforms, Renderer, ViewportTarget, DEPTH_FORMAT};
 pub use scene::{
-    guess_up, palette, Axis, GoalMarker, LineInstance, MeshInstance, PickShape, PickTarget,
-    Pickable, SceneOptions, SceneView, Selection, Srgba, TriVertex, ViewMode, FLAG_GRID_FADE,
+    guess_up, palette, Axis, GoalMarker, Highlights, LineInstance, MeshInstance, PickShape,
+    PickTarget, Pickable, SceneOptions, SceneView, Srgba, TriVertex, ViewMode, FLAG_GRID_FADE,
     FLAG_OVERLAY, FLAG_UNLIT,
 };
 pub use skin_gpu::{MaterialUniform, SkinPath};

@@ -189,7 +189,7 @@ fn ray_ring(o: Vec3, d: Vec3, c: Vec3, n: Vec3, radius: f32, width: f32) -> Opti
 mod tests {
     use super::*;
     use crate::render::camera::{Camera, Up};
-    use crate::render::scene::{Axis, GoalMarker, Pickable, Selection, RANK_HELPER, RANK_MOVING};
+    use crate::render::scene::{Axis, GoalMarker, Highlights, Pickable, RANK_HELPER, RANK_MOVING};
     use glam::{Affine3A, DVec3, Vec2};
 
     fn ray(o: Vec3, d: Vec3) -> Ray {
@@ -315,7 +315,7 @@ mod tests {
             &rig,
             &w,
             &f,
-            &Selection::default(),
+            &Highlights::default(),
             &[GoalMarker::new(4, goal_pos)],
         );
         let viewport = Vec2::new(800.0, 600.0);

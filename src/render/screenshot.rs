@@ -7,7 +7,7 @@ use image::RgbaImage;
 use super::camera::{Camera, Up};
 use super::model::MeshModel;
 use super::offscreen::{describe_adapter, AdapterPreference, OffscreenRenderer};
-use super::scene::{guess_up, GoalMarker, SceneView, Selection, ViewMode};
+use super::scene::{guess_up, GoalMarker, Highlights, SceneView, ViewMode};
 use crate::io::gltf::GltfAsset;
 use crate::io::RigFile;
 use crate::kinematics::forward_kinematics_frames;
@@ -87,9 +87,9 @@ pub fn render_rig(req: &RigShot<'_>) -> Result<Shot> {
     } else {
         ViewMode::Skeleton
     };
-    let selection = Selection {
+    let selection = Highlights {
         joint: req.selected,
-        ..Selection::default()
+        ..Highlights::default()
     };
     let mut mesh_box = None;
     if let Some(m) = &model {

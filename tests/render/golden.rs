@@ -17,8 +17,8 @@ use ik_playground::kinematics::{
     forward_kinematics_frames, BallLimits, Joint, JointKind, Limits, Rig, Trs,
 };
 use ik_playground::render::{
-    AdapterPreference, Axis, Camera, GoalMarker, OffscreenRenderer, PickTarget, Renderer,
-    SceneView, Selection, Up, ViewportTarget,
+    AdapterPreference, Axis, Camera, GoalMarker, Highlights, OffscreenRenderer, PickTarget,
+    Renderer, SceneView, Up, ViewportTarget,
 };
 use image::RgbaImage;
 
@@ -95,7 +95,7 @@ fn scene() -> (SceneView, Camera) {
             ..GoalMarker::new(5, DVec3::new(-0.7, 0.9, 0.2))
         },
     ];
-    let selection = Selection {
+    let selection = Highlights {
         joint: Some(2),
         hovered: Some(PickTarget::GoalAxis {
             goal: 0,

@@ -168,7 +168,7 @@ fn gpu_and_cpu_skinning_draw_the_same_picture() {
     use ik_playground::io::gltf::load_gltf;
     use ik_playground::kinematics::forward_kinematics_frames;
     use ik_playground::render::{
-        AdapterPreference, Camera, MeshModel, OffscreenRenderer, SceneView, Selection, SkinPath,
+        AdapterPreference, Camera, Highlights, MeshModel, OffscreenRenderer, SceneView, SkinPath,
         Up, ViewMode,
     };
     let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/gltf");
@@ -220,7 +220,7 @@ fn gpu_and_cpu_skinning_draw_the_same_picture() {
         let model = MeshModel::from_asset(&asset).expect("meshes");
         let mut scene = SceneView::new();
         scene.options.view = ViewMode::Mesh;
-        scene.fill_from_rig(rig, &world, &frames, &Selection::default(), &[]);
+        scene.fill_from_rig(rig, &world, &frames, &Highlights::default(), &[]);
         model.fill_palette(&world, &mut scene.skin_palette);
         let (lo, hi) = model.bounds(&scene.skin_palette).expect("a mesh");
         scene.include_box(lo, hi);

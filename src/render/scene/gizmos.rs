@@ -5,8 +5,8 @@ use glam::{Affine3A, DAffine3, DQuat, Mat3, Vec3};
 
 use super::rig::Posed;
 use super::{
-    basis_y, palette, v3, Axis, GoalMarker, MeshKind, PickShape, PickTarget, Pickable, SceneView,
-    Selection, FLAG_OVERLAY,
+    basis_y, palette, v3, Axis, GoalMarker, Highlights, MeshKind, PickShape, PickTarget, Pickable,
+    SceneView, FLAG_OVERLAY,
 };
 use crate::kinematics::{BallLimits, JointKind, Limits, Rig};
 
@@ -37,7 +37,7 @@ impl SceneView {
         k: usize,
         goal: &GoalMarker,
         posed: Posed<'_>,
-        selection: &Selection,
+        selection: &Highlights,
         r: f32,
         g: f32,
     ) {
@@ -99,7 +99,7 @@ impl SceneView {
     }
 
     /// The arrows of the goal handle at `gp` (sphere radius `g`): drag along a world axis.
-    fn push_goal_arrows(&mut self, k: usize, gp: Vec3, g: f32, selection: &Selection) {
+    fn push_goal_arrows(&mut self, k: usize, gp: Vec3, g: f32, selection: &Highlights) {
         let (shaft_end, tip) = (3.6 * g, GOAL_ARROW_TIP * g);
         for axis in Axis::ALL {
             let target = PickTarget::GoalAxis { goal: k, axis };
@@ -142,7 +142,7 @@ impl SceneView {
 
     /// The rotation rings of the goal handle at `gp` (sphere radius `g`) for a goal turned
     /// to `o`: one about each of its axes and one facing the viewer.
-    fn push_goal_rings(&mut self, k: usize, gp: Vec3, o: DQuat, g: f32, selection: &Selection) {
+    fn push_goal_rings(&mut self, k: usize, gp: Vec3, o: DQuat, g: f32, selection: &Highlights) {
         let o = o.as_quat();
         let rings = Axis::ALL
             .into_iter()

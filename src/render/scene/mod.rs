@@ -7,7 +7,7 @@
 //!
 //! * `instances` — the GPU records ([`MeshInstance`], [`LineInstance`], [`TriVertex`]) and
 //!   their flags;
-//! * `selection` — what the app hands in and the picker gets back ([`Selection`],
+//! * `selection` — what the app hands in and the picker gets back ([`Highlights`],
 //!   [`GoalMarker`], [`PickTarget`], [`Pickable`]);
 //! * [`palette`] — the viewer's colours;
 //! * `rig` — [`SceneView::fill_from_rig`]: bones, joint markers and the ground grid;
@@ -31,7 +31,7 @@ pub use instances::{
 };
 pub use rig::guess_up;
 pub use selection::{
-    Axis, GoalMarker, PickShape, PickTarget, Pickable, Selection, RANK_HELPER, RANK_MOVING,
+    Axis, GoalMarker, Highlights, PickShape, PickTarget, Pickable, RANK_HELPER, RANK_MOVING,
 };
 
 /// An sRGB colour with straight (not premultiplied) alpha, one byte per channel.
@@ -203,7 +203,7 @@ impl SceneView {
         rig: &Rig,
         world: &[DAffine3],
         frames: &[DMat3],
-        selection: &Selection,
+        selection: &Highlights,
         goals: &[GoalMarker],
     ) -> Self {
         let mut s = Self::new();
@@ -401,7 +401,7 @@ mod tests {
     use super::*;
     use crate::kinematics::{forward_kinematics_frames, Joint, JointKind, Trs};
 
-    fn scene_of(rig: &Rig, selection: Selection, goals: &[GoalMarker]) -> SceneView {
+    fn scene_of(rig: &Rig, selection: Highlights, goals: &[GoalMarker]) -> SceneView {
         let (mut w, mut f) = (Vec::new(), Vec::new());
         forward_kinematics_frames(rig, &rig.rest_pose(), &mut w, &mut f);
         SceneView::from_rig(rig, &w, &f, &selection, goals)
@@ -410,7 +410,7 @@ mod tests {
     #[test]
     fn one_bone_per_parent_child_pair_and_one_marker_per_joint() {
         let rig = arm();
-        let s = scene_of(&rig, Selection::default(), &[]);
+        let s = scene_of(&rig, Highlights::default(), &[]);
         assert_eq!(s.meshes[MeshKind::Bone.index()].len(), rig.len() - 1);
         let markers: usize = [MeshKind::Sphere, MeshKind::Cylinder, MeshKind::Cube]
             .iter()
@@ -428,7 +428,7 @@ mod tests {
     #[test]
     fn bones_run_from_parent_to_child() {
         let rig = arm();
-        let s = scene_of(&rig, Selection::default(), &[]);
+        let s = scene_of(&rig, Highlights::default(), &[]);
         for m in &s.meshes[MeshKind::Bone.index()] {
             let a = m.world_from_mesh();
             let head = a.transform_point3(Vec3::ZERO);
@@ -448,7 +448,7 @@ mod tests {
         for (j, fills) in [(1, true), (2, true), (3, false), (0, false)] {
             let s = scene_of(
                 &rig,
-                Selection {
+                Highlights {
                     joint: Some(j),
                     ..Default::default()
                 },
@@ -463,7 +463,7 @@ mod tests {
                 ..GoalMarker::new(2, DVec3::new(3.0, 0.0, 0.0))
             },
         ];
-        let s = scene_of(&rig, Selection::default(), &goals);
+        let s = scene_of(&rig, Highlights::default(), &goals);
         let overlay = s
             .meshes
             .iter()
@@ -489,7 +489,7 @@ mod tests {
         let rig = arm();
         let (mut w, mut f) = (Vec::new(), Vec::new());
         forward_kinematics_frames(&rig, &rig.rest_pose(), &mut w, &mut f);
-        let sel = Selection {
+        let sel = Highlights {
             joint: Some(2),
             ..Default::default()
         };
@@ -561,7 +561,7 @@ mod tests {
             GoalMarker::new(99, DVec3::ONE),
             GoalMarker::new(1, DVec3::splat(f64::NAN)),
         ];
-        let sel = Selection {
+        let sel = Highlights {
             joint: Some(42),
             ..Default::default()
         };
@@ -582,7 +582,7 @@ mod tests {
         let rig = arm();
         let (mut w, mut f) = (Vec::new(), Vec::new());
         forward_kinematics_frames(&rig, &rig.rest_pose(), &mut w, &mut f);
-        let mut s = SceneView::from_rig(&rig, &w, &f, &Selection::default(), &[]);
+        let mut s = SceneView::from_rig(&rig, &w, &f, &Highlights::default(), &[]);
         let (tris, lines, picks) = (s.tris.len(), s.lines.len(), s.pickables.len());
 
         // an ellipsoid: every surface vertex on it, and three outlines

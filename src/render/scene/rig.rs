@@ -4,8 +4,9 @@
 use glam::{Affine3A, DAffine3, DMat3, DVec3, Mat3, Vec3};
 
 use super::{
-    basis_y, nice_floor, palette, v3, Axis, GoalMarker, MeshKind, PickShape, PickTarget, Pickable,
-    SceneView, Selection, ViewMode, FLAG_GRID_FADE, FLAG_OVERLAY, RANK_HELPER, RANK_MOVING,
+    basis_y, nice_floor, palette, v3, Axis, GoalMarker, Highlights, MeshKind, PickShape,
+    PickTarget, Pickable, SceneView, ViewMode, FLAG_GRID_FADE, FLAG_OVERLAY, RANK_HELPER,
+    RANK_MOVING,
 };
 use crate::kinematics::{JointKind, Rig};
 use crate::render::camera::Up;
@@ -129,7 +130,7 @@ impl SceneView {
         rig: &Rig,
         world: &[DAffine3],
         frames: &[DMat3],
-        selection: &Selection,
+        selection: &Highlights,
         goals: &[GoalMarker],
     ) {
         self.clear();
@@ -221,7 +222,7 @@ impl SceneView {
     }
 
     /// Bones: an octahedron from each joint to each child, as wide as its length allows.
-    fn push_bones(&mut self, posed: Posed<'_>, selection: &Selection, size: Sizes, flags: u32) {
+    fn push_bones(&mut self, posed: Posed<'_>, selection: &Highlights, size: Sizes, flags: u32) {
         let Posed { rig, n, .. } = posed;
         let (r, extent) = (size.r, size.extent);
         for c in 0..n {
@@ -275,7 +276,7 @@ impl SceneView {
     }
 
     /// Joint markers, shaped and coloured by kind; the selected one larger, with a ring.
-    fn push_joint_markers(&mut self, posed: Posed<'_>, selection: &Selection, r: f32, flags: u32) {
+    fn push_joint_markers(&mut self, posed: Posed<'_>, selection: &Highlights, r: f32, flags: u32) {
         let Posed { rig, n, .. } = posed;
         for i in 0..n {
             let joint = rig.joint(i);

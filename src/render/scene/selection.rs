@@ -148,7 +148,7 @@ pub const RANK_HELPER: u8 = 2;
 
 /// What is selected, hovered or dragged; the scene highlights these.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Selection {
+pub struct Highlights {
     /// The selected joint: highlighted, with its axis and limits drawn.
     pub joint: Option<usize>,
     /// Under the pointer.
@@ -160,7 +160,7 @@ pub struct Selection {
     pub chain: Option<(usize, usize)>,
 }
 
-impl Selection {
+impl Highlights {
     pub(super) fn highlights(&self, t: PickTarget) -> bool {
         self.hovered == Some(t) || self.active == Some(t)
     }
