@@ -45,12 +45,13 @@ impl StateDump {
     /// is returned once per failed write, for the message bar.
     pub fn write(&mut self, ctx: &egui::Context, v: &DumpView<'_>) -> Option<String> {
         let path = self.path.clone()?;
-        let text = Self::text(v);
-        if text == self.last {
-            return None;
-        }
+        // not due: look again (and build the text) on a later frame
         if self.last_at.is_some_and(|t| t.elapsed() < INTERVAL) {
             ctx.request_repaint_after(INTERVAL);
+            return None;
+        }
+        let text = Self::text(v);
+        if text == self.last {
             return None;
         }
         // never over the rig or a file it refers to, nor over a file being loaded

@@ -3,6 +3,7 @@
 //! Nothing here knows about glTF, wgpu or egui. Transforms are named by what they map:
 //! `world_from_joint[i]` maps joint `i`'s node frame to world.
 
+pub mod builtin;
 pub(crate) mod fk;
 mod jacobian;
 mod rig;
