@@ -12,10 +12,8 @@ fn main() -> ExitCode {
     )
     .init();
     // interrupted (Ctrl-C, SIGTERM) while writing: leave no temporary file behind
-    let _ = ctrlc::set_handler(|| {
-        ik_playground::io::files::remove_pending_temporaries();
-        std::process::exit(130);
-    });
+    let _ =
+        ctrlc::set_handler(|| ik_playground::io::files::remove_pending_temporaries_and_exit(130));
     let args = match Cli::try_parse() {
         Ok(a) => a,
         Err(e) => {

@@ -697,7 +697,7 @@ impl Outputs {
         let cleanup = |temps: &[PathBuf]| {
             for t in temps {
                 let _ = std::fs::remove_file(t);
-                pending(None, Some(t));
+                unregister(t);
             }
         };
         for (k, (t, writer)) in targets.iter().zip(writers.iter_mut()).enumerate() {
@@ -712,7 +712,7 @@ impl Outputs {
         for (k, (t, tmp)) in targets.iter().zip(&temps).enumerate() {
             let renamed = std::fs::rename(tmp, &t.real);
             if renamed.is_ok() {
-                pending(None, Some(tmp));
+                unregister(tmp);
             }
             if let Err(e) = renamed {
                 cleanup(&temps[k..]);
@@ -767,32 +767,58 @@ fn check_against(t: &Target, inputs: &[FileRef]) -> Result<(), FileError> {
 }
 
 /// Temporary files being written (removed by [`remove_pending_temporaries`] when the process
-/// is interrupted).
-static PENDING: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+/// is interrupted), and whether that happened. A temporary is created and registered under
+/// this one lock, and the interrupt handler keeps the lock until the process exits, so no
+/// temporary can appear unregistered, or after the handler has cleaned up.
+static PENDING: std::sync::Mutex<Pending> = std::sync::Mutex::new(Pending {
+    files: Vec::new(),
+    interrupted: false,
+});
 
-fn pending(add: Option<&Path>, remove: Option<&Path>) {
-    let mut list = PENDING
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner);
-    if let Some(p) = remove {
-        list.retain(|x| x != p);
-    }
-    if let Some(p) = add {
-        list.push(p.to_path_buf());
-    }
+struct Pending {
+    files: Vec<PathBuf>,
+    interrupted: bool,
 }
 
-/// Removes the temporary files of writes in progress: for a handler of Ctrl-C / SIGTERM, so an
-/// interrupted command leaves no temporary behind (the outputs stay as they were).
-pub fn remove_pending_temporaries() {
-    let list = std::mem::take(
-        &mut *PENDING
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner),
-    );
-    for p in list {
+fn pending_lock() -> std::sync::MutexGuard<'static, Pending> {
+    PENDING
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// Forgets a temporary that was renamed into place or removed.
+fn unregister(p: &Path) {
+    pending_lock().files.retain(|x| x != p);
+}
+
+/// Creates `tmp` (never following an existing name) and registers it, atomically with
+/// respect to [`remove_pending_temporaries`].
+fn create_registered(tmp: &Path) -> std::io::Result<std::fs::File> {
+    let mut list = pending_lock();
+    if list.interrupted {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::Interrupted,
+            "the program is being interrupted",
+        ));
+    }
+    let mut options = std::fs::OpenOptions::new();
+    // a name that exists (an attacker's symlink, say) is never followed
+    options.write(true).create_new(true);
+    let file = options.open(tmp)?;
+    list.files.push(tmp.to_path_buf());
+    Ok(file)
+}
+
+/// Removes the temporary files of writes in progress and exits with `code`: for a handler of
+/// Ctrl-C / SIGTERM, so an interrupted command leaves no temporary behind (the outputs stay as
+/// they were). The lock is held until the exit, so no new temporary is created meanwhile.
+pub fn remove_pending_temporaries_and_exit(code: i32) -> ! {
+    let mut list = pending_lock();
+    list.interrupted = true;
+    for p in std::mem::take(&mut list.files) {
         let _ = std::fs::remove_file(p);
     }
+    std::process::exit(code)
 }
 
 /// The temporary file's name for output `k`: hidden, beside the target, and short enough for
@@ -824,13 +850,7 @@ fn temp_name(target: &Path, k: usize) -> PathBuf {
 
 fn write_temp(t: &Target, k: usize, writer: &mut Box<Writer<'_>>) -> Result<PathBuf, FileError> {
     let tmp = temp_name(&t.real, k);
-    let mut options = std::fs::OpenOptions::new();
-    // a name that exists (an attacker's symlink, say) is never followed
-    options.write(true).create_new(true);
-    let file = options
-        .open(&tmp)
-        .map_err(|e| FileError::io(&t.asked, "cannot write", &e))?;
-    pending(Some(&tmp), None);
+    let file = create_registered(&tmp).map_err(|e| FileError::io(&t.asked, "cannot write", &e))?;
     let written = (|| -> std::io::Result<()> {
         let mut w = std::io::BufWriter::new(&file);
         writer(&mut w)?;
@@ -851,7 +871,7 @@ fn write_temp(t: &Target, k: usize, writer: &mut Box<Writer<'_>>) -> Result<Path
         Ok(()) => Ok(tmp),
         Err(e) => {
             let _ = std::fs::remove_file(&tmp);
-            pending(None, Some(&tmp));
+            unregister(&tmp);
             Err(FileError::io(&t.asked, "cannot write", &e))
         }
     }
