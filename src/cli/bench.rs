@@ -105,6 +105,14 @@ pub(super) fn run_bench(a: &BenchArgs, allowed: &[PathBuf]) -> Result<()> {
     let chain = targets.chain_path(&a.targets, allowed)?;
     let Chain { rig, outputs } = load_chain(file, &a.targets, &chain, a.out.as_deref(), allowed)?;
     let map = DofMap::new(&rig, &targets.dofs, &a.targets)?;
+    let held = map.held_joints(&rig);
+    if !held.is_empty() {
+        eprintln!(
+            "{}: joints the file does not list are held at rest: {}",
+            a.targets.display(),
+            held.join(", ")
+        );
+    }
     let effectors = bench::effector_joints(&rig, &targets.effectors, &a.targets)?;
     let n_cases = a
         .cases
@@ -124,14 +132,17 @@ pub(super) fn run_bench(a: &BenchArgs, allowed: &[PathBuf]) -> Result<()> {
     if let Some(first) = targets.cases.first() {
         // a method that cannot do these goals at all says so once, not per case
         let goals = bench::case_goals(&effectors, targets.mode, first);
+        let mut problem = Problem::new(&rig, &goals);
+        problem.locked = map.locked();
         solver
-            .check(&Problem::new(&rig, &goals))
+            .check(&problem)
             .with_context(|| a.targets.display().to_string())?;
     }
     let mut q = rig.rest_pose();
     for (i, case) in targets.cases.iter().take(n_cases).enumerate() {
         let goals = bench::case_goals(&effectors, targets.mode, case);
         let mut problem = Problem::new(&rig, &goals);
+        problem.locked = map.locked();
         problem.tolerance = targets.tolerance();
         // A hair inside the suite's tolerance, so an independent FK agrees to the last bit.
         problem.tolerance.position *= 0.999;
@@ -186,6 +197,14 @@ pub(super) fn run_track(a: &TrackArgs, allowed: &[PathBuf]) -> Result<()> {
     let chain = track.chain_path(&a.track, allowed)?;
     let Chain { rig, outputs } = load_chain(file, &a.track, &chain, a.out.as_deref(), allowed)?;
     let map = DofMap::new(&rig, &track.dofs, &a.track)?;
+    let held = map.held_joints(&rig);
+    if !held.is_empty() {
+        eprintln!(
+            "{}: joints the file does not list are held at rest: {}",
+            a.track.display(),
+            held.join(", ")
+        );
+    }
     let effectors = bench::effector_joints(&rig, &track.effectors, &a.track)?;
     let mut solver = a.solver.solver();
     let mut q = rig.rest_pose();
@@ -194,8 +213,10 @@ pub(super) fn run_track(a: &TrackArgs, allowed: &[PathBuf]) -> Result<()> {
         .iter()
         .map(|&e| ik::Goal::position(e, glam::DVec3::ZERO))
         .collect();
+    let mut problem = Problem::new(&rig, &goals);
+    problem.locked = map.locked();
     solver
-        .check(&Problem::new(&rig, &goals))
+        .check(&problem)
         .with_context(|| a.track.display().to_string())?;
     let mut stdout = std::io::stdout().lock();
     let mut out = Frames {
@@ -212,6 +233,7 @@ pub(super) fn run_track(a: &TrackArgs, allowed: &[PathBuf]) -> Result<()> {
             g.position = glam::DVec3::from_array(t.position);
         }
         let mut problem = Problem::new(&rig, &goals);
+        problem.locked = map.locked();
         problem.tolerance = tolerance;
         // a frame that holds the last frame's targets continues its search
         let held = i > 0

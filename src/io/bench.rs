@@ -339,17 +339,25 @@ impl Track {
 }
 
 /// Maps the suite's DOF order onto a rig's pose layout (by DOF name).
+///
+/// The file may list a subset of the rig's DOFs (a robot's arm without its fingers, say): every
+/// joint none of whose DOFs is listed is held at its rest value and locked ([`DofMap::locked`]).
+/// A joint with some of its DOFs listed and others not is an error.
 #[derive(Clone, Debug)]
 pub struct DofMap {
     /// Rig pose entry of each suite DOF.
     to_rig: Vec<usize>,
+    /// Per rig joint: whether the file leaves it out (held at rest).
+    locked: Vec<bool>,
+    /// The rig's rest pose, where the unlisted DOFs stay.
+    rest: Vec<f64>,
 }
 
 impl DofMap {
-    /// Matches every suite DOF name to the rig's; both must list the same DOFs.
+    /// Matches every suite DOF name to the rig's; each must be in the rig, once.
     pub fn new(rig: &Rig, suite: &[String], path: &Path) -> Result<Self, BenchError> {
         let names = rig.dof_names();
-        if names.len() != suite.len() {
+        if suite.len() > names.len() {
             return Err(BenchError::new(
                 path,
                 format!(
@@ -370,11 +378,56 @@ impl DofMap {
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(Self { to_rig })
+        let mut listed = vec![false; names.len()];
+        for &r in &to_rig {
+            listed[r] = true;
+        }
+        let mut locked = vec![false; rig.len()];
+        for (j, l) in locked.iter_mut().enumerate() {
+            let range = rig.dof_range(j);
+            let n = range.clone().filter(|&d| listed[d]).count();
+            if n == 0 && !range.is_empty() {
+                *l = true;
+            } else if n != range.len() {
+                return Err(BenchError::new(
+                    path,
+                    format!(
+                        "dofs lists some of joint '{}''s values but not all",
+                        rig.joint(j).name.escape_debug()
+                    ),
+                ));
+            }
+        }
+        Ok(Self {
+            to_rig,
+            locked,
+            rest: rig.rest_pose(),
+        })
     }
 
-    /// Writes a suite-ordered pose into a rig pose.
+    /// Per rig joint: whether the file leaves its DOFs out, so it is held at rest (for
+    /// [`crate::ik::Problem::locked`]).
+    #[must_use]
+    pub fn locked(&self) -> &[bool] {
+        &self.locked
+    }
+
+    /// The names of the joints the file leaves out.
+    #[must_use]
+    pub fn held_joints<'r>(&self, rig: &'r Rig) -> Vec<&'r str> {
+        (0..rig.len())
+            .filter(|&j| self.locked[j])
+            .map(|j| rig.joint(j).name.as_str())
+            .collect()
+    }
+
+    /// Writes a suite-ordered pose into a rig pose (the unlisted DOFs at rest).
     pub fn to_rig(&self, suite_q: &[f64], rig_q: &mut [f64]) {
+        for (d, r) in rig_q.iter_mut().enumerate() {
+            if let Some(&v) = self.rest.get(d) {
+                *r = v;
+            }
+        }
         for (i, &r) in self.to_rig.iter().enumerate() {
             rig_q[r] = suite_q[i];
         }

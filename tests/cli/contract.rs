@@ -453,3 +453,77 @@ fn killing_solve_mid_write_leaves_the_output_whole() {
     );
     assert!(outcomes.0 > 0, "no kill landed before the rename");
 }
+
+/// A targets file may list a subset of the chain's DOFs (a robot's arm without its fingers):
+/// the others are held at rest, and every method leaves them there.
+#[test]
+fn bench_holds_the_dofs_a_file_leaves_out_at_rest() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let chain = dir.path().join("planar2.gltf");
+    std::fs::write(
+        &chain,
+        builtin::generate_gltf("planar2").expect("generator"),
+    )
+    .expect("write");
+    let rig = load_rig(&chain).expect("loads").rig;
+    let tip = rig.find("tip").expect("tip");
+    let mut world = Vec::new();
+    let cases: Vec<Value> = (0..4)
+        .map(|i| {
+            let sol = [-1.5 + 0.8 * i as f64, 0.0];
+            forward_kinematics(&rig, &sol, &mut world);
+            let p = world[tip].translation;
+            json!({"seed": [0.3], "targets": [{"position": p.to_array(), "orientation": [0.0, 0.0, 0.0, 1.0]}], "solution": [sol[0]]})
+        })
+        .collect();
+    let targets = json!({
+        "format": "ik-bench/1", "chain": "planar2.gltf", "effectors": ["tip"], "mode": "position",
+        "dofs": ["theta1"], "tolerance": {"position": 1e-5, "orientation": 1e-4}, "cases": cases,
+    });
+    let path = dir.path().join("arm.targets.json");
+    std::fs::write(&path, targets.to_string()).expect("write");
+    let out = dir.path().join("s.json");
+    for solver in ["lm", "ccd", "fabrik", "jt"] {
+        let o = run(&[
+            "bench",
+            path.to_str().expect("utf-8"),
+            "--solver",
+            solver,
+            "--out",
+            out.to_str().expect("utf-8"),
+        ]);
+        assert!(o.status.success(), "{solver}: {o:?}");
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("held at rest: theta2"),
+            "{o:?}"
+        );
+        let v: Value =
+            serde_json::from_str(&std::fs::read_to_string(&out).expect("written")).expect("JSON");
+        for (s, case) in v["solutions"]
+            .as_array()
+            .expect("solutions")
+            .iter()
+            .zip(&cases)
+        {
+            let q: Vec<f64> = serde_json::from_value(s.clone()).expect("a pose");
+            assert_eq!(q.len(), 1, "{solver}: one value per listed dof");
+            forward_kinematics(&rig, &[q[0], 0.0], &mut world);
+            let t: Vec<f64> =
+                serde_json::from_value(case["targets"][0]["position"].clone()).expect("target");
+            let err = (world[tip].translation - DVec3::from_slice(&t)).length();
+            assert!(
+                err <= 1e-5,
+                "{solver}: {q:?} misses by {err} with theta2 at rest"
+            );
+        }
+    }
+    // a dof the chain lacks is still an error
+    let bad = json!({
+        "format": "ik-bench/1", "chain": "planar2.gltf", "effectors": ["tip"], "mode": "position",
+        "dofs": ["theta9"], "tolerance": {"position": 1e-5, "orientation": 1e-4}, "cases": [],
+    });
+    std::fs::write(&path, bad.to_string()).expect("write");
+    let o = run(&["bench", path.to_str().expect("utf-8")]);
+    assert_eq!(o.status.code(), Some(1), "{o:?}");
+    assert!(stderr_line(&o).contains("theta9"), "{o:?}");
+}
