@@ -106,6 +106,7 @@ impl PlaygroundApp {
             // the view
             Command::FrameCamera => self.viewport.frame_rig(&self.doc),
             Command::SetViewMode(mode) => self.viewport.view = mode,
+            Command::SetShowCollision(on) => self.viewport.show_collision = on,
             Command::SetHelpOpen(open) => self.panels.help_open = open,
             Command::ShowAllowedFolders => self.files.allowed_window.open = true,
             Command::SetLab { switch, on } => self.set_lab(switch, on),

@@ -139,6 +139,8 @@ pub enum Command {
     FrameCamera,
     /// What the viewport draws of a rig with a mesh (View → Show).
     SetViewMode(crate::render::ViewMode),
+    /// Draw a robot's collision geometry, translucent (View → Collision geometry).
+    SetShowCollision(bool),
     /// Open or close the help overlay (F1, `?`, Help).
     SetHelpOpen(bool),
     /// Open the window listing the folders references may reach (File → Allowed folders).

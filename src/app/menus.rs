@@ -119,6 +119,19 @@ fn view_menu(app: &PlaygroundApp, ui: &mut egui::Ui, out: &mut Vec<Command>) {
     })
     .response
     .on_disabled_hover_text("this rig has no mesh");
+    let has_collision = app.doc.model.as_ref().is_some_and(|m| m.has_collision());
+    let mut collision = app.viewport.show_collision;
+    if ui
+        .add_enabled(
+            has_collision,
+            egui::Checkbox::new(&mut collision, "Collision geometry"),
+        )
+        .on_hover_text("a robot's collision shapes, translucent over its visual meshes")
+        .on_disabled_hover_text("this rig has no collision geometry (a URDF's <collision>)")
+        .changed()
+    {
+        out.push(Command::SetShowCollision(collision));
+    }
     if let Some(note) = &app.doc.model_note {
         ui.weak(note);
     }

@@ -36,6 +36,8 @@ pub struct WindowShot {
     pub lab: Vec<LabView>,
     /// Folders the rig's references may reach besides its own.
     pub allowed: Vec<PathBuf>,
+    /// Show a robot's collision geometry.
+    pub collision: bool,
 }
 
 /// The window's image and how the chase ended.
@@ -128,6 +130,9 @@ pub fn render_window(req: &WindowShot) -> Result<WindowImage> {
         app.apply(Command::Select(Selection::Joint(j)));
     }
     apply_lab_views(h.state_mut(), &req.lab);
+    if req.collision {
+        h.state_mut().apply(Command::SetShowCollision(true));
+    }
     // let the solver chase the goals until it converges (and the pose is still) or settles,
     // within a cap
     let mut frames = 0;

@@ -130,6 +130,8 @@ pub struct Viewport {
     pub lab: LabOverlay,
     /// What to draw of a rig with a mesh (rigs without one always show their skeleton).
     pub view: ViewMode,
+    /// A robot's collision geometry, translucent (View → Collision geometry).
+    pub show_collision: bool,
     /// Why the document's mesh could not be uploaded, if it could not.
     pub mesh_error: Option<String>,
     /// The model id the GPU refused (not retried every frame).
@@ -244,6 +246,7 @@ impl Viewport {
             rect: egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1280.0, 720.0)),
             lab: LabOverlay::default(),
             view: ViewMode::default(),
+            show_collision: false,
             mesh_error: None,
             refused_model: None,
         }
@@ -374,6 +377,7 @@ impl Viewport {
         } else {
             ViewMode::Skeleton
         };
+        self.scene.options.show_collision = self.show_collision;
         self.scene.options.handle_radius = Some(9.0 * self.camera.world_per_pixel(self.size().y));
         self.scene.options.towards_viewer = Some(self.camera.backward());
         self.scene.fill_from_rig(

@@ -119,6 +119,9 @@ pub struct ScreenshotArgs {
     /// (x-ray), both depth-tested together, the mesh alone or the skeleton alone.
     #[arg(long, value_enum, default_value_t = ViewArg::XRay)]
     pub view: ViewArg,
+    /// Also draw a robot's collision geometry (a URDF's `<collision>`), translucent.
+    #[arg(long)]
+    pub collision: bool,
     /// Capture the whole window (panels included) instead of the 3D view alone: the app runs
     /// headless and its frame is rendered with the same wgpu renderer.
     #[arg(long)]
@@ -256,6 +259,7 @@ pub(super) fn run(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
             UpArg::Z => Some(Up::Z),
         },
         view: a.view.into(),
+        collision: a.collision,
         width: a.size.width,
         height: a.size.height,
     })?;
@@ -310,6 +314,7 @@ fn run_window(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
         select: a.select.clone(),
         lab: a.lab.iter().map(|&v| v.into()).collect(),
         allowed: allowed.to_vec(),
+        collision: a.collision,
     })?;
     outputs.write(&[&encode(&shot.image, &a.out)?])?;
     println!(

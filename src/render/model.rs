@@ -122,6 +122,9 @@ pub struct MeshDraw {
     pub index_count: u32,
     /// Index into [`MeshModel::materials`].
     pub material: usize,
+    /// Collision geometry: drawn translucent, and only when the scene asks for it
+    /// ([`crate::render::SceneOptions::show_collision`]).
+    pub collision: bool,
 }
 
 /// What one palette matrix is made of.
@@ -464,11 +467,15 @@ impl MeshModel {
                     first_index: f,
                     index_count: c,
                     material: dm,
-                }) if *dm == m && *f + *c == first_index => *c += index_count,
+                    collision,
+                }) if *dm == m && *f + *c == first_index && *collision == p.collision => {
+                    *c += index_count
+                }
                 _ => draws.push(MeshDraw {
                     first_index,
                     index_count,
                     material: m,
+                    collision: p.collision,
                 }),
             }
         }
@@ -482,6 +489,12 @@ impl MeshModel {
             warnings,
             slots,
         }
+    }
+
+    /// Whether some of the model is collision geometry.
+    #[must_use]
+    pub fn has_collision(&self) -> bool {
+        self.draws.iter().any(|d| d.collision)
     }
 
     /// Whether there is anything to draw.

@@ -134,12 +134,16 @@ pub struct Renderer {
     line_count: u32,
     tri_buffer: GrowBuffer,
     tri_vertex_count: u32,
-    /// The skinning pipeline, when the device has storage buffers in vertex shaders.
+    /// The skinning pipeline (and its translucent twin, for collision geometry), when the
+    /// device can skin.
     skin: Option<(wgpu::RenderPipeline, SkinResources)>,
+    skin_translucent: Option<wgpu::RenderPipeline>,
     /// The uploaded model (see [`Renderer::set_model`]).
     model: Option<GpuModel>,
     /// Draw the model this frame (set by [`Renderer::prepare`]).
     draw_model: bool,
+    /// Draw the model's collision geometry this frame.
+    draw_collision: bool,
 }
 
 /// Whether `adapter` runs the skinning shader: it reads its matrices from a storage buffer in
@@ -380,12 +384,14 @@ fn scene_pipelines(
     [background, solids, tris, lines]
 }
 
-/// The skinned-mesh pipeline for `resources`' path; `frame_layout` is group 0.
+/// The skinned-mesh pipeline for `resources`' path; `frame_layout` is group 0. Translucent:
+/// blended over what is drawn, without writing depth (collision geometry).
 fn skin_pipeline(
     device: &wgpu::Device,
     frame_layout: &wgpu::BindGroupLayout,
     resources: &SkinResources,
     target: Target,
+    translucent: bool,
 ) -> wgpu::RenderPipeline {
     let module = shader_module(device, "skin.wgsl", super::SKIN_WGSL);
     let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -401,14 +407,22 @@ fn skin_pipeline(
         device,
         target,
         PipelineSpec {
-            label: "ik skinned meshes",
+            label: if translucent {
+                "ik translucent meshes"
+            } else {
+                "ik skinned meshes"
+            },
             layout: &layout,
             module: &module,
             vs: match resources.path {
                 SkinPath::Gpu => "vs_skin",
                 SkinPath::Cpu => "vs_preskinned",
             },
-            fs: "fs_skin",
+            fs: if translucent {
+                "fs_skin_translucent"
+            } else {
+                "fs_skin"
+            },
             buffers: &[Some(match resources.path {
                 SkinPath::Gpu => wgpu::VertexBufferLayout {
                     array_stride: std::mem::size_of::<SkinVertex>() as u64,
@@ -424,9 +438,13 @@ fn skin_pipeline(
             // Files mix windings (negative scale, double-sided materials): lit from
             // both sides, nothing culled.
             cull: None,
-            depth_write: true,
-            depth_compare: wgpu::CompareFunction::Less,
-            blend: None,
+            depth_write: !translucent,
+            depth_compare: if translucent {
+                wgpu::CompareFunction::LessEqual
+            } else {
+                wgpu::CompareFunction::Less
+            },
+            blend: translucent.then_some(BLEND),
         },
     )
 }
@@ -510,10 +528,13 @@ impl Renderer {
         let skin = skin_queue.map(|(queue, path)| {
             let resources = SkinResources::new(device, queue, path);
             (
-                skin_pipeline(device, &layout, &resources, target),
+                skin_pipeline(device, &layout, &resources, target, false),
                 resources,
             )
         });
+        let skin_translucent = skin
+            .as_ref()
+            .map(|(_, resources)| skin_pipeline(device, &layout, resources, target, true));
 
         let (vertices, mesh_ranges) = build_meshes();
         let unit_meshes = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -540,8 +561,10 @@ impl Renderer {
             tri_buffer: GrowBuffer::new(device, "ik translucent triangles", 16 * 1024),
             tri_vertex_count: 0,
             skin,
+            skin_translucent,
             model: None,
             draw_model: false,
+            draw_collision: false,
         }
     }
 
@@ -644,6 +667,7 @@ impl Renderer {
         self.tri_vertex_count = tris.len() as u32;
 
         self.draw_model = false;
+        self.draw_collision = scene.options.show_collision;
         if let Some(model) = &mut self.model {
             let shown = scene.options.view != ViewMode::Skeleton;
             if shown && model.palette_len > 0 && scene.skin_palette.len() == model.palette_len {
@@ -667,7 +691,7 @@ impl Renderer {
             pass.set_bind_group(1, &model.palette_group, &[]);
             pass.set_vertex_buffer(0, model.vertices.slice(..));
             pass.set_index_buffer(model.indices.slice(..), wgpu::IndexFormat::Uint32);
-            for d in &model.draws {
+            for d in model.draws.iter().filter(|d| !d.collision) {
                 if let Some(material) = model.materials.get(d.material) {
                     pass.set_bind_group(2, material, &[]);
                     pass.draw_indexed(d.first_index..d.first_index + d.index_count, 0, 0..1);
@@ -685,6 +709,24 @@ impl Renderer {
             // Offsetting the binding instead of using first_instance keeps GLES happy.
             pass.set_vertex_buffer(1, self.instances.buffer.slice(offset..));
             pass.draw(self.mesh_ranges[kind.index()].clone(), 0..count);
+        }
+
+        if let (true, true, Some(pipeline), Some(model)) = (
+            self.draw_model,
+            self.draw_collision,
+            &self.skin_translucent,
+            &self.model,
+        ) {
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(1, &model.palette_group, &[]);
+            pass.set_vertex_buffer(0, model.vertices.slice(..));
+            pass.set_index_buffer(model.indices.slice(..), wgpu::IndexFormat::Uint32);
+            for d in model.draws.iter().filter(|d| d.collision) {
+                if let Some(material) = model.materials.get(d.material) {
+                    pass.set_bind_group(2, material, &[]);
+                    pass.draw_indexed(d.first_index..d.first_index + d.index_count, 0, 0..1);
+                }
+            }
         }
 
         if self.tri_vertex_count > 0 {

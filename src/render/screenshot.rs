@@ -34,6 +34,8 @@ pub struct RigShot<'a> {
     pub up: Option<Up>,
     /// What to draw of a rig with a mesh.
     pub view: ViewMode,
+    /// Also draw the collision geometry, translucent.
+    pub collision: bool,
     pub width: u32,
     pub height: u32,
 }
@@ -82,6 +84,7 @@ pub fn render_rig(req: &RigShot<'_>) -> Result<Shot> {
     };
     let mut scene = SceneView::new();
     scene.options.up = up;
+    scene.options.show_collision = req.collision;
     scene.options.view = if model.is_some() {
         req.view
     } else {

@@ -38,6 +38,9 @@ pub struct Primitive {
     pub uv: Vec<[f32; 2]>,
     /// The base colour texture's image index, if any.
     pub image: Option<usize>,
+    /// Collision geometry (a node at or above it marked `extras.urdf.collision`), drawn only
+    /// when asked for, translucent.
+    pub collision: bool,
 }
 
 /// Why a file's meshes could not be read (the rig itself may still be fine).
@@ -83,6 +86,7 @@ fn read_primitives(asset: &GltfAsset, label: &str) -> Result<Vec<Primitive>, Mes
             continue;
         }
         let instance = Instance {
+            collision: tree.collision(node.index()),
             node: node.index(),
             node_world: tree.global(node.index()),
             skin: skin.map(|k| (k, rf.skins[k].joints.len())),
@@ -153,6 +157,31 @@ impl<'d> Tree<'d> {
         m
     }
 
+    /// Whether node `n` or a node above it is marked as collision geometry
+    /// (`extras.urdf.collision: true`, as a robot's URDF `<collision>` elements are read).
+    fn collision(&self, n: usize) -> bool {
+        let mut at = Some(n);
+        let mut guard = 0;
+        while let Some(k) = at {
+            let marked = self.doc.nodes().nth(k).is_some_and(|node| {
+                node.extras().as_ref().is_some_and(|raw| {
+                    serde_json::from_str::<serde_json::Value>(raw.get())
+                        .ok()
+                        .is_some_and(|v| v["urdf"]["collision"] == serde_json::Value::Bool(true))
+                })
+            });
+            if marked {
+                return true;
+            }
+            at = self.parent[k];
+            guard += 1;
+            if guard > self.parent.len() {
+                break;
+            }
+        }
+        false
+    }
+
     /// The rig joint at or above node `n` and `n`'s fixed offset below it (`None`: no joint).
     fn joint_above(&self, n: usize, joint_of_node: &[Option<usize>]) -> (Option<usize>, DAffine3) {
         let mut offset = DAffine3::IDENTITY;
@@ -171,6 +200,7 @@ impl<'d> Tree<'d> {
 /// A mesh instance: the node its mesh hangs on, and what moves it.
 struct Instance {
     node: usize,
+    collision: bool,
     node_world: DAffine3,
     /// The skin deforming it (index into the rig file's skins) and the skin's joint count.
     skin: Option<(usize, usize)>,
@@ -234,6 +264,7 @@ fn read_primitive(
             .map(|t| t.texture().source().index())
             .filter(|_| !uv.is_empty()),
         uv,
+        collision: instance.collision,
     }))
 }
 

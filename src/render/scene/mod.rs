@@ -105,6 +105,8 @@ pub struct SceneOptions {
     /// Mesh and skeleton. [`SceneView::fill_from_rig`] leaves the skeleton out in
     /// [`ViewMode::Mesh`], so set [`ViewMode::Skeleton`] for rigs without a mesh.
     pub view: ViewMode,
+    /// A robot's collision geometry, translucent over its visual meshes.
+    pub show_collision: bool,
     /// The direction towards the viewer (the view ring of a pose goal's handle faces it);
     /// `None`: no view ring.
     pub towards_viewer: Option<Vec3>,
@@ -115,6 +117,7 @@ impl Default for SceneOptions {
         Self {
             up: Up::Y,
             show_grid: true,
+            show_collision: false,
             show_world_axes: true,
             show_limits: true,
             marker_scale: 1.0,
