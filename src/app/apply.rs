@@ -81,6 +81,14 @@ impl PlaygroundApp {
             Command::OpenDialog => self.open_dialog(),
             Command::SaveAs(path) => self.save_as(&path),
             Command::Save => match &self.doc.source {
+                Source::File(_) if self.doc.urdf.is_some() => {
+                    self.messages.notice = Some(format!(
+                        "{} is a URDF, which is never written over: Save As writes the robot as \
+                         glTF",
+                        self.doc.name
+                    ));
+                    self.apply(Command::SaveAsDialog);
+                }
                 Source::File(p) => self.files.confirm_overwrite = Some(p.clone()),
                 Source::Builtin(_) => self.apply(Command::SaveAsDialog),
             },

@@ -146,6 +146,9 @@ pub struct Document {
     pub model: Option<std::sync::Arc<crate::render::MeshModel>>,
     /// Why the meshes are not drawn, or what was left out of them (undecodable images, …).
     pub model_note: Option<String>,
+    /// For a robot opened from a URDF, what its conversion found (its source is never written
+    /// over: [`Document::save_over_source`] refuses).
+    pub urdf: Option<io::gltf::UrdfReport>,
     /// The file as the `gltf` crate reads it (meshes, animations), parsed with the rig on open
     /// and shared from then on.
     asset: Option<std::sync::Arc<io::gltf::GltfAsset>>,
@@ -170,6 +173,7 @@ impl Document {
             clips: Vec::new(),
             model: None,
             model_note: None,
+            urdf: None,
             asset: None,
             locked: vec![false; file.rig.len()],
             file,
@@ -214,20 +218,20 @@ impl Document {
         allowed: &[PathBuf],
         progress: &std::sync::atomic::AtomicU64,
     ) -> Result<Self, io::LoadError> {
-        let label = path.display().to_string();
-        let read = files::read_counted(path, files::Kind::Rig, progress)
-            .map_err(|e| io::LoadError::file(&label, e))?;
-        let bytes = read.bytes;
-        let folders = files::Folders::beside(path, allowed);
+        // a glTF file as it is, a URDF converted to a GLB
+        let read = io::gltf::read_rig_input(path, allowed, Some(progress))?;
         // the rig and the `gltf` crate's document (for meshes and animations) from one parse
-        let loaded = io::gltf::load_from_slice(&bytes, Some(&folders), &label)?;
-        let (mut file, asset) = match loaded.into_asset() {
+        let loaded = io::gltf::load_from_slice(&read.bytes, Some(&read.folders), &read.label)?;
+        let (mut file, mut asset) = match loaded.into_asset() {
             Ok(asset) => (asset.rig_file.clone(), Some(asset)),
             Err((file, _)) => (*file, None),
         };
         file.path = path.to_path_buf();
-        file.inputs
-            .insert(0, read.file.described("the file the rig came from"));
+        read.add_to(&mut file);
+        if let Some(a) = &mut asset {
+            a.rig_file.path = path.to_path_buf();
+        }
+        let bytes = read.bytes;
         let name = path.file_name().map_or_else(
             || path.display().to_string(),
             |n| n.to_string_lossy().into_owned(),
@@ -259,6 +263,7 @@ impl Document {
         }
         let mut doc = Self::new(name, Source::File(path.to_path_buf()), file, &[]);
         doc.source_bytes = std::sync::Arc::from(bytes);
+        doc.urdf = read.urdf;
         doc.clips = clips;
         doc.model = model;
         doc.asset = asset.map(std::sync::Arc::new);
@@ -307,10 +312,14 @@ impl Document {
     }
 
     /// Writes the posed rig over the file it came from (the user chose to; atomically, so a
-    /// crash leaves the old file). `None` for a built-in rig, which has no file.
+    /// crash leaves the old file). `None` for a built-in rig, which has no file, and for a URDF,
+    /// which is never written over (Save As writes glTF).
     pub fn save_over_source(
         &self,
     ) -> Option<Result<io::gltf::save::SaveReport, io::gltf::save::SaveError>> {
+        if self.urdf.is_some() {
+            return None;
+        }
         match &self.source {
             Source::File(p) => {
                 // every input but the source itself stays protected

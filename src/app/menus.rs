@@ -57,14 +57,19 @@ fn file_menu(app: &PlaygroundApp, ui: &mut egui::Ui, out: &mut Vec<Command>) {
     };
     let r = ui.button("Open…");
     item(ui, r, Command::OpenDialog);
-    let is_file = matches!(app.doc.source, Source::File(_));
+    let is_file = matches!(app.doc.source, Source::File(_)) && app.doc.urdf.is_none();
+    let disabled_why = if app.doc.urdf.is_some() {
+        "a URDF is never written over: Save As writes the robot as glTF"
+    } else {
+        "a built-in rig has no file: use Save As"
+    };
     let r = ui
         .add_enabled(is_file, egui::Button::new("Save (Ctrl+S)…"))
         .on_hover_text(
             "write the posed rig over the file it came from — after asking; the write is \
              atomic, so a crash leaves the old file",
         )
-        .on_disabled_hover_text("a built-in rig has no file: use Save As");
+        .on_disabled_hover_text(disabled_why);
     item(ui, r, Command::Save);
     let r = ui.button("Save As…").on_hover_text(
         "write the rig in its current pose, with its joint settings, as .glb, .vrm or .gltf \

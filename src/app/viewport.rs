@@ -291,7 +291,11 @@ impl Viewport {
         // first frames), so the rig ends up inside the viewport that is finally shown
         self.framing.settle = 12;
         self.framing.framed_for = self.rect;
-        let up = guess_up(doc.rig(), doc.world(), doc.frames());
+        let up = if doc.file.z_up {
+            Up::Z
+        } else {
+            guess_up(doc.rig(), doc.world(), doc.frames())
+        };
         if up != self.camera.up {
             self.camera = Camera::new(up);
         }

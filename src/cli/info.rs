@@ -15,7 +15,7 @@ use crate::kinematics::{forward_kinematics, JointKind, Rig};
 
 #[derive(Debug, Args)]
 pub struct InfoArgs {
-    /// The rig file (.gltf, .glb, .vrm), or a built-in rig's name.
+    /// The rig file (.gltf, .glb, .vrm, .urdf), or a built-in rig's name.
     pub rig: PathBuf,
     /// Print JSON instead of a table.
     #[arg(long)]
@@ -133,10 +133,31 @@ pub(super) fn run(a: &InfoArgs, allowed: &[PathBuf]) -> Result<()> {
     forward_kinematics(rig, &q, &mut world);
     let goals = source.default_goals(&file);
     if a.json {
-        let doc = info_json(a, &file, &world, &goals);
+        let mut doc = info_json(a, &file, &world, &goals);
+        if let Some(u) = &source.urdf {
+            doc["urdf"] = json!({
+                "robot": u.robot,
+                "meshes_found": u.meshes_found,
+                "meshes_missing": u.meshes_missing,
+                "srdf": u.srdf.as_ref().map(|p| p.display().to_string()),
+            });
+        }
         writeln!(out, "{}", serde_json::to_string_pretty(&doc)?)?;
     } else {
         info_text(&mut out, a, &file, &world, &goals)?;
+        if let Some(u) = &source.urdf {
+            writeln!(
+                out,
+                "URDF robot '{}': {} mesh file(s) found, {} missing{}",
+                printable(&u.robot),
+                u.meshes_found,
+                u.meshes_missing.len(),
+                u.srdf.as_ref().map_or(String::new(), |p| format!(
+                    "; default goals from {}",
+                    printable(&p.display().to_string())
+                ))
+            )?;
+        }
     }
     Ok(())
 }

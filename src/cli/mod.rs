@@ -91,8 +91,13 @@ pub struct RigSource {
     pub folders: Option<Folders>,
     /// The path as given, or the built-in rig's name.
     pub label: String,
-    /// The file read (`None` for a built-in rig).
-    pub input: Option<FileRef>,
+    /// The files read: the file itself, then (for a URDF) what it refers to; empty for a
+    /// built-in rig.
+    pub inputs: Vec<FileRef>,
+    /// What reading it found odd (a URDF's missing meshes), one line each.
+    pub warnings: Vec<String>,
+    /// A URDF's conversion report.
+    pub urdf: Option<gltf::UrdfReport>,
     /// The joints a built-in rig names for its default goals (empty for files).
     pub preferred: &'static [&'static str],
 }
@@ -106,17 +111,21 @@ impl RigSource {
                     bytes: b.gltf.as_bytes().to_vec(),
                     folders: None,
                     label: b.name.to_string(),
-                    input: None,
+                    inputs: Vec::new(),
+                    warnings: Vec::new(),
+                    urdf: None,
                     preferred: b.effectors,
                 });
             }
         }
-        let read = gltf::read_file(path)?;
+        let read = gltf::read_rig_input(path, allowed, None)?;
         Ok(Self {
             bytes: read.bytes,
-            folders: Some(Folders::beside(path, allowed)),
-            label: path.display().to_string(),
-            input: Some(read.file.described("the file the rig came from")),
+            folders: Some(read.folders),
+            label: read.label,
+            inputs: read.inputs,
+            warnings: read.warnings,
+            urdf: read.urdf,
             preferred: &[],
         })
     }
@@ -140,7 +149,14 @@ impl RigSource {
     /// The rig and what its glTF asset is made from (see [`gltf::Loaded`]), read once.
     pub fn load_rig(&self) -> Result<Loaded<'_>> {
         let mut loaded = gltf::load_from_slice(&self.bytes, self.folders.as_ref(), &self.label)?;
-        loaded.rig_file.inputs.splice(0..0, self.input.clone());
+        loaded
+            .rig_file
+            .inputs
+            .splice(0..0, self.inputs.iter().cloned());
+        loaded
+            .rig_file
+            .warnings
+            .splice(0..0, self.warnings.iter().cloned());
         Ok(loaded)
     }
 

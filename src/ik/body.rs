@@ -95,6 +95,9 @@ pub struct Hints {
     pub deforms: Option<Vec<bool>>,
     /// Joints the file names by role (a VRM humanoid's bones).
     pub named: Vec<(Role, usize)>,
+    /// The default goals the file lists, as (effector, chain root) joint pairs (a robot's SRDF
+    /// end effectors and chains); when given, [`default_goals`] makes exactly these.
+    pub goals: Option<Vec<(usize, usize)>>,
 }
 
 impl Hints {
@@ -534,6 +537,18 @@ fn limb_ends(rig: &Rig, body: &[bool], size: &[usize]) -> Vec<usize> {
 pub fn default_goals(rig: &Rig, hints: &Hints, preferred: &[&str]) -> Vec<DefaultGoal> {
     if rig.is_empty() {
         return Vec::new();
+    }
+    if let Some(listed) = hints.goals.as_ref().filter(|g| !g.is_empty()) {
+        return listed
+            .iter()
+            .filter(|&&(e, r)| e < rig.len() && rig.is_ancestor_or_self(r, e))
+            .map(|&(e, r)| DefaultGoal {
+                effector: e,
+                point: grab_point(rig, hints, e),
+                chain_root: r,
+                role: role_by_name(&rig.joint(e).name).unwrap_or(Role::Tip),
+            })
+            .collect();
     }
     let mut world = Vec::new();
     forward_kinematics(rig, &rig.rest_pose(), &mut world);

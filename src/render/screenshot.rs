@@ -66,7 +66,14 @@ pub fn render_rig(req: &RigShot<'_>) -> Result<Shot> {
     );
     let (mut world, mut frames) = (Vec::new(), Vec::new());
     forward_kinematics_frames(rig, req.q, &mut world, &mut frames);
-    let up = req.up.unwrap_or_else(|| guess_up(rig, &world, &frames));
+    // a file that says it is Z up (a URDF) is taken at its word
+    let up = req.up.unwrap_or_else(|| {
+        if file.z_up {
+            Up::Z
+        } else {
+            guess_up(rig, &world, &frames)
+        }
+    });
     // The mesh (a file whose meshes cannot be read is still drawn as a skeleton).
     let mut notes = Vec::new();
     let model = match req.asset.map(MeshModel::from_asset).transpose() {

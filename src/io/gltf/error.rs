@@ -48,7 +48,7 @@ impl LoadError {
         Self::new(label, LoadErrorKind::File(e.problem))
     }
 
-    pub(super) fn new(label: &str, kind: LoadErrorKind) -> Self {
+    pub(crate) fn new(label: &str, kind: LoadErrorKind) -> Self {
         let kind = match kind {
             LoadErrorKind::File(m) => LoadErrorKind::File(one_line(&m)),
             LoadErrorKind::Container(m) => LoadErrorKind::Container(one_line(&m)),

@@ -11,7 +11,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 pub struct Panicked(pub String);
 
 /// Runs `f`, turning a panic in it into [`Panicked`].
-pub(super) fn contain<T>(f: impl FnOnce() -> T) -> Result<T, Panicked> {
+pub(crate) fn contain<T>(f: impl FnOnce() -> T) -> Result<T, Panicked> {
     catch_unwind(AssertUnwindSafe(f)).map_err(|payload| {
         Panicked(
             payload

@@ -87,3 +87,30 @@ pub(super) fn vrm_roles(root: &Value, joint_of_node: &[Option<usize>]) -> Vec<(R
     }
     out
 }
+
+/// `asset.extras.ik` (written by the URDF conversion): whether the file is Z up (`"up": "z"`),
+/// and its listed default goals (`"default_goals": [{"effector": name, "chain_root": name}]`,
+/// joint names; entries naming no joint are ignored). Anything malformed is ignored.
+pub(super) fn asset_ik(
+    root: &Value,
+    rig: &crate::kinematics::Rig,
+) -> (bool, Option<Vec<(usize, usize)>>) {
+    let Some(ik) = root
+        .get("asset")
+        .and_then(|a| a.get("extras"))
+        .and_then(|e| e.get("ik"))
+    else {
+        return (false, None);
+    };
+    let z_up = ik.get("up").and_then(Value::as_str) == Some("z");
+    let goals = ik.get("default_goals").and_then(Value::as_array).map(|a| {
+        a.iter()
+            .filter_map(|g| {
+                let e = rig.find(g.get("effector")?.as_str()?)?;
+                let r = rig.find(g.get("chain_root")?.as_str()?)?;
+                Some((e, r))
+            })
+            .collect()
+    });
+    (z_up, goals)
+}

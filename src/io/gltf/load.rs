@@ -6,11 +6,11 @@ use std::path::{Path, PathBuf};
 use super::container::split_container;
 use super::error::{bad, LoadError, LoadErrorKind, R};
 use super::guard::{contain, Panicked};
-use super::hints::vrm_roles;
+use super::hints::{asset_ik, vrm_roles};
 use super::json::parse_json;
 use super::parsed::Parsed;
 use super::{GltfAsset, RigFile};
-use crate::io::files::{self, Folders};
+use crate::io::files::{self, FileRef, Folders};
 
 /// Loads a rig from a `.gltf`, `.glb` or `.vrm` file; external buffers are read from the file's
 /// folder (see [`crate::io::files`] for the rules).
@@ -21,11 +21,10 @@ pub fn load_rig(path: &Path) -> Result<RigFile, LoadError> {
 /// Like [`load_rig`], with `allowed` folders that the file's references may reach besides its
 /// own (`--allow-dir`).
 pub fn load_rig_allowing(path: &Path, allowed: &[PathBuf]) -> Result<RigFile, LoadError> {
-    let (input, folders, label) = read_input(path, allowed)?;
-    let mut rf = load_rig_from_slice(&input.bytes, Some(&folders), &label)?;
+    let input = read_rig_input(path, allowed, None)?;
+    let mut rf = load_rig_from_slice(&input.bytes, Some(&input.folders), &input.label)?;
     rf.path = path.to_path_buf();
-    rf.inputs
-        .insert(0, input.file.described("the file the rig came from"));
+    input.add_to(&mut rf);
     Ok(rf)
 }
 
@@ -52,13 +51,10 @@ pub fn load_gltf(path: &Path) -> Result<GltfAsset, LoadError> {
 
 /// Like [`load_gltf`], with `allowed` folders besides the file's own.
 pub fn load_gltf_allowing(path: &Path, allowed: &[PathBuf]) -> Result<GltfAsset, LoadError> {
-    let (input, folders, label) = read_input(path, allowed)?;
-    let mut asset = load_gltf_from_slice(&input.bytes, Some(&folders), &label)?;
+    let input = read_rig_input(path, allowed, None)?;
+    let mut asset = load_gltf_from_slice(&input.bytes, Some(&input.folders), &input.label)?;
     asset.rig_file.path = path.to_path_buf();
-    asset
-        .rig_file
-        .inputs
-        .insert(0, input.file.described("the file the rig came from"));
+    input.add_to(&mut asset.rig_file);
     Ok(asset)
 }
 
@@ -120,13 +116,83 @@ pub fn read_file(path: &Path) -> Result<files::ReadFile, LoadError> {
     files::read(path, files::Kind::Rig).map_err(|e| LoadError::file(&path.display().to_string(), e))
 }
 
-fn read_input(
+/// A rig file read and ready to load: a glTF / GLB / VRM file's bytes, or a URDF converted to a
+/// GLB ([`crate::io::urdf`]), with every file read for it.
+#[derive(Debug)]
+pub struct RigInput {
+    /// glTF or GLB bytes.
+    pub bytes: Vec<u8>,
+    /// Where the bytes' references resolve.
+    pub folders: Folders,
+    /// The path as given, for messages.
+    pub label: String,
+    /// The file itself first, then what a URDF refers to (meshes, packages, SRDF).
+    pub inputs: Vec<FileRef>,
+    /// What the URDF conversion found odd, one line each.
+    pub warnings: Vec<String>,
+    /// The URDF conversion's report (`None` for a glTF file).
+    pub urdf: Option<UrdfReport>,
+}
+
+/// What a URDF's conversion found, beyond the rig.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct UrdfReport {
+    pub robot: String,
+    pub meshes_found: usize,
+    pub meshes_missing: Vec<String>,
+    pub srdf: Option<PathBuf>,
+}
+
+impl RigInput {
+    /// Puts the inputs and warnings into the rig file loaded from these bytes.
+    pub fn add_to(&self, rf: &mut RigFile) {
+        rf.inputs.splice(0..0, self.inputs.iter().cloned());
+        rf.warnings.splice(0..0, self.warnings.iter().cloned());
+    }
+}
+
+/// Reads the rig file at `path` (counting bytes into `progress`, if given): a glTF, GLB or VRM
+/// file as it is; a URDF (by name or content, [`crate::io::urdf::looks_like_urdf`]) converted.
+/// `allowed`: folders its references may reach besides its own.
+pub fn read_rig_input(
     path: &Path,
     allowed: &[PathBuf],
-) -> Result<(files::ReadFile, Folders, String), LoadError> {
+    progress: Option<&std::sync::atomic::AtomicU64>,
+) -> Result<RigInput, LoadError> {
     let label = path.display().to_string();
-    let input = read_file(path)?;
-    Ok((input, Folders::beside(path, allowed), label))
+    let read = match progress {
+        Some(p) => files::read_counted(path, files::Kind::Rig, p),
+        None => files::read(path, files::Kind::Rig),
+    }
+    .map_err(|e| LoadError::file(&label, e))?;
+    let folders = Folders::beside(path, allowed);
+    let file = read.file.described("the file the rig came from");
+    if !crate::io::urdf::looks_like_urdf(path, &read.bytes) {
+        return Ok(RigInput {
+            bytes: read.bytes,
+            folders,
+            label,
+            inputs: vec![file],
+            warnings: Vec::new(),
+            urdf: None,
+        });
+    }
+    let c = crate::io::urdf::convert(path, &read.bytes, allowed)?;
+    let mut inputs = vec![file];
+    inputs.extend(c.inputs);
+    Ok(RigInput {
+        bytes: c.glb,
+        folders,
+        label,
+        inputs,
+        warnings: c.warnings,
+        urdf: Some(UrdfReport {
+            robot: c.robot,
+            meshes_found: c.meshes_found,
+            meshes_missing: c.meshes_missing,
+            srdf: c.srdf,
+        }),
+    })
 }
 
 /// Runs `f`, turning an error or (as a last line of defence) a panic into a [`LoadError`].
@@ -183,6 +249,9 @@ fn load_core<'b>(bytes: &'b [u8], folders: Option<&Folders>, label: &str) -> R<P
     let doc = Parsed::parse(&root, &container, folders, warnings)?;
     let (mut rig_file, buffers) = doc.into_rig_file(label)?;
     rig_file.hints.named = vrm_roles(&root, &rig_file.joint_of_node);
+    let (z_up, goals) = asset_ik(&root, &rig_file.rig);
+    rig_file.z_up = z_up;
+    rig_file.hints.goals = goals;
     Ok((rig_file, container.json, buffers))
 }
 

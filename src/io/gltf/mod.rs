@@ -94,11 +94,13 @@ use crate::kinematics::Rig;
 
 pub use error::{LoadError, LoadErrorKind};
 pub use extras::parse_ik_extras;
+pub(crate) use guard::contain;
 pub use guard::Panicked;
 pub use json::MAX_JSON_VALUES;
 pub use load::{
     load_from_slice, load_gltf, load_gltf_allowing, load_gltf_from_slice, load_rig,
-    load_rig_allowing, load_rig_from_slice, read_file, Loaded,
+    load_rig_allowing, load_rig_from_slice, read_file, read_rig_input, Loaded, RigInput,
+    UrdfReport,
 };
 pub use parsed::MAX_NODES;
 
@@ -129,6 +131,9 @@ pub struct RigFile {
     /// nodes; the skinned mesh's, once [`skinning::add_body_hints`] has read it), and the
     /// joints a VRM humanoid names.
     pub hints: Hints,
+    /// The file says it is Z up (`asset.extras.ik.up = "z"`, as a converted URDF does); the
+    /// camera then takes Z as up.
+    pub z_up: bool,
 }
 
 /// A glTF skin in terms of rig joints.

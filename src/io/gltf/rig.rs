@@ -79,7 +79,9 @@ impl Parsed<'_> {
                     tips,
                     deforms: None,
                     named: Vec::new(),
+                    goals: None,
                 },
+                z_up: false,
             },
             buffers,
         ))

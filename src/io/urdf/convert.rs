@@ -1,0 +1,455 @@
+//! The checked URDF tree as a glTF document (JSON and BIN chunk), in the schema the glTF loader
+//! reads (`extras.ik`), with the visuals as meshes.
+
+use std::collections::{HashMap, HashSet};
+use std::path::{Path, PathBuf};
+
+use glam::{DAffine3, DQuat, DVec3, EulerRot};
+use serde_json::{json, Map, Value};
+use urdf_rs::{Geometry, JointType};
+
+use super::meshes::{self, TriMesh};
+use super::packages::{split_package_uri, Packages};
+use super::parse::{one_dof, type_name, Tree};
+use crate::io::files::{FileRef, Folders};
+
+/// The neutral grey of a visual with no colour of its own.
+pub const DEFAULT_COLOR: [f32; 4] = [0.7, 0.7, 0.7, 1.0];
+
+/// What the conversion made.
+#[derive(Debug, Default)]
+pub(super) struct Built {
+    pub json: Value,
+    pub bin: Vec<u8>,
+    pub inputs: Vec<FileRef>,
+    pub warnings: Vec<String>,
+    pub meshes_found: usize,
+    pub meshes_missing: Vec<String>,
+    /// Joint node name per URDF joint name (the node of a 1-DOF joint; a planar joint's pin).
+    pub joint_nodes: HashMap<String, String>,
+}
+
+/// `origin` (xyz, rpy) as a transform: R = Rz(yaw)·Ry(pitch)·Rx(roll).
+pub(super) fn pose(p: &urdf_rs::Pose) -> (DVec3, DQuat) {
+    let [r, pi, y] = p.rpy.0;
+    (
+        DVec3::from_array(p.xyz.0),
+        DQuat::from_euler(EulerRot::ZYX, y, pi, r).normalize(),
+    )
+}
+
+/// Where mesh references lead: the URDF's folder, the package roots, the allowed folders.
+pub(super) struct MeshFiles {
+    pub urdf_dir: PathBuf,
+    pub allowed: Vec<PathBuf>,
+    pub packages: Packages,
+    folders: Folders,
+    known_roots: usize,
+    cache: HashMap<PathBuf, Result<Vec<TriMesh>, String>>,
+}
+
+impl MeshFiles {
+    pub fn new(urdf_dir: &Path, allowed: &[PathBuf], packages: Packages) -> Self {
+        let mut allowed = allowed.to_vec();
+        allowed.push(urdf_dir.to_path_buf());
+        Self {
+            folders: Folders::new(urdf_dir, &allowed),
+            urdf_dir: urdf_dir.to_path_buf(),
+            allowed,
+            packages,
+            known_roots: 0,
+            cache: HashMap::new(),
+        }
+    }
+
+    fn resolve(&mut self, filename: &str) -> Result<PathBuf, String> {
+        let reference = match split_package_uri(filename) {
+            Some((pkg, rest)) => {
+                let root = self.packages.find(pkg).ok_or_else(|| {
+                    format!(
+                        "package '{}' not found (searched ROS_PACKAGE_PATH, --package-path, \
+                         --allow-dir and the URDF's ancestors)",
+                        pkg.escape_debug()
+                    )
+                })?;
+                let n = self.packages.found().count();
+                if n != self.known_roots {
+                    self.known_roots = n;
+                    let mut all = self.allowed.clone();
+                    all.extend(self.packages.found().cloned());
+                    self.folders = Folders::new(&self.urdf_dir, &all);
+                }
+                root.join(rest).display().to_string()
+            }
+            None => filename.to_string(),
+        };
+        self.folders.resolve(&reference)
+    }
+
+    fn load(&mut self, filename: &str, inputs: &mut Vec<FileRef>) -> Result<Vec<TriMesh>, String> {
+        let real = self.resolve(filename)?;
+        if let Some(r) = self.cache.get(&real) {
+            return r.clone();
+        }
+        let r = meshes::load_file(&real, &self.folders, inputs);
+        self.cache.insert(real, r.clone());
+        r
+    }
+}
+
+/// A unique node name for joint `name`: itself, unless a link (or an earlier node) has it, then
+/// `name#joint`, `name#joint2`, …
+fn unique(name: &str, taken: &HashSet<String>) -> String {
+    if !taken.contains(name) {
+        return name.to_string();
+    }
+    let mut k = 1;
+    loop {
+        let n = if k == 1 {
+            format!("{name}#joint")
+        } else {
+            format!("{name}#joint{k}")
+        };
+        if !taken.contains(&n) {
+            return n;
+        }
+        k += 1;
+    }
+}
+
+struct Writer {
+    bin: Vec<u8>,
+    views: Vec<Value>,
+    accessors: Vec<Value>,
+}
+
+impl Writer {
+    fn view(&mut self, bytes: &[u8]) -> usize {
+        while self.bin.len() % 4 != 0 {
+            self.bin.push(0);
+        }
+        let offset = self.bin.len();
+        self.bin.extend_from_slice(bytes);
+        self.views
+            .push(json!({"buffer": 0, "byteOffset": offset, "byteLength": bytes.len()}));
+        self.views.len() - 1
+    }
+
+    fn vec3s(&mut self, v: &[[f32; 3]], bounds: bool) -> usize {
+        let bytes: Vec<u8> = v.iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
+        let view = self.view(&bytes);
+        let mut a =
+            json!({"bufferView": view, "componentType": 5126, "count": v.len(), "type": "VEC3"});
+        if bounds {
+            let mut lo = [f32::INFINITY; 3];
+            let mut hi = [f32::NEG_INFINITY; 3];
+            for p in v {
+                for k in 0..3 {
+                    lo[k] = lo[k].min(p[k]);
+                    hi[k] = hi[k].max(p[k]);
+                }
+            }
+            a["min"] = json!(lo);
+            a["max"] = json!(hi);
+        }
+        self.accessors.push(a);
+        self.accessors.len() - 1
+    }
+
+    fn indices(&mut self, i: &[u32]) -> usize {
+        let bytes: Vec<u8> = i.iter().flat_map(|f| f.to_le_bytes()).collect();
+        let view = self.view(&bytes);
+        self.accessors.push(
+            json!({"bufferView": view, "componentType": 5125, "count": i.len(), "type": "SCALAR"}),
+        );
+        self.accessors.len() - 1
+    }
+}
+
+/// Builds the glTF document of `tree`. With `mimic` false, mimic couplings are kept in
+/// `extras.urdf` only (the follower loads as an ordinary joint).
+pub(super) fn build(tree: &Tree, files: &mut MeshFiles, mimic: bool) -> Built {
+    let robot = &tree.robot;
+    let mut out = Built::default();
+    let mut taken: HashSet<String> = robot.links.iter().map(|l| l.name.clone()).collect();
+    // node names of the joints, fixed before the walk so that mimic can name its leader
+    let mut planar_names: HashMap<usize, [String; 3]> = HashMap::new();
+    for (k, j) in robot.joints.iter().enumerate() {
+        if j.joint_type == JointType::Planar {
+            let x = unique(&format!("{}.x", j.name), &taken);
+            taken.insert(x.clone());
+            let y = unique(&format!("{}.y", j.name), &taken);
+            taken.insert(y.clone());
+            let p = unique(&j.name, &taken);
+            taken.insert(p.clone());
+            out.joint_nodes.insert(j.name.clone(), p.clone());
+            planar_names.insert(k, [x, y, p]);
+        } else {
+            let n = unique(&j.name, &taken);
+            taken.insert(n.clone());
+            out.joint_nodes.insert(j.name.clone(), n);
+        }
+    }
+    let mut nodes: Vec<Map<String, Value>> = Vec::new();
+    let mut children: Vec<Vec<usize>> = Vec::new();
+    let mut w = Writer {
+        bin: Vec::new(),
+        views: Vec::new(),
+        accessors: Vec::new(),
+    };
+    let mut meshes_json: Vec<Value> = Vec::new();
+    let mut materials: Vec<[f32; 4]> = Vec::new();
+    enum Item {
+        Link(usize, Option<usize>),
+        Joint(usize, usize),
+    }
+    let mut stack = vec![Item::Link(tree.root, None)];
+    let new_node = |nodes: &mut Vec<Map<String, Value>>,
+                    children: &mut Vec<Vec<usize>>,
+                    parent: Option<usize>,
+                    n: Map<String, Value>| {
+        nodes.push(n);
+        children.push(Vec::new());
+        let i = nodes.len() - 1;
+        if let Some(p) = parent {
+            children[p].push(i);
+        }
+        i
+    };
+    while let Some(item) = stack.pop() {
+        match item {
+            Item::Link(l, parent) => {
+                let link = &robot.links[l];
+                let mut n = Map::new();
+                n.insert("name".into(), json!(link.name));
+                n.insert("extras".into(), json!({"urdf": {"type": "link"}}));
+                let prims = link_primitives(link, robot, files, &mut out, &mut w, &mut materials);
+                if !prims.is_empty() {
+                    meshes_json.push(json!({"name": link.name, "primitives": prims}));
+                    n.insert("mesh".into(), json!(meshes_json.len() - 1));
+                }
+                let me = new_node(&mut nodes, &mut children, parent, n);
+                for &k in tree.child_joints[l].iter().rev() {
+                    stack.push(Item::Joint(k, me));
+                }
+            }
+            Item::Joint(k, parent) => {
+                let j = &robot.joints[k];
+                let (t, r) = pose(&j.origin);
+                let axis = DVec3::from_array(j.axis.xyz.0).normalize();
+                let mut urdf = Map::new();
+                urdf.insert("type".into(), json!(type_name(&j.joint_type)));
+                if j.limit.velocity.is_finite() && j.limit.velocity != 0.0 {
+                    urdf.insert("velocity".into(), json!(j.limit.velocity));
+                }
+                if j.limit.effort.is_finite() && j.limit.effort != 0.0 {
+                    urdf.insert("effort".into(), json!(j.limit.effort));
+                }
+                let limits = (j.limit.lower.is_finite() && j.limit.upper.is_finite())
+                    .then_some([j.limit.lower, j.limit.upper]);
+                let mut ik = match j.joint_type {
+                    JointType::Revolute => {
+                        let mut m = json!({"joint": "revolute", "axis": axis.to_array()});
+                        if let Some(l) = limits {
+                            m["limits"] = json!(l);
+                        }
+                        m
+                    }
+                    JointType::Continuous => json!({"joint": "revolute", "axis": axis.to_array()}),
+                    JointType::Prismatic => {
+                        let mut m = json!({"joint": "prismatic", "axis": axis.to_array()});
+                        if let Some(l) = limits {
+                            m["limits"] = json!(l);
+                        }
+                        m
+                    }
+                    JointType::Floating => json!({"joint": "free"}),
+                    JointType::Planar => json!({"joint": "revolute", "axis": axis.to_array()}),
+                    _ => json!({"joint": "fixed"}),
+                };
+                if let Some(m) = j.mimic.as_ref().filter(|_| one_dof(&j.joint_type)) {
+                    let leader = out.joint_nodes[&m.joint].clone();
+                    let mm = json!({
+                        "joint": leader,
+                        "multiplier": m.multiplier.unwrap_or(1.0),
+                        "offset": m.offset.unwrap_or(0.0),
+                    });
+                    urdf.insert("mimic".into(), mm.clone());
+                    if mimic {
+                        ik["mimic"] = mm;
+                    }
+                }
+                let mut parent = Some(parent);
+                if let Some([x, y, _]) = planar_names.get(&k) {
+                    // two prisms along unit vectors orthogonal to the axis, then the pin
+                    let (u, v) = axis.any_orthonormal_pair();
+                    for (name, dir, first) in [(x, u, true), (y, v, false)] {
+                        let mut n = Map::new();
+                        n.insert("name".into(), json!(name));
+                        if first {
+                            n.insert("translation".into(), json!(t.to_array()));
+                            n.insert("rotation".into(), json!(r.to_array()));
+                        }
+                        n.insert(
+                            "extras".into(),
+                            json!({"ik": {"joint": "prismatic", "axis": dir.to_array()},
+                                   "urdf": {"type": "planar", "joint": j.name}}),
+                        );
+                        parent = Some(new_node(&mut nodes, &mut children, parent, n));
+                    }
+                }
+                let mut n = Map::new();
+                n.insert("name".into(), json!(out.joint_nodes[&j.name]));
+                if !planar_names.contains_key(&k) {
+                    n.insert("translation".into(), json!(t.to_array()));
+                    n.insert("rotation".into(), json!(r.to_array()));
+                }
+                n.insert("extras".into(), json!({"ik": ik, "urdf": urdf}));
+                let me = new_node(&mut nodes, &mut children, parent, n);
+                stack.push(Item::Link(tree.link_index[&j.child.link], Some(me)));
+            }
+        }
+    }
+    let nodes: Vec<Value> = nodes
+        .into_iter()
+        .zip(children)
+        .map(|(mut n, c)| {
+            if !c.is_empty() {
+                n.insert("children".into(), json!(c));
+            }
+            Value::Object(n)
+        })
+        .collect();
+    let mut doc = json!({
+        "asset": {"version": "2.0", "generator": "ik-playground (from URDF)"},
+        "scene": 0,
+        "scenes": [{"name": robot.name, "nodes": [0]}],
+        "nodes": nodes,
+    });
+    if !meshes_json.is_empty() {
+        doc["meshes"] = json!(meshes_json);
+        doc["materials"] = json!(materials
+            .iter()
+            .map(
+                |c| json!({"pbrMetallicRoughness": {"baseColorFactor": c, "metallicFactor": 0.0,
+                "roughnessFactor": 0.8}, "doubleSided": true})
+            )
+            .collect::<Vec<_>>());
+        doc["accessors"] = json!(w.accessors);
+        doc["bufferViews"] = json!(w.views);
+        doc["buffers"] = json!([{"byteLength": w.bin.len()}]);
+    }
+    out.json = doc;
+    out.bin = w.bin;
+    out
+}
+
+/// The glTF primitives of a link's visuals (in the link's frame), each with its material.
+fn link_primitives(
+    link: &urdf_rs::Link,
+    robot: &urdf_rs::Robot,
+    files: &mut MeshFiles,
+    out: &mut Built,
+    w: &mut Writer,
+    materials: &mut Vec<[f32; 4]>,
+) -> Vec<Value> {
+    let mut prims = Vec::new();
+    for (vi, visual) in link.visual.iter().enumerate() {
+        let (t, r) = pose(&visual.origin);
+        let mut scale = DVec3::ONE;
+        let what = format!("link '{}': visual {vi}", link.name.escape_debug());
+        let parts: Vec<TriMesh> = match &visual.geometry {
+            Geometry::Box { size } => vec![meshes::cuboid(size.0)],
+            Geometry::Cylinder { radius, length } => vec![meshes::cylinder(*radius, *length)],
+            Geometry::Sphere { radius } => vec![meshes::capsule(*radius, 0.0)],
+            Geometry::Capsule { radius, length } => vec![meshes::capsule(*radius, *length)],
+            Geometry::Mesh { filename, scale: s } => {
+                if let Some(s) = s {
+                    scale = DVec3::from_array(s.0);
+                }
+                match files.load(filename, &mut out.inputs) {
+                    Ok(m) => {
+                        out.meshes_found += 1;
+                        m
+                    }
+                    Err(e) => {
+                        out.warnings.push(format!(
+                            "{what}: mesh '{}': {e}; not drawn",
+                            filename.escape_debug()
+                        ));
+                        out.meshes_missing.push(filename.clone());
+                        continue;
+                    }
+                }
+            }
+        };
+        let m = DAffine3::from_scale_rotation_translation(scale, r, t);
+        if !m.is_finite() || m.matrix3.determinant().abs() < 1e-18 {
+            out.warnings.push(format!(
+                "{what}: its origin or scale is degenerate or not finite; not drawn"
+            ));
+            continue;
+        }
+        let urdf_color = visual.material.as_ref().and_then(|mat| {
+            mat.color.as_ref().map(|c| c.rgba.0).or_else(|| {
+                robot
+                    .materials
+                    .iter()
+                    .find(|g| !mat.name.is_empty() && g.name == mat.name)
+                    .and_then(|g| g.color.as_ref().map(|c| c.rgba.0))
+            })
+        });
+        for part in parts {
+            let part = part.transformed(&m);
+            if !part.is_finite() || part.indices.is_empty() {
+                continue;
+            }
+            let color = urdf_color
+                .map(|c| c.map(|v| v.clamp(0.0, 1.0) as f32))
+                .or(part.color)
+                .unwrap_or(DEFAULT_COLOR);
+            let mat = match materials.iter().position(|c| *c == color) {
+                Some(i) => i,
+                None => {
+                    materials.push(color);
+                    materials.len() - 1
+                }
+            };
+            let pos = w.vec3s(&part.positions, true);
+            let nor = w.vec3s(&part.normals, false);
+            let idx = w.indices(&part.indices);
+            prims.push(
+                json!({"attributes": {"POSITION": pos, "NORMAL": nor}, "indices": idx,
+                "material": mat}),
+            );
+        }
+    }
+    prims
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rpy_is_fixed_axis_roll_pitch_yaw() {
+        let p = urdf_rs::Pose {
+            xyz: urdf_rs::Vec3([1.0, 2.0, 3.0]),
+            rpy: urdf_rs::Vec3([0.3, -0.4, 1.1]),
+        };
+        let (t, q) = pose(&p);
+        assert_eq!(t, DVec3::new(1.0, 2.0, 3.0));
+        let want = glam::DMat3::from_rotation_z(1.1)
+            * glam::DMat3::from_rotation_y(-0.4)
+            * glam::DMat3::from_rotation_x(0.3);
+        let got = glam::DMat3::from_quat(q);
+        assert!((got - want).to_cols_array().iter().all(|d| d.abs() < 1e-12));
+    }
+
+    #[test]
+    fn joint_names_taken_by_links_get_a_suffix() {
+        let taken: HashSet<String> = ["a".to_string(), "a#joint".to_string()].into();
+        assert_eq!(unique("b", &taken), "b");
+        assert_eq!(unique("a", &taken), "a#joint2");
+    }
+}
