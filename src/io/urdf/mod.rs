@@ -158,11 +158,8 @@ fn convert_inner(
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let text = std::str::from_utf8(bytes).map_err(|_| "not UTF-8 text: not a URDF".to_string());
-    if parse::is_xacro(&name, text.as_deref().unwrap_or("")) {
-        return Err(
-            "is a xacro file, not URDF: expand it with xacro first (xacro FILE > robot.urdf)"
-                .into(),
-        );
+    if parse::is_xacro_name(&name) {
+        return Err(parse::XACRO.into());
     }
     let text = text?;
     let tree = parse::parse(text.strip_prefix('\u{feff}').unwrap_or(text))?;

@@ -17,17 +17,41 @@ pub(super) struct Tree {
     pub child_joints: Vec<Vec<usize>>,
 }
 
-/// Whether `name` or `text` marks a xacro file: a `.xacro` name, or `<xacro:…>` elements (a
-/// `xmlns:xacro` declaration alone is not enough: many expanded URDFs keep it).
-pub(super) fn is_xacro(name: &str, text: &str) -> bool {
-    let lower = name.to_ascii_lowercase();
-    lower.ends_with(".xacro") || text.contains("<xacro:")
+/// Whether `name` marks a xacro file (`.xacro`).
+pub(super) fn is_xacro_name(name: &str) -> bool {
+    name.to_ascii_lowercase().ends_with(".xacro")
+}
+
+/// The message for a xacro file.
+pub(super) const XACRO: &str =
+    "is a xacro file, not URDF: expand it with xacro first (xacro FILE > robot.urdf)";
+
+/// Whether a parsed document uses xacro: an element in the xacro namespace, or prefixed
+/// `xacro:` (a `xmlns:xacro` declaration alone is not enough: many expanded URDFs keep it, and
+/// commented-out xacro is not xacro).
+fn uses_xacro(doc: &roxmltree::Document) -> bool {
+    doc.descendants().any(|n| {
+        n.is_element()
+            && n.tag_name()
+                .namespace()
+                .is_some_and(|ns| ns.contains("xacro") || n.lookup_prefix(ns) == Some("xacro"))
+    })
 }
 
 /// Parses and checks a URDF's text; errors are one line naming the link or joint at fault.
 pub(super) fn parse(text: &str) -> Result<Tree, String> {
     // roxmltree first: its errors say where (line and column) the XML is broken
-    let doc = roxmltree::Document::parse(text).map_err(|e| format!("malformed XML: {e}"))?;
+    let doc = roxmltree::Document::parse(text).map_err(|e| {
+        let m = e.to_string();
+        if m.contains("'xacro'") {
+            XACRO.to_string()
+        } else {
+            format!("malformed XML: {m}")
+        }
+    })?;
+    if uses_xacro(&doc) {
+        return Err(XACRO.into());
+    }
     let root = doc.root_element();
     if root.tag_name().name() != "robot" {
         return Err(format!(
@@ -312,15 +336,16 @@ mod tests {
 
     #[test]
     fn xacro_is_recognised() {
-        assert!(is_xacro("r.urdf.xacro", ""));
-        assert!(!is_xacro(
-            "r.urdf",
-            r#"<robot xmlns:xacro="http://www.ros.org/wiki/xacro">"#
+        assert!(is_xacro_name("r.urdf.xacro"));
+        assert!(!is_xacro_name("r.urdf"));
+        let x = |t: &str| parse(t).err().is_some_and(|e| e == XACRO);
+        assert!(x(
+            r#"<robot xmlns:xacro="http://www.ros.org/wiki/xacro" name="r"><xacro:macro name="m"/><link name="a"/></robot>"#
         ));
-        assert!(is_xacro(
-            "r.urdf",
-            "<robot><xacro:include filename='x'/></robot>"
+        assert!(x("<robot name='r'><xacro:include filename='x'/></robot>"));
+        // declared but unused, or only in a comment: a URDF
+        assert!(!x(
+            r#"<robot xmlns:xacro="http://www.ros.org/wiki/xacro" name="r"><!-- <xacro:m/> --><link name="a"/></robot>"#
         ));
-        assert!(!is_xacro("r.urdf", "<robot name='r'/>"));
     }
 }
