@@ -12,3 +12,4 @@ mod gltf_invalid;
 mod hostile;
 mod save;
 mod skinning_sets;
+mod urdf;
