@@ -280,7 +280,7 @@ fn hostile_files_are_refused_without_blocking() {
     }
     // allowing the outside folder lets the absolute path in
     let p = robot_with_mesh(&dir, &abs);
-    let rf = load_rig_allowing(&p, &[outside.clone()]).expect("loads");
+    let rf = load_rig_allowing(&p, std::slice::from_ref(&outside)).expect("loads");
     assert!(
         !rf.warnings.iter().any(|w| w.contains("not drawn")),
         "{:?}",
@@ -308,7 +308,7 @@ fn packages_resolve_by_folder_name_and_package_xml() {
         .iter()
         .any(|w| w.contains("package 'my_meshes' not found")));
     // a search root (--package-path / --allow-dir): its sub-folder's package.xml names it
-    let rf = load_rig_allowing(&p, &[ws.clone()]).expect("loads");
+    let rf = load_rig_allowing(&p, std::slice::from_ref(&ws)).expect("loads");
     assert!(
         !rf.warnings.iter().any(|w| w.contains("not drawn")),
         "{:?}",

@@ -98,12 +98,10 @@ impl Packages {
                 }
             }
         }
-        for a in self.ancestors.clone() {
-            if self.is_package(&a, name) {
-                return Some(a);
-            }
-        }
-        None
+        self.ancestors
+            .clone()
+            .into_iter()
+            .find(|a| self.is_package(a, name))
     }
 
     fn is_package(&mut self, dir: &Path, name: &str) -> bool {
