@@ -38,8 +38,8 @@ pub struct Primitive {
     pub uv: Vec<[f32; 2]>,
     /// The base colour texture's image index, if any.
     pub image: Option<usize>,
-    /// Collision geometry (a node at or above it marked `extras.urdf.collision`), drawn only
-    /// when asked for, translucent.
+    /// Collision geometry (the primitive, or a node at or above it, marked
+    /// `extras.urdf.collision`), drawn only when asked for, translucent.
     pub collision: bool,
 }
 
@@ -249,6 +249,12 @@ fn read_primitive(
         .map(|t| t.into_f32().collect())
         .filter(|v: &Vec<[f32; 2]>| v.len() == n)
         .unwrap_or_default();
+    let collision = instance.collision
+        || prim.extras().as_ref().is_some_and(|raw| {
+            serde_json::from_str::<serde_json::Value>(raw.get())
+                .ok()
+                .is_some_and(|v| v["urdf"]["collision"] == serde_json::Value::Bool(true))
+        });
     Ok(Some(Primitive {
         node: instance.node,
         node_world: instance.node_world,
@@ -264,7 +270,7 @@ fn read_primitive(
             .map(|t| t.texture().source().index())
             .filter(|_| !uv.is_empty()),
         uv,
-        collision: instance.collision,
+        collision,
     }))
 }
 

@@ -13,6 +13,9 @@ use super::packages::{split_package_uri, Packages};
 use super::parse::{one_dof, type_name, Tree};
 use crate::io::files::{FileRef, Folders};
 
+/// The colour of collision shapes (the renderer tints and blends them).
+pub const COLLISION_COLOR: [f32; 4] = [0.9, 0.5, 0.2, 1.0];
+
 /// The neutral grey of a visual with no colour of its own.
 pub const DEFAULT_COLOR: [f32; 4] = [0.7, 0.7, 0.7, 1.0];
 
@@ -344,7 +347,9 @@ pub(super) fn build(tree: &Tree, files: &mut MeshFiles, mimic: bool) -> Built {
     out
 }
 
-/// The glTF primitives of a link's visuals (in the link's frame), each with its material.
+/// The glTF primitives of a link's visuals and collision shapes (in the link's frame), each
+/// with its material; collision ones are marked `extras.urdf.collision` (the renderer draws them
+/// translucent, on request).
 fn link_primitives(
     link: &urdf_rs::Link,
     robot: &urdf_rs::Robot,
@@ -355,41 +360,6 @@ fn link_primitives(
 ) -> Vec<Value> {
     let mut prims = Vec::new();
     for (vi, visual) in link.visual.iter().enumerate() {
-        let (t, r) = pose(&visual.origin);
-        let mut scale = DVec3::ONE;
-        let what = format!("link '{}': visual {vi}", link.name.escape_debug());
-        let parts: Vec<TriMesh> = match &visual.geometry {
-            Geometry::Box { size } => vec![meshes::cuboid(size.0)],
-            Geometry::Cylinder { radius, length } => vec![meshes::cylinder(*radius, *length)],
-            Geometry::Sphere { radius } => vec![meshes::capsule(*radius, 0.0)],
-            Geometry::Capsule { radius, length } => vec![meshes::capsule(*radius, *length)],
-            Geometry::Mesh { filename, scale: s } => {
-                if let Some(s) = s {
-                    scale = DVec3::from_array(s.0);
-                }
-                match files.load(filename, &mut out.inputs) {
-                    Ok(m) => {
-                        out.meshes_found += 1;
-                        m
-                    }
-                    Err(e) => {
-                        out.warnings.push(format!(
-                            "{what}: mesh '{}': {e}; not drawn",
-                            filename.escape_debug()
-                        ));
-                        out.meshes_missing.push(filename.clone());
-                        continue;
-                    }
-                }
-            }
-        };
-        let m = DAffine3::from_scale_rotation_translation(scale, r, t);
-        if !m.is_finite() || m.matrix3.determinant().abs() < 1e-18 {
-            out.warnings.push(format!(
-                "{what}: its origin or scale is degenerate or not finite; not drawn"
-            ));
-            continue;
-        }
         let urdf_color = visual.material.as_ref().and_then(|mat| {
             mat.color.as_ref().map(|c| c.rgba.0).or_else(|| {
                 robot
@@ -399,32 +369,114 @@ fn link_primitives(
                     .and_then(|g| g.color.as_ref().map(|c| c.rgba.0))
             })
         });
-        for part in parts {
-            let part = part.transformed(&m);
-            if !part.is_finite() || part.indices.is_empty() {
-                continue;
-            }
-            let color = urdf_color
-                .map(|c| c.map(|v| v.clamp(0.0, 1.0) as f32))
-                .or(part.color)
-                .unwrap_or(DEFAULT_COLOR);
-            let mat = match materials.iter().position(|c| *c == color) {
-                Some(i) => i,
-                None => {
-                    materials.push(color);
-                    materials.len() - 1
-                }
-            };
-            let pos = w.vec3s(&part.positions, true);
-            let nor = w.vec3s(&part.normals, false);
-            let idx = w.indices(&part.indices);
-            prims.push(
-                json!({"attributes": {"POSITION": pos, "NORMAL": nor}, "indices": idx,
-                "material": mat}),
-            );
-        }
+        let shape = Shape {
+            what: format!("link '{}': visual {vi}", link.name.escape_debug()),
+            origin: &visual.origin,
+            geometry: &visual.geometry,
+            color: urdf_color,
+            collision: false,
+        };
+        shape_primitives(&shape, files, out, w, materials, &mut prims);
+    }
+    for (ci, c) in link.collision.iter().enumerate() {
+        let shape = Shape {
+            what: format!("link '{}': collision {ci}", link.name.escape_debug()),
+            origin: &c.origin,
+            geometry: &c.geometry,
+            color: None,
+            collision: true,
+        };
+        shape_primitives(&shape, files, out, w, materials, &mut prims);
     }
     prims
+}
+
+/// One `<visual>` or `<collision>` element of a link.
+struct Shape<'a> {
+    /// How messages name it.
+    what: String,
+    origin: &'a urdf_rs::Pose,
+    geometry: &'a Geometry,
+    /// The URDF material's colour (visuals only).
+    color: Option<[f64; 4]>,
+    collision: bool,
+}
+
+/// Appends the primitives of one shape to `prims`.
+fn shape_primitives(
+    shape: &Shape<'_>,
+    files: &mut MeshFiles,
+    out: &mut Built,
+    w: &mut Writer,
+    materials: &mut Vec<[f32; 4]>,
+    prims: &mut Vec<Value>,
+) {
+    let (t, r) = pose(shape.origin);
+    let mut scale = DVec3::ONE;
+    let what = &shape.what;
+    let parts: Vec<TriMesh> = match shape.geometry {
+        Geometry::Box { size } => vec![meshes::cuboid(size.0)],
+        Geometry::Cylinder { radius, length } => vec![meshes::cylinder(*radius, *length)],
+        Geometry::Sphere { radius } => vec![meshes::capsule(*radius, 0.0)],
+        Geometry::Capsule { radius, length } => vec![meshes::capsule(*radius, *length)],
+        Geometry::Mesh { filename, scale: s } => {
+            if let Some(s) = s {
+                scale = DVec3::from_array(s.0);
+            }
+            match files.load(filename, &mut out.inputs) {
+                Ok(m) => {
+                    out.meshes_found += 1;
+                    m
+                }
+                Err(e) => {
+                    out.warnings.push(format!(
+                        "{what}: mesh '{}': {e}; not drawn",
+                        filename.escape_debug()
+                    ));
+                    out.meshes_missing.push(filename.clone());
+                    return;
+                }
+            }
+        }
+    };
+    let m = DAffine3::from_scale_rotation_translation(scale, r, t);
+    if !m.is_finite() || m.matrix3.determinant().abs() < 1e-18 {
+        out.warnings.push(format!(
+            "{what}: its origin or scale is degenerate or not finite; not drawn"
+        ));
+        return;
+    }
+    for part in parts {
+        let part = part.transformed(&m);
+        if !part.is_finite() || part.indices.is_empty() {
+            continue;
+        }
+        let color = if shape.collision {
+            COLLISION_COLOR
+        } else {
+            shape
+                .color
+                .map(|c| c.map(|v| v.clamp(0.0, 1.0) as f32))
+                .or(part.color)
+                .unwrap_or(DEFAULT_COLOR)
+        };
+        let mat = match materials.iter().position(|c| *c == color) {
+            Some(i) => i,
+            None => {
+                materials.push(color);
+                materials.len() - 1
+            }
+        };
+        let pos = w.vec3s(&part.positions, true);
+        let nor = w.vec3s(&part.normals, false);
+        let idx = w.indices(&part.indices);
+        let mut prim = json!({"attributes": {"POSITION": pos, "NORMAL": nor}, "indices": idx,
+            "material": mat});
+        if shape.collision {
+            prim["extras"] = json!({"urdf": {"collision": true}});
+        }
+        prims.push(prim);
+    }
 }
 
 #[cfg(test)]
