@@ -140,6 +140,10 @@ impl PlaygroundApp {
     fn set_joint_kind(&mut self, joint: usize, kind: JointKind) {
         let doc = &mut self.doc;
         let old = doc.rig().clone();
+        if let Some(reason) = mimic_edit_refused(&old, joint, &kind) {
+            self.messages.error = Some(format!("joint edit refused: {reason}"));
+            return;
+        }
         let mut rig = old.clone();
         if let Err(e) = rig.set_joint_kind(joint, kind) {
             self.messages.error = Some(format!("joint edit refused: {e}"));
@@ -460,4 +464,39 @@ impl PlaygroundApp {
         };
         *flag = on;
     }
+}
+
+/// Why giving `joint` of `rig` the kind `new` is refused for the sake of mimic couplings, if it
+/// is: a follower keeps its coupling (a new kind would silently drop it), and a leader stays a
+/// pin or prism while it has followers.
+fn mimic_edit_refused(
+    rig: &crate::kinematics::Rig,
+    joint: usize,
+    new: &JointKind,
+) -> Option<String> {
+    let j = rig.joints().get(joint)?;
+    if let Some(m) = j.kind.mimic() {
+        if new.mimic() != Some(m) {
+            return Some(format!(
+                "'{}' mimics '{}'; its kind comes from the file's coupling",
+                j.name,
+                rig.joint(m.leader).name
+            ));
+        }
+    }
+    let followers = rig.followers(joint);
+    if !followers.is_empty()
+        && !matches!(
+            new,
+            JointKind::Revolute { .. } | JointKind::Prismatic { .. }
+        )
+    {
+        return Some(format!(
+            "'{}' leads {} mimic follower(s) ('{}'…), so it must stay revolute or prismatic",
+            j.name,
+            followers.len(),
+            rig.joint(followers[0]).name
+        ));
+    }
+    None
 }

@@ -64,6 +64,8 @@ fn num(v: f64) -> String {
 
 fn kind_details(kind: &JointKind) -> (String, String) {
     match kind {
+        // the caller names the leader instead of the (metadata-only) limits
+        JointKind::Mimic { axis, .. } => (fmt_axis(*axis), "-".into()),
         JointKind::Revolute { axis, limits } | JointKind::Prismatic { axis, limits } => (
             fmt_axis(*axis),
             limits.map_or("unlimited".into(), |l| {
@@ -116,6 +118,16 @@ fn joint_json(rig: &Rig, i: usize) -> serde_json::Value {
             v["swing"] = json!(limits.swing);
             v["twist"] = json!(limits.twist.map(|l| [l.lo, l.hi]));
             v["twist_axis"] = json!(limits.twist_axis.to_array());
+        }
+        JointKind::Mimic {
+            axis,
+            limits,
+            mimic,
+            ..
+        } => {
+            v["axis"] = json!(axis.to_array());
+            v["limits"] = json!(limits.map(|l| [l.lo, l.hi]));
+            v["mimic"] = crate::io::gltf::export::mimic_json(rig, mimic);
         }
         JointKind::Fixed | JointKind::Free => {}
     }
@@ -229,7 +241,15 @@ fn info_text(
         } else {
             format!("{}..{}", r.start, r.end)
         };
-        let (axis, limits) = kind_details(&j.kind);
+        let (axis, mut limits) = kind_details(&j.kind);
+        if let Some(m) = j.kind.mimic() {
+            limits = format!(
+                "mimics {} (×{} + {})",
+                printable(&rig.joint(m.leader).name),
+                num(m.multiplier),
+                num(m.offset)
+            );
+        }
         let parent = j
             .parent
             .map_or("-".to_string(), |p| printable(&rig.joint(p).name));

@@ -406,10 +406,16 @@ pub fn continued_bone(rig: &Rig, j: usize) -> Option<DVec3> {
 
 /// Whether joint `j` turns (has rotational DOFs).
 fn turns(rig: &Rig, j: usize) -> bool {
-    use crate::kinematics::JointKind;
+    use crate::kinematics::{JointKind, Motion};
     matches!(
         rig.joint(j).kind,
-        JointKind::Revolute { .. } | JointKind::Ball { .. } | JointKind::Free
+        JointKind::Revolute { .. }
+            | JointKind::Ball { .. }
+            | JointKind::Free
+            | JointKind::Mimic {
+                motion: Motion::Revolute,
+                ..
+            }
     )
 }
 

@@ -404,9 +404,11 @@ impl Solver for Ccd {
         super::Method::Ccd
     }
 
-    /// Refuses goals on several priority levels (no null space to keep them apart).
+    /// Refuses goals on several priority levels (no null space to keep them apart) and mimic
+    /// followers on a goal's chain (CCD turns one joint at a time).
     fn check(&self, problem: &Problem) -> Result<(), IkError> {
-        super::solver::refuse_layered("ccd", problem)
+        super::solver::refuse_layered("ccd", problem)?;
+        super::solver::refuse_mimic("ccd", problem)
     }
 
     /// Nothing to forget: CCD keeps no state between calls besides caches.

@@ -118,6 +118,8 @@ impl Motion {
                 limits: limits.is_limited().then_some(*limits),
             }),
             JointKind::Free => Some(Motion::Free),
+            // a follower owns no entry to move (CCD and FABRIK refuse chains with one)
+            JointKind::Mimic { .. } => None,
         }
     }
 }

@@ -531,9 +531,11 @@ impl Solver for Fabrik {
     }
 
     /// Refuses pose goals (FABRIK places positions and has no handle on orientations) and goals
-    /// on several priority levels (no null space to keep them apart).
+    /// on several priority levels (no null space to keep them apart), and mimic followers on a
+    /// goal's chain (FABRIK fits one joint at a time).
     fn check(&self, problem: &Problem) -> Result<(), IkError> {
         super::solver::refuse_layered("fabrik", problem)?;
+        super::solver::refuse_mimic("fabrik", problem)?;
         match problem
             .goals
             .iter()

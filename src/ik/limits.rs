@@ -96,7 +96,12 @@ pub fn project(rig: &Rig, q: &mut [f64]) {
                     q[s..s + 3].copy_from_slice(&w.to_array());
                 }
             }
-            _ => {}
+            // unlimited pins and prisms; fixed joints and followers own no entry (a follower's
+            // own limits are metadata: its leader's govern)
+            JointKind::Revolute { limits: None, .. }
+            | JointKind::Prismatic { limits: None, .. }
+            | JointKind::Fixed
+            | JointKind::Mimic { .. } => {}
         }
     }
 }
@@ -114,7 +119,11 @@ pub fn within_limits(rig: &Rig, q: &[f64], slack: f64) -> bool {
                 limits: Some(l), ..
             } => l.contains(q[r.start], slack),
             JointKind::Ball { limits } => ball_within(DVec3::from_slice(&q[r]), limits, slack),
-            _ => true,
+            JointKind::Revolute { limits: None, .. }
+            | JointKind::Prismatic { limits: None, .. }
+            | JointKind::Fixed
+            | JointKind::Free
+            | JointKind::Mimic { .. } => true,
         }
     })
 }

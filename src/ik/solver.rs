@@ -116,9 +116,26 @@ impl<'a> Problem<'a> {
     }
 
     /// Per joint: whether it is on some goal's chain (from the goal's root, or the rig's root
-    /// when it has none, down to its effector). Joints off every chain never move.
+    /// when it has none, down to its effector), or leads an unlocked mimic follower that is
+    /// (the follower moves the chain through its leader's entry, wherever the leader is).
+    /// Joints off every chain never move.
     #[must_use]
     pub fn on_chains(&self) -> Vec<bool> {
+        let mut mark = self.chain_joints();
+        for i in 0..mark.len() {
+            if let Some(m) = self.rig.joint(i).kind.mimic() {
+                if mark[i] && !self.is_locked(i) && m.leader < mark.len() {
+                    mark[m.leader] = true;
+                }
+            }
+        }
+        mark
+    }
+
+    /// Per joint: whether it lies on some goal's chain itself (what [`Self::on_chains`] marks
+    /// before it adds the leaders of followers).
+    #[must_use]
+    fn chain_joints(&self) -> Vec<bool> {
         let mut mark = vec![false; self.rig.len()];
         for g in self.goals {
             let mut j = Some(g.effector).filter(|&e| e < self.rig.len());
@@ -131,6 +148,13 @@ impl<'a> Problem<'a> {
             }
         }
         mark
+    }
+
+    /// The first mimic follower on some goal's chain, if any.
+    #[must_use]
+    pub fn follower_on_chains(&self) -> Option<usize> {
+        let mark = self.chain_joints();
+        (0..mark.len()).find(|&i| mark[i] && self.rig.joint(i).kind.mimic().is_some())
     }
 
     /// Whether joint `j` is locked.
@@ -231,6 +255,28 @@ pub(crate) fn refuse_layered(solver: &'static str, problem: &Problem) -> Result<
                      space can keep a lower level from disturbing a higher one (use lm, dls or \
                      pinv, or put every goal on one level)"
                 .to_string(),
+        });
+    }
+    Ok(())
+}
+
+/// The error of a method that moves one joint at a time (`solver`) given a mimic follower on a
+/// goal's chain: it cannot turn a follower, whose value its leader dictates, on its own.
+pub(crate) fn refuse_mimic(solver: &'static str, problem: &Problem) -> Result<(), IkError> {
+    if let Some(f) = problem.follower_on_chains() {
+        let rig = problem.rig;
+        let leader = rig
+            .joint(f)
+            .kind
+            .mimic()
+            .map_or("?", |m| rig.joint(m.leader).name.as_str());
+        return Err(IkError::Unsupported {
+            solver,
+            reason: format!(
+                "joint '{}' on a goal's chain mimics '{leader}', and {solver} moves one joint at a                  time, so it cannot honour the coupling (use lm, dls, pinv, sdls or jt, or lock                  '{}')",
+                rig.joint(f).name,
+                rig.joint(f).name,
+            ),
         });
     }
     Ok(())
@@ -407,7 +453,8 @@ pub fn sample_pose(problem: &Problem, keep: &[f64], rng: &mut SmallRng, out: &mu
             }
         };
         match &j.kind {
-            JointKind::Fixed => {}
+            // a follower owns no entry: it follows its leader's sample
+            JointKind::Fixed | JointKind::Mimic { .. } => {}
             JointKind::Revolute { limits, .. } => {
                 // a range wider than a few turns (or too wide to measure) is sampled within
                 // two turns of the current value: any angle is reachable from there

@@ -5,7 +5,7 @@
 
 use glam::{DAffine3, DMat3, DQuat, DVec3};
 
-use super::rig::{JointKind, Rig};
+use super::rig::{JointKind, Motion, Rig};
 use super::so3;
 
 #[inline]
@@ -35,6 +35,9 @@ pub(crate) fn axis_rotation(axis: DVec3, angle: f64) -> DMat3 {
 
 /// Local transform `L(q) = T · R · J(q) · S` of joint `i` (its `parent_from_joint`), for the
 /// joint's own slice `qj` of the pose vector.
+///
+/// A mimic follower owns no slice: pass its value `[v]` (see [`Rig::joint_value`]) or use
+/// [`local_transform_at`]; an empty `qj` means the value at leader 0, the mimic's offset.
 #[must_use]
 pub fn local_transform(rig: &Rig, i: usize, qj: &[f64]) -> DAffine3 {
     let j = rig.joint(i);
@@ -58,6 +61,35 @@ pub fn local_transform(rig: &Rig, i: usize, qj: &[f64]) -> DAffine3 {
             let m = DMat3::from_quat(so3::exp(DVec3::new(qj[3], qj[4], qj[5])));
             DAffine3::from_mat3_translation(scale_cols(r * m, s), t + r * tv)
         }
+        JointKind::Mimic {
+            motion,
+            axis,
+            mimic,
+            ..
+        } => {
+            let v = qj.first().copied().unwrap_or(mimic.offset);
+            match motion {
+                Motion::Revolute => {
+                    DAffine3::from_mat3_translation(scale_cols(r * axis_rotation(*axis, v), s), t)
+                }
+                Motion::Prismatic => {
+                    DAffine3::from_mat3_translation(scale_cols(r, s), t + r * (*axis * v))
+                }
+            }
+        }
+    }
+}
+
+/// [`local_transform`] of joint `i` at the whole pose `q` (a mimic follower reads its leader's
+/// entry).
+#[must_use]
+pub fn local_transform_at(rig: &Rig, i: usize, q: &[f64]) -> DAffine3 {
+    match rig.joint(i).kind.mimic() {
+        Some(_) => {
+            let v = rig.joint_value(i, q).unwrap_or(0.0);
+            local_transform(rig, i, &[v])
+        }
+        None => local_transform(rig, i, &q[rig.dof_range(i)]),
     }
 }
 
@@ -128,6 +160,18 @@ pub(crate) fn eval_joint(
             let tv = DVec3::new(q[d], q[d + 1], q[d + 2]);
             let r = DMat3::from_quat(so3::exp(DVec3::new(q[d + 3], q[d + 4], q[d + 5])));
             (f * r, origin + f * tv)
+        }
+        JointKind::Mimic {
+            motion,
+            axis,
+            mimic,
+            ..
+        } => {
+            let v = mimic.apply(q[rig.dof_range(mimic.leader).start]);
+            match motion {
+                Motion::Revolute => (mul_axis_rotation(f, *axis, v), origin),
+                Motion::Prismatic => (f, origin + f * (*axis * v)),
+            }
         }
     };
     let m = if rig.unit_scale[i] {
@@ -208,7 +252,12 @@ impl FkCache {
         let mut count = 0;
         for i in 0..n {
             let r = rig.dof_range(i);
-            let changed = self.q[r.clone()] != q[r.clone()];
+            // a follower moves with its leader's entry, wherever the leader is
+            let changed = self.q[r.clone()] != q[r.clone()]
+                || rig.joint(i).kind.mimic().is_some_and(|m| {
+                    let d = rig.dof_range(m.leader).start;
+                    self.q[d] != q[d]
+                });
             let parent_dirty = rig.joint(i).parent.is_some_and(|p| self.dirty[p]);
             self.dirty[i] = changed || parent_dirty;
             if self.dirty[i] {
@@ -367,11 +416,64 @@ mod tests {
         }
         assert_eq!(cache.update(&rig, &q), 0);
     }
+
+    /// A follower in another branch is recomputed when its leader's entry changes.
+    #[test]
+    fn cache_recomputes_followers_of_a_changed_leader() {
+        use crate::kinematics::{Mimic, Motion};
+        let pin = JointKind::Revolute {
+            axis: DVec3::Z,
+            limits: None,
+        };
+        let follower = |leader| JointKind::Mimic {
+            motion: Motion::Revolute,
+            axis: DVec3::Z,
+            limits: None,
+            mimic: Mimic {
+                leader,
+                multiplier: -2.0,
+                offset: 0.1,
+            },
+        };
+        // b1 mimics a1 (later in a sibling branch); a0 mimics b2 (earlier than its leader)
+        let rig = Rig::new(vec![
+            Joint::new("root", None, Trs::IDENTITY, JointKind::Fixed),
+            Joint::new("a0", Some(0), at(0.5, 0.0, 0.0), follower(5)),
+            Joint::new("a1", Some(1), at(1.0, 0.0, 0.0), pin.clone()),
+            Joint::new("a2", Some(2), at(1.0, 0.0, 0.0), JointKind::Fixed),
+            Joint::new("b1", Some(0), at(-1.0, 0.0, 0.0), follower(2)),
+            Joint::new("b2", Some(4), at(-1.0, 0.0, 0.0), pin),
+            Joint::new("b3", Some(5), at(-1.0, 0.0, 0.0), JointKind::Fixed),
+        ])
+        .unwrap();
+        assert_eq!(rig.dof_count(), 2);
+        let mut cache = FkCache::new();
+        let mut q = vec![0.1, 0.2];
+        cache.update(&rig, &q);
+        let mut full = Vec::new();
+        for (k, v) in [(0, -0.5), (1, 0.7), (0, 0.3)] {
+            q[k] = v;
+            // a1's subtree (a1, a2) and b1's (b1, b2, b3); or b2's and a0's (a0..a2, b2, b3)
+            assert_eq!(cache.update(&rig, &q), 5, "dof {k}");
+            forward_kinematics(&rig, &q, &mut full);
+            for (a, b) in cache.world().iter().zip(&full) {
+                assert!(a.abs_diff_eq(*b, 0.0));
+            }
+        }
+        // the follower's angle is −2·θ(leader) + 0.1
+        let b1 = full[4].matrix3 * DVec3::X;
+        let want: f64 = -2.0 * 0.3 + 0.1;
+        assert!((b1 - DVec3::new(want.cos(), want.sin(), 0.0)).length() < 1e-12);
+        // local_transform_at agrees with FK
+        let l = local_transform_at(&rig, 4, &q);
+        assert!((full[0] * l).abs_diff_eq(full[4], 1e-14));
+    }
 }
 
 /// A joint's own motion at values `qj`: the rotation and the translation (in the joint frame,
 /// after its rest rotation, before its scale) that its kind applies — what `J(q)` does in
-/// `L(q) = T·R·J(q)·S`.
+/// `L(q) = T·R·J(q)·S`. A mimic follower takes its value as `qj = [v]` (empty: its offset), as
+/// in [`local_transform`].
 #[must_use]
 pub fn joint_motion(kind: &JointKind, qj: &[f64]) -> (DQuat, DVec3) {
     let v3 = |k: usize| DVec3::new(qj[k], qj[k + 1], qj[k + 2]);
@@ -381,12 +483,25 @@ pub fn joint_motion(kind: &JointKind, qj: &[f64]) -> (DQuat, DVec3) {
         JointKind::Prismatic { axis, .. } => (DQuat::IDENTITY, *axis * qj[0]),
         JointKind::Ball { .. } => (so3::exp(v3(0)), DVec3::ZERO),
         JointKind::Free => (so3::exp(v3(3)), v3(0)),
+        JointKind::Mimic {
+            motion,
+            axis,
+            mimic,
+            ..
+        } => {
+            let v = qj.first().copied().unwrap_or(mimic.offset);
+            match motion {
+                Motion::Revolute => (DQuat::from_axis_angle(*axis, v), DVec3::ZERO),
+                Motion::Prismatic => (DQuat::IDENTITY, *axis * v),
+            }
+        }
     }
 }
 
 /// The values of a joint of `kind` whose motion comes closest to `motion` ([`joint_motion`]):
 /// a pin takes the rotation's twist about its axis, a prism the translation along its axis, a
-/// ball the rotation, a free joint both; a fixed joint has none.
+/// ball the rotation, a free joint both; a fixed joint and a mimic follower (which owns no pose
+/// entry) have none.
 #[must_use]
 pub fn joint_values(kind: &JointKind, motion: (DQuat, DVec3)) -> Vec<f64> {
     let (rotation, translation) = motion;
@@ -396,7 +511,7 @@ pub fn joint_values(kind: &JointKind, motion: (DQuat, DVec3)) -> Vec<f64> {
         rotation
     };
     match kind {
-        JointKind::Fixed => Vec::new(),
+        JointKind::Fixed | JointKind::Mimic { .. } => Vec::new(),
         JointKind::Revolute { axis, .. } => {
             // swing-twist: the twist about the axis is the rotation's part along it
             let along = DVec3::new(r.x, r.y, r.z).dot(*axis);

@@ -11,11 +11,15 @@
 //! * [`JacobianSpace::Tangent`] — derivatives with respect to a small rotation `δ` applied as
 //!   `exp(v) ← exp(δ) · exp(v)` in the joint frame; this is what the solvers step in, since it
 //!   has no singularity anywhere (no gimbal lock, no `|v| = 2π` problem).
+//!
+//! A mimic follower (`value = m · value(leader) + o`) owns no column: by the chain rule its
+//! closed-form column times `m` is added to its leader's column, whenever the follower lies on
+//! the effector's path — whether or not the leader does.
 
 use glam::{DAffine3, DMat3, DVec3};
 use nalgebra::DMatrix;
 
-use super::rig::{FrameScale, JointKind, Rig};
+use super::rig::{FrameScale, JointKind, Motion, Rig};
 use super::so3;
 
 /// One effector's rows in a Jacobian: 3 position rows (of the point `point`, given in the
@@ -126,12 +130,12 @@ fn tangent_ops(
             let FrameScale::Similar { scale, sign } = rig.frame_scale[j] else {
                 return None;
             };
-            let mut push = |dof: usize, axis: DVec3, rotation: bool| {
+            let mut push = |dof: usize, axis: DVec3, rotation: bool, factor: f64| {
                 let col = col_of_dof[dof];
                 if col == usize::MAX {
                     return;
                 }
-                let base = if rotation { sign / scale } else { 1.0 };
+                let base = factor * if rotation { sign / scale } else { 1.0 };
                 let (principal, gain) = match principal(axis) {
                     Some((i, s)) => (Some(i), base * s),
                     None => (None, base),
@@ -148,19 +152,30 @@ fn tangent_ops(
             let d = rig.dof_range(j).start;
             match &rig.joint(j).kind {
                 JointKind::Fixed => {}
-                JointKind::Revolute { axis, .. } => push(d, *axis, true),
-                JointKind::Prismatic { axis, .. } => push(d, *axis, false),
+                JointKind::Revolute { axis, .. } => push(d, *axis, true, 1.0),
+                JointKind::Prismatic { axis, .. } => push(d, *axis, false, 1.0),
                 JointKind::Ball { .. } => {
                     for (a, e) in [DVec3::X, DVec3::Y, DVec3::Z].into_iter().enumerate() {
-                        push(d + a, e, true);
+                        push(d + a, e, true, 1.0);
                     }
                 }
                 JointKind::Free => {
                     for (a, e) in [DVec3::X, DVec3::Y, DVec3::Z].into_iter().enumerate() {
-                        push(d + a, e, false);
-                        push(d + 3 + a, e, true);
+                        push(d + a, e, false, 1.0);
+                        push(d + 3 + a, e, true, 1.0);
                     }
                 }
+                JointKind::Mimic {
+                    motion,
+                    axis,
+                    mimic,
+                    ..
+                } => push(
+                    rig.dof_range(mimic.leader).start,
+                    *axis,
+                    *motion == Motion::Revolute,
+                    mimic.multiplier,
+                ),
             }
         }
         all.push(ops);
@@ -182,20 +197,36 @@ impl JacobianPlan {
             }
             chains.push(path);
         }
-        let mut col_of_dof = vec![usize::MAX; rig.dof_count()];
-        let mut columns = Vec::new();
+        // the entries that move some effector: those of the path joints, and the leaders' of
+        // the mimic followers on the paths (wherever the leaders are)
+        let mut moves = vec![false; rig.dof_count()];
         for (j, &need) in needed.iter().enumerate() {
             if need {
                 for d in rig.dof_range(j) {
-                    if active(d) {
-                        col_of_dof[d] = columns.len();
-                        columns.push(d);
-                    }
+                    moves[d] = true;
+                }
+                if let Some(m) = rig.joint(j).kind.mimic() {
+                    moves[rig.dof_range(m.leader).start] = true;
                 }
             }
         }
+        let mut col_of_dof = vec![usize::MAX; rig.dof_count()];
+        let mut columns = Vec::new();
+        for (d, &mv) in moves.iter().enumerate() {
+            if mv && active(d) {
+                col_of_dof[d] = columns.len();
+                columns.push(d);
+            }
+        }
         for chain in &mut chains {
-            chain.retain(|&j| rig.dof_range(j).any(|d| col_of_dof[d] != usize::MAX));
+            chain.retain(|&j| {
+                rig.dof_range(j).any(|d| col_of_dof[d] != usize::MAX)
+                    || rig
+                        .joint(j)
+                        .kind
+                        .mimic()
+                        .is_some_and(|m| col_of_dof[rig.dof_range(m.leader).start] != usize::MAX)
+            });
         }
         let tangent_ops = tangent_ops(rig, &chains, &col_of_dof);
         let mut row_offset = Vec::with_capacity(effectors.len());
@@ -294,14 +325,15 @@ impl JacobianPlan {
                     } else {
                         (w, DVec3::ZERO)
                     };
+                    // accumulated: a leader's column also carries its followers' columns
                     let base = op.col * m + r0;
-                    data[base] = lin.x;
-                    data[base + 1] = lin.y;
-                    data[base + 2] = lin.z;
+                    data[base] += lin.x;
+                    data[base + 1] += lin.y;
+                    data[base + 2] += lin.z;
                     if e.orientation {
-                        data[base + 3] = ang.x;
-                        data[base + 4] = ang.y;
-                        data[base + 5] = ang.z;
+                        data[base + 3] += ang.x;
+                        data[base + 4] += ang.y;
+                        data[base + 5] += ang.z;
                     }
                 }
             }
@@ -335,13 +367,13 @@ impl JacobianPlan {
                         return;
                     }
                     let base = c * m + r0;
-                    data[base] = lin.x;
-                    data[base + 1] = lin.y;
-                    data[base + 2] = lin.z;
+                    data[base] += lin.x;
+                    data[base + 1] += lin.y;
+                    data[base + 2] += lin.z;
                     if e.orientation {
-                        data[base + 3] = ang.x;
-                        data[base + 4] = ang.y;
-                        data[base + 5] = ang.z;
+                        data[base + 3] += ang.x;
+                        data[base + 4] += ang.y;
+                        data[base + 5] += ang.z;
                     }
                 };
                 match &joint.kind {
@@ -351,6 +383,22 @@ impl JacobianPlan {
                         put(off, lin, ang);
                     }
                     JointKind::Prismatic { axis, .. } => put(off, frame * *axis, DVec3::ZERO),
+                    JointKind::Mimic {
+                        motion,
+                        axis,
+                        mimic,
+                        ..
+                    } => {
+                        let k = mimic.multiplier;
+                        let lead = rig.dof_range(mimic.leader).start;
+                        match motion {
+                            Motion::Revolute => {
+                                let (lin, ang) = rot_col(*axis);
+                                put(lead, lin * k, ang * k);
+                            }
+                            Motion::Prismatic => put(lead, frame * *axis * k, DVec3::ZERO),
+                        }
+                    }
                     JointKind::Ball { .. } | JointKind::Free => {
                         let roff = if matches!(joint.kind, JointKind::Free) {
                             for a in 0..3 {
@@ -645,5 +693,164 @@ mod tests {
             });
             check_rig(&rig, &mut rng, false);
         }
+    }
+
+    /// `rig` with some pin and prism joints turned into mimic followers of other pins and
+    /// prisms (anywhere: before or after, on the path or in another branch), with negative and
+    /// positive multipliers and non-zero offsets.
+    fn with_followers(rig: &Rig, rng: &mut SmallRng) -> Rig {
+        use crate::kinematics::{Mimic, Motion};
+        let mut joints = rig.joints().to_vec();
+        let one_dof: Vec<usize> = (0..joints.len())
+            .filter(|&i| joints[i].kind.motion().is_some())
+            .collect();
+        let mut leaders = Vec::new();
+        for &i in &one_dof {
+            if leaders.contains(&i) || !rng.random_bool(0.5) {
+                continue;
+            }
+            let candidates: Vec<usize> = one_dof
+                .iter()
+                .copied()
+                .filter(|&l| l != i && joints[l].kind.mimic().is_none())
+                .collect();
+            if candidates.is_empty() {
+                continue;
+            }
+            let leader = candidates[rng.random_range(0..candidates.len())];
+            let (axis, limits) = (joints[i].kind.axis().unwrap(), joints[i].kind.limits());
+            let motion = joints[i].kind.motion().unwrap();
+            let _ = Motion::Revolute;
+            joints[i].kind = JointKind::Mimic {
+                motion,
+                axis,
+                limits,
+                mimic: Mimic {
+                    leader,
+                    multiplier: rng.random_range(-2.0..2.0),
+                    offset: rng.random_range(-0.5..0.5),
+                },
+            };
+            leaders.push(leader);
+        }
+        Rig::new(joints).unwrap()
+    }
+
+    #[test]
+    fn mimic_followers_match_central_differences() {
+        let mut rng = SmallRng::seed_from_u64(77);
+        let mut followers = 0;
+        for _ in 0..10 {
+            let rig = rand_rig(&mut rng, 12, |rng| DVec3::splat(rng.random_range(0.5..1.5)));
+            let rig = with_followers(&rig, &mut rng);
+            followers += (0..rig.len())
+                .filter(|&i| rig.joint(i).kind.mimic().is_some())
+                .count();
+            check_rig(&rig, &mut rng, true);
+        }
+        assert!(followers >= 5, "only {followers} followers");
+        // the general (non-uniform scale) path too
+        for _ in 0..4 {
+            let rig = rand_rig(&mut rng, 10, |rng| {
+                DVec3::new(
+                    rng.random_range(0.5..1.5),
+                    rng.random_range(0.5..1.5),
+                    rng.random_range(0.5..1.5),
+                )
+            });
+            let rig = with_followers(&rig, &mut rng);
+            check_rig(&rig, &mut rng, false);
+        }
+    }
+
+    /// A gripper: finger2 mimics finger1 (m = −1, o = 0.01) in a sibling branch, and a wrist
+    /// pin mimics the shoulder pin on its own path (m = −0.5, o = 0.3).
+    fn gripper() -> Rig {
+        use crate::kinematics::{Mimic, Motion};
+        let at = |x: f64, y: f64, z: f64| Trs {
+            translation: DVec3::new(x, y, z),
+            ..Trs::IDENTITY
+        };
+        let pin = JointKind::Revolute {
+            axis: DVec3::Z,
+            limits: None,
+        };
+        Rig::new(vec![
+            Joint::new("shoulder", None, Trs::IDENTITY, pin),
+            Joint::new(
+                "wrist",
+                Some(0),
+                at(1.0, 0.0, 0.0),
+                JointKind::Mimic {
+                    motion: Motion::Revolute,
+                    axis: DVec3::Y,
+                    limits: None,
+                    mimic: Mimic {
+                        leader: 0,
+                        multiplier: -0.5,
+                        offset: 0.3,
+                    },
+                },
+            ),
+            Joint::new(
+                "finger1",
+                Some(1),
+                at(0.2, 0.1, 0.0),
+                JointKind::Prismatic {
+                    axis: DVec3::Y,
+                    limits: None,
+                },
+            ),
+            Joint::new(
+                "finger2",
+                Some(1),
+                at(0.2, -0.1, 0.0),
+                JointKind::Mimic {
+                    motion: Motion::Prismatic,
+                    axis: DVec3::Y,
+                    limits: None,
+                    mimic: Mimic {
+                        leader: 2,
+                        multiplier: -1.0,
+                        offset: 0.01,
+                    },
+                },
+            ),
+            Joint::new("tip2", Some(3), at(0.1, 0.0, 0.0), JointKind::Fixed),
+        ])
+        .unwrap()
+    }
+
+    #[test]
+    fn a_follower_moves_its_branch_through_an_off_path_leader() {
+        let rig = gripper();
+        assert_eq!(rig.dof_count(), 2);
+        assert_eq!(rig.dof_names(), ["shoulder", "finger1"]);
+        assert_eq!(rig.followers(2), &[3]);
+        assert_eq!(rig.joint_value(3, &[0.4, 0.02]), Some(-0.02 + 0.01));
+        assert_eq!(rig.joint_value(1, &[0.4, 0.02]), Some(-0.2 + 0.3));
+        assert_eq!(rig.joint_value(4, &[0.4, 0.02]), None);
+        let mut rng = SmallRng::seed_from_u64(3);
+        check_rig(&rig, &mut rng, true);
+        // the plan for tip2 has finger1's column although finger1 is not on its path
+        let plan = JacobianPlan::new(&rig, &[EffectorRows::origin(4, false)], |_| true);
+        assert_eq!(plan.columns(), &[0, 1]);
+        let q = [0.4, 0.02];
+        let mut world = Vec::new();
+        forward_kinematics(&rig, &q, &mut world);
+        let j = jacobian(
+            &rig,
+            &q,
+            &world,
+            &[EffectorRows::origin(4, false)],
+            JacobianSpace::Tangent,
+        );
+        // finger2 slides along −(its y) as finger1 opens
+        let y = world[1].matrix3 * DVec3::Y;
+        let col = DVec3::new(j[(0, 1)], j[(1, 1)], j[(2, 1)]);
+        assert!((col + y).length() < 1e-12, "{col} vs {}", -y);
+        // locking finger1 leaves the finger without a column
+        let plan = JacobianPlan::new(&rig, &[EffectorRows::origin(4, false)], |d| d != 1);
+        assert_eq!(plan.columns(), &[0]);
     }
 }

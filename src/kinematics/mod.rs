@@ -11,10 +11,10 @@ pub mod so3;
 
 pub use fk::{
     forward_kinematics, forward_kinematics_frames, joint_motion, joint_values, local_transform,
-    FkCache,
+    local_transform_at, FkCache,
 };
 pub use jacobian::{jacobian, EffectorRows, JacobianPlan, JacobianSpace};
-pub use rig::{BallLimits, Joint, JointKind, Limits, Rig, Trs};
+pub use rig::{BallLimits, Joint, JointKind, Limits, Mimic, Motion, Rig, Trs};
 
 /// Errors building or using a rig.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
@@ -41,6 +41,8 @@ pub enum KinematicsError {
     NoSuchJoint(String),
     #[error("pose has {got} entries, the rig has {expected} DOFs")]
     PoseLength { expected: usize, got: usize },
+    #[error("joint '{joint}' cannot mimic: {reason}")]
+    BadMimic { joint: String, reason: String },
     #[error("pose entry {0} is not finite")]
     NonFinitePose(usize),
 }

@@ -13,6 +13,13 @@
 //! | [`JointKind::Prismatic`] (prism) | 1 | displacement d (rig units) along `axis` |
 //! | [`JointKind::Ball`] | 3 | rotation vector v (rad), `exp(v)` relative to rest, `|v| ≤ π` |
 //! | [`JointKind::Free`] | 6 | translation t (3) then rotation vector v (3) |
+//! | [`JointKind::Mimic`] (follower) | 0 | `multiplier · value(leader) + offset`, derived |
+//!
+//! A mimic follower (URDF's `<mimic>`) is a pin or prism joint whose value is not a pose entry
+//! of its own but `multiplier · value(leader) + offset`, where the leader is another pin or
+//! prism joint anywhere in the rig (before or after it, on its path or in another branch).
+//! Its `limits` are metadata only (they are kept so a saved file round-trips): the leader's
+//! limits govern, and nothing clamps the follower's derived value.
 //!
 //! Axes are expressed in the joint frame: the node frame *after* its rest rotation R and before
 //! its scale S, exactly as `ik-bench/1` defines them.
@@ -84,8 +91,47 @@ impl Default for BallLimits {
     }
 }
 
-/// What kind of motion a joint allows (the lecture's pin, prism and ball joints, plus fixed and
-/// a free 6-DOF root).
+/// The motion of a 1-DOF joint: a pin (rotation about its axis) or a prism (translation along
+/// it). A mimic follower has one of these.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Motion {
+    /// Pin: rotation by θ (rad) about the axis.
+    Revolute,
+    /// Prism: translation by d (rig units) along the axis.
+    Prismatic,
+}
+
+impl Motion {
+    /// `revolute` or `prismatic`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Motion::Revolute => "revolute",
+            Motion::Prismatic => "prismatic",
+        }
+    }
+}
+
+/// How a mimic follower derives its value from its leader:
+/// `value = multiplier · value(leader) + offset`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mimic {
+    /// Index of the leader joint: a [`JointKind::Revolute`] or [`JointKind::Prismatic`].
+    pub leader: usize,
+    pub multiplier: f64,
+    pub offset: f64,
+}
+
+impl Mimic {
+    /// The follower's value for the leader's value `leader_value`.
+    #[must_use]
+    pub fn apply(&self, leader_value: f64) -> f64 {
+        self.multiplier * leader_value + self.offset
+    }
+}
+
+/// What kind of motion a joint allows (the lecture's pin, prism and ball joints, plus fixed, a
+/// free 6-DOF root, and pins/prisms that mimic another joint).
 #[derive(Clone, Debug, PartialEq)]
 pub enum JointKind {
     /// No motion.
@@ -98,6 +144,14 @@ pub enum JointKind {
     Ball { limits: BallLimits },
     /// Free: translation plus rotation, for a floating root.
     Free,
+    /// A pin or prism follower whose value is `mimic.apply(value(leader))`; it owns no pose
+    /// entry. `limits` are metadata only (the leader's limits govern).
+    Mimic {
+        motion: Motion,
+        axis: DVec3,
+        limits: Option<Limits>,
+        mimic: Mimic,
+    },
 }
 
 impl JointKind {
@@ -105,14 +159,16 @@ impl JointKind {
     #[must_use]
     pub fn dof_count(&self) -> usize {
         match self {
-            JointKind::Fixed => 0,
+            JointKind::Fixed | JointKind::Mimic { .. } => 0,
             JointKind::Revolute { .. } | JointKind::Prismatic { .. } => 1,
             JointKind::Ball { .. } => 3,
             JointKind::Free => 6,
         }
     }
 
-    /// A short lowercase name: `fixed`, `revolute`, `prismatic`, `ball`, `free`.
+    /// A short lowercase name: `fixed`, `revolute`, `prismatic`, `ball`, `free`. A mimic
+    /// follower is named by its motion (`revolute`/`prismatic`); [`JointKind::mimic`] tells it
+    /// apart.
     #[must_use]
     pub fn name(&self) -> &'static str {
         match self {
@@ -121,24 +177,91 @@ impl JointKind {
             JointKind::Prismatic { .. } => "prismatic",
             JointKind::Ball { .. } => "ball",
             JointKind::Free => "free",
+            JointKind::Mimic { motion, .. } => motion.name(),
         }
     }
 
-    /// The axis of a pin or prism joint.
+    /// The motion of a pin, a prism or a mimic follower (which moves like the pin or prism it
+    /// is); `None` for fixed, ball and free joints.
+    #[must_use]
+    pub fn motion(&self) -> Option<Motion> {
+        match self {
+            JointKind::Revolute { .. } => Some(Motion::Revolute),
+            JointKind::Prismatic { .. } => Some(Motion::Prismatic),
+            JointKind::Mimic { motion, .. } => Some(*motion),
+            JointKind::Fixed | JointKind::Ball { .. } | JointKind::Free => None,
+        }
+    }
+
+    /// The kind a joint moves like: a mimic follower's pin or prism (with its own axis and
+    /// limits), every other kind itself — what drawing and editing a follower's axis need.
+    #[must_use]
+    pub fn moves_like(&self) -> JointKind {
+        match self {
+            JointKind::Mimic {
+                motion: Motion::Revolute,
+                axis,
+                limits,
+                ..
+            } => JointKind::Revolute {
+                axis: *axis,
+                limits: *limits,
+            },
+            JointKind::Mimic {
+                motion: Motion::Prismatic,
+                axis,
+                limits,
+                ..
+            } => JointKind::Prismatic {
+                axis: *axis,
+                limits: *limits,
+            },
+            other => other.clone(),
+        }
+    }
+
+    /// How a mimic follower derives its value; `None` for every other kind.
+    #[must_use]
+    pub fn mimic(&self) -> Option<Mimic> {
+        match self {
+            JointKind::Mimic { mimic, .. } => Some(*mimic),
+            _ => None,
+        }
+    }
+
+    /// The axis of a pin or prism joint, or of a mimic follower.
     #[must_use]
     pub fn axis(&self) -> Option<DVec3> {
         match self {
-            JointKind::Revolute { axis, .. } | JointKind::Prismatic { axis, .. } => Some(*axis),
-            _ => None,
+            JointKind::Revolute { axis, .. }
+            | JointKind::Prismatic { axis, .. }
+            | JointKind::Mimic { axis, .. } => Some(*axis),
+            JointKind::Fixed | JointKind::Ball { .. } | JointKind::Free => None,
         }
     }
 
-    /// The `[lo, hi]` range of a pin or prism joint.
+    /// The `[lo, hi]` range of a pin or prism joint, or a mimic follower's own (metadata only:
+    /// the leader's limits govern a follower, see [`JointKind::dof_limits`]).
     #[must_use]
     pub fn limits(&self) -> Option<Limits> {
         match self {
+            JointKind::Revolute { limits, .. }
+            | JointKind::Prismatic { limits, .. }
+            | JointKind::Mimic { limits, .. } => *limits,
+            JointKind::Fixed | JointKind::Ball { .. } | JointKind::Free => None,
+        }
+    }
+
+    /// The limits of the joint's own pose entry: those of a pin or prism; `None` for every other
+    /// kind, a mimic follower included (it owns no entry).
+    #[must_use]
+    pub fn dof_limits(&self) -> Option<Limits> {
+        match self {
             JointKind::Revolute { limits, .. } | JointKind::Prismatic { limits, .. } => *limits,
-            _ => None,
+            JointKind::Fixed
+            | JointKind::Ball { .. }
+            | JointKind::Free
+            | JointKind::Mimic { .. } => None,
         }
     }
 }
@@ -230,6 +353,8 @@ pub struct Rig {
     dof_offset: Vec<usize>,
     dof_count: usize,
     children: Vec<Vec<usize>>,
+    /// The mimic followers of each joint, in joint order.
+    followers: Vec<Vec<usize>>,
     by_name: HashMap<String, usize>,
     /// R of each joint as a matrix.
     pub(crate) rest_rot: Vec<DMat3>,
@@ -318,7 +443,59 @@ impl Rig {
                         limits.twist = Some(Limits::new(t.lo, t.hi)?);
                     }
                 }
+                JointKind::Mimic {
+                    axis,
+                    limits,
+                    mimic,
+                    ..
+                } => {
+                    *axis = unit_axis(*axis, &j.name)?;
+                    if let Some(l) = limits {
+                        *l = Limits::new(l.lo, l.hi)?;
+                    }
+                    if !mimic.multiplier.is_finite() {
+                        return Err(KinematicsError::NonFinite {
+                            joint: j.name.clone(),
+                            what: "mimic multiplier",
+                        });
+                    }
+                    if !mimic.offset.is_finite() {
+                        return Err(KinematicsError::NonFinite {
+                            joint: j.name.clone(),
+                            what: "mimic offset",
+                        });
+                    }
+                }
                 JointKind::Fixed | JointKind::Free => {}
+            }
+        }
+        // followers: the leader must be another pin or prism of this rig
+        for (i, j) in joints.iter().enumerate() {
+            let Some(m) = j.kind.mimic() else { continue };
+            let reason = if m.leader >= n {
+                Some(format!("leader index {} is out of range", m.leader))
+            } else if m.leader == i {
+                Some("it cannot mimic itself".to_string())
+            } else {
+                let leader = &joints[m.leader];
+                match leader.kind {
+                    JointKind::Revolute { .. } | JointKind::Prismatic { .. } => None,
+                    JointKind::Mimic { .. } => Some(format!(
+                        "its leader '{}' is itself a mimic follower",
+                        leader.name
+                    )),
+                    _ => Some(format!(
+                        "its leader '{}' is a {} joint, not revolute or prismatic",
+                        leader.name,
+                        leader.kind.name()
+                    )),
+                }
+            };
+            if let Some(reason) = reason {
+                return Err(KinematicsError::BadMimic {
+                    joint: j.name.clone(),
+                    reason,
+                });
             }
         }
         static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
@@ -328,6 +505,7 @@ impl Rig {
             dof_offset: Vec::new(),
             dof_count: 0,
             children: Vec::new(),
+            followers: Vec::new(),
             by_name,
             rest_rot: Vec::new(),
             rest_rot_identity: Vec::new(),
@@ -348,8 +526,12 @@ impl Rig {
         self.unit_scale.clear();
         self.frame_scale.clear();
         self.world_scale.clear();
+        self.followers = vec![Vec::new(); n];
         let mut k = 0;
         for (i, j) in self.joints.iter().enumerate() {
+            if let Some(m) = j.kind.mimic() {
+                self.followers[m.leader].push(i);
+            }
             self.dof_offset.push(k);
             k += j.kind.dof_count();
             if let Some(p) = j.parent {
@@ -374,6 +556,9 @@ impl Rig {
     }
 
     /// Replaces the kind of joint `index` (re-laying out the pose vector).
+    ///
+    /// Fails (leaving the rig unchanged) when the new rig would be invalid, e.g. when a leader
+    /// of mimic followers stops being a pin or prism.
     pub fn set_joint_kind(&mut self, index: usize, kind: JointKind) -> Result<(), KinematicsError> {
         let mut joints = self.joints.clone();
         let j = joints
@@ -435,6 +620,35 @@ impl Rig {
         // dof_offset is non-decreasing: find the last joint whose offset <= dof with DOFs.
         let i = self.dof_offset.partition_point(|&o| o <= dof) - 1;
         Some(i)
+    }
+
+    /// The mimic followers of joint `i` (empty unless it is a leader), in joint order.
+    #[must_use]
+    pub fn followers(&self, i: usize) -> &[usize] {
+        &self.followers[i]
+    }
+
+    /// The pose entry that drives joint `i`'s single value: its own for a pin or prism, its
+    /// leader's for a mimic follower; `None` for fixed, ball and free joints.
+    #[must_use]
+    pub fn value_dof(&self, i: usize) -> Option<usize> {
+        match &self.joints[i].kind {
+            JointKind::Revolute { .. } | JointKind::Prismatic { .. } => Some(self.dof_offset[i]),
+            JointKind::Mimic { mimic, .. } => Some(self.dof_offset[mimic.leader]),
+            JointKind::Fixed | JointKind::Ball { .. } | JointKind::Free => None,
+        }
+    }
+
+    /// The value (angle or displacement) of a pin or prism joint at pose `q`, or the derived
+    /// value `multiplier · value(leader) + offset` of a mimic follower; `None` for fixed, ball
+    /// and free joints, or when `q` is too short.
+    #[must_use]
+    pub fn joint_value(&self, i: usize, q: &[f64]) -> Option<f64> {
+        let v = *q.get(self.value_dof(i)?)?;
+        Some(match self.joints[i].kind.mimic() {
+            Some(m) => m.apply(v),
+            None => v,
+        })
     }
 
     /// Children of joint `i`, in order.
@@ -501,7 +715,7 @@ impl Rig {
         let mut names = Vec::with_capacity(self.dof_count);
         for j in &self.joints {
             match j.kind {
-                JointKind::Fixed => {}
+                JointKind::Fixed | JointKind::Mimic { .. } => {}
                 JointKind::Revolute { .. } | JointKind::Prismatic { .. } => {
                     names.push(j.name.clone())
                 }
@@ -525,7 +739,7 @@ impl Rig {
     pub fn rest_pose(&self) -> Vec<f64> {
         let mut q = vec![0.0; self.dof_count];
         for (i, j) in self.joints.iter().enumerate() {
-            if let Some(l) = j.kind.limits() {
+            if let Some(l) = j.kind.dof_limits() {
                 q[self.dof_offset[i]] = l.clamp(0.0);
             }
         }
@@ -538,7 +752,7 @@ impl Rig {
         let mut lo = vec![f64::NEG_INFINITY; self.dof_count];
         let mut hi = vec![f64::INFINITY; self.dof_count];
         for (i, j) in self.joints.iter().enumerate() {
-            if let Some(l) = j.kind.limits() {
+            if let Some(l) = j.kind.dof_limits() {
                 lo[self.dof_offset[i]] = l.lo;
                 hi[self.dof_offset[i]] = l.hi;
             }
@@ -579,5 +793,93 @@ impl Rig {
             .map(|&c| self.joints[i].rest.scale * self.joints[c].rest.translation)
             .and_then(|d| d.try_normalize())
             .unwrap_or(DVec3::Y)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pin() -> JointKind {
+        JointKind::Revolute {
+            axis: DVec3::Z,
+            limits: Limits::new(-1.0, 1.0).ok(),
+        }
+    }
+
+    fn follower(leader: usize, multiplier: f64, offset: f64) -> JointKind {
+        JointKind::Mimic {
+            motion: Motion::Prismatic,
+            axis: DVec3::new(0.0, 2.0, 0.0),
+            limits: Limits::new(-5.0, 5.0).ok(),
+            mimic: Mimic {
+                leader,
+                multiplier,
+                offset,
+            },
+        }
+    }
+
+    fn rig(kinds: Vec<JointKind>) -> Result<Rig, KinematicsError> {
+        Rig::new(
+            kinds
+                .into_iter()
+                .enumerate()
+                .map(|(i, k)| Joint::new(format!("j{i}"), i.checked_sub(1), Trs::IDENTITY, k))
+                .collect(),
+        )
+    }
+
+    #[test]
+    fn followers_own_no_entry_and_derive_their_value() {
+        let r = rig(vec![follower(2, -2.0, 0.5), JointKind::Fixed, pin(), pin()]).unwrap();
+        assert_eq!(r.dof_count(), 2);
+        assert_eq!(r.dof_names(), ["j2", "j3"]);
+        assert_eq!(r.dof_range(0), 0..0);
+        assert_eq!(r.joint_of_dof(0), Some(2));
+        // the follower's own limits are metadata: they neither bound nor clamp anything
+        assert_eq!(r.rest_pose(), [0.0, 0.0]);
+        assert_eq!(r.dof_bounds(), (vec![-1.0, -1.0], vec![1.0, 1.0]));
+        assert_eq!(r.joint(0).kind.limits(), Limits::new(-5.0, 5.0).ok());
+        assert_eq!(r.joint(0).kind.dof_limits(), None);
+        assert_eq!(r.joint(0).kind.axis(), Some(DVec3::Y), "normalised");
+        assert_eq!(r.joint(0).kind.name(), "prismatic");
+        assert_eq!(r.joint(0).kind.motion(), Some(Motion::Prismatic));
+        assert_eq!(r.followers(2), &[0]);
+        assert_eq!(r.value_dof(0), Some(0));
+        assert_eq!(r.joint_value(0, &[0.25, 0.0]), Some(0.0));
+        assert_eq!(r.joint_value(2, &[0.25, 0.0]), Some(0.25));
+        assert_eq!(r.joint_value(1, &[0.25, 0.0]), None);
+        assert_eq!(
+            r.joint(0).kind.moves_like(),
+            JointKind::Prismatic {
+                axis: DVec3::Y,
+                limits: Limits::new(-5.0, 5.0).ok()
+            }
+        );
+    }
+
+    #[test]
+    fn bad_followers_are_refused_naming_the_joint() {
+        let cases = [
+            (vec![pin(), follower(5, 1.0, 0.0)], "out of range"),
+            (vec![pin(), follower(1, 1.0, 0.0)], "itself"),
+            (vec![JointKind::Free, follower(0, 1.0, 0.0)], "free joint"),
+            (
+                vec![pin(), follower(0, 1.0, 0.0), follower(1, 1.0, 0.0)],
+                "itself a mimic follower",
+            ),
+            (vec![pin(), follower(0, f64::NAN, 0.0)], "multiplier"),
+            (vec![pin(), follower(0, 1.0, f64::INFINITY)], "offset"),
+        ];
+        for (kinds, want) in cases {
+            let e = rig(kinds).expect_err(want).to_string();
+            assert!(e.contains("'j1'") || e.contains("'j2'"), "{e}");
+            assert!(e.contains(want), "{e} should contain {want}");
+        }
+        // a leader cannot stop being a pin or prism while it leads
+        let mut r = rig(vec![pin(), follower(0, 1.0, 0.0)]).unwrap();
+        assert!(r.set_joint_kind(0, JointKind::Fixed).is_err());
+        assert_eq!(r.joint(0).kind, pin());
     }
 }

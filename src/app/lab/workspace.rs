@@ -9,7 +9,7 @@ use rand::SeedableRng;
 
 use crate::app::document::Document;
 use crate::ik::{self, Problem, Tolerance};
-use crate::kinematics::{local_transform, JointKind, Rig};
+use crate::kinematics::{local_transform_at, JointKind, Rig};
 
 /// Random poses sampled for the reachable-workspace cloud.
 pub const CLOUD_SAMPLES: usize = 4000;
@@ -160,7 +160,7 @@ pub fn sample_workspace(
         // forward kinematics along the chain only
         let mut world = DAffine3::IDENTITY;
         for &j in &path {
-            world *= local_transform(rig, j, &sample[rig.dof_range(j)]);
+            world *= local_transform_at(rig, j, &sample);
         }
         let p = world.transform_point3(goal.point);
         if p.is_finite() {

@@ -50,7 +50,30 @@ pub fn show(
     }
 
     let kind = joint.kind.clone();
-    kind_menu(ui, doc, i, &kind, out);
+    if let Some(m) = kind.mimic() {
+        // a follower's kind, axis and limits come with its coupling: shown, not edited
+        ui.label(format!("kind: {} (mimic)", kind.name()));
+        if let Some(a) = kind.axis() {
+            ui.label(format!(
+                "axis: {} [{:.3}, {:.3}, {:.3}]",
+                axis_name(a),
+                a.x,
+                a.y,
+                a.z
+            ));
+        }
+        ui.label(mimic_text(doc, m));
+        follower_value(ui, doc, i, &kind, m);
+        joint_actions(ui, doc, i, out);
+        return;
+    }
+    let leads = !rig.followers(i).is_empty();
+    ui.add_enabled_ui(!leads, |ui| kind_menu(ui, doc, i, &kind, out))
+        .response
+        .on_disabled_hover_text(format!(
+            "leads {} mimic follower(s): it stays a pin or prism",
+            rig.followers(i).len()
+        ));
     if let JointKind::Revolute { axis, limits } | JointKind::Prismatic { axis, limits } = &kind {
         let revolute = matches!(kind, JointKind::Revolute { .. });
         axis_and_limits(ui, i, revolute, *axis, *limits, out);
@@ -60,6 +83,41 @@ pub fn show(
     }
     dof_sliders(ui, doc, i, &kind, out, dragging);
     joint_actions(ui, doc, i, out);
+}
+
+/// `mimics <leader> (×m + o)`.
+fn mimic_text(doc: &Document, m: crate::kinematics::Mimic) -> String {
+    let rig = doc.rig();
+    let leader = rig.joints().get(m.leader).map_or("?", |j| j.name.as_str());
+    format!("mimics {leader} (×{} + {})", m.multiplier, m.offset)
+}
+
+/// A follower's value: a disabled slider at its derived value, labelled with its coupling.
+fn follower_value(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    i: usize,
+    kind: &JointKind,
+    m: crate::kinematics::Mimic,
+) {
+    let rig = doc.rig();
+    ui.separator();
+    let angular = kind.motion() == Some(crate::kinematics::Motion::Revolute);
+    let scale = if angular { DEG } else { 1.0 };
+    let mut v = rig.joint_value(i, &doc.q).unwrap_or(0.0) * scale;
+    let (lo, hi) = match kind.limits() {
+        Some(l) => (l.lo.min(v / scale), l.hi.max(v / scale)),
+        None if angular => (-std::f64::consts::PI, std::f64::consts::PI),
+        None => (-1.0, 1.0),
+    };
+    let name = format!("{} value", rig.joint(i).name);
+    let suffix = if angular { "°" } else { "" };
+    let text = mimic_text(doc, m);
+    ui.add_enabled_ui(false, |ui| {
+        super::rate_slider(ui, &mut v, lo * scale..=hi * scale, 1.0, &name, suffix)
+    })
+    .response
+    .on_disabled_hover_text(text);
 }
 
 /// The kind menu; a new kind keeps the axis (and a ball twists about the bone).

@@ -310,7 +310,8 @@ fn columns(rig: &Rig, plan: &JacobianPlan) -> (Vec<Col>, Vec<RotGroup>) {
                 }
                 Col::Rotation
             }
-            JointKind::Fixed => continue,
+            // own no entry, so no column is theirs (a follower's motion is in its leader's)
+            JointKind::Fixed | JointKind::Mimic { .. } => continue,
         });
     }
     (cols, groups)
@@ -334,20 +335,17 @@ impl Levels {
         let level_priority = levels.clone();
         let mut level_allowed = Vec::new();
         for &level in &levels {
-            let roots: Option<Vec<usize>> = problem
+            let roots: Option<Vec<(usize, usize)>> = problem
                 .goals
                 .iter()
                 .filter(|g| g.priority == level)
-                .map(|g| g.root)
+                .map(|g| g.root.map(|r| (r, g.effector)))
                 .collect();
             level_allowed.push(roots.map(|roots| {
                 plan.columns()
                     .iter()
                     .enumerate()
-                    .filter(|(_, &dof)| {
-                        rig.joint_of_dof(dof)
-                            .is_some_and(|j| roots.iter().any(|&r| rig.is_ancestor_or_self(r, j)))
-                    })
+                    .filter(|(_, &dof)| roots.iter().any(|&(r, e)| within_chain(rig, r, e, dof)))
                     .map(|(c, _)| c)
                     .collect()
             }));
@@ -370,8 +368,21 @@ impl Levels {
     }
 }
 
+/// Whether pose entry `dof` moves the chain from `root` down to `effector`: its joint lies
+/// below `root`, or it leads a mimic follower that lies on that chain (the leader itself may be
+/// anywhere).
+fn within_chain(rig: &Rig, root: usize, effector: usize, dof: usize) -> bool {
+    rig.joint_of_dof(dof).is_some_and(|j| {
+        rig.is_ancestor_or_self(root, j)
+            || rig
+                .followers(j)
+                .iter()
+                .any(|&f| rig.is_ancestor_or_self(root, f) && rig.is_ancestor_or_self(f, effector))
+    })
+}
+
 /// The entries to zero for the goals with a root: `(first row, rows, columns)` with the
-/// columns of the joints above the root.
+/// columns of the joints above the root (a leader of a follower on the chain is not above it).
 fn masked_columns(problem: &Problem, plan: &JacobianPlan) -> Vec<(usize, usize, Vec<usize>)> {
     let rig = problem.rig;
     let mut masked = Vec::new();
@@ -381,10 +392,7 @@ fn masked_columns(problem: &Problem, plan: &JacobianPlan) -> Vec<(usize, usize, 
             .columns()
             .iter()
             .enumerate()
-            .filter(|(_, &dof)| {
-                rig.joint_of_dof(dof)
-                    .is_some_and(|j| !rig.is_ancestor_or_self(root, j))
-            })
+            .filter(|(_, &dof)| !within_chain(rig, root, g.effector, dof))
             .map(|(c, _)| c)
             .collect();
         if !outside.is_empty() {

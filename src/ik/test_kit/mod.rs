@@ -274,7 +274,7 @@ pub fn interior_pose(rng: &mut SmallRng, rig: &Rig) -> Vec<f64> {
                 );
                 q[r].copy_from_slice(&v.to_array());
             }
-            JointKind::Free | JointKind::Fixed => {}
+            JointKind::Free | JointKind::Fixed | JointKind::Mimic { .. } => {}
         }
     }
     q

@@ -15,7 +15,9 @@ use crate::ik::residual::{goal_cost, Residual};
 use crate::ik::search::Search;
 use crate::ik::solver::{Problem, Solver, StepReport};
 use crate::ik::IkError;
-use crate::kinematics::{forward_kinematics_frames, so3, BallLimits, JointKind, Limits, Rig};
+use crate::kinematics::{
+    forward_kinematics_frames, so3, BallLimits, JointKind, Limits, Motion, Rig,
+};
 
 /// Relative difference of two elbows' distances from the pole within which the pole does not
 /// choose between them (the smaller change of the mid angle does).
@@ -308,10 +310,21 @@ fn find_root(problem: &Problem, mid: usize, mid_axis: DVec3) -> Result<(usize, R
                     },
                 ))
             }
-            JointKind::Revolute { .. } | JointKind::Ball { .. } | JointKind::Free => {
+            JointKind::Revolute { .. }
+            | JointKind::Ball { .. }
+            | JointKind::Free
+            | JointKind::Mimic {
+                motion: Motion::Revolute,
+                ..
+            } => {
                 rotating_between = true;
             }
-            JointKind::Fixed | JointKind::Prismatic { .. } => {}
+            JointKind::Fixed
+            | JointKind::Prismatic { .. }
+            | JointKind::Mimic {
+                motion: Motion::Prismatic,
+                ..
+            } => {}
         }
         up = joint.parent;
     }
@@ -561,7 +574,10 @@ impl Solver for TwoBoneSolver {
 
     fn reset(&mut self) {}
 
+    /// Refuses, besides what [`resolve`] refuses, mimic followers on a goal's chain (the
+    /// closed form bends two joints only).
     fn check(&self, problem: &Problem) -> Result<(), IkError> {
+        crate::ik::solver::refuse_mimic(super::NAME, problem)?;
         resolve(problem).map(|_| ())
     }
 
@@ -572,6 +588,7 @@ impl Solver for TwoBoneSolver {
         mut search: Search<'_>,
     ) -> Result<StepReport, IkError> {
         problem.validate(q)?;
+        crate::ik::solver::refuse_mimic(super::NAME, problem)?;
         let r = resolve(problem)?;
         let rig = problem.rig;
         crate::ik::limits::project(rig, q);

@@ -4,13 +4,29 @@
 
 use serde_json::{json, Map, Value};
 
-use crate::kinematics::{JointKind, Rig};
+use crate::kinematics::{JointKind, Mimic, Rig};
 
-/// `extras.ik` for a joint kind.
+/// `extras.ik` for joint `i` of `rig` (a mimic follower's `mimic` names its leader).
 #[must_use]
-pub fn ik_extras(kind: &JointKind) -> Value {
+pub fn ik_extras(rig: &Rig, i: usize) -> Value {
+    let kind = &rig.joint(i).kind;
     match kind {
         JointKind::Fixed => json!({"joint": "fixed"}),
+        JointKind::Mimic {
+            motion,
+            axis,
+            limits,
+            mimic,
+        } => {
+            let mut m = Map::new();
+            m.insert("joint".into(), json!(motion.name()));
+            m.insert("axis".into(), json!(axis.to_array()));
+            if let Some(l) = limits {
+                m.insert("limits".into(), json!([l.lo, l.hi]));
+            }
+            m.insert("mimic".into(), mimic_json(rig, mimic));
+            Value::Object(m)
+        }
         JointKind::Revolute { axis, limits } | JointKind::Prismatic { axis, limits } => {
             let mut m = Map::new();
             let name = if matches!(kind, JointKind::Revolute { .. }) {
@@ -43,6 +59,17 @@ pub fn ik_extras(kind: &JointKind) -> Value {
     }
 }
 
+/// `{"joint": leader name, "multiplier": m, "offset": o}`: the `mimic` of `extras.ik` and of the
+/// pose JSON.
+#[must_use]
+pub fn mimic_json(rig: &Rig, mimic: &Mimic) -> Value {
+    json!({
+        "joint": rig.joints().get(mimic.leader).map_or("", |j| j.name.as_str()),
+        "multiplier": mimic.multiplier,
+        "offset": mimic.offset,
+    })
+}
+
 /// The rig as a glTF document (nodes and one scene only), `generator` naming who wrote it.
 #[must_use]
 pub fn rig_to_gltf(rig: &Rig, generator: &str) -> Value {
@@ -60,7 +87,7 @@ pub fn rig_to_gltf(rig: &Rig, generator: &str) -> Value {
             if !children.is_empty() {
                 n.insert("children".into(), json!(children));
             }
-            n.insert("extras".into(), json!({"ik": ik_extras(&j.kind)}));
+            n.insert("extras".into(), json!({"ik": ik_extras(rig, i)}));
             Value::Object(n)
         })
         .collect();

@@ -24,18 +24,87 @@ pub(super) fn has_ik(extras: Option<&Value>) -> bool {
 /// | `{"joint":"prismatic","axis":[x,y,z],"limits":[lo,hi]}` | [`JointKind::Prismatic`] (`limits` optional) |
 /// | `{"joint":"ball"}` | [`JointKind::Ball`], unlimited |
 /// | `{"joint":"fixed"}` | [`JointKind::Fixed`] |
+/// | `{"joint":"revolute",…,"mimic":{"joint":"<leader>","multiplier":m,"offset":o}}` | a follower, [`JointKind::Mimic`] (prismatic too; see below) |
 ///
 /// Extensions beyond `ik-bench/1`: `"pin"` = revolute, `"prism"` = prismatic, `"free"` (6 DOF,
 /// [`JointKind::Free`]), and for ball joints the optional `"swing"` (largest cone angle, rad,
 /// ≥ 0), `"twist"` (`[lo, hi]`, rad) and `"twist_axis"` (`[x, y, z]`). Here a ball's twist axis
 /// defaults to +Y; the loader replaces that default with the bone direction.
 ///
+/// A revolute or prismatic joint may carry `"mimic"` (URDF's `<mimic>`): `"joint"`, the name of
+/// the leader node (another revolute or prismatic rig joint, not itself a follower), and the
+/// optional finite numbers `"multiplier"` (default 1) and `"offset"` (default 0; rad or rig
+/// units); the joint's value is then `multiplier · value(leader) + offset` and it owns no pose
+/// entry. This function returns such a joint's own revolute/prismatic kind: the leader is a
+/// name, which the loader resolves after reading every node (see [`parse_ik_mimic`]).
+///
 /// Errors (the message starts with `node_label`): `ik` not an object, a missing or unknown
 /// `joint`, keys that do not belong to the joint type, axes that are not 3 finite numbers or
 /// have zero length, limits that are not 2 finite numbers or have `lo > hi`, negative or
-/// non-finite swing.
+/// non-finite swing, a `mimic` that is not an object with a string `joint` and finite numbers.
 pub fn parse_ik_extras(node_label: &str, extras: &Value) -> Result<Option<JointKind>, String> {
     parse_ik(node_label, extras).map(|o| o.map(|(k, _)| k))
+}
+
+/// `extras.ik.mimic` of a revolute or prismatic joint: the leader's name and the coupling
+/// `value = multiplier · value(leader) + offset`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MimicSpec {
+    /// Name of the leader node.
+    pub joint: String,
+    pub multiplier: f64,
+    pub offset: f64,
+}
+
+/// Reads `extras.ik.mimic` (see [`parse_ik_extras`]); `Ok(None)` without one. Errors start with
+/// `node_label`.
+pub fn parse_ik_mimic(node_label: &str, extras: &Value) -> Result<Option<MimicSpec>, String> {
+    let Some(m) = extras
+        .as_object()
+        .and_then(|m| m.get("ik"))
+        .and_then(Value::as_object)
+        .and_then(|ik| ik.get("mimic"))
+    else {
+        return Ok(None);
+    };
+    let e = |m: String| format!("{node_label}: extras.ik.mimic: {m}");
+    let o = m
+        .as_object()
+        .ok_or_else(|| e(format!("must be an object, not {}", kind_name(m))))?;
+    if let Some(k) = o
+        .keys()
+        .find(|k| !["joint", "multiplier", "offset"].contains(&k.as_str()))
+    {
+        return Err(e(format!(
+            "unexpected key {} (allowed: joint, multiplier, offset)",
+            quoted(k)
+        )));
+    }
+    let joint = match o.get("joint") {
+        Some(Value::String(s)) if !s.is_empty() => s.clone(),
+        Some(Value::String(_)) => return Err(e("\"joint\" is empty".into())),
+        Some(v) => {
+            return Err(e(format!(
+                "\"joint\" (the leader's name) must be a string, not {}",
+                kind_name(v)
+            )))
+        }
+        None => return Err(e("\"joint\" (the leader's name) is missing".into())),
+    };
+    let num = |key: &str, default: f64| -> Result<f64, String> {
+        match o.get(key) {
+            None => Ok(default),
+            Some(v) => v
+                .as_f64()
+                .filter(|f| f.is_finite())
+                .ok_or_else(|| e(format!("{key} must be a finite number"))),
+        }
+    };
+    Ok(Some(MimicSpec {
+        joint,
+        multiplier: num("multiplier", 1.0)?,
+        offset: num("offset", 0.0)?,
+    }))
 }
 
 /// `extras.ik.tip`: the far end of the joint's bone in its own frame (the node frame), where a
@@ -136,7 +205,9 @@ pub(super) fn parse_ik(
         None => return Err(e("\"joint\" is missing".into())),
     };
     let allowed: &[&str] = match joint {
-        "revolute" | "pin" | "prismatic" | "prism" => &["joint", "axis", "limits", "rest", "tip"],
+        "revolute" | "pin" | "prismatic" | "prism" => {
+            &["joint", "axis", "limits", "mimic", "rest", "tip"]
+        }
         "ball" => &["joint", "swing", "twist", "twist_axis", "rest", "tip"],
         "fixed" | "free" => &["joint", "rest", "tip"],
         other => {
@@ -194,6 +265,8 @@ pub(super) fn parse_ik(
     };
     let kind = match joint {
         "revolute" | "pin" | "prismatic" | "prism" => {
+            // checked here so that parse_ik_extras refuses a bad mimic too
+            parse_ik_mimic(node_label, extras)?;
             let axis = vec3("axis")?.ok_or_else(|| e(format!("a {joint} joint needs an axis")))?;
             let limits = range("limits")?;
             if matches!(joint, "revolute" | "pin") {

@@ -93,7 +93,7 @@ use crate::ik::Hints;
 use crate::kinematics::Rig;
 
 pub use error::{LoadError, LoadErrorKind};
-pub use extras::parse_ik_extras;
+pub use extras::{parse_ik_extras, parse_ik_mimic, MimicSpec};
 pub use guard::Panicked;
 pub use json::MAX_JSON_VALUES;
 pub use load::{

@@ -7,11 +7,11 @@ use std::path::PathBuf;
 use glam::DMat4;
 
 use super::error::{bad, quoted, LoadErrorKind, R};
-use super::extras::{has_ik, parse_ik, parse_ik_rest};
+use super::extras::{has_ik, parse_ik, parse_ik_mimic, parse_ik_rest, MimicSpec};
 use super::parsed::Parsed;
 use super::{RigFile, Skin};
 use crate::ik::Hints;
-use crate::kinematics::{BallLimits, Joint, JointKind, Rig, Trs};
+use crate::kinematics::{BallLimits, Joint, JointKind, Mimic, Motion, Rig, Trs};
 
 impl Parsed<'_> {
     pub(super) fn inverse_bind_matrices(&self, k: usize) -> R<Vec<DMat4>> {
@@ -193,6 +193,7 @@ impl Parsed<'_> {
         let mut joints = Vec::with_capacity(order.len());
         let mut bone_axis = Vec::with_capacity(order.len());
         let mut posed: Vec<Option<Trs>> = Vec::with_capacity(order.len());
+        let mut mimics: Vec<(usize, String, MimicSpec)> = Vec::new();
         for &i in order {
             let name = self.joint_name(i, &mut taken);
             let node = &self.nodes[i];
@@ -222,6 +223,13 @@ impl Parsed<'_> {
                     LoadErrorKind::Internal(format!("parent of {nl} is not in the rig"))
                 })?),
             };
+            let spec = match node.extras {
+                Some(e) => parse_ik_mimic(&nl, e).map_err(bad)?,
+                None => None,
+            };
+            if let Some(spec) = spec {
+                mimics.push((joints.len(), nl.clone(), spec));
+            }
             let saved_rest = match node.extras {
                 Some(e) => parse_ik_rest(&nl, e).map_err(bad)?,
                 None => None,
@@ -236,6 +244,7 @@ impl Parsed<'_> {
             });
             bone_axis.push(needs_axis);
         }
+        resolve_mimics(&mut joints, mimics)?;
         Ok(Joints {
             joints,
             bone_axis,
@@ -309,6 +318,68 @@ struct Joints {
     posed: Vec<Option<Trs>>,
 }
 
+/// Turns the joints with an `extras.ik.mimic` into followers of the joints their `joint` names
+/// (`(joint index, node label, spec)` each), once every joint has its name.
+fn resolve_mimics(joints: &mut [Joint], mimics: Vec<(usize, String, MimicSpec)>) -> R<()> {
+    let mut follows = vec![false; joints.len()];
+    for (i, _, _) in &mimics {
+        follows[*i] = true;
+    }
+    for (i, nl, spec) in mimics {
+        let e = |m: String| bad(format!("{nl}: extras.ik.mimic: {m}"));
+        let leader = joints
+            .iter()
+            .position(|j| j.name == spec.joint)
+            .ok_or_else(|| {
+                e(format!(
+                    "the leader {} is not a joint of the rig",
+                    quoted(&spec.joint)
+                ))
+            })?;
+        if leader == i {
+            return Err(e("a joint cannot mimic itself".into()));
+        }
+        if follows[leader] {
+            return Err(e(format!(
+                "the leader {} itself mimics another joint (a leader must be a plain revolute \
+                 or prismatic joint)",
+                quoted(&spec.joint)
+            )));
+        }
+        match joints[leader].kind {
+            JointKind::Revolute { .. } | JointKind::Prismatic { .. } => {}
+            ref k => {
+                return Err(e(format!(
+                    "the leader {} is a {} joint, not revolute or prismatic",
+                    quoted(&spec.joint),
+                    k.name()
+                )))
+            }
+        }
+        let (motion, axis, limits) = match joints[i].kind {
+            JointKind::Revolute { axis, limits } => (Motion::Revolute, axis, limits),
+            JointKind::Prismatic { axis, limits } => (Motion::Prismatic, axis, limits),
+            ref k => {
+                return Err(LoadErrorKind::Internal(format!(
+                    "{nl}: a mimic on a {} joint",
+                    k.name()
+                )))
+            }
+        };
+        joints[i].kind = JointKind::Mimic {
+            motion,
+            axis,
+            limits,
+            mimic: Mimic {
+                leader,
+                multiplier: spec.multiplier,
+                offset: spec.offset,
+            },
+        };
+    }
+    Ok(())
+}
+
 /// The rig of `joints`, default balls (`bone_axis`) twisting about their bone direction; a rig
 /// whose rest pose has no finite world transforms is refused.
 fn rig_of(mut joints: Vec<Joint>, bone_axis: &[bool]) -> R<Rig> {
@@ -366,6 +437,8 @@ pub(super) fn pose_from_trs(rig: &Rig, posed: &[Option<Trs>]) -> Vec<f64> {
                 q[d..d + 3].copy_from_slice(&moved.to_array());
                 q[d + 3..d + 6].copy_from_slice(&so3::log(rel).to_array());
             }
+            // a follower's value derives from its leader's
+            JointKind::Mimic { .. } => {}
         }
     }
     crate::ik::limits::project(rig, &mut q);
@@ -465,5 +538,103 @@ mod tests {
             .warnings
             .iter()
             .any(|w| w.contains("skin 0") && w.contains("skipped")));
+    }
+
+    fn mimic_file(wrist: &str, finger2: &str) -> String {
+        format!(
+            r#"{{"asset":{{"version":"2.0"}},"nodes":[
+            {{"name":"base","children":[1],"extras":{{"ik":{{"joint":"ball"}}}}}},
+            {{"name":"wrist","children":[2,3],"extras":{{"ik":{wrist}}}}},
+            {{"name":"finger1","extras":{{"ik":{{"joint":"prismatic","axis":[0,1,0]}}}}}},
+            {{"name":"finger2","extras":{{"ik":{finger2}}}}}]}}"#
+        )
+    }
+
+    #[test]
+    fn mimic_leaders_resolve_by_name_in_any_order() {
+        use crate::kinematics::{Mimic, Motion};
+        // finger2 follows finger1 (a sibling); wrist follows finger2's leader... finger1 too,
+        // though finger1 comes after it
+        let rf = load(&mimic_file(
+            r#"{"joint":"pin","axis":[0,0,1],"mimic":{"joint":"finger1","offset":0.5}}"#,
+            r#"{"joint":"prismatic","axis":[0,1,0],"limits":[-1,1],"mimic":{"joint":"finger1","multiplier":-1}}"#,
+        ))
+        .expect("loads");
+        assert_eq!(
+            rf.rig.dof_names(),
+            ["base.x", "base.y", "base.z", "finger1"]
+        );
+        assert_eq!(
+            rf.rig.joint(1).kind,
+            JointKind::Mimic {
+                motion: Motion::Revolute,
+                axis: DVec3::Z,
+                limits: None,
+                mimic: Mimic {
+                    leader: 2,
+                    multiplier: 1.0,
+                    offset: 0.5
+                }
+            }
+        );
+        assert_eq!(rf.rig.followers(2), &[1, 3]);
+    }
+
+    #[test]
+    fn bad_mimics_are_one_line_errors_naming_the_node() {
+        use super::super::test_util::err;
+        let plain = r#"{"joint":"revolute","axis":[0,0,1]}"#;
+        let cases = [
+            (
+                r#"{"joint":"prismatic","axis":[0,1,0],"mimic":{"joint":"thumb"}}"#,
+                "the leader 'thumb' is not a joint of the rig",
+            ),
+            (
+                r#"{"joint":"prismatic","axis":[0,1,0],"mimic":{"joint":"base"}}"#,
+                "the leader 'base' is a ball joint",
+            ),
+            (
+                r#"{"joint":"prismatic","axis":[0,1,0],"mimic":{"joint":"finger2"}}"#,
+                "cannot mimic itself",
+            ),
+            (
+                r#"{"joint":"prismatic","axis":[0,1,0],"mimic":{"joint":"finger1","multiplier":"x"}}"#,
+                "multiplier must be a finite number",
+            ),
+            (
+                r#"{"joint":"prismatic","axis":[0,1,0],"mimic":{"joint":"finger1","gain":2}}"#,
+                "unexpected key 'gain'",
+            ),
+            (
+                r#"{"joint":"prismatic","axis":[0,1,0],"mimic":"finger1"}"#,
+                "must be an object",
+            ),
+            (
+                r#"{"joint":"prismatic","axis":[0,1,0],"mimic":{"multiplier":2}}"#,
+                "is missing",
+            ),
+            (
+                r#"{"joint":"ball","mimic":{"joint":"finger1"}}"#,
+                "unexpected key 'mimic'",
+            ),
+        ];
+        for (finger2, want) in cases {
+            let e = err(&mimic_file(plain, finger2));
+            assert!(
+                e.starts_with("test.gltf: node 3 ('finger2'): extras.ik"),
+                "{e}"
+            );
+            assert!(e.contains(want), "{e} should contain {want}");
+            assert!(!e.contains('\n'), "{e}");
+        }
+        // a leader that itself mimics
+        let e = err(&mimic_file(
+            r#"{"joint":"revolute","axis":[0,0,1],"mimic":{"joint":"finger1"}}"#,
+            r#"{"joint":"revolute","axis":[0,0,1],"mimic":{"joint":"wrist"}}"#,
+        ));
+        assert!(
+            e.contains("node 3 ('finger2')") && e.contains("itself mimics"),
+            "{e}"
+        );
     }
 }

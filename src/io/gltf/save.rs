@@ -17,12 +17,12 @@ use base64::Engine;
 use glam::{DQuat, DVec3};
 use serde_json::{json, Map, Value};
 
-use super::export::ik_extras;
+use super::export::{ik_extras, mimic_json};
 use super::load::load_parts;
 use super::uri::{reference, Reference};
 use super::LoadError;
 use crate::io::files::{self, FileRef, Folders};
-use crate::kinematics::{so3, JointKind, Rig, Trs};
+use crate::kinematics::{so3, JointKind, Motion, Rig, Trs};
 
 /// Why a save failed.
 #[derive(Debug, thiserror::Error)]
@@ -89,6 +89,20 @@ pub fn posed_local(rig: &Rig, i: usize, q: &[f64]) -> Trs {
                 + rest.rotation * DVec3::new(q[r.start], q[r.start + 1], q[r.start + 2]),
             rest.rotation * rot(&q[r.start + 3..r.end]),
         ),
+        // a follower at its derived value
+        JointKind::Mimic { motion, axis, .. } => {
+            let v = rig.joint_value(i, q).unwrap_or(0.0);
+            match motion {
+                Motion::Revolute => (
+                    rest.translation,
+                    rest.rotation * DQuat::from_axis_angle(*axis, v),
+                ),
+                Motion::Prismatic => (
+                    rest.translation + rest.rotation * (*axis * v),
+                    rest.rotation,
+                ),
+            }
+        }
     };
     Trs {
         translation: t,
@@ -187,7 +201,7 @@ fn pose_nodes(root: &mut Map<String, Value>, rig: &Rig, q: &[f64], report: &mut 
             .and_then(|e| e.get("ik"))
             .and_then(|ik| ik.get("tip"))
             .cloned();
-        let mut ik = ik_extras(&joint.kind);
+        let mut ik = ik_extras(rig, i);
         if let Some(o) = ik.as_object_mut() {
             o.insert("rest".into(), trs_json(&joint.rest));
             if let Some(t) = tip {
@@ -546,26 +560,29 @@ pub fn save_posed(
 }
 
 /// The pose as JSON (`ik-playground-pose/1`): the DOF names and values in the rig's order, and
-/// per joint its kind and values.
+/// per joint with values its kind and values. A mimic follower, which owns no DOF, is listed
+/// in `joints` only, with its derived value (`"q": [value]`) and its `"mimic"` (leader name,
+/// multiplier, offset).
 #[must_use]
 pub fn pose_json(rig: &Rig, q: &[f64], rig_label: &str) -> Value {
     let joints: Vec<Value> = rig
         .joints()
         .iter()
         .enumerate()
-        .filter(|(i, _)| !rig.dof_range(*i).is_empty())
+        .filter(|(i, j)| !rig.dof_range(*i).is_empty() || j.kind.mimic().is_some())
         .map(|(i, j)| {
-            json!({
+            let mut v = json!({
                 "name": j.name,
-                "kind": match j.kind {
-                    JointKind::Fixed => "fixed",
-                    JointKind::Revolute { .. } => "revolute",
-                    JointKind::Prismatic { .. } => "prismatic",
-                    JointKind::Ball { .. } => "ball",
-                    JointKind::Free => "free",
+                "kind": j.kind.name(),
+                "q": match &j.kind {
+                    JointKind::Mimic { .. } => rig.joint_value(i, q).into_iter().collect(),
+                    _ => q[rig.dof_range(i)].to_vec(),
                 },
-                "q": q[rig.dof_range(i)].to_vec(),
-            })
+            });
+            if let JointKind::Mimic { mimic, .. } = &j.kind {
+                v["mimic"] = mimic_json(rig, mimic);
+            }
+            v
         })
         .collect();
     json!({

@@ -202,7 +202,8 @@ impl SceneView {
             r,
             current_dir,
         };
-        match &joint.kind {
+        // a mimic follower is drawn as the pin or prism it is
+        match &joint.kind.moves_like() {
             JointKind::Revolute { axis, limits } => {
                 self.pin_gizmo(place, axis.as_vec3(), limits.as_ref(), rest_dir);
             }
@@ -215,7 +216,7 @@ impl SceneView {
                 self.prism_gizmo(place, axis.as_vec3(), limits.as_ref(), base);
             }
             JointKind::Ball { limits } => self.ball_gizmo(place, limits),
-            JointKind::Fixed | JointKind::Free => {
+            JointKind::Fixed | JointKind::Free | JointKind::Mimic { .. } => {
                 let m = world[i].matrix3.as_mat3();
                 for (col, axis) in [m.x_axis, m.y_axis, m.z_axis].into_iter().zip(Axis::ALL) {
                     let d = col.normalize_or(axis.unit());

@@ -58,6 +58,10 @@ pub fn joint(kind: &JointKind) -> Srgba {
         JointKind::Prismatic { .. } => PRISM,
         JointKind::Ball { .. } => BALL,
         JointKind::Free => FREE,
+        JointKind::Mimic { motion, .. } => match motion {
+            crate::kinematics::Motion::Revolute => PIN,
+            crate::kinematics::Motion::Prismatic => PRISM,
+        },
     }
 }
 

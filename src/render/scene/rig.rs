@@ -76,7 +76,8 @@ struct Sizes {
 fn joint_marker(kind: &JointKind, p: Vec3, s: f32, frame: Mat3) -> (MeshKind, Affine3A) {
     let axis_dir = |axis: DVec3| (frame * axis.as_vec3()).normalize_or(Vec3::Y);
     let hint = frame.x_axis;
-    match kind {
+    // a mimic follower is marked as the pin or prism it is
+    match &kind.moves_like() {
         JointKind::Revolute { axis, .. } => {
             let rot = basis_y(axis_dir(*axis), hint);
             let len = 2.6 * s;
@@ -102,7 +103,8 @@ fn joint_marker(kind: &JointKind, p: Vec3, s: f32, frame: Mat3) -> (MeshKind, Af
             MeshKind::Sphere,
             Affine3A::from_scale_rotation_translation(Vec3::splat(s), glam::Quat::IDENTITY, p),
         ),
-        JointKind::Fixed => (
+        // (no follower reaches here: moves_like made it a pin or prism)
+        JointKind::Fixed | JointKind::Mimic { .. } => (
             MeshKind::Sphere,
             Affine3A::from_scale_rotation_translation(
                 Vec3::splat(0.7 * s),
