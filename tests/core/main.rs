@@ -5,5 +5,6 @@
 mod common;
 
 mod direction_methods;
+mod mimic;
 mod priorities;
 mod solver_properties;

@@ -32,6 +32,8 @@ fn random_pose(rig: &Rig, rng: &mut SmallRng) -> Vec<f64> {
                     *v = rng.random_range(-0.5..0.5);
                 }
             }
+            // derived from its leader
+            JointKind::Mimic { .. } => {}
         }
     }
     ik_playground::ik::limits::project(rig, &mut q);
@@ -278,4 +280,59 @@ fn the_pose_exports_as_json() {
         .collect();
     assert_eq!(back, q);
     let _ = DVec3::ZERO;
+}
+
+/// A gripper whose second finger mimics the first (sibling branch) and whose wrist mimics the
+/// elbow (its parent), in `extras.ik.mimic`.
+const MIMIC_GRIPPER: &str = r#"{"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[
+  {"name":"elbow","children":[1],"extras":{"ik":{"joint":"revolute","axis":[0,0,1],"limits":[-2,2]}}},
+  {"name":"wrist","translation":[0.5,0,0],"children":[2,3],"extras":{"ik":{"joint":"revolute","axis":[0,0,1],
+    "limits":[-1,1],"mimic":{"joint":"elbow","multiplier":-0.5,"offset":0.25}}}},
+  {"name":"finger1","translation":[0.1,0.02,0],"extras":{"ik":{"joint":"prismatic","axis":[0,1,0],"limits":[0,0.04]}}},
+  {"name":"finger2","translation":[0.1,-0.02,0],"children":[4],"extras":{"ik":{"joint":"prism","axis":[0,1,0],
+    "mimic":{"joint":"finger1","multiplier":-1}}}},
+  {"name":"pad","translation":[0.03,0,0]}]}"#;
+
+#[test]
+fn mimic_joints_round_trip_posed_and_export_in_the_pose_json() {
+    use ik_playground::kinematics::{Mimic, Motion};
+    let rf = load_rig_from_slice(MIMIC_GRIPPER.as_bytes(), None, "gripper").expect("loads");
+    let rig = &rf.rig;
+    assert_eq!(rig.dof_names(), ["elbow", "finger1"]);
+    assert_eq!(
+        rig.joint(3).kind,
+        JointKind::Mimic {
+            motion: Motion::Prismatic,
+            axis: DVec3::Y,
+            limits: None,
+            mimic: Mimic {
+                leader: 2,
+                multiplier: -1.0,
+                offset: 0.0
+            }
+        }
+    );
+    assert_eq!(rig.joint(1).kind.mimic().map(|m| m.leader), Some(0));
+    let dir = tempfile::tempdir().expect("temp dir");
+    for seed in 0..3 {
+        round_trip(MIMIC_GRIPPER.as_bytes(), None, "gripper", dir.path(), seed);
+    }
+    // the pose JSON lists the followers with their derived values, never among the DOFs
+    let q = [0.4, 0.03];
+    let v = pose_json(rig, &q, "gripper");
+    assert_eq!(v["dofs"], serde_json::json!(["elbow", "finger1"]));
+    assert_eq!(v["q"], serde_json::json!(q));
+    let joints = v["joints"].as_array().expect("joints");
+    let names: Vec<&str> = joints.iter().filter_map(|j| j["name"].as_str()).collect();
+    assert_eq!(names, ["elbow", "wrist", "finger1", "finger2"]);
+    assert_eq!(joints[1]["kind"], "revolute");
+    assert_eq!(joints[1]["q"], serde_json::json!([-0.5 * 0.4 + 0.25]));
+    assert_eq!(
+        joints[1]["mimic"],
+        serde_json::json!({"joint": "elbow", "multiplier": -0.5, "offset": 0.25})
+    );
+    assert_eq!(joints[3]["kind"], "prismatic");
+    assert_eq!(joints[3]["q"], serde_json::json!([-0.03]));
+    assert_eq!(joints[3]["mimic"]["joint"], "finger1");
+    assert!(joints[0].get("mimic").is_none());
 }
