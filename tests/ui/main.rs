@@ -6,5 +6,6 @@ mod common;
 
 mod lab;
 mod mesh;
+mod mimic;
 mod posing;
 mod window;

@@ -297,7 +297,7 @@ impl SceneView {
             self.push_mesh(kind, m, colour, flags);
             if selected {
                 // A white ring across the joint's axis (pin, prism) or its bone.
-                let normal = match &joint.kind {
+                let normal = match &joint.kind.moves_like() {
                     JointKind::Revolute { axis, .. } | JointKind::Prismatic { axis, .. } => {
                         axis_dir(*axis)
                     }
