@@ -394,7 +394,10 @@ impl Rig {
     /// Builds a rig from joints listed parents before children.
     ///
     /// Axes are normalised; rotations are normalised; non-finite transforms, zero axes,
-    /// out-of-order parents, duplicate names and inverted limits are errors.
+    /// out-of-order parents, duplicate names and inverted limits are errors. So are mimic
+    /// followers whose leader is out of range, themselves, not a plain pin or prism (a fixed,
+    /// ball or free joint, or another follower), or whose multiplier or offset is not finite;
+    /// the error names the follower.
     pub fn new(mut joints: Vec<Joint>) -> Result<Self, KinematicsError> {
         let n = joints.len();
         let mut by_name = HashMap::with_capacity(n);
