@@ -1,5 +1,6 @@
 //! A rig with mimic joints in the app: a follower's value slider shows its derived value and
 //! is disabled, labelled with its coupling; kind edits that would break a coupling are refused.
+#![cfg(feature = "gui")]
 
 use egui_kittest::kittest::{NodeT, Queryable};
 use ik_playground::app::{Command, Selection};
