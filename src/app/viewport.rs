@@ -181,20 +181,9 @@ fn chain_plane(doc: &Document, goal: usize) -> Option<(Vec3, Vec3)> {
     let g = doc.goals.get(goal)?;
     let rig = doc.rig();
     let movers = crate::ik::body::chain_movers(rig, g.effector, g.root);
-    // the chain's mimic followers move too (with their leaders): pins of the same axis or no plane
-    let mut followers = Vec::new();
-    let mut at = Some(g.effector);
-    while let Some(j) = at {
-        if rig.joint(j).kind.mimic().is_some() {
-            followers.push(j);
-        }
-        if Some(j) == g.root {
-            break;
-        }
-        at = rig.joint(j).parent;
-    }
     let mut axis: Option<glam::DVec3> = None;
-    for &j in movers.iter().chain(&followers) {
+    // (a mimic follower among the movers turns like the pin it is)
+    for &j in &movers {
         let JointKind::Revolute { axis: a, .. } = rig.joint(j).kind.moves_like() else {
             return None;
         };

@@ -439,8 +439,15 @@ pub fn chain_root(rig: &Rig, effector: usize, others: &[usize]) -> usize {
     topmost_moving(rig, effector, below)
 }
 
-/// The topmost joint with DOFs on the path from `top` down to `effector` (`effector` itself
-/// when none moves).
+/// Whether joint `j` moves: it has DOFs, or it is a mimic follower (which moves with its
+/// leader).
+#[must_use]
+pub fn moves(rig: &Rig, j: usize) -> bool {
+    !rig.dof_range(j).is_empty() || rig.joint(j).kind.mimic().is_some()
+}
+
+/// The topmost joint that moves ([`moves`]) on the path from `top` down to `effector`
+/// (`effector` itself when none moves).
 #[must_use]
 pub fn topmost_moving(rig: &Rig, effector: usize, top: usize) -> usize {
     let path = rig.path_to_root(effector);
@@ -448,18 +455,18 @@ pub fn topmost_moving(rig: &Rig, effector: usize, top: usize) -> usize {
     path[from..]
         .iter()
         .copied()
-        .find(|&j| !rig.dof_range(j).is_empty())
+        .find(|&j| moves(rig, j))
         .unwrap_or(effector)
 }
 
-/// The joints with DOFs that a goal on `effector` moves when its chain starts at `root` (`None`:
+/// The joints that move ([`moves`]: with DOFs, or mimic followers) that a goal on `effector` moves when its chain starts at `root` (`None`:
 /// the whole body above it), the effector's end first.
 #[must_use]
 pub fn chain_movers(rig: &Rig, effector: usize, root: Option<usize>) -> Vec<usize> {
     let mut out = Vec::new();
     let mut at = Some(effector);
     while let Some(j) = at {
-        if !rig.dof_range(j).is_empty() {
+        if moves(rig, j) {
             out.push(j);
         }
         if Some(j) == root {
@@ -689,7 +696,7 @@ fn by_shape(rig: &Rig, body: &[bool], size: &[usize], world: &[DAffine3]) -> Vec
     ends.retain(|&e| {
         rig.path_to_root(e)
             .iter()
-            .filter(|&&j| !rig.dof_range(j).is_empty())
+            .filter(|&&j| moves(rig, j))
             .count()
             >= 2
     });

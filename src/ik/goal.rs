@@ -203,7 +203,7 @@ impl Goal {
 pub fn limb_root(rig: &Rig, mid: usize, locked: &[bool]) -> Option<usize> {
     let mut up = rig.joints().get(mid)?.parent;
     while let Some(j) = up {
-        if !rig.dof_range(j).is_empty() && !locked.get(j).copied().unwrap_or(false) {
+        if crate::ik::body::moves(rig, j) && !locked.get(j).copied().unwrap_or(false) {
             return Some(j);
         }
         up = rig.joint(j).parent;

@@ -273,8 +273,8 @@ pub(crate) fn refuse_mimic(solver: &'static str, problem: &Problem) -> Result<()
         return Err(IkError::Unsupported {
             solver,
             reason: format!(
-                "joint '{}' on a goal's chain mimics '{leader}', and {solver} moves one joint at a                  time, so it cannot honour the coupling (use lm, dls, pinv, sdls or jt, or lock                  '{}')",
-                rig.joint(f).name,
+                "joint '{}' on a goal's chain mimics '{leader}', and {solver} moves one joint at \
+                 a time, so it cannot honour the coupling (use lm, dls, pinv, sdls or jt)",
                 rig.joint(f).name,
             ),
         });

@@ -453,3 +453,87 @@ fn killing_solve_mid_write_leaves_the_output_whole() {
     );
     assert!(outcomes.0 > 0, "no kill landed before the rename");
 }
+
+/// A gripper whose finger2 mimics finger1 (×−1 + 0.01) in the sibling branch.
+const MIMIC_GRIPPER: &str = r#"{"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[
+  {"name":"base","children":[1],"extras":{"ik":{"joint":"revolute","axis":[0,0,1],"limits":[-3,3]}}},
+  {"name":"arm","translation":[0,0,0.3],"children":[2],"extras":{"ik":{"joint":"revolute","axis":[0,1,0],"limits":[-2,2]}}},
+  {"name":"hand","translation":[0,0,0.5],"children":[3,4]},
+  {"name":"finger1","translation":[0,0.02,0.1],"extras":{"ik":{"joint":"prismatic","axis":[0,1,0],"limits":[-0.05,0.05]}}},
+  {"name":"finger2","translation":[0,-0.02,0.1],"children":[5],"extras":{"ik":{"joint":"prismatic","axis":[0,1,0],
+    "mimic":{"joint":"finger1","multiplier":-1,"offset":0.01}}}},
+  {"name":"pad","translation":[0,0,0.05]}]}"#;
+
+/// `info` names a follower's leader and coupling; `solve` through the follower writes a pose
+/// JSON that lists it (with its derived value) but not among the DOFs.
+#[test]
+fn mimic_joints_in_info_and_solve() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let src = dir.path().join("gripper.gltf");
+    std::fs::write(&src, MIMIC_GRIPPER).expect("writes");
+    let s = src.to_str().expect("utf-8");
+    let o = run(&["info", s]);
+    assert!(o.status.success(), "{o:?}");
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("mimics finger1 (×-1 + 0.01)"), "{text}");
+    let o = run(&["info", s, "--json"]);
+    let v: Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(v["dof_count"], 3);
+    let f2 = &v["joints"][4];
+    assert_eq!(f2["kind"], "prismatic");
+    assert_eq!(
+        f2["mimic"],
+        json!({"joint": "finger1", "multiplier": -1.0, "offset": 0.01})
+    );
+    let out = dir.path().join("posed.glb");
+    let pose = dir.path().join("pose.json");
+    let o = run(&[
+        "solve",
+        s,
+        "--goal",
+        "pad=0,0.02,0.95",
+        "--out",
+        out.to_str().expect("utf-8"),
+        "--pose-json",
+        pose.to_str().expect("utf-8"),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // the pad's default chain is its finger, which its leader finger1 moves
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(said.contains(": reached"), "{said}");
+    let rf = load_rig(&out).expect("the saved rig loads");
+    assert_eq!(rf.rig.followers(3), &[4]);
+    let q = rf.pose.clone().expect("with its pose");
+    assert!((q[2] - (-0.03)).abs() < 1e-4, "{q:?}");
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(&pose).expect("pose written")).expect("JSON");
+    assert_eq!(v["dofs"], json!(["base", "arm", "finger1"]));
+    let f2 = v["joints"]
+        .as_array()
+        .expect("joints")
+        .iter()
+        .find(|j| j["name"] == "finger2")
+        .expect("finger2 listed");
+    let value = f2["q"][0].as_f64().expect("a value");
+    assert!((value - (-q[2] + 0.01)).abs() < 1e-9, "{value} vs {q:?}");
+    assert_eq!(f2["mimic"]["joint"], "finger1");
+    // ccd cannot honour the coupling, and says so
+    let o = run(&[
+        "solve",
+        s,
+        "--goal",
+        "pad=0,0.02,0.95",
+        "--solver",
+        "ccd",
+        "--out",
+        out.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr_line(&o);
+    assert!(
+        e.contains(
+            "'finger2' on a goal's chain mimics 'finger1', and ccd moves one joint at a time"
+        ),
+        "{e}"
+    );
+}
