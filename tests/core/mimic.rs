@@ -221,4 +221,21 @@ fn a_chain_root_below_the_leader_brings_the_leader_in() {
     .unwrap();
     assert!(!r.converged);
     assert_eq!(q, start);
+    // so does locking the follower: it no longer brings its leader in
+    let locked = [false, false, false, false, false, true, false];
+    let problem = Problem {
+        locked: &locked,
+        ..Problem::new(&rig, &goals)
+    };
+    assert!(!problem.on_chains()[4]);
+    let mut q = start.clone();
+    let r = ik::solve(
+        ik::SolverParams::default().build(Method::Lm).as_mut(),
+        &problem,
+        &mut q,
+        &SolveOptions::default(),
+    )
+    .unwrap();
+    assert!(!r.converged);
+    assert_eq!(q, start);
 }

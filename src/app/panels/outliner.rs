@@ -97,8 +97,11 @@ pub fn show(ui: &mut egui::Ui, doc: &Document, state: &mut OutlinerState, out: &
                                 .iter()
                                 .map(|&j| rig.joint(j).name.as_str())
                                 .collect();
+                            let mimics = joint.kind.mimic().map_or(String::new(), |m| {
+                                format!(", mimics {}", rig.joint(m.leader).name)
+                            });
                             ui.label(format!(
-                                "{} ({}, depth {})\n{}",
+                                "{} ({}{mimics}, depth {})\n{}",
                                 joint.name,
                                 joint.kind.name(),
                                 depth[i],
