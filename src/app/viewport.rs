@@ -184,8 +184,9 @@ fn chain_plane(doc: &Document, goal: usize) -> Option<(Vec3, Vec3)> {
     let rig = doc.rig();
     let movers = crate::ik::body::chain_movers(rig, g.effector, g.root);
     let mut axis: Option<glam::DVec3> = None;
+    // (a mimic follower among the movers turns like the pin it is)
     for &j in &movers {
-        let JointKind::Revolute { axis: a, .. } = rig.joint(j).kind else {
+        let JointKind::Revolute { axis: a, .. } = rig.joint(j).kind.moves_like() else {
             return None;
         };
         let w = (doc.frames()[j] * a).normalize_or_zero();

@@ -1,0 +1,116 @@
+#!/usr/bin/env python3
+"""An independent judge of ik-playground's URDF robots: Pinocchio reads the URDF and does
+the forward kinematics; ik-playground's tests compare their own answers against it.
+
+Reads one JSON request on stdin, writes one JSON answer on stdout:
+
+  {"urdf": PATH, "op": "model"}
+      -> {"nv": dof count with mimic joints coupled, "nq_uncoupled", "nv_uncoupled",
+          "joints": [moving joint names], "mimic": {follower: [leader, multiplier, offset]},
+          "links": [link names], "pinocchio": version}
+  {"urdf": PATH, "op": "fk", "values": {joint: value, ...}, "links": [name, ...]}
+      -> {"links": {name: 4x4 row-major world transform}}
+
+The model is built without Pinocchio's mimic coupling (it refuses some valid trees, such as a
+leader that comes after its follower) and every joint's value is taken from "values": followers
+included, so FK is judged on what ik-playground says each joint is; the coupling itself is judged
+from the URDF's own <mimic> elements ("mimic" above). A continuous joint's value is an angle
+(Pinocchio holds it as cos, sin); a floating joint's is [tx, ty, tz, rx, ry, rz] (a rotation
+vector).
+"""
+import json
+import sys
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pinocchio as pin
+
+
+def mimic_of(path):
+    root = ET.parse(path).getroot()
+    out = {}
+    for j in root.iter("joint"):
+        m = j.find("mimic")
+        if m is not None and j.get("type") != "fixed":
+            out[j.get("name")] = [
+                m.get("joint"),
+                float(m.get("multiplier", "1")),
+                float(m.get("offset", "0")),
+            ]
+    return out
+
+
+def model_of(path):
+    return pin.buildModelFromUrdf(path)
+
+
+def op_model(req):
+    path = req["urdf"]
+    model = model_of(path)
+    mimic = mimic_of(path)
+    joints = [model.names[i] for i in range(1, model.njoints) if model.joints[i].nv > 0]
+    coupled = sum(
+        model.joints[i].nv for i in range(1, model.njoints) if model.names[i] not in mimic
+    )
+    try:
+        nv_pin = pin.buildModelFromUrdf(path, mimic=True).nv
+    except Exception:  # noqa: BLE001 - Pinocchio's own limitation, reported as None
+        nv_pin = None
+    links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
+    return {
+        "nv": coupled,
+        "nv_pinocchio_mimic": nv_pin,
+        "nq_uncoupled": model.nq,
+        "nv_uncoupled": model.nv,
+        "joints": joints,
+        "mimic": mimic,
+        "links": links,
+        "pinocchio": pin.__version__,
+    }
+
+
+def op_fk(req):
+    model = model_of(req["urdf"])
+    data = model.createData()
+    q = pin.neutral(model)
+    values = req["values"]
+    for i in range(1, model.njoints):
+        jm = model.joints[i]
+        name = model.names[i]
+        if jm.nq == 0:
+            continue
+        if name not in values:
+            raise SystemExit(f"no value for joint {name}")
+        v = values[name]
+        s = jm.idx_q
+        kind = jm.shortname()
+        if kind.startswith("JointModelRUB"):
+            q[s], q[s + 1] = np.cos(v), np.sin(v)
+        elif kind == "JointModelFreeFlyer":
+            t, r = np.array(v[:3]), np.array(v[3:6])
+            quat = pin.Quaternion(pin.exp3(r))
+            q[s : s + 3] = t
+            q[s + 3 : s + 7] = [quat.x, quat.y, quat.z, quat.w]
+        elif jm.nq == 1:
+            q[s] = v if not isinstance(v, list) else v[0]
+        else:
+            raise SystemExit(f"joint {name}: {kind} is not judged here")
+    pin.forwardKinematics(model, data, q)
+    pin.updateFramePlacements(model, data)
+    out = {}
+    for name in req["links"]:
+        fid = model.getFrameId(name, pin.FrameType.BODY)
+        if fid >= model.nframes:
+            raise SystemExit(f"no link {name}")
+        out[name] = data.oMf[fid].homogeneous.tolist()
+    return {"links": out}
+
+
+def main():
+    req = json.load(sys.stdin)
+    op = {"model": op_model, "fk": op_fk}[req["op"]]
+    json.dump(op(req), sys.stdout)
+
+
+if __name__ == "__main__":
+    main()
