@@ -526,6 +526,7 @@ fn bench_holds_the_dofs_a_file_leaves_out_at_rest() {
     let o = run(&["bench", path.to_str().expect("utf-8")]);
     assert_eq!(o.status.code(), Some(1), "{o:?}");
     assert!(stderr_line(&o).contains("theta9"), "{o:?}");
+}
 
 /// A gripper whose finger2 mimics finger1 (×−1 + 0.01) in the sibling branch.
 const MIMIC_GRIPPER: &str = r#"{"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[

@@ -7,3 +7,4 @@ mod common;
 mod contract;
 mod files;
 mod posing;
+mod urdf;

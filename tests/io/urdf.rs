@@ -199,12 +199,14 @@ fn primitives_materials_and_names() {
     let p = robot_with_mesh(&dir, "tri.stl");
     let c = urdf::to_glb(&p, &[]).expect("converts");
     assert_eq!(c.meshes_found, 1, "{:?}", c.warnings);
-    // the joint named like a link gets a suffix; continuous = unlimited pin, axis normalised
+    // the joint keeps its name, the link named like it gets a suffix; continuous = unlimited
+    // pin, axis normalised
     let nodes = c.json["nodes"].as_array().unwrap();
+    assert!(nodes.iter().any(|n| n["name"] == "b#link"), "renamed link");
     let j = nodes
         .iter()
-        .find(|n| n["name"] == "b#joint")
-        .expect("renamed joint");
+        .find(|n| n["name"] == "b")
+        .expect("the joint keeps its name");
     assert_eq!(
         j["extras"]["ik"],
         serde_json::json!({"joint": "revolute", "axis": [0.0, 0.0, 1.0]})

@@ -30,6 +30,8 @@ pub(super) struct Built {
     pub meshes_missing: Vec<String>,
     /// Joint node name per URDF joint name (the node of a 1-DOF joint; a planar joint's pin).
     pub joint_nodes: HashMap<String, String>,
+    /// Link node name per URDF link name.
+    pub link_nodes: HashMap<String, String>,
 }
 
 /// `origin` (xyz, rpy) as a transform: R = Rz(yaw)·Ry(pitch)·Rx(roll).
@@ -100,18 +102,18 @@ impl MeshFiles {
     }
 }
 
-/// A unique node name for joint `name`: itself, unless a link (or an earlier node) has it, then
-/// `name#joint`, `name#joint2`, …
-fn unique(name: &str, taken: &HashSet<String>) -> String {
+/// A unique node name: `name` itself unless an earlier node has it, then `name#tag`,
+/// `name#tag2`, …
+fn unique(name: &str, taken: &HashSet<String>, tag: &str) -> String {
     if !taken.contains(name) {
         return name.to_string();
     }
     let mut k = 1;
     loop {
         let n = if k == 1 {
-            format!("{name}#joint")
+            format!("{name}#{tag}")
         } else {
-            format!("{name}#joint{k}")
+            format!("{name}#{tag}{k}")
         };
         if !taken.contains(&n) {
             return n;
@@ -174,24 +176,25 @@ impl Writer {
 pub(super) fn build(tree: &Tree, files: &mut MeshFiles, mimic: bool) -> Built {
     let robot = &tree.robot;
     let mut out = Built::default();
-    let mut taken: HashSet<String> = robot.links.iter().map(|l| l.name.clone()).collect();
-    // node names of the joints, fixed before the walk so that mimic can name its leader
+    // Node names, fixed before the walk so that mimic can name its leader. Joints keep their
+    // URDF names (they name the DOFs, as ROS tools and Pinocchio do); a link named like a joint
+    // gets a suffix.
+    let mut taken: HashSet<String> = robot.joints.iter().map(|j| j.name.clone()).collect();
     let mut planar_names: HashMap<usize, [String; 3]> = HashMap::new();
     for (k, j) in robot.joints.iter().enumerate() {
+        out.joint_nodes.insert(j.name.clone(), j.name.clone());
         if j.joint_type == JointType::Planar {
-            let x = unique(&format!("{}.x", j.name), &taken);
+            let x = unique(&format!("{}.x", j.name), &taken, "joint");
             taken.insert(x.clone());
-            let y = unique(&format!("{}.y", j.name), &taken);
+            let y = unique(&format!("{}.y", j.name), &taken, "joint");
             taken.insert(y.clone());
-            let p = unique(&j.name, &taken);
-            taken.insert(p.clone());
-            out.joint_nodes.insert(j.name.clone(), p.clone());
-            planar_names.insert(k, [x, y, p]);
-        } else {
-            let n = unique(&j.name, &taken);
-            taken.insert(n.clone());
-            out.joint_nodes.insert(j.name.clone(), n);
+            planar_names.insert(k, [x, y, j.name.clone()]);
         }
+    }
+    for l in &robot.links {
+        let n = unique(&l.name, &taken, "link");
+        taken.insert(n.clone());
+        out.link_nodes.insert(l.name.clone(), n);
     }
     let mut nodes: Vec<Map<String, Value>> = Vec::new();
     let mut children: Vec<Vec<usize>> = Vec::new();
@@ -224,7 +227,7 @@ pub(super) fn build(tree: &Tree, files: &mut MeshFiles, mimic: bool) -> Built {
             Item::Link(l, parent) => {
                 let link = &robot.links[l];
                 let mut n = Map::new();
-                n.insert("name".into(), json!(link.name));
+                n.insert("name".into(), json!(out.link_nodes[&link.name]));
                 n.insert("extras".into(), json!({"urdf": {"type": "link"}}));
                 let prims = link_primitives(link, robot, files, &mut out, &mut w, &mut materials);
                 if !prims.is_empty() {
@@ -499,9 +502,9 @@ mod tests {
     }
 
     #[test]
-    fn joint_names_taken_by_links_get_a_suffix() {
-        let taken: HashSet<String> = ["a".to_string(), "a#joint".to_string()].into();
-        assert_eq!(unique("b", &taken), "b");
-        assert_eq!(unique("a", &taken), "a#joint2");
+    fn names_taken_get_a_suffix() {
+        let taken: HashSet<String> = ["a".to_string(), "a#link".to_string()].into();
+        assert_eq!(unique("b", &taken, "link"), "b");
+        assert_eq!(unique("a", &taken, "link"), "a#link2");
     }
 }

@@ -15,14 +15,17 @@
 //! * A **planar** joint is three nodes: `<joint>.x` and `<joint>.y`, prisms along two unit
 //!   vectors orthogonal to the axis (the first carries the origin), then `<joint>`, a pin about
 //!   the axis.
-//! * A joint name that a link (or an earlier node) already has becomes `<joint>#joint` (then
-//!   `#joint2`, …).
+//! * Joints keep their URDF names (they name the DOFs, as ROS tools and Pinocchio do); a link
+//!   named like a joint becomes `<link>#link` (then `#link2`, …); `info` lists the links with
+//!   their node names.
 //! * **Mimic** (`<mimic joint= multiplier= offset=>`) is written in the follower's `extras.ik`
 //!   as `"mimic": {"joint": leader node, "multiplier": m, "offset": o}` (defaults 1 and 0).
 //! * **Visuals**: `mesh` files (STL, COLLADA, OBJ; `scale` applied), `box`, `cylinder` (along
 //!   Z), `sphere`, `capsule`; their `origin` is baked into the vertices. Colour: the visual's
 //!   `<material>` colour (or the robot-level material it names), else the mesh's own, else
-//!   [`convert::DEFAULT_COLOR`]. Collision geometry is not converted.
+//!   [`convert::DEFAULT_COLOR`]. **Collision** shapes become primitives of the same mesh marked
+//!   `extras.urdf.collision` (drawn translucent on request: View → Collision geometry,
+//!   `screenshot --collision`).
 //! * The GLB's `asset.extras.ik` says `"up": "z"` (URDF is Z up, in metres) and, from an SRDF,
 //!   `"default_goals"` (see [`srdf`]).
 //!
@@ -174,7 +177,7 @@ fn convert_inner(
     let mut srdf_path = None;
     match srdf::find_and_read(path, &tree.robot.name) {
         Ok(Some(s)) => {
-            let goals = srdf::goals(&s, &tree, &built.joint_nodes);
+            let goals = srdf::goals(&s, &tree, &built.joint_nodes, &built.link_nodes);
             built.warnings.extend(goals.warnings);
             if !goals.goals.is_empty() {
                 ik["default_goals"] = json!(goals

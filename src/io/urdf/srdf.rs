@@ -98,8 +98,14 @@ fn read(p: &Path) -> Result<Srdf, String> {
     })
 }
 
-/// The default goals `srdf` gives on `tree`; `joint_nodes` maps URDF joint names to node names.
-pub(super) fn goals(srdf: &Srdf, tree: &Tree, joint_nodes: &HashMap<String, String>) -> Goals {
+/// The default goals `srdf` gives on `tree`; `joint_nodes` and `link_nodes` map URDF joint and
+/// link names to node names.
+pub(super) fn goals(
+    srdf: &Srdf,
+    tree: &Tree,
+    joint_nodes: &HashMap<String, String>,
+    link_nodes: &HashMap<String, String>,
+) -> Goals {
     let mut out = Goals::default();
     let shown = srdf.file.path.display().to_string();
     let doc = match roxmltree::Document::parse(&srdf.text) {
@@ -201,7 +207,7 @@ pub(super) fn goals(srdf: &Srdf, tree: &Tree, joint_nodes: &HashMap<String, Stri
     }
     wanted.sort_by(|a, b| a.1.cmp(&b.1).then(a.2.cmp(&b.2)));
     for (base, tip, what) in wanted {
-        let effector = robot.links[tip].name.clone();
+        let effector = link_nodes[&robot.links[tip].name].clone();
         if out.goals.iter().any(|(e, _)| *e == effector) {
             continue;
         }

@@ -1,0 +1,310 @@
+//! URDF robots judged by an independent implementation: Pinocchio (`pip install pin`) reads the
+//! shared robots of `../shared/urdf` (beside the project, read in place) and does their forward
+//! kinematics through `tests/judge/pinocchio_urdf.py`. Our DOF counts, FK at seeded random
+//! poses, mimic couplings and `solve`'s answers are checked against it.
+//!
+//! Without Pinocchio the tests say so and pass, except where `IK_REQUIRE_JUDGES` is set (CI
+//! sets it): there a missing judge fails them.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use glam::{DAffine3, DMat3, DVec3};
+use ik_playground::io::load_rig;
+use ik_playground::kinematics::Rig;
+use serde_json::{json, Value};
+
+use crate::common::{run, shared, text, world};
+
+const ROBOTS: &str = "urdf/example-robot-data/robots";
+
+/// Every URDF of the shared subset.
+const URDFS: [&str; 15] = [
+    "double_pendulum_description/urdf/double_pendulum.urdf",
+    "double_pendulum_description/urdf/double_pendulum_continuous.urdf",
+    "double_pendulum_description/urdf/double_pendulum_simple.urdf",
+    "panda_description/urdf/panda.urdf",
+    "panda_description/urdf/panda_collision.urdf",
+    "so_arm_description/urdf/so100.urdf",
+    "so_arm_description/urdf/so101.urdf",
+    "solo_description/robots/solo.urdf",
+    "solo_description/robots/solo12.urdf",
+    "talos_data/robots/talos_full_v2.urdf",
+    "talos_data/robots/talos_full_v2_box.urdf",
+    "talos_data/robots/talos_left_arm.urdf",
+    "talos_data/robots/talos_reduced.urdf",
+    "talos_data/robots/talos_reduced_box.urdf",
+    "talos_data/robots/talos_reduced_corrected.urdf",
+];
+
+fn robot(rel: &str) -> Option<PathBuf> {
+    let p = shared(&format!("{ROBOTS}/{rel}"));
+    if p.is_file() {
+        Some(p)
+    } else {
+        eprintln!("skipped: {} not found", p.display());
+        None
+    }
+}
+
+fn judge_script() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/judge/pinocchio_urdf.py")
+}
+
+/// Whether Pinocchio is there to judge; a missing judge fails where `IK_REQUIRE_JUDGES` is set.
+fn judge_available() -> bool {
+    let ok = Command::new("python3")
+        .args(["-c", "import pinocchio"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !ok {
+        assert!(
+            std::env::var_os("IK_REQUIRE_JUDGES").is_none(),
+            "IK_REQUIRE_JUDGES is set but Pinocchio is missing: python3 -m pip install pin"
+        );
+        eprintln!("skipped: Pinocchio is not installed (python3 -m pip install pin)");
+    }
+    ok
+}
+
+/// Asks the judge one question.
+fn judge(request: &Value) -> Value {
+    let mut child = Command::new("python3")
+        .arg(judge_script())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("python3 runs");
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(request.to_string().as_bytes())
+        .expect("request written");
+    let out = child.wait_with_output().expect("the judge answers");
+    assert!(out.status.success(), "judge failed: {}", text(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("JSON from the judge")
+}
+
+/// A small seeded generator (xorshift64*), so the poses are the same on every run.
+struct Rng(u64);
+
+impl Rng {
+    fn unit(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// A pose uniform inside the limits (unlimited entries in ±π).
+fn random_pose(rig: &Rig, rng: &mut Rng) -> Vec<f64> {
+    let (lo, hi) = rig.dof_bounds();
+    lo.iter()
+        .zip(&hi)
+        .map(|(&l, &h)| {
+            let (l, h) = (l.max(-std::f64::consts::PI), h.min(std::f64::consts::PI));
+            l + (h - l) * rng.unit()
+        })
+        .collect()
+}
+
+/// Every moving joint's value at `q` (mimic followers included), by name, as the judge takes it.
+fn joint_values(rig: &Rig, q: &[f64]) -> serde_json::Map<String, Value> {
+    let mut values = serde_json::Map::new();
+    for (i, j) in rig.joints().iter().enumerate() {
+        if let Some(v) = rig.joint_value(i, q) {
+            values.insert(j.name.clone(), json!(v));
+        } else if !rig.dof_range(i).is_empty() {
+            values.insert(j.name.clone(), json!(q[rig.dof_range(i)].to_vec()));
+        }
+    }
+    values
+}
+
+fn affine(m: &Value) -> DAffine3 {
+    let r = |i: usize, j: usize| m[i][j].as_f64().expect("a number");
+    DAffine3::from_mat3_translation(
+        DMat3::from_cols(
+            DVec3::new(r(0, 0), r(1, 0), r(2, 0)),
+            DVec3::new(r(0, 1), r(1, 1), r(2, 1)),
+            DVec3::new(r(0, 2), r(1, 2), r(2, 2)),
+        ),
+        DVec3::new(r(0, 3), r(1, 3), r(2, 3)),
+    )
+}
+
+/// The rig node of URDF link `name`: the link's own name, or `name#link` where a joint has it.
+fn link_node(rig: &Rig, name: &str) -> usize {
+    let renamed = format!("{name}#link");
+    rig.find(&renamed)
+        .or_else(|| rig.find(name))
+        .unwrap_or_else(|| panic!("link {name} is a rig node"))
+}
+
+fn judged_fk(
+    urdf: &Path,
+    values: &serde_json::Map<String, Value>,
+    links: &[String],
+) -> Vec<DAffine3> {
+    let a = judge(&json!({"urdf": urdf, "op": "fk", "values": values, "links": links}));
+    links.iter().map(|l| affine(&a["links"][l])).collect()
+}
+
+#[test]
+fn every_shared_robot_has_pinocchios_counts_and_forward_kinematics() {
+    if !judge_available() {
+        return;
+    }
+    for rel in URDFS {
+        let Some(path) = robot(rel) else { continue };
+        let rig = load_rig(&path).unwrap_or_else(|e| panic!("{rel}: {e}")).rig;
+        let model = judge(&json!({"urdf": path, "op": "model"}));
+        assert_eq!(
+            rig.dof_count() as u64,
+            model["nv"].as_u64().expect("nv"),
+            "{rel}: DOFs with mimic joints coupled"
+        );
+        if let Some(nv) = model["nv_pinocchio_mimic"].as_u64() {
+            assert_eq!(
+                rig.dof_count() as u64,
+                nv,
+                "{rel}: Pinocchio's own mimic=True count"
+            );
+        }
+        let links: Vec<String> = serde_json::from_value(model["links"].clone()).expect("links");
+        let joints: Vec<String> = serde_json::from_value(model["joints"].clone()).expect("joints");
+        for l in &links {
+            link_node(&rig, l);
+        }
+        for j in &joints {
+            let i = rig
+                .find(j)
+                .unwrap_or_else(|| panic!("{rel}: joint {j} is a rig node"));
+            assert!(
+                rig.joint_value(i, &rig.rest_pose()).is_some() || !rig.dof_range(i).is_empty(),
+                "{rel}: joint {j} moves"
+            );
+        }
+        let mimic = model["mimic"].as_object().expect("mimic");
+        let mut rng = Rng(0x5eed_0000 + rel.len() as u64);
+        for _ in 0..6 {
+            let q = random_pose(&rig, &mut rng);
+            let values = joint_values(&rig, &q);
+            // followers move with their leaders, as the URDF says
+            for (follower, m) in mimic {
+                let leader = m[0].as_str().expect("leader");
+                let (k, o) = (m[1].as_f64().expect("m"), m[2].as_f64().expect("o"));
+                let f = values[follower].as_f64().expect("a follower's value");
+                let l = values[leader].as_f64().expect("a leader's value");
+                assert!(
+                    (f - (k * l + o)).abs() < 1e-12,
+                    "{rel}: {follower} = {k}·{leader} + {o}"
+                );
+            }
+            let expected = judged_fk(&path, &values, &links);
+            let ours = world(&rig, &q);
+            for (l, e) in links.iter().zip(&expected) {
+                let w = ours[link_node(&rig, l)];
+                let dt = (w.translation - e.translation).length();
+                let dr = (w.matrix3 - e.matrix3)
+                    .to_cols_array()
+                    .iter()
+                    .map(|x| x.abs())
+                    .fold(0.0, f64::max);
+                assert!(
+                    dt < 1e-9 && dr < 1e-9,
+                    "{rel}: link {l} at {q:?}: Δt {dt:e}, ΔR {dr:e}"
+                );
+            }
+        }
+    }
+}
+
+/// `solve --restarts --pose-json` on a robot: targets on `links` from Pinocchio's FK of seeded
+/// random poses, the answer judged by Pinocchio's FK of the returned pose.
+fn solve_judged(rel: &str, links: &[&str], cases: usize) {
+    let Some(path) = robot(rel) else { return };
+    let rig = load_rig(&path).expect("loads").rig;
+    let links: Vec<String> = links.iter().map(|s| s.to_string()).collect();
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (out, pose) = (dir.path().join("o.glb"), dir.path().join("p.json"));
+    let mut rng = Rng(0x0b0b_0000 + rel.len() as u64);
+    for case in 0..cases {
+        let q = random_pose(&rig, &mut rng);
+        let targets = judged_fk(&path, &joint_values(&rig, &q), &links);
+        let mut args: Vec<String> = vec!["solve".into(), path.display().to_string()];
+        for (l, t) in links.iter().zip(&targets) {
+            let p = t.translation;
+            args.push(format!("--goal={l}={},{},{}", p.x, p.y, p.z));
+            // the whole robot above each link moves (no default chain limits it)
+            args.push(format!("--chain={l}={}", rig.joint(rig.roots()[0]).name));
+        }
+        args.extend(["--restarts", "--budget-ms", "2000", "--json"].map(String::from));
+        args.extend(["--out".into(), out.display().to_string()]);
+        args.extend(["--pose-json".into(), pose.display().to_string()]);
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = run(&refs);
+        assert!(o.status.success(), "{rel} case {case}: {o:?}");
+        let doc: Value =
+            serde_json::from_str(&std::fs::read_to_string(&pose).expect("pose")).expect("JSON");
+        let mut values = serde_json::Map::new();
+        for j in doc["joints"].as_array().expect("joints") {
+            let v = &j["q"];
+            let v = if v.as_array().is_some_and(|a| a.len() == 1) {
+                v[0].clone()
+            } else {
+                v.clone()
+            };
+            values.insert(j["name"].as_str().expect("name").to_string(), v);
+        }
+        let reached = judged_fk(&path, &values, &links);
+        for ((l, t), r) in links.iter().zip(&targets).zip(&reached) {
+            let err = (t.translation - r.translation).length();
+            assert!(
+                err <= 1e-4,
+                "{rel} case {case}: {l} misses by {err:e} m (judged by Pinocchio)"
+            );
+        }
+    }
+}
+
+#[test]
+fn solve_reaches_random_targets_on_the_pandas_links() {
+    if !judge_available() {
+        return;
+    }
+    solve_judged("panda_description/urdf/panda.urdf", &["panda_link8"], 4);
+    solve_judged(
+        "panda_description/urdf/panda.urdf",
+        &["panda_hand_tcp", "panda_leftfinger", "panda_rightfinger"],
+        3,
+    );
+}
+
+#[test]
+fn solve_reaches_random_targets_on_taloss_hands_and_feet() {
+    if !judge_available() {
+        return;
+    }
+    solve_judged(
+        "talos_data/robots/talos_full_v2.urdf",
+        &[
+            "arm_left_7_link",
+            "arm_right_7_link",
+            "left_sole_link",
+            "right_sole_link",
+        ],
+        3,
+    );
+    solve_judged(
+        "talos_data/robots/talos_reduced.urdf",
+        &["gripper_left_fingertip_1_link"],
+        3,
+    );
+}
