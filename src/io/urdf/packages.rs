@@ -137,9 +137,10 @@ impl Packages {
     }
 }
 
-/// Splits `package://NAME/rest` into NAME and rest.
+/// Splits `package://NAME/rest` into NAME and rest. Extra slashes after the scheme
+/// (`package:///NAME/…`, as some exporters write it) are read as one.
 pub(super) fn split_package_uri(uri: &str) -> Option<(&str, &str)> {
-    let rest = uri.strip_prefix("package://")?;
+    let rest = uri.strip_prefix("package://")?.trim_start_matches('/');
     Some(rest.split_once('/').unwrap_or((rest, "")))
 }
 
@@ -151,6 +152,10 @@ mod tests {
     fn package_uris_split() {
         assert_eq!(
             split_package_uri("package://p/a/b.stl"),
+            Some(("p", "a/b.stl"))
+        );
+        assert_eq!(
+            split_package_uri("package:///p/a/b.stl"),
             Some(("p", "a/b.stl"))
         );
         assert_eq!(split_package_uri("meshes/a.stl"), None);
