@@ -22,13 +22,14 @@ fn main() -> ExitCode {
             return ExitCode::from(code.clamp(0, 255) as u8);
         }
     };
+    let allowed = args.allowed_folders();
     let result = match args.command {
-        Some(command) => cli::run(command, &args.allow_dirs),
+        Some(command) => cli::run(command, &allowed),
         None => cli::check_window_rig(args.rig.as_deref()).and_then(|()| {
             cli::open_window(
                 args.rig.as_deref(),
                 args.dump_state.as_deref(),
-                &args.allow_dirs,
+                &allowed,
                 launched,
             )
         }),

@@ -40,7 +40,8 @@ use crate::io::RigFile;
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
-    /// A rig to open in the window (.gltf, .glb or .vrm), or a built-in rig's name.
+    /// A rig to open in the window (.gltf, .glb, .vrm or a robot's .urdf), or a built-in rig's
+    /// name.
     pub rig: Option<PathBuf>,
     /// Window mode: write a JSON dump of the app state (pose, goals, effectors and where the
     /// goals are on screen) to this file whenever it changes — for scripted tests.
@@ -50,6 +51,24 @@ pub struct Cli {
     /// besides the file's own folder (repeatable). Never needed for self-contained files.
     #[arg(long = "allow-dir", value_name = "DIR", global = true)]
     pub allow_dirs: Vec<PathBuf>,
+    /// A folder holding ROS packages (repeatable), searched for a URDF's `package://NAME/…`
+    /// meshes (a folder named NAME, or one whose package.xml names it), before the URDF's own
+    /// ancestors; its files may be read. `ROS_PACKAGE_PATH`'s entries are searched too.
+    #[arg(long = "package-path", value_name = "DIR", global = true)]
+    pub package_paths: Vec<PathBuf>,
+}
+
+impl Cli {
+    /// The folders files' references may reach besides their own: `--package-path` folders
+    /// (searched for packages first), then `--allow-dir` folders.
+    #[must_use]
+    pub fn allowed_folders(&self) -> Vec<PathBuf> {
+        self.package_paths
+            .iter()
+            .chain(&self.allow_dirs)
+            .cloned()
+            .collect()
+    }
 }
 
 #[derive(Debug, Subcommand)]

@@ -308,3 +308,68 @@ fn solve_reaches_random_targets_on_taloss_hands_and_feet() {
         3,
     );
 }
+
+/// A one-link robot whose visual is `mesh` (a URI as written in the URDF).
+fn robot_file(dir: &Path, mesh: &str) -> PathBuf {
+    let p = dir.join("r.urdf");
+    std::fs::write(
+        &p,
+        format!(
+            r#"<robot name="r"><link name="base"/><link name="arm"><visual><geometry><mesh filename="{mesh}"/></geometry></visual></link>
+<joint name="j" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>"#
+        ),
+    )
+    .expect("write");
+    p
+}
+
+const TRIANGLE_STL: &str =
+    "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid t\n";
+
+fn urdf_report(args: &[&str], env: Option<&Path>) -> Value {
+    let mut c = crate::common::bin();
+    c.args(args).env_remove("ROS_PACKAGE_PATH");
+    if let Some(e) = env {
+        c.env("ROS_PACKAGE_PATH", e);
+    }
+    let o = c.output().expect("runs");
+    assert!(o.status.success(), "{args:?}: {o:?}");
+    let v: Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    v["urdf"].clone()
+}
+
+/// `package://NAME/…` is found through `--package-path`, `ROS_PACKAGE_PATH` (a folder named
+/// NAME, or holding a package.xml naming it), or the URDF's ancestors; nowhere else.
+#[test]
+fn packages_are_found_through_package_path_ros_package_path_and_ancestors() {
+    let root = tempfile::tempdir().expect("tempdir");
+    let ws = root.path().join("ws");
+    let pkg = ws.join("src_folder");
+    std::fs::create_dir_all(pkg.join("meshes")).expect("mkdir");
+    std::fs::write(
+        pkg.join("package.xml"),
+        "<package format=\"3\"><name>my_robot_pkg</name></package>",
+    )
+    .expect("write");
+    std::fs::write(pkg.join("meshes/tri.stl"), TRIANGLE_STL).expect("write");
+    let robot_dir = root.path().join("elsewhere");
+    std::fs::create_dir_all(&robot_dir).expect("mkdir");
+    let urdf = robot_file(&robot_dir, "package://my_robot_pkg/meshes/tri.stl");
+    let u = urdf.to_str().expect("utf-8");
+    let ws_s = ws.to_str().expect("utf-8");
+    let missing = urdf_report(&["info", u, "--json"], None);
+    assert_eq!(missing["meshes_found"], 0, "{missing}");
+    assert_eq!(missing["meshes_missing"].as_array().map(Vec::len), Some(1));
+    let by_flag = urdf_report(&["info", u, "--json", "--package-path", ws_s], None);
+    assert_eq!(by_flag["meshes_found"], 1, "{by_flag}");
+    let by_env = urdf_report(&["info", u, "--json"], Some(&ws));
+    assert_eq!(by_env["meshes_found"], 1, "{by_env}");
+    // inside the package itself: found through the URDF's ancestors
+    let inside = robot_file(&pkg, "package://my_robot_pkg/meshes/tri.stl");
+    let r = urdf_report(&["info", inside.to_str().expect("utf-8"), "--json"], None);
+    assert_eq!(r["meshes_found"], 1, "{r}");
+    // a relative path climbing out of the URDF's folder is not followed without a package root
+    let climbing = robot_file(&robot_dir, "../ws/src_folder/meshes/tri.stl");
+    let r = urdf_report(&["info", climbing.to_str().expect("utf-8"), "--json"], None);
+    assert_eq!(r["meshes_found"], 0, "{r}");
+}
