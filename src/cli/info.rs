@@ -152,7 +152,20 @@ pub(super) fn run(a: &InfoArgs, allowed: &[PathBuf]) -> Result<()> {
                 "meshes_found": u.meshes_found,
                 "meshes_missing": u.meshes_missing,
                 "srdf": u.srdf.as_ref().map(|p| p.display().to_string()),
+                "links": u.links.iter().map(|(link, node)| json!({"link": link, "node": node})).collect::<Vec<_>>(),
             });
+            if let Some(joints) = doc["joints"].as_array_mut() {
+                for v in joints {
+                    let meta = v["name"].as_str().and_then(|n| u.joint(n));
+                    if let Some(m) = meta {
+                        v["urdf"] = json!({
+                            "type": m.urdf_type,
+                            "velocity": m.velocity,
+                            "effort": m.effort,
+                        });
+                    }
+                }
+            }
         }
         writeln!(out, "{}", serde_json::to_string_pretty(&doc)?)?;
     } else {
@@ -169,7 +182,51 @@ pub(super) fn run(a: &InfoArgs, allowed: &[PathBuf]) -> Result<()> {
                     printable(&p.display().to_string())
                 ))
             )?;
+            urdf_joints_text(&mut out, rig, u)?;
         }
+    }
+    Ok(())
+}
+
+/// The URDF joints that move, with their URDF type, velocity and effort limits.
+fn urdf_joints_text(
+    out: &mut impl Write,
+    rig: &Rig,
+    u: &crate::io::gltf::UrdfReport,
+) -> Result<()> {
+    let moving: Vec<_> = u
+        .joints
+        .iter()
+        .filter(|m| m.urdf_type != "fixed")
+        .filter(|m| {
+            rig.find(&m.node)
+                .is_some_and(|i| !matches!(rig.joint(i).kind, JointKind::Fixed))
+        })
+        .collect();
+    if moving.is_empty() {
+        return Ok(());
+    }
+    writeln!(out, "URDF joints that move (type, velocity, effort):")?;
+    let width = moving
+        .iter()
+        .map(|m| m.node.chars().count())
+        .max()
+        .unwrap_or(0);
+    for m in moving {
+        let unit = if m.urdf_type == "prismatic" {
+            ("m/s", "N")
+        } else {
+            ("rad/s", "N·m")
+        };
+        let f = |v: Option<f64>, u: &str| v.map_or("-".to_string(), |v| format!("{} {u}", num(v)));
+        writeln!(
+            out,
+            "  {:<width$}  {:<10}  {:<14}  {}",
+            printable(&m.node),
+            m.urdf_type,
+            f(m.velocity, unit.0),
+            f(m.effort, unit.1),
+        )?;
     }
     Ok(())
 }

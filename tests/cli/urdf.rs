@@ -373,3 +373,60 @@ fn packages_are_found_through_package_path_ros_package_path_and_ancestors() {
     let r = urdf_report(&["info", climbing.to_str().expect("utf-8"), "--json"], None);
     assert_eq!(r["meshes_found"], 0, "{r}");
 }
+
+/// `info` on a robot: URDF types, velocity and effort, mimic, links, meshes found.
+#[test]
+fn info_shows_urdf_types_limits_mimic_links_and_meshes() {
+    let Some(panda) = robot("panda_description/urdf/panda.urdf") else {
+        return;
+    };
+    let o = run(&["info", panda.to_str().expect("utf-8"), "--json"]);
+    assert!(o.status.success(), "{o:?}");
+    let v: Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(v["dof_count"], 8);
+    let joint = |n: &str| {
+        v["joints"]
+            .as_array()
+            .expect("joints")
+            .iter()
+            .find(|j| j["name"] == n)
+            .unwrap_or_else(|| panic!("joint {n}"))
+            .clone()
+    };
+    let j1 = joint("panda_joint1");
+    assert_eq!(j1["urdf"]["type"], "revolute");
+    assert_eq!(j1["urdf"]["velocity"], 2.175);
+    assert_eq!(j1["urdf"]["effort"], 87.0);
+    assert_eq!(j1["limits"], json!([-2.8973, 2.8973]));
+    let f2 = joint("panda_finger_joint2");
+    assert_eq!(f2["mimic"]["joint"], "panda_finger_joint1", "{f2}");
+    assert!(!v["dof_names"]
+        .as_array()
+        .expect("dof names")
+        .iter()
+        .any(|d| d == "panda_finger_joint2"));
+    assert_eq!(v["urdf"]["links"].as_array().map(Vec::len), Some(13));
+    assert_eq!(v["urdf"]["meshes_missing"], json!([]));
+    assert!(v["urdf"]["meshes_found"].as_u64().expect("found") >= 10);
+    let o = run(&["info", panda.to_str().expect("utf-8")]);
+    let t = text(&o.stdout);
+    assert!(t.contains("mimics panda_finger_joint1"), "{t}");
+    assert!(
+        t.contains("panda_joint1         revolute    2.175 rad/s"),
+        "{t}"
+    );
+    let Some(pendulum) = robot("double_pendulum_description/urdf/double_pendulum_continuous.urdf")
+    else {
+        return;
+    };
+    let o = run(&["info", pendulum.to_str().expect("utf-8"), "--json"]);
+    let v: Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let continuous = v["joints"]
+        .as_array()
+        .expect("joints")
+        .iter()
+        .filter(|j| j["urdf"]["type"] == "continuous")
+        .count();
+    assert_eq!(continuous, 2, "{v}");
+    assert_eq!(v["dof_count"], 2, "a continuous joint counts once");
+}

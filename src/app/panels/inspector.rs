@@ -48,6 +48,11 @@ pub fn show(
     if let Some(p) = joint.parent {
         ui.label(format!("parent: {}", rig.joint(p).name));
     }
+    if let Some(meta) = doc.urdf.as_ref().and_then(|u| u.joint(&joint.name)) {
+        ui.label(urdf_text(meta)).on_hover_text(
+            "the URDF joint's type and its <limit> velocity and effort (kept as metadata)",
+        );
+    }
 
     let kind = joint.kind.clone();
     if let Some(m) = kind.mimic() {
@@ -86,6 +91,23 @@ pub fn show(
 }
 
 /// `mimics <leader> (×m + o)`.
+/// "URDF continuous · 2.6 rad/s · 12 N·m".
+fn urdf_text(meta: &crate::io::gltf::UrdfJointInfo) -> String {
+    let (v, f) = if meta.urdf_type == "prismatic" {
+        ("m/s", "N")
+    } else {
+        ("rad/s", "N·m")
+    };
+    let mut t = format!("URDF {}", meta.urdf_type);
+    if let Some(x) = meta.velocity {
+        t.push_str(&format!(" · {x} {v}"));
+    }
+    if let Some(x) = meta.effort {
+        t.push_str(&format!(" · {x} {f}"));
+    }
+    t
+}
+
 fn mimic_text(doc: &Document, m: crate::kinematics::Mimic) -> String {
     let rig = doc.rig();
     let leader = rig.joints().get(m.leader).map_or("?", |j| j.name.as_str());

@@ -141,6 +141,54 @@ pub struct UrdfReport {
     pub meshes_found: usize,
     pub meshes_missing: Vec<String>,
     pub srdf: Option<PathBuf>,
+    /// Per URDF joint (and each node of a planar joint), what the rig's kind does not say.
+    pub joints: Vec<UrdfJointInfo>,
+    /// Per URDF link, the rig node it became (its own name, or `name#link` where a joint has
+    /// that name).
+    pub links: Vec<(String, String)>,
+}
+
+/// A URDF joint's metadata: its URDF type and its `limit` element's velocity and effort.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct UrdfJointInfo {
+    /// The rig node.
+    pub node: String,
+    /// `revolute`, `continuous`, `prismatic`, `fixed`, `floating` or `planar`.
+    pub urdf_type: String,
+    pub velocity: Option<f64>,
+    pub effort: Option<f64>,
+}
+
+impl UrdfReport {
+    /// The metadata of rig node `node`, if it is a URDF joint's.
+    #[must_use]
+    pub fn joint(&self, node: &str) -> Option<&UrdfJointInfo> {
+        self.joints.iter().find(|j| j.node == node)
+    }
+
+    /// Reads the per-node metadata from the converted document's `extras.urdf`.
+    fn fill_from(&mut self, doc: &serde_json::Value) {
+        let Some(nodes) = doc["nodes"].as_array() else {
+            return;
+        };
+        for n in nodes {
+            let name = n["name"].as_str().unwrap_or_default().to_string();
+            let u = &n["extras"]["urdf"];
+            match u["type"].as_str() {
+                Some("link") => {
+                    let link = u["link"].as_str().unwrap_or(&name).to_string();
+                    self.links.push((link, name));
+                }
+                Some(t) => self.joints.push(UrdfJointInfo {
+                    node: name,
+                    urdf_type: t.to_string(),
+                    velocity: u["velocity"].as_f64(),
+                    effort: u["effort"].as_f64(),
+                }),
+                None => {}
+            }
+        }
+    }
 }
 
 impl RigInput {
@@ -186,11 +234,16 @@ pub fn read_rig_input(
         label,
         inputs,
         warnings: c.warnings,
-        urdf: Some(UrdfReport {
-            robot: c.robot,
-            meshes_found: c.meshes_found,
-            meshes_missing: c.meshes_missing,
-            srdf: c.srdf,
+        urdf: Some({
+            let mut r = UrdfReport {
+                robot: c.robot,
+                meshes_found: c.meshes_found,
+                meshes_missing: c.meshes_missing,
+                srdf: c.srdf,
+                ..UrdfReport::default()
+            };
+            r.fill_from(&c.json);
+            r
         }),
     })
 }

@@ -100,7 +100,7 @@ pub use json::MAX_JSON_VALUES;
 pub use load::{
     load_from_slice, load_gltf, load_gltf_allowing, load_gltf_from_slice, load_rig,
     load_rig_allowing, load_rig_from_slice, read_file, read_rig_input, Loaded, RigInput,
-    UrdfReport,
+    UrdfJointInfo, UrdfReport,
 };
 pub use parsed::MAX_NODES;
 

@@ -227,8 +227,13 @@ pub(super) fn build(tree: &Tree, files: &mut MeshFiles, mimic: bool) -> Built {
             Item::Link(l, parent) => {
                 let link = &robot.links[l];
                 let mut n = Map::new();
-                n.insert("name".into(), json!(out.link_nodes[&link.name]));
-                n.insert("extras".into(), json!({"urdf": {"type": "link"}}));
+                let node_name = &out.link_nodes[&link.name];
+                n.insert("name".into(), json!(node_name));
+                let mut urdf = json!({"type": "link"});
+                if *node_name != link.name {
+                    urdf["link"] = json!(link.name);
+                }
+                n.insert("extras".into(), json!({ "urdf": urdf }));
                 let prims = link_primitives(link, robot, files, &mut out, &mut w, &mut materials);
                 if !prims.is_empty() {
                     meshes_json.push(json!({"name": link.name, "primitives": prims}));
