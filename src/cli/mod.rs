@@ -6,6 +6,7 @@
 
 pub mod args;
 mod bench;
+mod export;
 mod info;
 #[cfg(feature = "gui")]
 mod screenshot;
@@ -19,6 +20,7 @@ use clap::{Parser, Subcommand};
 
 pub use args::{parse_goal, GoalArg};
 pub use bench::{BenchArgs, TrackArgs};
+pub use export::ExportArgs;
 pub use info::InfoArgs;
 #[cfg(feature = "gui")]
 pub use screenshot::ScreenshotArgs;
@@ -84,6 +86,8 @@ pub enum Command {
     /// Render a rig (solved towards --goal targets, if any) to a PNG or JPEG, headless.
     #[cfg(feature = "gui")]
     Screenshot(ScreenshotArgs),
+    /// Write a rig as glTF: a robot with its meshes, or (--joints-only) an ik-bench/1 chain.
+    Export(ExportArgs),
 }
 
 /// A usage error found after parsing (exit 2, like clap's own).
@@ -98,6 +102,7 @@ pub fn run(command: Command, allowed: &[PathBuf]) -> Result<()> {
         Command::Bench(a) => bench::run_bench(&a, allowed),
         Command::Track(a) => bench::run_track(&a, allowed),
         Command::Solve(a) => solve::run(&a, allowed),
+        Command::Export(a) => export::run(&a, allowed),
         #[cfg(feature = "gui")]
         Command::Screenshot(a) => screenshot::run(&a, allowed),
     }
