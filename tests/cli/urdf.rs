@@ -430,3 +430,154 @@ fn info_shows_urdf_types_limits_mimic_links_and_meshes() {
     assert_eq!(continuous, 2, "{v}");
     assert_eq!(v["dof_count"], 2, "a continuous joint counts once");
 }
+
+/// `solve --out` on a robot writes a glTF of the posed robot with its meshes that reloads as the
+/// same robot (URDF joint names, kinds, limits and mimic couplings in `extras.ik`), at the pose;
+/// `export --joints-only --lock` writes its arm as an ik-bench/1 chain with the same FK.
+#[test]
+fn a_solved_robot_saves_as_gltf_and_reloads_as_the_same_robot() {
+    let Some(panda) = robot("panda_description/urdf/panda.urdf") else {
+        return;
+    };
+    let urdf = load_rig(&panda).expect("loads");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (out, pose) = (dir.path().join("posed.glb"), dir.path().join("p.json"));
+    let o = run(&[
+        "solve",
+        panda.to_str().expect("utf-8"),
+        "--goal=panda_hand_tcp=0.4,0.2,0.4",
+        "--out",
+        out.to_str().expect("utf-8"),
+        "--pose-json",
+        pose.to_str().expect("utf-8"),
+    ]);
+    assert!(o.status.success(), "{o:?}");
+    let saved = load_rig(&out).expect("the saved robot loads");
+    assert!(saved.z_up, "the saved robot stays Z up");
+    assert_eq!(saved.rig.dof_names(), urdf.rig.dof_names());
+    for (a, b) in saved.rig.joints().iter().zip(urdf.rig.joints()) {
+        assert_eq!(a.name, b.name);
+        assert_eq!(a.kind, b.kind, "{}", a.name);
+    }
+    let doc: Value =
+        serde_json::from_str(&std::fs::read_to_string(&pose).expect("pose")).expect("JSON");
+    let q: Vec<f64> = serde_json::from_value(doc["q"].clone()).expect("q");
+    let p = saved.pose.clone().expect("saved posed");
+    assert!(q.iter().zip(&p).all(|(a, b)| (a - b).abs() < 1e-9));
+    let w = world(&saved.rig, &p);
+    let tcp = w[saved.rig.find("panda_hand_tcp").expect("tcp")].translation;
+    assert!(tcp.distance(DVec3::new(0.4, 0.2, 0.4)) < 1e-4, "{tcp}");
+    let asset = ik_playground::io::gltf::load_gltf(&out).expect("the gltf crate reads it");
+    let prims = ik_playground::io::gltf::mesh::primitives(&asset).expect("meshes");
+    assert!(
+        prims.iter().filter(|p| !p.collision).count() >= 10,
+        "visual meshes kept"
+    );
+    assert!(prims.iter().any(|p| p.collision), "collision shapes kept");
+
+    // the arm as a chain: fingers locked, the same FK on link8
+    let chain = dir.path().join("arm.gltf");
+    let o = run(&[
+        "export",
+        panda.to_str().expect("utf-8"),
+        "--lock",
+        "panda_finger_joint1",
+        "--joints-only",
+        "--out",
+        chain.to_str().expect("utf-8"),
+    ]);
+    assert!(o.status.success(), "{o:?}");
+    let arm = load_rig(&chain).expect("the chain loads").rig;
+    assert_eq!(arm.dof_names(), ARM_JOINTS);
+    let json: Value =
+        serde_json::from_str(&std::fs::read_to_string(&chain).expect("chain")).expect("JSON");
+    assert!(json.get("meshes").is_none() && json.get("buffers").is_none());
+    let mut rng = Rng(7);
+    for _ in 0..5 {
+        let qa = random_pose(&arm, &mut rng);
+        let mut qf = qa.clone();
+        qf.push(0.0); // the finger, at rest
+        let a = world(&arm, &qa)[arm.find("panda_link8").expect("link8")];
+        let b = world(&urdf.rig, &qf)[urdf.rig.find("panda_link8").expect("link8")];
+        assert!((a.translation - b.translation).length() < 1e-12);
+    }
+}
+
+const ARM_JOINTS: [&str; 7] = [
+    "panda_joint1",
+    "panda_joint2",
+    "panda_joint3",
+    "panda_joint4",
+    "panda_joint5",
+    "panda_joint6",
+    "panda_joint7",
+];
+
+/// An ik-bench/1 targets file may name a URDF as its chain (and list its arm's DOFs only):
+/// `bench` solves it, judged by Pinocchio.
+#[test]
+fn bench_runs_on_a_urdf_chain() {
+    if !judge_available() {
+        return;
+    }
+    let Some(panda) = robot("panda_description/urdf/panda.urdf") else {
+        return;
+    };
+    let rig = load_rig(&panda).expect("loads").rig;
+    let links = vec!["panda_link8".to_string()];
+    let mut rng = Rng(11);
+    let mut cases = Vec::new();
+    for _ in 0..4 {
+        let mut q = random_pose(&rig, &mut rng);
+        q[7] = 0.0;
+        let seed = random_pose(&rig, &mut rng)[..7].to_vec();
+        let t = judged_fk(&panda, &joint_values(&rig, &q), &links)[0];
+        cases.push(json!({"seed": seed, "solution": q[..7].to_vec(),
+            "targets": [{"position": t.translation.to_array(), "orientation": [0.0, 0.0, 0.0, 1.0]}]}));
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let targets = dir.path().join("panda.targets.json");
+    std::fs::write(
+        &targets,
+        json!({"format": "ik-bench/1", "chain": panda, "effectors": ["panda_link8"],
+            "mode": "position", "dofs": ARM_JOINTS, "tolerance": {"position": 1e-5, "orientation": 1e-4},
+            "cases": cases})
+        .to_string(),
+    )
+    .expect("write");
+    let out = dir.path().join("s.json");
+    let urdf_dir = panda.parent().expect("folder");
+    let o = run(&[
+        "bench",
+        targets.to_str().expect("utf-8"),
+        "--restarts",
+        "--out",
+        out.to_str().expect("utf-8"),
+        "--allow-dir",
+        urdf_dir.to_str().expect("utf-8"),
+    ]);
+    assert!(o.status.success(), "{o:?}");
+    assert!(
+        text(&o.stderr).contains("held at rest: panda_finger_joint1"),
+        "{o:?}"
+    );
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).expect("out")).expect("JSON");
+    for (s, case) in v["solutions"]
+        .as_array()
+        .expect("solutions")
+        .iter()
+        .zip(&cases)
+    {
+        let mut q: Vec<f64> = serde_json::from_value(s.clone()).expect("a pose");
+        q.push(0.0);
+        let r = judged_fk(&panda, &joint_values(&rig, &q), &links)[0];
+        let t: Vec<f64> =
+            serde_json::from_value(case["targets"][0]["position"].clone()).expect("t");
+        let err = (r.translation - DVec3::from_slice(&t)).length();
+        assert!(
+            err <= 1e-5,
+            "a bench solution misses by {err:e} m (judged by Pinocchio)"
+        );
+    }
+}
