@@ -44,7 +44,7 @@ impl Purpose {
     /// The extensions listed and accepted.
     fn extensions(self) -> &'static [&'static str] {
         match self {
-            Purpose::Open => &["gltf", "glb", "vrm"],
+            Purpose::Open => &["gltf", "glb", "vrm", "urdf"],
             Purpose::SaveAs => &["glb", "gltf", "vrm"],
             Purpose::ExportPose => &["json"],
         }
@@ -223,7 +223,7 @@ fn has_extension(p: &Path, exts: &[&str]) -> bool {
 fn native_dialog(purpose: Purpose, dir: Option<&Path>, name: Option<&str>) -> Option<PathBuf> {
     let mut d = rfd::FileDialog::new();
     d = match purpose {
-        Purpose::Open => d.add_filter("glTF rigs", purpose.extensions()),
+        Purpose::Open => d.add_filter("Rigs and robots (glTF, VRM, URDF)", purpose.extensions()),
         Purpose::SaveAs => d
             .add_filter("glTF binary", &["glb"])
             .add_filter("glTF", &["gltf"])
