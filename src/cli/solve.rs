@@ -2,8 +2,9 @@
 //! solve from the file's pose towards the goals and write the posed rig (and the pose).
 //!
 //! The goals act as the window's do: on the effectors' grabbed points (a childless bone's
-//! tip), each moving the chain of the effector's default goal (an arm its arm), or the whole
-//! body above an effector without one, unless `--chain` or `--whole-body` say otherwise. When
+//! tip), each moving the chain of the effector's default goal (an arm its arm; when that chain
+//! cannot reach, the whole body above the effector), or the whole body above an effector
+//! without one, unless `--chain` or `--whole-body` say otherwise. When
 //! one search does not reach the goals, random restarts of the goals' chains follow within the
 //! time budget (`--no-restarts`: one search).
 
@@ -31,7 +32,8 @@ pub struct SolveArgs {
     #[arg(long = "pole", value_name = "JOINT=X,Y,Z", value_parser = parse_goal)]
     pub poles: Vec<GoalArg>,
     /// The chain of a goal (repeatable): the goal on EFFECTOR moves the joints from ROOT down
-    /// [default: the chain of the effector's default goal, else the whole body].
+    /// [default: the chain of the effector's default goal (the whole body above the effector
+    /// when that chain cannot reach), else the whole body].
     #[arg(long = "chain", value_name = "EFFECTOR=ROOT", value_parser = parse_chain)]
     pub chains: Vec<ChainArg>,
     /// Every goal moves the whole body above its effector.
@@ -63,6 +65,31 @@ pub struct SolveArgs {
     pub json: bool,
 }
 
+/// The goals with every default chain (one neither `--chain` nor `--whole-body` chose) opened to
+/// the whole body above its effector.
+fn widen_default_chains(goals: &[ik::Goal], a: &SolveArgs) -> Vec<ik::Goal> {
+    goals
+        .iter()
+        .enumerate()
+        .map(|(k, g)| match a.goals.get(k) {
+            Some(arg) if !a.whole_body && !a.chains.iter().any(|c| c.effector == arg.effector) => {
+                g.with_root(None)
+            }
+            _ => *g,
+        })
+        .collect()
+}
+
+/// The largest error of the first `n` goals (the goals proper, not the poles) at `q`.
+fn largest_error(rig: &crate::kinematics::Rig, goals: &[ik::Goal], n: usize, q: &[f64]) -> f64 {
+    let mut world = Vec::new();
+    crate::kinematics::forward_kinematics(rig, q, &mut world);
+    goals[..n.min(goals.len())]
+        .iter()
+        .map(|g| (g.world_point(&world) - g.position).length())
+        .fold(0.0, f64::max)
+}
+
 pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
     let container = Container::of(&a.out)?;
     let source = RigSource::read(&a.rig, allowed)?;
@@ -76,7 +103,7 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
     }
     let rig = &file.rig;
     let defaults = source.default_goals(&file);
-    let goals = goals_for(
+    let mut goals = goals_for(
         &file,
         &defaults,
         &a.goals,
@@ -88,14 +115,39 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
     let q0 = file.pose.clone().unwrap_or_else(|| rig.rest_pose());
     let mut q = q0.clone();
     let mut solver = a.solver.solver();
-    let problem = Problem::new(rig, &goals);
     let opts = SolveOptions {
         restarts: (!a.no_restarts)
             .then(|| Restarts::timed(std::time::Duration::from_secs_f64(a.budget_ms / 1e3), 1)),
         ..SolveOptions::default()
     };
-    let report = ik::solve(solver.as_mut(), &problem, &mut q, &opts)
+    let mut report = ik::solve(solver.as_mut(), &Problem::new(rig, &goals), &mut q, &opts)
         .with_context(|| format!("{label}: solving towards the goals"))?;
+    // A default chain (an arm, a robot's SRDF group) is a preference: when it cannot reach its
+    // goal, the whole body above the effector tries, from where the chain got. `--chain` and
+    // `--whole-body` are kept as given.
+    let widened = widen_default_chains(&goals, a);
+    if widened != goals
+        && largest_error(rig, &goals, a.goals.len(), &q)
+            > Problem::new(rig, &goals).tolerance.position
+    {
+        let mut q2 = q.clone();
+        let r2 = ik::solve(
+            solver.as_mut(),
+            &Problem::new(rig, &widened),
+            &mut q2,
+            &opts,
+        )
+        .with_context(|| format!("{label}: solving towards the goals"))?;
+        if largest_error(rig, &widened, a.goals.len(), &q2)
+            < largest_error(rig, &goals, a.goals.len(), &q)
+        {
+            q = q2;
+            goals = widened;
+            report.iterations += r2.iterations;
+            report.searches += r2.searches;
+        }
+    }
+    let problem = Problem::new(rig, &goals);
     let (glb, saved) = save::posed_bytes(
         &source.bytes,
         source.folders.as_ref(),

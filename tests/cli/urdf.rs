@@ -227,8 +227,10 @@ fn every_shared_robot_has_pinocchios_counts_and_forward_kinematics() {
 }
 
 /// `solve --restarts --pose-json` on a robot: targets on `links` from Pinocchio's FK of seeded
-/// random poses, the answer judged by Pinocchio's FK of the returned pose.
-fn solve_judged(rel: &str, links: &[&str], cases: usize) {
+/// random poses of the whole robot, the answer judged by Pinocchio's FK of the returned pose.
+/// With `whole_chain`, each goal is given the whole robot above its link (`--chain`); without,
+/// the default chains apply (an SRDF group's, widened when it cannot reach).
+fn solve_judged(rel: &str, links: &[&str], cases: usize, whole_chain: bool) {
     let Some(path) = robot(rel) else { return };
     let rig = load_rig(&path).expect("loads").rig;
     let links: Vec<String> = links.iter().map(|s| s.to_string()).collect();
@@ -242,8 +244,9 @@ fn solve_judged(rel: &str, links: &[&str], cases: usize) {
         for (l, t) in links.iter().zip(&targets) {
             let p = t.translation;
             args.push(format!("--goal={l}={},{},{}", p.x, p.y, p.z));
-            // the whole robot above each link moves (no default chain limits it)
-            args.push(format!("--chain={l}={}", rig.joint(rig.roots()[0]).name));
+            if whole_chain {
+                args.push(format!("--chain={l}={}", rig.joint(rig.roots()[0]).name));
+            }
         }
         args.extend(["--restarts", "--budget-ms", "2000", "--json"].map(String::from));
         args.extend(["--out".into(), out.display().to_string()]);
@@ -279,11 +282,17 @@ fn solve_reaches_random_targets_on_the_pandas_links() {
     if !judge_available() {
         return;
     }
-    solve_judged("panda_description/urdf/panda.urdf", &["panda_link8"], 4);
+    solve_judged(
+        "panda_description/urdf/panda.urdf",
+        &["panda_link8"],
+        4,
+        false,
+    );
     solve_judged(
         "panda_description/urdf/panda.urdf",
         &["panda_hand_tcp", "panda_leftfinger", "panda_rightfinger"],
         3,
+        true,
     );
 }
 
@@ -301,11 +310,20 @@ fn solve_reaches_random_targets_on_taloss_hands_and_feet() {
             "right_sole_link",
         ],
         3,
+        true,
+    );
+    // the SRDF's arm and leg chains, widened to the torso when the target needs it
+    solve_judged(
+        "talos_data/robots/talos_full_v2.urdf",
+        &["wrist_left_ft_tool_link"],
+        4,
+        false,
     );
     solve_judged(
         "talos_data/robots/talos_reduced.urdf",
-        &["gripper_left_fingertip_1_link"],
+        &["gripper_left_fingertip_1_link", "right_sole_link"],
         3,
+        false,
     );
 }
 
