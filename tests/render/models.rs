@@ -91,10 +91,41 @@ fn beyond_tolerance(a: &RgbaImage, b: &RgbaImage) -> usize {
         .count()
 }
 
+/// (golden name, URDF under ../shared/urdf/example-robot-data/robots, extra screenshot
+/// arguments): each robot of the shared set at its rest pose (x-ray: visual meshes with the
+/// joints drawn through), and the Panda with its collision primitives drawn translucent.
+const ROBOT_SHOTS: &[(&str, &str, &[&str])] = &[
+    ("panda", "panda_description/urdf/panda.urdf", &[]),
+    (
+        "panda-collision",
+        "panda_description/urdf/panda.urdf",
+        &["--collision"],
+    ),
+    ("solo12", "solo_description/robots/solo12.urdf", &[]),
+    ("talos_full_v2", "talos_data/robots/talos_full_v2.urdf", &[]),
+    ("so101", "so_arm_description/urdf/so101.urdf", &[]),
+    (
+        "double_pendulum",
+        "double_pendulum_description/urdf/double_pendulum.urdf",
+        &[],
+    ),
+];
+
 #[test]
 fn every_corpus_model_matches_its_golden_image() {
+    match_goldens("gltf", SHOTS, 13);
+}
+
+#[test]
+fn every_shared_robot_matches_its_golden_image() {
+    match_goldens("urdf/example-robot-data/robots", ROBOT_SHOTS, 5);
+}
+
+/// Screenshots each of `shots` (files under `../shared/CORPUS`, `models` of them in all) and
+/// compares it with its golden image (or, with `IK_UPDATE_GOLDEN=1`, writes that image).
+fn match_goldens(corpus: &str, shots: &[(&str, &str, &[&str])], models: usize) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let corpus = root.join("../shared/gltf");
+    let corpus = crate::common::shared(corpus);
     if !corpus.is_dir() {
         eprintln!("skipped: {} is not there", corpus.display());
         return;
@@ -103,12 +134,12 @@ fn every_corpus_model_matches_its_golden_image() {
     let out_dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("models");
     std::fs::create_dir_all(&out_dir).expect("output dir");
     let update = std::env::var_os("IK_UPDATE_GOLDEN").is_some_and(|v| v == "1");
-    let mut models: Vec<PathBuf> = SHOTS.iter().map(|s| corpus.join(s.1)).collect();
-    models.sort();
-    models.dedup();
-    assert_eq!(models.len(), 13, "one shot (at least) per corpus model");
+    let mut files: Vec<PathBuf> = shots.iter().map(|s| corpus.join(s.1)).collect();
+    files.sort();
+    files.dedup();
+    assert_eq!(files.len(), models, "one shot (at least) per model");
     let mut failures = Vec::new();
-    for &(name, file, extra) in SHOTS {
+    for &(name, file, extra) in shots {
         let out = out_dir.join(format!("{name}.png"));
         let result = Command::new(env!("CARGO_BIN_EXE_ik-playground"))
             .arg("screenshot")
