@@ -67,3 +67,43 @@ pub fn harness(
 ) -> egui_kittest::Harness<'static, ik_playground::app::PlaygroundApp> {
     harness_with(width, height, ik_playground::app::AppOptions::default())
 }
+
+/// The app in a kittest harness.
+#[cfg(feature = "gui")]
+pub type AppHarness = egui_kittest::Harness<'static, ik_playground::app::PlaygroundApp>;
+
+/// Opens `path` in the app, waits for it to load (failing on a load error) and lets the layout
+/// settle and the camera frame the rig.
+#[cfg(feature = "gui")]
+pub fn open(h: &mut AppHarness, path: &Path) {
+    h.state_mut().open(path);
+    h.state_mut().wait_for_load();
+    assert!(
+        h.state().messages.error.is_none(),
+        "{:?}",
+        h.state().messages.error
+    );
+    h.run_steps(8);
+}
+
+/// Where the viewport draws world point `p`, in the window (points).
+#[cfg(feature = "gui")]
+pub fn screen(h: &AppHarness, p: glam::DVec3) -> egui::Pos2 {
+    let s = h.state().viewport.screen_position(p).expect("on screen");
+    egui::pos2(s[0], s[1])
+}
+
+/// Presses at `from`, moves to `to` in `n` steps (one frame each) and, if `drop`, releases.
+#[cfg(feature = "gui")]
+pub fn drag(h: &mut AppHarness, from: egui::Pos2, to: egui::Pos2, n: usize, drop: bool) {
+    h.drag_at(from);
+    h.run_steps(2);
+    for i in 1..=n {
+        h.hover_at(from + (to - from) * (i as f32 / n as f32));
+        h.run_steps(1);
+    }
+    if drop {
+        h.drop_at(to);
+        h.run_steps(1);
+    }
+}

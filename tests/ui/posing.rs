@@ -5,7 +5,7 @@
 //! Third-party characters are read from `../shared/gltf` (beside the project, read-only).
 #![cfg(feature = "gui")]
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use egui_kittest::kittest::{NodeT, Queryable};
 use egui_kittest::Harness;
@@ -17,6 +17,8 @@ use ik_playground::render::palette;
 use ik_playground::render::PickTarget;
 
 type H = Harness<'static, PlaygroundApp>;
+
+use crate::common::{drag, open, screen};
 
 fn harness() -> H {
     let mut h = crate::common::harness(1280.0, 800.0);
@@ -31,18 +33,6 @@ fn shared(rel: &str) -> PathBuf {
     p
 }
 
-fn open(h: &mut H, path: &Path) {
-    h.state_mut().open(path);
-    h.state_mut().wait_for_load();
-    assert!(
-        h.state().messages.error.is_none(),
-        "{:?}",
-        h.state().messages.error
-    );
-    // let the layout settle and the camera frame the rig
-    h.run_steps(8);
-}
-
 fn open_builtin(h: &mut H, name: &str) {
     h.state_mut().apply(Command::OpenBuiltin(name.to_string()));
     h.state_mut().wait_for_load();
@@ -55,25 +45,6 @@ fn goal_with_role(app: &PlaygroundApp, role: Role) -> usize {
         .iter()
         .position(|g| g.role == role && !g.pole)
         .unwrap_or_else(|| panic!("no {} goal", role.name()))
-}
-
-fn screen(h: &H, p: DVec3) -> egui::Pos2 {
-    let s = h.state().viewport.screen_position(p).expect("on screen");
-    egui::pos2(s[0], s[1])
-}
-
-/// Presses at `from`, moves to `to` in `n` steps (one frame each) and, if `drop`, releases.
-fn drag(h: &mut H, from: egui::Pos2, to: egui::Pos2, n: usize, drop: bool) {
-    h.drag_at(from);
-    h.run_steps(2);
-    for i in 1..=n {
-        h.hover_at(from + (to - from) * (i as f32 / n as f32));
-        h.run_steps(1);
-    }
-    if drop {
-        h.drop_at(to);
-        h.run_steps(1);
-    }
 }
 
 /// The height of the rig's joints at the current pose (its largest extent).
