@@ -8,4 +8,5 @@ mod lab;
 mod mesh;
 mod mimic;
 mod posing;
+mod urdf;
 mod window;
