@@ -8,8 +8,10 @@
 //!   fallen by 1 % over the last [`STALL_FRAMES`] frames — or the step cannot move at all.
 //!   Such a stall may be a stationary point that is no solution (a straight arm whose goal lies
 //!   along it: the gradient is zero there), so the pose is first perturbed a little (up to
-//!   [`KICKS`] times, while each gains); a stall that no perturbation improves is settled, and
-//!   the goals still short are then marked unreachable.
+//!   [`KICKS`] times, while each gains); a stall that no perturbation improves gets one rescue —
+//!   a few random restarts of the goals' chains ([`RESCUE_SEARCHES`]), taken only when they
+//!   reach every goal (a straight arm pinned on its limits, as a robot opens at zero) — and
+//!   is then settled, the goals still short marked unreachable.
 //! * The chase keeps running while the pose moves visibly even once converged, or while a pole
 //!   still turns its limb (the poles' cost falls by more than 0.1 % a frame, however slowly the
 //!   elbow moves), and idles when nothing moves.
@@ -66,6 +68,8 @@ pub struct Chase {
     pole_cost: Option<f64>,
     /// Perturbations left before a stall counts as settled (see [`KICKS`]).
     kicks_left: usize,
+    /// Whether the one rescue of this stall was tried (see [`RESCUE_SEARCHES`]).
+    rescued: bool,
     /// The pose and goals' cost before the last perturbation, while its outcome is pending.
     kicked_from: Option<(Vec<f64>, f64)>,
     /// The perturbations' sampler (seeded: the same session gives the same chase).
@@ -80,6 +84,10 @@ pub struct Chase {
 /// goal lies along it, a joint on its limit) is left this way, while a goal truly out of reach
 /// comes back to the same cost and is declared settled.
 const KICKS: usize = 2;
+/// Searches (the first from the stalled pose, then random restarts of the chains) of the rescue
+/// tried once before a stall is settled; each capped at [`RESCUE_ITERATIONS`].
+const RESCUE_SEARCHES: usize = 8;
+const RESCUE_ITERATIONS: usize = 100;
 /// How far a perturbation moves each DOF on the chains (radians; rig units for prism joints).
 const KICK_SIZE: f64 = 0.05;
 
@@ -106,6 +114,7 @@ impl Chase {
             active: true,
             pole_cost: None,
             kicks_left: KICKS,
+            rescued: false,
             kicked_from: None,
             rng: SmallRng::seed_from_u64(1),
             start: ik::Start::Fresh,
@@ -139,6 +148,7 @@ impl Chase {
         self.active = true;
         self.pole_cost = None;
         self.kicks_left = KICKS;
+        self.rescued = false;
         self.kicked_from = None;
     }
 
@@ -194,7 +204,7 @@ impl Chase {
             }
         }
         if !gained || self.kicks_left == 0 {
-            return false;
+            return self.rescue(doc, goals, locked, tolerance);
         }
         self.kicks_left -= 1;
         let problem = Problem {
@@ -208,6 +218,45 @@ impl Chase {
         self.kicked_from = Some((std::mem::replace(&mut doc.q, q), cost));
         doc.update_fk();
         self.solver.reset();
+        self.start = ik::Start::Fresh;
+        self.costs.clear();
+        self.still = 0;
+        true
+    }
+
+    /// The last resort before a stall is settled, once: random restarts of the goals' chains;
+    /// `true` (the chase goes on from the new pose) only when they reach every goal.
+    fn rescue(
+        &mut self,
+        doc: &mut Document,
+        goals: &[ik::Goal],
+        locked: &[bool],
+        tolerance: ik::Tolerance,
+    ) -> bool {
+        if self.rescued {
+            return false;
+        }
+        self.rescued = true;
+        let problem = Problem {
+            rig: &doc.file.rig,
+            goals,
+            locked,
+            tolerance,
+        };
+        let mut q = doc.q.clone();
+        let opts = ik::SolveOptions {
+            max_iterations: Some(RESCUE_ITERATIONS),
+            restarts: Some(ik::Restarts::counted(RESCUE_SEARCHES, 0x5e5c_0e)),
+            patience: None,
+        };
+        let reached =
+            ik::solve(self.solver.as_mut(), &problem, &mut q, &opts).is_ok_and(|r| r.converged);
+        self.solver.reset();
+        if !reached {
+            return false;
+        }
+        doc.q = q;
+        doc.update_fk();
         self.start = ik::Start::Fresh;
         self.costs.clear();
         self.still = 0;

@@ -2,9 +2,9 @@
 //! solve from the file's pose towards the goals and write the posed rig (and the pose).
 //!
 //! The goals act as the window's do: on the effectors' grabbed points (a childless bone's
-//! tip), each moving the chain of the effector's default goal (an arm its arm; when that chain
-//! cannot reach, the whole body above the effector), or the whole body above an effector
-//! without one, unless `--chain` or `--whole-body` say otherwise. When
+//! tip), each moving the chain of the effector's default goal (an arm its arm; a robot's SRDF
+//! chain, widened to the whole robot above the effector when it cannot reach), or the whole
+//! body above an effector without one, unless `--chain` or `--whole-body` say otherwise. When
 //! one search does not reach the goals, random restarts of the goals' chains follow within the
 //! time budget (`--no-restarts`: one search).
 
@@ -32,8 +32,8 @@ pub struct SolveArgs {
     #[arg(long = "pole", value_name = "JOINT=X,Y,Z", value_parser = parse_goal)]
     pub poles: Vec<GoalArg>,
     /// The chain of a goal (repeatable): the goal on EFFECTOR moves the joints from ROOT down
-    /// [default: the chain of the effector's default goal (the whole body above the effector
-    /// when that chain cannot reach), else the whole body].
+    /// [default: the chain of the effector's default goal (a robot's SRDF chain widened to the
+    /// whole robot above the effector when it cannot reach), else the whole body].
     #[arg(long = "chain", value_name = "EFFECTOR=ROOT", value_parser = parse_chain)]
     pub chains: Vec<ChainArg>,
     /// Every goal moves the whole body above its effector.
@@ -122,11 +122,12 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
     };
     let mut report = ik::solve(solver.as_mut(), &Problem::new(rig, &goals), &mut q, &opts)
         .with_context(|| format!("{label}: solving towards the goals"))?;
-    // A default chain (an arm, a robot's SRDF group) is a preference: when it cannot reach its
-    // goal, the whole body above the effector tries, from where the chain got. `--chain` and
-    // `--whole-body` are kept as given.
+    // A robot's declared chains (its SRDF's planning groups) are a preference: when one cannot
+    // reach its goal, the whole robot above the effector tries, from where the chain got.
+    // `--chain` and `--whole-body` are kept as given, and so is a character's limb chain.
     let widened = widen_default_chains(&goals, a);
-    if widened != goals
+    if file.hints.goals.is_some()
+        && widened != goals
         && largest_error(rig, &goals, a.goals.len(), &q)
             > Problem::new(rig, &goals).tolerance.position
     {

@@ -357,3 +357,30 @@ fn malformed_urdfs_give_one_line_errors() {
         assert!(!e.contains('\n'), "{e}");
     }
 }
+
+/// A robot with an SRDF opens in its opening state (the Panda's `group_state name="default"`,
+/// its ready pose), not at all zeros (a straight arm pinned on two limits).
+#[test]
+fn a_robot_opens_in_its_srdf_default_state() {
+    let path = shared("urdf/example-robot-data/robots/panda_description/urdf/panda.urdf");
+    if !path.is_file() {
+        eprintln!("skipped: {} not found", path.display());
+        return;
+    }
+    let rf = load_rig(&path).expect("loads");
+    let q = rf.pose.clone().expect("the SRDF's default state");
+    let value = |name: &str| {
+        let j = rf.rig.find(name).expect("joint");
+        rf.rig.joint_value(j, &q).expect("a value")
+    };
+    assert!((value("panda_joint2") + 0.785398).abs() < 1e-12);
+    assert!((value("panda_joint4") + 2.35619).abs() < 1e-12);
+    assert!((value("panda_joint6") - 1.5707).abs() < 1e-12);
+    assert!((value("panda_finger_joint1") - 0.001).abs() < 1e-12);
+    assert_eq!(value("panda_finger_joint2"), value("panda_finger_joint1"));
+    // without an SRDF: the rest pose
+    let solo = shared("urdf/example-robot-data/robots/so_arm_description/urdf/so100.urdf");
+    if solo.is_file() {
+        assert!(load_rig(&solo).expect("loads").pose.is_none());
+    }
+}

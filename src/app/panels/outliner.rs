@@ -7,8 +7,10 @@ use std::collections::HashSet;
 use crate::app::command::Command;
 use crate::app::document::{Document, Selection};
 
-/// Deeper joints are not indented further (their depth is shown).
-const MAX_INDENT: usize = 12;
+/// The widest indentation (points): a deep rig (a robot's links and joints alternate) indents
+/// each level less, so names keep their room; deeper still, rows stop indenting and show their
+/// depth.
+const MAX_INDENT: f32 = 96.0;
 
 /// Which subtrees the user folded away.
 #[derive(Debug, Default)]
@@ -49,6 +51,8 @@ pub fn show(ui: &mut egui::Ui, doc: &Document, state: &mut OutlinerState, out: &
             .collect()
     };
     let row_height = ui.spacing().interact_size.y.max(18.0);
+    let deepest = depth.iter().copied().max().unwrap_or(0).max(1);
+    let step = (MAX_INDENT / deepest as f32).clamp(3.0, 12.0);
     // Only the rows on screen are laid out (rigs can have a thousand joints); deep chains
     // stop indenting after a while, with the depth shown instead.
     egui::ScrollArea::both()
@@ -58,8 +62,9 @@ pub fn show(ui: &mut egui::Ui, doc: &Document, state: &mut OutlinerState, out: &
                 let joint = rig.joint(i);
                 ui.horizontal(|ui| {
                     ui.set_height(row_height);
-                    ui.add_space(depth[i].min(MAX_INDENT) as f32 * 12.0);
-                    if depth[i] > MAX_INDENT {
+                    let indent = depth[i] as f32 * step;
+                    ui.add_space(indent.min(MAX_INDENT));
+                    if indent > MAX_INDENT {
                         ui.weak(format!("{}", depth[i]));
                     }
                     if rig.children(i).is_empty() {

@@ -88,20 +88,49 @@ pub(super) fn vrm_roles(root: &Value, joint_of_node: &[Option<usize>]) -> Vec<(R
     out
 }
 
-/// `asset.extras.ik` (written by the URDF conversion): whether the file is Z up (`"up": "z"`),
-/// and its listed default goals (`"default_goals": [{"effector": name, "chain_root": name}]`,
-/// joint names; entries naming no joint are ignored). Anything malformed is ignored.
-pub(super) fn asset_ik(
-    root: &Value,
-    rig: &crate::kinematics::Rig,
-) -> (bool, Option<Vec<(usize, usize)>>) {
+/// What `asset.extras.ik` (written by the URDF conversion) says about the whole file.
+#[derive(Debug, Default)]
+pub(super) struct AssetIk {
+    /// `"up": "z"`.
+    pub z_up: bool,
+    /// `"default_goals": [{"effector": name, "chain_root": name}]`, as joint indices.
+    pub goals: Option<Vec<(usize, usize)>>,
+    /// `"pose": {"state": name, "values": {joint: value}}` (an SRDF's opening state): the rest
+    /// pose with those pin and prism joints set (clamped into their limits).
+    pub pose: Option<Vec<f64>>,
+}
+
+/// Reads `asset.extras.ik`; entries naming no joint, and anything malformed, are ignored.
+pub(super) fn asset_ik(root: &Value, rig: &crate::kinematics::Rig) -> AssetIk {
     let Some(ik) = root
         .get("asset")
         .and_then(|a| a.get("extras"))
         .and_then(|e| e.get("ik"))
     else {
-        return (false, None);
+        return AssetIk::default();
     };
+    let pose = ik
+        .get("pose")
+        .and_then(|p| p.get("values"))
+        .and_then(Value::as_object)
+        .map(|values| {
+            let mut q = rig.rest_pose();
+            for (name, v) in values {
+                let (Some(j), Some(v)) = (rig.find(name), v.as_f64()) else {
+                    continue;
+                };
+                if rig.joint(j).kind.mimic().is_some() {
+                    // a follower's value comes from its leader's
+                    continue;
+                }
+                if let (Some(d), Some(l)) = (rig.value_dof(j), rig.joint(j).kind.dof_limits()) {
+                    q[d] = l.clamp(v);
+                } else if let Some(d) = rig.value_dof(j) {
+                    q[d] = v;
+                }
+            }
+            q
+        });
     let z_up = ik.get("up").and_then(Value::as_str) == Some("z");
     let goals = ik.get("default_goals").and_then(Value::as_array).map(|a| {
         a.iter()
@@ -112,5 +141,5 @@ pub(super) fn asset_ik(
             })
             .collect()
     });
-    (z_up, goals)
+    AssetIk { z_up, goals, pose }
 }

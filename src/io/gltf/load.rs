@@ -302,9 +302,13 @@ fn load_core<'b>(bytes: &'b [u8], folders: Option<&Folders>, label: &str) -> R<P
     let doc = Parsed::parse(&root, &container, folders, warnings)?;
     let (mut rig_file, buffers) = doc.into_rig_file(label)?;
     rig_file.hints.named = vrm_roles(&root, &rig_file.joint_of_node);
-    let (z_up, goals) = asset_ik(&root, &rig_file.rig);
-    rig_file.z_up = z_up;
-    rig_file.hints.goals = goals;
+    let asset = asset_ik(&root, &rig_file.rig);
+    rig_file.z_up = asset.z_up;
+    rig_file.hints.goals = asset.goals;
+    if rig_file.pose.is_none() {
+        // a robot opens in its SRDF's opening state
+        rig_file.pose = asset.pose;
+    }
     Ok((rig_file, container.json, buffers))
 }
 

@@ -186,6 +186,13 @@ fn convert_inner(
                     .map(|(e, r)| json!({"effector": e, "chain_root": r}))
                     .collect::<Vec<_>>());
             }
+            if let Some((state, values)) = srdf::opening_state(&s.text) {
+                let values: serde_json::Map<String, serde_json::Value> = values
+                    .into_iter()
+                    .filter_map(|(j, v)| Some((built.joint_nodes.get(&j)?.clone(), json!(v))))
+                    .collect();
+                ik["pose"] = json!({"state": state, "values": values});
+            }
             built.inputs.push(s.file.clone());
             srdf_path = Some(s.file.path.clone());
         }

@@ -227,3 +227,54 @@ pub(super) fn goals(
     }
     out
 }
+
+/// The names of the SRDF states a robot opens in, in order of preference (MoveIt's usual names
+/// for the pose a robot starts from).
+const OPENING_STATES: [&str; 3] = ["default", "ready", "home"];
+
+/// The joint values of the SRDF's opening state — its `<group_state>` named `default`, else
+/// `ready`, else `home` — as (state name, [(URDF joint, value)]); `None` when there is none.
+pub(super) fn opening_state(srdf_text: &str) -> Option<(String, Vec<(String, f64)>)> {
+    let doc = roxmltree::Document::parse(srdf_text).ok()?;
+    let states: Vec<roxmltree::Node<'_, '_>> = doc
+        .root_element()
+        .children()
+        .filter(|n| n.has_tag_name("group_state"))
+        .collect();
+    let state = OPENING_STATES.iter().find_map(|want| {
+        states.iter().find(|s| {
+            s.attribute("name")
+                .is_some_and(|n| n.eq_ignore_ascii_case(want))
+        })
+    })?;
+    let values: Vec<(String, f64)> = state
+        .children()
+        .filter(|n| n.has_tag_name("joint"))
+        .filter_map(|j| {
+            let v: f64 = j.attribute("value")?.trim().parse().ok()?;
+            let name = j.attribute("name")?.to_string();
+            v.is_finite().then_some((name, v))
+        })
+        .collect();
+    Some((
+        state.attribute("name").unwrap_or_default().to_string(),
+        values,
+    ))
+}
+
+#[cfg(test)]
+mod opening_tests {
+    use super::*;
+
+    #[test]
+    fn the_default_state_is_preferred_then_ready_then_home() {
+        let s = (r#"<robot name="r"><group_state name="home" group="a"><joint name="j" value="1"/></group_state>
+            <group_state name="Ready" group="a"><joint name="j" value="2"/><joint name="k" value="nan"/></group_state></robot>"#);
+        assert_eq!(
+            opening_state(s),
+            Some(("Ready".to_string(), vec![("j".to_string(), 2.0)]))
+        );
+        assert_eq!(opening_state("<robot name=\"r\"/>"), None);
+        assert_eq!(opening_state("<robot"), None);
+    }
+}
