@@ -384,3 +384,53 @@ fn a_robot_opens_in_its_srdf_default_state() {
         assert!(load_rig(&solo).expect("loads").pose.is_none());
     }
 }
+
+/// A leader that mimics another: the follower is driven by the joint at the end of the chain,
+/// the couplings composed; mimic joints that loop are refused.
+#[test]
+fn mimic_chains_compose_and_loops_are_refused() {
+    let dir = scratch("urdf-mimic-chain");
+    let joint = |name: &str, parent: &str, child: &str, mimic: &str| {
+        format!(
+            r#"<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/><axis xyz="0 0 1"/><origin xyz="0.1 0 0"/><limit lower="-3" upper="3" effort="1" velocity="1"/>{mimic}</joint>"#
+        )
+    };
+    let write = |file: &str, b: &str, c: &str| {
+        let p = dir.join(file);
+        std::fs::write(
+            &p,
+            format!(
+                r#"<robot name="m"><link name="l0"/><link name="l1"/><link name="l2"/><link name="l3"/>{}{}{}</robot>"#,
+                joint("a", "l0", "l1", ""),
+                joint("b", "l1", "l2", b),
+                joint("c", "l2", "l3", c),
+            ),
+        )
+        .expect("write");
+        p
+    };
+    let chained = write(
+        "chain.urdf",
+        r#"<mimic joint="a" multiplier="2" offset="0.1"/>"#,
+        r#"<mimic joint="b" multiplier="-1" offset="0.2"/>"#,
+    );
+    let rf = load_rig(&chained).expect("loads");
+    let rig = &rf.rig;
+    assert_eq!(rig.dof_count(), 1, "b and c follow a");
+    let q = [0.7];
+    let v = |n: &str| {
+        rig.joint_value(rig.find(n).expect("joint"), &q)
+            .expect("value")
+    };
+    assert!((v("b") - (2.0 * 0.7 + 0.1)).abs() < 1e-12);
+    assert!((v("c") - (-(2.0 * 0.7 + 0.1) + 0.2)).abs() < 1e-12);
+    let looped = write(
+        "loop.urdf",
+        r#"<mimic joint="c"/>"#,
+        r#"<mimic joint="b"/>"#,
+    );
+    let e = load_rig(&looped)
+        .expect_err("a loop drives nothing")
+        .to_string();
+    assert!(e.contains("loop") && e.lines().count() == 1, "{e}");
+}

@@ -278,12 +278,11 @@ pub(super) fn build(tree: &Tree, files: &mut MeshFiles, mimic: bool) -> Built {
                     JointType::Planar => json!({"joint": "revolute", "axis": axis.to_array()}),
                     _ => json!({"joint": "fixed"}),
                 };
-                if let Some(m) = j.mimic.as_ref().filter(|_| one_dof(&j.joint_type)) {
-                    let leader = out.joint_nodes[&m.joint].clone();
+                if let Some((leader, multiplier, offset)) = driver(robot, j) {
                     let mm = json!({
-                        "joint": leader,
-                        "multiplier": m.multiplier.unwrap_or(1.0),
-                        "offset": m.offset.unwrap_or(0.0),
+                        "joint": out.joint_nodes[&leader],
+                        "multiplier": multiplier,
+                        "offset": offset,
                     });
                     urdf.insert("mimic".into(), mm.clone());
                     if mimic {
@@ -353,6 +352,35 @@ pub(super) fn build(tree: &Tree, files: &mut MeshFiles, mimic: bool) -> Built {
     out.json = doc;
     out.bin = w.bin;
     out
+}
+
+/// The joint that drives follower `j` and the coupling to it, `(leader, multiplier, offset)`:
+/// its mimic leader, or where that leader mimics another, the joint at the end of the chain,
+/// the couplings composed (`a·(b·x + c) + d`). `None` when `j` mimics nothing (or does not
+/// move). [`super::parse`] has refused loops and missing leaders.
+fn driver(robot: &urdf_rs::Robot, j: &urdf_rs::Joint) -> Option<(String, f64, f64)> {
+    let m = j.mimic.as_ref().filter(|_| one_dof(&j.joint_type))?;
+    let (mut leader, mut k, mut o) = (
+        m.joint.clone(),
+        m.multiplier.unwrap_or(1.0),
+        m.offset.unwrap_or(0.0),
+    );
+    for _ in 0..robot.joints.len() {
+        let Some(next) = robot
+            .joints
+            .iter()
+            .find(|l| l.name == leader)
+            .and_then(|l| l.mimic.as_ref().filter(|_| one_dof(&l.joint_type)))
+        else {
+            break;
+        };
+        // x_j = k·x_leader + o, x_leader = k2·x_next + o2
+        let (k2, o2) = (next.multiplier.unwrap_or(1.0), next.offset.unwrap_or(0.0));
+        o += k * o2;
+        k *= k2;
+        leader = next.joint.clone();
+    }
+    Some((leader, k, o))
 }
 
 /// The glTF primitives of a link's visuals and collision shapes (in the link's frame), each

@@ -186,6 +186,26 @@ fn check(robot: Robot) -> Result<Tree, String> {
                 ));
             }
         }
+        // a leader that mimics another is followed to the joint that drives them all; a loop
+        // drives nothing
+        let mut at = leader;
+        let mut steps = 0;
+        while let Some(next) = at
+            .mimic
+            .as_ref()
+            .filter(|_| one_dof(&at.joint_type))
+            .and_then(|m| robot.joints.iter().find(|l| l.name == m.joint))
+        {
+            steps += 1;
+            if next.name == j.name || steps > robot.joints.len() {
+                return Err(format!(
+                    "joint {}: its mimic joints form a loop (through {}); one must move freely",
+                    q(&j.name),
+                    q(&m.joint)
+                ));
+            }
+            at = next;
+        }
     }
     Ok(Tree {
         robot,
