@@ -246,7 +246,7 @@ impl Chase {
         let mut q = doc.q.clone();
         let opts = ik::SolveOptions {
             max_iterations: Some(RESCUE_ITERATIONS),
-            restarts: Some(ik::Restarts::counted(RESCUE_SEARCHES, 0x5e5c_0e)),
+            restarts: Some(ik::Restarts::counted(RESCUE_SEARCHES, 0x005e_5c0e)),
             patience: None,
         };
         let reached =

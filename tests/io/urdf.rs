@@ -361,6 +361,7 @@ fn malformed_urdfs_give_one_line_errors() {
 /// A robot with an SRDF opens in its opening state (the Panda's `group_state name="default"`,
 /// its ready pose), not at all zeros (a straight arm pinned on two limits).
 #[test]
+#[allow(clippy::approx_constant)] // the SRDF's own numbers (0.785398, 1.5707), not π/4 and π/2
 fn a_robot_opens_in_its_srdf_default_state() {
     let path = shared("urdf/example-robot-data/robots/panda_description/urdf/panda.urdf");
     if !path.is_file() {

@@ -268,8 +268,8 @@ mod opening_tests {
 
     #[test]
     fn the_default_state_is_preferred_then_ready_then_home() {
-        let s = (r#"<robot name="r"><group_state name="home" group="a"><joint name="j" value="1"/></group_state>
-            <group_state name="Ready" group="a"><joint name="j" value="2"/><joint name="k" value="nan"/></group_state></robot>"#);
+        let s = r#"<robot name="r"><group_state name="home" group="a"><joint name="j" value="1"/></group_state>
+            <group_state name="Ready" group="a"><joint name="j" value="2"/><joint name="k" value="nan"/></group_state></robot>"#;
         assert_eq!(
             opening_state(s),
             Some(("Ready".to_string(), vec![("j".to_string(), 2.0)]))
