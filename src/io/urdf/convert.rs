@@ -174,11 +174,51 @@ impl Writer {
 /// Builds the glTF document of `tree`. With `mimic` false, mimic couplings are kept in
 /// `extras.urdf` only (the follower loads as an ordinary joint).
 pub(super) fn build(tree: &Tree, files: &mut MeshFiles, mimic: bool) -> Built {
-    let robot = &tree.robot;
     let mut out = Built::default();
-    // Node names, fixed before the walk so that mimic can name its leader. Joints keep their
-    // URDF names (they name the DOFs, as ROS tools and Pinocchio do); a link named like a joint
-    // gets a suffix.
+    let planar_names = plan_names(&tree.robot, &mut out);
+    let mut b = Builder {
+        tree,
+        files,
+        mimic,
+        planar_names,
+        out,
+        w: Writer {
+            bin: Vec::new(),
+            views: Vec::new(),
+            accessors: Vec::new(),
+        },
+        meshes_json: Vec::new(),
+        materials: Vec::new(),
+        nodes: Nodes::default(),
+    };
+    enum Item {
+        Link(usize, Option<usize>),
+        Joint(usize, usize),
+    }
+    let mut stack = vec![Item::Link(tree.root, None)];
+    while let Some(item) = stack.pop() {
+        match item {
+            Item::Link(l, parent) => {
+                let me = b.link(l, parent);
+                for &k in tree.child_joints[l].iter().rev() {
+                    stack.push(Item::Joint(k, me));
+                }
+            }
+            Item::Joint(k, parent) => {
+                let me = b.joint(k, parent);
+                let child = &tree.robot.joints[k].child.link;
+                stack.push(Item::Link(tree.link_index[child], Some(me)));
+            }
+        }
+    }
+    b.document()
+}
+
+/// Node names, fixed before the walk so that mimic can name its leader: fills `out`'s
+/// `joint_nodes` and `link_nodes`, and gives each planar joint's node names by joint index (its
+/// two prisms, then its pin). Joints keep their URDF names (they name the DOFs, as ROS tools and
+/// Pinocchio do); a link named like a joint gets a suffix.
+fn plan_names(robot: &urdf_rs::Robot, out: &mut Built) -> HashMap<usize, [String; 3]> {
     let mut taken: HashSet<String> = robot.joints.iter().map(|j| j.name.clone()).collect();
     let mut planar_names: HashMap<usize, [String; 3]> = HashMap::new();
     for (k, j) in robot.joints.iter().enumerate() {
@@ -196,162 +236,236 @@ pub(super) fn build(tree: &Tree, files: &mut MeshFiles, mimic: bool) -> Built {
         taken.insert(n.clone());
         out.link_nodes.insert(l.name.clone(), n);
     }
-    let mut nodes: Vec<Map<String, Value>> = Vec::new();
-    let mut children: Vec<Vec<usize>> = Vec::new();
-    let mut w = Writer {
-        bin: Vec::new(),
-        views: Vec::new(),
-        accessors: Vec::new(),
-    };
-    let mut meshes_json: Vec<Value> = Vec::new();
-    let mut materials: Vec<[f32; 4]> = Vec::new();
-    enum Item {
-        Link(usize, Option<usize>),
-        Joint(usize, usize),
-    }
-    let mut stack = vec![Item::Link(tree.root, None)];
-    let new_node = |nodes: &mut Vec<Map<String, Value>>,
-                    children: &mut Vec<Vec<usize>>,
-                    parent: Option<usize>,
-                    n: Map<String, Value>| {
-        nodes.push(n);
-        children.push(Vec::new());
-        let i = nodes.len() - 1;
+    planar_names
+}
+
+/// The glTF nodes made so far, each with its children.
+#[derive(Default)]
+struct Nodes {
+    nodes: Vec<Map<String, Value>>,
+    children: Vec<Vec<usize>>,
+}
+
+impl Nodes {
+    /// Adds node `n` under `parent`; its index.
+    fn add(&mut self, parent: Option<usize>, n: Map<String, Value>) -> usize {
+        self.nodes.push(n);
+        self.children.push(Vec::new());
+        let i = self.nodes.len() - 1;
         if let Some(p) = parent {
-            children[p].push(i);
+            self.children[p].push(i);
         }
         i
-    };
-    while let Some(item) = stack.pop() {
-        match item {
-            Item::Link(l, parent) => {
-                let link = &robot.links[l];
-                let mut n = Map::new();
-                let node_name = &out.link_nodes[&link.name];
-                n.insert("name".into(), json!(node_name));
-                let mut urdf = json!({"type": "link"});
-                if *node_name != link.name {
-                    urdf["link"] = json!(link.name);
+    }
+
+    /// The nodes as JSON, each with its `children` (when it has any).
+    fn into_json(self) -> Vec<Value> {
+        self.nodes
+            .into_iter()
+            .zip(self.children)
+            .map(|(mut n, c)| {
+                if !c.is_empty() {
+                    n.insert("children".into(), json!(c));
                 }
-                n.insert("extras".into(), json!({ "urdf": urdf }));
-                let prims = link_primitives(link, robot, files, &mut out, &mut w, &mut materials);
-                if !prims.is_empty() {
-                    meshes_json.push(json!({"name": link.name, "primitives": prims}));
-                    n.insert("mesh".into(), json!(meshes_json.len() - 1));
-                }
-                let me = new_node(&mut nodes, &mut children, parent, n);
-                for &k in tree.child_joints[l].iter().rev() {
-                    stack.push(Item::Joint(k, me));
-                }
-            }
-            Item::Joint(k, parent) => {
-                let j = &robot.joints[k];
-                let (t, r) = pose(&j.origin);
-                let axis = DVec3::from_array(j.axis.xyz.0).normalize();
-                let mut urdf = Map::new();
-                urdf.insert("type".into(), json!(type_name(&j.joint_type)));
-                if j.limit.velocity.is_finite() && j.limit.velocity != 0.0 {
-                    urdf.insert("velocity".into(), json!(j.limit.velocity));
-                }
-                if j.limit.effort.is_finite() && j.limit.effort != 0.0 {
-                    urdf.insert("effort".into(), json!(j.limit.effort));
-                }
-                let limits = (j.limit.lower.is_finite() && j.limit.upper.is_finite())
-                    .then_some([j.limit.lower, j.limit.upper]);
-                let mut ik = match j.joint_type {
-                    JointType::Revolute => {
-                        let mut m = json!({"joint": "revolute", "axis": axis.to_array()});
-                        if let Some(l) = limits {
-                            m["limits"] = json!(l);
-                        }
-                        m
-                    }
-                    JointType::Continuous => json!({"joint": "revolute", "axis": axis.to_array()}),
-                    JointType::Prismatic => {
-                        let mut m = json!({"joint": "prismatic", "axis": axis.to_array()});
-                        if let Some(l) = limits {
-                            m["limits"] = json!(l);
-                        }
-                        m
-                    }
-                    JointType::Floating => json!({"joint": "free"}),
-                    JointType::Planar => json!({"joint": "revolute", "axis": axis.to_array()}),
-                    _ => json!({"joint": "fixed"}),
-                };
-                if let Some((leader, multiplier, offset)) = driver(robot, j) {
-                    let mm = json!({
-                        "joint": out.joint_nodes[&leader],
-                        "multiplier": multiplier,
-                        "offset": offset,
-                    });
-                    urdf.insert("mimic".into(), mm.clone());
-                    if mimic {
-                        ik["mimic"] = mm;
-                    }
-                }
-                let mut parent = Some(parent);
-                if let Some([x, y, _]) = planar_names.get(&k) {
-                    // two prisms along unit vectors orthogonal to the axis, then the pin
-                    let (u, v) = axis.any_orthonormal_pair();
-                    for (name, dir, first) in [(x, u, true), (y, v, false)] {
-                        let mut n = Map::new();
-                        n.insert("name".into(), json!(name));
-                        if first {
-                            n.insert("translation".into(), json!(t.to_array()));
-                            n.insert("rotation".into(), json!(r.to_array()));
-                        }
-                        n.insert(
-                            "extras".into(),
-                            json!({"ik": {"joint": "prismatic", "axis": dir.to_array()},
-                                   "urdf": {"type": "planar", "joint": j.name}}),
-                        );
-                        parent = Some(new_node(&mut nodes, &mut children, parent, n));
-                    }
-                }
-                let mut n = Map::new();
-                n.insert("name".into(), json!(out.joint_nodes[&j.name]));
-                if !planar_names.contains_key(&k) {
-                    n.insert("translation".into(), json!(t.to_array()));
-                    n.insert("rotation".into(), json!(r.to_array()));
-                }
-                n.insert("extras".into(), json!({"ik": ik, "urdf": urdf}));
-                let me = new_node(&mut nodes, &mut children, parent, n);
-                stack.push(Item::Link(tree.link_index[&j.child.link], Some(me)));
-            }
+                Value::Object(n)
+            })
+            .collect()
+    }
+}
+
+/// The conversion under way: the nodes, meshes, materials and buffer made so far.
+struct Builder<'a> {
+    tree: &'a Tree,
+    files: &'a mut MeshFiles,
+    mimic: bool,
+    /// Node names of each planar joint (by joint index): its two prisms, then its pin.
+    planar_names: HashMap<usize, [String; 3]>,
+    out: Built,
+    w: Writer,
+    meshes_json: Vec<Value>,
+    materials: Vec<[f32; 4]>,
+    nodes: Nodes,
+}
+
+impl Builder<'_> {
+    /// Adds link `l`'s node (with its visuals' and collision shapes' mesh) under `parent`; its
+    /// index.
+    fn link(&mut self, l: usize, parent: Option<usize>) -> usize {
+        let robot = &self.tree.robot;
+        let link = &robot.links[l];
+        let mut n = Map::new();
+        let node_name = &self.out.link_nodes[&link.name];
+        n.insert("name".into(), json!(node_name));
+        let mut urdf = json!({"type": "link"});
+        if *node_name != link.name {
+            urdf["link"] = json!(link.name);
+        }
+        n.insert("extras".into(), json!({ "urdf": urdf }));
+        let prims = link_primitives(
+            link,
+            robot,
+            self.files,
+            &mut self.out,
+            &mut self.w,
+            &mut self.materials,
+        );
+        if !prims.is_empty() {
+            self.meshes_json
+                .push(json!({"name": link.name, "primitives": prims}));
+            n.insert("mesh".into(), json!(self.meshes_json.len() - 1));
+        }
+        self.nodes.add(parent, n)
+    }
+
+    /// Adds joint `k`'s node under node `parent` (a planar joint's two prisms first, then its
+    /// pin); the index of the node its child link goes under.
+    fn joint(&mut self, k: usize, parent: usize) -> usize {
+        let robot = &self.tree.robot;
+        let j = &robot.joints[k];
+        let (t, r) = pose(&j.origin);
+        let axis = DVec3::from_array(j.axis.xyz.0).normalize();
+        let (ik, urdf) = joint_extras(robot, j, axis, &self.out.joint_nodes, self.mimic);
+        let mut parent = Some(parent);
+        let planar = self.planar_names.get(&k);
+        if let Some([x, y, _]) = planar {
+            parent = planar_prisms(&mut self.nodes, j, [x, y], axis, (t, r), parent);
+        }
+        let mut n = Map::new();
+        n.insert("name".into(), json!(self.out.joint_nodes[&j.name]));
+        if planar.is_none() {
+            n.insert("translation".into(), json!(t.to_array()));
+            n.insert("rotation".into(), json!(r.to_array()));
+        }
+        n.insert("extras".into(), json!({"ik": ik, "urdf": urdf}));
+        self.nodes.add(parent, n)
+    }
+
+    /// The finished document: the scene of the nodes, with the meshes, materials, accessors and
+    /// buffer when there are meshes.
+    fn document(self) -> Built {
+        let Builder {
+            tree,
+            mut out,
+            w,
+            meshes_json,
+            materials,
+            nodes,
+            ..
+        } = self;
+        let mut doc = json!({
+            "asset": {"version": "2.0", "generator": "ik-playground (from URDF)"},
+            "scene": 0,
+            "scenes": [{"name": tree.robot.name, "nodes": [0]}],
+            "nodes": nodes.into_json(),
+        });
+        if !meshes_json.is_empty() {
+            doc["meshes"] = json!(meshes_json);
+            doc["materials"] = json!(materials
+                .iter()
+                .map(
+                    |c| json!({"pbrMetallicRoughness": {"baseColorFactor": c, "metallicFactor": 0.0,
+                    "roughnessFactor": 0.8}, "doubleSided": true})
+                )
+                .collect::<Vec<_>>());
+            doc["accessors"] = json!(w.accessors);
+            doc["bufferViews"] = json!(w.views);
+            doc["buffers"] = json!([{"byteLength": w.bin.len()}]);
+        }
+        out.json = doc;
+        out.bin = w.bin;
+        out
+    }
+}
+
+/// A joint node's `extras.ik` (its kind, axis, limits, and with `mimic` its mimic coupling) and
+/// `extras.urdf` (its URDF type, velocity and effort, and its mimic coupling) for joint `j`
+/// with unit `axis`; `joint_nodes` names the mimic leader's node.
+fn joint_extras(
+    robot: &urdf_rs::Robot,
+    j: &urdf_rs::Joint,
+    axis: DVec3,
+    joint_nodes: &HashMap<String, String>,
+    mimic: bool,
+) -> (Value, Map<String, Value>) {
+    let mut urdf = Map::new();
+    urdf.insert("type".into(), json!(type_name(&j.joint_type)));
+    if j.limit.velocity.is_finite() && j.limit.velocity != 0.0 {
+        urdf.insert("velocity".into(), json!(j.limit.velocity));
+    }
+    if j.limit.effort.is_finite() && j.limit.effort != 0.0 {
+        urdf.insert("effort".into(), json!(j.limit.effort));
+    }
+    let mut ik = ik_joint(j, axis);
+    if let Some((leader, multiplier, offset)) = driver(robot, j) {
+        let mm = json!({
+            "joint": joint_nodes[&leader],
+            "multiplier": multiplier,
+            "offset": offset,
+        });
+        urdf.insert("mimic".into(), mm.clone());
+        if mimic {
+            ik["mimic"] = mm;
         }
     }
-    let nodes: Vec<Value> = nodes
-        .into_iter()
-        .zip(children)
-        .map(|(mut n, c)| {
-            if !c.is_empty() {
-                n.insert("children".into(), json!(c));
+    (ik, urdf)
+}
+
+/// Joint `j`'s `extras.ik` without mimic: revolute (continuous and a planar joint's pin too)
+/// or prismatic about unit `axis`, with its limits where both are finite; free (floating) or
+/// fixed.
+fn ik_joint(j: &urdf_rs::Joint, axis: DVec3) -> Value {
+    let limits = (j.limit.lower.is_finite() && j.limit.upper.is_finite())
+        .then_some([j.limit.lower, j.limit.upper]);
+    match j.joint_type {
+        JointType::Revolute => {
+            let mut m = json!({"joint": "revolute", "axis": axis.to_array()});
+            if let Some(l) = limits {
+                m["limits"] = json!(l);
             }
-            Value::Object(n)
-        })
-        .collect();
-    let mut doc = json!({
-        "asset": {"version": "2.0", "generator": "ik-playground (from URDF)"},
-        "scene": 0,
-        "scenes": [{"name": robot.name, "nodes": [0]}],
-        "nodes": nodes,
-    });
-    if !meshes_json.is_empty() {
-        doc["meshes"] = json!(meshes_json);
-        doc["materials"] = json!(materials
-            .iter()
-            .map(
-                |c| json!({"pbrMetallicRoughness": {"baseColorFactor": c, "metallicFactor": 0.0,
-                "roughnessFactor": 0.8}, "doubleSided": true})
-            )
-            .collect::<Vec<_>>());
-        doc["accessors"] = json!(w.accessors);
-        doc["bufferViews"] = json!(w.views);
-        doc["buffers"] = json!([{"byteLength": w.bin.len()}]);
+            m
+        }
+        JointType::Continuous => json!({"joint": "revolute", "axis": axis.to_array()}),
+        JointType::Prismatic => {
+            let mut m = json!({"joint": "prismatic", "axis": axis.to_array()});
+            if let Some(l) = limits {
+                m["limits"] = json!(l);
+            }
+            m
+        }
+        JointType::Floating => json!({"joint": "free"}),
+        JointType::Planar => json!({"joint": "revolute", "axis": axis.to_array()}),
+        _ => json!({"joint": "fixed"}),
     }
-    out.json = doc;
-    out.bin = w.bin;
-    out
+}
+
+/// Planar joint `j`'s two prism nodes (named `names`) under `parent`: along unit vectors
+/// orthogonal to its `axis`, the first at the joint's origin `(t, r)`; the second's index, the
+/// node the pin goes under.
+fn planar_prisms(
+    nodes: &mut Nodes,
+    j: &urdf_rs::Joint,
+    names: [&String; 2],
+    axis: DVec3,
+    (t, r): (DVec3, DQuat),
+    mut parent: Option<usize>,
+) -> Option<usize> {
+    // two prisms along unit vectors orthogonal to the axis, then the pin
+    let (u, v) = axis.any_orthonormal_pair();
+    for (name, dir, first) in [(names[0], u, true), (names[1], v, false)] {
+        let mut n = Map::new();
+        n.insert("name".into(), json!(name));
+        if first {
+            n.insert("translation".into(), json!(t.to_array()));
+            n.insert("rotation".into(), json!(r.to_array()));
+        }
+        n.insert(
+            "extras".into(),
+            json!({"ik": {"joint": "prismatic", "axis": dir.to_array()},
+                   "urdf": {"type": "planar", "joint": j.name}}),
+        );
+        parent = Some(nodes.add(parent, n));
+    }
+    parent
 }
 
 /// The joint that drives follower `j` and the coupling to it, `(leader, multiplier, offset)`:
