@@ -76,12 +76,39 @@ fn check(robot: Robot) -> Result<Tree, String> {
     if robot.links.is_empty() {
         return Err("the robot has no links".into());
     }
+    let link_index = index_links(&robot)?;
+    let (parent_of, child_joints) = connect_joints(&robot, &link_index)?;
+    let root = find_root(&robot, &parent_of, &child_joints)?;
+    check_reached(&robot, root, &link_index, &parent_of, &child_joints)?;
+    check_mimics(&robot)?;
+    Ok(Tree {
+        robot,
+        root,
+        link_index,
+        child_joints,
+    })
+}
+
+/// Link name → index into `robot.links`; refuses two links of one name.
+fn index_links(robot: &Robot) -> Result<HashMap<String, usize>, String> {
     let mut link_index = HashMap::new();
     for (i, l) in robot.links.iter().enumerate() {
         if link_index.insert(l.name.clone(), i).is_some() {
             return Err(format!("link {}: two links have this name", q(&l.name)));
         }
     }
+    Ok(link_index)
+}
+
+/// Per link, the joint it is the child of (`None` for a root).
+type ParentOf = Vec<Option<usize>>;
+
+/// Per link, the joint it is the child of, and the joints it is the parent of (in file order);
+/// checks each joint in turn: a unique name, existing links, one parent per link, its numbers.
+fn connect_joints(
+    robot: &Robot,
+    link_index: &HashMap<String, usize>,
+) -> Result<(ParentOf, Vec<Vec<usize>>), String> {
     let mut joint_names = HashSet::new();
     let mut parent_of: Vec<Option<usize>> = vec![None; robot.links.len()];
     let mut child_joints = vec![Vec::new(); robot.links.len()];
@@ -115,6 +142,15 @@ fn check(robot: Robot) -> Result<Tree, String> {
         child_joints[p].push(k);
         check_numbers(j)?;
     }
+    Ok((parent_of, child_joints))
+}
+
+/// The one link with no parent; refuses none (a cycle), a link no joint names, or several roots.
+fn find_root(
+    robot: &Robot,
+    parent_of: &[Option<usize>],
+    child_joints: &[Vec<usize>],
+) -> Result<usize, String> {
     let roots: Vec<usize> = (0..robot.links.len())
         .filter(|&i| parent_of[i].is_none())
         .collect();
@@ -137,8 +173,18 @@ fn check(robot: Robot) -> Result<Tree, String> {
             names.join(", ")
         ));
     }
-    let root = roots[0];
-    // with one parent per link and one root, a link the root does not reach lies on a cycle
+    Ok(roots[0])
+}
+
+/// Refuses a link that `root` does not reach: with one parent per link and one root, such a link
+/// lies on a cycle.
+fn check_reached(
+    robot: &Robot,
+    root: usize,
+    link_index: &HashMap<String, usize>,
+    parent_of: &[Option<usize>],
+    child_joints: &[Vec<usize>],
+) -> Result<(), String> {
     let mut reached = vec![false; robot.links.len()];
     let mut stack = vec![root];
     while let Some(l) = stack.pop() {
@@ -156,7 +202,12 @@ fn check(robot: Robot) -> Result<Tree, String> {
             q(&robot.links[l].name)
         ));
     }
-    // mimic leaders exist and have one DOF
+    Ok(())
+}
+
+/// Checks that mimic leaders exist and have one DOF, that the couplings are finite, and that no
+/// chain of mimics loops.
+fn check_mimics(robot: &Robot) -> Result<(), String> {
     for j in &robot.joints {
         // a mimic on a joint that does not move is ignored (as urdfdom does)
         let Some(m) = j.mimic.as_ref().filter(|_| one_dof(&j.joint_type)) else {
@@ -186,33 +237,38 @@ fn check(robot: Robot) -> Result<Tree, String> {
                 ));
             }
         }
-        // a leader that mimics another is followed to the joint that drives them all; a loop
-        // drives nothing
-        let mut at = leader;
-        let mut steps = 0;
-        while let Some(next) = at
-            .mimic
-            .as_ref()
-            .filter(|_| one_dof(&at.joint_type))
-            .and_then(|m| robot.joints.iter().find(|l| l.name == m.joint))
-        {
-            steps += 1;
-            if next.name == j.name || steps > robot.joints.len() {
-                return Err(format!(
-                    "joint {}: its mimic joints form a loop (through {}); one must move freely",
-                    q(&j.name),
-                    q(&m.joint)
-                ));
-            }
-            at = next;
-        }
+        check_mimic_chain(robot, j, leader, &m.joint)?;
     }
-    Ok(Tree {
-        robot,
-        root,
-        link_index,
-        child_joints,
-    })
+    Ok(())
+}
+
+/// A leader that mimics another is followed to the joint that drives them all; a loop drives
+/// nothing, and is refused.
+fn check_mimic_chain(
+    robot: &Robot,
+    j: &urdf_rs::Joint,
+    leader: &urdf_rs::Joint,
+    leader_name: &str,
+) -> Result<(), String> {
+    let mut at = leader;
+    let mut steps = 0;
+    while let Some(next) = at
+        .mimic
+        .as_ref()
+        .filter(|_| one_dof(&at.joint_type))
+        .and_then(|m| robot.joints.iter().find(|l| l.name == m.joint))
+    {
+        steps += 1;
+        if next.name == j.name || steps > robot.joints.len() {
+            return Err(format!(
+                "joint {}: its mimic joints form a loop (through {}); one must move freely",
+                q(&j.name),
+                q(leader_name)
+            ));
+        }
+        at = next;
+    }
+    Ok(())
 }
 
 fn check_numbers(j: &urdf_rs::Joint) -> Result<(), String> {
