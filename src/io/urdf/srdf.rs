@@ -118,100 +118,13 @@ pub(super) fn goals(
         }
     };
     let robot = &tree.robot;
-    // the joint above each link
-    let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
-    for (l, js) in tree.child_joints.iter().enumerate() {
-        let _ = l;
-        for &k in js {
-            parent_joint[tree.link_index[&robot.joints[k].child.link]] = Some(k);
-        }
-    }
-    let joint_index: HashMap<&str, usize> = robot
-        .joints
-        .iter()
-        .enumerate()
-        .map(|(k, j)| (j.name.as_str(), k))
-        .collect();
-    let moves = |k: usize| robot.joints[k].joint_type != JointType::Fixed;
-    // the moving joints from `base` (exclusive) down to `tip`, topmost last
-    let path = |base: Option<usize>, tip: usize| -> Option<Vec<usize>> {
-        let mut l = tip;
-        let mut out = Vec::new();
-        while Some(l) != base {
-            let Some(k) = parent_joint[l] else {
-                return base.is_none().then_some(out);
-            };
-            if moves(k) {
-                out.push(k);
-            }
-            l = tree.link_index[&robot.joints[k].parent.link];
-        }
-        Some(out)
-    };
-    let root = doc.root_element();
-    let groups: HashMap<&str, roxmltree::Node> = root
-        .children()
-        .filter(|n| n.has_tag_name("group"))
-        .filter_map(|n| n.attribute("name").map(|a| (a, n)))
-        .collect();
-    // (base link, tip link) of a group
-    let span = |g: &roxmltree::Node| -> Option<(Option<usize>, usize)> {
-        if let Some(c) = g.children().find(|c| c.has_tag_name("chain")) {
-            let b = tree.link_index.get(c.attribute("base_link")?).copied();
-            let t = *tree.link_index.get(c.attribute("tip_link")?)?;
-            return Some((b, t));
-        }
-        let js: Vec<usize> = g
-            .children()
-            .filter(|c| c.has_tag_name("joint"))
-            .filter_map(|c| joint_index.get(c.attribute("name")?).copied())
-            .collect();
-        let first = &robot.joints[*js.first()?];
-        let last = &robot.joints[*js.last()?];
-        Some((
-            tree.link_index.get(&first.parent.link).copied(),
-            tree.link_index[&last.child.link],
-        ))
-    };
-    let mut wanted: Vec<(Option<usize>, usize, String)> = Vec::new();
-    let mut gripper_groups = Vec::new();
-    for ee in root.children().filter(|n| n.has_tag_name("end_effector")) {
-        let name = ee.attribute("name").unwrap_or("?");
-        if let Some(g) = ee.attribute("group") {
-            gripper_groups.push(g.to_string());
-        }
-        let Some(&tip) = ee
-            .attribute("parent_link")
-            .and_then(|l| tree.link_index.get(l))
-        else {
-            out.warnings.push(format!(
-                "SRDF {shown}: end effector '{}' names no link of the robot; skipped",
-                name.escape_debug()
-            ));
-            continue;
-        };
-        let base = ee
-            .attribute("parent_group")
-            .and_then(|g| groups.get(g))
-            .and_then(&span)
-            .and_then(|(b, _)| b);
-        wanted.push((base, tip, format!("end effector '{}'", name.escape_debug())));
-    }
-    for (name, g) in &groups {
-        if gripper_groups.iter().any(|n| n == name) {
-            continue;
-        }
-        if let Some((base, tip)) = span(g) {
-            wanted.push((base, tip, format!("group '{}'", name.escape_debug())));
-        }
-    }
-    wanted.sort_by(|a, b| a.1.cmp(&b.1).then(a.2.cmp(&b.2)));
-    for (base, tip, what) in wanted {
+    let walk = Walk::new(tree);
+    for (base, tip, what) in wanted(&doc, &walk, &shown, &mut out.warnings) {
         let effector = link_nodes[&robot.links[tip].name].clone();
         if out.goals.iter().any(|(e, _)| *e == effector) {
             continue;
         }
-        let Some(chain) = path(base, tip) else {
+        let Some(chain) = walk.path(base, tip) else {
             out.warnings.push(format!(
                 "SRDF {shown}: {what}: its base is not above its tip; skipped"
             ));
@@ -226,6 +139,130 @@ pub(super) fn goals(
             .push((effector, joint_nodes[&robot.joints[top].name].clone()));
     }
     out
+}
+
+/// The goals the SRDF `doc` asks for, as (base link, tip link, what asks), sorted by tip and
+/// then by what asks: its end effectors (on their parent link), then its groups that are not an
+/// end effector's gripper. An end effector that names no link is warned of (in `warnings`) and
+/// skipped.
+fn wanted(
+    doc: &roxmltree::Document,
+    walk: &Walk,
+    shown: &str,
+    warnings: &mut Vec<String>,
+) -> Vec<(Option<usize>, usize, String)> {
+    let tree = walk.tree;
+    let root = doc.root_element();
+    let groups: HashMap<&str, roxmltree::Node> = root
+        .children()
+        .filter(|n| n.has_tag_name("group"))
+        .filter_map(|n| n.attribute("name").map(|a| (a, n)))
+        .collect();
+    let mut wanted: Vec<(Option<usize>, usize, String)> = Vec::new();
+    let mut gripper_groups = Vec::new();
+    for ee in root.children().filter(|n| n.has_tag_name("end_effector")) {
+        let name = ee.attribute("name").unwrap_or("?");
+        if let Some(g) = ee.attribute("group") {
+            gripper_groups.push(g.to_string());
+        }
+        let Some(&tip) = ee
+            .attribute("parent_link")
+            .and_then(|l| tree.link_index.get(l))
+        else {
+            warnings.push(format!(
+                "SRDF {shown}: end effector '{}' names no link of the robot; skipped",
+                name.escape_debug()
+            ));
+            continue;
+        };
+        let base = ee
+            .attribute("parent_group")
+            .and_then(|g| groups.get(g))
+            .and_then(|g| walk.span(g))
+            .and_then(|(b, _)| b);
+        wanted.push((base, tip, format!("end effector '{}'", name.escape_debug())));
+    }
+    for (name, g) in &groups {
+        if gripper_groups.iter().any(|n| n == name) {
+            continue;
+        }
+        if let Some((base, tip)) = walk.span(g) {
+            wanted.push((base, tip, format!("group '{}'", name.escape_debug())));
+        }
+    }
+    wanted.sort_by(|a, b| a.1.cmp(&b.1).then(a.2.cmp(&b.2)));
+    wanted
+}
+
+/// Walks over `tree`: the joint above each link, the joints by name.
+struct Walk<'a> {
+    tree: &'a Tree,
+    /// The joint above each link.
+    parent_joint: Vec<Option<usize>>,
+    joint_index: HashMap<&'a str, usize>,
+}
+
+impl<'a> Walk<'a> {
+    fn new(tree: &'a Tree) -> Self {
+        let robot = &tree.robot;
+        let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
+        for js in &tree.child_joints {
+            for &k in js {
+                parent_joint[tree.link_index[&robot.joints[k].child.link]] = Some(k);
+            }
+        }
+        let joint_index: HashMap<&str, usize> = robot
+            .joints
+            .iter()
+            .enumerate()
+            .map(|(k, j)| (j.name.as_str(), k))
+            .collect();
+        Self {
+            tree,
+            parent_joint,
+            joint_index,
+        }
+    }
+
+    /// The moving joints from `base` (exclusive) down to `tip`, topmost last; `None` when `base`
+    /// is not above `tip`.
+    fn path(&self, base: Option<usize>, tip: usize) -> Option<Vec<usize>> {
+        let robot = &self.tree.robot;
+        let mut l = tip;
+        let mut out = Vec::new();
+        while Some(l) != base {
+            let Some(k) = self.parent_joint[l] else {
+                return base.is_none().then_some(out);
+            };
+            if robot.joints[k].joint_type != JointType::Fixed {
+                out.push(k);
+            }
+            l = self.tree.link_index[&robot.joints[k].parent.link];
+        }
+        Some(out)
+    }
+
+    /// (base link, tip link) of a group: its `<chain>`, else its first joint's parent link and
+    /// its last joint's child link.
+    fn span(&self, g: &roxmltree::Node) -> Option<(Option<usize>, usize)> {
+        let tree = self.tree;
+        if let Some(c) = g.children().find(|c| c.has_tag_name("chain")) {
+            let b = tree.link_index.get(c.attribute("base_link")?).copied();
+            let t = *tree.link_index.get(c.attribute("tip_link")?)?;
+            return Some((b, t));
+        }
+        let js: Vec<usize> = g
+            .children()
+            .filter(|c| c.has_tag_name("joint"))
+            .filter_map(|c| self.joint_index.get(c.attribute("name")?).copied())
+            .collect();
+        let first = &tree.robot.joints[*js.first()?];
+        let last = &tree.robot.joints[*js.last()?];
+        Some((
+            tree.link_index.get(&first.parent.link).copied(),
+            tree.link_index[&last.child.link],
+        ))
+    }
 }
 
 /// The names of the SRDF states a robot opens in, in order of preference (MoveIt's usual names
