@@ -122,31 +122,13 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
     };
     let mut report = ik::solve(solver.as_mut(), &Problem::new(rig, &goals), &mut q, &opts)
         .with_context(|| format!("{label}: solving towards the goals"))?;
-    // A robot's declared chains (its SRDF's planning groups) are a preference: when one cannot
-    // reach its goal, the whole robot above the effector tries, from where the chain got.
-    // `--chain` and `--whole-body` are kept as given, and so is a character's limb chain.
-    let widened = widen_default_chains(&goals, a);
-    if file.hints.goals.is_some()
-        && widened != goals
-        && largest_error(rig, &goals, a.goals.len(), &q)
-            > Problem::new(rig, &goals).tolerance.position
-    {
-        let mut q2 = q.clone();
-        let r2 = ik::solve(
-            solver.as_mut(),
-            &Problem::new(rig, &widened),
-            &mut q2,
-            &opts,
-        )
-        .with_context(|| format!("{label}: solving towards the goals"))?;
-        if largest_error(rig, &widened, a.goals.len(), &q2)
-            < largest_error(rig, &goals, a.goals.len(), &q)
-        {
-            q = q2;
-            goals = widened;
-            report.iterations += r2.iterations;
-            report.searches += r2.searches;
-        }
+    if file.hints.goals.is_some() {
+        let mut run = Solved {
+            goals: &mut goals,
+            q: &mut q,
+            report: &mut report,
+        };
+        widen_if_short(solver.as_mut(), rig, a, &opts, label, &mut run)?;
     }
     let problem = Problem::new(rig, &goals);
     let (glb, saved) = save::posed_bytes(
@@ -178,35 +160,105 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
     let worst = errors.iter().copied().fold(0.0f64, f64::max);
     let reached = worst <= problem.tolerance.position;
     if a.json {
-        let moved: Vec<&str> = (0..rig.len())
-            .filter(|&j| {
-                let r = rig.dof_range(j);
-                q[r.clone()] != q0[r]
-            })
-            .map(|j| rig.joint(j).name.as_str())
-            .collect();
-        let doc = json!({
-            "reached": reached,
-            "goals": proper.iter().zip(&errors).map(|(g, e)| json!({
-                "effector": rig.joint(g.effector).name,
-                "target": g.position.to_array(),
-                "point": g.world_point(&world).to_array(),
-                "error": e,
-                "chain_root": rig.joint(crate::ik::body::topmost_moving(
-                    rig,
-                    g.effector,
-                    g.root.unwrap_or_else(|| rig.path_to_root(g.effector)[0]),
-                )).name,
-            })).collect::<Vec<_>>(),
-            "moved": moved,
-            "iterations": report.iterations,
-            "searches": report.searches,
-            "out": a.out.display().to_string(),
-        });
+        let doc = json_report(a, rig, proper, &errors, &world, &q, &q0, reached, &report);
         println!("{}", serde_json::to_string_pretty(&doc)?);
         return Ok(());
     }
-    println!(
+    println!("{}", text_line(a, label, reached, &report, worst));
+    Ok(())
+}
+
+/// Where a solve got: the goals it solved towards, the pose and the report.
+struct Solved<'a> {
+    goals: &'a mut Vec<ik::Goal>,
+    q: &'a mut Vec<f64>,
+    report: &'a mut ik::SolveReport,
+}
+
+/// A robot's declared chains (its SRDF's planning groups) are a preference: when one cannot
+/// reach its goal, the whole robot above the effector tries, from where the chain got, and is
+/// kept (its goals and pose, its iterations and searches added) when it gets closer.
+/// `--chain` and `--whole-body` are kept as given, and so is a character's limb chain.
+fn widen_if_short(
+    solver: &mut dyn ik::Solver,
+    rig: &crate::kinematics::Rig,
+    a: &SolveArgs,
+    opts: &SolveOptions,
+    label: &str,
+    run: &mut Solved,
+) -> Result<()> {
+    let widened = widen_default_chains(run.goals, a);
+    if widened != *run.goals
+        && largest_error(rig, run.goals, a.goals.len(), run.q)
+            > Problem::new(rig, run.goals).tolerance.position
+    {
+        let mut q2 = run.q.clone();
+        let r2 = ik::solve(solver, &Problem::new(rig, &widened), &mut q2, opts)
+            .with_context(|| format!("{label}: solving towards the goals"))?;
+        if largest_error(rig, &widened, a.goals.len(), &q2)
+            < largest_error(rig, run.goals, a.goals.len(), run.q)
+        {
+            *run.q = q2;
+            *run.goals = widened;
+            run.report.iterations += r2.iterations;
+            run.report.searches += r2.searches;
+        }
+    }
+    Ok(())
+}
+
+/// The `--json` report: whether the goals were reached, each goal proper (effector, target,
+/// point, error, chain root), the joints whose values moved from `q0`, the iterations and
+/// searches, and the output file.
+#[allow(clippy::too_many_arguments)]
+fn json_report(
+    a: &SolveArgs,
+    rig: &crate::kinematics::Rig,
+    proper: &[ik::Goal],
+    errors: &[f64],
+    world: &[glam::DAffine3],
+    q: &[f64],
+    q0: &[f64],
+    reached: bool,
+    report: &ik::SolveReport,
+) -> serde_json::Value {
+    let moved: Vec<&str> = (0..rig.len())
+        .filter(|&j| {
+            let r = rig.dof_range(j);
+            q[r.clone()] != q0[r]
+        })
+        .map(|j| rig.joint(j).name.as_str())
+        .collect();
+    json!({
+        "reached": reached,
+        "goals": proper.iter().zip(errors).map(|(g, e)| json!({
+            "effector": rig.joint(g.effector).name,
+            "target": g.position.to_array(),
+            "point": g.world_point(world).to_array(),
+            "error": e,
+            "chain_root": rig.joint(crate::ik::body::topmost_moving(
+                rig,
+                g.effector,
+                g.root.unwrap_or_else(|| rig.path_to_root(g.effector)[0]),
+            )).name,
+        })).collect::<Vec<_>>(),
+        "moved": moved,
+        "iterations": report.iterations,
+        "searches": report.searches,
+        "out": a.out.display().to_string(),
+    })
+}
+
+/// The one-line text report: the goals and poles, the solver, whether the goals were reached,
+/// the iterations, the largest error (`worst`, metres, shown in mm) and the output file.
+fn text_line(
+    a: &SolveArgs,
+    label: &str,
+    reached: bool,
+    report: &ik::SolveReport,
+    worst: f64,
+) -> String {
+    format!(
         "{label}: {} goal(s), {} pole(s), solver {}: {} after {} iterations (largest error {:.4} mm) -> {}",
         a.goals.len(),
         a.poles.len(),
@@ -215,6 +267,5 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
         report.iterations,
         worst * 1e3,
         a.out.display()
-    );
-    Ok(())
+    )
 }
