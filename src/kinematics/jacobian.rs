@@ -311,34 +311,55 @@ impl JacobianPlan {
         }
         let data = out.as_mut_slice();
         if let (JacobianSpace::Tangent, Some(all_ops)) = (space, &self.tangent_ops) {
-            for ((k, e), ops) in self.effectors.iter().enumerate().zip(all_ops) {
-                let r0 = self.row_offset[k];
-                let p = e.world_point(world);
-                for op in ops {
-                    let f = &frames[op.joint];
-                    let w = match op.principal {
-                        Some(i) => f.col(i) * op.gain,
-                        None => *f * op.axis * op.gain,
-                    };
-                    let (lin, ang) = if op.rotation {
-                        (w.cross(p - world[op.joint].translation), w)
-                    } else {
-                        (w, DVec3::ZERO)
-                    };
-                    // accumulated: a leader's column also carries its followers' columns
-                    let base = op.col * m + r0;
-                    data[base] += lin.x;
-                    data[base + 1] += lin.y;
-                    data[base + 2] += lin.z;
-                    if e.orientation {
-                        data[base + 3] += ang.x;
-                        data[base + 4] += ang.y;
-                        data[base + 5] += ang.z;
-                    }
-                }
-            }
+            self.fill_ops(all_ops, world, frames, data);
             return;
         }
+        self.fill_chains(rig, q, world, frames, space, data);
+    }
+
+    /// The fast path of [`Self::fill`]: the tangent-space columns from the flat ops, added to
+    /// the zeroed column-major `data`.
+    #[inline]
+    fn fill_ops(
+        &self,
+        all_ops: &[Vec<ColumnOp>],
+        world: &[DAffine3],
+        frames: &[DMat3],
+        data: &mut [f64],
+    ) {
+        let m = self.rows;
+        for ((k, e), ops) in self.effectors.iter().enumerate().zip(all_ops) {
+            let r0 = self.row_offset[k];
+            let p = e.world_point(world);
+            for op in ops {
+                let f = &frames[op.joint];
+                let w = match op.principal {
+                    Some(i) => f.col(i) * op.gain,
+                    None => *f * op.axis * op.gain,
+                };
+                let (lin, ang) = if op.rotation {
+                    (w.cross(p - world[op.joint].translation), w)
+                } else {
+                    (w, DVec3::ZERO)
+                };
+                // accumulated: a leader's column also carries its followers' columns
+                add_column(data, op.col * m + r0, lin, ang, e.orientation);
+            }
+        }
+    }
+
+    /// The general path of [`Self::fill`]: each effector's chain, joint by joint, in `space`,
+    /// added to the zeroed column-major `data`.
+    fn fill_chains(
+        &self,
+        rig: &Rig,
+        q: &[f64],
+        world: &[DAffine3],
+        frames: &[DMat3],
+        space: JacobianSpace,
+        data: &mut [f64],
+    ) {
+        let m = self.rows;
         for (k, e) in self.effectors.iter().enumerate() {
             let r0 = self.row_offset[k];
             let p = e.world_point(world);
@@ -346,35 +367,14 @@ impl JacobianPlan {
                 let joint = rig.joint(j);
                 let frame = frames[j];
                 let o = world[j].translation;
-                let rot_col = |a: DVec3| -> (DVec3, DVec3) {
-                    match rig.frame_scale[j] {
-                        FrameScale::Similar { scale, sign } => {
-                            let w = frame * a * (sign / scale);
-                            (w.cross(p - o), w)
-                        }
-                        FrameScale::General => {
-                            let fa = frame * a;
-                            let local = frame.inverse() * (p - o);
-                            let w = fa.normalize_or_zero() * frame.determinant().signum();
-                            (frame * a.cross(local), w)
-                        }
-                    }
-                };
+                let rot_col = |a: DVec3| rotation_column(&rig.frame_scale[j], frame, a, p - o);
                 let off = rig.dof_range(j).start;
                 let mut put = |dof: usize, lin: DVec3, ang: DVec3| {
                     let c = self.col_of_dof[dof];
                     if c == usize::MAX {
                         return;
                     }
-                    let base = c * m + r0;
-                    data[base] += lin.x;
-                    data[base + 1] += lin.y;
-                    data[base + 2] += lin.z;
-                    if e.orientation {
-                        data[base + 3] += ang.x;
-                        data[base + 4] += ang.y;
-                        data[base + 5] += ang.z;
-                    }
+                    add_column(data, c * m + r0, lin, ang, e.orientation);
                 };
                 match &joint.kind {
                     JointKind::Fixed => {}
@@ -429,6 +429,38 @@ impl JacobianPlan {
                     }
                 }
             }
+        }
+    }
+}
+
+/// Adds a column's position rows `lin` (and orientation rows `ang`, if `orientation`) to
+/// column-major `data` from index `base` on.
+#[inline]
+fn add_column(data: &mut [f64], base: usize, lin: DVec3, ang: DVec3, orientation: bool) {
+    data[base] += lin.x;
+    data[base + 1] += lin.y;
+    data[base + 2] += lin.z;
+    if orientation {
+        data[base + 3] += ang.x;
+        data[base + 4] += ang.y;
+        data[base + 5] += ang.z;
+    }
+}
+
+/// The (position, orientation) column of a rotation about local axis `a` of a joint whose
+/// world frame is `frame` (with scale `scale`), for a point at `d` (world) from the joint origin.
+#[inline]
+fn rotation_column(scale: &FrameScale, frame: DMat3, a: DVec3, d: DVec3) -> (DVec3, DVec3) {
+    match *scale {
+        FrameScale::Similar { scale, sign } => {
+            let w = frame * a * (sign / scale);
+            (w.cross(d), w)
+        }
+        FrameScale::General => {
+            let fa = frame * a;
+            let local = frame.inverse() * d;
+            let w = fa.normalize_or_zero() * frame.determinant().signum();
+            (frame * a.cross(local), w)
         }
     }
 }
