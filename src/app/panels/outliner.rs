@@ -52,95 +52,137 @@ pub fn show(ui: &mut egui::Ui, doc: &Document, state: &mut OutlinerState, out: &
     };
     let row_height = ui.spacing().interact_size.y.max(18.0);
     let deepest = depth.iter().copied().max().unwrap_or(0).max(1);
-    let step = (MAX_INDENT / deepest as f32).clamp(3.0, 12.0);
+    let rows = Rows {
+        doc,
+        depth: &depth,
+        step: (MAX_INDENT / deepest as f32).clamp(3.0, 12.0),
+        row_height,
+        goal_on: &goal_on,
+    };
     // Only the rows on screen are laid out (rigs can have a thousand joints); deep chains
     // stop indenting after a while, with the depth shown instead.
     egui::ScrollArea::both()
         .auto_shrink([false, false])
-        .show_rows(ui, row_height, visible.len(), |ui, rows| {
-            for &i in &visible[rows] {
-                let joint = rig.joint(i);
-                ui.horizontal(|ui| {
-                    ui.set_height(row_height);
-                    let indent = depth[i] as f32 * step;
-                    ui.add_space(indent.min(MAX_INDENT));
-                    if indent > MAX_INDENT {
-                        ui.weak(format!("{}", depth[i]));
-                    }
-                    if rig.children(i).is_empty() {
-                        ui.add_space(18.0);
-                    } else {
-                        let open = !state.collapsed.contains(&i);
-                        let arrow = if open { "v" } else { ">" };
-                        if ui
-                            .small_button(arrow)
-                            .on_hover_text("fold / unfold")
-                            .clicked()
-                        {
-                            if open {
-                                state.collapsed.insert(i);
-                            } else {
-                                state.collapsed.remove(&i);
-                            }
-                        }
-                    }
-                    let (dot, _) =
-                        ui.allocate_exact_size(egui::vec2(10.0, 10.0), egui::Sense::hover());
-                    ui.painter()
-                        .circle_filled(dot.center(), 4.0, super::kind_color(&joint.kind));
-                    let mut text = egui::RichText::new(&joint.name);
-                    if doc.locked[i] {
-                        text = text.italics().weak();
-                    }
-                    let selected = doc.selection == Selection::Joint(i);
-                    // the hover text is built only while hovered (every visible row, every frame)
-                    let r = ui
-                        .add(egui::Button::selectable(selected, text).truncate())
-                        .on_hover_ui(|ui| {
-                            let path: Vec<&str> = rig
-                                .path_to_root(i)
-                                .iter()
-                                .map(|&j| rig.joint(j).name.as_str())
-                                .collect();
-                            let mimics = joint.kind.mimic().map_or(String::new(), |m| {
-                                format!(", mimics {}", rig.joint(m.leader).name)
-                            });
-                            ui.label(format!(
-                                "{} ({}{mimics}, depth {})\n{}",
-                                joint.name,
-                                joint.kind.name(),
-                                depth[i],
-                                path.join(" / ")
-                            ));
-                        });
-                    if r.clicked() {
-                        out.push(Command::Select(Selection::Joint(i)));
-                    }
-                    if goal_on.contains(&i) {
-                        ui.weak("goal").on_hover_text("effector with a goal");
-                    }
-                    if doc.locked[i] {
-                        ui.weak("locked").on_hover_text("locked: excluded from IK");
-                    }
-                    r.context_menu(|ui| {
-                        if ui.button("Make effector (add goal)").clicked() {
-                            out.push(Command::AddGoal { effector: i });
-                            ui.close();
-                        }
-                        let lock = if doc.locked[i] {
-                            "Unlock"
-                        } else {
-                            "Lock (exclude from IK)"
-                        };
-                        if ui.button(lock).clicked() {
-                            out.push(Command::SetLocked {
-                                joint: i,
-                                locked: !doc.locked[i],
-                            });
-                            ui.close();
-                        }
-                    });
-                });
+        .show_rows(ui, row_height, visible.len(), |ui, shown| {
+            for &i in &visible[shown] {
+                rows.row(ui, i, state, out);
             }
         });
+}
+
+/// What every row of the tree needs.
+struct Rows<'a> {
+    doc: &'a Document,
+    /// Depth of each joint.
+    depth: &'a [usize],
+    /// Indentation per level (points).
+    step: f32,
+    row_height: f32,
+    /// The effectors with a goal.
+    goal_on: &'a HashSet<usize>,
+}
+
+impl Rows<'_> {
+    /// Draws joint `i`'s row: indentation (or its depth), fold arrow, kind dot, its name (select;
+    /// hover: kind and path; right-click: effector, lock), and its goal and lock marks.
+    fn row(&self, ui: &mut egui::Ui, i: usize, state: &mut OutlinerState, out: &mut Vec<Command>) {
+        let doc = self.doc;
+        let rig = doc.rig();
+        let joint = rig.joint(i);
+        ui.horizontal(|ui| {
+            ui.set_height(self.row_height);
+            let indent = self.depth[i] as f32 * self.step;
+            ui.add_space(indent.min(MAX_INDENT));
+            if indent > MAX_INDENT {
+                ui.weak(format!("{}", self.depth[i]));
+            }
+            if rig.children(i).is_empty() {
+                ui.add_space(18.0);
+            } else {
+                fold_button(ui, state, i);
+            }
+            let (dot, _) = ui.allocate_exact_size(egui::vec2(10.0, 10.0), egui::Sense::hover());
+            ui.painter()
+                .circle_filled(dot.center(), 4.0, super::kind_color(&joint.kind));
+            let mut text = egui::RichText::new(&joint.name);
+            if doc.locked[i] {
+                text = text.italics().weak();
+            }
+            let selected = doc.selection == Selection::Joint(i);
+            // the hover text is built only while hovered (every visible row, every frame)
+            let r = ui
+                .add(egui::Button::selectable(selected, text).truncate())
+                .on_hover_ui(|ui| {
+                    ui.label(self.hover_text(i));
+                });
+            if r.clicked() {
+                out.push(Command::Select(Selection::Joint(i)));
+            }
+            if self.goal_on.contains(&i) {
+                ui.weak("goal").on_hover_text("effector with a goal");
+            }
+            if doc.locked[i] {
+                ui.weak("locked").on_hover_text("locked: excluded from IK");
+            }
+            r.context_menu(|ui| joint_menu(ui, doc, i, out));
+        });
+    }
+
+    /// Joint `i`'s hover text: its name, kind, mimic leader and depth, then its path to the root.
+    fn hover_text(&self, i: usize) -> String {
+        let rig = self.doc.rig();
+        let joint = rig.joint(i);
+        let path: Vec<&str> = rig
+            .path_to_root(i)
+            .iter()
+            .map(|&j| rig.joint(j).name.as_str())
+            .collect();
+        let mimics = joint.kind.mimic().map_or(String::new(), |m| {
+            format!(", mimics {}", rig.joint(m.leader).name)
+        });
+        format!(
+            "{} ({}{mimics}, depth {})\n{}",
+            joint.name,
+            joint.kind.name(),
+            self.depth[i],
+            path.join(" / ")
+        )
+    }
+}
+
+/// The arrow that folds or unfolds joint `i`'s subtree.
+fn fold_button(ui: &mut egui::Ui, state: &mut OutlinerState, i: usize) {
+    let open = !state.collapsed.contains(&i);
+    let arrow = if open { "v" } else { ">" };
+    if ui
+        .small_button(arrow)
+        .on_hover_text("fold / unfold")
+        .clicked()
+    {
+        if open {
+            state.collapsed.insert(i);
+        } else {
+            state.collapsed.remove(&i);
+        }
+    }
+}
+
+/// A row's right-click menu: make joint `i` an effector, lock or unlock it.
+fn joint_menu(ui: &mut egui::Ui, doc: &Document, i: usize, out: &mut Vec<Command>) {
+    if ui.button("Make effector (add goal)").clicked() {
+        out.push(Command::AddGoal { effector: i });
+        ui.close();
+    }
+    let lock = if doc.locked[i] {
+        "Unlock"
+    } else {
+        "Lock (exclude from IK)"
+    };
+    if ui.button(lock).clicked() {
+        out.push(Command::SetLocked {
+            joint: i,
+            locked: !doc.locked[i],
+        });
+        ui.close();
+    }
 }
