@@ -390,6 +390,80 @@ fn unit_axis(axis: DVec3, joint: &str) -> Result<DVec3, KinematicsError> {
     Ok(axis / len)
 }
 
+/// Checks joint `name`'s kind in place: unit axes (normalised), ordered limits (a ball's swing
+/// not negative), a mimic's finite multiplier and offset.
+fn check_kind(kind: &mut JointKind, name: &str) -> Result<(), KinematicsError> {
+    match kind {
+        JointKind::Revolute { axis, limits } | JointKind::Prismatic { axis, limits } => {
+            *axis = unit_axis(*axis, name)?;
+            if let Some(l) = limits {
+                *l = Limits::new(l.lo, l.hi)?;
+            }
+        }
+        JointKind::Ball { limits } => {
+            limits.twist_axis = unit_axis(limits.twist_axis, name)?;
+            if let Some(s) = limits.swing {
+                if s.is_nan() || s < 0.0 {
+                    return Err(KinematicsError::BadLimits { lo: 0.0, hi: s });
+                }
+            }
+            if let Some(t) = limits.twist {
+                limits.twist = Some(Limits::new(t.lo, t.hi)?);
+            }
+        }
+        JointKind::Mimic {
+            axis,
+            limits,
+            mimic,
+            ..
+        } => {
+            *axis = unit_axis(*axis, name)?;
+            if let Some(l) = limits {
+                *l = Limits::new(l.lo, l.hi)?;
+            }
+            if !mimic.multiplier.is_finite() {
+                return Err(KinematicsError::NonFinite {
+                    joint: name.to_string(),
+                    what: "mimic multiplier",
+                });
+            }
+            if !mimic.offset.is_finite() {
+                return Err(KinematicsError::NonFinite {
+                    joint: name.to_string(),
+                    what: "mimic offset",
+                });
+            }
+        }
+        JointKind::Fixed | JointKind::Free => {}
+    }
+    Ok(())
+}
+
+/// Why follower `i` (mimic `m`) of `joints` is refused: its leader out of range, itself, or not
+/// a plain pin or prism; `None` when the leader is fine.
+fn mimic_fault(joints: &[Joint], i: usize, m: &Mimic) -> Option<String> {
+    let n = joints.len();
+    if m.leader >= n {
+        Some(format!("leader index {} is out of range", m.leader))
+    } else if m.leader == i {
+        Some("it cannot mimic itself".to_string())
+    } else {
+        let leader = &joints[m.leader];
+        match leader.kind {
+            JointKind::Revolute { .. } | JointKind::Prismatic { .. } => None,
+            JointKind::Mimic { .. } => Some(format!(
+                "its leader '{}' is itself a mimic follower",
+                leader.name
+            )),
+            _ => Some(format!(
+                "its leader '{}' is a {} joint, not revolute or prismatic",
+                leader.name,
+                leader.kind.name()
+            )),
+        }
+    }
+}
+
 impl Rig {
     /// Builds a rig from joints listed parents before children.
     ///
@@ -428,72 +502,12 @@ impl Rig {
             if j.rest.scale.abs().min_element() == 0.0 {
                 return Err(KinematicsError::ZeroScale(j.name.clone()));
             }
-            match &mut j.kind {
-                JointKind::Revolute { axis, limits } | JointKind::Prismatic { axis, limits } => {
-                    *axis = unit_axis(*axis, &j.name)?;
-                    if let Some(l) = limits {
-                        *l = Limits::new(l.lo, l.hi)?;
-                    }
-                }
-                JointKind::Ball { limits } => {
-                    limits.twist_axis = unit_axis(limits.twist_axis, &j.name)?;
-                    if let Some(s) = limits.swing {
-                        if s.is_nan() || s < 0.0 {
-                            return Err(KinematicsError::BadLimits { lo: 0.0, hi: s });
-                        }
-                    }
-                    if let Some(t) = limits.twist {
-                        limits.twist = Some(Limits::new(t.lo, t.hi)?);
-                    }
-                }
-                JointKind::Mimic {
-                    axis,
-                    limits,
-                    mimic,
-                    ..
-                } => {
-                    *axis = unit_axis(*axis, &j.name)?;
-                    if let Some(l) = limits {
-                        *l = Limits::new(l.lo, l.hi)?;
-                    }
-                    if !mimic.multiplier.is_finite() {
-                        return Err(KinematicsError::NonFinite {
-                            joint: j.name.clone(),
-                            what: "mimic multiplier",
-                        });
-                    }
-                    if !mimic.offset.is_finite() {
-                        return Err(KinematicsError::NonFinite {
-                            joint: j.name.clone(),
-                            what: "mimic offset",
-                        });
-                    }
-                }
-                JointKind::Fixed | JointKind::Free => {}
-            }
+            check_kind(&mut j.kind, &j.name)?;
         }
         // followers: the leader must be another pin or prism of this rig
         for (i, j) in joints.iter().enumerate() {
             let Some(m) = j.kind.mimic() else { continue };
-            let reason = if m.leader >= n {
-                Some(format!("leader index {} is out of range", m.leader))
-            } else if m.leader == i {
-                Some("it cannot mimic itself".to_string())
-            } else {
-                let leader = &joints[m.leader];
-                match leader.kind {
-                    JointKind::Revolute { .. } | JointKind::Prismatic { .. } => None,
-                    JointKind::Mimic { .. } => Some(format!(
-                        "its leader '{}' is itself a mimic follower",
-                        leader.name
-                    )),
-                    _ => Some(format!(
-                        "its leader '{}' is a {} joint, not revolute or prismatic",
-                        leader.name,
-                        leader.kind.name()
-                    )),
-                }
-            };
+            let reason = mimic_fault(&joints, i, &m);
             if let Some(reason) = reason {
                 return Err(KinematicsError::BadMimic {
                     joint: j.name.clone(),
