@@ -74,6 +74,7 @@ mod mesh;
 pub mod model;
 pub mod offscreen;
 mod pick;
+mod pipelines;
 mod renderer;
 mod scene;
 pub mod screenshot;
