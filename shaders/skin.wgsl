@@ -93,7 +93,11 @@ fn fs_skin(in: SkinOut, @builtin(front_facing) front: bool) -> @location(0) vec4
         discard;
     }
     let texel = textureSample(base_texture, base_sampler, in.uv);
-    let base = material.base_color.rgb * texel.rgb;
+    return encode(vec4<f32>(lit_skin(material.base_color.rgb * texel.rgb, in), 1.0));
+}
+
+/// A skinned surface of colour `base` lit as the model is, from the side facing the eye.
+fn lit_skin(base: vec3<f32>, in: SkinOut) -> vec3<f32> {
     var n = normalize(in.normal);
     if (dot(n, frame.eye.xyz - in.world) < 0.0) {
         n = -n;
@@ -106,26 +110,13 @@ fn fs_skin(in: SkinOut, @builtin(front_facing) front: bool) -> @location(0) vec4
         0.12,
         0.12,
     );
-    let c = lit(base, n, in.world, finish);
-    return encode(vec4<f32>(c, 1.0));
+    return lit(base, n, in.world, finish);
 }
 
 /// Collision geometry: lit as `fs_skin`, tinted and translucent, both sides shown.
 @fragment
 fn fs_skin_translucent(in: SkinOut) -> @location(0) vec4<f32> {
-    var n = normalize(in.normal);
-    if (dot(n, frame.eye.xyz - in.world) < 0.0) {
-        n = -n;
-    }
     let base = mix(material.base_color.rgb, vec3<f32>(0.95, 0.55, 0.15), 0.6);
-    let finish = Finish(
-        vec3<f32>(0.10, 0.095, 0.09),
-        vec3<f32>(0.30, 0.32, 0.36),
-        0.8,
-        32.0,
-        0.12,
-        0.12,
-    );
-    let c = encode(vec4<f32>(lit(base, n, in.world, finish), 1.0));
+    let c = encode(vec4<f32>(lit_skin(base, in), 1.0));
     return vec4<f32>(c.rgb, 0.35);
 }

@@ -72,6 +72,22 @@ pub fn harness(
 #[cfg(feature = "gui")]
 pub type AppHarness = egui_kittest::Harness<'static, ik_playground::app::PlaygroundApp>;
 
+/// A 1280 × 800 harness whose file dialogs are always the in-window browser (as where no
+/// desktop portal answers), a few frames run.
+#[cfg(feature = "gui")]
+pub fn harness_in_window_dialogs() -> AppHarness {
+    let mut h = harness_with(
+        1280.0,
+        800.0,
+        ik_playground::app::AppOptions {
+            in_window_dialogs: true,
+            ..ik_playground::app::AppOptions::default()
+        },
+    );
+    h.run_steps(3);
+    h
+}
+
 /// Opens `path` in the app, waits for it to load (failing on a load error) and lets the layout
 /// settle and the camera frame the rig.
 #[cfg(feature = "gui")]

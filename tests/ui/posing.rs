@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use egui_kittest::kittest::{NodeT, Queryable};
 use egui_kittest::Harness;
 use glam::DVec3;
-use ik_playground::app::{AppOptions, Command, GoalMode, PlaygroundApp, Selection};
+use ik_playground::app::{Command, GoalMode, PlaygroundApp, Selection};
 use ik_playground::ik::body::{self, Role};
 use ik_playground::kinematics::{forward_kinematics, JointKind};
 use ik_playground::render::palette;
@@ -720,21 +720,6 @@ fn rotation_rings_turn_a_pose_goal() {
     );
 }
 
-/// A harness whose file dialogs are always the in-window browser (as where no desktop portal
-/// answers).
-fn harness_in_window_dialogs() -> H {
-    let mut h = crate::common::harness_with(
-        1280.0,
-        800.0,
-        AppOptions {
-            in_window_dialogs: true,
-            ..AppOptions::default()
-        },
-    );
-    h.run_steps(3);
-    h
-}
-
 fn scratch(name: &str) -> PathBuf {
     crate::common::scratch(&format!("ui_posing-{name}"))
 }
@@ -744,7 +729,7 @@ fn scratch(name: &str) -> PathBuf {
 /// same browser, and asks before replacing a file that exists.
 #[test]
 fn without_a_portal_the_in_window_browser_opens_and_saves() {
-    let mut h = harness_in_window_dialogs();
+    let mut h = crate::common::harness_in_window_dialogs();
     let dir = scratch("browser");
     for name in ["planar2", "lecture4"] {
         std::fs::write(

@@ -9,9 +9,9 @@ use std::path::PathBuf;
 
 use egui_kittest::kittest::{NodeT, Queryable};
 use glam::DVec3;
-use ik_playground::app::{AppOptions, Command, PlaygroundApp};
+use ik_playground::app::{Command, PlaygroundApp};
 
-use crate::common::{drag, open, screen, AppHarness};
+use crate::common::{drag, harness_in_window_dialogs, open, screen};
 
 const PANDA: &str = "urdf/example-robot-data/robots/panda_description/urdf/panda.urdf";
 
@@ -23,19 +23,6 @@ fn panda() -> Option<PathBuf> {
         return None;
     }
     Some(p)
-}
-
-fn harness() -> AppHarness {
-    let mut h = crate::common::harness_with(
-        1280.0,
-        800.0,
-        AppOptions {
-            in_window_dialogs: true,
-            ..AppOptions::default()
-        },
-    );
-    h.run_steps(3);
-    h
 }
 
 /// The follower finger and its leader's value, and what the follower's should be.
@@ -56,7 +43,7 @@ fn fingers(app: &PlaygroundApp) -> (f64, f64) {
 fn the_panda_opens_with_its_srdf_goal_and_its_hand_follows_a_drag() {
     let Some(path) = panda() else { return };
     let source = std::fs::read(&path).expect("read the URDF");
-    let mut h = harness();
+    let mut h = harness_in_window_dialogs();
     open(&mut h, &path);
     let app = h.state();
     assert!(app.doc.urdf.is_some(), "not opened as a URDF");
@@ -191,7 +178,7 @@ fn the_panda_opens_with_its_srdf_goal_and_its_hand_follows_a_drag() {
 #[test]
 fn collision_geometry_is_drawn_on_request() {
     let Some(path) = panda() else { return };
-    let mut h = harness();
+    let mut h = harness_in_window_dialogs();
     open(&mut h, &path);
     assert!(
         h.state()

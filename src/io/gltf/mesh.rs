@@ -38,8 +38,8 @@ pub struct Primitive {
     pub uv: Vec<[f32; 2]>,
     /// The base colour texture's image index, if any.
     pub image: Option<usize>,
-    /// Collision geometry (the primitive, or a node at or above it, marked
-    /// `extras.urdf.collision`), drawn only when asked for, translucent.
+    /// Collision geometry (the primitive marked `extras.urdf.collision`, as a URDF's
+    /// `<collision>` shapes are converted), drawn only when asked for, translucent.
     pub collision: bool,
 }
 
@@ -86,7 +86,6 @@ fn read_primitives(asset: &GltfAsset, label: &str) -> Result<Vec<Primitive>, Mes
             continue;
         }
         let instance = Instance {
-            collision: tree.collision(node.index()),
             node: node.index(),
             node_world: tree.global(node.index()),
             skin: skin.map(|k| (k, rf.skins[k].joints.len())),
@@ -157,31 +156,6 @@ impl<'d> Tree<'d> {
         m
     }
 
-    /// Whether node `n` or a node above it is marked as collision geometry
-    /// (`extras.urdf.collision: true`, as a robot's URDF `<collision>` elements are read).
-    fn collision(&self, n: usize) -> bool {
-        let mut at = Some(n);
-        let mut guard = 0;
-        while let Some(k) = at {
-            let marked = self.doc.nodes().nth(k).is_some_and(|node| {
-                node.extras().as_ref().is_some_and(|raw| {
-                    serde_json::from_str::<serde_json::Value>(raw.get())
-                        .ok()
-                        .is_some_and(|v| v["urdf"]["collision"] == serde_json::Value::Bool(true))
-                })
-            });
-            if marked {
-                return true;
-            }
-            at = self.parent[k];
-            guard += 1;
-            if guard > self.parent.len() {
-                break;
-            }
-        }
-        false
-    }
-
     /// The rig joint at or above node `n` and `n`'s fixed offset below it (`None`: no joint).
     fn joint_above(&self, n: usize, joint_of_node: &[Option<usize>]) -> (Option<usize>, DAffine3) {
         let mut offset = DAffine3::IDENTITY;
@@ -200,7 +174,6 @@ impl<'d> Tree<'d> {
 /// A mesh instance: the node its mesh hangs on, and what moves it.
 struct Instance {
     node: usize,
-    collision: bool,
     node_world: DAffine3,
     /// The skin deforming it (index into the rig file's skins) and the skin's joint count.
     skin: Option<(usize, usize)>,
@@ -249,12 +222,11 @@ fn read_primitive(
         .map(|t| t.into_f32().collect())
         .filter(|v: &Vec<[f32; 2]>| v.len() == n)
         .unwrap_or_default();
-    let collision = instance.collision
-        || prim.extras().as_ref().is_some_and(|raw| {
-            serde_json::from_str::<serde_json::Value>(raw.get())
-                .ok()
-                .is_some_and(|v| v["urdf"]["collision"] == serde_json::Value::Bool(true))
-        });
+    let collision = prim.extras().as_ref().is_some_and(|raw| {
+        serde_json::from_str::<serde_json::Value>(raw.get())
+            .ok()
+            .is_some_and(|v| v["urdf"]["collision"] == serde_json::Value::Bool(true))
+    });
     Ok(Some(Primitive {
         node: instance.node,
         node_world: instance.node_world,
