@@ -102,6 +102,20 @@ pub fn parse_count(s: &str) -> Result<usize, String> {
     Ok(n)
 }
 
+/// The most searches `--searches` may count (the first included).
+pub const MAX_SEARCHES: usize = 10_000;
+
+/// `--searches`: at least 1, at most [`MAX_SEARCHES`].
+pub fn parse_searches(s: &str) -> Result<usize, String> {
+    let n = parse_count(s)?;
+    if n > MAX_SEARCHES {
+        return Err(format!(
+            "{n} is more than the most searches, {MAX_SEARCHES}"
+        ));
+    }
+    Ok(n)
+}
+
 /// The most iterations one search (`--max-iterations`) or one frame (`--iterations`) may take.
 pub const MAX_ITERATIONS: usize = 1_000_000;
 
@@ -211,6 +225,11 @@ mod tests {
 
     #[test]
     fn numbers_are_finite_and_in_range() {
+        assert_eq!(parse_searches("1"), Ok(1));
+        assert_eq!(parse_searches("10000"), Ok(MAX_SEARCHES));
+        for bad in ["0", "10001", "-1", "x", "2.5"] {
+            assert!(parse_searches(bad).is_err(), "{bad}");
+        }
         assert_eq!(parse_budget_ms("50"), Ok(50.0));
         assert_eq!(parse_budget_ms("60000"), Ok(60_000.0));
         for bad in ["0", "-5", "nan", "inf", "1e308", "60001", "x", ""] {

@@ -14,7 +14,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use serde_json::json;
 
-use super::args::{parse_budget_ms, parse_chain, parse_goal, ChainArg, GoalArg};
+use super::args::{parse_budget_ms, parse_chain, parse_goal, parse_searches, ChainArg, GoalArg};
 use super::{goals_for, RigSource};
 use crate::ik::{self, Method, Problem, Restarts, SolveOptions};
 use crate::io::files::Outputs;
@@ -52,6 +52,11 @@ pub struct SolveArgs {
     /// Time budget of the restarts (milliseconds, at most 60000).
     #[arg(long, default_value_t = 50.0, value_parser = parse_budget_ms, conflicts_with = "no_restarts")]
     pub budget_ms: f64,
+    /// Count the restarts instead of timing them: at most N searches in all, the first
+    /// included (at most 10000), however long they take, so the same command gives the same
+    /// answer on any machine. Instead of --budget-ms.
+    #[arg(long, value_name = "N", value_parser = parse_searches, conflicts_with_all = ["no_restarts", "budget_ms"])]
+    pub searches: Option<usize>,
     /// Where to write the posed rig: .glb / .vrm (binary) or .gltf (JSON). Never an input.
     #[arg(long)]
     pub out: PathBuf,
@@ -116,8 +121,10 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
     let mut q = q0.clone();
     let mut solver = a.solver.solver();
     let opts = SolveOptions {
-        restarts: (!a.no_restarts)
-            .then(|| Restarts::timed(std::time::Duration::from_secs_f64(a.budget_ms / 1e3), 1)),
+        restarts: (!a.no_restarts).then(|| match a.searches {
+            Some(n) => Restarts::counted(n, 1),
+            None => Restarts::timed(std::time::Duration::from_secs_f64(a.budget_ms / 1e3), 1),
+        }),
         ..SolveOptions::default()
     };
     let mut report = ik::solve(solver.as_mut(), &Problem::new(rig, &goals), &mut q, &opts)

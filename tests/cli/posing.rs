@@ -1756,6 +1756,40 @@ fn restarts_are_the_default_and_no_restarts_conflicts() {
     }
 }
 
+/// `--searches N` counts the restarts: exactly N searches on a goal out of reach, the same pose
+/// from run to run; it replaces --budget-ms and needs restarts.
+#[test]
+fn searches_count_the_restarts() {
+    let dir = tempdir();
+    let (c, path) = mixamo_t_pose(dir.path());
+    let far = c.origin("mixamorig:LeftShoulder") + DVec3::new(50.0, 0.0, 0.0);
+    let goal = goal_arg("mixamorig:LeftHand", far);
+    let (out, pose) = (dir.path().join("out.glb"), dir.path().join("pose.json"));
+    let base = ["solve", s(&path), "--goal", &goal, "--out", s(&out)];
+    for extra in [
+        &["--searches", "3", "--budget-ms", "20"][..],
+        &["--searches", "3", "--no-restarts"],
+        &["--searches", "0"],
+        &["--searches", "10001"],
+        &["--searches", "two"],
+    ] {
+        let mut args = base.to_vec();
+        args.extend_from_slice(extra);
+        let o = run(&args);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {o:?}");
+    }
+    let mut poses = Vec::new();
+    for _ in 0..2 {
+        let mut args = base.to_vec();
+        args.extend_from_slice(&["--searches", "7", "--json", "--pose-json", s(&pose)]);
+        let doc = json_of(&run(&args), "--searches 7");
+        assert_eq!(doc["reached"], false, "{doc}");
+        assert_eq!(doc["searches"], 7, "{doc}");
+        poses.push(std::fs::read(&pose).expect("pose written"));
+    }
+    assert_eq!(poses[0], poses[1], "the same searches give the same pose");
+}
+
 #[test]
 fn json_still_needs_out() {
     let dir = tempdir();

@@ -70,7 +70,7 @@ fn judge_available() -> bool {
     ok
 }
 
-/// Asks the judge one question.
+/// Asks the judge one question, or a list of them (answered as a list, by one process).
 fn judge(request: &Value) -> Value {
     let mut child = Command::new("python3")
         .arg(judge_script())
@@ -147,86 +147,124 @@ fn link_node(rig: &Rig, name: &str) -> usize {
         .unwrap_or_else(|| panic!("link {name} is a rig node"))
 }
 
+/// Pinocchio's world transforms of `links` at each of `poses` (joint values by name), asked in
+/// one judge process.
 fn judged_fk(
     urdf: &Path,
-    values: &serde_json::Map<String, Value>,
+    poses: &[serde_json::Map<String, Value>],
     links: &[String],
-) -> Vec<DAffine3> {
-    let a = judge(&json!({"urdf": urdf, "op": "fk", "values": values, "links": links}));
-    links.iter().map(|l| affine(&a["links"][l])).collect()
+) -> Vec<Vec<DAffine3>> {
+    let requests: Vec<Value> = poses
+        .iter()
+        .map(|values| json!({"urdf": urdf, "op": "fk", "values": values, "links": links}))
+        .collect();
+    judge(&Value::Array(requests))
+        .as_array()
+        .expect("one answer per request")
+        .iter()
+        .map(|a| links.iter().map(|l| affine(&a["links"][l])).collect())
+        .collect()
 }
 
+/// Every shared robot: DOF count, joints and links as Pinocchio reads the URDF, mimic followers
+/// as its `<mimic>` elements say, and every link's world transform at 6 seeded random poses to
+/// 1e-9 (all robots asked of one judge process).
 #[test]
 fn every_shared_robot_has_pinocchios_counts_and_forward_kinematics() {
+    const POSES: usize = 6;
     if !judge_available() {
         return;
     }
+    let mut robots = Vec::new();
+    let mut requests = Vec::new();
     for rel in URDFS {
         let Some(path) = robot(rel) else { continue };
         let rig = load_rig(&path).unwrap_or_else(|e| panic!("{rel}: {e}")).rig;
-        let model = judge(&json!({"urdf": path, "op": "model"}));
+        let mut rng = Rng(0x5eed_0000 + rel.len() as u64);
+        let poses: Vec<Vec<f64>> = (0..POSES).map(|_| random_pose(&rig, &mut rng)).collect();
+        requests.push(json!({"urdf": path, "op": "model"}));
+        for q in &poses {
+            // every link's transform ("links" left out)
+            requests.push(json!({"urdf": path, "op": "fk", "values": joint_values(&rig, q)}));
+        }
+        robots.push((rel, rig, poses));
+    }
+    let answers = judge(&Value::Array(requests));
+    let answers = answers.as_array().expect("one answer per request");
+    assert_eq!(answers.len(), robots.len() * (1 + POSES));
+    for ((rel, rig, poses), answers) in robots.iter().zip(answers.chunks(1 + POSES)) {
+        check_counts_and_fk(rel, rig, poses, &answers[0], &answers[1..]);
+    }
+    if shared("urdf").is_dir() {
+        assert_eq!(robots.len(), URDFS.len(), "every shared robot was judged");
+    }
+}
+
+/// One robot against the judge's `model` answer and its `fk` answers at `poses`.
+fn check_counts_and_fk(rel: &str, rig: &Rig, poses: &[Vec<f64>], model: &Value, fk: &[Value]) {
+    assert_eq!(
+        rig.dof_count() as u64,
+        model["nv"].as_u64().expect("nv"),
+        "{rel}: DOFs with mimic joints coupled"
+    );
+    if let Some(nv) = model["nv_pinocchio_mimic"].as_u64() {
         assert_eq!(
             rig.dof_count() as u64,
-            model["nv"].as_u64().expect("nv"),
-            "{rel}: DOFs with mimic joints coupled"
+            nv,
+            "{rel}: Pinocchio's own mimic=True count"
         );
-        if let Some(nv) = model["nv_pinocchio_mimic"].as_u64() {
-            assert_eq!(
-                rig.dof_count() as u64,
-                nv,
-                "{rel}: Pinocchio's own mimic=True count"
-            );
-        }
-        let links: Vec<String> = serde_json::from_value(model["links"].clone()).expect("links");
-        let joints: Vec<String> = serde_json::from_value(model["joints"].clone()).expect("joints");
-        for l in &links {
-            link_node(&rig, l);
-        }
-        for j in &joints {
-            let i = rig
-                .find(j)
-                .unwrap_or_else(|| panic!("{rel}: joint {j} is a rig node"));
+    }
+    let links: Vec<String> = serde_json::from_value(model["links"].clone()).expect("links");
+    let joints: Vec<String> = serde_json::from_value(model["joints"].clone()).expect("joints");
+    for l in &links {
+        link_node(rig, l);
+    }
+    for j in &joints {
+        let i = rig
+            .find(j)
+            .unwrap_or_else(|| panic!("{rel}: joint {j} is a rig node"));
+        assert!(
+            rig.joint_value(i, &rig.rest_pose()).is_some() || !rig.dof_range(i).is_empty(),
+            "{rel}: joint {j} moves"
+        );
+    }
+    let mimic = model["mimic"].as_object().expect("mimic");
+    for (q, answer) in poses.iter().zip(fk) {
+        let values = joint_values(rig, q);
+        // followers move with their leaders, as the URDF says
+        for (follower, m) in mimic {
+            let leader = m[0].as_str().expect("leader");
+            let (k, o) = (m[1].as_f64().expect("m"), m[2].as_f64().expect("o"));
+            let f = values[follower].as_f64().expect("a follower's value");
+            let l = values[leader].as_f64().expect("a leader's value");
             assert!(
-                rig.joint_value(i, &rig.rest_pose()).is_some() || !rig.dof_range(i).is_empty(),
-                "{rel}: joint {j} moves"
+                (f - (k * l + o)).abs() < 1e-12,
+                "{rel}: {follower} = {k}·{leader} + {o}"
             );
         }
-        let mimic = model["mimic"].as_object().expect("mimic");
-        let mut rng = Rng(0x5eed_0000 + rel.len() as u64);
-        for _ in 0..6 {
-            let q = random_pose(&rig, &mut rng);
-            let values = joint_values(&rig, &q);
-            // followers move with their leaders, as the URDF says
-            for (follower, m) in mimic {
-                let leader = m[0].as_str().expect("leader");
-                let (k, o) = (m[1].as_f64().expect("m"), m[2].as_f64().expect("o"));
-                let f = values[follower].as_f64().expect("a follower's value");
-                let l = values[leader].as_f64().expect("a leader's value");
-                assert!(
-                    (f - (k * l + o)).abs() < 1e-12,
-                    "{rel}: {follower} = {k}·{leader} + {o}"
-                );
-            }
-            let expected = judged_fk(&path, &values, &links);
-            let ours = world(&rig, &q);
-            for (l, e) in links.iter().zip(&expected) {
-                let w = ours[link_node(&rig, l)];
-                let dt = (w.translation - e.translation).length();
-                let dr = (w.matrix3 - e.matrix3)
-                    .to_cols_array()
-                    .iter()
-                    .map(|x| x.abs())
-                    .fold(0.0, f64::max);
-                assert!(
-                    dt < 1e-9 && dr < 1e-9,
-                    "{rel}: link {l} at {q:?}: Δt {dt:e}, ΔR {dr:e}"
-                );
-            }
+        let ours = world(rig, q);
+        for l in &links {
+            let e = affine(&answer["links"][l]);
+            let w = ours[link_node(rig, l)];
+            let dt = (w.translation - e.translation).length();
+            let dr = (w.matrix3 - e.matrix3)
+                .to_cols_array()
+                .iter()
+                .map(|x| x.abs())
+                .fold(0.0, f64::max);
+            assert!(
+                dt < 1e-9 && dr < 1e-9,
+                "{rel}: link {l} at {q:?}: Δt {dt:e}, ΔR {dr:e}"
+            );
         }
     }
 }
 
-/// `solve --restarts --pose-json` on a robot: targets on `links` from Pinocchio's FK of seeded
+/// At most this many searches per `solve` (restarts counted, not timed: the same work, and the
+/// same answer, on any machine).
+const SEARCHES: &str = "200";
+
+/// `solve --searches --pose-json` on a robot: targets on `links` from Pinocchio's FK of seeded
 /// random poses of the whole robot, the answer judged by Pinocchio's FK of the returned pose.
 /// With `whole_chain`, each goal is given the whole robot above its link (`--chain`); without,
 /// the default chains apply (an SRDF group's, widened when it cannot reach).
@@ -237,23 +275,32 @@ fn solve_judged(rel: &str, links: &[&str], cases: usize, whole_chain: bool) {
     let dir = tempfile::tempdir().expect("tempdir");
     let (out, pose) = (dir.path().join("o.glb"), dir.path().join("p.json"));
     let mut rng = Rng(0x0b0b_0000 + rel.len() as u64);
-    for case in 0..cases {
-        let q = random_pose(&rig, &mut rng);
-        let targets = judged_fk(&path, &joint_values(&rig, &q), &links);
+    let poses: Vec<_> = (0..cases)
+        .map(|_| joint_values(&rig, &random_pose(&rig, &mut rng)))
+        .collect();
+    let all_targets = judged_fk(&path, &poses, &links);
+    let mut answers = Vec::new();
+    for (case, targets) in all_targets.iter().enumerate() {
         let mut args: Vec<String> = vec!["solve".into(), path.display().to_string()];
-        for (l, t) in links.iter().zip(&targets) {
+        for (l, t) in links.iter().zip(targets) {
             let p = t.translation;
             args.push(format!("--goal={l}={},{},{}", p.x, p.y, p.z));
             if whole_chain {
                 args.push(format!("--chain={l}={}", rig.joint(rig.roots()[0]).name));
             }
         }
-        args.extend(["--restarts", "--budget-ms", "2000", "--json"].map(String::from));
+        args.extend(["--restarts", "--searches", SEARCHES, "--json"].map(String::from));
         args.extend(["--out".into(), out.display().to_string()]);
         args.extend(["--pose-json".into(), pose.display().to_string()]);
         let refs: Vec<&str> = args.iter().map(String::as_str).collect();
         let o = run(&refs);
         assert!(o.status.success(), "{rel} case {case}: {o:?}");
+        let report: Value = serde_json::from_slice(&o.stdout).expect("JSON report");
+        let searches = report["searches"].as_u64().expect("searches");
+        assert!(
+            (1..=2 * 200).contains(&searches),
+            "{rel} case {case}: {searches} searches (at most {SEARCHES} per chain tried)"
+        );
         let doc: Value =
             serde_json::from_str(&std::fs::read_to_string(&pose).expect("pose")).expect("JSON");
         let mut values = serde_json::Map::new();
@@ -266,8 +313,12 @@ fn solve_judged(rel: &str, links: &[&str], cases: usize, whole_chain: bool) {
             };
             values.insert(j["name"].as_str().expect("name").to_string(), v);
         }
-        let reached = judged_fk(&path, &values, &links);
-        for ((l, t), r) in links.iter().zip(&targets).zip(&reached) {
+        answers.push(values);
+    }
+    let reached = judged_fk(&path, &answers, &links);
+    assert_eq!(reached.len(), cases);
+    for (case, (targets, reached)) in all_targets.iter().zip(&reached).enumerate() {
+        for ((l, t), r) in links.iter().zip(targets).zip(reached) {
             let err = (t.translation - r.translation).length();
             assert!(
                 err <= 1e-4,
@@ -544,15 +595,23 @@ fn bench_runs_on_a_urdf_chain() {
     let rig = load_rig(&panda).expect("loads").rig;
     let links = vec!["panda_link8".to_string()];
     let mut rng = Rng(11);
-    let mut cases = Vec::new();
+    let mut solutions = Vec::new();
+    let mut seeds = Vec::new();
     for _ in 0..4 {
         let mut q = random_pose(&rig, &mut rng);
         q[7] = 0.0;
-        let seed = random_pose(&rig, &mut rng)[..7].to_vec();
-        let t = judged_fk(&panda, &joint_values(&rig, &q), &links)[0];
-        cases.push(json!({"seed": seed, "solution": q[..7].to_vec(),
-            "targets": [{"position": t.translation.to_array(), "orientation": [0.0, 0.0, 0.0, 1.0]}]}));
+        solutions.push(q);
+        seeds.push(random_pose(&rig, &mut rng)[..7].to_vec());
     }
+    let poses: Vec<_> = solutions.iter().map(|q| joint_values(&rig, q)).collect();
+    let cases: Vec<Value> = judged_fk(&panda, &poses, &links)
+        .iter()
+        .zip(solutions.iter().zip(&seeds))
+        .map(|(t, (q, seed))| {
+            json!({"seed": seed, "solution": q[..7].to_vec(),
+                "targets": [{"position": t[0].translation.to_array(), "orientation": [0.0, 0.0, 0.0, 1.0]}]})
+        })
+        .collect();
     let dir = tempfile::tempdir().expect("tempdir");
     let targets = dir.path().join("panda.targets.json");
     std::fs::write(
@@ -581,18 +640,21 @@ fn bench_runs_on_a_urdf_chain() {
     );
     let v: Value =
         serde_json::from_str(&std::fs::read_to_string(&out).expect("out")).expect("JSON");
-    for (s, case) in v["solutions"]
+    let answers: Vec<_> = v["solutions"]
         .as_array()
         .expect("solutions")
         .iter()
-        .zip(&cases)
-    {
-        let mut q: Vec<f64> = serde_json::from_value(s.clone()).expect("a pose");
-        q.push(0.0);
-        let r = judged_fk(&panda, &joint_values(&rig, &q), &links)[0];
+        .map(|s| {
+            let mut q: Vec<f64> = serde_json::from_value(s.clone()).expect("a pose");
+            q.push(0.0);
+            joint_values(&rig, &q)
+        })
+        .collect();
+    assert_eq!(answers.len(), cases.len(), "a solution per case");
+    for (r, case) in judged_fk(&panda, &answers, &links).iter().zip(&cases) {
         let t: Vec<f64> =
             serde_json::from_value(case["targets"][0]["position"].clone()).expect("t");
-        let err = (r.translation - DVec3::from_slice(&t)).length();
+        let err = (r[0].translation - DVec3::from_slice(&t)).length();
         assert!(
             err <= 1e-5,
             "a bench solution misses by {err:e} m (judged by Pinocchio)"

@@ -2,14 +2,15 @@
 """An independent judge of ik-playground's URDF robots: Pinocchio reads the URDF and does
 the forward kinematics; ik-playground's tests compare their own answers against it.
 
-Reads one JSON request on stdin, writes one JSON answer on stdout:
+Reads one JSON request on stdin and writes one JSON answer on stdout, or reads a list of
+requests and writes the list of their answers (one process and one model per URDF for them all):
 
   {"urdf": PATH, "op": "model"}
       -> {"nv": dof count with mimic joints coupled, "nq_uncoupled", "nv_uncoupled",
           "joints": [moving joint names], "mimic": {follower: [leader, multiplier, offset]},
           "links": [link names], "pinocchio": version}
   {"urdf": PATH, "op": "fk", "values": {joint: value, ...}, "links": [name, ...]}
-      -> {"links": {name: 4x4 row-major world transform}}
+      -> {"links": {name: 4x4 row-major world transform}}   ("links" left out: every link)
 
 The model is built without Pinocchio's mimic coupling (it refuses some valid trees, such as a
 leader that comes after its follower) and every joint's value is taken from "values": followers
@@ -40,8 +41,17 @@ def mimic_of(path):
     return out
 
 
+_MODELS = {}
+
+
 def model_of(path):
-    return pin.buildModelFromUrdf(path)
+    if path not in _MODELS:
+        _MODELS[path] = pin.buildModelFromUrdf(path)
+    return _MODELS[path]
+
+
+def links_of(model):
+    return [f.name for f in model.frames if f.type == pin.FrameType.BODY]
 
 
 def op_model(req):
@@ -56,7 +66,7 @@ def op_model(req):
         nv_pin = pin.buildModelFromUrdf(path, mimic=True).nv
     except Exception:  # noqa: BLE001 - Pinocchio's own limitation, reported as None
         nv_pin = None
-    links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
+    links = links_of(model)
     return {
         "nv": coupled,
         "nv_pinocchio_mimic": nv_pin,
@@ -98,7 +108,7 @@ def op_fk(req):
     pin.forwardKinematics(model, data, q)
     pin.updateFramePlacements(model, data)
     out = {}
-    for name in req["links"]:
+    for name in req.get("links") or links_of(model):
         fid = model.getFrameId(name, pin.FrameType.BODY)
         if fid >= model.nframes:
             raise SystemExit(f"no link {name}")
@@ -106,10 +116,13 @@ def op_fk(req):
     return {"links": out}
 
 
+def answer(req):
+    return {"model": op_model, "fk": op_fk}[req["op"]](req)
+
+
 def main():
     req = json.load(sys.stdin)
-    op = {"model": op_model, "fk": op_fk}[req["op"]]
-    json.dump(op(req), sys.stdout)
+    json.dump([answer(r) for r in req] if isinstance(req, list) else answer(req), sys.stdout)
 
 
 if __name__ == "__main__":

@@ -112,7 +112,17 @@ fn the_panda_opens_with_its_srdf_goal_and_its_hand_follows_a_drag() {
         "the drag is too short on screen: {from:?} → {to:?}"
     );
     drag(&mut h, from, to, 12, true);
-    h.run_steps(150);
+    // the chase reaches the goal within 150 frames (run frame by frame until it has)
+    let on_goal = |app: &PlaygroundApp| {
+        let g = app.doc.goals[k];
+        (app.doc.world()[g.effector].transform_point3(g.point) - g.position).length() < 1e-4
+    };
+    let mut frames = 0;
+    while frames < 150 && !on_goal(h.state()) {
+        h.run_steps(1);
+        frames += 1;
+    }
+    eprintln!("the hand reached its goal after {frames} frames");
 
     let app = h.state();
     let g = app.doc.goals[k];
