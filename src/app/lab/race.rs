@@ -6,7 +6,9 @@ use std::time::Instant;
 
 use crate::app::document::Document;
 use crate::app::SolverSettings;
-use crate::ik::{self, Goal, IkError, Method, Problem, SolveOptions, Tolerance};
+use crate::ik::{
+    self, Goal, IkError, Method, Problem, Search, SearchMode, SolveOptions, Tolerance,
+};
 use crate::kinematics::Rig;
 
 /// Everything one race needs, owned (it runs on a worker thread).
@@ -119,10 +121,10 @@ pub struct RaceResults {
 /// Timed solves per method; the fastest counts (this machine is shared and noisy).
 pub const RACE_TIMING_REPEATS: usize = 3;
 
-/// Runs the race: for each method of [`Method::ALL`], a fresh solver, its `check`, then up to
-/// `setup.iterations` single-iteration searches ([`crate::ik::SearchMode::Converge`]) from `setup.start`
-/// recording the residual after each, then timed [`ik::solve`] calls from the same start. Works
-/// on copies: nothing outside `setup` changes.
+/// Runs the race: for each method of [`Method::ALL`], a fresh solver, its `check`, then one
+/// search of at most `setup.iterations` iterations ([`SearchMode::Converge`]) from
+/// `setup.start`, its observer recording the residual after each iteration, then timed
+/// [`ik::solve`] calls from the same start. Works on copies: nothing outside `setup` changes.
 #[must_use]
 pub fn run_race(setup: &RaceSetup) -> RaceResults {
     let t0 = Instant::now();
@@ -160,48 +162,11 @@ fn race_one(method: Method, problem: &Problem, setup: &RaceSetup) -> RaceOutcome
     {
         return fail(e);
     }
-    // The curve: the residual after exactly k iterations of the very search `ik::solve` runs,
-    // for k = 1, 2, … (a solve capped at k iterations, from the same start each time). That is
-    // O(K²) iterations, cheap next to a frame at K = 100, and exact for every method, whatever
-    // state it keeps inside one search (damping ramps, CCD's extrapolation).
-    let mut start = setup.start.clone();
-    crate::ik::limits::project(problem.rig, &mut start);
-    let r0 = ik::evaluate(problem, &start, 1.0);
-    let mut curve = Vec::with_capacity(setup.iterations + 1);
-    curve.push(r0.position * 1e3);
-    let mut iterations = r0.within(&problem.tolerance).then_some(0);
-    let mut last = r0;
-    let mut stalled_at = None;
-    let mut k = 0;
-    while iterations.is_none() && k < setup.iterations {
-        k += 1;
-        let mut qk = setup.start.clone();
-        let capped = SolveOptions {
-            max_iterations: Some(k),
-            restarts: None,
-            ..SolveOptions::default()
-        };
-        let report = match ik::solve(solver.as_mut(), problem, &mut qk, &capped) {
-            Ok(r) => r,
+    let (curve, iterations, stalled_at, last) =
+        match observed_curve(solver.as_mut(), problem, setup) {
+            Ok(c) => c,
             Err(e) => return fail(e),
         };
-        if report.iterations < k {
-            // the search stopped by itself before the cap: no step lowers the cost any more
-            if report.converged {
-                last = report.residual;
-                curve.push(last.position * 1e3);
-                iterations = Some(report.iterations);
-            } else {
-                stalled_at = Some(report.iterations);
-            }
-            break;
-        }
-        last = report.residual;
-        curve.push(last.position * 1e3);
-        if report.converged {
-            iterations = Some(k);
-        }
-    }
     // The clock: separate solves from the same start, as a user of `ik::solve` would call it.
     let opts = SolveOptions {
         max_iterations: Some(setup.iterations),
@@ -232,6 +197,42 @@ fn race_one(method: Method, problem: &Problem, setup: &RaceSetup) -> RaceOutcome
         final_orientation: last.orientation,
         curve,
     })
+}
+
+/// The curve of one search: the largest position error (mm) at the projected start and after
+/// every iteration of the very search [`ik::solve`] runs (a fresh, reset solver,
+/// [`SearchMode::Converge`], the race's cap, no restarts), as its observer sees them; the
+/// iterations to convergence, where it stalled short of the goals (no step lowered the cost),
+/// and the residual where it ended.
+fn observed_curve(
+    solver: &mut dyn ik::Solver,
+    problem: &Problem,
+    setup: &RaceSetup,
+) -> Result<(Vec<f64>, Option<usize>, Option<usize>, ik::Residual), IkError> {
+    let mut q = setup.start.clone();
+    crate::ik::limits::project(problem.rig, &mut q);
+    let r0 = ik::evaluate(problem, &q, 1.0);
+    let mut curve = Vec::with_capacity(setup.iterations + 1);
+    curve.push(r0.position * 1e3);
+    if r0.within(&problem.tolerance) {
+        return Ok((curve, Some(0), None, r0));
+    }
+    let mut last = r0;
+    solver.reset();
+    let mut observe = |r: &ik::Residual| {
+        curve.push(r.position * 1e3);
+        last = *r;
+    };
+    let search = Search::new(setup.iterations, SearchMode::Converge).observed(&mut observe);
+    let report = solver.search(problem, &mut q, search)?;
+    let stalled_at =
+        (!report.converged && report.iterations < setup.iterations).then_some(report.iterations);
+    Ok((
+        curve,
+        report.converged.then_some(report.iterations),
+        stalled_at,
+        last,
+    ))
 }
 
 /// The race window's state: settings, the running race and the last results.
@@ -319,6 +320,75 @@ impl RaceState {
 mod tests {
     use super::*;
     use glam::DVec3;
+
+    /// The residual (mm) after exactly k iterations, k = 1, 2, …: one [`ik::solve`] capped at k
+    /// per point, each from the start (O(K²) iterations), until it converges or stops by itself.
+    fn capped_curve(method: Method, problem: &Problem, setup: &RaceSetup) -> Vec<f64> {
+        let mut solver = setup.settings.params.build(method);
+        let mut start = setup.start.clone();
+        crate::ik::limits::project(problem.rig, &mut start);
+        let r0 = ik::evaluate(problem, &start, 1.0);
+        let mut curve = vec![r0.position * 1e3];
+        if r0.within(&problem.tolerance) {
+            return curve;
+        }
+        for k in 1..=setup.iterations {
+            let mut qk = setup.start.clone();
+            let capped = SolveOptions {
+                max_iterations: Some(k),
+                restarts: None,
+                ..SolveOptions::default()
+            };
+            let report = ik::solve(solver.as_mut(), problem, &mut qk, &capped).expect("solves");
+            if report.iterations < k && !report.converged {
+                break;
+            }
+            curve.push(report.residual.position * 1e3);
+            if report.converged {
+                break;
+            }
+        }
+        curve
+    }
+
+    /// The observed search takes the very path of solves capped at 1, 2, … iterations: the
+    /// observer sees what each capped solve would have returned, for every method.
+    #[test]
+    fn the_observed_curve_is_the_capped_solves_curve() {
+        let mut compared = 0;
+        for (rig, dx) in [
+            ("humanoid", DVec3::new(-0.2, -0.15, 0.1)),
+            ("arm7", DVec3::new(-0.1, 0.1, -0.15)),
+            ("lecture4", DVec3::new(0.3, -0.2, 0.0)),
+            ("tentacle", DVec3::new(0.2, -0.3, 0.2)),
+            ("planar2", DVec3::new(5.0, 0.0, 0.0)),
+        ] {
+            let mut doc = Document::builtin(rig).expect("builtin");
+            doc.goals[0].position += dx;
+            let setup = RaceSetup::from_document(&doc, &SolverSettings::default(), 60);
+            let results = run_race(&setup);
+            let problem = Problem {
+                rig: &setup.rig,
+                goals: &setup.goals,
+                locked: &setup.locked,
+                tolerance: setup.tolerance,
+            };
+            for e in &results.entries {
+                let Some(r) = e.run() else { continue };
+                let oracle = capped_curve(e.method, &problem, &setup);
+                assert_eq!(r.curve.len(), oracle.len(), "{rig} {}", e.method);
+                for (k, (a, b)) in r.curve.iter().zip(&oracle).enumerate() {
+                    assert!(
+                        (a - b).abs() <= 1e-9 * b.abs().max(1.0),
+                        "{rig} {} after {k} iterations: {a} observed, {b} capped",
+                        e.method
+                    );
+                }
+                compared += 1;
+            }
+        }
+        assert!(compared >= 30, "only {compared} curves compared");
+    }
 
     #[test]
     fn race_curves_and_timed_solves_agree() {
