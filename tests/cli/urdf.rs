@@ -296,9 +296,11 @@ fn solve_judged(rel: &str, links: &[&str], cases: usize, whole_chain: bool) {
         let o = run(&refs);
         assert!(o.status.success(), "{rel} case {case}: {o:?}");
         let report: Value = serde_json::from_slice(&o.stdout).expect("JSON report");
+        // at most SEARCHES on the goals' chains, and as many again where a chain was widened
         let searches = report["searches"].as_u64().expect("searches");
+        let cap: u64 = SEARCHES.parse().expect("a count");
         assert!(
-            (1..=2 * 200).contains(&searches),
+            (1..=2 * cap).contains(&searches),
             "{rel} case {case}: {searches} searches (at most {SEARCHES} per chain tried)"
         );
         let doc: Value =

@@ -162,11 +162,15 @@ fn race_one(method: Method, problem: &Problem, setup: &RaceSetup) -> RaceOutcome
     {
         return fail(e);
     }
-    let (curve, iterations, stalled_at, last) =
-        match observed_curve(solver.as_mut(), problem, setup) {
-            Ok(c) => c,
-            Err(e) => return fail(e),
-        };
+    let Curve {
+        curve,
+        iterations,
+        stalled_at,
+        last,
+    } = match observed_curve(solver.as_mut(), problem, setup) {
+        Ok(c) => c,
+        Err(e) => return fail(e),
+    };
     // The clock: separate solves from the same start, as a user of `ik::solve` would call it.
     let opts = SolveOptions {
         max_iterations: Some(setup.iterations),
@@ -199,23 +203,38 @@ fn race_one(method: Method, problem: &Problem, setup: &RaceSetup) -> RaceOutcome
     })
 }
 
-/// The curve of one search: the largest position error (mm) at the projected start and after
-/// every iteration of the very search [`ik::solve`] runs (a fresh, reset solver,
-/// [`SearchMode::Converge`], the race's cap, no restarts), as its observer sees them; the
-/// iterations to convergence, where it stalled short of the goals (no step lowered the cost),
-/// and the residual where it ended.
+/// One search's path, as [`observed_curve`] records it.
+struct Curve {
+    /// Largest position error (mm) at the projected start and after every iteration.
+    curve: Vec<f64>,
+    /// Iterations to convergence (`None`: not within the cap).
+    iterations: Option<usize>,
+    /// The iteration after which no step lowered the cost, short of the goals.
+    stalled_at: Option<usize>,
+    /// The residual where the search ended.
+    last: ik::Residual,
+}
+
+/// The curve of one search: the residual at the projected start and after every iteration of
+/// the very search [`ik::solve`] runs (a fresh, reset solver, [`SearchMode::Converge`], the
+/// race's cap, no restarts), as its observer sees them.
 fn observed_curve(
     solver: &mut dyn ik::Solver,
     problem: &Problem,
     setup: &RaceSetup,
-) -> Result<(Vec<f64>, Option<usize>, Option<usize>, ik::Residual), IkError> {
+) -> Result<Curve, IkError> {
     let mut q = setup.start.clone();
     crate::ik::limits::project(problem.rig, &mut q);
     let r0 = ik::evaluate(problem, &q, 1.0);
     let mut curve = Vec::with_capacity(setup.iterations + 1);
     curve.push(r0.position * 1e3);
     if r0.within(&problem.tolerance) {
-        return Ok((curve, Some(0), None, r0));
+        return Ok(Curve {
+            curve,
+            iterations: Some(0),
+            stalled_at: None,
+            last: r0,
+        });
     }
     let mut last = r0;
     solver.reset();
@@ -227,12 +246,12 @@ fn observed_curve(
     let report = solver.search(problem, &mut q, search)?;
     let stalled_at =
         (!report.converged && report.iterations < setup.iterations).then_some(report.iterations);
-    Ok((
+    Ok(Curve {
         curve,
-        report.converged.then_some(report.iterations),
+        iterations: report.converged.then_some(report.iterations),
         stalled_at,
         last,
-    ))
+    })
 }
 
 /// The race window's state: settings, the running race and the last results.
