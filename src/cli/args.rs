@@ -102,18 +102,21 @@ pub fn parse_count(s: &str) -> Result<usize, String> {
     Ok(n)
 }
 
+/// A count of at least 1 and at most `max` `things` (exit 2 beyond).
+fn count_at_most(s: &str, max: usize, things: &str) -> Result<usize, String> {
+    let n = parse_count(s)?;
+    if n > max {
+        return Err(format!("{n} is more than {max}, the most {things} taken"));
+    }
+    Ok(n)
+}
+
 /// The most searches `--searches` may count (the first included).
 pub const MAX_SEARCHES: usize = 10_000;
 
 /// `--searches`: at least 1, at most [`MAX_SEARCHES`].
 pub fn parse_searches(s: &str) -> Result<usize, String> {
-    let n = parse_count(s)?;
-    if n > MAX_SEARCHES {
-        return Err(format!(
-            "{n} is more than the most searches, {MAX_SEARCHES}"
-        ));
-    }
-    Ok(n)
+    count_at_most(s, MAX_SEARCHES, "searches")
 }
 
 /// The most iterations one search (`--max-iterations`) or one frame (`--iterations`) may take.
@@ -121,13 +124,7 @@ pub const MAX_ITERATIONS: usize = 1_000_000;
 
 /// An iteration count: at least 1, at most [`MAX_ITERATIONS`].
 pub fn parse_iterations(s: &str) -> Result<usize, String> {
-    let n = parse_count(s)?;
-    if n > MAX_ITERATIONS {
-        return Err(format!(
-            "{n} is more than {MAX_ITERATIONS}, the most iterations taken"
-        ));
-    }
-    Ok(n)
+    count_at_most(s, MAX_ITERATIONS, "iterations")
 }
 
 /// Image size `WIDTHxHEIGHT`.
