@@ -6,6 +6,7 @@ pub mod bench;
 pub mod builtin;
 pub mod files;
 pub mod gltf;
+pub mod numbers;
 pub mod urdf;
 
 pub use gltf::{load_rig, load_rig_allowing, load_rig_from_slice, LoadError, RigFile, Skin};
