@@ -51,7 +51,11 @@ impl SolverParams {
             match v {
                 serde_json::Value::Number(n) => match n.as_f64() {
                     Some(x) if x.is_finite() && x >= 0.0 => Ok(()),
-                    _ => Err(format!("{path} = {n}")),
+                    _ => Err(format!(
+                        "{path} = {}",
+                        n.as_f64()
+                            .map_or_else(|| n.to_string(), crate::io::numbers::short)
+                    )),
                 },
                 // serde_json writes NaN and infinities as null
                 serde_json::Value::Null => Err(format!("{path} is not a number")),

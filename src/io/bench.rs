@@ -7,6 +7,7 @@ use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
 use super::files::{self, FileRef};
+use super::numbers::{short, short_all};
 use crate::ik::{Goal, Tolerance};
 use crate::kinematics::Rig;
 
@@ -156,7 +157,7 @@ fn check_finite(path: &Path, values: &[f64], what: impl Fn() -> String) -> Resul
     match values.iter().find(|v| !v.is_finite()) {
         Some(v) => Err(BenchError::new(
             path,
-            format!("{}: {v} is not a finite number", what()),
+            format!("{}: {} is not a finite number", what(), short(*v)),
         )),
         None => Ok(()),
     }
@@ -206,7 +207,8 @@ impl Targets {
                 path,
                 format!(
                     "tolerance {{position: {}, orientation: {}}} must be positive and finite",
-                    tol[0], tol[1]
+                    short(tol[0]),
+                    short(tol[1])
                 ),
             ));
         }
@@ -249,7 +251,10 @@ impl Targets {
                     if !(norm.is_finite() && norm > 1e-9) {
                         return Err(BenchError::new(
                             path,
-                            format!("case {i}: target {k}: orientation {o:?} is not a rotation"),
+                            format!(
+                                "case {i}: target {k}: orientation [{}] is not a rotation",
+                                short_all(&o, ", ")
+                            ),
                         ));
                     }
                 }
@@ -303,7 +308,7 @@ impl Track {
             if !(fps.is_finite() && fps > 0.0) {
                 return Err(BenchError::new(
                     path,
-                    format!("fps {fps} must be positive and finite"),
+                    format!("fps {} must be positive and finite", short(fps)),
                 ));
             }
         }

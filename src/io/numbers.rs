@@ -30,6 +30,15 @@ pub fn short(x: f64) -> String {
             return s;
         }
     }
+    // the shortest form that reads back as `x` when it is short enough (`1e-320`, whose
+    // nearest double is 9.99989e-321 to six digits), else six digits
+    let shortest = format!("{x:e}");
+    let digits = shortest
+        .split_once('e')
+        .map_or(0, |(m, _)| m.chars().filter(char::is_ascii_digit).count());
+    if digits <= 6 {
+        return shortest;
+    }
     let s = format!("{x:.5e}");
     match s.split_once('e') {
         Some((m, e)) => {
@@ -73,7 +82,7 @@ mod tests {
             (f64::NAN, "NaN"),
             (f64::INFINITY, "inf"),
             (f64::NEG_INFINITY, "-inf"),
-            (3.14159265, "3.14159"),
+            (1.234_567_89, "1.23457"),
         ];
         for (x, want) in cases {
             assert_eq!(short(x), want, "{x:e}");

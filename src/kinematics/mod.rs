@@ -9,6 +9,7 @@ mod jacobian;
 mod rig;
 pub mod so3;
 
+use crate::io::numbers::{short, short_all};
 pub use fk::{
     forward_kinematics, forward_kinematics_frames, joint_motion, joint_values, local_transform,
     local_transform_at, FkCache,
@@ -33,9 +34,9 @@ pub enum KinematicsError {
     NonFinite { joint: String, what: &'static str },
     #[error("joint '{0}' has a zero scale")]
     ZeroScale(String),
-    #[error("joint '{joint}' has an unusable axis {axis:?}")]
+    #[error("joint '{joint}' has an unusable axis [{}]", short_all(.axis, ", "))]
     BadAxis { joint: String, axis: [f64; 3] },
-    #[error("bad limits [{lo}, {hi}]")]
+    #[error("bad limits [{}, {}]", short(*.lo), short(*.hi))]
     BadLimits { lo: f64, hi: f64 },
     #[error("no joint '{0}'")]
     NoSuchJoint(String),
@@ -45,4 +46,26 @@ pub enum KinematicsError {
     BadMimic { joint: String, reason: String },
     #[error("pose entry {0} is not finite")]
     NonFinitePose(usize),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::KinematicsError;
+
+    #[test]
+    fn numbers_in_errors_are_short() {
+        let e = KinematicsError::BadLimits {
+            lo: 0.1 + 0.2,
+            hi: 1e-320,
+        };
+        assert_eq!(e.to_string(), "bad limits [0.3, 1e-320]");
+        let e = KinematicsError::BadAxis {
+            joint: "j".into(),
+            axis: [1e-320, 0.0, f64::NAN],
+        };
+        assert_eq!(
+            e.to_string(),
+            "joint 'j' has an unusable axis [1e-320, 0, NaN]"
+        );
+    }
 }

@@ -6,6 +6,7 @@ use serde_json::Value;
 
 use super::error::quoted;
 use super::json::kind_name;
+use crate::io::numbers::{short, short_all};
 use crate::kinematics::{BallLimits, JointKind, Limits, Trs};
 
 /// Whether a node's `extras` has an `ik` key.
@@ -242,7 +243,10 @@ pub(super) fn parse_ik(
         let v = DVec3::from_array(out);
         let len = v.length();
         if !len.is_finite() || len <= 1e-12 {
-            return Err(e(format!("{key} {out:?} has zero (or non-finite) length")));
+            return Err(e(format!(
+                "{key} [{}] has zero (or non-finite) length",
+                short_all(&out, ", ")
+            )));
         }
         Ok(Some(v.normalize()))
     };
@@ -261,7 +265,7 @@ pub(super) fn parse_ik(
         };
         Limits::new(lo, hi)
             .map(Some)
-            .map_err(|_| e(format!("{key} [{lo}, {hi}] has lo > hi")))
+            .map_err(|_| e(format!("{key} [{}, {}] has lo > hi", short(lo), short(hi))))
     };
     let kind = match joint {
         "revolute" | "pin" | "prismatic" | "prism" => {

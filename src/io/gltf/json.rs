@@ -6,6 +6,7 @@ use std::collections::HashSet;
 use serde_json::{Map, Value};
 
 use super::error::{bad, labelled, plural, LoadErrorKind, R};
+use crate::io::numbers::short;
 
 pub(super) fn parse_json(json: &[u8], warnings: &mut Vec<String>) -> R<Value> {
     if json.starts_with(&[0xEF, 0xBB, 0xBF]) {
@@ -212,8 +213,9 @@ impl<'v> Obj<'v> {
             })?;
             if !f.is_finite() || f.abs() > f64::from(f32::MAX) {
                 return Err(bad(format!(
-                    "{}: {key}[{k}] = {f:e} is not a finite float32 value",
-                    self.what
+                    "{}: {key}[{k}] = {} is not a finite float32 value",
+                    self.what,
+                    short(f)
                 )));
             }
             out[k] = f;

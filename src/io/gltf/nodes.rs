@@ -7,6 +7,7 @@ use serde_json::Value;
 use super::error::{bad, R};
 use super::json::{check_name, Obj};
 use super::parsed::Parsed;
+use crate::io::numbers::{short, short_all};
 use crate::kinematics::Trs;
 
 /// A node: its references, its children and its rest transform.
@@ -217,7 +218,8 @@ fn node_transform(o: &Obj<'_>) -> R<Trs> {
             let len = q.length();
             if (len - 1.0).abs() > UNIT_TOLERANCE {
                 return Err(bad(format!(
-                    "{what}: rotation is not a unit quaternion (length {len})"
+                    "{what}: rotation is not a unit quaternion (length {})",
+                    short(len)
                 )));
             }
             q / len
@@ -235,8 +237,8 @@ fn node_transform(o: &Obj<'_>) -> R<Trs> {
 fn decompose_matrix(m: &[f64; 16]) -> Result<Trs, String> {
     if m[3].abs() > 1e-6 || m[7].abs() > 1e-6 || m[11].abs() > 1e-6 || (m[15] - 1.0).abs() > 1e-6 {
         return Err(format!(
-            "is not affine (last row [{}, {}, {}, {}])",
-            m[3], m[7], m[11], m[15]
+            "is not affine (last row [{}])",
+            short_all(&[m[3], m[7], m[11], m[15]], ", ")
         ));
     }
     let c = [

@@ -11,6 +11,7 @@ use super::extras::{has_ik, parse_ik, parse_ik_mimic, parse_ik_rest, MimicSpec};
 use super::parsed::Parsed;
 use super::{RigFile, Skin};
 use crate::ik::Hints;
+use crate::io::numbers::short_all;
 use crate::kinematics::{BallLimits, Joint, JointKind, Mimic, Motion, Rig, Trs};
 
 impl Parsed<'_> {
@@ -37,8 +38,8 @@ impl Parsed<'_> {
             let all_zero = cols.iter().all(|&v| v == 0.0);
             if !affine && !all_zero {
                 return Err(bad(format!(
-                    "{ctx}: matrix {j} is not affine (last row [{}, {}, {}, {}])",
-                    cols[3], cols[7], cols[11], cols[15]
+                    "{ctx}: matrix {j} is not affine (last row [{}])",
+                    short_all(&[cols[3], cols[7], cols[11], cols[15]], ", ")
                 )));
             }
             out.push(DMat4::from_cols_array(&cols));
