@@ -187,6 +187,14 @@ fn check_asset(root: &Map<String, Value>, warnings: &mut Vec<String>) -> R<()> {
     Ok(())
 }
 
+/// The extensions this loader implements, the only ones a file may list in
+/// `extensionsRequired`: VRM 0.x's `VRM` and VRM 1.0's `VRMC_vrm` (their humanoid bones name the
+/// default goals' roles, see [`super::hints`]). Nothing else is read — not `KHR_materials_*`,
+/// `KHR_texture_transform`, `KHR_mesh_quantization` (a mesh's positions and normals are read as
+/// float only), Draco or meshopt compression — so a file that requires any other extension is
+/// refused, as the glTF specification asks of a loader that does not support one.
+pub const IMPLEMENTED_EXTENSIONS: [&str; 2] = ["VRM", "VRMC_vrm"];
+
 fn check_extensions(root: &Map<String, Value>, warnings: &mut Vec<String>) -> R<()> {
     for key in ["extensionsUsed", "extensionsRequired"] {
         match root.get(key) {
@@ -194,11 +202,26 @@ fn check_extensions(root: &Map<String, Value>, warnings: &mut Vec<String>) -> R<
             Some(Value::Array(a))
                 if key == "extensionsRequired" && a.iter().all(Value::is_string) =>
             {
-                let names: Vec<&str> = a.iter().filter_map(Value::as_str).collect();
-                warnings.push(format!(
-                    "required extensions ignored by the rig loader: {}",
-                    names.join(", ")
-                ));
+                let mut seen = std::collections::HashSet::new();
+                let missing: Vec<&str> = a
+                    .iter()
+                    .filter_map(Value::as_str)
+                    .filter(|n| !IMPLEMENTED_EXTENSIONS.contains(n) && seen.insert(*n))
+                    .collect();
+                if !missing.is_empty() {
+                    let names: Vec<String> = missing.iter().map(|n| quoted(n)).collect();
+                    return Err(bad(format!(
+                        "extensionsRequired names {} {}, which this loader does not implement \
+                         (a required extension cannot be ignored; implemented: {})",
+                        if names.len() == 1 {
+                            "extension"
+                        } else {
+                            "extensions"
+                        },
+                        names.join(", "),
+                        IMPLEMENTED_EXTENSIONS.join(", ")
+                    )));
+                }
             }
             Some(Value::Array(a)) if a.iter().all(Value::is_string) => {}
             Some(_) => warnings.push(format!("{key} is not an array of strings; ignored")),
@@ -209,7 +232,7 @@ fn check_extensions(root: &Map<String, Value>, warnings: &mut Vec<String>) -> R<
 
 #[cfg(test)]
 mod tests {
-    use super::super::test_util::err;
+    use super::super::test_util::{err, load};
 
     #[test]
     fn structural_errors_name_objects() {
@@ -253,12 +276,80 @@ mod tests {
                 r#"{"asset":{"version":"2.0"},"buffers":[{"byteLength":4,"uri":"x.bin"}]}"#,
                 "without a base folder",
             ),
+            (
+                r#"{"asset":{"version":"2.0"},"extensionsUsed":["EXT_unknown_thing"],"extensionsRequired":["EXT_unknown_thing"],"nodes":[{"name":"a"}]}"#,
+                "extensionsRequired names extension 'EXT_unknown_thing', which this loader does not implement",
+            ),
+            (
+                r#"{"asset":{"version":"2.0"},"extensionsRequired":["VRM","KHR_mesh_quantization","KHR_texture_transform"],"nodes":[{"name":"a"}]}"#,
+                "extensions 'KHR_mesh_quantization', 'KHR_texture_transform', which",
+            ),
         ];
         for (json, want) in cases {
             let e = err(json);
             assert!(e.starts_with("test.gltf: "), "{e}");
             assert!(e.contains(want), "{json}: {e} should contain {want}");
             assert!(!e.contains('\n'));
+        }
+    }
+
+    #[test]
+    fn required_extensions_that_are_implemented_load() {
+        for ext in super::IMPLEMENTED_EXTENSIONS {
+            let json = format!(
+                r#"{{"asset":{{"version":"2.0"}},"extensionsUsed":["{ext}"],"extensionsRequired":["{ext}"],"nodes":[{{"name":"a"}}]}}"#
+            );
+            let rf = load(&json).unwrap_or_else(|e| panic!("{ext}: {e}"));
+            assert_eq!(rf.rig.len(), 1);
+        }
+        // used but not required: a warning-free load, whatever the extension
+        let rf = load(
+            r#"{"asset":{"version":"2.0"},"extensionsUsed":["EXT_unknown_thing"],"nodes":[{"name":"a"}]}"#,
+        )
+        .expect("loads");
+        assert!(rf.warnings.is_empty(), "{:?}", rf.warnings);
+    }
+
+    /// Numbers in messages have at most six significant digits, however many the file wrote
+    /// (`1e-320` would otherwise print as 320 digits, `0.1 + 0.2` as 17).
+    #[test]
+    fn numbers_in_messages_are_short() {
+        let pin = |extra: &str| {
+            format!(
+                r#"{{"asset":{{"version":"2.0"}},"nodes":[{{"name":"j","extras":{{"ik":{{"joint":"revolute",{extra}}}}}}}]}}"#
+            )
+        };
+        let cases = [
+            (
+                r#"{"asset":{"version":"2.0"},"nodes":[{"name":"t","translation":[1.2345678901234567e39,0,0]}]}"#.to_string(),
+                "translation[0] = 1.23457e39 is not a finite float32 value",
+            ),
+            (
+                r#"{"asset":{"version":"2.0"},"nodes":[{"name":"r","rotation":[0.30000000000000004,0,0,0.1]}]}"#.to_string(),
+                "rotation is not a unit quaternion (length 0.316228)",
+            ),
+            (
+                r#"{"asset":{"version":"2.0"},"nodes":[{"name":"m","matrix":[1,0,0,0.30000000000000004,0,1,0,0,0,0,1,0,0,0,0,1]}]}"#.to_string(),
+                "is not affine (last row [0.3, 0, 0, 1])",
+            ),
+            (
+                pin(r#""axis":[0,0,1],"limits":[0.30000000000000004,1e-320]"#),
+                "limits [0.3, 1e-320] has lo > hi",
+            ),
+            (
+                pin(r#""axis":[1e-320,0,0.30000000000000004e-300]"#),
+                "axis [1e-320, 0, 3e-301] has zero (or non-finite) length",
+            ),
+        ];
+        for (json, want) in cases {
+            let e = err(&json);
+            assert!(e.contains(want), "{json}: {e} should contain {want}");
+            let longest_digits = e
+                .split(|c: char| !c.is_ascii_digit())
+                .map(str::len)
+                .max()
+                .unwrap_or(0);
+            assert!(longest_digits <= 6, "{e}");
         }
     }
 }
