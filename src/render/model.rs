@@ -232,17 +232,44 @@ pub fn decode_image(bytes: &[u8]) -> Result<RgbaImage, String> {
         })
 }
 
+/// The most bytes decoding one image may take: its RGBA pixels at the largest side, plus the
+/// decoder's own buffers.
+const MAX_DECODE_BYTES: u64 =
+    3 * (files::MAX_IMAGE_SIDE as u64) * (files::MAX_IMAGE_SIDE as u64) * 4;
+
+/// Why a `w` × `h` image is too large to decode, naming the side(s) over the limit and the
+/// limit; `None` when both sides are within it.
+fn over_the_side_limit(w: u32, h: u32) -> Option<String> {
+    let side = files::MAX_IMAGE_SIDE;
+    let over = match (w > side, h > side) {
+        (false, false) => return None,
+        (true, false) => format!("{w} px wide"),
+        (false, true) => format!("{h} px high"),
+        (true, true) => format!("{w} px wide and {h} px high"),
+    };
+    Some(format!(
+        "{w} × {h} pixels, {over}: the limit is {side} px per side (width and height each)"
+    ))
+}
+
 fn decode_unguarded(bytes: &[u8]) -> Result<RgbaImage, String> {
     let side = files::MAX_IMAGE_SIDE;
-    let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
-        .with_guessed_format()
-        .map_err(|e| e.to_string())?;
+    let reader = || {
+        image::ImageReader::new(std::io::Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|e| e.to_string())
+    };
+    // the header's dimensions first, so that a side over the limit is said as such (a header
+    // that cannot be read is the decoder's error below)
+    let dims = reader()?.into_dimensions().ok();
+    if let Some(why) = dims.and_then(|(w, h)| over_the_side_limit(w, h)) {
+        return Err(why);
+    }
     let mut limits = image::Limits::default();
     limits.max_image_width = Some(side);
     limits.max_image_height = Some(side);
-    // the decoded RGBA pixels, plus the decoder's own buffers
-    limits.max_alloc = Some(3 * u64::from(side) * u64::from(side) * 4);
-    let mut reader = reader;
+    limits.max_alloc = Some(MAX_DECODE_BYTES);
+    let mut reader = reader()?;
     reader.limits(limits);
     match reader.decode() {
         Ok(i) => {
@@ -266,7 +293,10 @@ fn decode_unguarded(bytes: &[u8]) -> Result<RgbaImage, String> {
             ))
         }
         Err(image::ImageError::Limits(_)) => Err(format!(
-            "larger than {side} × {side} pixels, the most a texture may have here"
+            "{}decoding it needs more memory than the limit, {} per image (and at most {side} px \
+             per side)",
+            dims.map_or(String::new(), |(w, h)| format!("{w} × {h} pixels: ")),
+            files::human_bytes(MAX_DECODE_BYTES)
         )),
         Err(e) => Err(e.to_string()),
     }
@@ -596,7 +626,33 @@ mod decode_tests {
             (3, 2)
         );
         let e = decode_image(&png(files::MAX_IMAGE_SIDE + 1, 1)).expect_err("too wide");
-        assert!(e.contains("8192"), "{e}");
+        assert_eq!(
+            e,
+            "8193 × 1 pixels, 8193 px wide: the limit is 8192 px per side (width and height each)"
+        );
         assert!(decode_image(b"not an image").is_err());
+    }
+
+    /// The message says which side is over the limit and what the limit is (not "larger than
+    /// 8192 × 8192" for an image of 1 × 100 000).
+    #[test]
+    fn the_size_limit_message_names_the_side_and_the_limit() {
+        let e = decode_image(&png(1, 100_000)).expect_err("too high");
+        assert_eq!(
+            e,
+            "1 × 100000 pixels, 100000 px high: the limit is 8192 px per side (width and height \
+             each)"
+        );
+        assert!(!e.contains("8192 × 8192"), "{e}");
+        assert_eq!(
+            over_the_side_limit(9000, 10_000).as_deref(),
+            Some(
+                "9000 × 10000 pixels, 9000 px wide and 10000 px high: the limit is 8192 px per \
+                 side (width and height each)"
+            )
+        );
+        assert_eq!(over_the_side_limit(8192, 8192), None);
+        let side = decode_image(&png(files::MAX_IMAGE_SIDE, 1)).expect("at the limit");
+        assert_eq!(side.dimensions(), (MAX_TEXTURE_SIDE, 1));
     }
 }
