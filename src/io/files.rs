@@ -106,7 +106,7 @@ impl FileError {
 }
 
 /// An I/O error's reason without Rust's `(os error N)` suffix.
-fn io_reason(e: &std::io::Error) -> String {
+pub(crate) fn io_reason(e: &std::io::Error) -> String {
     let s = e.to_string();
     match s.find(" (os error") {
         Some(i) => s[..i].to_string(),

@@ -8,5 +8,6 @@ pub mod files;
 pub mod gltf;
 pub mod numbers;
 pub mod urdf;
+pub mod xml;
 
 pub use gltf::{load_rig, load_rig_allowing, load_rig_from_slice, LoadError, RigFile, Skin};

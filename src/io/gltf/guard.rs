@@ -3,7 +3,29 @@
 //! the meshes, the clips, a sampled pose — goes through [`contain`], so that a panic there costs
 //! the file that part, never the process.
 
+use std::cell::Cell;
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::Once;
+
+thread_local! {
+    /// How many [`contain`] calls are running on this thread: their panics are expected and
+    /// handled, so the panic hook stays silent for them.
+    static CONTAINED: Cell<u32> = const { Cell::new(0) };
+}
+
+/// Wraps the panic hook once so that a contained panic prints nothing (the caller turns it into
+/// an error or a warning of its own); every other panic reaches the hook as before.
+fn quiet_contained_panics() {
+    static HOOK: Once = Once::new();
+    HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if CONTAINED.with(Cell::get) == 0 {
+                previous(info);
+            }
+        }));
+    });
+}
 
 /// A panic of the `gltf` crate caught by the module's guard, with its message.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -12,7 +34,11 @@ pub struct Panicked(pub String);
 
 /// Runs `f`, turning a panic in it into [`Panicked`].
 pub(crate) fn contain<T>(f: impl FnOnce() -> T) -> Result<T, Panicked> {
-    catch_unwind(AssertUnwindSafe(f)).map_err(|payload| {
+    quiet_contained_panics();
+    CONTAINED.with(|c| c.set(c.get() + 1));
+    let result = catch_unwind(AssertUnwindSafe(f));
+    CONTAINED.with(|c| c.set(c.get() - 1));
+    result.map_err(|payload| {
         Panicked(
             payload
                 .downcast_ref::<&str>()

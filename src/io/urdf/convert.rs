@@ -6,11 +6,11 @@ use std::path::{Path, PathBuf};
 
 use glam::{DAffine3, DQuat, DVec3, EulerRot};
 use serde_json::{json, Map, Value};
-use urdf_rs::{Geometry, JointType};
 
 use super::meshes::{self, TriMesh};
-use super::packages::{split_package_uri, Packages};
-use super::parse::{one_dof, type_name, Tree};
+use super::model::{self, Geometry, JointType};
+use super::packages::{resolve_in, split_package_uri, Packages};
+use super::parse::{type_name, Tree};
 use crate::io::files::{FileRef, Folders};
 
 /// The colour of collision shapes (the renderer tints and blends them).
@@ -35,13 +35,17 @@ pub(super) struct Built {
 }
 
 /// `origin` (xyz, rpy) as a transform: R = Rz(yaw)·Ry(pitch)·Rx(roll).
-pub(super) fn pose(p: &urdf_rs::Pose) -> (DVec3, DQuat) {
-    let [r, pi, y] = p.rpy.0;
+pub(super) fn pose(p: &model::Pose) -> (DVec3, DQuat) {
+    let [r, pi, y] = p.rpy;
     (
-        DVec3::from_array(p.xyz.0),
+        DVec3::from_array(p.xyz),
         DQuat::from_euler(EulerRot::ZYX, y, pi, r).normalize(),
     )
 }
+
+/// The most triangles a robot's mesh files make in all (each use of a file counted). With
+/// [`meshes::MAX_FILE_TRIANGLES`] it bounds the memory of a robot's meshes.
+pub(super) const MAX_ROBOT_TRIANGLES: u64 = 2_000_000;
 
 /// Where mesh references lead: the URDF's folder, the package roots, the allowed folders.
 pub(super) struct MeshFiles {
@@ -50,6 +54,8 @@ pub(super) struct MeshFiles {
     pub packages: Packages,
     folders: Folders,
     known_roots: usize,
+    /// Triangles of the meshes drawn so far (a mesh used twice counts twice).
+    triangles: u64,
     cache: HashMap<PathBuf, Result<Vec<TriMesh>, String>>,
 }
 
@@ -63,12 +69,13 @@ impl MeshFiles {
             allowed,
             packages,
             known_roots: 0,
+            triangles: 0,
             cache: HashMap::new(),
         }
     }
 
     fn resolve(&mut self, filename: &str) -> Result<PathBuf, String> {
-        let reference = match split_package_uri(filename) {
+        match split_package_uri(filename) {
             Some((pkg, rest)) => {
                 let root = self.packages.find(pkg).ok_or_else(|| {
                     format!(
@@ -84,21 +91,31 @@ impl MeshFiles {
                     all.extend(self.packages.found().cloned());
                     self.folders = Folders::new(&self.urdf_dir, &all);
                 }
-                root.join(rest).display().to_string()
+                resolve_in(&root, rest)
             }
-            None => filename.to_string(),
-        };
-        self.folders.resolve(&reference)
+            None => self.folders.resolve(filename),
+        }
     }
 
     fn load(&mut self, filename: &str, inputs: &mut Vec<FileRef>) -> Result<Vec<TriMesh>, String> {
         let real = self.resolve(filename)?;
-        if let Some(r) = self.cache.get(&real) {
-            return r.clone();
+        let r = match self.cache.get(&real) {
+            Some(r) => r.clone(),
+            None => {
+                let r = meshes::load_file(&real, &self.folders, inputs);
+                self.cache.insert(real, r.clone());
+                r
+            }
+        }?;
+        let triangles: u64 = r.iter().map(|m| m.indices.len() as u64 / 3).sum();
+        if self.triangles + triangles > MAX_ROBOT_TRIANGLES {
+            return Err(format!(
+                "the robot's meshes would make more than {MAX_ROBOT_TRIANGLES} triangles with \
+                 this one's {triangles}"
+            ));
         }
-        let r = meshes::load_file(&real, &self.folders, inputs);
-        self.cache.insert(real, r.clone());
-        r
+        self.triangles += triangles;
+        Ok(r)
     }
 }
 
@@ -206,7 +223,7 @@ pub(super) fn build(tree: &Tree, files: &mut MeshFiles, mimic: bool) -> Built {
             }
             Item::Joint(k, parent) => {
                 let me = b.joint(k, parent);
-                let child = &tree.robot.joints[k].child.link;
+                let child = &tree.robot.joints[k].child;
                 stack.push(Item::Link(tree.link_index[child], Some(me)));
             }
         }
@@ -218,7 +235,7 @@ pub(super) fn build(tree: &Tree, files: &mut MeshFiles, mimic: bool) -> Built {
 /// `joint_nodes` and `link_nodes`, and gives each planar joint's node names by joint index (its
 /// two prisms, then its pin). Joints keep their URDF names (they name the DOFs, as ROS tools and
 /// Pinocchio do); a link named like a joint gets a suffix.
-fn plan_names(robot: &urdf_rs::Robot, out: &mut Built) -> HashMap<usize, [String; 3]> {
+fn plan_names(robot: &model::Robot, out: &mut Built) -> HashMap<usize, [String; 3]> {
     let mut taken: HashSet<String> = robot.joints.iter().map(|j| j.name.clone()).collect();
     let mut planar_names: HashMap<usize, [String; 3]> = HashMap::new();
     for (k, j) in robot.joints.iter().enumerate() {
@@ -323,8 +340,9 @@ impl Builder<'_> {
         let robot = &self.tree.robot;
         let j = &robot.joints[k];
         let (t, r) = pose(&j.origin);
-        let axis = DVec3::from_array(j.axis.xyz.0).normalize();
-        let (ik, urdf) = joint_extras(robot, j, axis, &self.out.joint_nodes, self.mimic);
+        let axis = unit_axis(j.axis);
+        let driver = self.tree.drivers[k].map(|(l, m, o)| (robot.joints[l].name.clone(), m, o));
+        let (ik, urdf) = joint_extras(j, driver, axis, &self.out.joint_nodes, self.mimic);
         let mut parent = Some(parent);
         let planar = self.planar_names.get(&k);
         if let Some([x, y, _]) = planar {
@@ -381,14 +399,14 @@ impl Builder<'_> {
 /// `extras.urdf` (its URDF type, velocity and effort, and its mimic coupling) for joint `j`
 /// with unit `axis`; `joint_nodes` names the mimic leader's node.
 fn joint_extras(
-    robot: &urdf_rs::Robot,
-    j: &urdf_rs::Joint,
+    j: &model::Joint,
+    driver: Option<(String, f64, f64)>,
     axis: DVec3,
     joint_nodes: &HashMap<String, String>,
     mimic: bool,
 ) -> (Value, Map<String, Value>) {
     let mut urdf = Map::new();
-    urdf.insert("type".into(), json!(type_name(&j.joint_type)));
+    urdf.insert("type".into(), json!(type_name(j.joint_type)));
     if j.limit.velocity.is_finite() && j.limit.velocity != 0.0 {
         urdf.insert("velocity".into(), json!(j.limit.velocity));
     }
@@ -396,7 +414,7 @@ fn joint_extras(
         urdf.insert("effort".into(), json!(j.limit.effort));
     }
     let mut ik = ik_joint(j, axis);
-    if let Some((leader, multiplier, offset)) = driver(robot, j) {
+    if let Some((leader, multiplier, offset)) = driver {
         let mm = json!({
             "joint": joint_nodes[&leader],
             "multiplier": multiplier,
@@ -413,7 +431,7 @@ fn joint_extras(
 /// Joint `j`'s `extras.ik` without mimic: revolute (continuous and a planar joint's pin too)
 /// or prismatic about unit `axis`, with its limits where both are finite; free (floating) or
 /// fixed.
-fn ik_joint(j: &urdf_rs::Joint, axis: DVec3) -> Value {
+fn ik_joint(j: &model::Joint, axis: DVec3) -> Value {
     let limits = (j.limit.lower.is_finite() && j.limit.upper.is_finite())
         .then_some([j.limit.lower, j.limit.upper]);
     match j.joint_type {
@@ -434,7 +452,7 @@ fn ik_joint(j: &urdf_rs::Joint, axis: DVec3) -> Value {
         }
         JointType::Floating => json!({"joint": "free"}),
         JointType::Planar => json!({"joint": "revolute", "axis": axis.to_array()}),
-        _ => json!({"joint": "fixed"}),
+        JointType::Fixed => json!({"joint": "fixed"}),
     }
 }
 
@@ -443,7 +461,7 @@ fn ik_joint(j: &urdf_rs::Joint, axis: DVec3) -> Value {
 /// node the pin goes under.
 fn planar_prisms(
     nodes: &mut Nodes,
-    j: &urdf_rs::Joint,
+    j: &model::Joint,
     names: [&String; 2],
     axis: DVec3,
     (t, r): (DVec3, DQuat),
@@ -468,41 +486,20 @@ fn planar_prisms(
     parent
 }
 
-/// The joint that drives follower `j` and the coupling to it, `(leader, multiplier, offset)`:
-/// its mimic leader, or where that leader mimics another, the joint at the end of the chain,
-/// the couplings composed (`a·(b·x + c) + d`). `None` when `j` mimics nothing (or does not
-/// move). [`super::parse`] has refused loops and missing leaders.
-fn driver(robot: &urdf_rs::Robot, j: &urdf_rs::Joint) -> Option<(String, f64, f64)> {
-    let m = j.mimic.as_ref().filter(|_| one_dof(&j.joint_type))?;
-    let (mut leader, mut k, mut o) = (
-        m.joint.clone(),
-        m.multiplier.unwrap_or(1.0),
-        m.offset.unwrap_or(0.0),
-    );
-    for _ in 0..robot.joints.len() {
-        let Some(next) = robot
-            .joints
-            .iter()
-            .find(|l| l.name == leader)
-            .and_then(|l| l.mimic.as_ref().filter(|_| one_dof(&l.joint_type)))
-        else {
-            break;
-        };
-        // x_j = k·x_leader + o, x_leader = k2·x_next + o2
-        let (k2, o2) = (next.multiplier.unwrap_or(1.0), next.offset.unwrap_or(0.0));
-        o += k * o2;
-        k *= k2;
-        leader = next.joint.clone();
-    }
-    Some((leader, k, o))
+/// `a` (not zero: [`super::parse`] refused that) scaled to unit length, robust to tiny and huge
+/// components.
+fn unit_axis(a: [f64; 3]) -> DVec3 {
+    let v = DVec3::from_array(a);
+    let big = v.abs().max_element();
+    (v / big).normalize()
 }
 
 /// The glTF primitives of a link's visuals and collision shapes (in the link's frame), each
 /// with its material; collision ones are marked `extras.urdf.collision` (the renderer draws them
 /// translucent, on request).
 fn link_primitives(
-    link: &urdf_rs::Link,
-    robot: &urdf_rs::Robot,
+    link: &model::Link,
+    robot: &model::Robot,
     files: &mut MeshFiles,
     out: &mut Built,
     w: &mut Writer,
@@ -511,12 +508,12 @@ fn link_primitives(
     let mut prims = Vec::new();
     for (vi, visual) in link.visual.iter().enumerate() {
         let urdf_color = visual.material.as_ref().and_then(|mat| {
-            mat.color.as_ref().map(|c| c.rgba.0).or_else(|| {
+            mat.color.or_else(|| {
                 robot
                     .materials
                     .iter()
                     .find(|g| !mat.name.is_empty() && g.name == mat.name)
-                    .and_then(|g| g.color.as_ref().map(|c| c.rgba.0))
+                    .and_then(|g| g.color)
             })
         });
         let shape = Shape {
@@ -545,7 +542,7 @@ fn link_primitives(
 struct Shape<'a> {
     /// How messages name it.
     what: String,
-    origin: &'a urdf_rs::Pose,
+    origin: &'a model::Pose,
     geometry: &'a Geometry,
     /// The URDF material's colour (visuals only).
     color: Option<[f64; 4]>,
@@ -565,13 +562,13 @@ fn shape_primitives(
     let mut scale = DVec3::ONE;
     let what = &shape.what;
     let parts: Vec<TriMesh> = match shape.geometry {
-        Geometry::Box { size } => vec![meshes::cuboid(size.0)],
+        Geometry::Box { size } => vec![meshes::cuboid(*size)],
         Geometry::Cylinder { radius, length } => vec![meshes::cylinder(*radius, *length)],
         Geometry::Sphere { radius } => vec![meshes::capsule(*radius, 0.0)],
         Geometry::Capsule { radius, length } => vec![meshes::capsule(*radius, *length)],
         Geometry::Mesh { filename, scale: s } => {
             if let Some(s) = s {
-                scale = DVec3::from_array(s.0);
+                scale = DVec3::from_array(*s);
             }
             match files.load(filename, &mut out.inputs) {
                 Ok(m) => {
@@ -635,9 +632,9 @@ mod tests {
 
     #[test]
     fn rpy_is_fixed_axis_roll_pitch_yaw() {
-        let p = urdf_rs::Pose {
-            xyz: urdf_rs::Vec3([1.0, 2.0, 3.0]),
-            rpy: urdf_rs::Vec3([0.3, -0.4, 1.1]),
+        let p = model::Pose {
+            xyz: [1.0, 2.0, 3.0],
+            rpy: [0.3, -0.4, 1.1],
         };
         let (t, q) = pose(&p);
         assert_eq!(t, DVec3::new(1.0, 2.0, 3.0));

@@ -201,10 +201,20 @@ pub(super) fn load_file(
             ext.escape_debug()
         ));
     }
+    if ext == "dae" {
+        crate::io::xml::check_depth(&bytes)?;
+    }
+    let triangles = triangle_bound(&ext, &bytes)?;
+    if triangles > MAX_FILE_TRIANGLES {
+        return Err(format!(
+            "it makes up to {triangles} triangles; a mesh file may make at most \
+             {MAX_FILE_TRIANGLES}"
+        ));
+    }
     let loader = mesh_loader::Loader::default();
     let scene =
         crate::io::gltf::contain(|| loader.load_from_slice_with_reader(&bytes, real, reader))
-            .map_err(|p| format!("the mesh reader failed on it ({p})"))?
+            .map_err(|_| "the mesh reader could not read it (malformed data)".to_string())?
             .map_err(|e| format!("cannot read the mesh: {}", one_line(&e.to_string())))?;
     inputs.extend(side_inputs);
     let up = if ext == "dae" {
@@ -245,6 +255,113 @@ pub(super) fn load_file(
         out.push(m);
     }
     Ok(out)
+}
+
+/// The most triangles one mesh file may make (its faces triangulated). With
+/// [`super::convert::MAX_ROBOT_TRIANGLES`] it bounds the memory a robot's meshes take.
+pub(super) const MAX_FILE_TRIANGLES: u64 = 1_000_000;
+
+/// An upper bound on the triangles the mesh file `bytes` (of format `ext`) makes once its faces
+/// are triangulated, counted in one pass before the mesh reader allocates anything: binary STL
+/// by its size, ASCII STL by its vertices, OBJ by the corners of its `f` statements (continued
+/// lines included), COLLADA by the indices of its primitives over their inputs.
+pub(super) fn triangle_bound(ext: &str, bytes: &[u8]) -> Result<u64, String> {
+    Ok(match ext {
+        "stl" => {
+            let ascii = bytes.len() >= 5 && bytes[..5].eq_ignore_ascii_case(b"solid");
+            if ascii && !binary_stl_named_solid(bytes) {
+                count(bytes, b"vertex") / 3
+            } else {
+                (bytes.len().saturating_sub(84) / 50) as u64
+            }
+        }
+        "obj" => obj_triangles(bytes),
+        "dae" => collada_triangles(bytes)?,
+        _ => 0,
+    })
+}
+
+/// How many times `pat` occurs in `bytes`.
+fn count(bytes: &[u8], pat: &[u8]) -> u64 {
+    bytes.windows(pat.len()).filter(|w| *w == pat).count() as u64
+}
+
+/// Triangles of an OBJ's faces: an `f` statement of n corners (over lines joined by a trailing
+/// backslash) makes n − 2.
+fn obj_triangles(bytes: &[u8]) -> u64 {
+    let mut total = 0u64;
+    let mut corners = 0u64;
+    let mut in_face = false;
+    for line in bytes.split(|&b| b == b'\n') {
+        let line = line.strip_suffix(b"\r").unwrap_or(line);
+        let continued = line.ends_with(b"\\");
+        let body = if continued {
+            &line[..line.len() - 1]
+        } else {
+            line
+        };
+        if !in_face {
+            let t = body.trim_ascii_start();
+            if t.len() > 1 && t[0] == b'f' && t[1].is_ascii_whitespace() {
+                in_face = true;
+                corners = 0;
+                corners += t[1..]
+                    .split(|b| b.is_ascii_whitespace())
+                    .filter(|w| !w.is_empty())
+                    .count() as u64;
+            }
+        } else {
+            corners += body
+                .split(|b| b.is_ascii_whitespace())
+                .filter(|w| !w.is_empty())
+                .count() as u64;
+        }
+        if in_face && !continued {
+            total += corners.saturating_sub(2);
+            in_face = false;
+        }
+    }
+    if in_face {
+        total += corners.saturating_sub(2);
+    }
+    total
+}
+
+/// Triangles of a COLLADA document's primitives: each `<p>`'s indices over the inputs of its
+/// primitive (a polygon of n corners makes n − 2 triangles, so this bounds them all).
+fn collada_triangles(bytes: &[u8]) -> Result<u64, String> {
+    let text =
+        std::str::from_utf8(bytes).map_err(|_| "a COLLADA file that is not UTF-8".to_string())?;
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let Ok(doc) = roxmltree::Document::parse_with_options(
+        text,
+        roxmltree::ParsingOptions {
+            allow_dtd: true,
+            ..Default::default()
+        },
+    ) else {
+        // the mesh reader tells what is wrong with it
+        return Ok(0);
+    };
+    let mut total = 0u64;
+    for prim in doc.descendants().filter(|n| {
+        matches!(
+            n.tag_name().name(),
+            "triangles" | "polylist" | "polygons" | "trifans" | "tristrips"
+        )
+    }) {
+        let inputs = prim
+            .children()
+            .filter(|c| c.has_tag_name("input"))
+            .filter_map(|c| c.attribute("offset")?.trim().parse::<u64>().ok())
+            .max()
+            .map_or(1, |m| m + 1);
+        for p in prim.children().filter(|c| c.has_tag_name("p")) {
+            let n = p.text().map_or(0, |t| t.split_ascii_whitespace().count()) as u64;
+            total += n / inputs;
+        }
+    }
+    Ok(total)
 }
 
 /// Whether `bytes` are a binary STL (the size the triangle count says) whose header starts with

@@ -40,6 +40,7 @@
 
 mod convert;
 mod meshes;
+mod model;
 pub mod packages;
 mod parse;
 pub mod srdf;
@@ -160,18 +161,32 @@ fn convert_inner(
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let text = std::str::from_utf8(bytes).map_err(|_| "not UTF-8 text: not a URDF".to_string());
     if parse::is_xacro_name(&name) {
         return Err(parse::XACRO.into());
     }
-    let text = text?;
-    let tree = parse::parse(text.strip_prefix('\u{feff}').unwrap_or(text))?;
+    // ROS's parser reads bytes as they are: a file that is not UTF-8 (a Latin-1 comment) is read
+    // as Latin-1, with a warning
+    let mut early_warnings = Vec::new();
+    let text: std::borrow::Cow<str> = match std::str::from_utf8(bytes) {
+        Ok(t) => t.into(),
+        Err(_) => {
+            early_warnings.push("the file is not UTF-8 text; read as Latin-1".to_string());
+            bytes
+                .iter()
+                .map(|&b| char::from(b))
+                .collect::<String>()
+                .into()
+        }
+    };
+    let mut tree = parse::parse(text.strip_prefix('\u{feff}').unwrap_or(&text))?;
+    tree.warnings.splice(0..0, early_warnings);
     let urdf_dir = files::folder_of(path);
     let mut roots = packages::ros_package_path();
     roots.extend(allowed.iter().cloned());
     let pk = packages::Packages::new(&urdf_dir, &roots);
     let mut mesh_files = convert::MeshFiles::new(&urdf_dir, &roots, pk);
     let mut built = convert::build(&tree, &mut mesh_files, options.mimic);
+    built.warnings.splice(0..0, tree.warnings.iter().cloned());
     built.inputs.append(&mut mesh_files.packages.inputs);
     let mut ik = json!({"up": "z", "source": "urdf", "robot": tree.robot.name});
     let mut srdf_path = None;

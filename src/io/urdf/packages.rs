@@ -4,8 +4,16 @@
 //! A package NAME is looked for, in this order:
 //! 1. in each search root — the entries of `ROS_PACKAGE_PATH`, then the folders passed in
 //!    (`--package-path`, `--allow-dir`) — the root itself and its immediate sub-folders: a
-//!    folder named NAME, or one holding a `package.xml` whose `<name>` is NAME;
-//! 2. the URDF's folder and its ancestors, with the same test.
+//!    folder named NAME, or one holding a `package.xml` whose `<name>` is NAME (the user chose
+//!    these folders);
+//! 2. the URDF's folder and its ancestors: one holding a `package.xml` whose `<name>` is NAME
+//!    (ROS's rule), else one named NAME that holds a `package.xml` (a package root whose folder
+//!    is what the URIs name, as an install's `share/NAME/`). An ancestor without a
+//!    `package.xml` (`/tmp`, `/home`) is never a package, whatever its name.
+//!
+//! Once found, `package://NAME/rest` resolves to a file inside that package's folder or not at
+//! all (see [`resolve_in`]): `rest` is relative to the package, and neither `..`, an absolute
+//! path nor a symbolic link takes it out.
 //!
 //! At most [`MAX_FOLDERS_SCANNED`] folders are looked at per search root, so a huge root cannot
 //! stall a load.
@@ -98,10 +106,35 @@ impl Packages {
                 }
             }
         }
-        self.ancestors
-            .clone()
+        let ancestors = self.ancestors.clone();
+        if let Some(a) = ancestors.iter().find(|a| self.package_xml_names(a, name)) {
+            return Some(a.clone());
+        }
+        // a package root named like the package whose package.xml says another name (an
+        // install's `share/NAME/`, or example-robot-data's folder): still a package, unlike a
+        // plain folder that merely has the name
+        ancestors
             .into_iter()
-            .find(|a| self.is_package(a, name))
+            .find(|a| a.file_name().is_some_and(|f| f == name) && self.holds_package_xml(a))
+    }
+
+    /// Whether `dir/package.xml` is a package manifest (any name), remembered as an input.
+    fn holds_package_xml(&mut self, dir: &Path) -> bool {
+        let p = dir.join("package.xml");
+        if !p.is_file() {
+            return false;
+        }
+        let Ok(read) = files::read(&p, files::Kind::Xml) else {
+            return false;
+        };
+        let is = package_name(&read.bytes).is_some();
+        if is && !self.inputs.iter().any(|i| i.id == read.file.id) {
+            self.inputs.push(
+                read.file
+                    .described("a package.xml the URDF's packages are named by"),
+            );
+        }
+        is
     }
 
     fn is_package(&mut self, dir: &Path, name: &str) -> bool {
@@ -117,16 +150,7 @@ impl Packages {
         let Ok(read) = files::read(&p, files::Kind::Xml) else {
             return false;
         };
-        let text = String::from_utf8_lossy(&read.bytes);
-        let Ok(doc) = roxmltree::Document::parse(&text) else {
-            return false;
-        };
-        let is = doc
-            .root_element()
-            .children()
-            .find(|c| c.has_tag_name("name"))
-            .and_then(|c| c.text())
-            .is_some_and(|t| t.trim() == name);
+        let is = package_name(&read.bytes).is_some_and(|n| n == name);
         if is && !self.inputs.iter().any(|i| i.id == read.file.id) {
             self.inputs.push(
                 read.file
@@ -134,6 +158,77 @@ impl Packages {
             );
         }
         is
+    }
+}
+
+/// The package name a `package.xml` gives (its root's `<name>`, trimmed); `None` when the bytes
+/// are no such file (not XML, nested past [`crate::io::xml::MAX_DEPTH`], or no `<name>`).
+pub fn package_name(bytes: &[u8]) -> Option<String> {
+    let text = String::from_utf8_lossy(bytes);
+    crate::io::xml::check_depth(text.as_bytes()).ok()?;
+    let doc = roxmltree::Document::parse(&text).ok()?;
+    let name = doc
+        .root_element()
+        .children()
+        .find(|c| c.has_tag_name("name"))?
+        .text()?
+        .trim()
+        .to_string();
+    Some(name)
+}
+
+/// The file `rest` of the package whose (resolved) folder is `root`: `rest` is read relative to
+/// it (leading slashes dropped, as ROS joins them), and the file it names, its symbolic links
+/// followed, must lie inside `root`. `Err` says why not, without telling what exists outside.
+pub(super) fn resolve_in(root: &Path, rest: &str) -> Result<PathBuf, String> {
+    let shown = rest.escape_debug();
+    let rel = rest.trim_start_matches(['/', '\\']);
+    if rel.is_empty() {
+        return Err("it names the package's folder, not a file".into());
+    }
+    if rel.contains('\0') {
+        return Err(format!("'{shown}' contains a NUL byte"));
+    }
+    let rel_path = Path::new(rel);
+    let outside = || {
+        format!(
+            "'{shown}' leads outside the package's folder {} ('..', absolute paths and \
+             symbolic links may not leave it)",
+            root.display()
+        )
+    };
+    if rel_path.has_root()
+        || rel_path.components().any(|c| {
+            matches!(
+                c,
+                std::path::Component::Prefix(_) | std::path::Component::RootDir
+            )
+        })
+    {
+        return Err(outside());
+    }
+    let candidate = root.join(rel_path);
+    match std::fs::canonicalize(&candidate) {
+        Ok(real) if real.starts_with(root) => Ok(real),
+        Ok(_) => Err(outside()),
+        Err(e) => {
+            // "missing" only where the nearest existing folder is inside the package and the
+            // name is no (broken) link; anything else reads as outside
+            let is_link = std::fs::symlink_metadata(&candidate).is_ok();
+            let folder_inside = candidate
+                .ancestors()
+                .skip(1)
+                .find_map(|a| std::fs::canonicalize(a).ok())
+                .is_some_and(|r| r.starts_with(root));
+            if !is_link && folder_inside {
+                Err(format!(
+                    "cannot read '{shown}' in the package: {}",
+                    files::io_reason(&e)
+                ))
+            } else {
+                Err(outside())
+            }
+        }
     }
 }
 
@@ -183,11 +278,39 @@ mod tests {
         assert!(p.find("by_name").is_some());
         assert!(p.find("nothing").is_none());
         assert!(p.find("..").is_none());
-        // through the URDF's ancestors
+        // through the URDF's ancestors: by package.xml, never by the name of a folder without one
         let mut p = Packages::new(&urdf_dir, &[]);
         assert!(p.find("my_robot").is_some());
-        assert!(p.find("ws").is_some());
+        assert_eq!(
+            p.find("some_folder"),
+            p.find("my_robot"),
+            "a package root by its folder"
+        );
+        assert!(p.find("ws").is_none());
+        assert!(p.find("src").is_none());
         assert!(p.find("by_name").is_none());
+        // inside the package only
+        let root = p.find("my_robot").unwrap();
+        std::fs::write(dir.join("ws/src/some_folder/urdf/a.stl"), "solid a").unwrap();
+        std::fs::write(dir.join("ws/secret.stl"), "solid s").unwrap();
+        assert!(resolve_in(&root, "urdf/a.stl").is_ok());
+        assert!(resolve_in(&root, "/urdf/a.stl").is_ok());
+        assert!(resolve_in(&root, "urdf/../urdf/a.stl").is_ok());
+        for bad in ["../../secret.stl", "urdf/../../../secret.stl"] {
+            let e = resolve_in(&root, bad).unwrap_err();
+            assert!(e.contains("leads outside the package"), "{bad}: {e}");
+        }
+        let e = resolve_in(&root, "urdf/missing.stl").unwrap_err();
+        assert!(e.contains("cannot read"), "{e}");
+        let e = resolve_in(&root, "../../missing.stl").unwrap_err();
+        assert!(e.contains("leads outside"), "{e}");
+        #[cfg(unix)]
+        {
+            std::os::unix::fs::symlink(dir.join("ws/secret.stl"), root.join("link.stl")).unwrap();
+            assert!(resolve_in(&root, "link.stl")
+                .unwrap_err()
+                .contains("leads outside"));
+        }
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

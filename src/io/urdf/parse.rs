@@ -1,8 +1,10 @@
-//! Reading a URDF's XML (with `urdf-rs`) and checking that its links and joints make one tree.
+//! Reading a URDF's XML (see [`super::model`] for what is read, refused and dropped) and
+//! checking that its links and joints make one tree.
 
 use std::collections::{HashMap, HashSet};
 
-use urdf_rs::{JointType, Robot};
+use super::model::{self, JointType, Robot};
+use crate::io::numbers::short_all;
 
 /// The robot's kinematic tree, checked: one root link, every other link the child of exactly one
 /// joint, no cycles.
@@ -15,7 +17,16 @@ pub(super) struct Tree {
     pub link_index: HashMap<String, usize>,
     /// Per link, the joints (indices into `robot.joints`) it is the parent of, in file order.
     pub child_joints: Vec<Vec<usize>>,
+    /// Per joint, for a mimic follower, the joint that drives it at the end of its chain of
+    /// mimics and the composed coupling `(driver, multiplier, offset)`: value = multiplier ·
+    /// driver + offset.
+    pub drivers: Vec<Option<Coupling>>,
+    /// What was dropped or read leniently, one line per kind.
+    pub warnings: Vec<String>,
 }
+
+/// A mimic coupling: (driving joint, multiplier, offset).
+pub(super) type Coupling = (usize, f64, f64);
 
 /// Whether `name` marks a xacro file (`.xacro`).
 pub(super) fn is_xacro_name(name: &str) -> bool {
@@ -40,11 +51,13 @@ fn uses_xacro(doc: &roxmltree::Document) -> bool {
 
 /// Parses and checks a URDF's text; errors are one line naming the link or joint at fault.
 pub(super) fn parse(text: &str) -> Result<Tree, String> {
-    // roxmltree first: its errors say where (line and column) the XML is broken
-    let doc = roxmltree::Document::parse(text).map_err(|e| {
-        let m = e.to_string();
+    let mut scratch = String::new();
+    let mut warnings = Vec::new();
+    let doc = crate::io::xml::document(text, &mut scratch, &mut warnings).map_err(|m| {
         if m.contains("'xacro'") {
             XACRO.to_string()
+        } else if m.contains("nested more than") {
+            m
         } else {
             format!("malformed XML: {m}")
         }
@@ -56,16 +69,15 @@ pub(super) fn parse(text: &str) -> Result<Tree, String> {
     if root.tag_name().name() != "robot" {
         return Err(format!(
             "the top element is <{}>, not <robot>: this is not a URDF",
-            root.tag_name().name()
+            root.tag_name().name().escape_debug()
         ));
     }
-    let robot = urdf_rs::read_from_string(text)
-        .map_err(|e| format!("not a valid URDF: {}", one_line(&e.to_string())))?;
-    check(robot)
-}
-
-fn one_line(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ")
+    let mut dropped = model::Warnings::default();
+    let robot = model::read(&doc, &mut dropped)?;
+    warnings.extend(dropped.lines());
+    let mut tree = check(robot)?;
+    tree.warnings.splice(0..0, warnings);
+    Ok(tree)
 }
 
 fn q(name: &str) -> String {
@@ -80,12 +92,15 @@ fn check(robot: Robot) -> Result<Tree, String> {
     let (parent_of, child_joints) = connect_joints(&robot, &link_index)?;
     let root = find_root(&robot, &parent_of, &child_joints)?;
     check_reached(&robot, root, &link_index, &parent_of, &child_joints)?;
-    check_mimics(&robot)?;
+    let mut warnings = Vec::new();
+    let drivers = mimic_drivers(&robot, &mut warnings)?;
     Ok(Tree {
         robot,
         root,
         link_index,
         child_joints,
+        drivers,
+        warnings,
     })
 }
 
@@ -123,18 +138,18 @@ fn connect_joints(
                 .copied()
                 .ok_or_else(|| format!("joint {jn}: its {role} link {} does not exist", q(link)))
         };
-        let p = find(&j.parent.link, "parent")?;
-        let c = find(&j.child.link, "child")?;
+        let p = find(&j.parent, "parent")?;
+        let c = find(&j.child, "child")?;
         if p == c {
             return Err(format!(
                 "joint {jn}: link {} is its own parent",
-                q(&j.child.link)
+                q(&j.child)
             ));
         }
         if let Some(other) = parent_of[c] {
             return Err(format!(
                 "link {} has two parents: joints {} and {jn}",
-                q(&j.child.link),
+                q(&j.child),
                 q(&robot.joints[other].name)
             ));
         }
@@ -190,7 +205,7 @@ fn check_reached(
     while let Some(l) = stack.pop() {
         reached[l] = true;
         for &k in &child_joints[l] {
-            stack.push(link_index[&robot.joints[k].child.link]);
+            stack.push(link_index[&robot.joints[k].child]);
         }
     }
     if let Some(l) = (0..robot.links.len()).find(|&l| !reached[l]) {
@@ -205,109 +220,111 @@ fn check_reached(
     Ok(())
 }
 
-/// Checks that mimic leaders exist and have one DOF, that the couplings are finite, and that no
-/// chain of mimics loops.
-fn check_mimics(robot: &Robot) -> Result<(), String> {
-    for j in &robot.joints {
-        // a mimic on a joint that does not move is ignored (as urdfdom does)
-        let Some(m) = j.mimic.as_ref().filter(|_| one_dof(&j.joint_type)) else {
+/// Per joint, the joint at the end of its chain of mimics and the composed coupling (see
+/// [`Tree::drivers`]); refuses chains that loop. A mimic whose leader does not exist or does not
+/// have one DOF couples nothing: the joint moves on its own, and `warnings` says so (urdfdom
+/// reads such a file, and Pinocchio opens it). Linear in the number of joints: each chain is
+/// walked once.
+fn mimic_drivers(
+    robot: &Robot,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<Option<Coupling>>, String> {
+    let index: HashMap<&str, usize> = robot
+        .joints
+        .iter()
+        .enumerate()
+        .map(|(k, j)| (j.name.as_str(), k))
+        .collect();
+    // the leader of each joint that mimics (a mimic on a joint that does not move is ignored,
+    // as urdfdom does)
+    let mut leader: Vec<Option<Coupling>> = vec![None; robot.joints.len()];
+    let mut unled: Vec<String> = Vec::new();
+    for (k, j) in robot.joints.iter().enumerate() {
+        let Some(m) = j.mimic.as_ref().filter(|_| one_dof(j.joint_type)) else {
             continue;
         };
-        let Some(leader) = robot.joints.iter().find(|l| l.name == m.joint) else {
-            return Err(format!(
-                "joint {}: it mimics joint {}, which does not exist",
-                q(&j.name),
-                q(&m.joint)
-            ));
+        let why = match index.get(m.joint.as_str()) {
+            None => "which does not exist".to_string(),
+            Some(&l) if !one_dof(robot.joints[l].joint_type) => format!(
+                "a {} joint (a mimic leader must be revolute, continuous or prismatic)",
+                type_name(robot.joints[l].joint_type)
+            ),
+            Some(&l) => {
+                leader[k] = Some((l, m.multiplier, m.offset));
+                continue;
+            }
         };
-        if !one_dof(&leader.joint_type) {
-            return Err(format!(
-                "joint {}: it mimics joint {}, a {} joint (a mimic leader must be revolute, \
-                 continuous or prismatic)",
-                q(&j.name),
-                q(&m.joint),
-                type_name(&leader.joint_type)
-            ));
+        unled.push(format!(
+            "joint {} (line {}): it mimics joint {}, {why}; it moves on its own",
+            q(&j.name),
+            j.line,
+            q(&m.joint)
+        ));
+    }
+    if let Some(first) = unled.first() {
+        warnings.push(match unled.len() {
+            1 => first.clone(),
+            n => format!("{first} (and {} more like it)", n - 1),
+        });
+    }
+    // 0: not seen, 1: on the chain being walked, 2: driver known
+    let mut state = vec![0u8; robot.joints.len()];
+    let mut drivers: Vec<Option<Coupling>> = vec![None; robot.joints.len()];
+    for start in 0..robot.joints.len() {
+        if state[start] != 0 || leader[start].is_none() {
+            continue;
         }
-        for v in [m.multiplier, m.offset].into_iter().flatten() {
-            if !v.is_finite() {
+        let mut chain = Vec::new();
+        let mut at = start;
+        while let Some((l, _, _)) = leader[at] {
+            if state[at] == 2 {
+                break;
+            }
+            if state[at] == 1 {
                 return Err(format!(
-                    "joint {}: mimic has a non-finite number",
-                    q(&j.name)
+                    "joint {}: its mimic joints form a loop (through {}); one must move freely",
+                    q(&robot.joints[at].name),
+                    q(&robot.joints[l].name)
                 ));
             }
+            state[at] = 1;
+            chain.push(at);
+            at = l;
         }
-        check_mimic_chain(robot, j, leader, &m.joint)?;
+        // compose from the end of the chain back: x_j = k·x_leader + o
+        for &k in chain.iter().rev() {
+            let (l, m, o) = leader[k].expect("on a chain");
+            drivers[k] = Some(match drivers[l] {
+                Some((d, m2, o2)) => (d, m * m2, m * o2 + o),
+                None => (l, m, o),
+            });
+            state[k] = 2;
+        }
     }
-    Ok(())
+    Ok(drivers)
 }
 
-/// A leader that mimics another is followed to the joint that drives them all; a loop drives
-/// nothing, and is refused.
-fn check_mimic_chain(
-    robot: &Robot,
-    j: &urdf_rs::Joint,
-    leader: &urdf_rs::Joint,
-    leader_name: &str,
-) -> Result<(), String> {
-    let mut at = leader;
-    let mut steps = 0;
-    while let Some(next) = at
-        .mimic
-        .as_ref()
-        .filter(|_| one_dof(&at.joint_type))
-        .and_then(|m| robot.joints.iter().find(|l| l.name == m.joint))
-    {
-        steps += 1;
-        if next.name == j.name || steps > robot.joints.len() {
-            return Err(format!(
-                "joint {}: its mimic joints form a loop (through {}); one must move freely",
-                q(&j.name),
-                q(leader_name)
-            ));
-        }
-        at = next;
-    }
-    Ok(())
-}
-
-fn check_numbers(j: &urdf_rs::Joint) -> Result<(), String> {
-    let jn = q(&j.name);
-    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-    if !finite(&j.origin.xyz.0) || !finite(&j.origin.rpy.0) {
-        return Err(format!("joint {jn}: its origin has a non-finite number"));
-    }
+fn check_numbers(j: &model::Joint) -> Result<(), String> {
     if matches!(
         j.joint_type,
         JointType::Revolute | JointType::Continuous | JointType::Prismatic | JointType::Planar
     ) {
-        let a = j.axis.xyz.0;
-        let len = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-        if !finite(&a) || len <= 1e-12 || !len.is_finite() {
+        let a = j.axis;
+        let big = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if big < 1e-12 {
             return Err(format!(
-                "joint {jn}: its axis ({} {} {}) has zero (or non-finite) length",
-                a[0], a[1], a[2]
+                "joint {} (line {}): its axis ({}) has zero length",
+                q(&j.name),
+                j.line,
+                short_all(&a, " ")
             ));
         }
-    }
-    if matches!(j.joint_type, JointType::Revolute | JointType::Prismatic) {
-        let (lo, hi) = (j.limit.lower, j.limit.upper);
-        if lo.is_nan() || hi.is_nan() || lo > hi {
-            return Err(format!(
-                "joint {jn}: its limits [{lo}, {hi}] have lower > upper"
-            ));
-        }
-    }
-    if matches!(j.joint_type, JointType::Spherical) {
-        return Err(format!(
-            "joint {jn}: spherical joints are not part of URDF and are not supported"
-        ));
     }
     Ok(())
 }
 
 /// Whether a joint type has one DOF.
-pub(super) fn one_dof(t: &JointType) -> bool {
+pub(super) fn one_dof(t: JointType) -> bool {
     matches!(
         t,
         JointType::Revolute | JointType::Continuous | JointType::Prismatic
@@ -315,7 +332,7 @@ pub(super) fn one_dof(t: &JointType) -> bool {
 }
 
 /// The URDF name of a joint type.
-pub(super) fn type_name(t: &JointType) -> &'static str {
+pub(super) fn type_name(t: JointType) -> &'static str {
     match t {
         JointType::Revolute => "revolute",
         JointType::Continuous => "continuous",
@@ -323,7 +340,6 @@ pub(super) fn type_name(t: &JointType) -> &'static str {
         JointType::Fixed => "fixed",
         JointType::Floating => "floating",
         JointType::Planar => "planar",
-        JointType::Spherical => "spherical",
     }
 }
 
@@ -382,19 +398,11 @@ mod tests {
             ),
             (
                 r#"<link name="a"/><link name="b"/><joint name="j1" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 0"/><limit lower="0" upper="1" effort="1" velocity="1"/></joint>"#.to_string(),
-                "joint 'j1': its axis (0 0 0) has zero",
+                "joint 'j1' (line 1): its axis (0 0 0) has zero",
             ),
             (
-                r#"<link name="a"/><link name="b"/><joint name="j1" type="revolute"><parent link="a"/><child link="b"/><limit lower="1" upper="-1" effort="1" velocity="1"/></joint>"#.to_string(),
-                "joint 'j1': its limits [1, -1]",
-            ),
-            (
-                r#"<link name="a"/><link name="b"/><joint name="j1" type="revolute"><parent link="a"/><child link="b"/><limit lower="0" upper="1" effort="1" velocity="1"/><mimic joint="nope"/></joint>"#.to_string(),
-                "joint 'j1': it mimics joint 'nope', which does not exist",
-            ),
-            (
-                r#"<link name="a"/><link name="b"/><link name="c"/><joint name="f" type="fixed"><parent link="a"/><child link="b"/></joint><joint name="j1" type="revolute"><parent link="b"/><child link="c"/><limit lower="0" upper="1" effort="1" velocity="1"/><mimic joint="f"/></joint>"#.to_string(),
-                "joint 'j1': it mimics joint 'f', a fixed joint",
+                r#"<link name="a"/><link name="b"/><joint name="j1" type="revolute"><parent link="a"/><child link="b"/><axis xyz="1e-320 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>"#.to_string(),
+                "joint 'j1' (line 1): its axis (1e-320 0 0) has zero length",
             ),
             (
                 r#"<link name="a"/><link name="a"/>"#.to_string(),
@@ -408,6 +416,28 @@ mod tests {
             assert!(!e.contains('\n'), "{e}");
         }
         assert!(parse("<gltf/>").unwrap_err().contains("not <robot>"));
+    }
+
+    /// A mimic whose leader is missing or does not move couples nothing: the joint moves on its
+    /// own, and one warning says so.
+    #[test]
+    fn mimics_without_a_leader_are_free_with_a_warning() {
+        let cases = [
+            (
+                r#"<link name="a"/><link name="b"/><joint name="j1" type="revolute"><parent link="a"/><child link="b"/><limit lower="0" upper="1" effort="1" velocity="1"/><mimic joint="nope"/></joint>"#,
+                "joint 'j1' (line 1): it mimics joint 'nope', which does not exist; it moves on its own",
+            ),
+            (
+                r#"<link name="a"/><link name="b"/><link name="c"/><joint name="f" type="fixed"><parent link="a"/><child link="b"/></joint><joint name="j1" type="revolute"><parent link="b"/><child link="c"/><limit lower="0" upper="1" effort="1" velocity="1"/><mimic joint="f"/></joint>"#,
+                "joint 'j1' (line 1): it mimics joint 'f', a fixed joint",
+            ),
+        ];
+        for (body, want) in cases {
+            let t = parse(&robot(body)).expect("reads");
+            assert!(t.drivers.iter().all(Option::is_none), "{body}");
+            assert_eq!(t.warnings.len(), 1, "{:?}", t.warnings);
+            assert!(t.warnings[0].contains(want), "{:?}", t.warnings);
+        }
     }
 
     #[test]

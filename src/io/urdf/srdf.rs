@@ -13,8 +13,7 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use urdf_rs::JointType;
-
+use super::model::JointType;
 use super::parse::Tree;
 use crate::io::files::{self, FileRef};
 
@@ -92,6 +91,10 @@ fn read(p: &Path) -> Result<Srdf, String> {
     let r = files::read(p, files::Kind::Xml).map_err(|e| format!("SRDF {e}; no goals from it"))?;
     let text = String::from_utf8(r.bytes)
         .map_err(|_| format!("SRDF {}: not UTF-8 text; no goals from it", p.display()))?;
+    // every later parse of the text is roxmltree's, which does not recurse; the bound keeps
+    // the walks over it shallow
+    crate::io::xml::check_depth(text.as_bytes())
+        .map_err(|e| format!("SRDF {}: {e}; no goals from it", p.display()))?;
     Ok(Srdf {
         file: r.file.described("the SRDF beside the URDF"),
         text,
@@ -208,7 +211,7 @@ impl<'a> Walk<'a> {
         let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
         for js in &tree.child_joints {
             for &k in js {
-                parent_joint[tree.link_index[&robot.joints[k].child.link]] = Some(k);
+                parent_joint[tree.link_index[&robot.joints[k].child]] = Some(k);
             }
         }
         let joint_index: HashMap<&str, usize> = robot
@@ -237,7 +240,7 @@ impl<'a> Walk<'a> {
             if robot.joints[k].joint_type != JointType::Fixed {
                 out.push(k);
             }
-            l = self.tree.link_index[&robot.joints[k].parent.link];
+            l = self.tree.link_index[&robot.joints[k].parent];
         }
         Some(out)
     }
@@ -259,8 +262,8 @@ impl<'a> Walk<'a> {
         let first = &tree.robot.joints[*js.first()?];
         let last = &tree.robot.joints[*js.last()?];
         Some((
-            tree.link_index.get(&first.parent.link).copied(),
-            tree.link_index[&last.child.link],
+            tree.link_index.get(&first.parent).copied(),
+            tree.link_index[&last.child],
         ))
     }
 }
