@@ -110,7 +110,10 @@ pub(super) fn run_bench(a: &BenchArgs, allowed: &[PathBuf]) -> Result<()> {
         eprintln!(
             "{}: joints the file does not list are held at rest: {}",
             a.targets.display(),
-            held.join(", ")
+            held.iter()
+                .map(|n| super::printable(n))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
     }
     let effectors = bench::effector_joints(&rig, &targets.effectors, &a.targets)?;
@@ -202,7 +205,10 @@ pub(super) fn run_track(a: &TrackArgs, allowed: &[PathBuf]) -> Result<()> {
         eprintln!(
             "{}: joints the file does not list are held at rest: {}",
             a.track.display(),
-            held.join(", ")
+            held.iter()
+                .map(|n| super::printable(n))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
     }
     let effectors = bench::effector_joints(&rig, &track.effectors, &a.track)?;

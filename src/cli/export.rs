@@ -21,7 +21,7 @@ pub struct ExportArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// A joint to make fixed at its value in the file's pose (repeatable); the joints that mimic
-    /// it are fixed with it.
+    /// it are fixed with it. A mimic follower cannot be locked alone: lock its leader.
     #[arg(long = "lock", value_name = "JOINT")]
     pub lock: Vec<String>,
     /// Write the joints alone (nodes with their rest transforms and `extras.ik`, no meshes): an
@@ -34,6 +34,7 @@ pub(super) fn run(a: &ExportArgs, allowed: &[PathBuf]) -> Result<()> {
     let container = Container::of(&a.out)?;
     let source = RigSource::read(&a.rig, allowed)?;
     let file = source.load()?;
+    super::tell_warnings(&file.warnings);
     let label = &source.label;
     let mut outputs = Outputs::new(file.inputs.iter().cloned());
     outputs.add(&a.out)?;
@@ -75,7 +76,8 @@ pub(super) fn run(a: &ExportArgs, allowed: &[PathBuf]) -> Result<()> {
 }
 
 /// `rig` with the joints named in `names` (and their mimic followers) fixed at their values in
-/// `q`, and `q` laid out for the new rig.
+/// `q`, and `q` laid out for the new rig. A name that is not a joint, a fixed joint or a mimic
+/// follower (which owns no value: its leader is what to lock) is an error.
 fn locked(rig: &Rig, q: &[f64], names: &[String]) -> Result<(Rig, Vec<f64>)> {
     let mut lock = vec![false; rig.len()];
     for n in names {
@@ -87,6 +89,15 @@ fn locked(rig: &Rig, q: &[f64], names: &[String]) -> Result<(Rig, Vec<f64>)> {
             "--lock: joint '{}' is fixed already",
             n.escape_debug()
         );
+        // a follower owns no value; locking it alone would lock nothing
+        if let Some(m) = rig.joint(i).kind.mimic() {
+            let leader = rig.joint(m.leader).name.escape_debug().to_string();
+            anyhow::bail!(
+                "--lock: joint '{}' mimics '{leader}': lock '{leader}' instead (its followers \
+                 are locked with it)",
+                n.escape_debug()
+            );
+        }
         lock[i] = true;
     }
     for (i, j) in rig.joints().iter().enumerate() {

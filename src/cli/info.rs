@@ -8,7 +8,7 @@ use anyhow::Result;
 use clap::Args;
 use serde_json::json;
 
-use super::RigSource;
+use super::{escaped, printable, RigSource, MAX_NAME_CHARS};
 use crate::ik::DefaultGoal;
 use crate::io::RigFile;
 use crate::kinematics::{forward_kinematics, JointKind, Rig};
@@ -20,19 +20,6 @@ pub struct InfoArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
-}
-
-/// A name with its control characters escaped (a name cannot move the terminal's cursor).
-fn printable(name: &str) -> String {
-    name.chars()
-        .flat_map(|c| {
-            if c.is_control() {
-                c.escape_debug().collect::<Vec<char>>()
-            } else {
-                vec![c]
-            }
-        })
-        .collect()
 }
 
 fn fmt_axis(a: glam::DVec3) -> String {
@@ -51,8 +38,12 @@ fn fmt_axis(a: glam::DVec3) -> String {
     format!("({}, {}, {})", num(a.x), num(a.y), num(a.z))
 }
 
-/// A number for the info table: at most 4 decimals, no trailing zeros.
+/// A number for the info table: at most 4 decimals, no trailing zeros; from a million up (or
+/// not finite) at most six significant digits.
 fn num(v: f64) -> String {
+    if v.is_nan() || v.abs() >= 1e6 {
+        return crate::io::numbers::short(v);
+    }
     let s = format!("{v:.4}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
     if s == "-0" {
@@ -80,8 +71,8 @@ fn kind_details(kind: &JointKind) -> (String, String) {
             if let Some(t) = limits.twist {
                 parts.push(format!(
                     "twist [{}, {}] about {}",
-                    t.lo,
-                    t.hi,
+                    num(t.lo),
+                    num(t.hi),
                     fmt_axis(limits.twist_axis)
                 ));
             }
@@ -179,7 +170,7 @@ pub(super) fn run(a: &InfoArgs, allowed: &[PathBuf]) -> Result<()> {
                 u.meshes_missing.len(),
                 u.srdf.as_ref().map_or(String::new(), |p| format!(
                     "; default goals from {}",
-                    printable(&p.display().to_string())
+                    escaped(&p.display().to_string())
                 ))
             )?;
             urdf_joints_text(&mut out, rig, u)?;
@@ -209,7 +200,7 @@ fn urdf_joints_text(
     writeln!(out, "URDF joints that move (type, velocity, effort):")?;
     let width = moving
         .iter()
-        .map(|m| m.node.chars().count())
+        .map(|m| printable(&m.node).chars().count())
         .max()
         .unwrap_or(0);
     for m in moving {
@@ -299,14 +290,14 @@ fn info_text(
         rig.dof_count(),
         file.skins.len()
     )?;
-    // long names overflow their column rather than widen it past 64
+    // names are at most MAX_NAME_CHARS long as shown (a longer one is cut, with an ellipsis)
     let width = rig
         .joints()
         .iter()
         .map(|j| printable(&j.name).chars().count())
         .max()
         .unwrap_or(4)
-        .clamp(4, 64);
+        .clamp(4, MAX_NAME_CHARS);
     writeln!(
         out,
         "{:>4}  {:<width$}  {:<9}  {:>7}  {:<8}  {:<40}  parent",

@@ -329,6 +329,58 @@ pub fn open_window(
     )
 }
 
+/// Says each of a loaded file's warnings on stderr, one line each (`info` shows them in its
+/// own output instead).
+pub(super) fn tell_warnings(warnings: &[String]) {
+    for w in warnings {
+        eprintln!("warning: {}", escaped(w));
+    }
+}
+
+/// `c`, or its escape when it is a control character.
+fn escaped_char(c: char) -> Vec<char> {
+    if c.is_control() {
+        c.escape_debug().collect()
+    } else {
+        vec![c]
+    }
+}
+
+/// `text` with its control characters escaped, whole (for paths).
+pub(super) fn escaped(text: &str) -> String {
+    text.chars().flat_map(escaped_char).collect()
+}
+
+/// The most characters a name takes in text output (the name column of `info`'s tables
+/// included): a longer one is cut to its first `MAX_NAME_CHARS - 1` characters and an ellipsis
+/// (JSON outputs keep every name whole).
+pub(super) const MAX_NAME_CHARS: usize = 64;
+
+/// A name as text outputs and tables show it: its control characters escaped (a name cannot
+/// move the terminal's cursor), and at most [`MAX_NAME_CHARS`] characters, a longer one ending in `…`.
+pub(super) fn printable(name: &str) -> String {
+    let whole: usize = name.chars().map(|c| escaped_char(c).len()).sum();
+    let room = if whole <= MAX_NAME_CHARS {
+        whole
+    } else {
+        MAX_NAME_CHARS - 1
+    };
+    let mut out = String::new();
+    let mut count = 0;
+    for p in name.chars().map(escaped_char) {
+        // an escape is never cut in two
+        if count + p.len() > room {
+            break;
+        }
+        count += p.len();
+        out.extend(p);
+    }
+    if whole > room {
+        out.push('…');
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -340,5 +392,23 @@ mod tests {
         assert_eq!(median(&[3.0, 1.0, 2.0]), Some(2.0));
         assert_eq!(median(&[1.0, 2.0]), Some(1.5));
         assert_eq!(percentile(&[1.0, 2.0, 3.0], 100.0), Some(3.0));
+    }
+
+    #[test]
+    fn names_of_any_length_are_shown_escaped_and_at_most_so_long() {
+        assert_eq!(printable("elbow_l"), "elbow_l");
+        assert_eq!(printable("a\u{1b}[2J"), "a\\u{1b}[2J");
+        let exact = "n".repeat(MAX_NAME_CHARS);
+        assert_eq!(printable(&exact), exact);
+        let long = "é".repeat(70_000);
+        let shown = printable(&long);
+        assert_eq!(shown.chars().count(), MAX_NAME_CHARS);
+        assert!(shown.ends_with('…') && shown.starts_with("éé"), "{shown}");
+        // an escape is never cut in two
+        let escapes = "\u{7}".repeat(100);
+        let shown = printable(&escapes);
+        assert!(shown.chars().count() <= MAX_NAME_CHARS, "{shown}");
+        assert!(shown.ends_with("}…"), "{shown}");
+        assert_eq!(escaped(&escapes).chars().count(), 500);
     }
 }

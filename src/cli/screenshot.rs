@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 
 use super::args::{image_format, parse_goal, parse_size, GoalArg, ImageFormat, ImageSize};
-use super::{goals_for, RigSource};
+use super::{goals_for, tell_warnings, RigSource};
 use crate::app::lab::LabView;
 use crate::app::screenshot::{NamedPoint, WindowShot};
 use crate::ik::{self, Method, Problem, Restarts, SolveOptions};
@@ -137,8 +137,8 @@ fn joint_index(rig: &Rig, name: &str, what: &str, label: &str) -> Result<usize> 
         let mut names: Vec<String> = rig
             .joints()
             .iter()
-            .map(|j| j.name.escape_debug().to_string())
             .take(12)
+            .map(|j| super::printable(&j.name))
             .collect();
         if rig.len() > 12 {
             names.push("…".into());
@@ -178,7 +178,9 @@ pub(super) fn run(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
     }
     let source = RigSource::read(&a.rig, allowed)?;
     // the meshes as the gltf crate reads them; a file it refuses is drawn as a skeleton
-    let (asset, rig_file) = match source.load_rig()?.into_asset() {
+    let loaded = source.load_rig()?;
+    tell_warnings(&loaded.rig_file.warnings);
+    let (asset, rig_file) = match loaded.into_asset() {
         Ok(mut asset) => {
             read_body_hints(&mut asset);
             (Some(asset), None)

@@ -99,6 +99,7 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
     let container = Container::of(&a.out)?;
     let source = RigSource::read(&a.rig, allowed)?;
     let file = source.load()?;
+    super::tell_warnings(&file.warnings);
     let label = &source.label;
     // every output is checked against every input (and the other output) before any work
     let mut outputs = Outputs::new(file.inputs.iter().cloned());
