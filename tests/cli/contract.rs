@@ -611,3 +611,173 @@ fn mimic_joints_in_info_and_solve() {
         "{e}"
     );
 }
+
+/// The name of a 70 000-character joint, link or node (longer than any format width takes).
+fn long_name(c: char) -> String {
+    std::iter::repeat_n(c, 70_000).collect()
+}
+
+/// A run's exit code and the start of its stderr (a failure's message, without a whole long
+/// name).
+fn brief(o: &Output) -> String {
+    let e = String::from_utf8_lossy(&o.stderr);
+    format!("exit {:?}: {:.400}", o.status.code(), e)
+}
+
+/// Every line of `text` is short: a long name is cut with an ellipsis, never printed whole.
+fn lines_are_short(text: &str, what: &str) {
+    assert!(text.contains('…'), "{what}: no ellipsis in {text:.400}");
+    for line in text.lines() {
+        assert!(
+            line.chars().count() < 400,
+            "{what}: a line of {} characters: {line:.400}",
+            line.chars().count()
+        );
+    }
+}
+
+/// Names of any length work in every output of every subcommand: `info`'s tables (the joints,
+/// a URDF's moving joints), its lists and `bench`'s notes show them cut short with an ellipsis;
+/// `info --json` keeps them whole; `solve`, `export` and `bench` take them.
+#[test]
+fn names_of_any_length_work_in_every_output() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let d = dir.path();
+    let (j, n) = (long_name('j'), long_name('n'));
+    let pin = json!({"joint": "revolute", "axis": [0, 0, 1], "limits": [-3, 3]});
+    let gltf = json!({
+        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+        "skins": [{"name": n, "joints": [0, 1, 2]}],
+        "nodes": [
+            {"name": j, "children": [1], "extras": {"ik": pin}},
+            {"name": "elbow", "translation": [1, 0, 0], "children": [2], "extras": {"ik": pin}},
+            {"name": n, "translation": [1, 0, 0]}
+        ]
+    });
+    let rig = d.join("long.gltf");
+    std::fs::write(&rig, gltf.to_string()).expect("write");
+    let urdf = d.join("long.urdf");
+    std::fs::write(
+        &urdf,
+        format!(
+            r#"<?xml version="1.0"?>
+<robot name="{n}">
+  <link name="base"/>
+  <link name="arm"/>
+  <link name="{n}"/>
+  <joint name="{j}" type="revolute">
+    <parent link="base"/><child link="arm"/>
+    <axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="2" effort="3"/>
+  </joint>
+  <joint name="tool" type="fixed">
+    <parent link="arm"/><child link="{n}"/><origin xyz="1 0 0"/>
+  </joint>
+</robot>
+"#
+        ),
+    )
+    .expect("write");
+    for file in [&rig, &urdf] {
+        let f = file.to_str().expect("utf-8");
+        let o = run(&["info", f]);
+        assert_eq!(o.status.code(), Some(0), "info {f}: {}", brief(&o));
+        let text = String::from_utf8_lossy(&o.stdout);
+        lines_are_short(&text, f);
+        assert!(text.contains(&format!("{}…", &j[..63])), "{text:.2000}");
+        let o = run(&["info", f, "--json"]);
+        assert_eq!(o.status.code(), Some(0), "info --json {f}: {}", brief(&o));
+        let v: Value = serde_json::from_slice(&o.stdout).expect("JSON");
+        assert!(
+            v["joints"]
+                .as_array()
+                .expect("joints")
+                .iter()
+                .any(|x| x["name"] == j.as_str()),
+            "{f}: the JSON keeps the name whole"
+        );
+        assert!(
+            v["effectors"][0] == n.as_str(),
+            "{f}: {:.400}",
+            v["effectors"]
+        );
+        let out = d.join("posed.glb");
+        let goal = format!("{n}=0,1,0");
+        let o = run(&[
+            "solve",
+            f,
+            "--goal",
+            &goal,
+            "--out",
+            out.to_str().expect("utf-8"),
+        ]);
+        assert_eq!(o.status.code(), Some(0), "solve {f}: {}", brief(&o));
+        lines_are_short(&format!("{}…", String::from_utf8_lossy(&o.stdout)), f);
+        let o = run(&[
+            "export",
+            f,
+            "--lock",
+            &j,
+            "--out",
+            out.to_str().expect("utf-8"),
+        ]);
+        assert_eq!(o.status.code(), Some(0), "export {f}: {}", brief(&o));
+        assert!(
+            String::from_utf8_lossy(&o.stdout).contains("1 locked"),
+            "{}",
+            brief(&o)
+        );
+    }
+    // bench names the joints its file leaves out (held at rest), cut short
+    let targets = json!({
+        "format": "ik-bench/1", "chain": "long.gltf", "effectors": [n], "mode": "position",
+        "dofs": ["elbow"], "tolerance": {"position": 1e-5, "orientation": 1e-4},
+        "cases": [{"seed": [0.1], "targets": [{"position": [1.6, 0.8, 0], "orientation": [0, 0, 0, 1]}], "solution": [0.9273]}],
+    });
+    let path = d.join("long.targets.json");
+    std::fs::write(&path, targets.to_string()).expect("write");
+    let o = run(&["bench", path.to_str().expect("utf-8")]);
+    assert_eq!(o.status.code(), Some(0), "bench: {}", brief(&o));
+    let said = String::from_utf8_lossy(&o.stderr);
+    lines_are_short(&said, "bench");
+    assert!(said.contains("held at rest: jjj"), "{said:.400}");
+}
+
+/// `export --lock` on a mimic follower is refused, naming the leader to lock instead; locking the
+/// leader fixes its follower with it.
+#[test]
+fn locking_a_mimic_follower_names_its_leader() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let src = dir.path().join("gripper.gltf");
+    std::fs::write(&src, MIMIC_GRIPPER).expect("writes");
+    let s = src.to_str().expect("utf-8");
+    let out = dir.path().join("locked.glb");
+    let o_s = out.to_str().expect("utf-8");
+    let o = run(&["export", s, "--lock", "finger2", "--out", o_s]);
+    assert_eq!(o.status.code(), Some(1), "{o:?}");
+    let e = stderr_line(&o);
+    assert!(e.contains("gripper.gltf"), "{e}");
+    assert!(
+        e.contains("--lock: joint 'finger2' mimics 'finger1': lock 'finger1' instead"),
+        "{e}"
+    );
+    assert!(!out.exists(), "nothing is written");
+    // with another joint beside it, still refused
+    let o = run(&[
+        "export", s, "--lock", "arm", "--lock", "finger2", "--out", o_s,
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{o:?}");
+    assert!(!out.exists(), "nothing is written");
+    // the leader locks, and its follower with it
+    let o = run(&["export", s, "--lock", "finger1", "--out", o_s]);
+    assert!(o.status.success(), "{o:?}");
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("1 locked"),
+        "{o:?}"
+    );
+    let rig = load_rig(&out).expect("the export loads").rig;
+    assert_eq!(rig.dof_count(), 2);
+    for name in ["finger1", "finger2"] {
+        let j = rig.find(name).expect("kept");
+        assert_eq!(rig.joint(j).kind.name(), "fixed", "{name}");
+    }
+}

@@ -8,3 +8,4 @@ mod contract;
 mod files;
 mod posing;
 mod urdf;
+mod urdf_wild;

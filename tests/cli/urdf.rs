@@ -53,7 +53,7 @@ fn judge_script() -> PathBuf {
 }
 
 /// Whether Pinocchio is there to judge; a missing judge fails where `IK_REQUIRE_JUDGES` is set.
-fn judge_available() -> bool {
+pub(crate) fn judge_available() -> bool {
     let ok = Command::new("python3")
         .args(["-c", "import pinocchio"])
         .stdout(Stdio::null())
@@ -71,7 +71,7 @@ fn judge_available() -> bool {
 }
 
 /// Asks the judge one question, or a list of them (answered as a list, by one process).
-fn judge(request: &Value) -> Value {
+pub(crate) fn judge(request: &Value) -> Value {
     let mut child = Command::new("python3")
         .arg(judge_script())
         .stdin(Stdio::piped())

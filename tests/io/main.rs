@@ -13,3 +13,4 @@ mod hostile;
 mod save;
 mod skinning_sets;
 mod urdf;
+mod urdf_wild;

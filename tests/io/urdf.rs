@@ -321,7 +321,8 @@ fn packages_resolve_by_folder_name_and_package_xml() {
         rf.warnings
     );
     assert!(rf.inputs.iter().any(|i| i.path.ends_with("package.xml")));
-    // by the URDF's ancestors: a folder named like the package
+    // by the URDF's ancestors: a package root (it holds a package.xml) named like the package
+    // (a folder without a package.xml is no package: tests/io/urdf_wild.rs)
     std::fs::create_dir_all(ws.join("pkg_folder/urdf")).unwrap();
     let p = robot_with_mesh(
         &ws.join("pkg_folder/urdf"),

@@ -11,6 +11,8 @@ requests and writes the list of their answers (one process and one model per URD
           "links": [link names], "pinocchio": version}
   {"urdf": PATH, "op": "fk", "values": {joint: value, ...}, "links": [name, ...]}
       -> {"links": {name: 4x4 row-major world transform}}   ("links" left out: every link)
+  {"urdf": PATH, "op": "open"}
+      -> {"nv": dof count with mimic joints coupled} or {"refused": Pinocchio's message}
 
 The model is built without Pinocchio's mimic coupling (it refuses some valid trees, such as a
 leader that comes after its follower) and every joint's value is taken from "values": followers
@@ -116,8 +118,43 @@ def op_fk(req):
     return {"links": out}
 
 
+def op_open(req):
+    path = req["urdf"]
+    try:
+        model = pin.buildModelFromUrdf(path)
+    except Exception as e:  # noqa: BLE001 - Pinocchio refusing the file is the answer
+        return {"refused": " ".join(str(e).split()) or type(e).__name__}
+    try:
+        mimic = mimic_of(path)
+    except ET.ParseError:
+        # a file urdfdom's TinyXML reads and Python's parser does not (text before the XML
+        # declaration): read its mimic elements from the text after it
+        with open(path, "rb") as f:
+            text = f.read()
+        start = text.find(b"<?xml")
+        mimic = mimic_of_text(text[start:] if start > 0 else text.lstrip())
+    # a follower whose leader is no moving joint of the model couples nothing (it moves on
+    # its own, as Pinocchio reads it without mimic coupling)
+    moving = {model.names[i] for i in range(1, model.njoints) if model.joints[i].nv == 1}
+    coupled = sum(
+        model.joints[i].nv
+        for i in range(1, model.njoints)
+        if model.names[i] not in mimic or mimic[model.names[i]][0] not in moving
+    )
+    return {"nv": coupled}
+
+
+def mimic_of_text(text):
+    out = {}
+    for j in ET.fromstring(text).iter("joint"):
+        m = j.find("mimic")
+        if m is not None and j.get("type") != "fixed":
+            out[j.get("name")] = [m.get("joint")]
+    return out
+
+
 def answer(req):
-    return {"model": op_model, "fk": op_fk}[req["op"]](req)
+    return {"model": op_model, "fk": op_fk, "open": op_open}[req["op"]](req)
 
 
 def main():
