@@ -171,8 +171,30 @@ fn q(name: &str) -> String {
 }
 
 /// The line of `node`.
-fn line(doc: &Document, node: Node) -> u32 {
-    doc.text_pos_at(node.range().start).row
+fn line(lines: &Lines, node: Node) -> u32 {
+    lines.of(node.range().start)
+}
+
+/// Where each line of a document starts, so that a node's line is a binary search (roxmltree's
+/// own `text_pos_at` scans from the start: per joint, that would make reading quadratic).
+struct Lines(Vec<usize>);
+
+impl Lines {
+    fn new(text: &str) -> Self {
+        let mut starts = vec![0];
+        starts.extend(
+            text.bytes()
+                .enumerate()
+                .filter(|&(_, b)| b == b'\n')
+                .map(|(i, _)| i + 1),
+        );
+        Self(starts)
+    }
+
+    /// The 1-based line of byte offset `at`.
+    fn of(&self, at: usize) -> u32 {
+        u32::try_from(self.0.partition_point(|&s| s <= at)).unwrap_or(u32::MAX)
+    }
 }
 
 /// A number as urdfdom takes it (`strtod` in the C locale): finite; `nan`, `inf` and
@@ -235,6 +257,7 @@ fn pose(origin: Option<Node>) -> Result<Pose, String> {
 /// Reads the robot of `doc` (its root element is `<robot>`). Refusals are one line; what is
 /// dropped goes to `warnings`.
 pub(super) fn read(doc: &Document, warnings: &mut Warnings) -> Result<Robot, String> {
+    let lines = &Lines::new(doc.input_text());
     let root = doc.root_element();
     let name = root
         .attribute("name")
@@ -256,22 +279,22 @@ pub(super) fn read(doc: &Document, warnings: &mut Warnings) -> Result<Robot, Str
     };
     let mut material_names = HashMap::new();
     for m in children(root, "material") {
-        let place = format!("material (line {})", line(doc, m));
+        let place = format!("material (line {})", line(lines, m));
         let material = material(m, &place, warnings);
         if material_names.insert(material.name.clone(), ()).is_some() {
             return Err(format!(
                 "material {} (line {}): two materials have this name",
                 q(&material.name),
-                line(doc, m)
+                line(lines, m)
             ));
         }
         robot.materials.push(material);
     }
     for l in children(root, "link") {
-        robot.links.push(link(doc, l, warnings));
+        robot.links.push(link(lines, l, warnings));
     }
     for j in children(root, "joint") {
-        robot.joints.push(joint(doc, j, warnings)?);
+        robot.joints.push(joint(lines, j, warnings)?);
     }
     Ok(robot)
 }
@@ -310,9 +333,9 @@ fn material(m: Node, place: &str, warnings: &mut Warnings) -> Material {
 
 /// A `<link>`: its visuals, collisions and inertial, each one that urdfdom cannot read dropped
 /// with a warning.
-fn link(doc: &Document, l: Node, warnings: &mut Warnings) -> Link {
+fn link(lines: &Lines, l: Node, warnings: &mut Warnings) -> Link {
     let name = l.attribute("name").unwrap_or_default().to_string();
-    let at = |n: Node| format!("link {} (line {})", q(&name), line(doc, n));
+    let at = |n: Node| format!("link {} (line {})", q(&name), line(lines, n));
     let mut out = Link {
         name: name.clone(),
         ..Link::default()
@@ -432,8 +455,8 @@ fn shape(n: Node) -> Result<(Pose, Geometry), String> {
 }
 
 /// A `<joint>`; refused (with its name and line) where urdfdom refuses it.
-fn joint(doc: &Document, j: Node, warnings: &mut Warnings) -> Result<Joint, String> {
-    let line = line(doc, j);
+fn joint(lines: &Lines, j: Node, warnings: &mut Warnings) -> Result<Joint, String> {
+    let line = line(lines, j);
     let name = j
         .attribute("name")
         .ok_or_else(|| format!("a <joint> (line {line}) has no name"))?;

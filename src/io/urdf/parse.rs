@@ -305,6 +305,18 @@ fn mimic_drivers(
 }
 
 fn check_numbers(j: &model::Joint) -> Result<(), String> {
+    // the converted robot's nodes carry float32 transforms, as glTF does
+    let limit = f64::from(f32::MAX);
+    if j.origin.xyz.iter().any(|v| v.abs() > limit) {
+        return Err(format!(
+            "joint {} (line {}): its origin ({}) is out of range (each coordinate at most {} \
+             in size)",
+            q(&j.name),
+            j.line,
+            short_all(&j.origin.xyz, " "),
+            crate::io::numbers::short(limit)
+        ));
+    }
     if matches!(
         j.joint_type,
         JointType::Revolute | JointType::Continuous | JointType::Prismatic | JointType::Planar
@@ -407,6 +419,10 @@ mod tests {
             (
                 r#"<link name="a"/><link name="a"/>"#.to_string(),
                 "link 'a': two links have this name",
+            ),
+            (
+                r#"<link name="a"/><link name="b"/><joint name="j1" type="fixed"><parent link="a"/><child link="b"/><origin xyz="0 1e300 0"/></joint>"#.to_string(),
+                "joint 'j1' (line 1): its origin (0 1e300 0) is out of range",
             ),
             (r#"<link name="a">"#.to_string(), "malformed XML"),
         ];
