@@ -34,7 +34,6 @@ pub(super) fn run(a: &ExportArgs, allowed: &[PathBuf]) -> Result<()> {
     let container = Container::of(&a.out)?;
     let source = RigSource::read(&a.rig, allowed)?;
     let file = source.load()?;
-    super::tell_warnings(&file.warnings);
     let label = &source.label;
     let mut outputs = Outputs::new(file.inputs.iter().cloned());
     outputs.add(&a.out)?;
@@ -61,6 +60,8 @@ pub(super) fn run(a: &ExportArgs, allowed: &[PathBuf]) -> Result<()> {
         bytes
     };
     outputs.write(&[&bytes])?;
+    // said once the work is done, so that a refusal stays one line
+    super::tell_warnings(&file.warnings);
     println!(
         "{label}: {} joints, {} DOFs{} -> {}",
         rig.len(),

@@ -179,7 +179,7 @@ pub(super) fn run(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
     let source = RigSource::read(&a.rig, allowed)?;
     // the meshes as the gltf crate reads them; a file it refuses is drawn as a skeleton
     let loaded = source.load_rig()?;
-    tell_warnings(&loaded.rig_file.warnings);
+    let load_warnings = loaded.rig_file.warnings.clone();
     let (asset, rig_file) = match loaded.into_asset() {
         Ok(mut asset) => {
             read_body_hints(&mut asset);
@@ -266,6 +266,8 @@ pub(super) fn run(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
         height: a.size.height,
     })?;
     outputs.write(&[&encode(&shot.image, &a.out)?])?;
+    // said once the work is done, so that a refusal stays one line
+    tell_warnings(&load_warnings);
     let unreachable = markers.iter().filter(|m| m.unreachable).count();
     for n in &shot.notes {
         eprintln!("warning: {n}");

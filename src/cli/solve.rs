@@ -99,7 +99,6 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
     let container = Container::of(&a.out)?;
     let source = RigSource::read(&a.rig, allowed)?;
     let file = source.load()?;
-    super::tell_warnings(&file.warnings);
     let label = &source.label;
     // every output is checked against every input (and the other output) before any work
     let mut outputs = Outputs::new(file.inputs.iter().cloned());
@@ -154,6 +153,8 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
     }
     let slices: Vec<&[u8]> = contents.iter().map(Vec::as_slice).collect();
     outputs.write(&slices)?;
+    // said once the work is done, so that a refusal stays one line
+    super::tell_warnings(&file.warnings);
     for w in &saved.warnings {
         eprintln!("warning: {w}");
     }
