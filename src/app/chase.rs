@@ -344,7 +344,10 @@ impl Chase {
             self.costs.len() > STALL_FRAMES && self.costs[STALL_FRAMES] >= 0.99 * self.costs[0];
         let mut settled = !met && (stuck || (self.still >= STILL_FRAMES && no_progress));
         if settled && hold.is_none() {
-            settled = !self.kick(doc, &goals, &locked, tolerance, cost);
+            // perturbations and restarts vary only the chains of the goals still short: a limb
+            // whose goal holds keeps its pose
+            let free = unmet_chains_only(doc, &enabled, &goals, &locked, tolerance);
+            settled = !self.kick(doc, &goals, &free, tolerance, cost);
         }
         if settled {
             let tol = tolerance.position;
@@ -377,4 +380,37 @@ impl Chase {
             motion,
         })
     }
+}
+
+/// `locked` with every joint locked that is not on the chain of an enabled goal still short of
+/// its target (poles aside): what a perturbation or a restart may vary.
+fn unmet_chains_only(
+    doc: &Document,
+    enabled: &[usize],
+    goals: &[ik::Goal],
+    locked: &[bool],
+    tolerance: ik::Tolerance,
+) -> Vec<bool> {
+    let world = doc.world();
+    let unmet: Vec<ik::Goal> = enabled
+        .iter()
+        .zip(goals)
+        .filter(|&(&k, g)| {
+            let e = g.error(doc.rig(), world);
+            !doc.goals[k].pole
+                && (e.position.length() > tolerance.position
+                    || e.orientation.is_some_and(|o| o.length() > tolerance.orientation))
+        })
+        .map(|(_, g)| *g)
+        .collect();
+    let on = Problem {
+        rig: &doc.file.rig,
+        goals: &unmet,
+        locked,
+        tolerance,
+    }
+    .on_chains();
+    (0..doc.file.rig.len())
+        .map(|i| locked.get(i).copied().unwrap_or(false) || !on[i])
+        .collect()
 }

@@ -80,6 +80,7 @@ impl StateDump {
                 let e = world[g.effector].transform_point3(g.point);
                 serde_json::json!({
                     "effector": rig.joint(g.effector).name,
+                    "pole": g.pole,
                     "goal": g.position.to_array(),
                     "effector_position": e.to_array(),
                     "error": (e - g.position).length(),

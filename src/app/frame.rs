@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use super::command::{Command, LabSwitch};
 use super::dump::DumpView;
-use super::{lab, menus, panels, PlaygroundApp};
+use super::{lab, menus, panels, PlaygroundApp, Selection};
 
 impl PlaygroundApp {
     /// The whole frame (see the module docs).
@@ -90,6 +90,14 @@ impl PlaygroundApp {
         }
         if shortcut(Modifiers::COMMAND, Key::S) {
             out.push(Command::Save);
+        }
+        // P: a pole for the selected goal's limb (as the Goals panel's "pole" button)
+        if shortcut(Modifiers::NONE, Key::P) {
+            if let Selection::Goal(goal) = self.doc.selection {
+                if self.doc.goals.get(goal).is_some_and(|g| !g.pole) {
+                    out.push(Command::AddPole { goal });
+                }
+            }
         }
         let help = ctx.input(|i| {
             i.key_pressed(Key::F1)

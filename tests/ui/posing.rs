@@ -305,6 +305,94 @@ fn dragging_the_pole_turns_the_elbow_and_the_chase_goes_idle() {
     );
 }
 
+/// Runs frames until the chase is idle (converged or settled), at most 600.
+fn settle(h: &mut H, what: &str) {
+    for _ in 0..600 {
+        h.run_steps(1);
+        if !h.state().chase.is_active() {
+            h.run_steps(2);
+            return;
+        }
+    }
+    panic!("{what}: the chase did not go idle in 600 frames: {:?}", h.state().stats);
+}
+
+/// The user's order: a pole is added and the chase is left to settle (idle, converged); only
+/// then is the pole's handle dragged about 200 px down. The elbow swings toward it while the
+/// hand stays — for a position hand and for a pose-mode hand.
+#[test]
+fn a_pole_moved_after_the_chase_settled_swings_the_elbow() {
+    for pose_mode in [false, true] {
+        let mut h = harness();
+        let rig = h.state().doc.rig().clone();
+        let (hand, elbow, shoulder) = (
+            rig.find("hand_l").expect("hand_l"),
+            rig.find("elbow_l").expect("elbow_l"),
+            rig.find("shoulder_l").expect("shoulder_l"),
+        );
+        let k = goal_with_role(h.state(), Role::HandLeft);
+        let start = h.state().doc.goals[k].position;
+        let bent = start + DVec3::new(-0.2, -0.1, 0.15);
+        let (a, b) = (screen(&h, start), screen(&h, bent));
+        drag(&mut h, a, b, 10, true);
+        settle(&mut h, "the hand's drag");
+        if pose_mode {
+            // the hand's orientation held where it is now
+            h.state_mut().apply(Command::SetGoalMode {
+                goal: k,
+                mode: GoalMode::Pose,
+            });
+            settle(&mut h, "the pose mode");
+        }
+        let n = h.state().doc.goals.len();
+        h.query_all_by_label("pole")
+            .nth(k)
+            .expect("a pole button per goal")
+            .click();
+        settle(&mut h, "the new pole");
+        assert!(h.state().stats.converged, "{:?}", h.state().stats);
+        assert!(!h.state().chase.is_active(), "idle before the pole is moved");
+        let pole = h.state().doc.goals[n];
+        assert!(pole.pole && pole.effector == elbow, "{pole:?}");
+        let off = |w: &[glam::DAffine3], p: DVec3| {
+            let a = w[shoulder].translation;
+            let u = (w[hand].translation - a).normalize();
+            (p - a) - u * (p - a).dot(u)
+        };
+        let w0 = h.state().doc.world().to_vec();
+        let elbow_before = off(&w0, w0[elbow].translation);
+        let target = w0[hand].translation;
+        let from = screen(&h, pole.position);
+        drag(&mut h, from, from + egui::vec2(0.0, 200.0), 15, true);
+        let moved = h.state().doc.goals[n].position;
+        assert!(
+            (moved - pole.position).length() > 0.1,
+            "the pole's handle did not move: {} -> {moved}",
+            pole.position
+        );
+        settle(&mut h, "the elbow's swing");
+        let app = h.state();
+        assert!(app.stats.converged, "pose mode {pose_mode}: {:?}", app.stats);
+        let w = app.doc.world();
+        assert!(
+            (w[hand].translation - target).length() < 1e-3,
+            "pose mode {pose_mode}: the hand left its goal by {}",
+            (w[hand].translation - target).length()
+        );
+        let elbow_after = off(w, w[elbow].translation);
+        assert!(
+            elbow_after.angle_between(elbow_before) > 0.3,
+            "pose mode {pose_mode}: the elbow hardly turned ({} rad)",
+            elbow_after.angle_between(elbow_before)
+        );
+        assert!(
+            elbow_after.angle_between(off(w, moved)) < 0.1,
+            "pose mode {pose_mode}: the elbow is {} rad off the pole's side",
+            elbow_after.angle_between(off(w, moved))
+        );
+    }
+}
+
 /// A hand (the only limb with a goal enabled) held short of its goal by a goal on the chest is
 /// marked unreachable; removing the
 /// chest's goal with the panel's "remove" button restarts the chase, which clears the mark

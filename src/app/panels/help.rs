@@ -37,6 +37,10 @@ pub const CONTROLS: &[(&str, &str)] = &[
     ),
     ("F", "frame the rig"),
     ("F1 or ?", "this help"),
+    (
+        "P",
+        "a pole for the selected goal's limb (drag it to swing the elbow or knee)",
+    ),
     ("Ctrl+Z / Ctrl+Shift+Z (Ctrl+Y)", "undo / redo"),
     ("Ctrl+S", "save over the source file (asks first)"),
     (
