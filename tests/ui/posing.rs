@@ -314,7 +314,10 @@ fn settle(h: &mut H, what: &str) {
             return;
         }
     }
-    panic!("{what}: the chase did not go idle in 600 frames: {:?}", h.state().stats);
+    panic!(
+        "{what}: the chase did not go idle in 600 frames: {:?}",
+        h.state().stats
+    );
 }
 
 /// The user's order: a pole is added and the chase is left to settle (idle, converged); only
@@ -351,7 +354,10 @@ fn a_pole_moved_after_the_chase_settled_swings_the_elbow() {
             .click();
         settle(&mut h, "the new pole");
         assert!(h.state().stats.converged, "{:?}", h.state().stats);
-        assert!(!h.state().chase.is_active(), "idle before the pole is moved");
+        assert!(
+            !h.state().chase.is_active(),
+            "idle before the pole is moved"
+        );
         let pole = h.state().doc.goals[n];
         assert!(pole.pole && pole.effector == elbow, "{pole:?}");
         let off = |w: &[glam::DAffine3], p: DVec3| {
@@ -372,7 +378,11 @@ fn a_pole_moved_after_the_chase_settled_swings_the_elbow() {
         );
         settle(&mut h, "the elbow's swing");
         let app = h.state();
-        assert!(app.stats.converged, "pose mode {pose_mode}: {:?}", app.stats);
+        assert!(
+            app.stats.converged,
+            "pose mode {pose_mode}: {:?}",
+            app.stats
+        );
         let w = app.doc.world();
         assert!(
             (w[hand].translation - target).length() < 1e-3,
@@ -1154,5 +1164,140 @@ fn the_chain_length_whole_body_and_typed_positions_edit_a_goal() {
         (tip - g.position).length() < 1e-4,
         "the hand did not follow: tip {tip:?}, goal {:?}, from x {x}",
         g.position
+    );
+}
+
+/// The DOFs whose values differ between two poses by more than `eps`.
+fn changed(before: &[f64], after: &[f64], eps: f64) -> Vec<usize> {
+    (0..before.len())
+        .filter(|&d| (before[d] - after[d]).abs() > eps)
+        .collect()
+}
+
+/// Only the left hand is dragged, far out of reach: the other goals no one moved stay met and
+/// unmarked, and every joint off the left arm's chain keeps its value exactly — the stall's
+/// perturbations and rescue vary only the chain of the goal that is short.
+#[test]
+fn untouched_limbs_stay_put_when_one_hand_is_dragged_out_of_reach() {
+    let out = [
+        DVec3::new(0.9, 0.4, 0.5),
+        DVec3::new(0.3, -0.2, 0.1),
+        DVec3::new(-0.2, 0.8, 0.0),
+        DVec3::new(0.1, -0.9, 0.6),
+        DVec3::new(-0.9, -0.3, -0.4),
+    ]
+    .into_iter()
+    .filter(|&far| one_hand_out_of_reach(far))
+    .count();
+    assert!(out >= 3, "only {out} of the drags went out of reach");
+}
+
+/// Drags the left hand by `offset` (mirrored to its side) and checks the other limbs; whether
+/// the hand went out of reach.
+fn one_hand_out_of_reach(offset: DVec3) -> bool {
+    let mut h = harness();
+    let k = goal_with_role(h.state(), Role::HandLeft);
+    let rig = h.state().doc.rig().clone();
+    let q0 = h.state().doc.q.clone();
+    let chain_root = h.state().doc.goals[k].root.expect("a limb chain");
+    let effector = h.state().doc.goals[k].effector;
+    let start = h.state().doc.goals[k].position;
+    let far = start + offset * DVec3::new(start.x.signum(), 1.0, 1.0);
+    let (a, b) = (screen(&h, start), screen(&h, far));
+    drag(&mut h, a, b, 12, true);
+    settle(&mut h, "the drag out of reach");
+    let app = h.state();
+    if !app.chase.is_unreachable(k) {
+        return false;
+    }
+    for (i, g) in app.doc.goals.iter().enumerate() {
+        if i == k || g.pole {
+            continue;
+        }
+        let e = (app.doc.world()[g.effector].transform_point3(g.point) - g.position).length();
+        assert!(
+            !app.chase.is_unreachable(i),
+            "{offset}: goal {i} was marked unreachable"
+        );
+        assert!(
+            e < 1e-6,
+            "{offset}: goal {i} drifted {e} m from where it was"
+        );
+    }
+    let arm: Vec<usize> = (0..rig.len())
+        .filter(|&j| rig.is_ancestor_or_self(chain_root, j) && rig.is_ancestor_or_self(j, effector))
+        .flat_map(|j| rig.dof_range(j))
+        .collect();
+    let moved = changed(&q0, &app.doc.q, 0.0);
+    let off_chain: Vec<&str> = moved
+        .iter()
+        .filter(|d| !arm.contains(d))
+        .filter_map(|&d| rig.joint_of_dof(d).map(|j| rig.joint(j).name.as_str()))
+        .collect();
+    assert!(
+        off_chain.is_empty(),
+        "{offset}: joints off the arm moved: {off_chain:?}"
+    );
+    true
+}
+
+/// The hand settled out of its arm's reach; ticking *whole body* lets the body lean to reach
+/// it, and the limbs whose goals held keep their poses: the legs follow the pelvis no more than
+/// the feet's goals need (no restart randomises them), and every goal is met.
+#[test]
+fn whole_body_reaches_without_scrambling_the_limbs_whose_goals_hold() {
+    let mut h = harness();
+    let k = goal_with_role(h.state(), Role::HandLeft);
+    let rig = h.state().doc.rig().clone();
+    let start = h.state().doc.goals[k].position;
+    // the other hand let go (a straight arm's goal would hold the spine upright)
+    let right = goal_with_role(h.state(), Role::HandRight);
+    h.state_mut().apply(Command::SetGoalEnabled {
+        goal: right,
+        enabled: false,
+    });
+    let far = start + DVec3::new(0.12, -0.05, 0.05) * DVec3::new(start.x.signum(), 1.0, 1.0);
+    let (a, b) = (screen(&h, start), screen(&h, far));
+    drag(&mut h, a, b, 12, true);
+    settle(&mut h, "the drag out of the arm's reach");
+    assert!(h.state().chase.is_unreachable(k), "out of the arm's reach");
+    let q_before = h.state().doc.q.clone();
+    h.state_mut().apply(Command::SetGoalChain {
+        goal: k,
+        root: None,
+    });
+    settle(&mut h, "whole body");
+    let app = h.state();
+    assert!(
+        app.stats.converged,
+        "the whole body reaches it: {:?}",
+        app.stats
+    );
+    let hand = app.doc.goals[k].effector;
+    let on_hand_chain: Vec<usize> = (0..rig.len())
+        .filter(|&j| rig.is_ancestor_or_self(j, hand))
+        .flat_map(|j| rig.dof_range(j))
+        .collect();
+    let moved = changed(&q_before, &app.doc.q, 1e-9);
+    let others: Vec<&str> = moved
+        .iter()
+        .filter(|d| !on_hand_chain.contains(d))
+        .filter_map(|&d| rig.joint_of_dof(d).map(|j| rig.joint(j).name.as_str()))
+        .collect();
+    assert!(
+        others.is_empty(),
+        "joints off the hand's chain moved: {others:?}"
+    );
+    // the other hand's and the feet's goals hold: their limbs may follow the spine and the
+    // pelvis, but no more than that takes
+    for (i, g) in app.doc.goals.iter().enumerate().filter(|(_, g)| g.enabled) {
+        let e = (app.doc.world()[g.effector].transform_point3(g.point) - g.position).length();
+        assert!(e < 1e-4, "goal {i} is {e} m off");
+    }
+    assert!(
+        moved.len() <= on_hand_chain.len() + 12,
+        "{} DOFs changed for one hand (its chain has {})",
+        moved.len(),
+        on_hand_chain.len()
     );
 }
