@@ -315,15 +315,16 @@ impl PlaygroundApp {
 
     fn add_pole(&mut self, goal: usize) {
         let doc = &mut self.doc;
-        let effector = doc.goals.get(goal).map(|g| g.effector);
-        match effector.and_then(|e| doc.pole_for(e)) {
+        match doc.pole_for(goal) {
             Some((mid, at)) => {
                 doc.add_pole(mid, at);
                 self.chase.restart();
             }
             None => {
                 self.messages.error = Some(
-                    "no limb for a pole: the effector needs two moving joints above it".into(),
+                    "no room for a pole: the goal's chain has no motion that keeps the effector in \
+                     place and moves a joint above it"
+                        .into(),
                 );
             }
         }

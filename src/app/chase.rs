@@ -399,7 +399,8 @@ fn unmet_chains_only(
             let e = g.error(doc.rig(), world);
             !doc.goals[k].pole
                 && (e.position.length() > tolerance.position
-                    || e.orientation.is_some_and(|o| o.length() > tolerance.orientation))
+                    || e.orientation
+                        .is_some_and(|o| o.length() > tolerance.orientation))
         })
         .map(|(_, g)| *g)
         .collect();

@@ -6,7 +6,7 @@ use glam::{DAffine3, DQuat, DVec3};
 
 use crate::ik::{body, Goal, Role, Tolerance};
 use crate::io::{self, builtin, files, RigFile};
-use crate::kinematics::{FkCache, Rig};
+use crate::kinematics::{FkCache, JointKind, Rig};
 
 /// Where the rig came from.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -462,55 +462,90 @@ impl Document {
             .collect()
     }
 
-    /// The joint a pole goal for the limb ending at `effector` should steer — the hinge (the
-    /// nearest unlocked pin within three joints above the effector: an elbow or knee with a
-    /// wrist or ankle between), else the first moving, unlocked joint above it — with a moving
-    /// joint above that as the limb's root; and where to put the pole at first: beside the
-    /// hinge, away from the root–effector line on the side it bends to now, half a limb length
-    /// out, so adding it changes little.
+    /// The joint a pole for goal `k` should steer, and where to put the pole at first; `None`
+    /// when the goal leaves that joint no room: a pole acts in the null space around the goal
+    /// (the motions of the goal's chain that keep its effector where it is), so it is offered
+    /// only where the chain has more DOFs than the goal has rows and the joint moves in that
+    /// null space — a 7-DOF arm's elbow with a pose goal, not a 6-DOF arm's.
+    ///
+    /// The joint: on a character's limb (a chain with ball joints), the hinge — the nearest
+    /// unlocked pin within three moving joints above the effector, an elbow or knee with a wrist
+    /// or ankle between; on a chain of pins and prisms (a robot), the joint whose origin the
+    /// null space moves most (a 7-DOF arm's elbow). It needs a moving joint above it, the
+    /// limb's root. The pole starts beside the joint, away from the root–effector line on the
+    /// side it bends to now, half a limb length out, so adding it changes little.
     #[must_use]
-    pub fn pole_for(&self, effector: usize) -> Option<(usize, DVec3)> {
+    pub fn pole_for(&self, k: usize) -> Option<(usize, DVec3)> {
+        let g = self.goals.get(k).filter(|g| !g.pole)?;
         let rig = self.rig();
         let moving = |j: usize| !rig.dof_range(j).is_empty() && !self.locked[j];
-        let mut first = None;
-        let mut hinge = None;
-        let mut up = rig.joint(effector).parent;
-        for _ in 0..3 {
-            let Some(j) = up else { break };
-            if moving(j) {
-                first.get_or_insert(j);
-                if matches!(
-                    rig.joint(j).kind,
-                    crate::kinematics::JointKind::Revolute { .. }
-                ) {
-                    hinge = Some(j);
-                    break;
-                }
+        // the goal's chain, from its effector up to its root
+        let mut chain = Vec::new();
+        let mut up = Some(g.effector);
+        while let Some(j) = up {
+            chain.push(j);
+            if Some(j) == g.root {
+                break;
             }
             up = rig.joint(j).parent;
         }
-        let mid = hinge.or(first)?;
-        let mut up = rig.joint(mid).parent;
-        let root = loop {
-            let j = up?;
-            if moving(j) {
-                break j;
-            }
-            up = rig.joint(j).parent;
+        let dofs: Vec<usize> = chain
+            .iter()
+            .filter(|&&j| moving(j))
+            .flat_map(|&j| rig.dof_range(j))
+            .collect();
+        let rows = if g.mode == GoalMode::Pose { 6 } else { 3 };
+        if dofs.len() <= rows {
+            return None;
+        }
+        // joints above the effector with a moving joint above them on the chain
+        let candidates: Vec<usize> = (1..chain.len())
+            .filter(|&i| moving(chain[i]) && chain[i + 1..].iter().any(|&a| moving(a)))
+            .map(|i| chain[i])
+            .collect();
+        let motion = null_space_motion(rig, &self.q, g, rows, &dofs, &candidates);
+        let reach: f64 = {
+            let w = self.world();
+            chain
+                .windows(2)
+                .map(|p| (w[p[0]].translation - w[p[1]].translation).length())
+                .sum()
         };
+        let room = |j: usize| {
+            candidates
+                .iter()
+                .position(|&c| c == j)
+                .is_some_and(|i| motion[i] > 1e-3 * reach.max(1e-9))
+        };
+        let limb = chain
+            .iter()
+            .any(|&j| matches!(rig.joint(j).kind, JointKind::Ball { .. }));
+        let mid = if limb {
+            let hinge = candidates
+                .iter()
+                .take(3)
+                .copied()
+                .find(|&j| matches!(rig.joint(j).kind, JointKind::Revolute { .. }))
+                .or_else(|| candidates.first().copied())?;
+            room(hinge).then_some(hinge)?
+        } else {
+            let best = (0..candidates.len()).max_by(|&a, &b| motion[a].total_cmp(&motion[b]))?;
+            room(candidates[best]).then_some(candidates[best])?
+        };
+        let root = crate::ik::limb_root(rig, mid, &self.locked)?;
         let w = self.world();
         let (a, b, c) = (
             w[root].translation,
             w[mid].translation,
-            w[effector].translation,
+            w[g.effector].translation,
         );
         let axis = (c - a).try_normalize().unwrap_or(DVec3::Y);
         let off = (b - a) - axis * (b - a).dot(axis);
         let side = off
             .try_normalize()
             .unwrap_or_else(|| axis.any_orthonormal_vector());
-        let reach = (b - a).length() + (c - b).length();
-        Some((mid, b + side * (0.5 * reach).max(1e-3)))
+        let arm = (b - a).length() + (c - b).length();
+        Some((mid, b + side * (0.5 * arm).max(1e-3)))
     }
 
     /// Indices into `goals` of the enabled ones, in solver order.
@@ -530,4 +565,67 @@ impl Document {
             dp <= tol.position
         })
     }
+}
+
+/// Per candidate joint, how far its origin moves in the null space of goal `g`'s rows (3, or 6
+/// for a pose goal) over the chain's `dofs` at pose `q`: the Frobenius norm of the origin's
+/// Jacobian times the null-space projector (rig units per radian). Jacobians by central
+/// differences of forward kinematics.
+fn null_space_motion(
+    rig: &Rig,
+    q: &[f64],
+    g: &GoalEntry,
+    rows: usize,
+    dofs: &[usize],
+    candidates: &[usize],
+) -> Vec<f64> {
+    use nalgebra::DMatrix;
+    const H: f64 = 1e-6;
+    let n = dofs.len();
+    let mut jg = DMatrix::<f64>::zeros(rows, n);
+    let mut jc: Vec<DMatrix<f64>> = vec![DMatrix::zeros(3, n); candidates.len()];
+    let mut world = Vec::new();
+    let mut qq = q.to_vec();
+    let sample = |qq: &[f64], world: &mut Vec<DAffine3>| {
+        crate::kinematics::forward_kinematics(rig, qq, world);
+        let e = world[g.effector];
+        let p = e.transform_point3(g.point);
+        let r = DQuat::from_mat3(&e.matrix3.orthonormalize_or_identity());
+        let origins: Vec<DVec3> = candidates.iter().map(|&c| world[c].translation).collect();
+        (p, r, origins)
+    };
+    for (col, &d) in dofs.iter().enumerate() {
+        qq[d] = q[d] + H;
+        let (p1, r1, o1) = sample(&qq, &mut world);
+        qq[d] = q[d] - H;
+        let (p0, r0, o0) = sample(&qq, &mut world);
+        qq[d] = q[d];
+        let dp = (p1 - p0) / (2.0 * H);
+        let dr = (r1 * r0.inverse()).to_scaled_axis() / (2.0 * H);
+        for r in 0..3 {
+            jg[(r, col)] = dp[r];
+            if rows == 6 {
+                jg[(r + 3, col)] = dr[r];
+            }
+        }
+        for (m, (a, b)) in jc.iter_mut().zip(o1.iter().zip(&o0)) {
+            let v = (*a - *b) / (2.0 * H);
+            for r in 0..3 {
+                m[(r, col)] = v[r];
+            }
+        }
+    }
+    // the projector onto the null space: I − Σ vᵢvᵢᵀ over the row space's singular vectors
+    let svd = jg.svd(false, true);
+    let mut projector = DMatrix::<f64>::identity(n, n);
+    if let Some(vt) = svd.v_t {
+        let top = svd.singular_values.iter().fold(0.0f64, |m, &s| m.max(s));
+        for (i, &s) in svd.singular_values.iter().enumerate() {
+            if s > 1e-9 * top.max(1e-300) {
+                let v = vt.row(i).transpose();
+                projector -= &v * v.transpose();
+            }
+        }
+    }
+    jc.iter().map(|m| (m * &projector).norm()).collect()
 }

@@ -1301,3 +1301,86 @@ fn whole_body_reaches_without_scrambling_the_limbs_whose_goals_hold() {
         on_hand_chain.len()
     );
 }
+
+/// A serial arm of revolute joints with alternating axes (z, y, y, z, y, z, …), `n` of them.
+fn serial_arm(dir: &std::path::Path, n: usize) -> PathBuf {
+    let axes = [
+        "0 0 1", "0 1 0", "0 1 0", "0 0 1", "0 1 0", "0 0 1", "0 1 0",
+    ];
+    let mut s = String::from("<robot name=\"arm\"><link name=\"l0\"/>");
+    for i in 1..=n {
+        s.push_str(&format!(
+            "<link name=\"l{i}\"/><joint name=\"j{i}\" type=\"revolute\"><parent link=\"l{}\"/><child link=\"l{i}\"/><origin xyz=\"0 {} 0.3\"/><axis xyz=\"{}\"/><limit lower=\"-3\" upper=\"3\" effort=\"1\" velocity=\"1\"/></joint>",
+            i - 1,
+            if i % 2 == 0 { 0.05 } else { -0.05 },
+            axes[(i - 1) % axes.len()]
+        ));
+    }
+    s.push_str(&format!(
+        "<link name=\"tool\"/><joint name=\"tool_joint\" type=\"fixed\"><parent link=\"l{n}\"/><child link=\"tool\"/><origin xyz=\"0 0 0.1\"/></joint></robot>"
+    ));
+    let p = dir.join(format!("arm{n}.urdf"));
+    std::fs::write(&p, s).expect("writes");
+    p
+}
+
+/// A pole is offered where the goal leaves its chain room to move a joint above the effector:
+/// a 7-DOF arm with a pose goal (its elbow swings), the Panda included; not a 6-DOF arm with a
+/// pose goal (no null space), though it has room with a position goal; the humanoid's limbs.
+#[test]
+fn a_pole_is_offered_where_the_chain_is_redundant_around_the_goal() {
+    use ik_playground::app::Document;
+    let dir = scratch("pole-room");
+    let offered = |path: &std::path::Path, effector: &str, mode: GoalMode| {
+        let mut doc = Document::open(path, &[]).expect("opens");
+        let e = doc.rig().find(effector).expect("effector");
+        let k = match doc.goals.iter().position(|g| g.effector == e && !g.pole) {
+            Some(k) => k,
+            None => {
+                let g = ik_playground::app::GoalEntry::at(e, DVec3::ZERO, &doc.world()[e]);
+                doc.goals.push(g);
+                doc.goals.len() - 1
+            }
+        };
+        doc.goals[k].mode = mode;
+        doc.goals[k].root = None;
+        doc.pole_for(k)
+            .map(|(j, _)| doc.rig().joint(j).name.clone())
+    };
+    let six = serial_arm(&dir, 6);
+    let seven = serial_arm(&dir, 7);
+    assert_eq!(
+        offered(&six, "tool", GoalMode::Pose),
+        None,
+        "6 DOFs, a pose goal"
+    );
+    assert!(
+        offered(&six, "tool", GoalMode::Position).is_some(),
+        "6 DOFs, a position"
+    );
+    assert!(
+        offered(&seven, "tool", GoalMode::Pose).is_some(),
+        "7 DOFs, a pose goal"
+    );
+    let panda =
+        crate::common::shared("urdf/example-robot-data/robots/panda_description/urdf/panda.urdf");
+    if panda.is_file() {
+        let j = offered(&panda, "panda_hand_tcp", GoalMode::Pose);
+        // the elbow: joint 3 and 4 sit 8 cm apart there, both swung by the self-motion
+        assert!(
+            matches!(j.as_deref(), Some("panda_joint3" | "panda_joint4")),
+            "the Panda's elbow, not {j:?}"
+        );
+    } else {
+        eprintln!("skipped: {} is absent", panda.display());
+    }
+    let humanoid = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/humanoid.gltf");
+    assert_eq!(
+        offered(&humanoid, "hand_l", GoalMode::Position).as_deref(),
+        Some("elbow_l")
+    );
+    assert_eq!(
+        offered(&humanoid, "foot_r", GoalMode::Pose).as_deref(),
+        Some("knee_r")
+    );
+}

@@ -321,15 +321,16 @@ fn actions(ui: &mut egui::Ui, doc: &Document, k: usize, out: &mut Vec<Command>) 
         }
         if !g.pole
             && ui
-                .add_enabled(
-                    doc.pole_for(g.effector).is_some(),
-                    egui::Button::new("pole").small(),
-                )
+                .add_enabled(doc.pole_for(k).is_some(), egui::Button::new("pole").small())
                 .on_hover_text(
                     "add a pole goal for this limb: the joint above the effector (elbow, knee) \
                      turns towards it, one priority level below",
                 )
-                .on_disabled_hover_text("a pole needs two moving joints above the effector")
+                .on_disabled_hover_text(
+                    "no room for a pole: the goal's chain has no motion that keeps the effector \
+                     in place and moves a joint above it (more DOFs than the goal fixes, and two \
+                     moving joints above the effector)",
+                )
                 .clicked()
         {
             out.push(Command::AddPole { goal: k });
