@@ -231,11 +231,15 @@ fn deep_xml_is_refused_or_skipped() {
 
 /// A chain of `n` revolute joints; with `mimic`, each after the first mimics the one before it.
 fn chain(n: usize, mimic: bool) -> String {
-    let mut s = String::from("<?xml version=\"1.0\"?>\n<robot name=\"chain\">\n<link name=\"l0\"/>\n");
+    let mut s =
+        String::from("<?xml version=\"1.0\"?>\n<robot name=\"chain\">\n<link name=\"l0\"/>\n");
     for i in 1..=n {
         s.push_str(&format!("<link name=\"l{i}\"/>\n"));
         let m = if mimic && i > 1 {
-            format!("<mimic joint=\"j{}\" multiplier=\"1.0001\" offset=\"0.0001\"/>", i - 1)
+            format!(
+                "<mimic joint=\"j{}\" multiplier=\"1.0001\" offset=\"0.0001\"/>",
+                i - 1
+            )
         } else {
             String::new()
         };
