@@ -44,6 +44,50 @@ pub fn parse_goal(s: &str) -> Result<GoalArg, String> {
     })
 }
 
+/// A `--rotation EFFECTOR=QX,QY,QZ,QW` argument: the world rotation of the effector's frame
+/// (a unit quaternion, x, y, z, w as glTF writes them).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RotationArg {
+    pub effector: String,
+    pub rotation: glam::DQuat,
+}
+
+/// Parses `EFFECTOR=qx,qy,qz,qw` (normalised; a zero or non-finite quaternion is refused).
+pub fn parse_rotation(s: &str) -> Result<RotationArg, String> {
+    let (name, xyzw) = s
+        .rsplit_once('=')
+        .ok_or_else(|| format!("expected EFFECTOR=qx,qy,qz,qw, got '{s}'"))?;
+    if name.is_empty() {
+        return Err(format!(
+            "'{s}' names no effector (expected EFFECTOR=qx,qy,qz,qw)"
+        ));
+    }
+    let parts: Vec<&str> = xyzw.split(',').collect();
+    if parts.len() != 4 {
+        return Err(format!(
+            "'{xyzw}' should be four comma-separated numbers qx,qy,qz,qw"
+        ));
+    }
+    let mut v = [0.0; 4];
+    for (slot, p) in v.iter_mut().zip(&parts) {
+        *slot = p
+            .trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("'{p}' in '{xyzw}' is not a finite number"))?;
+    }
+    let q = glam::DQuat::from_array(v);
+    let len = q.length();
+    if !(len.is_finite() && len > 1e-9) {
+        return Err(format!("'{xyzw}' is not a rotation (its length is zero)"));
+    }
+    Ok(RotationArg {
+        effector: name.to_string(),
+        rotation: q / len,
+    })
+}
+
 /// A `--chain EFFECTOR=ROOT` argument: the goal on EFFECTOR moves the joints from ROOT down.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ChainArg {

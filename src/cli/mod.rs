@@ -198,12 +198,16 @@ impl RigSource {
 pub fn goals_for(
     rf: &RigFile,
     defaults: &[DefaultGoal],
-    goals: &[GoalArg],
-    poles: &[GoalArg],
-    chains: &[args::ChainArg],
-    whole_body: bool,
+    asked: &AskedGoals<'_>,
     label: &str,
 ) -> Result<Vec<Goal>> {
+    let AskedGoals {
+        goals,
+        poles,
+        chains,
+        rotations,
+        whole_body,
+    } = *asked;
     let rig = &rf.rig;
     let find = |name: &str, flag: &str| {
         rig.find(name)
@@ -214,6 +218,15 @@ pub fn goals_for(
             return Err(UsageError(format!(
                 "--chain {}={}: there is no --goal on '{}'",
                 c.effector, c.root, c.effector
+            ))
+            .into());
+        }
+    }
+    for r in rotations {
+        if !goals.iter().any(|g| g.effector == r.effector) {
+            return Err(UsageError(format!(
+                "--rotation {}=…: there is no --goal on '{}'",
+                r.effector, r.effector
             ))
             .into());
         }
@@ -241,17 +254,28 @@ pub fn goals_for(
                 .map(|d| d.chain_root),
         };
         let point = crate::ik::body::grab_point(rig, &rf.hints, e);
-        out.push(
-            Goal::position(e, g.position)
-                .with_point(point)
-                .with_root(root),
-        );
+        let goal = match rotations.iter().rev().find(|r| r.effector == g.effector) {
+            Some(r) => Goal::pose(e, g.position, r.rotation),
+            None => Goal::position(e, g.position),
+        };
+        out.push(goal.with_point(point).with_root(root));
     }
     for p in poles {
         let j = find(&p.effector, "--pole")?;
         out.push(Goal::pole(j, p.position).with_root(crate::ik::limb_root(rig, j, &[])));
     }
     Ok(out)
+}
+
+/// The goals a command line asks for: `--goal`, `--pole`, `--chain`, `--rotation` and
+/// `--whole-body`.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct AskedGoals<'a> {
+    pub goals: &'a [GoalArg],
+    pub poles: &'a [GoalArg],
+    pub chains: &'a [args::ChainArg],
+    pub rotations: &'a [args::RotationArg],
+    pub whole_body: bool,
 }
 
 /// The median, or `None` for no values.

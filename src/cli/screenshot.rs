@@ -205,7 +205,16 @@ pub(super) fn run(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
     }
     // the goals as solve makes them: on the grabbed points, each moving its default chain
     let defaults = source.default_goals(file);
-    let goals = goals_for(file, &defaults, &a.goals, &a.poles, &[], false, label)?;
+    let goals = goals_for(
+        file,
+        &defaults,
+        &super::AskedGoals {
+            goals: &a.goals,
+            poles: &a.poles,
+            ..super::AskedGoals::default()
+        },
+        label,
+    )?;
     let selected = a
         .select
         .as_deref()

@@ -14,7 +14,10 @@ use anyhow::{Context, Result};
 use clap::Args;
 use serde_json::json;
 
-use super::args::{parse_budget_ms, parse_chain, parse_goal, parse_searches, ChainArg, GoalArg};
+use super::args::{
+    parse_budget_ms, parse_chain, parse_goal, parse_rotation, parse_searches, ChainArg, GoalArg,
+    RotationArg,
+};
 use super::{goals_for, RigSource};
 use crate::ik::{self, Method, Problem, Restarts, SolveOptions};
 use crate::io::files::Outputs;
@@ -31,6 +34,12 @@ pub struct SolveArgs {
     /// level below the goals, its limb only.
     #[arg(long = "pole", value_name = "JOINT=X,Y,Z", value_parser = parse_goal)]
     pub poles: Vec<GoalArg>,
+    /// An orientation for a goal (repeatable): the world rotation of the effector's frame as a
+    /// quaternion x,y,z,w (as glTF writes it); the goal on EFFECTOR becomes a pose goal. When
+    /// the position and the orientation cannot both be met, the position wins and the
+    /// orientation gets as close as the limits allow (the report names the limits in the way).
+    #[arg(long = "rotation", value_name = "EFFECTOR=QX,QY,QZ,QW", value_parser = parse_rotation)]
+    pub rotations: Vec<RotationArg>,
     /// The chain of a goal (repeatable): the goal on EFFECTOR moves the joints from ROOT down
     /// [default: the chain of the effector's default goal (a robot's SRDF chain widened to the
     /// whole robot above the effector when it cannot reach), else the whole body].
@@ -111,10 +120,13 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
     let mut goals = goals_for(
         &file,
         &defaults,
-        &a.goals,
-        &a.poles,
-        &a.chains,
-        a.whole_body,
+        &super::AskedGoals {
+            goals: &a.goals,
+            poles: &a.poles,
+            chains: &a.chains,
+            rotations: &a.rotations,
+            whole_body: a.whole_body,
+        },
         label,
     )?;
     let q0 = file.pose.clone().unwrap_or_else(|| rig.rest_pose());
@@ -136,6 +148,18 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
             report: &mut report,
         };
         widen_if_short(solver.as_mut(), rig, a, &opts, label, &mut run)?;
+    }
+    if !all_met(rig, &goals, a.goals.len(), &q) {
+        position_first(
+            solver.as_mut(),
+            rig,
+            a,
+            &opts,
+            label,
+            &goals,
+            &mut q,
+            &mut report,
+        )?;
     }
     let problem = Problem::new(rig, &goals);
     let (glb, saved) = save::posed_bytes(
@@ -166,15 +190,184 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
         .iter()
         .map(|g| (g.world_point(&world) - g.position).length())
         .collect();
+    let turns: Vec<Option<f64>> = proper
+        .iter()
+        .map(|g| g.orientation.map(|o| orientation_error(&world, g, o)))
+        .collect();
     let worst = errors.iter().copied().fold(0.0f64, f64::max);
-    let reached = worst <= problem.tolerance.position;
+    let tol = problem.tolerance;
+    let reached = worst <= tol.position && turns.iter().flatten().all(|&t| t <= tol.orientation);
+    // for each pose goal short of its orientation, the limits that stop it
+    let limited: Vec<Vec<String>> = proper
+        .iter()
+        .zip(&turns)
+        .map(|(g, t)| match t {
+            Some(t) if *t > tol.orientation => limits_reached(rig, g, &q),
+            _ => Vec::new(),
+        })
+        .collect();
     if a.json {
-        let doc = json_report(a, rig, proper, &errors, &world, &q, &q0, reached, &report);
+        let doc = json_report(
+            a,
+            rig,
+            proper,
+            (&errors, &turns, &limited),
+            &world,
+            (&q, &q0),
+            reached,
+            &report,
+        );
         println!("{}", serde_json::to_string_pretty(&doc)?);
         return Ok(());
     }
     println!("{}", text_line(a, label, reached, &report, worst));
+    for (g, l) in proper.iter().zip(&limited) {
+        if !l.is_empty() {
+            println!(
+                "{}: orientation limited by {}",
+                super::printable(&rig.joint(g.effector).name),
+                l.join(", ")
+            );
+        }
+    }
     Ok(())
+}
+
+/// The angle (rad) between goal `g`'s effector frame and the orientation `o` it asks for.
+fn orientation_error(world: &[glam::DAffine3], g: &ik::Goal, o: glam::DQuat) -> f64 {
+    let m = world[g.effector].matrix3;
+    let r = glam::DQuat::from_mat3(&glam::DMat3::from_cols(
+        m.x_axis.normalize_or_zero(),
+        m.y_axis.normalize_or_zero(),
+        m.z_axis.normalize_or_zero(),
+    ));
+    r.angle_between(o)
+}
+
+/// Whether every goal proper (the first `n`) is met at `q`, orientations included.
+fn all_met(rig: &crate::kinematics::Rig, goals: &[ik::Goal], n: usize, q: &[f64]) -> bool {
+    let mut world = Vec::new();
+    crate::kinematics::forward_kinematics(rig, q, &mut world);
+    let tol = ik::Tolerance::default();
+    goals[..n.min(goals.len())].iter().all(|g| {
+        (g.world_point(&world) - g.position).length() <= tol.position
+            && g.orientation
+                .is_none_or(|o| orientation_error(&world, g, o) <= tol.orientation)
+    })
+}
+
+/// When the goals were not all met and some ask for an orientation: the position wins. The
+/// pose goals become position goals at their priority, with their orientation one level below
+/// (as close as the limits allow), solved from where the first solve got; kept when its
+/// positions are closer, or as close and its orientations closer.
+#[allow(clippy::too_many_arguments)]
+fn position_first(
+    solver: &mut dyn ik::Solver,
+    rig: &crate::kinematics::Rig,
+    a: &SolveArgs,
+    opts: &SolveOptions,
+    label: &str,
+    goals: &[ik::Goal],
+    q: &mut Vec<f64>,
+    report: &mut ik::SolveReport,
+) -> Result<()> {
+    let n = a.goals.len();
+    if !goals[..n].iter().any(|g| g.orientation.is_some()) {
+        return Ok(());
+    }
+    let mut layered: Vec<ik::Goal> = goals
+        .iter()
+        .map(|g| ik::Goal {
+            orientation: None,
+            ..*g
+        })
+        .collect();
+    for g in goals[..n].iter().filter(|g| g.orientation.is_some()) {
+        layered.push(ik::Goal {
+            priority: (g.priority + 1).min(ik::MAX_PRIORITY),
+            ..*g
+        });
+    }
+    let mut q2 = q.clone();
+    let r2 = ik::solve(solver, &Problem::new(rig, &layered), &mut q2, opts)
+        .with_context(|| format!("{label}: solving towards the goals, positions first"))?;
+    report.iterations += r2.iterations;
+    report.searches += r2.searches;
+    let score = |q: &[f64]| {
+        let mut world = Vec::new();
+        crate::kinematics::forward_kinematics(rig, q, &mut world);
+        let pos = largest_error(rig, goals, n, q);
+        let turn = goals[..n]
+            .iter()
+            .filter_map(|g| g.orientation.map(|o| orientation_error(&world, g, o)))
+            .fold(0.0, f64::max);
+        (pos, turn)
+    };
+    let (p1, t1) = score(q);
+    let (p2, t2) = score(&q2);
+    let tol = ik::Tolerance::default().position;
+    let better = if p1 > tol || p2 > tol {
+        p2 < p1
+    } else {
+        t2 < t1
+    };
+    if better {
+        *q = q2;
+    }
+    Ok(())
+}
+
+/// The joints on goal `g`'s chain that sit on a limit at `q`, named with the limit ("wrist_l's
+/// swing", "elbow_l's upper limit").
+fn limits_reached(rig: &crate::kinematics::Rig, g: &ik::Goal, q: &[f64]) -> Vec<String> {
+    use crate::kinematics::JointKind;
+    const SLACK: f64 = 1e-6;
+    let mut out = Vec::new();
+    let mut j = Some(g.effector);
+    while let Some(i) = j {
+        let r = rig.dof_range(i);
+        let name = super::printable(&rig.joint(i).name);
+        match &rig.joint(i).kind {
+            JointKind::Revolute {
+                limits: Some(l), ..
+            }
+            | JointKind::Prismatic {
+                limits: Some(l), ..
+            } if !r.is_empty() => {
+                let v = q[r.start];
+                if v <= l.lo + SLACK {
+                    out.push(format!("{name}'s lower limit"));
+                } else if v >= l.hi - SLACK {
+                    out.push(format!("{name}'s upper limit"));
+                }
+            }
+            JointKind::Ball { limits } if limits.is_limited() && !r.is_empty() => {
+                let v = glam::DVec3::from_slice(&q[r]);
+                let (swing, twist) = crate::kinematics::so3::swing_twist(
+                    crate::kinematics::so3::exp(v),
+                    limits.twist_axis,
+                );
+                if limits
+                    .swing
+                    .is_some_and(|m| crate::kinematics::so3::angle(swing) >= m - SLACK)
+                {
+                    out.push(format!("{name}'s swing"));
+                }
+                if limits
+                    .twist
+                    .is_some_and(|t| twist <= t.lo + SLACK || twist >= t.hi - SLACK)
+                {
+                    out.push(format!("{name}'s twist"));
+                }
+            }
+            _ => {}
+        }
+        if Some(i) == g.root {
+            break;
+        }
+        j = rig.joint(i).parent;
+    }
+    out
 }
 
 /// Where a solve got: the goals it solved towards, the pose and the report.
@@ -224,10 +417,9 @@ fn json_report(
     a: &SolveArgs,
     rig: &crate::kinematics::Rig,
     proper: &[ik::Goal],
-    errors: &[f64],
+    (errors, turns, limited): (&[f64], &[Option<f64>], &[Vec<String>]),
     world: &[glam::DAffine3],
-    q: &[f64],
-    q0: &[f64],
+    (q, q0): (&[f64], &[f64]),
     reached: bool,
     report: &ik::SolveReport,
 ) -> serde_json::Value {
@@ -240,17 +432,32 @@ fn json_report(
         .collect();
     json!({
         "reached": reached,
-        "goals": proper.iter().zip(errors).map(|(g, e)| json!({
-            "effector": rig.joint(g.effector).name,
-            "target": g.position.to_array(),
-            "point": g.world_point(world).to_array(),
-            "error": e,
-            "chain_root": rig.joint(crate::ik::body::topmost_moving(
-                rig,
-                g.effector,
-                g.root.unwrap_or_else(|| rig.path_to_root(g.effector)[0]),
-            )).name,
-        })).collect::<Vec<_>>(),
+        "goals": proper.iter().enumerate().map(|(k, g)| {
+            let mut v = json!({
+                "effector": rig.joint(g.effector).name,
+                "target": g.position.to_array(),
+                "point": g.world_point(world).to_array(),
+                "error": errors[k],
+                "chain_root": rig.joint(crate::ik::body::topmost_moving(
+                    rig,
+                    g.effector,
+                    g.root.unwrap_or_else(|| rig.path_to_root(g.effector)[0]),
+                )).name,
+            });
+            if let (Some(o), Some(t)) = (g.orientation, turns[k]) {
+                let m = world[g.effector].matrix3;
+                let r = glam::DQuat::from_mat3(&glam::DMat3::from_cols(
+                    m.x_axis.normalize_or_zero(),
+                    m.y_axis.normalize_or_zero(),
+                    m.z_axis.normalize_or_zero(),
+                ));
+                v["target_rotation"] = json!(o.to_array());
+                v["rotation"] = json!(r.to_array());
+                v["orientation_error"] = json!(t);
+                v["limited_by"] = json!(limited[k]);
+            }
+            v
+        }).collect::<Vec<_>>(),
         "moved": moved,
         "iterations": report.iterations,
         "searches": report.searches,

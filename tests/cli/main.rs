@@ -7,5 +7,6 @@ mod common;
 mod contract;
 mod files;
 mod posing;
+mod rotation;
 mod urdf;
 mod urdf_wild;
