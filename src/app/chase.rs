@@ -21,7 +21,7 @@
 
 use std::time::Instant;
 
-use glam::DVec3;
+use glam::{DQuat, DVec3};
 use rand::rngs::SmallRng;
 use rand::SeedableRng;
 
@@ -77,7 +77,18 @@ pub struct Chase {
     /// How the next frame's search starts: continuing the last frame's, unless the goals, the
     /// pose or the solver changed since (a restart, a wake, a perturbation).
     start: ik::Start,
+    /// Per goal of the document: the orientation the solver chases now, on its way to the
+    /// goal's own (see [`EASE_STEP`]).
+    eased: Vec<Option<DQuat>>,
+    /// Per goal of the document: the limits that stop a pose goal's orientation where the
+    /// chase settled with its orientation short.
+    limited: Vec<Vec<String>>,
 }
+
+/// The most a pose goal's orientation moves per frame on its way to a new target (rad, 5°): a
+/// typed, pasted or snapped turn is followed as a drag of the ring would be, so the search stays
+/// near the pose it starts from instead of leaping to a far branch of the arm.
+const EASE_STEP: f64 = 5.0 * std::f64::consts::PI / 180.0;
 
 /// Small perturbations tried when the chase stalls short of its goals, before the goals still
 /// short are marked unreachable: a stationary point that is no solution (a straight arm whose
@@ -118,6 +129,8 @@ impl Chase {
             kicked_from: None,
             rng: SmallRng::seed_from_u64(1),
             start: ik::Start::Fresh,
+            eased: Vec::new(),
+            limited: Vec::new(),
         }
     }
 
@@ -136,6 +149,7 @@ impl Chase {
     /// The goals or the rig changed: forget the warm start, the stall detector and the marks.
     pub fn restart(&mut self) {
         self.solver.reset();
+        self.eased.clear();
         self.wake();
     }
 
@@ -150,6 +164,7 @@ impl Chase {
         self.kicks_left = KICKS;
         self.rescued = false;
         self.kicked_from = None;
+        self.limited.clear();
     }
 
     /// Stops until woken (paused).
@@ -169,10 +184,54 @@ impl Chase {
         &self.unreachable
     }
 
+    /// The limits that stop pose goal `k`'s orientation (the document's index; empty unless the
+    /// chase settled with its orientation short).
+    #[must_use]
+    pub fn limited_by(&self, k: usize) -> &[String] {
+        self.limited.get(k).map_or(&[], Vec::as_slice)
+    }
+
     /// Whether goal `k` (the document's index) was found out of reach.
     #[must_use]
     pub fn is_unreachable(&self, k: usize) -> bool {
         self.unreachable.get(k).copied().unwrap_or(false)
+    }
+
+    /// Moves each enabled pose goal's orientation in `goals` (the document's `enabled` goals, in
+    /// order) at most [`EASE_STEP`] from where the solver chased it last frame (or from the
+    /// effector's own rotation, for a goal not seen before) toward its target; whether any is
+    /// still on its way.
+    fn ease(&mut self, doc: &Document, enabled: &[usize], goals: &mut [ik::Goal]) -> bool {
+        if self.eased.len() != doc.goals.len() {
+            self.eased = vec![None; doc.goals.len()];
+        }
+        let world = doc.world();
+        let mut easing = false;
+        for (&k, g) in enabled.iter().zip(goals.iter_mut()) {
+            let Some(target) = g.orientation else {
+                self.eased[k] = None;
+                continue;
+            };
+            let from = self.eased[k].unwrap_or_else(|| {
+                let m = world[g.effector].matrix3;
+                DQuat::from_mat3(&glam::DMat3::from_cols(
+                    m.x_axis.normalize_or_zero(),
+                    m.y_axis.normalize_or_zero(),
+                    m.z_axis.normalize_or_zero(),
+                ))
+                .normalize()
+            });
+            let angle = from.angle_between(target);
+            let now = if angle.is_finite() && angle > EASE_STEP {
+                easing = true;
+                from.slerp(target, EASE_STEP / angle).normalize()
+            } else {
+                target
+            };
+            self.eased[k] = Some(now);
+            g.orientation = Some(now);
+        }
+        easing
     }
 
     /// A stall short of the goals: undoes the last perturbation if it made things worse (and
@@ -222,6 +281,62 @@ impl Chase {
         self.costs.clear();
         self.still = 0;
         true
+    }
+
+    /// Settled with a pose goal's position short (its orientation out of reach with it): the
+    /// position wins. A search with each such goal's orientation one priority level below its
+    /// position ([`position_first`]; random restarts of the chains, as the rescue's) is kept
+    /// when it brings those positions closer — within the tolerance, or at least halfway —
+    /// and the orientation gets as close as the limits allow.
+    fn position_wins(
+        &mut self,
+        doc: &mut Document,
+        enabled: &[usize],
+        goals: &[ik::Goal],
+        locked: &[bool],
+        tolerance: ik::Tolerance,
+    ) {
+        let short_of = |doc: &Document, goals: &[ik::Goal]| {
+            enabled
+                .iter()
+                .zip(goals)
+                .filter(|&(&k, g)| {
+                    g.orientation.is_some() && !doc.goals[k].pole && !doc.goals[k].pinned
+                })
+                .map(|(_, g)| g.error(doc.rig(), doc.world()).position.length())
+                .fold(0.0, f64::max)
+        };
+        let before = short_of(doc, goals);
+        if before <= tolerance.position {
+            return;
+        }
+        let split: Vec<bool> = enabled.iter().map(|&k| !doc.goals[k].pinned).collect();
+        let layered = position_first(goals, &split);
+        let problem = Problem {
+            rig: &doc.file.rig,
+            goals: &layered,
+            locked,
+            tolerance,
+        };
+        let mut q = doc.q.clone();
+        let opts = ik::SolveOptions {
+            max_iterations: Some(RESCUE_ITERATIONS),
+            restarts: Some(ik::Restarts::counted(RESCUE_SEARCHES, 0x0050_5171)),
+            patience: None,
+        };
+        if ik::solve(self.solver.as_mut(), &problem, &mut q, &opts).is_err() {
+            // a method that cannot solve priority levels keeps the compromise
+            self.solver.reset();
+            return;
+        }
+        self.solver.reset();
+        let kept = std::mem::replace(&mut doc.q, q);
+        doc.update_fk();
+        let after = short_of(doc, goals);
+        if !(after <= tolerance.position || after <= 0.5 * before) {
+            doc.q = kept;
+            doc.update_fk();
+        }
     }
 
     /// The last resort before a stall is settled, once: random restarts of the goals' chains;
@@ -284,7 +399,8 @@ impl Chase {
                 ..ChaseReport::default()
             });
         }
-        let goals = doc.solver_goals();
+        let mut goals = doc.solver_goals();
+        let easing = self.ease(doc, &enabled, &mut goals);
         let mut locked = doc.locked.clone();
         if let Some(l) = hold.and_then(|j| locked.get_mut(j)) {
             *l = true;
@@ -342,14 +458,33 @@ impl Chase {
         }
         let no_progress =
             self.costs.len() > STALL_FRAMES && self.costs[STALL_FRAMES] >= 0.99 * self.costs[0];
-        let mut settled = !met && (stuck || (self.still >= STILL_FRAMES && no_progress));
+        // a goal still easing toward its orientation is neither met nor settled
+        met &= !easing;
+        let mut settled = !easing && !met && (stuck || (self.still >= STILL_FRAMES && no_progress));
         if settled && hold.is_none() {
             // perturbations and restarts vary only the chains of the goals still short: a limb
             // whose goal holds keeps its pose
             let free = unmet_chains_only(doc, &enabled, &goals, &locked, tolerance);
             settled = !self.kick(doc, &goals, &free, tolerance, cost);
         }
+        if settled && hold.is_none() {
+            self.position_wins(doc, &enabled, &goals, &locked, tolerance);
+        }
         if settled {
+            let world = doc.world();
+            self.limited = vec![Vec::new(); doc.goals.len()];
+            for (&k, g) in enabled.iter().zip(&goals) {
+                let e = g.error(doc.rig(), world);
+                let turned_short = e
+                    .orientation
+                    .is_some_and(|o| o.length() > tolerance.orientation);
+                if turned_short && !doc.goals[k].pole {
+                    self.limited[k] = ik::limits::in_the_way(doc.rig(), g, &doc.q)
+                        .into_iter()
+                        .map(|l| l.described(|j| doc.rig().joint(j).name.clone()))
+                        .collect();
+                }
+            }
             let tol = tolerance.position;
             self.unreachable = doc
                 .goals
@@ -370,7 +505,7 @@ impl Chase {
         };
         self.pole_cost = pole_cost;
         // idle once nothing is left to do: met (or settled) and still, no pole turning
-        self.active = !(settled || (met && (self.still > 0 || stuck) && !turning));
+        self.active = easing || !(settled || (met && (self.still > 0 || stuck) && !turning));
         Ok(ChaseReport {
             residual,
             iterations,
@@ -414,4 +549,36 @@ fn unmet_chains_only(
     (0..doc.file.rig.len())
         .map(|i| locked.get(i).copied().unwrap_or(false) || !on[i])
         .collect()
+}
+
+/// `goals` with each pose goal that `split` marks split in two: its position at its own
+/// priority (where it stands), its orientation one level below — so that where both cannot be
+/// met, the position is, and the orientation gets as close as the limits allow.
+fn position_first(goals: &[ik::Goal], split: &[bool]) -> Vec<ik::Goal> {
+    let splits = |i: usize, g: &ik::Goal| g.orientation.is_some() && split.get(i) == Some(&true);
+    let mut out: Vec<ik::Goal> = goals
+        .iter()
+        .enumerate()
+        .map(|(i, g)| {
+            if splits(i, g) {
+                ik::Goal {
+                    orientation: None,
+                    ..*g
+                }
+            } else {
+                *g
+            }
+        })
+        .collect();
+    out.extend(
+        goals
+            .iter()
+            .enumerate()
+            .filter(|&(i, g)| splits(i, g))
+            .map(|(_, g)| ik::Goal {
+                priority: (g.priority + 1).min(ik::MAX_PRIORITY),
+                ..*g
+            }),
+    );
+    out
 }

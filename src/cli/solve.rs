@@ -202,7 +202,10 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
         .iter()
         .zip(&turns)
         .map(|(g, t)| match t {
-            Some(t) if *t > tol.orientation => limits_reached(rig, g, &q),
+            Some(t) if *t > tol.orientation => ik::limits::in_the_way(rig, g, &q)
+                .into_iter()
+                .map(|l| l.described(|j| super::printable(&rig.joint(j).name)))
+                .collect(),
             _ => Vec::new(),
         })
         .collect();
@@ -315,59 +318,6 @@ fn position_first(
         *q = q2;
     }
     Ok(())
-}
-
-/// The joints on goal `g`'s chain that sit on a limit at `q`, named with the limit ("wrist_l's
-/// swing", "elbow_l's upper limit").
-fn limits_reached(rig: &crate::kinematics::Rig, g: &ik::Goal, q: &[f64]) -> Vec<String> {
-    use crate::kinematics::JointKind;
-    const SLACK: f64 = 1e-6;
-    let mut out = Vec::new();
-    let mut j = Some(g.effector);
-    while let Some(i) = j {
-        let r = rig.dof_range(i);
-        let name = super::printable(&rig.joint(i).name);
-        match &rig.joint(i).kind {
-            JointKind::Revolute {
-                limits: Some(l), ..
-            }
-            | JointKind::Prismatic {
-                limits: Some(l), ..
-            } if !r.is_empty() => {
-                let v = q[r.start];
-                if v <= l.lo + SLACK {
-                    out.push(format!("{name}'s lower limit"));
-                } else if v >= l.hi - SLACK {
-                    out.push(format!("{name}'s upper limit"));
-                }
-            }
-            JointKind::Ball { limits } if limits.is_limited() && !r.is_empty() => {
-                let v = glam::DVec3::from_slice(&q[r]);
-                let (swing, twist) = crate::kinematics::so3::swing_twist(
-                    crate::kinematics::so3::exp(v),
-                    limits.twist_axis,
-                );
-                if limits
-                    .swing
-                    .is_some_and(|m| crate::kinematics::so3::angle(swing) >= m - SLACK)
-                {
-                    out.push(format!("{name}'s swing"));
-                }
-                if limits
-                    .twist
-                    .is_some_and(|t| twist <= t.lo + SLACK || twist >= t.hi - SLACK)
-                {
-                    out.push(format!("{name}'s twist"));
-                }
-            }
-            _ => {}
-        }
-        if Some(i) == g.root {
-            break;
-        }
-        j = rig.joint(i).parent;
-    }
-    out
 }
 
 /// Where a solve got: the goals it solved towards, the pose and the report.

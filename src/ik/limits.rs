@@ -128,6 +128,74 @@ pub fn within_limits(rig: &Rig, q: &[f64], slack: f64) -> bool {
     })
 }
 
+/// A limit a joint sits on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LimitHit {
+    Lower(usize),
+    Upper(usize),
+    Swing(usize),
+    Twist(usize),
+}
+
+impl LimitHit {
+    /// "elbow's upper limit", "wrist's swing", with the joint named by `name`.
+    pub fn described(self, name: impl Fn(usize) -> String) -> String {
+        match self {
+            Self::Lower(j) => format!("{}'s lower limit", name(j)),
+            Self::Upper(j) => format!("{}'s upper limit", name(j)),
+            Self::Swing(j) => format!("{}'s swing", name(j)),
+            Self::Twist(j) => format!("{}'s twist", name(j)),
+        }
+    }
+}
+
+/// The limits that the joints on goal `g`'s chain sit on at `q` (within a milliradian, or a
+/// thousandth of a prism's range), from the effector up: what stops the goal where it is short
+/// (an orientation out of reach with its position).
+#[must_use]
+pub fn in_the_way(rig: &Rig, g: &crate::ik::Goal, q: &[f64]) -> Vec<LimitHit> {
+    const SLACK: f64 = 1e-3;
+    let mut out = Vec::new();
+    let mut j = Some(g.effector).filter(|&e| e < rig.len());
+    while let Some(i) = j {
+        let r = rig.dof_range(i);
+        match &rig.joint(i).kind {
+            JointKind::Revolute {
+                limits: Some(l), ..
+            }
+            | JointKind::Prismatic {
+                limits: Some(l), ..
+            } if !r.is_empty() => {
+                let v = q[r.start];
+                if v <= l.lo + SLACK {
+                    out.push(LimitHit::Lower(i));
+                } else if v >= l.hi - SLACK {
+                    out.push(LimitHit::Upper(i));
+                }
+            }
+            JointKind::Ball { limits } if limits.is_limited() && !r.is_empty() => {
+                let (swing, twist) =
+                    so3::swing_twist(so3::exp(DVec3::from_slice(&q[r])), limits.twist_axis);
+                if limits.swing.is_some_and(|m| so3::angle(swing) >= m - SLACK) {
+                    out.push(LimitHit::Swing(i));
+                }
+                if limits
+                    .twist
+                    .is_some_and(|t| twist <= t.lo + SLACK || twist >= t.hi - SLACK)
+                {
+                    out.push(LimitHit::Twist(i));
+                }
+            }
+            _ => {}
+        }
+        if Some(i) == g.root {
+            break;
+        }
+        j = rig.joint(i).parent;
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -9,7 +9,7 @@ use std::path::PathBuf;
 
 use egui_kittest::kittest::{NodeT, Queryable};
 use egui_kittest::Harness;
-use glam::DVec3;
+use glam::{DQuat, DVec3};
 use ik_playground::app::{Command, GoalMode, PlaygroundApp, Selection};
 use ik_playground::ik::body::{self, Role};
 use ik_playground::kinematics::{forward_kinematics, JointKind};
@@ -1383,4 +1383,70 @@ fn a_pole_is_offered_where_the_chain_is_redundant_around_the_goal() {
         offered(&humanoid, "foot_r", GoalMode::Pose).as_deref(),
         Some("knee_r")
     );
+}
+
+/// A pose-mode hand given a typed rotation (ry = 60°, −71°, 120° in the row's XYZ Euler
+/// fields): the hand is never thrown far from where the user left it — the orientation eases
+/// toward the new target over frames, as a ring drag would, and where position and orientation
+/// cannot both be met the position wins and the limit in the way is named — and a reachable one
+/// (−71°) converges.
+#[test]
+fn a_typed_rotation_keeps_the_hand_where_it_was() {
+    use glam::EulerRot;
+    let mut converged = 0;
+    for ry in [60.0f64, -71.0, 120.0] {
+        let mut h = harness();
+        let k = goal_with_role(h.state(), Role::HandLeft);
+        // bend the arm first, so that the wrist has room both ways
+        let start = h.state().doc.goals[k].position;
+        let bent = start + DVec3::new(-0.2, -0.1, 0.15) * DVec3::new(start.x.signum(), 1.0, 1.0);
+        let (a, b) = (screen(&h, start), screen(&h, bent));
+        drag(&mut h, a, b, 10, true);
+        settle(&mut h, "the drag");
+        h.state_mut().apply(Command::SetGoalMode {
+            goal: k,
+            mode: GoalMode::Pose,
+        });
+        settle(&mut h, "pose mode");
+        let g = h.state().doc.goals[k];
+        let (x, _, z) = g.orientation.to_euler(EulerRot::XYZ);
+        let typed = DQuat::from_euler(EulerRot::XYZ, x, ry.to_radians(), z);
+        h.state_mut().apply(Command::SetGoalOrientation {
+            goal: k,
+            orientation: typed,
+        });
+        settle(&mut h, "the typed rotation");
+        let app = h.state();
+        let e = ik_playground::ik::Goal::pose(g.effector, g.position, typed)
+            .with_point(g.point)
+            .error(app.doc.rig(), app.doc.world());
+        let dp = e.position.length();
+        assert!(
+            dp < 1e-3,
+            "ry {ry}: the hand went {:.0} mm from its goal",
+            dp * 1e3
+        );
+        if app.stats.converged {
+            converged += 1;
+            assert!(
+                e.orientation.map_or(1.0, DVec3::length) < 1e-3,
+                "ry {ry}: {e:?}"
+            );
+        } else {
+            // out of reach with that position: the panel says which limit stops it
+            let said = app.chase.limited_by(k).join(", ");
+            assert!(
+                ["clavicle_l", "shoulder_l", "elbow_l", "wrist_l"]
+                    .iter()
+                    .any(|j| said.contains(&format!("{j}'s"))),
+                "ry {ry}: limited by '{said}'"
+            );
+        }
+        // −71° is reachable (dragging the ring there converges)
+        assert!(
+            ry != -71.0 || app.stats.converged,
+            "ry −71° did not converge"
+        );
+    }
+    assert!(converged >= 1, "none of the typed rotations converged");
 }

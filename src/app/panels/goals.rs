@@ -183,6 +183,15 @@ fn header(ui: &mut egui::Ui, doc: &Document, chase: &Chase, k: usize, out: &mut 
                 egui::Color32::from_rgb(230, 90, 80),
                 format!("unreachable ({:.1} mm)", err * 1e3),
             );
+        } else if !chase.limited_by(k).is_empty() {
+            ui.colored_label(
+                egui::Color32::from_rgb(230, 170, 70),
+                format!(
+                    "{:.2} mm; orientation limited by {}",
+                    err * 1e3,
+                    chase.limited_by(k).join(", ")
+                ),
+            );
         } else {
             ui.weak(format!("{:.2} mm", err * 1e3));
         }
