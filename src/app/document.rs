@@ -398,8 +398,7 @@ impl Document {
     #[must_use]
     pub fn mirror_goal(&self, k: usize) -> Option<usize> {
         let g = self.goals.get(k)?;
-        let name = body::mirrored_name(&self.rig().joint(g.effector).name)?;
-        let other = self.rig().find(&name)?;
+        let other = body::mirror_joint(self.rig(), g.effector)?;
         self.goals
             .iter()
             .position(|o| o.effector == other && o.pole == g.pole && o.enabled)

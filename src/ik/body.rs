@@ -170,6 +170,29 @@ pub fn side(name: &str) -> Option<Side> {
     }
 }
 
+/// The joint on the other side that pairs with `j` by name: the one named as
+/// [`mirrored_name`] says, else the one joint whose name matches it once case, separators and
+/// numbers are set aside; `None` when there is none (or several).
+#[must_use]
+pub fn mirror_joint(rig: &Rig, j: usize) -> Option<usize> {
+    let name = mirrored_name(&rig.joint(j).name)?;
+    if let Some(other) = rig.find(&name).filter(|&o| o != j) {
+        return Some(other);
+    }
+    // the names differ in more than the side word: compare them without case, separators and
+    // numbers (`b_LeftHand_011` ↔ `b_RightHand_08`), when exactly one joint matches
+    let key = |n: &str| -> String {
+        n.chars()
+            .filter(|c| c.is_alphabetic())
+            .flat_map(char::to_lowercase)
+            .collect()
+    };
+    let want = key(&name);
+    let mut matches = (0..rig.len()).filter(|&o| o != j && key(&rig.joint(o).name) == want);
+    let first = matches.next()?;
+    matches.next().is_none().then_some(first)
+}
+
 /// The name of the joint on the other side: the side word swapped, in the name's own spelling
 /// (`hand.L` → `hand.R`, `LeftHand` → `RightHand`, `Bip01 L Foot` → `Bip01 R Foot`).
 #[must_use]
@@ -638,7 +661,63 @@ fn by_role(
     if out.iter().all(|(_, r)| *r == Role::Head) {
         out.clear();
     }
+    if !out.iter().any(|(_, r)| *r == Role::Head) {
+        if let Some(j) = head_by_shape(rig, body, world, &out) {
+            out.push((j, Role::Head));
+        }
+    }
     out
+}
+
+/// Where the names found the hands and feet but no head: the head is the topmost leaf chain
+/// near the body's mid-plane — above the hands, on no hand's or foot's chain, within a quarter
+/// of the hands' span of the plane halfway between them. "Up" runs from the feet to the hands.
+fn head_by_shape(
+    rig: &Rig,
+    body: &[bool],
+    world: &[DAffine3],
+    found: &[(usize, Role)],
+) -> Option<usize> {
+    let at = |r: Role| found.iter().find(|&&(_, x)| x == r).map(|&(j, _)| j);
+    let (hl, hr) = (at(Role::HandLeft)?, at(Role::HandRight)?);
+    let (pl, pr) = (world[hl].translation, world[hr].translation);
+    let feet: Vec<DVec3> = [Role::FootLeft, Role::FootRight]
+        .into_iter()
+        .filter_map(at)
+        .map(|j| world[j].translation)
+        .collect();
+    if feet.is_empty() {
+        return None;
+    }
+    let hands_mid = (pl + pr) * 0.5;
+    let feet_mid = feet.iter().sum::<DVec3>() / feet.len() as f64;
+    let up = (hands_mid - feet_mid).try_normalize()?;
+    let across = pr - pl;
+    let span = across.length();
+    let across = across.try_normalize()?;
+    let mut has_child = vec![false; rig.len()];
+    for j in rig.joints() {
+        if let Some(p) = j.parent {
+            has_child[p] = true;
+        }
+    }
+    let taken: Vec<usize> = found.iter().map(|&(j, _)| j).collect();
+    (0..rig.len())
+        .filter(|&j| body.get(j) == Some(&true) && !has_child[j])
+        .filter(|&j| {
+            !taken
+                .iter()
+                .any(|&t| rig.is_ancestor_or_self(j, t) || rig.is_ancestor_or_self(t, j))
+        })
+        .filter(|&j| {
+            let p = world[j].translation - hands_mid;
+            p.dot(up) > 0.0 && p.dot(across).abs() < 0.25 * span
+        })
+        .max_by(|&a, &b| {
+            let ha = world[a].translation.dot(up);
+            let hb = world[b].translation.dot(up);
+            ha.total_cmp(&hb)
+        })
 }
 
 /// The joint whose name best says `role`: hand, foot or head words first (the better-ranked
@@ -812,7 +891,7 @@ pub fn mirror_pairs(rig: &Rig, joint: usize) -> Vec<(usize, usize)> {
     (top..rig.len())
         .filter(|&j| rig.is_ancestor_or_self(top, j) && side(&rig.joint(j).name) == Some(s))
         .filter_map(|j| {
-            let other = rig.find(&mirrored_name(&rig.joint(j).name)?)?;
+            let other = mirror_joint(rig, j)?;
             (other != j).then_some((j, other))
         })
         .collect()

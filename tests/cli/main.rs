@@ -7,6 +7,7 @@ mod common;
 mod contract;
 mod files;
 mod posing;
+mod roles;
 mod rotation;
 mod urdf;
 mod urdf_wild;

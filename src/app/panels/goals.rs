@@ -353,8 +353,7 @@ fn actions(ui: &mut egui::Ui, doc: &Document, k: usize, out: &mut Vec<Command>) 
         }
         // the effector's own partner (by name) first: the common case, and cheap every frame
         let rig = doc.rig();
-        let pairs = body::mirrored_name(&rig.joint(g.effector).name)
-            .is_some_and(|n| rig.find(&n).is_some())
+        let pairs = body::mirror_joint(rig, g.effector).is_some()
             || !body::mirror_pairs(rig, g.effector).is_empty();
         if ui
             .add_enabled(pairs, egui::Button::new("mirror").small())
