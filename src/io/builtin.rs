@@ -24,9 +24,9 @@ pub struct Builtin {
 pub const BUILTINS: &[Builtin] = &[
     Builtin {
         name: "humanoid",
-        description: "humanoid with ball joints (hands, feet and head as effectors)",
+        description: "humanoid with ball joints (hands and feet as effectors)",
         gltf: include_str!("../../assets/humanoid.gltf"),
-        effectors: &["hand_l", "hand_r", "foot_l", "foot_r", "head"],
+        effectors: &["hand_l", "hand_r", "foot_l", "foot_r"],
     },
     Builtin {
         name: "planar2",

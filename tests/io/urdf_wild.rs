@@ -402,3 +402,94 @@ pub(crate) fn collada(p_list: &str) -> String {
 "##
     )
 }
+
+/// Reading STL (binary and ASCII) and COLLADA meshes costs close to linear time in their size:
+/// four times the triangles cost well under the sixteen times a quadratic reader would take.
+#[test]
+fn stl_and_collada_meshes_load_in_linear_time() {
+    let dir = scratch("urdf-wild-mesh-linear");
+    let binary_stl = |n: usize| {
+        let mut b = vec![b' '; 80];
+        b.extend_from_slice(&u32::try_from(n).expect("fits").to_le_bytes());
+        for i in 0..n {
+            let x = i as f32 * 1e-4;
+            for v in [
+                [0.0f32, 0.0, 1.0],
+                [x, 0.0, 0.0],
+                [x, 1.0, 0.0],
+                [x, 0.0, 1.0],
+            ] {
+                for c in v {
+                    b.extend_from_slice(&c.to_le_bytes());
+                }
+            }
+            b.extend_from_slice(&[0, 0]);
+        }
+        b
+    };
+    let ascii_stl = |n: usize| {
+        let mut s = String::from("solid m\n");
+        for i in 0..n {
+            let x = i as f64 * 1e-4;
+            s.push_str(&format!(
+                "facet normal 0 0 1\nouter loop\nvertex {x} 0 0\nvertex {x} 1 0\nvertex {x} 0 1\nendloop\nendfacet\n"
+            ));
+        }
+        s.push_str("endsolid m\n");
+        s.into_bytes()
+    };
+    let dae = |n: usize| {
+        let mut floats = String::new();
+        let mut p = String::new();
+        for i in 0..n {
+            let x = i as f64 * 1e-4;
+            floats.push_str(&format!("{x} 0 0 {x} 1 0 {x} 0 1 "));
+            p.push_str(&format!("{} {} {} ", 3 * i, 3 * i + 1, 3 * i + 2));
+        }
+        collada(&p)
+            .replace(
+                r#"<float_array id="pos-a" count="9">0 0 0 1 0 0 0 1 0</float_array>"#,
+                &format!(
+                    r#"<float_array id="pos-a" count="{}">{floats}</float_array>"#,
+                    9 * n
+                ),
+            )
+            .replace(
+                r##"accessor source="#pos-a" count="3""##,
+                &format!(r##"accessor source="#pos-a" count="{}""##, 3 * n),
+            )
+            .replace(
+                r#"<triangles count="1">"#,
+                &format!(r#"<triangles count="{n}">"#),
+            )
+            .into_bytes()
+    };
+    type Make<'a> = &'a dyn Fn(usize) -> Vec<u8>;
+    let kinds: [(&str, Make<'_>); 3] = [
+        ("stl", &binary_stl),
+        ("ascii.stl", &ascii_stl),
+        ("dae", &dae),
+    ];
+    for (ext, make) in kinds {
+        let mut times = Vec::new();
+        for n in [20_000usize, 80_000] {
+            let d = dir.join(format!("{ext}-{n}"));
+            std::fs::create_dir_all(&d).expect("dir");
+            let name = format!("m.{}", ext.rsplit('.').next().expect("ext"));
+            std::fs::write(d.join(&name), make(n)).expect("writes");
+            let p = robot(&d, "r.urdf", &name);
+            let c = urdf::to_glb(&p, &[]).expect("converts");
+            assert_eq!(c.meshes_found, 1, "{ext}: {:?}", c.warnings);
+            times.push(fastest(3, || {
+                urdf::to_glb(&p, &[]).expect("converts");
+            }));
+        }
+        let ratio = times[1] / times[0];
+        assert!(
+            ratio < 10.0,
+            "{ext}: 4× the triangles cost {ratio:.1}× the time ({:.3} s, {:.3} s)",
+            times[0],
+            times[1]
+        );
+    }
+}
