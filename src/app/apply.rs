@@ -64,6 +64,7 @@ impl PlaygroundApp {
                 }
             }
             Command::SetPlaneLock(on) => self.edit.plane_lock = on,
+            Command::SetDragPlane(plane) => self.edit.drag_plane = plane,
             // the solver
             Command::SetSolverSettings(s) => self.set_solver_settings(s),
             Command::SetPlaying(p) => self.set_playing(p),

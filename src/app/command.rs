@@ -84,6 +84,8 @@ pub enum Command {
     SetSnapStep(f64),
     /// Keep drags of planar chains in their plane.
     SetPlaneLock(bool),
+    /// The plane goal spheres are dragged in.
+    SetDragPlane(super::settings::DragPlane),
     /// Add a pole goal on `joint` (an elbow, a knee) at `position`: it turns its limb, one
     /// priority level below the goals.
     AddPoleOn {

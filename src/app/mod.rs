@@ -33,7 +33,7 @@ use glam::DVec3;
 pub use command::{Command, LabSwitch};
 pub use document::{Document, GoalEntry, GoalMode, Selection, Source};
 pub use session::{read_session, Session};
-pub use settings::{EditOptions, SavedSettings, SolverSettings, SolverSettingsOf};
+pub use settings::{DragPlane, EditOptions, SavedSettings, SolverSettings, SolverSettingsOf};
 pub use telemetry::Stats;
 
 use crate::ik::LevenbergMarquardt;

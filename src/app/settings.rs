@@ -79,6 +79,37 @@ pub struct EditOptions {
     pub snap_step: f64,
     /// A goal whose chain turns about one axis only is dragged in the chain's plane.
     pub plane_lock: bool,
+    /// The plane a goal sphere is dragged in.
+    pub drag_plane: DragPlane,
+}
+
+/// The plane a dragged goal sphere moves in (the wheel moves it along the plane's normal).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DragPlane {
+    /// Facing the camera, through the goal: the goal follows the pointer on screen.
+    #[default]
+    View,
+    /// The ground's plane through the goal: a goal lifts only with the wheel, and a paw
+    /// dragged across the floor stays at its height.
+    Ground,
+    /// Two of the effector's own axes, the pair that faces the camera most: the goal moves
+    /// along the bone's frame.
+    Bone,
+}
+
+impl DragPlane {
+    /// Every plane, in the order the Goals panel lists them.
+    pub const ALL: [DragPlane; 3] = [DragPlane::View, DragPlane::Ground, DragPlane::Bone];
+
+    /// How the Goals panel and the status bar name it.
+    #[must_use]
+    pub fn label(self) -> &'static str {
+        match self {
+            DragPlane::View => "view plane",
+            DragPlane::Ground => "ground plane",
+            DragPlane::Bone => "bone axes",
+        }
+    }
 }
 
 impl Default for EditOptions {
@@ -87,6 +118,7 @@ impl Default for EditOptions {
             mirror_drag: false,
             snap_step: 0.05,
             plane_lock: true,
+            drag_plane: DragPlane::View,
         }
     }
 }

@@ -6,7 +6,7 @@
 //! | left-drag on empty space | orbit |
 //! | middle-drag, or Shift + left-drag | pan |
 //! | wheel | zoom (while dragging a goal: move it in depth) |
-//! | left-drag a goal sphere | move it in the view plane |
+//! | left-drag a goal sphere | move it in the view plane (or the ground plane, or the bone's axes) |
 //! | left-drag a goal arrow, or hold X / Y / Z while dragging | move it along that world axis |
 //! | click | select a goal, a joint or a bone's joint (empty space clears) |
 //! | F | frame the rig |
@@ -16,7 +16,7 @@ use glam::{DVec3, Vec2, Vec3};
 use super::command::Command;
 use super::document::{Document, GoalMode, Selection};
 use super::lab::LabOverlay;
-use super::EditOptions;
+use super::{DragPlane, EditOptions};
 use crate::render::{
     guess_up, pick, Axis, Camera, GoalMarker, Highlights, PickTarget, Renderer, SceneView, Up,
     ViewMode, ViewportTarget,
@@ -587,7 +587,8 @@ impl Viewport {
                 } else {
                     None
                 };
-                let (plane_point, normal) = chain_plane.unwrap_or((start, self.camera.backward()));
+                let (plane_point, normal) =
+                    chain_plane.unwrap_or_else(|| self.free_plane(doc, goal, start, edit));
                 let on_plane = origin
                     .and_then(|p| self.ray_at(p).hit_plane(plane_point, normal))
                     .unwrap_or(start);
@@ -608,6 +609,38 @@ impl Viewport {
         }
     }
 
+    /// The plane (a point and a normal) a goal sphere is dragged in, through `at`, as
+    /// `edit.drag_plane` says (see [`DragPlane`]).
+    fn free_plane(
+        &self,
+        doc: &Document,
+        goal: usize,
+        at: Vec3,
+        edit: &EditOptions,
+    ) -> (Vec3, Vec3) {
+        let backward = self.camera.backward();
+        let normal = match edit.drag_plane {
+            DragPlane::View => backward,
+            DragPlane::Ground => self.camera.up.vector(),
+            DragPlane::Bone => {
+                let m = doc.world()[doc.goals[goal].effector].matrix3;
+                [m.x_axis, m.y_axis, m.z_axis]
+                    .into_iter()
+                    .map(|a| a.as_vec3().normalize_or_zero())
+                    .max_by(|a, b| a.dot(backward).abs().total_cmp(&b.dot(backward).abs()))
+                    .filter(|a| a.length_squared() > 0.5)
+                    .unwrap_or(backward)
+            }
+        };
+        // a plane seen edge-on cannot be dragged in: the view plane then
+        let normal = if normal.dot(backward).abs() < 0.1 {
+            backward
+        } else {
+            normal
+        };
+        (at, normal)
+    }
+
     /// Moves the dragged goal after the pointer at `p`: in its plane, along an axis (an arrow
     /// or a held X / Y / Z), deeper with the wheel, onto the grid with Ctrl.
     fn drag_goal(
@@ -620,7 +653,13 @@ impl Viewport {
     ) {
         let ray = self.ray_at(p);
         let world_per_pixel = self.camera.world_per_pixel(self.size().y);
-        let backward = self.camera.backward();
+        let free = match &self.drag {
+            Some(Drag::Goal { goal, .. }) => {
+                let at = v3(doc.goals[*goal].position);
+                Some(self.free_plane(doc, *goal, at, edit))
+            }
+            _ => None,
+        };
         let Some(Drag::Goal {
             goal,
             axis,
@@ -640,7 +679,7 @@ impl Viewport {
         if constraint != *last_axis {
             // re-anchor at the goal's current place
             *start = current;
-            let (pp, pn) = chain_plane.unwrap_or((current, backward));
+            let (pp, pn) = chain_plane.or(free).unwrap_or((current, Vec3::Z));
             *plane_point = pp;
             *plane_normal = pn;
             let on_plane = ray.hit_plane(pp, pn).unwrap_or(current);
@@ -650,9 +689,9 @@ impl Viewport {
             }
             *last_axis = constraint;
         }
-        // wheel while dragging: depth along the view direction
+        // wheel while dragging: along the plane's normal (depth, for the view plane)
         if keys.scroll != 0.0 && constraint.is_none() && chain_plane.is_none() {
-            *plane_point -= backward * keys.scroll * world_per_pixel;
+            *plane_point -= *plane_normal * keys.scroll * world_per_pixel;
         }
         let new = match constraint {
             Some(a) => ray
@@ -831,7 +870,7 @@ impl Viewport {
     ) {
         // hints and the hovered item
         let hint = if input.dragging {
-            "drag: view plane | X / Y / Z or an arrow: along that axis | wheel: depth"
+            "drag: in the Goals panel's plane | X / Y / Z or an arrow: along that axis | wheel: across the plane"
         } else {
             "left-drag: orbit | Shift/middle-drag: pan | wheel: zoom | F: frame | drag a goal to move it"
         };

@@ -1450,3 +1450,41 @@ fn a_typed_rotation_keeps_the_hand_where_it_was() {
     }
     assert!(converged >= 1, "none of the typed rotations converged");
 }
+
+/// The Goals panel's *drag in* choice: dragging the left foot's goal straight up the screen
+/// from the default oblique camera lifts it in the view plane, keeps its height in the ground
+/// plane, and moves it only within the foot's own axes' plane in *bone axes*.
+#[test]
+fn goals_drag_in_the_view_the_ground_or_the_bones_plane() {
+    use ik_playground::app::DragPlane;
+    for plane in DragPlane::ALL {
+        let mut h = harness();
+        h.state_mut().apply(Command::SetDragPlane(plane));
+        let k = goal_with_role(h.state(), Role::FootLeft);
+        let g = h.state().doc.goals[k];
+        let frame = h.state().doc.world()[g.effector].matrix3;
+        let from = screen(&h, g.position);
+        drag(&mut h, from, from + egui::vec2(0.0, -60.0), 12, true);
+        let moved = h.state().doc.goals[k].position - g.position;
+        assert!(
+            moved.length() > 0.02,
+            "{plane:?}: the goal did not move ({moved})"
+        );
+        match plane {
+            DragPlane::View => assert!(moved.y > 0.02, "view: not lifted ({moved})"),
+            DragPlane::Ground => assert!(moved.y.abs() < 1e-6, "ground: height changed ({moved})"),
+            DragPlane::Bone => {
+                // the foot's frame where the drag began (the plane is taken there)
+                let m = frame;
+                let off_plane = [m.x_axis, m.y_axis, m.z_axis]
+                    .iter()
+                    .map(|a| moved.normalize().dot(a.normalize()).abs())
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    off_plane < 1e-3,
+                    "bone: the move leaves the bone's planes ({moved})"
+                );
+            }
+        }
+    }
+}

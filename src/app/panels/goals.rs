@@ -113,6 +113,23 @@ fn drag_options(ui: &mut egui::Ui, edit: &EditOptions, out: &mut Vec<Command>) {
         {
             out.push(Command::SetPlaneLock(plane));
         }
+        let mut drag = edit.drag_plane;
+        egui::ComboBox::from_id_salt("drag plane")
+            .selected_text(format!("drag in: {}", drag.label()))
+            .show_ui(ui, |ui| {
+                for p in crate::app::DragPlane::ALL {
+                    ui.selectable_value(&mut drag, p, p.label());
+                }
+            })
+            .response
+            .on_hover_text(
+                "the plane a goal sphere is dragged in: facing the camera, the ground's plane \
+                 through the goal, or two of the effector's own axes (the wheel moves it along \
+                 the plane's normal)",
+            );
+        if drag != edit.drag_plane {
+            out.push(Command::SetDragPlane(drag));
+        }
         let mut step = edit.snap_step;
         if ui
             .add(

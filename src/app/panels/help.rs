@@ -7,7 +7,7 @@ pub const CONTROLS: &[(&str, &str)] = &[
     ("wheel", "zoom"),
     (
         "left-drag a goal sphere",
-        "move the goal in the view plane (a planar chain's plane with plane lock)",
+        "move the goal in the view plane, or the plane the Goals panel's drag in picks (a planar chain's plane with plane lock)",
     ),
     (
         "left-drag a goal arrow, or hold X / Y / Z while dragging",
@@ -46,6 +46,10 @@ pub const CONTROLS: &[(&str, &str)] = &[
     (
         "Goals panel: chain, whole body",
         "how many joints a goal moves, from its effector up",
+    ),
+    (
+        "Goals panel: drag in",
+        "the plane a goal sphere moves in: the view plane, the ground plane or the bone's axes",
     ),
     (
         "Goals panel: mirror, mirror drag",
