@@ -176,9 +176,10 @@ impl PlaygroundApp {
 
     /// The outliner (left) and the inspector, goals, animation and solver panels (right).
     fn side_panels(&mut self, ui: &mut egui::Ui, out: &mut Vec<Command>) {
-        egui::Panel::left("outliner")
+        // one panel per document: each opens wide enough for its names
+        egui::Panel::left(("outliner", &self.doc.name))
             .resizable(true)
-            .default_size(220.0)
+            .default_size(panels::outliner::fitting_width(&self.doc))
             .size_range(140.0..=520.0)
             .show(ui, |ui| {
                 panels::outliner::show(ui, &self.doc, &mut self.panels.outliner, out);

@@ -1488,3 +1488,41 @@ fn goals_drag_in_the_view_the_ground_or_the_bones_plane() {
         }
     }
 }
+
+/// The outliner opens wide enough for a rig's names: the Panda's (`panda_finger_joint1`, deep
+/// in a robot's alternating links and joints) get a wider panel than the built-in humanoid's
+/// short ones, and no wider than a sensible bound.
+#[test]
+fn the_outliner_opens_wide_enough_for_the_rigs_names() {
+    let mut h = harness();
+    let narrow = h
+        .get_by_role(egui::accesskit::Role::TextInput)
+        .rect()
+        .width();
+    let panda =
+        crate::common::shared("urdf/example-robot-data/robots/panda_description/urdf/panda.urdf");
+    if !panda.is_file() {
+        eprintln!("skipped: {} is absent", panda.display());
+        return;
+    }
+    open(&mut h, &panda);
+    h.run_steps(4);
+    let wide = h
+        .get_by_role(egui::accesskit::Role::TextInput)
+        .rect()
+        .width();
+    assert!(
+        wide > narrow + 40.0,
+        "the outliner did not widen: {narrow} -> {wide}"
+    );
+    assert!(wide < 480.0, "{wide}");
+    // the longest name's row is not cut
+    let row = h.get_by_label("panda_finger_joint1").rect();
+    assert!(
+        row.right()
+            <= h.get_by_role(egui::accesskit::Role::TextInput)
+                .rect()
+                .right()
+                + 40.0
+    );
+}
