@@ -176,10 +176,9 @@ impl PlaygroundApp {
 
     /// The outliner (left) and the inspector, goals, animation and solver panels (right).
     fn side_panels(&mut self, ui: &mut egui::Ui, out: &mut Vec<Command>) {
-        // one panel per document: each opens wide enough for its names
-        egui::Panel::left(("outliner", &self.doc.name))
+        egui::Panel::left("outliner")
             .resizable(true)
-            .default_size(panels::outliner::fitting_width(&self.doc))
+            .default_size(220.0)
             .size_range(140.0..=520.0)
             .show(ui, |ui| {
                 panels::outliner::show(ui, &self.doc, &mut self.panels.outliner, out);

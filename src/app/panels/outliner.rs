@@ -12,31 +12,6 @@ use crate::app::document::{Document, Selection};
 /// depth.
 const MAX_INDENT: f32 = 96.0;
 
-/// The outliner's opening width for `doc` (points): room for its longest name at its depth,
-/// with the fold button, the kind dot and the goal tag, between 220 and 460. Wider names are
-/// cut with an ellipsis (the whole name shows on hover) and the panel can be dragged wider.
-#[must_use]
-pub fn fitting_width(doc: &Document) -> f32 {
-    let rig = doc.rig();
-    let mut depth = vec![0usize; rig.len()];
-    for i in 0..rig.len() {
-        if let Some(p) = rig.joint(i).parent {
-            depth[i] = depth[p] + 1;
-        }
-    }
-    let deepest = depth.iter().copied().max().unwrap_or(0).max(1);
-    let step = (MAX_INDENT / deepest as f32).clamp(3.0, 12.0);
-    let widest = (0..rig.len())
-        .map(|i| {
-            let indent = (depth[i] as f32 * step).min(MAX_INDENT);
-            // about 7.5 points a character in the panel's body font
-            indent + 7.5 * rig.joint(i).name.chars().count() as f32
-        })
-        .fold(0.0f32, f32::max);
-    // fold button, dot, spacing, the "goal" tag, the panel's margins and scroll bar
-    (widest + 18.0 + 10.0 + 16.0 + 40.0 + 30.0).clamp(220.0, 460.0)
-}
-
 /// Which subtrees the user folded away.
 #[derive(Debug, Default)]
 pub struct OutlinerState {
