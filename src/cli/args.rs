@@ -15,31 +15,44 @@ pub struct GoalArg {
     pub position: DVec3,
 }
 
-/// Parses `EFFECTOR=x,y,z` (the last `=` separates the name, so names may contain one).
-pub fn parse_goal(s: &str) -> Result<GoalArg, String> {
-    let (name, xyz) = s
+/// Splits `EFFECTOR=a,b,…` into the name and `N` finite numbers (the last `=` separates the
+/// name, so names may contain one); `form` names the numbers in messages (`x,y,z`).
+fn effector_numbers<const N: usize>(s: &str, form: &str) -> Result<(String, [f64; N]), String> {
+    let (name, list) = s
         .rsplit_once('=')
-        .ok_or_else(|| format!("expected EFFECTOR=x,y,z, got '{s}'"))?;
+        .ok_or_else(|| format!("expected EFFECTOR={form}, got '{s}'"))?;
     if name.is_empty() {
-        return Err(format!("'{s}' names no effector (expected EFFECTOR=x,y,z)"));
-    }
-    let parts: Vec<&str> = xyz.split(',').collect();
-    if parts.len() != 3 {
         return Err(format!(
-            "'{xyz}' should be three comma-separated numbers x,y,z"
+            "'{s}' names no effector (expected EFFECTOR={form})"
         ));
     }
-    let mut v = [0.0; 3];
+    let parts: Vec<&str> = list.split(',').collect();
+    if parts.len() != N {
+        let count = ["", "one", "two", "three", "four"]
+            .get(N)
+            .copied()
+            .unwrap_or("several");
+        return Err(format!(
+            "'{list}' should be {count} comma-separated numbers {form}"
+        ));
+    }
+    let mut v = [0.0; N];
     for (slot, p) in v.iter_mut().zip(&parts) {
         *slot = p
             .trim()
             .parse::<f64>()
             .ok()
             .filter(|x| x.is_finite())
-            .ok_or_else(|| format!("'{p}' in '{xyz}' is not a finite number"))?;
+            .ok_or_else(|| format!("'{p}' in '{list}' is not a finite number"))?;
     }
+    Ok((name.to_string(), v))
+}
+
+/// Parses `EFFECTOR=x,y,z`.
+pub fn parse_goal(s: &str) -> Result<GoalArg, String> {
+    let (effector, v) = effector_numbers::<3>(s, "x,y,z")?;
     Ok(GoalArg {
-        effector: name.to_string(),
+        effector,
         position: DVec3::from_array(v),
     })
 }
@@ -52,38 +65,19 @@ pub struct RotationArg {
     pub rotation: glam::DQuat,
 }
 
-/// Parses `EFFECTOR=qx,qy,qz,qw` (normalised; a zero or non-finite quaternion is refused).
+/// Parses `EFFECTOR=qx,qy,qz,qw` (normalised; a zero quaternion is refused).
 pub fn parse_rotation(s: &str) -> Result<RotationArg, String> {
-    let (name, xyzw) = s
-        .rsplit_once('=')
-        .ok_or_else(|| format!("expected EFFECTOR=qx,qy,qz,qw, got '{s}'"))?;
-    if name.is_empty() {
-        return Err(format!(
-            "'{s}' names no effector (expected EFFECTOR=qx,qy,qz,qw)"
-        ));
-    }
-    let parts: Vec<&str> = xyzw.split(',').collect();
-    if parts.len() != 4 {
-        return Err(format!(
-            "'{xyzw}' should be four comma-separated numbers qx,qy,qz,qw"
-        ));
-    }
-    let mut v = [0.0; 4];
-    for (slot, p) in v.iter_mut().zip(&parts) {
-        *slot = p
-            .trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|x| x.is_finite())
-            .ok_or_else(|| format!("'{p}' in '{xyzw}' is not a finite number"))?;
-    }
+    let (effector, v) = effector_numbers::<4>(s, "qx,qy,qz,qw")?;
     let q = glam::DQuat::from_array(v);
     let len = q.length();
     if !(len.is_finite() && len > 1e-9) {
-        return Err(format!("'{xyzw}' is not a rotation (its length is zero)"));
+        return Err(format!(
+            "'{}' is not a rotation (its length is zero)",
+            s.rsplit_once('=').map_or(s, |(_, l)| l)
+        ));
     }
     Ok(RotationArg {
-        effector: name.to_string(),
+        effector,
         rotation: q / len,
     })
 }

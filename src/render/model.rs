@@ -633,8 +633,8 @@ mod decode_tests {
         assert!(decode_image(b"not an image").is_err());
     }
 
-    /// The message says which side is over the limit and what the limit is (not "larger than
-    /// 8192 × 8192" for an image of 1 × 100 000).
+    /// The message says which side is over the limit and what the limit is: for an image of
+    /// 1 × 100 000, its height and the per-side limit, not a square bound it does not meet.
     #[test]
     fn the_size_limit_message_names_the_side_and_the_limit() {
         let e = decode_image(&png(1, 100_000)).expect_err("too high");

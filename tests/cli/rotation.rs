@@ -11,6 +11,7 @@ use ik_playground::kinematics::forward_kinematics;
 use serde_json::Value;
 
 use crate::common::{run, text};
+use crate::urdf::Rng;
 
 fn humanoid() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/humanoid.gltf")
@@ -66,17 +67,6 @@ fn rotation(m: &DAffine3) -> DQuat {
         m.matrix3.y_axis.normalize(),
         m.matrix3.z_axis.normalize(),
     ))
-}
-
-/// A seeded generator (xorshift64*).
-struct Rng(u64);
-impl Rng {
-    fn unit(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
-    }
 }
 
 #[test]

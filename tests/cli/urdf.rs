@@ -91,10 +91,10 @@ pub(crate) fn judge(request: &Value) -> Value {
 }
 
 /// A small seeded generator (xorshift64*), so the poses are the same on every run.
-struct Rng(u64);
+pub(crate) struct Rng(pub(crate) u64);
 
 impl Rng {
-    fn unit(&mut self) -> f64 {
+    pub(crate) fn unit(&mut self) -> f64 {
         self.0 ^= self.0 >> 12;
         self.0 ^= self.0 << 25;
         self.0 ^= self.0 >> 27;

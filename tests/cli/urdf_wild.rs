@@ -10,7 +10,7 @@ use std::process::{Command, Stdio};
 use ik_playground::io::load_rig;
 use serde_json::{json, Value};
 
-use crate::common::{bin, run, text};
+use crate::common::{bin, run, secret_stl, text};
 use crate::urdf::{judge, judge_available};
 
 /// The robots folder of the installed example-robot-data (`pip install example-robot-data`),
@@ -259,24 +259,6 @@ fn deep_urdfs_exit_1_with_one_line() {
 /// The bytes of a little-endian f32 123.5, a coordinate only the secret mesh has.
 const SECRET: [u8; 4] = 123.5f32.to_le_bytes();
 
-/// A binary STL of one triangle with a vertex at (123.5, 0, 0).
-fn secret_stl() -> Vec<u8> {
-    let mut b = vec![b' '; 80];
-    b.extend_from_slice(&1u32.to_le_bytes());
-    for v in [
-        [0.0f32, 0.0, 1.0],
-        [123.5, 0.0, 0.0],
-        [0.0, 0.0, 0.0],
-        [0.0, 1.0, 0.0],
-    ] {
-        for x in v {
-            b.extend_from_slice(&x.to_le_bytes());
-        }
-    }
-    b.extend_from_slice(&[0, 0]);
-    b
-}
-
 /// `export` of a robot whose mesh URI tries to leave its package: exit 0, a warning naming the
 /// link and the URI, and none of the secret mesh's geometry in the output; the same mesh inside
 /// the package is exported (so the check can fail).
@@ -339,25 +321,29 @@ fn export_never_carries_geometry_from_outside_the_package() {
     }
 }
 
-/// The peak resident memory of a run of the binary with `args`, in MiB, and its exit code
-/// (read by `wait4` from outside the process).
-#[allow(clippy::zombie_processes)] // reaped by wait4, which also gives its rusage
+/// The peak resident memory of a run of the binary with `args`, in MiB, and its exit code.
+/// A small Python process starts it and reads its rusage: a child spawned straight from this
+/// test process would carry this process's own high-water mark across its exec (the sweep of
+/// the example robots makes that hundreds of MiB).
 fn peak_mib(args: &[&str]) -> (Option<i32>, f64) {
-    let child = bin()
+    let script = "import resource, subprocess, sys\n\
+                  r = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)\n\
+                  print(r.returncode, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)\n";
+    let o = Command::new("python3")
+        .arg("-c")
+        .arg(script)
+        .arg(env!("CARGO_BIN_EXE_ik-playground"))
         .args(args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("runs");
-    let pid = libc::pid_t::try_from(child.id()).expect("a pid");
-    let mut status = 0;
-    // SAFETY: an all-zero rusage is a valid value for wait4 to fill.
-    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
-    // SAFETY: waits for our own child, writing into the two locals.
-    let r = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
-    assert_eq!(r, pid, "wait4");
-    let code = libc::WIFEXITED(status).then(|| libc::WEXITSTATUS(status));
-    (code, usage.ru_maxrss as f64 / 1024.0)
+        .output()
+        .expect("python3 runs (it measures the run)");
+    let said = text(&o.stdout);
+    let mut words = said.split_whitespace();
+    let code = words.next().and_then(|w| w.parse().ok());
+    let kib: f64 = words
+        .next()
+        .and_then(|w| w.parse().ok())
+        .unwrap_or_else(|| panic!("no measurement: {said} {}", text(&o.stderr)));
+    (code, kib / 1024.0)
 }
 
 /// Meshes at and past the triangle caps, in the shapes that cost the most memory per byte (one

@@ -23,6 +23,25 @@ pub fn scratch(name: &str) -> PathBuf {
     d
 }
 
+/// A binary STL of one triangle with a vertex at (123.5, 0, 0): a coordinate no other test
+/// mesh has, so that its bytes (a little-endian f32 123.5) can be looked for in an output.
+pub fn secret_stl() -> Vec<u8> {
+    let mut b = vec![b' '; 80];
+    b.extend_from_slice(&1u32.to_le_bytes());
+    for v in [
+        [0.0f32, 0.0, 1.0],
+        [123.5, 0.0, 0.0],
+        [0.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+    ] {
+        for x in v {
+            b.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    b.extend_from_slice(&[0, 0]);
+    b
+}
+
 /// The release binary under test.
 pub fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_ik-playground"))

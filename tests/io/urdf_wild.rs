@@ -9,25 +9,7 @@ use std::time::Instant;
 use ik_playground::io::urdf;
 use ik_playground::io::{load_rig, load_rig_allowing};
 
-use super::common::scratch;
-
-/// A binary STL of one triangle with a vertex at (123.5, 0, 0), recognisable in an output.
-fn secret_stl() -> Vec<u8> {
-    let mut b = vec![b' '; 80];
-    b.extend_from_slice(&1u32.to_le_bytes());
-    for v in [
-        [0.0f32, 0.0, 1.0],
-        [123.5, 0.0, 0.0],
-        [0.0, 0.0, 0.0],
-        [0.0, 1.0, 0.0],
-    ] {
-        for x in v {
-            b.extend_from_slice(&x.to_le_bytes());
-        }
-    }
-    b.extend_from_slice(&[0, 0]);
-    b
-}
+use super::common::{scratch, secret_stl};
 
 /// A one-link robot whose link 'a' draws the mesh `uri`.
 fn robot(dir: &Path, file: &str, uri: &str) -> PathBuf {
