@@ -36,6 +36,16 @@ impl PlaygroundApp {
                 }
             }
             Command::SetGoalEnabled { goal, enabled } => {
+                // switched on, a goal holds its effector where it is now (never a jump back
+                // to a target set while it was off); a pole keeps its hint point
+                let off = self
+                    .doc
+                    .goals
+                    .get(goal)
+                    .is_some_and(|g| !g.enabled && !g.pole);
+                if enabled && off {
+                    self.doc.snap_goal(goal);
+                }
                 self.edit_goal(goal, true, |g| g.enabled = enabled);
             }
             Command::SetGoalPriority { goal, priority } => {

@@ -187,6 +187,7 @@ impl Document {
             let mut entry = GoalEntry::at(g.effector, g.point, &doc.world()[g.effector]);
             entry.root = Some(g.chain_root);
             entry.role = g.role;
+            entry.enabled = g.enabled;
             doc.goals.push(entry);
         }
         doc

@@ -244,6 +244,7 @@ fn info_json(
                 "point": world[g.effector].transform_point3(g.point).to_array(),
                 "chain_root": rig.joint(g.chain_root).name,
                 "role": g.role.name(),
+                "enabled": g.enabled,
             })
         })
         .collect();
@@ -349,13 +350,18 @@ fn info_text(
         let p = world[g.effector].transform_point3(g.point);
         writeln!(
             out,
-            "default goal: {} on {} at ({}, {}, {}), moving {} down",
+            "default goal: {} on {} at ({}, {}, {}), moving {} down{}",
             g.role.name(),
             printable(&rig.joint(g.effector).name),
             num(p.x),
             num(p.y),
             num(p.z),
-            printable(&rig.joint(g.chain_root).name)
+            printable(&rig.joint(g.chain_root).name),
+            if g.enabled {
+                ""
+            } else {
+                " (off until switched on)"
+            }
         )?;
     }
     for w in &file.warnings {

@@ -154,13 +154,10 @@ impl RigSource {
         })
     }
 
-    /// The rig, with what its skinned meshes say about its bones in its hints (for a rig with
-    /// skins, as far as the `gltf` crate reads its meshes).
+    /// The rig, with what its meshes say about its bones in its hints (as far as the `gltf`
+    /// crate reads its meshes).
     pub fn load(&self) -> Result<RigFile> {
         let loaded = self.load_rig()?;
-        if loaded.rig_file.skins.is_empty() {
-            return Ok(loaded.rig_file);
-        }
         Ok(match loaded.into_asset() {
             Ok(mut asset) => {
                 read_body_hints(&mut asset);

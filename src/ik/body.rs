@@ -91,6 +91,10 @@ pub struct Hints {
     /// Per joint (or empty): the far end of its bone in its own frame, where the file marks it
     /// (`extras.ik.tip`, an end node the rig leaves out) or the skinned mesh shows it.
     pub tips: Vec<Option<DVec3>>,
+    /// Per joint (or empty): where a user would grab a childless joint whose rigid mesh lies
+    /// away from its frame (a robot's head link framed at the torso), or the joint it alone
+    /// hangs from, fixed: the mesh's far end seen from the frame, in the joint's frame.
+    pub grabs: Vec<Option<DVec3>>,
     /// Per joint, when the file has skinned meshes: whether some vertex is weighted to it.
     pub deforms: Option<Vec<bool>>,
     /// Joints the file names by role (a VRM humanoid's bones).
@@ -119,6 +123,10 @@ pub struct DefaultGoal {
     /// The topmost joint the goal moves.
     pub chain_root: usize,
     pub role: Role,
+    /// Whether the goal starts switched on: every goal but a head's found by role, which waits
+    /// off until switched on (held from the start, it would keep the spine from following a
+    /// hand whose chain runs through it); the goals a file lists all start on.
+    pub enabled: bool,
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -302,7 +310,7 @@ fn part_of(name: &str) -> Option<Part> {
     if has(&["palm"]) {
         return Some(Part::Hand(1));
     }
-    if has(&["foot", "ankle"]) {
+    if has(&["foot", "ankle", "sole"]) {
         return Some(Part::Foot(0));
     }
     if has(&["toe", "toes", "toebase", "ball"]) {
@@ -396,10 +404,20 @@ fn body_mask(rig: &Rig, size: &[usize]) -> Vec<bool> {
     }
 }
 
-/// The point a goal on joint `j` grabs, in the joint's frame: the origin for a joint with a
-/// child or one that does not turn; else the bone's tip.
+/// The point a goal on joint `j` grabs, in the joint's frame: where its own mesh lies away from
+/// its frame, the mesh's far end ([`Hints::grabs`]); else the origin for a
+/// joint with a child or one that does not turn; else the bone's tip.
 #[must_use]
 pub fn grab_point(rig: &Rig, hints: &Hints, j: usize) -> DVec3 {
+    if let Some(g) = hints
+        .grabs
+        .get(j)
+        .copied()
+        .flatten()
+        .filter(|g| g.is_finite())
+    {
+        return g;
+    }
     if !rig.children(j).is_empty() || !turns(rig, j) {
         return DVec3::ZERO;
     }
@@ -447,22 +465,44 @@ fn turns(rig: &Rig, j: usize) -> bool {
 
 /// The joint a chain for `effector` starts at, given the other goals' effectors `others`: walk
 /// up and stop below the first joint where another one's limb branches off (the rig's root
-/// when none does), then take the topmost joint from there down that moves.
+/// when none does), then take the topmost joint from there down that moves. Where none does,
+/// the chain goes on above that branch, up to the next joint where a further limb branches.
 #[must_use]
 pub fn chain_root(rig: &Rig, effector: usize, others: &[usize]) -> usize {
+    let under = |a: usize| -> Vec<usize> {
+        others
+            .iter()
+            .copied()
+            .filter(|&o| o != effector && rig.is_ancestor_or_self(a, o))
+            .collect()
+    };
     let mut below = effector;
     let mut at = rig.joint(effector).parent;
     while let Some(a) = at {
-        if others
-            .iter()
-            .any(|&o| o != effector && rig.is_ancestor_or_self(a, o))
-        {
+        if !under(a).is_empty() {
             break;
         }
         below = a;
         at = rig.joint(a).parent;
     }
-    topmost_moving(rig, effector, below)
+    let root = topmost_moving(rig, effector, below);
+    if moves(rig, root) {
+        return root;
+    }
+    // nothing moves below the branch (a head fixed to the torso): the chain takes the joints
+    // above it, up to where a further limb branches off
+    let Some(branch) = at else { return root };
+    let shared = under(branch);
+    let mut top = branch;
+    let mut up = rig.joint(branch).parent;
+    while let Some(a) = up {
+        if under(a) != shared {
+            break;
+        }
+        top = a;
+        up = rig.joint(a).parent;
+    }
+    topmost_moving(rig, effector, top)
 }
 
 /// Whether joint `j` moves: it has DOFs, or it is a mimic follower (which moves with its
@@ -583,6 +623,8 @@ pub fn default_goals(rig: &Rig, hints: &Hints, preferred: &[&str]) -> Vec<Defaul
                 point: grab_point(rig, hints, e),
                 chain_root: r,
                 role: role_by_name(&rig.joint(e).name).unwrap_or(Role::Tip),
+                // the file lists its end effectors: each is meant to be used
+                enabled: true,
             })
             .collect();
     }
@@ -621,6 +663,7 @@ pub fn default_goals(rig: &Rig, hints: &Hints, preferred: &[&str]) -> Vec<Defaul
             point: grab_point(rig, hints, j),
             chain_root: chain_root(rig, j, &effectors),
             role,
+            enabled: role != Role::Head,
         })
         .collect()
 }
@@ -810,8 +853,8 @@ fn by_shape(rig: &Rig, body: &[bool], size: &[usize], world: &[DAffine3]) -> Vec
 
 /// Roles from where the ends are, for a rig standing upright (+Y up) facing +Z: its two lowest
 /// ends well below the middle are the feet, the two farthest out to either side above them the
-/// hands, an end above the middle near the centre line the head; left is +X. Nothing is
-/// assigned unless both feet and both hands are found.
+/// hands, an end above the middle near the centre line the head; left is +X, the centre line
+/// halfway between the feet. Nothing is assigned unless both feet and both hands are found.
 fn assign_by_place(ends: &mut [(usize, Role)], world: &[DAffine3]) {
     if ends.len() < 4 {
         return;
@@ -822,7 +865,7 @@ fn assign_by_place(ends: &mut [(usize, Role)], world: &[DAffine3]) {
         lo = lo.min(w.translation);
         hi = hi.max(w.translation);
     }
-    let c = 0.5 * (lo + hi);
+    let mut c = 0.5 * (lo + hi);
     let at = |k: usize, ends: &[(usize, Role)]| world[ends[k].0].translation;
     let mut low: Vec<usize> = (0..ends.len())
         .filter(|&k| at(k, ends).y < c.y - 0.25 * h)
@@ -835,9 +878,12 @@ fn assign_by_place(ends: &mut [(usize, Role)], world: &[DAffine3]) {
     } else {
         (fb, fa)
     };
-    if at(feet_l, ends).x <= c.x || at(feet_r, ends).x >= c.x {
+    // the mid-plane runs between the feet: the joints' box is lopsided where one hand has
+    // fingers and the other none
+    if at(feet_l, ends).x - at(feet_r, ends).x < 0.02 * h {
         return;
     }
+    c.x = 0.5 * (at(feet_l, ends).x + at(feet_r, ends).x);
     let rest: Vec<usize> = (0..ends.len()).filter(|&k| k != fa && k != fb).collect();
     let side_most = |left: bool| {
         rest.iter()

@@ -7,7 +7,7 @@
 //! | `planar2` | the lecture's two-segment planar arm (pins about z) | 2 | `tip` |
 //! | `lecture4` | the lecture's pin–prism–pin–pin chain (θ1, d2a, θ2b, θ3) | 4 | `tip` |
 //! | `arm7` | a 7-DOF robot arm (alternating pin axes, limits) | 7 | `flange` |
-//! | `humanoid` | a y-up humanoid with limited ball joints, elbows and knees | 46 | `hand_l`, `hand_r`, `foot_l`, `foot_r` |
+//! | `humanoid` | a y-up humanoid with limited ball joints, elbows and knees | 46 | `hand_l`, `hand_r`, `foot_l`, `foot_r`, `head` |
 //! | `tentacle` | a tapering 120-joint tentacle, alternating pin axes | 120 | `tip` |
 
 /// A built-in rig: its name, a one-line description, and the glTF file the binary embeds.
@@ -24,9 +24,9 @@ pub struct Builtin {
 pub const BUILTINS: &[Builtin] = &[
     Builtin {
         name: "humanoid",
-        description: "humanoid with ball joints (hands and feet as effectors)",
+        description: "humanoid with ball joints (hands, feet and head as effectors)",
         gltf: include_str!("../../assets/humanoid.gltf"),
-        effectors: &["hand_l", "hand_r", "foot_l", "foot_r"],
+        effectors: &["hand_l", "hand_r", "foot_l", "foot_r", "head"],
     },
     Builtin {
         name: "planar2",

@@ -113,3 +113,150 @@ fn sides_numbered_differently_pair_for_mirroring() {
     let pairs = ik_playground::ik::body::mirror_pairs(&rig, left);
     assert!(pairs.len() >= 2, "{pairs:?}");
 }
+
+/// The built-in humanoid, by name as the window opens it: its listed effectors include the
+/// head.
+#[test]
+fn the_built_in_humanoid_has_a_head_goal() {
+    let o = run(&["info", "humanoid", "--json"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let head = v["goals"]
+        .as_array()
+        .expect("goals")
+        .iter()
+        .find(|g| g["role"] == "head")
+        .unwrap_or_else(|| panic!("no head goal in {}", v["goals"]));
+    assert_eq!(head["effector"], "head");
+    assert_eq!(head["chain_root"], "neck");
+}
+
+/// A character as BrainStem is written: nodes without names, a skeleton turned upright by its
+/// parents' transforms, one hand with three long fingers and the other with none (so the
+/// joints' box is lopsided). The shape still gives two hands, two feet and a head, each on its
+/// own side.
+#[test]
+fn a_nameless_lopsided_character_gets_its_roles_from_its_shape() {
+    let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/humanoid.gltf");
+    let mut v: Value =
+        serde_json::from_str(&std::fs::read_to_string(&src).expect("reads")).expect("JSON");
+    let nodes = v["nodes"].as_array_mut().expect("nodes");
+    let hand = nodes
+        .iter()
+        .position(|n| n["name"] == "hand_l")
+        .expect("hand_l");
+    let first = nodes.len();
+    for (k, z) in [-0.03, 0.0, 0.03].into_iter().enumerate() {
+        nodes.push(serde_json::json!({"translation": [0.4, 0.0, z]}));
+        let kids = nodes[hand]
+            .as_object_mut()
+            .expect("node")
+            .entry("children")
+            .or_insert_with(|| Value::Array(Vec::new()));
+        kids.as_array_mut()
+            .expect("children")
+            .push((first + k).into());
+    }
+    for n in nodes.iter_mut() {
+        n.as_object_mut().expect("node").remove("name");
+    }
+    // the scene's roots under a Z-up node and its inverse, as COLLADA exporters wrap them
+    let roots = v["scenes"][0]["nodes"].clone();
+    let nodes = v["nodes"].as_array_mut().expect("nodes");
+    let inner = nodes.len();
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    nodes.push(serde_json::json!({"children": roots, "rotation": [h, 0.0, 0.0, h]}));
+    nodes.push(serde_json::json!({"children": [inner], "rotation": [-h, 0.0, 0.0, h]}));
+    v["scenes"][0]["nodes"] = serde_json::json!([inner + 1]);
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = dir.path().join("nameless.gltf");
+    std::fs::write(&p, v.to_string()).expect("writes");
+    let o = run(&["info", p.to_str().expect("utf-8"), "--json"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let goals = v["goals"].as_array().expect("goals");
+    let at = |role: &str| -> [f64; 3] {
+        let g = goals
+            .iter()
+            .find(|g| g["role"] == role)
+            .unwrap_or_else(|| panic!("no {role} in {goals:?}"));
+        let p = g["point"].as_array().expect("point");
+        [0, 1, 2].map(|i| p[i].as_f64().expect("number"))
+    };
+    let (hl, hr, fl, fr, head) = (
+        at("hand_left"),
+        at("hand_right"),
+        at("foot_left"),
+        at("foot_right"),
+        at("head"),
+    );
+    assert!(hl[0] > 0.5 && hr[0] < -0.5, "hands {hl:?} {hr:?}");
+    assert!(fl[0] > 0.0 && fr[0] < 0.0, "feet {fl:?} {fr:?}");
+    assert!(head[1] > hl[1] && head[0].abs() < 0.05, "head {head:?}");
+}
+
+/// A robot whose head link is framed at the torso (as the Unitree G1's `head_joint`), its
+/// mesh above: the head goal grabs the top of the head, not the torso's origin, and moves
+/// the waist that carries it rather than nothing.
+#[test]
+fn a_robot_head_framed_at_the_torso_is_grabbed_at_its_top() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut links = String::from(r#"<link name="pelvis"/><link name="torso_link"/>"#);
+    let mut joints = String::from(
+        r#"<joint name="waist_yaw_joint" type="revolute"><parent link="pelvis"/><child link="torso_link"/>
+             <origin xyz="0 0 0.05"/><axis xyz="0 0 1"/><limit lower="-2" upper="2" effort="1" velocity="1"/></joint>
+           <link name="head_link"><visual><origin xyz="0 0 0.45"/><geometry><box size="0.15 0.15 0.2"/></geometry></visual></link>
+           <joint name="head_joint" type="fixed"><parent link="torso_link"/><child link="head_link"/><origin xyz="0 0 -0.05"/></joint>"#,
+    );
+    for (side, y) in [("left", 1.0), ("right", -1.0)] {
+        let mut parent = "torso_link".to_string();
+        for (name, xyz) in [
+            ("shoulder", format!("0 {} 0.3", 0.2 * y)),
+            ("elbow", "0 0 -0.25".to_string()),
+            ("wrist", "0 0 -0.25".to_string()),
+        ] {
+            let child = format!("{side}_{name}_link");
+            links.push_str(&format!(r#"<link name="{child}"/>"#));
+            joints.push_str(&format!(
+                r#"<joint name="{side}_{name}_joint" type="revolute"><parent link="{parent}"/><child link="{child}"/>
+                   <origin xyz="{xyz}"/><axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="1" velocity="1"/></joint>"#
+            ));
+            parent = child;
+        }
+        let mut parent = "pelvis".to_string();
+        for (name, xyz) in [
+            ("hip", format!("0 {} -0.05", 0.1 * y)),
+            ("knee", "0 0 -0.35".to_string()),
+            ("ankle", "0 0 -0.35".to_string()),
+        ] {
+            let child = format!("{side}_{name}_link");
+            links.push_str(&format!(r#"<link name="{child}"/>"#));
+            joints.push_str(&format!(
+                r#"<joint name="{side}_{name}_joint" type="revolute"><parent link="{parent}"/><child link="{child}"/>
+                   <origin xyz="{xyz}"/><axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="1" velocity="1"/></joint>"#
+            ));
+            parent = child;
+        }
+    }
+    let p = dir.path().join("g1like.urdf");
+    std::fs::write(
+        &p,
+        format!(r#"<?xml version="1.0"?><robot name="g1like">{links}{joints}</robot>"#),
+    )
+    .expect("writes");
+    let o = run(&["info", p.to_str().expect("utf-8"), "--json"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let goals = v["goals"].as_array().expect("goals");
+    let head = goals
+        .iter()
+        .find(|g| g["role"] == "head")
+        .unwrap_or_else(|| panic!("no head in {goals:?}"));
+    let z = head["point"][2].as_f64().expect("z");
+    // the box spans 0.35..0.55 above the torso's frame (which sits at the pelvis)
+    assert!((z - 0.55).abs() < 0.02, "head grabbed at z = {z}: {head}");
+    assert_eq!(head["chain_root"], "waist_yaw_joint", "{head}");
+    for role in ["hand_left", "hand_right", "foot_left", "foot_right"] {
+        assert!(goals.iter().any(|g| g["role"] == role), "no {role}");
+    }
+}

@@ -385,8 +385,11 @@ fn the_reachable_workspace_is_sampled_once_per_rig_effector_and_lock_change() {
     });
     h.run_steps(3);
     assert_eq!(h.state().lab.cloud.computed, 2);
-    // so does another effector
-    let k = h.state().doc.goals.len() - 1;
+    // so does another effector's goal (the last that is on)
+    let k = (0..h.state().doc.goals.len())
+        .rev()
+        .find(|&k| h.state().doc.goals[k].enabled)
+        .expect("a goal that is on");
     h.state_mut().apply(Command::Select(Selection::Goal(k)));
     h.run_steps(3);
     let app = h.state();

@@ -156,9 +156,10 @@ fn a_leaf_bone_is_grabbed_by_its_tip_and_a_drag_moves_only_its_arm() {
     assert_eq!(chain_bones, 0, "the highlight outlives the drag");
 }
 
-/// The built-in humanoid keeps its listed effectors (hands and feet); the shared characters get
-/// both hands and both feet (and a head where they have one), none crowding another; RobotExpressive's IK-control bones (`Foot.L`,
-/// `PoleTarget.L`, children of its root outside the legs) never get one.
+/// The built-in humanoid keeps its listed effectors (hands, feet and head); the shared
+/// characters get both hands, both feet and a head, none crowding another, the head's goal
+/// off until switched on; RobotExpressive's IK-control bones (`Foot.L`, `PoleTarget.L`,
+/// children of its root outside the legs) never get one.
 #[test]
 fn default_goals_are_hands_feet_and_head_and_never_control_bones() {
     let mut h = harness();
@@ -189,10 +190,19 @@ fn default_goals_are_hands_feet_and_head_and_never_control_bones() {
             Role::FootLeft,
             Role::FootRight,
             Role::HandLeft,
-            Role::HandRight
+            Role::HandRight,
+            Role::Head
         ],
         "the built-in humanoid's goals (its listed effectors)"
     );
+    // the head's goal waits off; the hands' and feet's are on
+    let on = |app: &PlaygroundApp| -> bool {
+        app.doc
+            .goals
+            .iter()
+            .all(|g| g.enabled == (g.role != Role::Head))
+    };
+    assert!(on(h.state()), "only the head's goal starts off");
     for file in [
         "CesiumMan/CesiumMan.glb",
         "RiggedFigure/RiggedFigure.glb",
@@ -209,9 +219,11 @@ fn default_goals_are_hands_feet_and_head_and_never_control_bones() {
             Role::HandRight,
             Role::FootLeft,
             Role::FootRight,
+            Role::Head,
         ] {
             assert!(r.contains(&want), "{file}: no {} goal: {r:?}", want.name());
         }
+        assert!(on(app), "{file}: only the head's goal starts off");
         assert!(
             spacing(app) >= 0.05,
             "{file}: goals crowd ({})",
@@ -1502,4 +1514,61 @@ fn goals_drag_in_the_view_the_ground_or_the_bones_plane() {
             }
         }
     }
+}
+
+/// The head's goal starts off. A hand reaching with the whole body leans the spine (the head
+/// goes with it); the head's goal switched on then holds the head where it is now: nothing
+/// jumps back to the rest pose, and the other goals stay met.
+#[test]
+fn the_head_goal_switched_on_holds_the_head_where_it_is() {
+    let mut h = harness();
+    h.run_steps(3);
+    let k = goal_with_role(h.state(), Role::Head);
+    assert!(
+        !h.state().doc.goals[k].enabled,
+        "the head's goal starts off"
+    );
+    let hand = goal_with_role(h.state(), Role::HandLeft);
+    let other = goal_with_role(h.state(), Role::HandRight);
+    h.state_mut().apply(Command::SetGoalEnabled {
+        goal: other,
+        enabled: false,
+    });
+    h.state_mut().apply(Command::SetGoalChain {
+        goal: hand,
+        root: None,
+    });
+    let to = h.state().doc.goals[hand].position + DVec3::new(0.15, -0.1, 0.1);
+    h.state_mut().apply(Command::MoveGoal {
+        goal: hand,
+        position: to,
+    });
+    h.run_steps(150);
+    assert!(h.state().stats.converged, "{:?}", h.state().stats);
+    let app = h.state();
+    let g = app.doc.goals[k];
+    let head_then = app.doc.world()[g.effector].transform_point3(g.point);
+    let q_then = app.doc.q.clone();
+    assert!(
+        (head_then - g.position).length() > 0.01,
+        "the spine moved the head away from the goal it had at rest"
+    );
+    h.state_mut().apply(Command::SetGoalEnabled {
+        goal: k,
+        enabled: true,
+    });
+    h.run_steps(60);
+    let app = h.state();
+    let g = app.doc.goals[k];
+    assert!(g.enabled);
+    assert!((g.position - head_then).length() < 1e-9, "{:?}", g.position);
+    let moved = app
+        .doc
+        .q
+        .iter()
+        .zip(&q_then)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(moved < 1e-6, "the pose moved by {moved} rad");
+    assert!(app.stats.converged, "{:?}", app.stats);
 }

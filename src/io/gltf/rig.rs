@@ -78,6 +78,7 @@ impl Parsed<'_> {
                 inputs: self.inputs,
                 hints: Hints {
                     tips,
+                    grabs: Vec::new(),
                     deforms: None,
                     named: Vec::new(),
                     goals: None,

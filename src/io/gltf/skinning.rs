@@ -93,6 +93,7 @@ pub fn bind_pose(rf: &RigFile, prims: &[Primitive]) -> Vec<f64> {
 /// tip — the extent along the bone of the vertices it moves most (the 98th percentile of their
 /// bind-space positions along the bone's direction, so a stray vertex does not stretch it).
 pub fn add_body_hints(rf: &mut RigFile, prims: &[Primitive]) {
+    add_rigid_grabs(rf, prims);
     let rig = &rf.rig;
     let n = rig.len();
     let skinned: Vec<&Primitive> = prims.iter().filter(|p| p.skin.is_some()).collect();
@@ -157,13 +158,78 @@ pub fn add_body_hints(rf: &mut RigFile, prims: &[Primitive]) {
     rf.hints.deforms = Some(deforms);
 }
 
-/// Adds what the asset's skinned meshes say to its rig file's hints ([`add_body_hints`]): for a
-/// rig with skins only, and only as far as the meshes can be read (meshes that cannot be read
+/// Where a childless joint's rigid (drawn, not collision) mesh lies away from the joint's frame
+/// — its frame outside the mesh's box, as a robot's head link framed at the torso — the point a
+/// user would grab, added to `rf.hints.grabs`: the mesh's far end seen from the frame (the box
+/// centre carried along the direction from the frame to it, to the 98th percentile of the
+/// vertices there); the same point for the joints above it that it alone hangs from, fixed.
+fn add_rigid_grabs(rf: &mut RigFile, prims: &[Primitive]) {
+    let rig = &rf.rig;
+    let n = rig.len();
+    let mut points: Vec<Vec<DVec3>> = vec![Vec::new(); n];
+    for p in prims.iter().filter(|p| !p.collision) {
+        let Some((j, offset)) = p.rigid else { continue };
+        if j >= n || !rig.children(j).is_empty() {
+            continue;
+        }
+        points[j].extend(p.positions.iter().map(|v| {
+            offset.transform_point3(DVec3::new(
+                f64::from(v[0]),
+                f64::from(v[1]),
+                f64::from(v[2]),
+            ))
+        }));
+    }
+    let grabs = &mut rf.hints.grabs;
+    grabs.resize(n, None);
+    for (grab, list) in grabs.iter_mut().zip(&points) {
+        if list.iter().all(|v| v.is_finite()) {
+            *grab = far_end(list);
+        }
+    }
+    // a joint whose one child is fixed to it (a URDF joint above its link) is grabbed where
+    // that child is
+    for j in (0..n).rev() {
+        if let [c] = rig.children(j) {
+            let child = rig.joint(*c);
+            if grabs[j].is_none() && matches!(child.kind, crate::kinematics::JointKind::Fixed) {
+                grabs[j] = grabs[*c].map(|g| child.rest.to_affine().transform_point3(g));
+            }
+        }
+    }
+}
+
+/// The far end of a mesh's points as seen from the origin, when the origin lies outside their
+/// box (grown by 5 % of its diagonal); `None` otherwise or for fewer than 3 points.
+fn far_end(points: &[DVec3]) -> Option<DVec3> {
+    if points.len() < 3 {
+        return None;
+    }
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    for v in points {
+        lo = lo.min(*v);
+        hi = hi.max(*v);
+    }
+    let grow = 0.05 * (hi - lo).length();
+    if grow <= 0.0 {
+        return None;
+    }
+    let inside = (lo - grow).max_element() <= 0.0 && (hi + grow).min_element() >= 0.0;
+    if inside {
+        return None;
+    }
+    let centre = 0.5 * (lo + hi);
+    let d = centre.try_normalize()?;
+    let mut along: Vec<f64> = points.iter().map(|v| v.dot(d)).collect();
+    along.sort_by(f64::total_cmp);
+    let reach = along[(along.len() - 1) * 98 / 100];
+    let end = centre + d * (reach - centre.dot(d));
+    end.is_finite().then_some(end)
+}
+
+/// Adds what the asset's meshes say to its rig file's hints ([`add_body_hints`]), only as far as the meshes can be read (meshes that cannot be read
 /// leave the hints as the rig had them).
 pub fn read_body_hints(asset: &mut GltfAsset) {
-    if asset.rig_file.skins.is_empty() {
-        return;
-    }
     if let Ok(prims) = primitives(asset) {
         add_body_hints(&mut asset.rig_file, &prims);
     }
