@@ -273,26 +273,33 @@ impl PlaygroundApp {
     /// needs another frame). Closing one is a command.
     fn lab_windows(&mut self, ctx: &egui::Context, out: &mut Vec<Command>) -> bool {
         let before = self.lab.view_state();
-        // Default places inside the 3D view (never over the panels): the Jacobian top left,
-        // the race top right, the residual plot bottom right (each can be moved).
-        let screen = {
-            let v = self.viewport.rect();
-            if v.width() > 100.0 && v.height() > 100.0 {
-                v
-            } else {
-                ctx.content_rect()
+        // Where they first open: inside the 3D view (never over the panels) and beside the
+        // rig as the view shows it — the Jacobian and below it the residual plot to the left,
+        // the race to the right — else in the view's corners (each can be moved).
+        let screen = self.viewport.rect();
+        let ready =
+            self.viewport.has_settled() && screen.width() > 100.0 && screen.height() > 100.0;
+        if !ready {
+            // the 3D view is laid out after these windows, and takes a few frames to settle to
+            // its size when the window opens: until then there is no view to place them in, so
+            // they wait
+            if self.lab.windows.residual || self.lab.windows.race || self.lab.windows.jacobian {
+                ctx.request_repaint();
             }
+            return false;
+        }
+        let content = self.rig_on_screen();
+        let place = |width: f32, height: f32, right: bool, bottom: bool| {
+            beside(screen, content, egui::vec2(width, height), right, bottom)
         };
         let mut open = self.lab.windows.residual;
         let history = &self.lab.history;
         let tolerance_mm = self.settings.tolerance_mm;
+        let (at, width) = place(440.0, 350.0, false, true);
         egui::Window::new("Residual")
             .open(&mut open)
-            .default_pos([
-                (screen.right() - 450.0).max(screen.left() + 8.0),
-                (screen.bottom() - 290.0).max(screen.top() + 8.0),
-            ])
-            .default_size([440.0, 230.0])
+            .default_pos(at)
+            .default_size([width, 230.0])
             .show(ctx, |ui| {
                 panels::residual_plot::show(ui, history, tolerance_mm);
             });
@@ -307,13 +314,11 @@ impl PlaygroundApp {
         let mut run = false;
         let goals = self.doc.goals.iter().filter(|g| g.enabled).count();
         let race = &mut self.lab.race;
+        let (at, width) = place(520.0, 240.0, true, false);
         egui::Window::new("Race")
             .open(&mut open)
-            .default_pos([
-                (screen.right() - 530.0).max(screen.left() + 8.0),
-                screen.top() + 8.0,
-            ])
-            .default_width(520.0)
+            .default_pos(at)
+            .default_width(width)
             .show(ctx, |ui| {
                 run = panels::race::show(ui, race, goals);
             });
@@ -331,10 +336,16 @@ impl PlaygroundApp {
 
         let mut open = self.lab.windows.jacobian;
         let (jacobian, doc) = (&mut self.lab.jacobian, &self.doc);
+        let (at, width) = place(
+            560.0_f32.min(screen.width() - 16.0).max(200.0),
+            300.0,
+            false,
+            false,
+        );
         egui::Window::new("Jacobian")
             .open(&mut open)
-            .default_pos([screen.left() + 8.0, screen.top() + 8.0])
-            .default_width(560.0_f32.min(screen.width() - 16.0).max(200.0))
+            .default_pos(at)
+            .default_width(width)
             .show(ctx, |ui| {
                 panels::jacobian::show(ui, jacobian, doc);
             });
@@ -349,4 +360,74 @@ impl PlaygroundApp {
         }
         self.lab.view_state() != before
     }
+
+    /// The rig as the 3D view shows it: the screen box (points) of its joints, its goals and
+    /// the points they grab, grown by the handles drawn around them; `None` when none is in
+    /// front of the camera.
+    fn rig_on_screen(&self) -> Option<egui::Rect> {
+        let world = self.doc.world();
+        let points = world
+            .iter()
+            .map(|w| w.translation)
+            .chain(self.doc.goals.iter().flat_map(|g| {
+                let grabbed = world.get(g.effector).map(|w| w.transform_point3(g.point));
+                [Some(g.position), grabbed].into_iter().flatten()
+            }));
+        let mut out: Option<egui::Rect> = None;
+        for p in points {
+            if let Some([x, y]) = self.viewport.screen_position(p) {
+                let r = egui::Rect::from_min_max(egui::pos2(x, y), egui::pos2(x, y));
+                out = Some(out.map_or(r, |o| o.union(r)));
+            }
+        }
+        out.map(|r| r.expand(24.0))
+    }
+}
+
+/// The narrowest a lab window is made to fit beside the rig.
+const BESIDE_MIN_WIDTH: f32 = 250.0;
+
+/// Where a window of `size` first opens inside `view`, and how wide: in the strip beside
+/// `content` (the rig on screen) on the preferred side (`right`, else left), as wide as the
+/// strip allows (never narrower than [`BESIDE_MIN_WIDTH`] nor wider than asked), else in the
+/// other side's strip, else at its full width in the view's corner on the preferred side; at
+/// the top or (`bottom`) the bottom; 8 points from the view's edges.
+fn beside(
+    view: egui::Rect,
+    content: Option<egui::Rect>,
+    size: egui::Vec2,
+    right: bool,
+    bottom: bool,
+) -> (egui::Pos2, f32) {
+    const EDGE: f32 = 8.0;
+    let y = if bottom {
+        (view.bottom() - size.y - EDGE).max(view.top() + EDGE)
+    } else {
+        view.top() + EDGE
+    };
+    let x_at = |right: bool, width: f32| {
+        if right {
+            (view.right() - width - EDGE).max(view.left() + EDGE)
+        } else {
+            view.left() + EDGE
+        }
+    };
+    let corner = (egui::pos2(x_at(right, size.x), y), size.x);
+    let Some(c) = content else {
+        return corner;
+    };
+    let strip = |right: bool| {
+        if right {
+            view.right() - c.right() - 2.0 * EDGE
+        } else {
+            c.left() - view.left() - 2.0 * EDGE
+        }
+    };
+    [right, !right]
+        .into_iter()
+        .find(|&side| strip(side) >= size.x.min(BESIDE_MIN_WIDTH))
+        .map_or(corner, |side| {
+            let width = size.x.min(strip(side));
+            (egui::pos2(x_at(side, width), y), width)
+        })
 }

@@ -148,6 +148,14 @@ pub fn render_window(req: &WindowShot) -> Result<WindowImage> {
         // frame what the lab views added too (ghosts), at the solved pose
         h.state_mut().apply(Command::FrameCamera);
     }
+    // the view settles to its size (the panels take theirs over a few frames; the lab's
+    // windows wait for it to open beside the rig)
+    for _ in 0..MAX_CHASE_FRAMES {
+        if h.state().viewport.has_settled() {
+            break;
+        }
+        h.run_steps(1);
+    }
     h.run_steps(2);
     let image = h
         .render()

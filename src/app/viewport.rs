@@ -126,6 +126,8 @@ pub struct Viewport {
     hovered: Option<PickTarget>,
     /// Where the viewport was drawn last (points).
     rect: egui::Rect,
+    /// Whether it has once been drawn with its framing settled ([`Self::has_settled`]).
+    settled: bool,
     /// What the solver lab adds to the scene (filled by the app after each IK step).
     pub lab: LabOverlay,
     /// What to draw of a rig with a mesh (rigs without one always show their skeleton).
@@ -245,6 +247,7 @@ impl Viewport {
             drag: None,
             hovered: None,
             rect: egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1280.0, 720.0)),
+            settled: false,
             lab: LabOverlay::default(),
             view: ViewMode::default(),
             show_collision: false,
@@ -412,6 +415,14 @@ impl Viewport {
         self.rect
     }
 
+    /// Whether the view has once been laid out with its framing of the rig settled (the panels
+    /// take a few frames to take their sizes when the window opens): until then its rectangle
+    /// and camera are not yet what the user will see.
+    #[must_use]
+    pub fn has_settled(&self) -> bool {
+        self.settled
+    }
+
     /// What the pointer is over (as picked on the last frame), if anything.
     #[must_use]
     pub fn hovered_target(&self) -> Option<PickTarget> {
@@ -446,6 +457,7 @@ impl Viewport {
                 self.framing.settle = settled;
             }
         }
+        self.settled |= self.framing.settle == 0;
         let response = ui.interact(
             rect,
             ui.make_persistent_id("viewport"),

@@ -457,3 +457,51 @@ fn two_bone_ghosts_show_both_elbow_solutions() {
         .as_deref()
         .is_some_and(|n| n.starts_with("two-bone ghosts:")));
 }
+
+/// The lab's windows open beside the rig as the view shows it, not over it: in a 1800×1000
+/// window the Jacobian and the residual plot (left) and the race (right) each fit in the strip
+/// of the 3D view beside the humanoid's joints, and none covers another.
+#[test]
+fn lab_windows_open_beside_the_rig() {
+    let mut h = crate::common::harness(1800.0, 1000.0);
+    h.run_steps(3);
+    for item in ["Jacobian", "Race", "Residual plot"] {
+        lab_menu(&mut h, item);
+    }
+    h.run_steps(3);
+    let app = h.state();
+    let mut rig: Option<egui::Rect> = None;
+    for w in app.doc.world() {
+        let [x, y] = app
+            .viewport
+            .screen_position(w.translation)
+            .expect("in front of the camera");
+        let p = egui::Rect::from_min_max(egui::pos2(x, y), egui::pos2(x, y));
+        rig = Some(rig.map_or(p, |r| r.union(p)));
+    }
+    let rig = rig.expect("joints");
+    let view = app.viewport.rect();
+    let mut areas: Vec<(&str, egui::Rect)> = Vec::new();
+    for title in ["Jacobian", "Race", "Residual"] {
+        let area = h
+            .query_all_by_label(title)
+            .find(|n| n.accesskit_node().role() == Role::Window)
+            .unwrap_or_else(|| panic!("no {title} window"))
+            .rect();
+        assert!(
+            !area.intersects(rig),
+            "{title} {area:?} covers the rig {rig:?}"
+        );
+        assert!(
+            view.expand(1.0).contains_rect(area),
+            "{title} {area:?} outside the view {view:?}"
+        );
+        for (other, seen) in &areas {
+            assert!(
+                !area.intersects(*seen),
+                "{title} {area:?} covers {other} {seen:?}"
+            );
+        }
+        areas.push((title, area));
+    }
+}

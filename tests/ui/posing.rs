@@ -933,7 +933,8 @@ fn lab_windows_open_inside_the_viewport() {
         app.lab.windows.race = true;
         app.lab.windows.jacobian = true;
     }
-    h.run_steps(4);
+    // they wait for the view to settle to its size (a few frames after the rig opens)
+    h.run_steps(16);
     let view = h.state().viewport.rect();
     for title in ["Residual", "Race", "Jacobian"] {
         let r = h

@@ -113,6 +113,13 @@ fn plot(ui: &mut egui::Ui, results: &RaceResults) {
 
 /// Who converged, in how many iterations and µs, and the final residual.
 fn table(ui: &mut egui::Ui, results: &RaceResults) {
+    // a narrow window scrolls the table rather than growing over what lies beside it
+    egui::ScrollArea::horizontal()
+        .id_salt("race table scroll")
+        .show(ui, |ui| table_grid(ui, results));
+}
+
+fn table_grid(ui: &mut egui::Ui, results: &RaceResults) {
     egui::Grid::new("race table")
         .striped(true)
         .num_columns(5)
