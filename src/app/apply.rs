@@ -200,11 +200,12 @@ impl PlaygroundApp {
         if joint >= doc.rig().len() {
             return;
         }
-        let pairs = ik::body::mirror_pairs(doc.rig(), joint);
+        let pairs = doc.mirror_pairs(joint);
         if pairs.is_empty() {
             self.messages.error = Some(format!(
                 "nothing to mirror: '{}' has no counterpart on the other side (its name says no \
-                 side, or no joint has the mirrored name)",
+                 side and no hand's or foot's limb of the same shape pairs with it, or no joint \
+                 has the mirrored name)",
                 doc.rig().joint(joint).name
             ));
             return;

@@ -399,10 +399,51 @@ impl Document {
     #[must_use]
     pub fn mirror_goal(&self, k: usize) -> Option<usize> {
         let g = self.goals.get(k)?;
-        let other = body::mirror_joint(self.rig(), g.effector)?;
+        let other = match body::mirror_joint(self.rig(), g.effector) {
+            Some(o) => o,
+            // names pair nothing: the goal of the opposite role, where the limbs' shapes pair
+            None => self.opposite_by_role(g.effector)?.1,
+        };
         self.goals
             .iter()
             .position(|o| o.effector == other && o.pole == g.pole && o.enabled)
+    }
+
+    /// For `joint` on a limb whose goal has a sided role (a hand or a foot): that goal's
+    /// effector and the opposite role's goal's effector, when the two limbs pair by shape
+    /// ([`body::mirror_pairs_by_shape`]).
+    fn opposite_by_role(&self, joint: usize) -> Option<(usize, usize)> {
+        let rig = self.rig();
+        self.goals.iter().filter(|g| !g.pole).find_map(|g| {
+            let want = g.role.opposite()?;
+            let on_limb = rig.is_ancestor_or_self(joint, g.effector)
+                || rig.is_ancestor_or_self(g.effector, joint);
+            if !on_limb {
+                return None;
+            }
+            let o = self.goals.iter().find(|o| o.role == want && !o.pole)?;
+            let pairs = body::mirror_pairs_by_shape(rig, g.effector, o.effector);
+            pairs
+                .iter()
+                .any(|&(x, _)| x == joint)
+                .then_some((g.effector, o.effector))
+        })
+    }
+
+    /// The joints of `joint`'s limb paired with their mirror images on the other side: by name
+    /// ([`body::mirror_pairs`]), else, for a limb whose goal has a sided role, by the limbs'
+    /// shape. Empty when nothing pairs.
+    #[must_use]
+    pub fn mirror_pairs(&self, joint: usize) -> Vec<(usize, usize)> {
+        let rig = self.rig();
+        let by_name = body::mirror_pairs(rig, joint);
+        if !by_name.is_empty() {
+            return by_name;
+        }
+        match self.opposite_by_role(joint) {
+            Some((a, b)) => body::mirror_pairs_by_shape(rig, a, b),
+            None => Vec::new(),
+        }
     }
 
     /// Moves the goal mirroring goal `k` to the mirror image of `position` (across the body's

@@ -943,6 +943,47 @@ pub fn mirror_pairs(rig: &Rig, joint: usize) -> Vec<(usize, usize)> {
         .collect()
 }
 
+/// The joints of two limbs paired by the skeleton's shape, where names pair nothing (nodes
+/// without names): `a` and `b` are the effectors of a pair of opposite goals (a left and a right
+/// hand). Walking up from both at once, their joints pair one to one until the paths meet;
+/// below them their subtrees pair child by child where both have as many children. Empty
+/// unless both limbs have as many joints up to where they meet.
+#[must_use]
+pub fn mirror_pairs_by_shape(rig: &Rig, a: usize, b: usize) -> Vec<(usize, usize)> {
+    if a == b || rig.is_ancestor_or_self(a, b) || rig.is_ancestor_or_self(b, a) {
+        return Vec::new();
+    }
+    let (pa, pb) = (rig.path_to_root(a), rig.path_to_root(b));
+    // the joints of each path (the root first) below the first one the two share, from the
+    // effector up
+    let limb = |p: &[usize], other: usize| -> Vec<usize> {
+        p.iter()
+            .rev()
+            .copied()
+            .take_while(|&j| !rig.is_ancestor_or_self(j, other))
+            .collect()
+    };
+    let (la, lb) = (limb(&pa, b), limb(&pb, a));
+    if la.len() != lb.len() || la.is_empty() {
+        return Vec::new();
+    }
+    let mut out: Vec<(usize, usize)> = la.into_iter().zip(lb).collect();
+    // below the effectors: children pairwise where both have the same number (one hand with
+    // fingers and the other without still pairs its arm)
+    let mut stack = vec![(a, b)];
+    while let Some((x, y)) = stack.pop() {
+        let (cx, cy) = (rig.children(x), rig.children(y));
+        if cx.len() != cy.len() {
+            continue;
+        }
+        for (&u, &v) in cx.iter().zip(cy) {
+            out.push((u, v));
+            stack.push((u, v));
+        }
+    }
+    out
+}
+
 /// Writes into `q` each pair's mirror image: the second joint of every pair takes the motion
 /// of the first reflected across the body's mid-plane (world `x = 0`, through the rig's rest
 /// pose; the character's left and right lie along x), as closely as its kind allows.

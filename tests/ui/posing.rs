@@ -1573,3 +1573,75 @@ fn the_head_goal_switched_on_holds_the_head_where_it_is() {
     assert!(moved < 1e-6, "the pose moved by {moved} rad");
     assert!(app.stats.converged, "{:?}", app.stats);
 }
+
+/// A character whose nodes have no names (as BrainStem's), one hand with fingers and the other
+/// without: its hands' goals still mirror — the limbs pair by the skeleton's shape — and
+/// *mirror* copies the bent left arm onto the right, reflected across the mid-plane.
+#[test]
+fn a_nameless_character_mirrors_by_the_limbs_shape() {
+    use serde_json::Value;
+    let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/humanoid.gltf");
+    let mut v: Value =
+        serde_json::from_str(&std::fs::read_to_string(&src).expect("reads")).expect("JSON");
+    let nodes = v["nodes"].as_array_mut().expect("nodes");
+    let hand = nodes
+        .iter()
+        .position(|n| n["name"] == "hand_l")
+        .expect("hand_l");
+    let first = nodes.len();
+    for (k, z) in [-0.03, 0.0, 0.03].into_iter().enumerate() {
+        nodes.push(serde_json::json!({"translation": [0.4, 0.0, z]}));
+        let kids = nodes[hand]
+            .as_object_mut()
+            .expect("node")
+            .entry("children")
+            .or_insert_with(|| Value::Array(Vec::new()));
+        kids.as_array_mut()
+            .expect("children")
+            .push((first + k).into());
+    }
+    for n in nodes.iter_mut() {
+        n.as_object_mut().expect("node").remove("name");
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("nameless.gltf");
+    std::fs::write(&path, v.to_string()).expect("writes");
+    let mut h = harness();
+    open(&mut h, &path);
+    let (l, r) = (
+        goal_with_role(h.state(), Role::HandLeft),
+        goal_with_role(h.state(), Role::HandRight),
+    );
+    let app = h.state();
+    let (hl, hr) = (app.doc.goals[l].effector, app.doc.goals[r].effector);
+    assert_eq!(app.doc.mirror_goal(l), Some(r), "the hands' goals pair");
+    let pairs = app.doc.mirror_pairs(hl);
+    assert!(pairs.contains(&(hl, hr)), "{pairs:?}");
+    // bend the left arm at its second moving joint from the hand (the elbow), then mirror it
+    let rig = app.doc.rig().clone();
+    let movers = body::chain_movers(&rig, hl, app.doc.goals[l].root);
+    let elbow = movers[1];
+    let dof = rig.dof_range(elbow).start;
+    h.state_mut().apply(Command::SetDof { dof, value: 0.6 });
+    h.run_steps(3);
+    h.state_mut().apply(Command::MirrorPose { joint: hl });
+    h.run_steps(10);
+    let app = h.state();
+    assert!(app.messages.error.is_none(), "{:?}", app.messages.error);
+    let w = app.doc.world();
+    let (pl, pr) = (w[hl].translation, w[hr].translation);
+    let root = rig.roots()[0];
+    let mid = w[root].translation.x;
+    let reflected = DVec3::new(2.0 * mid - pl.x, pl.y, pl.z);
+    assert!(
+        (pr - reflected).length() < 1e-6,
+        "right hand {pr} is not the left {pl} reflected ({reflected})"
+    );
+    let rest = rig.rest_pose();
+    let mut w0 = Vec::new();
+    forward_kinematics(&rig, &rest, &mut w0);
+    assert!(
+        (pl - w0[hl].translation).length() > 0.05,
+        "the elbow did not bend the arm"
+    );
+}

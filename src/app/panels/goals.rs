@@ -371,11 +371,13 @@ fn actions(ui: &mut egui::Ui, doc: &Document, k: usize, out: &mut Vec<Command>) 
         // the effector's own partner (by name) first: the common case, and cheap every frame
         let rig = doc.rig();
         let pairs = body::mirror_joint(rig, g.effector).is_some()
-            || !body::mirror_pairs(rig, g.effector).is_empty();
+            || !doc.mirror_pairs(g.effector).is_empty();
         if ui
             .add_enabled(pairs, egui::Button::new("mirror").small())
             .on_hover_text("copy this limb's pose onto the opposite limb, mirrored")
-            .on_disabled_hover_text("no joint on the other side pairs with this one by name")
+            .on_disabled_hover_text(
+                "no joint on the other side pairs with this one by name or by the limbs' shape",
+            )
             .clicked()
         {
             out.push(Command::MirrorPose { joint: g.effector });
