@@ -9,5 +9,6 @@ mod files;
 mod posing;
 mod roles;
 mod rotation;
+mod unchanged;
 mod urdf;
 mod urdf_wild;
