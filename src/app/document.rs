@@ -148,7 +148,7 @@ pub struct Document {
     pub model_note: Option<String>,
     /// For a robot opened from a URDF, what its conversion found (its source is never written
     /// over: [`Document::save_over_source`] refuses).
-    pub urdf: Option<io::gltf::UrdfReport>,
+    pub urdf: Option<io::urdf::UrdfReport>,
     /// The file as the `gltf` crate reads it (meshes, animations), parsed with the rig on open
     /// and shared from then on.
     asset: Option<std::sync::Arc<io::gltf::GltfAsset>>,
@@ -197,14 +197,15 @@ impl Document {
     pub fn builtin(name: &str) -> anyhow::Result<Self> {
         let b = builtin::builtin(name)
             .ok_or_else(|| anyhow::anyhow!("no built-in rig called '{name}'"))?;
-        let file = io::load_rig_from_slice(b.gltf.as_bytes(), None, b.name)?;
+        let opened = io::open_builtin(b, &io::Rules::default())?;
+        let preferred = opened.preferred();
         let mut doc = Self::new(
             b.name.to_string(),
             Source::Builtin(b.name.to_string()),
-            file,
-            b.effectors,
+            opened.file,
+            preferred,
         );
-        doc.source_bytes = std::sync::Arc::from(b.gltf.as_bytes());
+        doc.source_bytes = std::sync::Arc::from(opened.bytes);
         Ok(doc)
     }
 
@@ -219,20 +220,23 @@ impl Document {
         allowed: &[PathBuf],
         progress: &std::sync::atomic::AtomicU64,
     ) -> Result<Self, io::LoadError> {
-        // a glTF file as it is, a URDF converted to a GLB
-        let read = io::gltf::read_rig_input(path, allowed, Some(progress))?;
         // the rig and the `gltf` crate's document (for meshes and animations) from one parse
-        let loaded = io::gltf::load_from_slice(&read.bytes, Some(&read.folders), &read.label)?;
-        let (mut file, mut asset) = match loaded.into_asset() {
-            Ok(asset) => (asset.rig_file.clone(), Some(asset)),
-            Err((file, _)) => (*file, None),
-        };
-        file.path = path.to_path_buf();
-        read.add_to(&mut file);
-        if let Some(a) = &mut asset {
-            a.rig_file.path = path.to_path_buf();
-        }
-        let bytes = read.bytes;
+        let opened = io::open(
+            path,
+            &io::Rules {
+                allowed,
+                progress: Some(progress),
+                keep_primitives: true,
+            },
+        )?;
+        let urdf = opened.urdf().cloned();
+        let io::Opened {
+            file,
+            asset,
+            primitives,
+            bytes,
+            ..
+        } = opened;
         let name = path.file_name().map_or_else(
             || path.display().to_string(),
             |n| n.to_string_lossy().into_owned(),
@@ -249,11 +253,9 @@ impl Document {
                     notes.push("its animations could not be read (malformed data)".to_string())
                 }
             }
-            match io::gltf::mesh::primitives(asset) {
+            match primitives.unwrap_or_else(|| io::gltf::mesh::primitives(asset)) {
                 Ok(prims) => {
                     let m = crate::render::MeshModel::from_asset_primitives(asset, &prims);
-                    // what the skinned meshes say about the bones (their tips, which deform)
-                    io::gltf::skinning::add_body_hints(&mut file, &prims);
                     notes.extend(m.warnings.iter().cloned());
                     if !m.is_empty() {
                         model = Some(std::sync::Arc::new(m));
@@ -264,7 +266,7 @@ impl Document {
         }
         let mut doc = Self::new(name, Source::File(path.to_path_buf()), file, &[]);
         doc.source_bytes = std::sync::Arc::from(bytes);
-        doc.urdf = read.urdf;
+        doc.urdf = urdf;
         doc.clips = clips;
         doc.model = model;
         doc.asset = asset.map(std::sync::Arc::new);

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Args;
 
-use super::RigSource;
+use super::open_rig;
 use crate::io::files::Outputs;
 use crate::io::gltf::export::rig_to_gltf;
 use crate::io::gltf::save::{self, posed_local, Container};
@@ -32,8 +32,8 @@ pub struct ExportArgs {
 
 pub(super) fn run(a: &ExportArgs, allowed: &[PathBuf]) -> Result<()> {
     let container = Container::of(&a.out)?;
-    let source = RigSource::read(&a.rig, allowed)?;
-    let file = source.load()?;
+    let source = open_rig(&a.rig, allowed)?;
+    let file = &source.file;
     let label = &source.label;
     let mut outputs = Outputs::new(file.inputs.iter().cloned());
     outputs.add(&a.out)?;

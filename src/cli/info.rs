@@ -8,7 +8,7 @@ use anyhow::Result;
 use clap::Args;
 use serde_json::json;
 
-use super::{escaped, printable, RigSource, MAX_NAME_CHARS};
+use super::{escaped, open_rig, printable, MAX_NAME_CHARS};
 use crate::ik::DefaultGoal;
 use crate::io::RigFile;
 use crate::kinematics::{forward_kinematics, JointKind, Rig};
@@ -126,18 +126,18 @@ fn joint_json(rig: &Rig, i: usize) -> serde_json::Value {
 }
 
 pub(super) fn run(a: &InfoArgs, allowed: &[PathBuf]) -> Result<()> {
-    let source = RigSource::read(&a.rig, allowed)?;
-    let file = source.load()?;
+    let source = open_rig(&a.rig, allowed)?;
+    let file = &source.file;
     let mut out = std::io::stdout().lock();
     let rig = &file.rig;
     // where every joint is at the file's pose, and the window's default goals
     let q = file.pose.clone().unwrap_or_else(|| rig.rest_pose());
     let mut world = Vec::new();
     forward_kinematics(rig, &q, &mut world);
-    let goals = source.default_goals(&file);
+    let goals = source.default_goals();
     if a.json {
-        let mut doc = info_json(a, &file, &world, &goals);
-        if let Some(u) = &source.urdf {
+        let mut doc = info_json(a, file, &world, &goals);
+        if let Some(u) = source.urdf() {
             doc["urdf"] = json!({
                 "robot": u.robot,
                 "meshes_found": u.meshes_found,
@@ -160,8 +160,8 @@ pub(super) fn run(a: &InfoArgs, allowed: &[PathBuf]) -> Result<()> {
         }
         writeln!(out, "{}", serde_json::to_string_pretty(&doc)?)?;
     } else {
-        info_text(&mut out, a, &file, &world, &goals)?;
-        if let Some(u) = &source.urdf {
+        info_text(&mut out, a, file, &world, &goals)?;
+        if let Some(u) = source.urdf() {
             writeln!(
                 out,
                 "URDF robot '{}': {} mesh file(s) found, {} missing{}",
@@ -183,7 +183,7 @@ pub(super) fn run(a: &InfoArgs, allowed: &[PathBuf]) -> Result<()> {
 fn urdf_joints_text(
     out: &mut impl Write,
     rig: &Rig,
-    u: &crate::io::gltf::UrdfReport,
+    u: &crate::io::urdf::UrdfReport,
 ) -> Result<()> {
     let moving: Vec<_> = u
         .joints

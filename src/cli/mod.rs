@@ -27,10 +27,7 @@ pub use screenshot::ScreenshotArgs;
 pub use solve::SolveArgs;
 
 use crate::ik::{DefaultGoal, Goal};
-use crate::io::files::{FileRef, Folders};
-use crate::io::gltf::skinning::read_body_hints;
-use crate::io::gltf::{self, Loaded};
-use crate::io::RigFile;
+use crate::io::{Opened, RigFile};
 
 /// Command line of `ik-playground`.
 #[derive(Debug, Parser)]
@@ -108,84 +105,16 @@ pub fn run(command: Command, allowed: &[PathBuf]) -> Result<()> {
     }
 }
 
-/// A RIG argument, read: a file, or (when no such file exists) a built-in rig by name.
-pub struct RigSource {
-    pub bytes: Vec<u8>,
-    /// Where the file's references resolve (`None` for a built-in rig).
-    pub folders: Option<Folders>,
-    /// The path as given, or the built-in rig's name.
-    pub label: String,
-    /// The files read: the file itself, then (for a URDF) what it refers to; empty for a
-    /// built-in rig.
-    pub inputs: Vec<FileRef>,
-    /// What reading it found odd (a URDF's missing meshes), one line each.
-    pub warnings: Vec<String>,
-    /// A URDF's conversion report.
-    pub urdf: Option<gltf::UrdfReport>,
-    /// The joints a built-in rig names for its default goals (empty for files).
-    pub preferred: &'static [&'static str],
-}
-
-impl RigSource {
-    /// Reads `path`, or the built-in rig it names (when there is no regular file of that name).
-    pub fn read(path: &Path, allowed: &[PathBuf]) -> Result<Self> {
-        if !path.is_file() {
-            if let Some(b) = path.to_str().and_then(crate::io::builtin::builtin) {
-                return Ok(Self {
-                    bytes: b.gltf.as_bytes().to_vec(),
-                    folders: None,
-                    label: b.name.to_string(),
-                    inputs: Vec::new(),
-                    warnings: Vec::new(),
-                    urdf: None,
-                    preferred: b.effectors,
-                });
-            }
-        }
-        let read = gltf::read_rig_input(path, allowed, None)?;
-        Ok(Self {
-            bytes: read.bytes,
-            folders: Some(read.folders),
-            label: read.label,
-            inputs: read.inputs,
-            warnings: read.warnings,
-            urdf: read.urdf,
-            preferred: &[],
-        })
-    }
-
-    /// The rig, with what its meshes say about its bones in its hints (as far as the `gltf`
-    /// crate reads its meshes).
-    pub fn load(&self) -> Result<RigFile> {
-        let loaded = self.load_rig()?;
-        Ok(match loaded.into_asset() {
-            Ok(mut asset) => {
-                read_body_hints(&mut asset);
-                asset.rig_file
-            }
-            Err((rf, _)) => *rf,
-        })
-    }
-
-    /// The rig and what its glTF asset is made from (see [`gltf::Loaded`]), read once.
-    pub fn load_rig(&self) -> Result<Loaded<'_>> {
-        let mut loaded = gltf::load_from_slice(&self.bytes, self.folders.as_ref(), &self.label)?;
-        loaded
-            .rig_file
-            .inputs
-            .splice(0..0, self.inputs.iter().cloned());
-        loaded
-            .rig_file
-            .warnings
-            .splice(0..0, self.warnings.iter().cloned());
-        Ok(loaded)
-    }
-
-    /// The default goals of the rig (as the window makes them).
-    #[must_use]
-    pub fn default_goals(&self, rf: &RigFile) -> Vec<DefaultGoal> {
-        crate::ik::body::default_goals(&rf.rig, &rf.hints, self.preferred)
-    }
+/// Opens a RIG argument through [`crate::io::open`]: a file, or (when no such file exists) a
+/// built-in rig by name.
+pub fn open_rig(path: &Path, allowed: &[PathBuf]) -> Result<Opened> {
+    Ok(crate::io::open(
+        path,
+        &crate::io::Rules {
+            allowed,
+            ..crate::io::Rules::default()
+        },
+    )?)
 }
 
 /// The goals of `--goal` and `--pole` arguments on a rig, as the window makes them: each

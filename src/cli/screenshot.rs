@@ -7,12 +7,11 @@ use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 
 use super::args::{image_format, parse_goal, parse_size, GoalArg, ImageFormat, ImageSize};
-use super::{goals_for, tell_warnings, RigSource};
+use super::{goals_for, open_rig, tell_warnings};
 use crate::app::lab::LabView;
 use crate::app::screenshot::{NamedPoint, WindowShot};
 use crate::ik::{self, Method, Problem, Restarts, SolveOptions};
 use crate::io::files::Outputs;
-use crate::io::gltf::skinning::read_body_hints;
 use crate::kinematics::{forward_kinematics, Rig};
 use crate::render::screenshot::{render_rig, RigShot};
 use crate::render::{GoalMarker, Up, ViewMode};
@@ -176,23 +175,13 @@ pub(super) fn run(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
     if a.window {
         return run_window(a, allowed);
     }
-    let source = RigSource::read(&a.rig, allowed)?;
     // the meshes as the gltf crate reads them; a file it refuses is drawn as a skeleton
-    let loaded = source.load_rig()?;
-    let load_warnings = loaded.rig_file.warnings.clone();
-    let (asset, rig_file) = match loaded.into_asset() {
-        Ok(mut asset) => {
-            read_body_hints(&mut asset);
-            (Some(asset), None)
-        }
-        Err((rf, e)) => {
-            eprintln!("warning: {e}; drawing the skeleton only");
-            (None, Some(*rf))
-        }
-    };
-    let Some(file) = asset.as_ref().map(|a| &a.rig_file).or(rig_file.as_ref()) else {
-        unreachable!("one of the two was loaded")
-    };
+    let source = open_rig(&a.rig, allowed)?;
+    if let Some(e) = &source.asset_error {
+        eprintln!("warning: {e}; drawing the skeleton only");
+    }
+    let load_warnings = source.file.warnings.clone();
+    let file = &source.file;
     let mut outputs = Outputs::new(file.inputs.iter().cloned());
     outputs.add(&a.out)?;
     if image_format(&a.out).is_none() {
@@ -204,7 +193,7 @@ pub(super) fn run(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
         joint_index(rig, &g.effector, "--goal", label)?;
     }
     // the goals as solve makes them: on the grabbed points, each moving its default chain
-    let defaults = source.default_goals(file);
+    let defaults = source.default_goals();
     let goals = goals_for(
         file,
         &defaults,
@@ -260,7 +249,7 @@ pub(super) fn run(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
         .collect();
     let shot = render_rig(&RigShot {
         rig_file: file,
-        asset: asset.as_ref(),
+        asset: source.asset.as_ref(),
         q: &q,
         goals: &markers,
         selected,
@@ -311,7 +300,7 @@ fn named(points: &[GoalArg]) -> Vec<NamedPoint> {
 
 fn run_window(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
     // the output is checked against the rig's files before the window starts
-    let inputs = RigSource::read(&a.rig, allowed)?.load()?.inputs;
+    let inputs = open_rig(&a.rig, allowed)?.file.inputs;
     let mut outputs = Outputs::new(inputs);
     outputs.add(&a.out)?;
     if image_format(&a.out).is_none() {

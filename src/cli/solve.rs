@@ -18,7 +18,7 @@ use super::args::{
     parse_budget_ms, parse_chain, parse_goal, parse_rotation, parse_searches, ChainArg, GoalArg,
     RotationArg,
 };
-use super::{goals_for, RigSource};
+use super::{goals_for, open_rig};
 use crate::ik::{self, Method, Problem, Restarts, SolveOptions};
 use crate::io::files::Outputs;
 use crate::io::gltf::save::{self, Container};
@@ -106,8 +106,8 @@ fn largest_error(rig: &crate::kinematics::Rig, goals: &[ik::Goal], n: usize, q: 
 
 pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
     let container = Container::of(&a.out)?;
-    let source = RigSource::read(&a.rig, allowed)?;
-    let file = source.load()?;
+    let source = open_rig(&a.rig, allowed)?;
+    let file = &source.file;
     let label = &source.label;
     // every output is checked against every input (and the other output) before any work
     let mut outputs = Outputs::new(file.inputs.iter().cloned());
@@ -116,9 +116,9 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
         outputs.add(p)?;
     }
     let rig = &file.rig;
-    let defaults = source.default_goals(&file);
+    let defaults = source.default_goals();
     let mut goals = goals_for(
-        &file,
+        file,
         &defaults,
         &super::AskedGoals {
             goals: &a.goals,

@@ -538,7 +538,7 @@ fn a_solved_robot_saves_as_gltf_and_reloads_as_the_same_robot() {
     let w = world(&saved.rig, &p);
     let tcp = w[saved.rig.find("panda_hand_tcp").expect("tcp")].translation;
     assert!(tcp.distance(DVec3::new(0.4, 0.2, 0.4)) < 1e-4, "{tcp}");
-    let asset = ik_playground::io::gltf::load_gltf(&out).expect("the gltf crate reads it");
+    let asset = ik_playground::io::load_gltf(&out).expect("the gltf crate reads it");
     let prims = ik_playground::io::gltf::mesh::primitives(&asset).expect("meshes");
     assert!(
         prims.iter().filter(|p| !p.collision).count() >= 10,

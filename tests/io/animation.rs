@@ -7,7 +7,7 @@ use std::path::Path;
 use glam::{DAffine3, DQuat};
 use gltf::animation::util::ReadOutputs;
 use ik_playground::io::gltf::animation::{clips, pose_at};
-use ik_playground::io::gltf::load_gltf;
+use ik_playground::io::load_gltf;
 use ik_playground::kinematics::{forward_kinematics, JointKind};
 
 #[test]

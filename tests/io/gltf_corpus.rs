@@ -6,7 +6,7 @@ use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
 use glam::{DAffine3, DMat4, DQuat, DVec3};
-use ik_playground::io::gltf::load_gltf;
+use ik_playground::io::load_gltf;
 use ik_playground::io::{load_rig, RigFile};
 use ik_playground::kinematics::forward_kinematics;
 use serde_json::Value;

@@ -213,8 +213,8 @@ fn a_2_gb_declared_buffer_is_refused_without_allocating_it() {
 /// image: the file opens, the image is reported, nothing panics.
 #[test]
 fn broken_images_are_reported_not_fatal() {
-    use ik_playground::io::gltf::load_gltf;
     use ik_playground::io::gltf::mesh::image_bytes;
+    use ik_playground::io::load_gltf;
     let dir = tempfile::tempdir().expect("tempdir");
     let text = doc(
         json!([{"name": "root"}]),
@@ -250,7 +250,7 @@ fn broken_images_are_reported_not_fatal() {
 #[test]
 fn broken_animation_channels_are_skipped() {
     use ik_playground::io::gltf::animation::{clips, pose_at};
-    use ik_playground::io::gltf::load_gltf;
+    use ik_playground::io::load_gltf;
     let dir = tempfile::tempdir().expect("tempdir");
     use std::f32::consts::FRAC_1_SQRT_2;
     // times [0, 1]; rotations (x, y, z, w) identity and a quarter turn about z
@@ -309,8 +309,8 @@ fn broken_animation_channels_are_skipped() {
 /// still loads.
 #[test]
 fn mistyped_mesh_attributes_are_refused() {
-    use ik_playground::io::gltf::load_gltf;
     use ik_playground::io::gltf::mesh::primitives;
+    use ik_playground::io::load_gltf;
     let dir = tempfile::tempdir().expect("tempdir");
     let bytes = vec![0u8; 48];
     let uri = data(&bytes);

@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 use ik_playground::io::files::{FileRef, Folders};
-use ik_playground::io::gltf::load_gltf;
 use ik_playground::io::gltf::save::{pose_json, save_posed};
+use ik_playground::io::load_gltf;
 use ik_playground::io::{builtin, load_rig, load_rig_from_slice};
 use ik_playground::kinematics::{JointKind, Rig};
 use rand::rngs::SmallRng;

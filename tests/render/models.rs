@@ -196,7 +196,7 @@ fn match_goldens(corpus: &str, shots: &[(&str, &str, &[&str])], models: usize) {
 #[test]
 fn gpu_and_cpu_skinning_draw_the_same_picture() {
     use ik_playground::ik::{self, Goal, Problem, SolveOptions};
-    use ik_playground::io::gltf::load_gltf;
+    use ik_playground::io::load_gltf;
     use ik_playground::kinematics::forward_kinematics_frames;
     use ik_playground::render::{
         AdapterPreference, Camera, Highlights, MeshModel, OffscreenRenderer, SceneView, SkinPath,

@@ -6,9 +6,9 @@
 
 use std::path::{Path, PathBuf};
 
-use ik_playground::io::gltf::load_gltf;
 use ik_playground::io::gltf::mesh::primitives;
 use ik_playground::io::gltf::skinning::{bind_pose, bind_world, joint_matrices, skin_positions};
+use ik_playground::io::load_gltf;
 use ik_playground::kinematics::forward_kinematics;
 
 fn models() -> Option<Vec<PathBuf>> {

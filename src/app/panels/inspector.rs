@@ -92,7 +92,7 @@ pub fn show(
 
 /// `mimics <leader> (×m + o)`.
 /// "URDF continuous · 2.6 rad/s · 12 N·m".
-fn urdf_text(meta: &crate::io::gltf::UrdfJointInfo) -> String {
+fn urdf_text(meta: &crate::io::urdf::UrdfJointInfo) -> String {
     let (v, f) = if meta.urdf_type == "prismatic" {
         ("m/s", "N")
     } else {

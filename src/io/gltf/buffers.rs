@@ -268,7 +268,7 @@ impl Parsed<'_> {
 #[cfg(test)]
 mod tests {
     use super::super::test_util::{err, load};
-    use crate::io::gltf::load_rig;
+    use crate::io::load_rig;
 
     #[test]
     fn hostile_sizes_fail_fast_without_allocating() {

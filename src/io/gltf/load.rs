@@ -1,7 +1,7 @@
 //! The loader's entry points: a rig from a path or from bytes, with or without the `gltf`
 //! crate's document, and the steps every load takes (container, JSON, checks, rig).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use super::container::split_container;
 use super::error::{bad, LoadError, LoadErrorKind, R};
@@ -10,23 +10,7 @@ use super::hints::{asset_ik, vrm_roles};
 use super::json::parse_json;
 use super::parsed::Parsed;
 use super::{GltfAsset, RigFile};
-use crate::io::files::{self, FileRef, Folders};
-
-/// Loads a rig from a `.gltf`, `.glb` or `.vrm` file; external buffers are read from the file's
-/// folder (see [`crate::io::files`] for the rules).
-pub fn load_rig(path: &Path) -> Result<RigFile, LoadError> {
-    load_rig_allowing(path, &[])
-}
-
-/// Like [`load_rig`], with `allowed` folders that the file's references may reach besides its
-/// own (`--allow-dir`).
-pub fn load_rig_allowing(path: &Path, allowed: &[PathBuf]) -> Result<RigFile, LoadError> {
-    let input = read_rig_input(path, allowed, None)?;
-    let mut rf = load_rig_from_slice(&input.bytes, Some(&input.folders), &input.label)?;
-    rf.path = path.to_path_buf();
-    input.add_to(&mut rf);
-    Ok(rf)
-}
+use crate::io::files::{self, Folders};
 
 /// Loads a rig from the bytes of a glTF or GLB file. `folders` is where external buffer URIs
 /// are resolved, and what they may reach (without it, a file with external buffers is an
@@ -39,23 +23,6 @@ pub fn load_rig_from_slice(
     guarded(label, || {
         load_core(bytes, folders, label).map(|(rf, _, _)| rf)
     })
-}
-
-/// Like [`load_rig`], and also hands back the `gltf::Document` and the buffer data.
-///
-/// Stricter than [`load_rig`]: the `gltf` crate must accept the document too (its validation,
-/// less its complaint about accessors without a buffer view, which glTF allows).
-pub fn load_gltf(path: &Path) -> Result<GltfAsset, LoadError> {
-    load_gltf_allowing(path, &[])
-}
-
-/// Like [`load_gltf`], with `allowed` folders besides the file's own.
-pub fn load_gltf_allowing(path: &Path, allowed: &[PathBuf]) -> Result<GltfAsset, LoadError> {
-    let input = read_rig_input(path, allowed, None)?;
-    let mut asset = load_gltf_from_slice(&input.bytes, Some(&input.folders), &input.label)?;
-    asset.rig_file.path = path.to_path_buf();
-    input.add_to(&mut asset.rig_file);
-    Ok(asset)
 }
 
 /// Like [`load_rig_from_slice`], and also hands back the `gltf::Document` and buffers.
@@ -114,138 +81,6 @@ pub fn load_from_slice<'b>(
 /// they cannot be read.
 pub fn read_file(path: &Path) -> Result<files::ReadFile, LoadError> {
     files::read(path, files::Kind::Rig).map_err(|e| LoadError::file(&path.display().to_string(), e))
-}
-
-/// A rig file read and ready to load: a glTF / GLB / VRM file's bytes, or a URDF converted to a
-/// GLB ([`crate::io::urdf`]), with every file read for it.
-#[derive(Debug)]
-pub struct RigInput {
-    /// glTF or GLB bytes.
-    pub bytes: Vec<u8>,
-    /// Where the bytes' references resolve.
-    pub folders: Folders,
-    /// The path as given, for messages.
-    pub label: String,
-    /// The file itself first, then what a URDF refers to (meshes, packages, SRDF).
-    pub inputs: Vec<FileRef>,
-    /// What the URDF conversion found odd, one line each.
-    pub warnings: Vec<String>,
-    /// The URDF conversion's report (`None` for a glTF file).
-    pub urdf: Option<UrdfReport>,
-}
-
-/// What a URDF's conversion found, beyond the rig.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct UrdfReport {
-    pub robot: String,
-    pub meshes_found: usize,
-    pub meshes_missing: Vec<String>,
-    pub srdf: Option<PathBuf>,
-    /// Per URDF joint (and each node of a planar joint), what the rig's kind does not say.
-    pub joints: Vec<UrdfJointInfo>,
-    /// Per URDF link, the rig node it became (its own name, or `name#link` where a joint has
-    /// that name).
-    pub links: Vec<(String, String)>,
-}
-
-/// A URDF joint's metadata: its URDF type and its `limit` element's velocity and effort.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct UrdfJointInfo {
-    /// The rig node.
-    pub node: String,
-    /// `revolute`, `continuous`, `prismatic`, `fixed`, `floating` or `planar`.
-    pub urdf_type: String,
-    pub velocity: Option<f64>,
-    pub effort: Option<f64>,
-}
-
-impl UrdfReport {
-    /// The metadata of rig node `node`, if it is a URDF joint's.
-    #[must_use]
-    pub fn joint(&self, node: &str) -> Option<&UrdfJointInfo> {
-        self.joints.iter().find(|j| j.node == node)
-    }
-
-    /// Reads the per-node metadata from the converted document's `extras.urdf`.
-    fn fill_from(&mut self, doc: &serde_json::Value) {
-        let Some(nodes) = doc["nodes"].as_array() else {
-            return;
-        };
-        for n in nodes {
-            let name = n["name"].as_str().unwrap_or_default().to_string();
-            let u = &n["extras"]["urdf"];
-            match u["type"].as_str() {
-                Some("link") => {
-                    let link = u["link"].as_str().unwrap_or(&name).to_string();
-                    self.links.push((link, name));
-                }
-                Some(t) => self.joints.push(UrdfJointInfo {
-                    node: name,
-                    urdf_type: t.to_string(),
-                    velocity: u["velocity"].as_f64(),
-                    effort: u["effort"].as_f64(),
-                }),
-                None => {}
-            }
-        }
-    }
-}
-
-impl RigInput {
-    /// Puts the inputs and warnings into the rig file loaded from these bytes.
-    pub fn add_to(&self, rf: &mut RigFile) {
-        rf.inputs.splice(0..0, self.inputs.iter().cloned());
-        rf.warnings.splice(0..0, self.warnings.iter().cloned());
-    }
-}
-
-/// Reads the rig file at `path` (counting bytes into `progress`, if given): a glTF, GLB or VRM
-/// file as it is; a URDF (by name or content, [`crate::io::urdf::looks_like_urdf`]) converted.
-/// `allowed`: folders its references may reach besides its own.
-pub fn read_rig_input(
-    path: &Path,
-    allowed: &[PathBuf],
-    progress: Option<&std::sync::atomic::AtomicU64>,
-) -> Result<RigInput, LoadError> {
-    let label = path.display().to_string();
-    let read = match progress {
-        Some(p) => files::read_counted(path, files::Kind::Rig, p),
-        None => files::read(path, files::Kind::Rig),
-    }
-    .map_err(|e| LoadError::file(&label, e))?;
-    let folders = Folders::beside(path, allowed);
-    let file = read.file.described("the file the rig came from");
-    if !crate::io::urdf::looks_like_urdf(path, &read.bytes) {
-        return Ok(RigInput {
-            bytes: read.bytes,
-            folders,
-            label,
-            inputs: vec![file],
-            warnings: Vec::new(),
-            urdf: None,
-        });
-    }
-    let c = crate::io::urdf::convert(path, &read.bytes, allowed)?;
-    let mut inputs = vec![file];
-    inputs.extend(c.inputs);
-    Ok(RigInput {
-        bytes: c.glb,
-        folders,
-        label,
-        inputs,
-        warnings: c.warnings,
-        urdf: Some({
-            let mut r = UrdfReport {
-                robot: c.robot,
-                meshes_found: c.meshes_found,
-                meshes_missing: c.meshes_missing,
-                srdf: c.srdf,
-                ..UrdfReport::default()
-            };
-            r.fill_from(&c.json);
-            r
-        }),
-    })
 }
 
 /// Runs `f`, turning an error or (as a last line of defence) a panic into a [`LoadError`].

@@ -97,11 +97,7 @@ pub use extras::{parse_ik_extras, parse_ik_mimic, MimicSpec};
 pub(crate) use guard::contain;
 pub use guard::Panicked;
 pub use json::MAX_JSON_VALUES;
-pub use load::{
-    load_from_slice, load_gltf, load_gltf_allowing, load_gltf_from_slice, load_rig,
-    load_rig_allowing, load_rig_from_slice, read_file, read_rig_input, Loaded, RigInput,
-    UrdfJointInfo, UrdfReport,
-};
+pub use load::{load_from_slice, load_gltf_from_slice, load_rig_from_slice, read_file, Loaded};
 pub use parsed::MAX_NODES;
 
 /// A rig loaded from a glTF file, with its skins.

@@ -43,6 +43,7 @@ mod meshes;
 mod model;
 pub mod packages;
 mod parse;
+mod report;
 pub mod srdf;
 
 use std::path::{Path, PathBuf};
@@ -53,6 +54,7 @@ use crate::io::files::{self, FileRef};
 use crate::io::gltf::{LoadError, LoadErrorKind};
 
 pub use convert::DEFAULT_COLOR;
+pub use report::{UrdfJointInfo, UrdfReport};
 
 /// A URDF converted into a GLB.
 #[derive(Debug)]
