@@ -130,38 +130,7 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
         label,
     )?;
     let q0 = file.pose.clone().unwrap_or_else(|| rig.rest_pose());
-    let mut q = q0.clone();
-    let mut solver = a.solver.solver();
-    let opts = SolveOptions {
-        restarts: (!a.no_restarts).then(|| match a.searches {
-            Some(n) => Restarts::counted(n, 1),
-            None => Restarts::timed(std::time::Duration::from_secs_f64(a.budget_ms / 1e3), 1),
-        }),
-        ..SolveOptions::default()
-    };
-    let mut report = ik::solve(solver.as_mut(), &Problem::new(rig, &goals), &mut q, &opts)
-        .with_context(|| format!("{label}: solving towards the goals"))?;
-    if file.hints.goals.is_some() {
-        let mut run = Solved {
-            goals: &mut goals,
-            q: &mut q,
-            report: &mut report,
-        };
-        widen_if_short(solver.as_mut(), rig, a, &opts, label, &mut run)?;
-    }
-    if !all_met(rig, &goals, a.goals.len(), &q) {
-        position_first(
-            solver.as_mut(),
-            rig,
-            a,
-            &opts,
-            label,
-            &goals,
-            &mut q,
-            &mut report,
-        )?;
-    }
-    let problem = Problem::new(rig, &goals);
+    let (q, report) = solve_towards(a, file, label, &mut goals, &q0)?;
     let (glb, saved) = save::posed_bytes(
         &source.bytes,
         source.folders.as_ref(),
@@ -182,8 +151,67 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
     for w in &saved.warnings {
         eprintln!("warning: {w}");
     }
+    tell_result(a, label, rig, &goals, (&q, &q0), &report)
+}
+
+/// The search toward the goals from `q0`, with restarts as asked; where the file's goals (an
+/// SRDF's chains) fall short, with chains widened; where a pose goal's position falls short,
+/// with the position first ([`position_first`]). The pose found and the search's report.
+fn solve_towards(
+    a: &SolveArgs,
+    file: &crate::io::RigFile,
+    label: &str,
+    goals: &mut Vec<ik::Goal>,
+    q0: &[f64],
+) -> Result<(Vec<f64>, ik::SolveReport)> {
+    let rig = &file.rig;
+    let mut q = q0.to_vec();
+    let mut solver = a.solver.solver();
+    let opts = SolveOptions {
+        restarts: (!a.no_restarts).then(|| match a.searches {
+            Some(n) => Restarts::counted(n, 1),
+            None => Restarts::timed(std::time::Duration::from_secs_f64(a.budget_ms / 1e3), 1),
+        }),
+        ..SolveOptions::default()
+    };
+    let mut report = ik::solve(solver.as_mut(), &Problem::new(rig, goals), &mut q, &opts)
+        .with_context(|| format!("{label}: solving towards the goals"))?;
+    if file.hints.goals.is_some() {
+        let mut run = Solved {
+            goals,
+            q: &mut q,
+            report: &mut report,
+        };
+        widen_if_short(solver.as_mut(), rig, a, &opts, label, &mut run)?;
+    }
+    if !all_met(rig, goals, a.goals.len(), &q) {
+        position_first(
+            solver.as_mut(),
+            rig,
+            a,
+            &opts,
+            label,
+            goals,
+            &mut q,
+            &mut report,
+        )?;
+    }
+    Ok((q, report))
+}
+
+/// Says how the solve went: `--json`'s document, else one line and the limits that stop each
+/// pose goal short of its orientation.
+fn tell_result(
+    a: &SolveArgs,
+    label: &str,
+    rig: &crate::kinematics::Rig,
+    goals: &[ik::Goal],
+    (q, q0): (&[f64], &[f64]),
+    report: &ik::SolveReport,
+) -> Result<()> {
+    let problem = Problem::new(rig, goals);
     let mut world = Vec::new();
-    crate::kinematics::forward_kinematics(rig, &q, &mut world);
+    crate::kinematics::forward_kinematics(rig, q, &mut world);
     // reached is judged on the goals proper (poles are hints, rarely met exactly)
     let proper = &goals[..a.goals.len()];
     let errors: Vec<f64> = proper
@@ -202,7 +230,7 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
         .iter()
         .zip(&turns)
         .map(|(g, t)| match t {
-            Some(t) if *t > tol.orientation => ik::limits::in_the_way(rig, g, &q)
+            Some(t) if *t > tol.orientation => ik::limits::in_the_way(rig, g, q)
                 .into_iter()
                 .map(|l| l.described(|j| super::printable(&rig.joint(j).name)))
                 .collect(),
@@ -216,14 +244,14 @@ pub(super) fn run(a: &SolveArgs, allowed: &[PathBuf]) -> Result<()> {
             proper,
             (&errors, &turns, &limited),
             &world,
-            (&q, &q0),
+            (q, q0),
             reached,
-            &report,
+            report,
         );
         println!("{}", serde_json::to_string_pretty(&doc)?);
         return Ok(());
     }
-    println!("{}", text_line(a, label, reached, &report, worst));
+    println!("{}", text_line(a, label, reached, report, worst));
     for (g, l) in proper.iter().zip(&limited) {
         if !l.is_empty() {
             println!(

@@ -142,56 +142,12 @@ impl Solver for DampedLeastSquares {
                         met_below: level_floor(&problem.tolerance),
                     });
                 }
-                let lambda2 = match st.damping {
-                    Damping::Fixed(l) => l * l,
-                    Damping::Adaptive { max, threshold } => {
-                        // σ_min² is the smallest eigenvalue of the (undamped) Gram matrix
-                        let eig = SymmetricEigen::new(ws.gram.clone());
-                        let smin = eig
-                            .eigenvalues
-                            .iter()
-                            .fold(f64::INFINITY, |a, &v| a.min(v))
-                            .max(0.0)
-                            .sqrt();
-                        if smin >= threshold {
-                            0.0
-                        } else {
-                            // fading with the residual once it is below ε (Sugihara's
-                            // error-dependent damping): Gauss–Newton, quadratic, close to a
-                            // solution even at a singularity; as damped as ever far from one
-                            let e2: f64 = ws.e.iter().map(|v| v * v).sum();
-                            let fade = (e2 / (threshold * threshold)).min(1.0);
-                            max * max * (1.0 - (smin / threshold).powi(2)) * fade
-                        }
-                    }
-                };
-                // keep the system solvable even exactly at rank loss
-                // (a floor relative to J's scale, so rigs in cm or mm stay solvable too)
-                let floor =
-                    RANK_LOSS_FLOOR * (1.0 + ws.gram.trace() / ws.gram.nrows().max(1) as f64);
-                let lambda2 = lambda2.max(floor);
+                let lambda2 = damping_squared(ws, &st);
                 if !ws.damped_step(lambda2, f64::INFINITY) {
                     return false;
                 }
                 if st.null_space_gain > 0.0 {
-                    // Δq += (I − J⁺J) (−k ∇H), with J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹ as above
-                    z.resize(ws.dq.len(), 0.0);
-                    ws.secondary_gradient(true, &mut z);
-                    z.iter_mut().for_each(|v| *v *= -st.null_space_gain);
-                    step.clear();
-                    step.extend_from_slice(&ws.dq);
-                    ws.j_times(&z);
-                    let jz = ws.jdq.clone();
-                    let saved = std::mem::replace(&mut ws.e, jz);
-                    let ok = ws.damped_step(lambda2, f64::INFINITY);
-                    ws.e = saved;
-                    if ok {
-                        for ((d, zz), s) in ws.dq.iter_mut().zip(&z).zip(&step) {
-                            *d = s + (zz - *d);
-                        }
-                    } else {
-                        ws.dq.copy_from_slice(&step);
-                    }
+                    add_null_space_motion(ws, &st, lambda2, &mut z, &mut step);
                 }
                 let biggest = ws.dq.iter().fold(0.0f64, |a, v| a.max(v.abs()));
                 if biggest > st.max_step {
@@ -201,5 +157,64 @@ impl Solver for DampedLeastSquares {
                 true
             },
         )
+    }
+}
+
+/// λ² of one step: fixed, or adaptive — zero while σ_min of J stays above the threshold, else
+/// growing as σ_min falls, faded with the residual below it — never below a floor relative to
+/// J's scale, so the system stays solvable exactly at rank loss (in rigs of cm or mm too).
+fn damping_squared(ws: &JacobianWorkspace, st: &DlsSettings) -> f64 {
+    let lambda2 = match st.damping {
+        Damping::Fixed(l) => l * l,
+        Damping::Adaptive { max, threshold } => {
+            // σ_min² is the smallest eigenvalue of the (undamped) Gram matrix
+            let eig = SymmetricEigen::new(ws.gram.clone());
+            let smin = eig
+                .eigenvalues
+                .iter()
+                .fold(f64::INFINITY, |a, &v| a.min(v))
+                .max(0.0)
+                .sqrt();
+            if smin >= threshold {
+                0.0
+            } else {
+                // fading with the residual once it is below ε (Sugihara's
+                // error-dependent damping): Gauss–Newton, quadratic, close to a
+                // solution even at a singularity; as damped as ever far from one
+                let e2: f64 = ws.e.iter().map(|v| v * v).sum();
+                let fade = (e2 / (threshold * threshold)).min(1.0);
+                max * max * (1.0 - (smin / threshold).powi(2)) * fade
+            }
+        }
+    };
+    let floor = RANK_LOSS_FLOOR * (1.0 + ws.gram.trace() / ws.gram.nrows().max(1) as f64);
+    lambda2.max(floor)
+}
+
+/// Adds the rest bias in J's null space to the step: Δq += (I − J⁺J) (−k ∇H), with
+/// J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹ as the step's own (`z` and `step` are scratch).
+fn add_null_space_motion(
+    ws: &mut JacobianWorkspace,
+    st: &DlsSettings,
+    lambda2: f64,
+    z: &mut Vec<f64>,
+    step: &mut Vec<f64>,
+) {
+    z.resize(ws.dq.len(), 0.0);
+    ws.secondary_gradient(true, z);
+    z.iter_mut().for_each(|v| *v *= -st.null_space_gain);
+    step.clear();
+    step.extend_from_slice(&ws.dq);
+    ws.j_times(z);
+    let jz = ws.jdq.clone();
+    let saved = std::mem::replace(&mut ws.e, jz);
+    let ok = ws.damped_step(lambda2, f64::INFINITY);
+    ws.e = saved;
+    if ok {
+        for ((d, zz), s) in ws.dq.iter_mut().zip(z.iter()).zip(step.iter()) {
+            *d = s + (zz - *d);
+        }
+    } else {
+        ws.dq.copy_from_slice(step);
     }
 }

@@ -381,6 +381,48 @@ fn skin_vertex(
     vert
 }
 
+/// The textures of a model being built: each glTF image decoded once (or its failure noted
+/// once), in the order first used.
+#[derive(Default)]
+struct Textures {
+    decoded: Vec<MeshTexture>,
+    of_image: Vec<(usize, Option<usize>)>,
+}
+
+impl Textures {
+    /// The texture of glTF image `image`, decoded by `decode` the first time it is asked for;
+    /// `None` (with a warning, once) for an image that is empty or cannot be decoded.
+    fn get(
+        &mut self,
+        image: usize,
+        decode: &mut impl FnMut(usize) -> Result<RgbaImage, String>,
+        warnings: &mut Vec<String>,
+        label: &str,
+    ) -> Option<usize> {
+        if let Some(&(_, t)) = self.of_image.iter().find(|(i, _)| *i == image) {
+            return t;
+        }
+        let t = match decode(image) {
+            Ok(img) if img.width() > 0 && img.height() > 0 => {
+                self.decoded.push(MeshTexture {
+                    levels: mip_chain(img),
+                });
+                Some(self.decoded.len() - 1)
+            }
+            Ok(_) => {
+                warnings.push(format!("{label}: image {image} is empty"));
+                None
+            }
+            Err(e) => {
+                warnings.push(format!("{label}: {e}; drawn untextured"));
+                None
+            }
+        };
+        self.of_image.push((image, t));
+        t
+    }
+}
+
 impl MeshModel {
     /// The meshes of `asset` (skinned and rigid); images are decoded here. An image that
     /// cannot be decoded leaves its material untextured and adds a warning.
@@ -427,8 +469,7 @@ impl MeshModel {
         let mut indices = Vec::new();
         let mut draws = Vec::new();
         let mut materials: Vec<MeshMaterial> = Vec::new();
-        let mut textures = Vec::new();
-        let mut texture_of_image: Vec<(usize, Option<usize>)> = Vec::new();
+        let mut textures = Textures::default();
         let mut warnings = Vec::new();
         for p in prims {
             let n = p.positions.len();
@@ -454,29 +495,9 @@ impl MeshModel {
                 vertices.push(skin_vertex(position, normal, uv, single, influences));
             }
             // Material (deduplicated) and texture (decoded once per image).
-            let texture = p.image.and_then(|image| {
-                if let Some(&(_, t)) = texture_of_image.iter().find(|(i, _)| *i == image) {
-                    return t;
-                }
-                let t = match decode(image) {
-                    Ok(img) if img.width() > 0 && img.height() > 0 => {
-                        textures.push(MeshTexture {
-                            levels: mip_chain(img),
-                        });
-                        Some(textures.len() - 1)
-                    }
-                    Ok(_) => {
-                        warnings.push(format!("{label}: image {image} is empty"));
-                        None
-                    }
-                    Err(e) => {
-                        warnings.push(format!("{label}: {e}; drawn untextured"));
-                        None
-                    }
-                };
-                texture_of_image.push((image, t));
-                t
-            });
+            let texture = p
+                .image
+                .and_then(|image| textures.get(image, &mut decode, &mut warnings, label));
             let material = MeshMaterial {
                 base_color: p.base_color,
                 texture: if uv_ok { texture } else { None },
@@ -515,7 +536,7 @@ impl MeshModel {
             indices,
             draws,
             materials,
-            textures,
+            textures: textures.decoded,
             warnings,
             slots,
         }

@@ -150,28 +150,20 @@ fn heat_map(ui: &mut egui::Ui, a: &JacobianAnalysis, colour_columns: bool) {
     let (rows, cols) = (a.matrix.nrows(), a.matrix.ncols());
     let font = egui::FontId::proportional(11.0);
     let text = ui.visuals().text_color();
-    let row_w = a
-        .row_labels
-        .iter()
-        .map(|l| {
-            ui.painter()
-                .layout_no_wrap(l.clone(), font.clone(), text)
-                .size()
-                .x
-        })
-        .fold(40.0f32, f32::max)
-        + 6.0;
-    let col_h = a
-        .col_labels
-        .iter()
-        .map(|l| {
-            ui.painter()
-                .layout_no_wrap(l.clone(), font.clone(), text)
-                .size()
-                .x
-        })
-        .fold(30.0f32, f32::max)
-        + 6.0;
+    let widest = |labels: &[String], least: f32| {
+        labels
+            .iter()
+            .map(|l| {
+                ui.painter()
+                    .layout_no_wrap(l.clone(), font.clone(), text)
+                    .size()
+                    .x
+            })
+            .fold(least, f32::max)
+            + 6.0
+    };
+    let row_w = widest(&a.row_labels, 40.0);
+    let col_h = widest(&a.col_labels, 30.0);
     let size = egui::vec2(row_w + cols as f32 * CELL, col_h + rows as f32 * CELL);
     let (rect, response) = ui.allocate_exact_size(size, egui::Sense::hover());
     let painter = ui.painter_at(rect);
@@ -225,28 +217,41 @@ fn heat_map(ui: &mut egui::Ui, a: &JacobianAnalysis, colour_columns: bool) {
         }
     }
     if let Some(p) = response.hover_pos() {
-        let rel = p - origin;
-        if rel.x >= 0.0 && rel.y >= 0.0 {
-            let (c, r) = ((rel.x / CELL) as usize, (rel.y / CELL) as usize);
-            if r < rows && c < cols {
-                let cell = egui::Rect::from_min_size(
-                    origin + egui::vec2(c as f32 * CELL, r as f32 * CELL),
-                    egui::vec2(CELL, CELL),
-                );
-                painter.rect_stroke(
-                    cell,
-                    1.0,
-                    egui::Stroke::new(1.5, egui::Color32::BLACK),
-                    egui::StrokeKind::Inside,
-                );
-                let text = format!(
-                    "∂({}) / ∂({}) = {:.6}",
-                    a.row_labels[r],
-                    a.col_labels[c],
-                    a.matrix[(r, c)]
-                );
-                response.on_hover_text_at_pointer(text);
-            }
-        }
+        hover_cell(&painter, response, a, origin, p);
     }
+}
+
+/// The cell under the pointer `p` outlined, its entry shown beside the pointer.
+fn hover_cell(
+    painter: &egui::Painter,
+    response: egui::Response,
+    a: &JacobianAnalysis,
+    origin: egui::Pos2,
+    p: egui::Pos2,
+) {
+    let rel = p - origin;
+    if rel.x < 0.0 || rel.y < 0.0 {
+        return;
+    }
+    let (c, r) = ((rel.x / CELL) as usize, (rel.y / CELL) as usize);
+    if r >= a.matrix.nrows() || c >= a.matrix.ncols() {
+        return;
+    }
+    let cell = egui::Rect::from_min_size(
+        origin + egui::vec2(c as f32 * CELL, r as f32 * CELL),
+        egui::vec2(CELL, CELL),
+    );
+    painter.rect_stroke(
+        cell,
+        1.0,
+        egui::Stroke::new(1.5, egui::Color32::BLACK),
+        egui::StrokeKind::Inside,
+    );
+    let text = format!(
+        "∂({}) / ∂({}) = {:.6}",
+        a.row_labels[r],
+        a.col_labels[c],
+        a.matrix[(r, c)]
+    );
+    response.on_hover_text_at_pointer(text);
 }

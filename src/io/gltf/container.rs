@@ -40,6 +40,53 @@ pub(super) fn split_container<'b>(
 
 fn parse_glb<'b>(bytes: &'b [u8], warnings: &mut Vec<String>) -> R<Container<'b>> {
     let cerr = |m: String| LoadErrorKind::Container(m);
+    let length = glb_length(bytes, warnings)?;
+    let u32_at =
+        |o: usize| u32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]);
+    let mut pos = 12usize;
+    let mut chunks = Chunks::default();
+    let mut n = 0usize;
+    while pos < length {
+        if length - pos < 8 {
+            return Err(cerr(format!(
+                "chunk {n}: its header at byte {pos} is truncated ({} of 8 bytes)",
+                length - pos
+            )));
+        }
+        let clen = u32_at(pos) as usize;
+        let ctype = &bytes[pos + 4..pos + 8];
+        let start = pos + 8;
+        if clen % 4 != 0 {
+            return Err(cerr(format!(
+                "chunk {n} ('{}'): length {clen} is not a multiple of 4",
+                fourcc(ctype)
+            )));
+        }
+        if clen > length - start {
+            return Err(cerr(format!(
+                "chunk {n} ('{}') declares {clen} bytes but only {} remain",
+                fourcc(ctype),
+                length - start
+            )));
+        }
+        chunks.take(n, ctype, &bytes[start..start + clen], warnings)?;
+        pos = start + clen;
+        n += 1;
+    }
+    let json = chunks.json.ok_or_else(|| cerr("no JSON chunk".into()))?;
+    if json.is_empty() {
+        return Err(cerr("the JSON chunk is empty".into()));
+    }
+    Ok(Container {
+        json,
+        bin: chunks.bin,
+        is_glb: true,
+    })
+}
+
+/// The GLB header's total length, checked against the file (bytes past it are a warning).
+fn glb_length(bytes: &[u8], warnings: &mut Vec<String>) -> R<usize> {
+    let cerr = |m: String| LoadErrorKind::Container(m);
     if bytes.len() < 12 {
         return Err(cerr(format!(
             "the file has {} bytes, fewer than the 12-byte GLB header",
@@ -78,38 +125,31 @@ fn parse_glb<'b>(bytes: &'b [u8], warnings: &mut Vec<String>) -> R<Container<'b>
             bytes.len() - length
         ));
     }
-    let mut pos = 12usize;
-    let mut json: Option<&[u8]> = None;
-    let mut bin: Option<&[u8]> = None;
-    let mut n = 0usize;
-    while pos < length {
-        if length - pos < 8 {
-            return Err(cerr(format!(
-                "chunk {n}: its header at byte {pos} is truncated ({} of 8 bytes)",
-                length - pos
-            )));
-        }
-        let clen = u32_at(pos) as usize;
-        let ctype = &bytes[pos + 4..pos + 8];
-        let start = pos + 8;
-        if clen % 4 != 0 {
-            return Err(cerr(format!(
-                "chunk {n} ('{}'): length {clen} is not a multiple of 4",
-                fourcc(ctype)
-            )));
-        }
-        if clen > length - start {
-            return Err(cerr(format!(
-                "chunk {n} ('{}') declares {clen} bytes but only {} remain",
-                fourcc(ctype),
-                length - start
-            )));
-        }
-        let body = &bytes[start..start + clen];
+    Ok(length)
+}
+
+/// The chunks a GLB holds: its JSON (first) and its BIN (second, if any).
+#[derive(Default)]
+struct Chunks<'b> {
+    json: Option<&'b [u8]>,
+    bin: Option<&'b [u8]>,
+}
+
+impl<'b> Chunks<'b> {
+    /// Takes chunk `n` of type `ctype`: the first must be JSON, a BIN may only follow it
+    /// directly, and chunks of other types are ignored with a warning.
+    fn take(
+        &mut self,
+        n: usize,
+        ctype: &[u8],
+        body: &'b [u8],
+        warnings: &mut Vec<String>,
+    ) -> R<()> {
+        let cerr = |m: String| LoadErrorKind::Container(m);
         match ctype {
             b"JSON" => {
                 if n == 0 {
-                    json = Some(body);
+                    self.json = Some(body);
                 } else {
                     return Err(cerr(format!(
                         "chunk {n} is a second JSON chunk (only the first chunk may be JSON)"
@@ -119,14 +159,14 @@ fn parse_glb<'b>(bytes: &'b [u8], warnings: &mut Vec<String>) -> R<Container<'b>
             b"BIN\0" => {
                 if n == 0 {
                     return Err(cerr("the first chunk must be JSON, not BIN".into()));
-                } else if bin.is_some() {
+                } else if self.bin.is_some() {
                     return Err(cerr(format!("chunk {n} is a second BIN chunk")));
                 } else if n != 1 {
                     return Err(cerr(format!(
                         "chunk {n} is a BIN chunk, which must directly follow the JSON chunk"
                     )));
                 }
-                bin = Some(body);
+                self.bin = Some(body);
             }
             other => {
                 if n == 0 {
@@ -141,18 +181,8 @@ fn parse_glb<'b>(bytes: &'b [u8], warnings: &mut Vec<String>) -> R<Container<'b>
                 ));
             }
         }
-        pos = start + clen;
-        n += 1;
+        Ok(())
     }
-    let json = json.ok_or_else(|| cerr("no JSON chunk".into()))?;
-    if json.is_empty() {
-        return Err(cerr("the JSON chunk is empty".into()));
-    }
-    Ok(Container {
-        json,
-        bin,
-        is_glb: true,
-    })
 }
 
 fn is_glb_label(label: &str) -> bool {

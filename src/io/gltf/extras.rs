@@ -225,48 +225,8 @@ pub(super) fn parse_ik(
             allowed.join(", ")
         )));
     }
-    let vec3 = |key: &str| -> Result<Option<DVec3>, String> {
-        let Some(v) = ik.get(key) else {
-            return Ok(None);
-        };
-        let a = v
-            .as_array()
-            .filter(|a| a.len() == 3)
-            .ok_or_else(|| e(format!("{key} must be an array of 3 numbers")))?;
-        let mut out = [0.0; 3];
-        for (k, x) in a.iter().enumerate() {
-            out[k] = x
-                .as_f64()
-                .filter(|f| f.is_finite())
-                .ok_or_else(|| e(format!("{key}[{k}] is not a finite number")))?;
-        }
-        let v = DVec3::from_array(out);
-        let len = v.length();
-        if !len.is_finite() || len <= 1e-12 {
-            return Err(e(format!(
-                "{key} [{}] has zero (or non-finite) length",
-                short_all(&out, ", ")
-            )));
-        }
-        Ok(Some(v.normalize()))
-    };
-    let range = |key: &str| -> Result<Option<Limits>, String> {
-        let Some(v) = ik.get(key) else {
-            return Ok(None);
-        };
-        let a = v
-            .as_array()
-            .filter(|a| a.len() == 2)
-            .ok_or_else(|| e(format!("{key} must be an array [lo, hi]")))?;
-        let lo = a[0].as_f64().filter(|f| f.is_finite());
-        let hi = a[1].as_f64().filter(|f| f.is_finite());
-        let (Some(lo), Some(hi)) = (lo, hi) else {
-            return Err(e(format!("{key} must hold 2 finite numbers")));
-        };
-        Limits::new(lo, hi)
-            .map(Some)
-            .map_err(|_| e(format!("{key} [{}, {}] has lo > hi", short(lo), short(hi))))
-    };
+    let vec3 = |key: &str| unit_vec3(ik, key, &e);
+    let range = |key: &str| limits_of(ik, key, &e);
     let kind = match joint {
         "revolute" | "pin" | "prismatic" | "prism" => {
             // checked here so that parse_ik_extras refuses a bad mimic too
@@ -301,6 +261,61 @@ pub(super) fn parse_ik(
         _ => JointKind::Fixed,
     };
     Ok(Some((kind, false)))
+}
+
+/// `extras.ik[key]` as a unit vector (three finite numbers, normalised), if present; `e`
+/// prefixes an error with the node.
+fn unit_vec3(
+    ik: &serde_json::Map<String, Value>,
+    key: &str,
+    e: &dyn Fn(String) -> String,
+) -> Result<Option<DVec3>, String> {
+    let Some(v) = ik.get(key) else {
+        return Ok(None);
+    };
+    let a = v
+        .as_array()
+        .filter(|a| a.len() == 3)
+        .ok_or_else(|| e(format!("{key} must be an array of 3 numbers")))?;
+    let mut out = [0.0; 3];
+    for (k, x) in a.iter().enumerate() {
+        out[k] = x
+            .as_f64()
+            .filter(|f| f.is_finite())
+            .ok_or_else(|| e(format!("{key}[{k}] is not a finite number")))?;
+    }
+    let v = DVec3::from_array(out);
+    let len = v.length();
+    if !len.is_finite() || len <= 1e-12 {
+        return Err(e(format!(
+            "{key} [{}] has zero (or non-finite) length",
+            short_all(&out, ", ")
+        )));
+    }
+    Ok(Some(v.normalize()))
+}
+
+/// `extras.ik[key]` as limits `[lo, hi]` (finite, lo ≤ hi), if present.
+fn limits_of(
+    ik: &serde_json::Map<String, Value>,
+    key: &str,
+    e: &dyn Fn(String) -> String,
+) -> Result<Option<Limits>, String> {
+    let Some(v) = ik.get(key) else {
+        return Ok(None);
+    };
+    let a = v
+        .as_array()
+        .filter(|a| a.len() == 2)
+        .ok_or_else(|| e(format!("{key} must be an array [lo, hi]")))?;
+    let lo = a[0].as_f64().filter(|f| f.is_finite());
+    let hi = a[1].as_f64().filter(|f| f.is_finite());
+    let (Some(lo), Some(hi)) = (lo, hi) else {
+        return Err(e(format!("{key} must hold 2 finite numbers")));
+    };
+    Limits::new(lo, hi)
+        .map(Some)
+        .map_err(|_| e(format!("{key} [{}, {}] has lo > hi", short(lo), short(hi))))
 }
 
 #[cfg(test)]

@@ -473,26 +473,7 @@ fn joint(lines: &Lines, j: Node, warnings: &mut Warnings) -> Result<Joint, Strin
     let type_attr = j
         .attribute("type")
         .ok_or_else(|| err("it has no type".into()))?;
-    let joint_type = match type_attr {
-        "revolute" => JointType::Revolute,
-        "continuous" => JointType::Continuous,
-        "prismatic" => JointType::Prismatic,
-        "fixed" => JointType::Fixed,
-        "floating" => JointType::Floating,
-        "planar" => JointType::Planar,
-        "spherical" => {
-            return Err(err(
-                "spherical joints are not part of URDF and are not supported".into(),
-            ))
-        }
-        other => {
-            return Err(err(format!(
-                "unknown joint type '{}' (URDF has revolute, continuous, prismatic, fixed, \
-                 floating and planar)",
-                clip(other)
-            )))
-        }
-    };
+    let joint_type = joint_type(type_attr).map_err(err)?;
     let mut axis = [1.0, 0.0, 0.0];
     if !matches!(joint_type, JointType::Fixed | JointType::Floating) {
         if let Some(s) = child(j, "axis").and_then(|a| a.attribute("xyz")) {
@@ -526,6 +507,46 @@ fn joint(lines: &Lines, j: Node, warnings: &mut Warnings) -> Result<Joint, Strin
         );
         std::mem::swap(&mut limit.lower, &mut limit.upper);
     }
+    joint_extras(j).map_err(err)?;
+    let mimic = child(j, "mimic").map(mimic).transpose().map_err(err)?;
+    Ok(Joint {
+        name: name.to_string(),
+        joint_type,
+        parent: link_of("parent")?,
+        child: link_of("child")?,
+        origin,
+        axis,
+        limit,
+        mimic,
+        line,
+    })
+}
+
+/// A `<joint type>`'s kind; URDF's six (`spherical` is refused: it is not part of URDF).
+fn joint_type(type_attr: &str) -> Result<JointType, String> {
+    Ok(match type_attr {
+        "revolute" => JointType::Revolute,
+        "continuous" => JointType::Continuous,
+        "prismatic" => JointType::Prismatic,
+        "fixed" => JointType::Fixed,
+        "floating" => JointType::Floating,
+        "planar" => JointType::Planar,
+        "spherical" => {
+            return Err("spherical joints are not part of URDF and are not supported".into())
+        }
+        other => {
+            return Err(format!(
+                "unknown joint type '{}' (URDF has revolute, continuous, prismatic, fixed, \
+                 floating and planar)",
+                clip(other)
+            ))
+        }
+    })
+}
+
+/// A joint's `<safety_controller>`, `<calibration>` and `<dynamics>`: not used, but refused
+/// where urdfdom refuses them (a required attribute missing, a value that is no number).
+fn joint_extras(j: Node) -> Result<(), String> {
     for (tag, attrs, needed) in [
         (
             "safety_controller",
@@ -543,49 +564,37 @@ fn joint(lines: &Lines, j: Node, warnings: &mut Warnings) -> Result<Joint, Strin
         if let Some(e) = child(j, tag) {
             for a in needed {
                 if e.attribute(*a).is_none() {
-                    return Err(err(format!("<{tag}> has no {a}")));
+                    return Err(format!("<{tag}> has no {a}"));
                 }
             }
             if tag == "dynamics" && attrs.iter().all(|a| e.attribute(*a).is_none()) {
-                return Err(err("<dynamics> has neither damping nor friction".into()));
+                return Err("<dynamics> has neither damping nor friction".into());
             }
             for a in attrs {
                 if let Some(v) = e.attribute(*a) {
                     if number(v).is_none() {
-                        return Err(err(format!("<{tag} {a}> '{}' is not a number", clip(v))));
+                        return Err(format!("<{tag} {a}> '{}' is not a number", clip(v)));
                     }
                 }
             }
         }
     }
-    let mimic = match child(j, "mimic") {
-        Some(m) => {
-            let leader = m
-                .attribute("joint")
-                .ok_or_else(|| err("<mimic> names no joint".into()))?;
-            let coef = |a: &str, default: f64| match m.attribute(a) {
-                None => Ok(default),
-                Some(v) => number(v)
-                    .ok_or_else(|| err(format!("<mimic {a}> '{}' is not a number", clip(v)))),
-            };
-            Some(Mimic {
-                joint: leader.to_string(),
-                multiplier: coef("multiplier", 1.0)?,
-                offset: coef("offset", 0.0)?,
-            })
-        }
-        None => None,
+    Ok(())
+}
+
+/// A `<mimic joint multiplier offset>` (multiplier 1 and offset 0 by default).
+fn mimic(m: Node) -> Result<Mimic, String> {
+    let leader = m
+        .attribute("joint")
+        .ok_or_else(|| "<mimic> names no joint".to_string())?;
+    let coef = |a: &str, default: f64| match m.attribute(a) {
+        None => Ok(default),
+        Some(v) => number(v).ok_or_else(|| format!("<mimic {a}> '{}' is not a number", clip(v))),
     };
-    Ok(Joint {
-        name: name.to_string(),
-        joint_type,
-        parent: link_of("parent")?,
-        child: link_of("child")?,
-        origin,
-        axis,
-        limit,
-        mimic,
-        line,
+    Ok(Mimic {
+        joint: leader.to_string(),
+        multiplier: coef("multiplier", 1.0)?,
+        offset: coef("offset", 0.0)?,
     })
 }
 
