@@ -226,12 +226,9 @@ fn track_writes_one_pose_per_frame() {
 #[test]
 fn bench_uses_the_methods_own_iteration_cap() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let targets =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/bench/suite/ur5.targets.json");
-    if !targets.is_file() {
-        eprintln!("skipped: {} not found", targets.display());
+    let Some(targets) = crate::common::shared_or_skip("bench/suite/ur5.targets.json") else {
         return;
-    }
+    };
     let out = dir.path().join("solutions.json");
     let bench = |extra: &[&str]| -> Value {
         let mut args = vec![
@@ -269,11 +266,9 @@ fn bench_uses_the_methods_own_iteration_cap() {
 
 #[test]
 fn info_opens_every_shared_rig() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/gltf");
-    if !dir.is_dir() {
-        eprintln!("skipped: {} not found", dir.display());
+    let Some(dir) = crate::common::shared_or_skip("gltf") else {
         return;
-    }
+    };
     let mut files = Vec::new();
     for e in std::fs::read_dir(&dir).expect("readable").flatten() {
         for f in std::fs::read_dir(e.path()).into_iter().flatten().flatten() {
@@ -397,12 +392,10 @@ fn solve_writes_the_posed_rig_and_the_pose() {
 #[cfg(unix)]
 #[test]
 fn killing_solve_mid_write_leaves_the_output_whole() {
-    let rig = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/gltf/RecursiveSkeletons/RecursiveSkeletons.glb");
-    if !rig.is_file() {
-        eprintln!("skipped: {} is not there", rig.display());
+    let Some(rig) = crate::common::shared_or_skip("gltf/RecursiveSkeletons/RecursiveSkeletons.glb")
+    else {
         return;
-    }
+    };
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("out.glb");
     let old = b"the user's previous file".to_vec();

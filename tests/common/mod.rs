@@ -8,11 +8,31 @@ use std::process::{Command, Output};
 use glam::DAffine3;
 use ik_playground::kinematics::{forward_kinematics, Rig};
 
-/// A path inside `../shared` (beside the project, read in place, never copied into it).
+/// The shared third-party folder: `IK_SHARED_DIR` where it is set (read when the test runs, so
+/// pointing it elsewhere, or at an empty folder to check that every test skips without it,
+/// needs no rebuild), else `../shared` beside the project. Read in place, never copied into it.
+pub fn shared_root() -> PathBuf {
+    match std::env::var_os("IK_SHARED_DIR") {
+        Some(dir) => PathBuf::from(dir),
+        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared"),
+    }
+}
+
+/// A path inside the shared folder ([`shared_root`]); it may not exist.
 pub fn shared(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared")
-        .join(rel)
+    shared_root().join(rel)
+}
+
+/// A path inside the shared folder if it is there; otherwise says `skipped` (on stderr) and
+/// gives `None`, for a test that needs it to return early.
+pub fn shared_or_skip(rel: &str) -> Option<PathBuf> {
+    let p = shared(rel);
+    if p.exists() {
+        Some(p)
+    } else {
+        eprintln!("skipped: {} is not there", p.display());
+        None
+    }
 }
 
 /// A fresh, empty folder for one test under Cargo's target temporary folder.

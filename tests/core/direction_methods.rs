@@ -332,12 +332,7 @@ fn solve_snake10_case(
     solver: &mut dyn Solver,
 ) -> Option<ik_playground::ik::SolveReport> {
     use ik_playground::io::bench::{self, DofMap, Targets};
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/bench/suite/snake10.targets.json");
-    if !path.is_file() {
-        eprintln!("skipped: {} not found", path.display());
-        return None;
-    }
+    let path = crate::common::shared_or_skip("bench/suite/snake10.targets.json")?;
     let targets = Targets::read(&path).expect("the suite's targets");
     let chain = targets.chain_path(&path, &[]).expect("the suite's chain");
     let rig = ik_playground::io::load_rig(&chain)

@@ -12,11 +12,9 @@ use ik_playground::kinematics::{forward_kinematics, JointKind};
 
 #[test]
 fn keyframe_rotations_come_back_as_joint_values() {
-    let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/gltf"));
-    if !root.is_dir() {
-        eprintln!("skipped: ../shared/gltf is not there");
+    let Some(root) = crate::common::shared_or_skip("gltf") else {
         return;
-    }
+    };
     let mut checked = 0;
     for name in [
         "CesiumMan/CesiumMan.glb",

@@ -11,10 +11,7 @@ use ik_playground::io::{load_rig, RigFile};
 use ik_playground::kinematics::forward_kinematics;
 use serde_json::Value;
 
-fn shared(sub: &str) -> Option<PathBuf> {
-    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared")).join(sub);
-    dir.is_dir().then_some(dir)
-}
+use crate::common::shared_or_skip;
 
 /// The JSON of a `.gltf` or `.glb`/`.vrm`, read here without the loader.
 fn raw_json(path: &Path) -> Value {
@@ -217,7 +214,7 @@ fn check_against_json(rel: &str, rf: &RigFile, json: &Value) -> Vec<String> {
 }
 
 fn stats() -> Option<(PathBuf, Vec<Value>)> {
-    let dir = shared("gltf")?;
+    let dir = shared_or_skip("gltf")?;
     let stats: Value =
         serde_json::from_slice(&std::fs::read(dir.join("STATS.json")).expect("STATS.json"))
             .expect("JSON");
@@ -227,7 +224,6 @@ fn stats() -> Option<(PathBuf, Vec<Value>)> {
 #[test]
 fn real_rigs_load_with_their_skins_and_rest_pose() {
     let Some((dir, entries)) = stats() else {
-        eprintln!("skipped: ../shared/gltf is not there");
         return;
     };
     assert_eq!(entries.len(), 13);
@@ -306,8 +302,7 @@ fn real_rigs_load_with_their_skins_and_rest_pose() {
 
 #[test]
 fn bench_chains_have_the_suite_dof_layout() {
-    let Some(dir) = shared("bench/suite") else {
-        eprintln!("skipped: ../shared/bench/suite is not there");
+    let Some(dir) = shared_or_skip("bench/suite") else {
         return;
     };
     let chains = [

@@ -33,14 +33,10 @@ const ALSO_REJECTED: [&str; 4] = [
 
 const LIMIT: Duration = Duration::from_secs(2);
 
+/// The corpus's folder, where its manifest is there; otherwise says `skipped`.
 fn corpus() -> Option<PathBuf> {
-    let dir = Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../shared/gltf-invalid"
-    ));
-    dir.join("MANIFEST.tsv")
-        .is_file()
-        .then(|| dir.to_path_buf())
+    let manifest = crate::common::shared_or_skip("gltf-invalid/MANIFEST.tsv")?;
+    manifest.parent().map(Path::to_path_buf)
 }
 
 struct Row {
@@ -109,7 +105,6 @@ fn category(rel: &str) -> &str {
 #[test]
 fn invalid_corpus_loads_or_fails_cleanly() {
     let Some(dir) = corpus() else {
-        eprintln!("skipped: ../shared/gltf-invalid is not there");
         return;
     };
     let rows = manifest(&dir);
@@ -185,7 +180,6 @@ fn invalid_corpus_loads_or_fails_cleanly() {
 #[test]
 fn info_reports_every_invalid_file_cleanly() {
     let Some(dir) = corpus() else {
-        eprintln!("skipped: ../shared/gltf-invalid is not there");
         return;
     };
     let bin = env!("CARGO_BIN_EXE_ik-playground");

@@ -129,10 +129,7 @@ fn built_in_rigs_round_trip_posed() {
 }
 
 fn shared_models() -> Option<Vec<PathBuf>> {
-    let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/gltf"));
-    if !root.is_dir() {
-        return None;
-    }
+    let root = crate::common::shared_or_skip("gltf")?;
     let mut out = Vec::new();
     for d in std::fs::read_dir(root).ok()?.flatten() {
         if !d.path().is_dir() {
@@ -155,7 +152,6 @@ fn shared_models() -> Option<Vec<PathBuf>> {
 #[test]
 fn every_shared_model_round_trips_posed_with_its_content() {
     let Some(models) = shared_models() else {
-        eprintln!("skipped: ../shared/gltf is not there");
         return;
     };
     assert!(models.len() >= 13, "{} models", models.len());

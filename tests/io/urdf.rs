@@ -16,7 +16,7 @@ fn robots() -> Option<PathBuf> {
     if d.is_dir() {
         Some(d)
     } else {
-        println!("skipped: {} is absent", d.display());
+        eprintln!("skipped: {} is absent", d.display());
         None
     }
 }

@@ -125,11 +125,9 @@ fn every_shared_robot_matches_its_golden_image() {
 /// compares it with its golden image (or, with `IK_UPDATE_GOLDEN=1`, writes that image).
 fn match_goldens(corpus: &str, shots: &[(&str, &str, &[&str])], models: usize) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let corpus = crate::common::shared(corpus);
-    if !corpus.is_dir() {
-        eprintln!("skipped: {} is not there", corpus.display());
+    let Some(corpus) = crate::common::shared_or_skip(corpus) else {
         return;
-    }
+    };
     let golden_dir = root.join("tests/golden/models");
     let out_dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("models");
     std::fs::create_dir_all(&out_dir).expect("output dir");
@@ -202,11 +200,9 @@ fn gpu_and_cpu_skinning_draw_the_same_picture() {
         AdapterPreference, Camera, Highlights, MeshModel, OffscreenRenderer, SceneView, SkinPath,
         Up, ViewMode,
     };
-    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/gltf");
-    if !corpus.is_dir() {
-        eprintln!("skipped: {} is not there", corpus.display());
+    let Some(corpus) = crate::common::shared_or_skip("gltf") else {
         return;
-    }
+    };
     let mut gpu = OffscreenRenderer::with_skin_path(AdapterPreference::Software, SkinPath::Gpu)
         .unwrap_or_else(|e| panic!("rendering tests need a wgpu adapter: {e}"));
     let mut cpu = OffscreenRenderer::with_skin_path(AdapterPreference::Software, SkinPath::Cpu)

@@ -12,10 +12,7 @@ use ik_playground::io::gltf::skinning::{bind_pose, bind_world, joint_matrices, s
 use ik_playground::kinematics::forward_kinematics;
 
 fn models() -> Option<Vec<PathBuf>> {
-    let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/gltf"));
-    if !root.is_dir() {
-        return None;
-    }
+    let root = crate::common::shared_or_skip("gltf")?;
     let mut out = Vec::new();
     for d in std::fs::read_dir(root).ok()?.flatten() {
         for f in std::fs::read_dir(d.path()).into_iter().flatten().flatten() {
@@ -52,7 +49,6 @@ fn off_bind_positions(
 #[test]
 fn bind_pose_skins_every_vertex_onto_its_bind_position() {
     let Some(models) = models() else {
-        eprintln!("skipped: ../shared/gltf is not there");
         return;
     };
     let mut skinned_models = 0;
@@ -146,7 +142,6 @@ fn the_renderers_palette_skins_like_the_reference_at_random_poses() {
     use rand::{Rng, SeedableRng};
 
     let Some(models) = models() else {
-        eprintln!("skipped: ../shared/gltf is not there");
         return;
     };
     let mut rng = rand::rngs::SmallRng::seed_from_u64(7);
@@ -223,7 +218,6 @@ fn the_renderers_palette_skins_like_the_reference_at_random_poses() {
 #[test]
 fn skinning_matrices_at_the_bind_transforms_reproduce_the_bind_mesh() {
     let Some(models) = models() else {
-        eprintln!("skipped: ../shared/gltf is not there");
         return;
     };
     let mut checked = 0;

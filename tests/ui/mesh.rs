@@ -45,11 +45,9 @@ fn pixel_difference(a: &image::RgbaImage, b: &image::RgbaImage, centre: egui::Po
 
 #[test]
 fn dragging_a_hand_deforms_each_humanoids_mesh() {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/gltf");
-    if !root.is_dir() {
-        eprintln!("skipped: {} is not there", root.display());
+    let Some(root) = crate::common::shared_or_skip("gltf") else {
         return;
-    }
+    };
     let mut h = harness();
     assert_eq!(
         h.state().viewport.gpu_skinning(),
@@ -191,11 +189,9 @@ fn dragging_a_hand_deforms_each_humanoids_mesh() {
 fn the_view_menu_switches_mesh_and_skeleton() {
     use egui_kittest::kittest::Queryable;
     use ik_playground::render::{MeshKind, FLAG_OVERLAY};
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/gltf");
-    if !root.is_dir() {
-        eprintln!("skipped: {} is not there", root.display());
+    let Some(root) = crate::common::shared_or_skip("gltf") else {
         return;
-    }
+    };
     let mut h = harness();
     h.state_mut().apply(Command::Open(root.join("Fox/Fox.glb")));
     h.state_mut().wait_for_load();

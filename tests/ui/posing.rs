@@ -18,24 +18,12 @@ use ik_playground::render::PickTarget;
 
 type H = Harness<'static, PlaygroundApp>;
 
-use crate::common::{drag, open, screen};
+use crate::common::{drag, open, screen, shared_or_skip};
 
 fn harness() -> H {
     let mut h = crate::common::harness(1280.0, 800.0);
     h.run_steps(3);
     h
-}
-
-/// A file of the shared corpus (`../shared/gltf`, beside the project); `None`, said as
-/// skipped, where the corpus is absent.
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = crate::common::shared("gltf").join(rel);
-    if p.is_file() {
-        Some(p)
-    } else {
-        eprintln!("skipped: {} is absent", p.display());
-        None
-    }
 }
 
 fn open_builtin(h: &mut H, name: &str) {
@@ -72,7 +60,7 @@ fn dofs_of(app: &PlaygroundApp, joints: &[usize]) -> Vec<usize> {
 /// keep their values — with the chain drawn highlighted while it is dragged.
 #[test]
 fn a_leaf_bone_is_grabbed_by_its_tip_and_a_drag_moves_only_its_arm() {
-    let Some(file) = shared("CesiumMan/CesiumMan.glb") else {
+    let Some(file) = shared_or_skip("gltf/CesiumMan/CesiumMan.glb") else {
         return;
     };
     let mut h = harness();
@@ -210,7 +198,9 @@ fn default_goals_are_hands_feet_and_head_and_never_control_bones() {
         "RobotExpressive/RobotExpressive.glb",
         "Fox/Fox.glb",
     ] {
-        let Some(path) = shared(file) else { continue };
+        let Some(path) = shared_or_skip(&format!("gltf/{file}")) else {
+            continue;
+        };
         open(&mut h, &path);
         let app = h.state();
         let r = roles(app);
@@ -957,7 +947,7 @@ fn lab_windows_open_inside_the_viewport() {
 /// the joint's full name and path on hover.
 #[test]
 fn the_outliner_searches_and_shows_full_names_on_hover() {
-    let Some(file) = shared("RobotExpressive/RobotExpressive.glb") else {
+    let Some(file) = shared_or_skip("gltf/RobotExpressive/RobotExpressive.glb") else {
         return;
     };
     let mut h = harness();
@@ -1030,7 +1020,7 @@ fn rotation_sliders_turn_at_most_a_degree_per_pixel() {
 /// knee, never the root or the armature node above the skeleton.
 #[test]
 fn clicking_a_leg_bone_selects_the_leg_not_the_root() {
-    let Some(file) = shared("CesiumMan/CesiumMan.glb") else {
+    let Some(file) = shared_or_skip("gltf/CesiumMan/CesiumMan.glb") else {
         return;
     };
     let mut h = harness();

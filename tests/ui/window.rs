@@ -184,11 +184,9 @@ fn goals_panel_adds_snaps_and_removes() {
 
 #[test]
 fn every_shared_rig_opens_in_the_window() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/gltf");
-    if !dir.is_dir() {
-        eprintln!("skipped: {} not found", dir.display());
+    let Some(dir) = crate::common::shared_or_skip("gltf") else {
         return;
-    }
+    };
     let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(&dir)
         .expect("readable")
         .flatten()
@@ -633,14 +631,9 @@ fn the_session_is_restored_after_a_restart() {
 /// poses the rig as the clip at the chosen time (undoable).
 #[test]
 fn an_animation_clip_becomes_the_starting_pose() {
-    let path = std::path::Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../shared/gltf/CesiumMan/CesiumMan.glb"
-    ));
-    if !path.is_file() {
-        eprintln!("skipped: ../shared/gltf is not there");
+    let Some(path) = crate::common::shared_or_skip("gltf/CesiumMan/CesiumMan.glb") else {
         return;
-    }
+    };
     let mut h = harness();
     h.run_steps(2);
     h.state_mut().apply(Command::Open(path.to_path_buf()));
@@ -708,14 +701,9 @@ fn a_session_on_a_fifo_or_a_device_never_blocks_the_window() {
 /// Loading shows its progress and can be cancelled; the current rig stays usable meanwhile.
 #[test]
 fn a_load_in_progress_is_shown_and_can_be_cancelled() {
-    let path = std::path::Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../shared/gltf/Fox/Fox.glb"
-    ));
-    if !path.is_file() {
-        eprintln!("skipped: ../shared/gltf is not there");
+    let Some(path) = crate::common::shared_or_skip("gltf/Fox/Fox.glb") else {
         return;
-    }
+    };
     let mut h = harness();
     h.run_steps(2);
     h.state_mut().apply(Command::Open(path.to_path_buf()));
