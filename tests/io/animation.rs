@@ -2,8 +2,6 @@
 //! animated ball joint's local rotation in the sampled pose is the keyframe's rotation, read
 //! straight from the file; between keyframes the pose moves continuously.
 
-use std::path::Path;
-
 use glam::{DAffine3, DQuat};
 use gltf::animation::util::ReadOutputs;
 use ik_playground::io::gltf::animation::{clips, pose_at};

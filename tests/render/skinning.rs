@@ -4,7 +4,7 @@
 //! position (in the world: the mesh node's transform applied). Weights are normalised; u8 and u16 joint
 //! indices and every JOINTS_n set are read.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use ik_playground::io::gltf::load_gltf;
 use ik_playground::io::gltf::mesh::primitives;
