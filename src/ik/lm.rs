@@ -322,38 +322,11 @@ impl Marquardt {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ik::test_kit::planar;
     use crate::ik::Goal;
     use crate::ik::{solve, step, SolveOptions};
     use crate::kinematics::{forward_kinematics, BallLimits, Joint, JointKind, Limits, Rig, Trs};
     use glam::{DQuat, DVec3};
-
-    fn planar(n: usize, link: f64, limits: Option<Limits>) -> Rig {
-        let mut joints = vec![];
-        for i in 0..n {
-            joints.push(Joint::new(
-                format!("j{i}"),
-                i.checked_sub(1),
-                Trs {
-                    translation: if i == 0 { DVec3::ZERO } else { DVec3::X * link },
-                    ..Trs::IDENTITY
-                },
-                JointKind::Revolute {
-                    axis: DVec3::Z,
-                    limits,
-                },
-            ));
-        }
-        joints.push(Joint::new(
-            "tip",
-            Some(n - 1),
-            Trs {
-                translation: DVec3::X * link,
-                ..Trs::IDENTITY
-            },
-            JointKind::Fixed,
-        ));
-        Rig::new(joints).unwrap()
-    }
 
     fn tip(rig: &Rig, q: &[f64]) -> DVec3 {
         let mut w = Vec::new();

@@ -8,6 +8,10 @@ use std::process::{Command, Output};
 use glam::DAffine3;
 use ik_playground::kinematics::{forward_kinematics, Rig};
 
+mod kit;
+#[allow(unused_imports)] // not every test binary builds rigs
+pub use kit::*;
+
 /// The shared third-party folder: `IK_SHARED_DIR` where it is set (read when the test runs, so
 /// pointing it elsewhere, or at an empty folder to check that every test skips without it,
 /// needs no rebuild), else `../shared` beside the project. Read in place, never copied into it.

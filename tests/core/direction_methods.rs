@@ -12,39 +12,7 @@ use ik_playground::kinematics::{forward_kinematics, Joint, JointKind, Limits, Ri
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
 
-/// A planar chain of pins about Z with the given link lengths and per-joint limits.
-fn planar(links: &[f64], limits: &[Option<Limits>]) -> Rig {
-    let mut joints = vec![];
-    for (i, lim) in limits.iter().enumerate() {
-        joints.push(Joint::new(
-            format!("j{i}"),
-            i.checked_sub(1),
-            Trs {
-                translation: if i == 0 {
-                    DVec3::ZERO
-                } else {
-                    DVec3::X * links[i - 1]
-                },
-                ..Trs::IDENTITY
-            },
-            JointKind::Revolute {
-                axis: DVec3::Z,
-                limits: *lim,
-            },
-        ));
-    }
-    let n = limits.len();
-    joints.push(Joint::new(
-        "tip",
-        Some(n - 1),
-        Trs {
-            translation: DVec3::X * links[n - 1],
-            ..Trs::IDENTITY
-        },
-        JointKind::Fixed,
-    ));
-    Rig::new(joints).expect("a valid chain")
-}
+use crate::common::planar;
 
 fn tip(rig: &Rig, q: &[f64]) -> DVec3 {
     let mut w = Vec::new();

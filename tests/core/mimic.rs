@@ -4,18 +4,11 @@
 
 use glam::DVec3;
 use ik_playground::ik::{self, limits, Goal, IkError, Method, Problem, Restarts, SolveOptions};
-use ik_playground::kinematics::{
-    forward_kinematics, Joint, JointKind, Limits, Mimic, Motion, Rig, Trs,
-};
+use ik_playground::kinematics::{Joint, JointKind, Limits, Mimic, Motion, Rig, Trs};
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
 
-fn at(x: f64, y: f64, z: f64) -> Trs {
-    Trs {
-        translation: DVec3::new(x, y, z),
-        ..Trs::IDENTITY
-    }
-}
+use crate::common::{at, world};
 
 fn pin(axis: DVec3, lim: f64) -> JointKind {
     JointKind::Revolute {
@@ -88,12 +81,6 @@ fn coupled_chain() -> (Rig, usize) {
     ])
     .unwrap();
     (rig, 4)
-}
-
-fn world(rig: &Rig, q: &[f64]) -> Vec<glam::DAffine3> {
-    let mut w = Vec::new();
-    forward_kinematics(rig, q, &mut w);
-    w
 }
 
 /// A reachable target: the effector's place at a random pose inside the limits.

@@ -13,36 +13,7 @@ use ik_playground::kinematics::{BallLimits, Joint, JointKind, Limits, Rig, Trs};
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
 
-/// A planar chain of `n` unit links turning about z, with a fixed tip.
-fn planar(n: usize) -> Rig {
-    let mut joints = Vec::new();
-    for i in 0..n {
-        joints.push(Joint::new(
-            format!("j{i}"),
-            i.checked_sub(1),
-            Trs {
-                translation: if i == 0 { DVec3::ZERO } else { DVec3::X },
-                ..Trs::IDENTITY
-            },
-            JointKind::Revolute {
-                axis: DVec3::Z,
-                limits: None,
-            },
-        ));
-    }
-    joints.push(Joint::new(
-        "tip",
-        Some(n - 1),
-        Trs {
-            translation: DVec3::X,
-            ..Trs::IDENTITY
-        },
-        JointKind::Fixed,
-    ));
-    Rig::new(joints).expect("valid rig")
-}
-
-use crate::common::world;
+use crate::common::{planar, world};
 
 /// The methods with a null space, which take several priority levels.
 const LAYERED: &[Method] = &[Method::Lm, Method::Dls, Method::Pinv];
@@ -60,7 +31,7 @@ fn converge() -> SolveOptions {
 /// the tip, towards the point.
 #[test]
 fn a_lower_level_never_pulls_a_higher_one_off_its_goal() {
-    let rig = planar(3);
+    let rig = planar(&[1.0; 3], &[None; 3]);
     let tip = DVec3::new(1.5, 1.0, 0.0);
     let pull = DVec3::new(-2.0, 0.0, 0.0);
     let best_joint = tip + (pull - tip).normalize();
@@ -113,7 +84,7 @@ fn a_lower_level_never_pulls_a_higher_one_off_its_goal() {
 /// level's cost never rises above what it was unless it was already met.
 #[test]
 fn layered_steps_are_monotone_level_by_level() {
-    let rig = planar(5);
+    let rig = planar(&[1.0; 5], &[None; 5]);
     let mut rng = SmallRng::seed_from_u64(7);
     for &method in LAYERED {
         let name = method.name();
@@ -271,7 +242,7 @@ fn min_rest_distance(tip: DVec3) -> f64 {
 /// With a rest bias the redundant arm meets its goal with the pose closest to rest.
 #[test]
 fn the_rest_bias_keeps_redundant_chains_near_rest() {
-    let rig = planar(3);
+    let rig = planar(&[1.0; 3], &[None; 3]);
     let tip = DVec3::new(1.2, 1.6, 0.0);
     let want = min_rest_distance(tip);
     let mut lm = LevenbergMarquardt::new(LmSettings {
@@ -307,7 +278,7 @@ fn the_rest_bias_keeps_redundant_chains_near_rest() {
 /// Methods without a null space refuse layered goals with a message instead of mixing levels.
 #[test]
 fn methods_without_a_null_space_refuse_layered_goals() {
-    let rig = planar(3);
+    let rig = planar(&[1.0; 3], &[None; 3]);
     let goals = [
         Goal::position(3, DVec3::new(1.0, 1.0, 0.0)),
         Goal::position(2, DVec3::new(-1.0, 0.0, 0.0)).with_priority(1),

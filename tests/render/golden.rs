@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 use ik_playground::kinematics::{
-    forward_kinematics_frames, BallLimits, Joint, JointKind, Limits, Rig, Trs,
+    forward_kinematics_frames, BallLimits, Joint, JointKind, Limits, Rig,
 };
 use ik_playground::render::{
     AdapterPreference, Axis, Camera, GoalMarker, Highlights, OffscreenRenderer, PickTarget,
@@ -29,22 +29,17 @@ const CHANNEL_TOLERANCE: u8 = 8;
 /// At most this fraction of the pixels may differ.
 const MAX_DIFFERING: f64 = 0.005;
 
-fn t(x: f64, y: f64, z: f64) -> Trs {
-    Trs {
-        translation: DVec3::new(x, y, z),
-        ..Trs::IDENTITY
-    }
-}
+use crate::common::at;
 
 /// A small y-up arm with every joint kind: free root, ball shoulder (swing-limited), pin
 /// elbow (limited), prism slide, fixed tip; and a second branch off the root.
 fn rig() -> Rig {
     Rig::new(vec![
-        Joint::new("root", None, t(0.0, 0.15, 0.0), JointKind::Free),
+        Joint::new("root", None, at(0.0, 0.15, 0.0), JointKind::Free),
         Joint::new(
             "shoulder",
             Some(0),
-            t(0.0, 0.45, 0.0),
+            at(0.0, 0.45, 0.0),
             JointKind::Ball {
                 limits: BallLimits {
                     swing: Some(0.7),
@@ -56,7 +51,7 @@ fn rig() -> Rig {
         Joint::new(
             "elbow",
             Some(1),
-            t(0.0, 0.5, 0.0),
+            at(0.0, 0.5, 0.0),
             JointKind::Revolute {
                 axis: DVec3::Z,
                 limits: Some(Limits::new(-2.2, 0.4).expect("ordered")),
@@ -65,14 +60,14 @@ fn rig() -> Rig {
         Joint::new(
             "slide",
             Some(2),
-            t(0.35, 0.0, 0.0),
+            at(0.35, 0.0, 0.0),
             JointKind::Prismatic {
                 axis: DVec3::X,
                 limits: Some(Limits::new(0.0, 0.15).expect("ordered")),
             },
         ),
-        Joint::new("tip", Some(3), t(0.15, 0.0, 0.0), JointKind::Fixed),
-        Joint::new("side", Some(0), t(-0.3, 0.1, 0.1), JointKind::Fixed),
+        Joint::new("tip", Some(3), at(0.15, 0.0, 0.0), JointKind::Fixed),
+        Joint::new("side", Some(0), at(-0.3, 0.1, 0.1), JointKind::Fixed),
     ])
     .expect("valid rig")
 }
