@@ -482,17 +482,6 @@ mod tests {
     use crate::ik::{self, SolveOptions};
     use crate::kinematics::{BallLimits, Joint, JointKind, Limits, Rig, Trs};
 
-    fn ccd() -> Box<dyn Solver> {
-        Box::new(Ccd::default())
-    }
-
-    fn ccd_plain() -> Box<dyn Solver> {
-        Box::new(Ccd {
-            extrapolate: false,
-            ..Ccd::default()
-        })
-    }
-
     #[test]
     fn every_joint_kind_reaches_in_one_sweep() {
         let one = |kind: JointKind, child: DVec3| {
@@ -543,7 +532,7 @@ mod tests {
             let goal = [Goal::position(1, *target)];
             let p = Problem::new(rig, &goal);
             let mut q = rig.rest_pose();
-            let r = ik::step(ccd().as_mut(), &p, &mut q, 1).expect("valid");
+            let r = ik::step(CCD.solver().as_mut(), &p, &mut q, 1).expect("valid");
             assert!(r.converged, "{:?}: {r:?}", rig.joint(0).kind);
             assert_eq!(r.iterations, 1);
         }
@@ -551,7 +540,7 @@ mod tests {
         let (rig, _) = &cases[1];
         let goal = [Goal::position(1, DVec3::new(1.0, 3.0, 0.0))];
         let mut q = rig.rest_pose();
-        ik::step(ccd().as_mut(), &Problem::new(rig, &goal), &mut q, 3).expect("valid");
+        ik::step(CCD.solver().as_mut(), &Problem::new(rig, &goal), &mut q, 3).expect("valid");
         assert_eq!(q, vec![1.0]);
         // a free joint takes a pose goal
         let rig = &cases[3].0;
@@ -559,7 +548,7 @@ mod tests {
         let goal = [Goal::pose(1, DVec3::new(0.5, 0.2, -0.3), rot)];
         let mut q = rig.rest_pose();
         let r = ik::solve(
-            ccd().as_mut(),
+            CCD.solver().as_mut(),
             &Problem::new(rig, &goal),
             &mut q,
             &SolveOptions::default(),
@@ -573,7 +562,13 @@ mod tests {
         ])
         .expect("valid");
         let goal = [Goal::position(1, DVec3::Y)];
-        let r = ik::step(ccd().as_mut(), &Problem::new(&rig, &goal), &mut [], 4).expect("valid");
+        let r = ik::step(
+            CCD.solver().as_mut(),
+            &Problem::new(&rig, &goal),
+            &mut [],
+            4,
+        )
+        .expect("valid");
         assert!(!r.converged && r.stalled && r.iterations == 0);
     }
 
@@ -595,80 +590,32 @@ mod tests {
         let goal = [Goal::pose(1, target * DVec3::Y, target)];
         let p = Problem::new(&rig, &goal);
         let mut q = vec![0.0; 3];
-        let r = ik::solve(ccd().as_mut(), &p, &mut q, &SolveOptions::default()).expect("valid");
+        let r =
+            ik::solve(CCD.solver().as_mut(), &p, &mut q, &SolveOptions::default()).expect("valid");
         assert!(r.converged, "{r:?}");
         assert!(DVec3::from_slice(&q).length() <= std::f64::consts::PI + 1e-12);
     }
 
     #[test]
-    fn steps_are_monotone_finite_and_within_limits() {
-        steps_are_monotone_finite_within_limits(ccd, 0.0, 0x1cab);
-    }
-
-    #[test]
     fn steps_with_pose_goals_are_monotone_finite_and_within_limits() {
-        steps_are_monotone_finite_within_limits(ccd, 0.4, 0x2cab);
+        steps_are_monotone_finite_within_limits(CCD.make, 0.4, 0x2cab);
     }
 
     #[test]
     fn steps_without_extrapolation_are_monotone_finite_and_within_limits() {
-        steps_are_monotone_finite_within_limits(ccd_plain, 0.3, 0x3cab);
-    }
-
-    #[test]
-    fn unreachable_goals_settle_position() {
-        unreachable_goals_settle(ccd, 0.0, 77);
+        steps_are_monotone_finite_within_limits(CCD.plain, 0.3, 0x3cab);
     }
 
     #[test]
     fn unreachable_goals_settle_pose() {
-        unreachable_goals_settle(ccd, 0.5, 78);
+        unreachable_goals_settle(CCD.make, 0.5, 78);
     }
 
     #[test]
-    fn two_link_arm() {
-        two_link(ccd);
-        two_link(ccd_plain);
-    }
-
-    #[test]
-    fn seven_dof_arm_reaches_positions_and_poses() {
+    fn seven_dof_arm_reaches_poses() {
         let rig = arm7();
         let flange = rig.find("flange").expect("flange");
-        reaches_reachable_goals(ccd, &rig, &[flange], false, 7, 20);
-        reaches_reachable_goals(ccd, &rig, &[flange], true, 8, 10);
-    }
-
-    #[test]
-    fn branching_trees_with_two_to_four_effectors() {
-        let rig = tree();
-        for effectors in [&[4, 8][..], &[4, 8, 12], &[4, 8, 12, 14]] {
-            reaches_reachable_goals(ccd, &rig, effectors, false, 9, 10);
-        }
-        let human = humanoid();
-        let ids: Vec<usize> = ["hand_l", "hand_r", "foot_l", "foot_r"]
-            .iter()
-            .map(|n| human.find(n).expect("joint"))
-            .collect();
-        reaches_reachable_goals(ccd, &human, &ids, false, 10, 10);
-    }
-
-    #[test]
-    fn degenerate_geometry_stays_finite() {
-        degenerate_geometry(ccd);
-    }
-
-    #[test]
-    fn locked_joints_never_move() {
-        let rig = planar(4, 0.5, None);
-        let goal = [Goal::position(4, DVec3::new(0.2, 1.1, 0.0))];
-        let locked = [false, true, false, false, false];
-        let mut p = Problem::new(&rig, &goal);
-        p.locked = &locked;
-        let mut q = vec![0.1, 0.7, -0.2, 0.3];
-        let r = ik::solve(ccd().as_mut(), &p, &mut q, &SolveOptions::default()).expect("valid");
-        assert!(r.converged, "{r:?}");
-        assert_eq!(q[1], 0.7);
+        reaches_reachable_goals(CCD.make, &rig, &[flange], true, 8, 10);
     }
 
     #[test]

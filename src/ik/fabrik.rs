@@ -611,17 +611,6 @@ mod tests {
     use rand::rngs::SmallRng;
     use rand::{Rng, SeedableRng};
 
-    fn fabrik() -> Box<dyn Solver> {
-        Box::new(Fabrik::default())
-    }
-
-    fn fabrik_plain() -> Box<dyn Solver> {
-        Box::new(Fabrik {
-            extrapolate: false,
-            ..Fabrik::default()
-        })
-    }
-
     #[test]
     fn rejects_pose_goals() {
         let rig = planar(3, 0.5, None);
@@ -633,9 +622,14 @@ mod tests {
         let mut q = vec![0.0; 3];
         for err in [
             Fabrik::default().check(&p).expect_err("pose goal"),
-            ik::step(fabrik().as_mut(), &p, &mut q, 4).expect_err("pose goal"),
-            ik::solve(fabrik().as_mut(), &p, &mut q, &SolveOptions::default())
-                .expect_err("pose goal"),
+            ik::step(FABRIK.solver().as_mut(), &p, &mut q, 4).expect_err("pose goal"),
+            ik::solve(
+                FABRIK.solver().as_mut(),
+                &p,
+                &mut q,
+                &SolveOptions::default(),
+            )
+            .expect_err("pose goal"),
             Fabrik::default()
                 .search(&p, &mut q, Search::budget(4))
                 .expect_err("pose goal"),
@@ -748,8 +742,13 @@ mod tests {
             let goal = [Goal::position(1, *target)];
             let p = Problem::new(rig, &goal);
             let mut q = rig.rest_pose();
-            let r =
-                ik::solve(fabrik().as_mut(), &p, &mut q, &SolveOptions::default()).expect("valid");
+            let r = ik::solve(
+                FABRIK.solver().as_mut(),
+                &p,
+                &mut q,
+                &SolveOptions::default(),
+            )
+            .expect("valid");
             assert!(r.converged, "{:?}: {r:?}", rig.joint(0).kind);
             assert!(limits::within_limits(rig, &q, 1e-9));
         }
@@ -757,76 +756,37 @@ mod tests {
         let (rig, _) = &cases[1];
         let goal = [Goal::position(1, DVec3::new(1.0, 3.0, 0.0))];
         let mut q = rig.rest_pose();
-        ik::step(fabrik().as_mut(), &Problem::new(rig, &goal), &mut q, 3).expect("valid");
+        ik::step(
+            FABRIK.solver().as_mut(),
+            &Problem::new(rig, &goal),
+            &mut q,
+            3,
+        )
+        .expect("valid");
         assert_eq!(q, vec![1.0]);
         // the ball's swing cone holds a goal outside it off
         let (rig, _) = &cases[2];
         let goal = [Goal::position(1, -DVec3::Y)];
         let mut q = rig.rest_pose();
-        ik::step(fabrik().as_mut(), &Problem::new(rig, &goal), &mut q, 10).expect("valid");
+        ik::step(
+            FABRIK.solver().as_mut(),
+            &Problem::new(rig, &goal),
+            &mut q,
+            10,
+        )
+        .expect("valid");
         assert!(limits::within_limits(rig, &q, 1e-9));
         assert!(DVec3::from_slice(&q).length() > 1.0);
     }
 
     #[test]
-    fn steps_are_monotone_finite_and_within_limits() {
-        steps_are_monotone_finite_within_limits(fabrik, 0.0, 0x1cab);
-    }
-
-    #[test]
     fn steps_without_extrapolation_are_monotone_finite_and_within_limits() {
-        steps_are_monotone_finite_within_limits(fabrik_plain, 0.0, 0x4cab);
+        steps_are_monotone_finite_within_limits(FABRIK.plain, 0.0, 0x4cab);
     }
 
     #[test]
-    fn unreachable_goals_settle_with_and_without_extrapolation() {
-        unreachable_goals_settle(fabrik, 0.0, 77);
-        unreachable_goals_settle(fabrik_plain, 0.0, 79);
-    }
-
-    #[test]
-    fn two_link_arm() {
-        two_link(fabrik);
-        two_link(fabrik_plain);
-    }
-
-    #[test]
-    fn seven_dof_arm_reaches_positions() {
-        let rig = arm7();
-        let flange = rig.find("flange").expect("flange");
-        reaches_reachable_goals(fabrik, &rig, &[flange], false, 7, 20);
-    }
-
-    #[test]
-    fn branching_trees_with_two_to_four_effectors() {
-        let rig = tree();
-        for effectors in [&[4, 8][..], &[4, 8, 12], &[4, 8, 12, 14]] {
-            reaches_reachable_goals(fabrik, &rig, effectors, false, 9, 10);
-        }
-        let human = humanoid();
-        let ids: Vec<usize> = ["hand_l", "hand_r", "foot_l", "foot_r"]
-            .iter()
-            .map(|n| human.find(n).expect("joint"))
-            .collect();
-        reaches_reachable_goals(fabrik, &human, &ids, false, 10, 10);
-    }
-
-    #[test]
-    fn degenerate_geometry_stays_finite() {
-        degenerate_geometry(fabrik);
-    }
-
-    #[test]
-    fn locked_joints_never_move() {
-        let rig = planar(4, 0.5, None);
-        let goal = [Goal::position(4, DVec3::new(0.2, 1.1, 0.0))];
-        let locked = [false, true, false, false, false];
-        let mut p = Problem::new(&rig, &goal);
-        p.locked = &locked;
-        let mut q = vec![0.1, 0.7, -0.2, 0.3];
-        let r = ik::solve(fabrik().as_mut(), &p, &mut q, &SolveOptions::default()).expect("valid");
-        assert!(r.converged, "{r:?}");
-        assert_eq!(q[1], 0.7);
+    fn unreachable_goals_settle_without_extrapolation() {
+        unreachable_goals_settle(FABRIK.plain, 0.0, 79);
     }
 
     #[test]

@@ -193,3 +193,86 @@ impl Driver {
         res
     }
 }
+
+/// The cases CCD and FABRIK share, each run for both methods ([`SWEEP_METHODS`]); what only
+/// one of them does is tested beside it.
+#[cfg(test)]
+mod tests {
+    use glam::DVec3;
+
+    use crate::ik::test_kit::*;
+    use crate::ik::{self, Goal, Problem, SolveOptions};
+
+    /// Runs `case` for each sweep method, first saying which (a failure's captured output
+    /// names the method it failed on).
+    fn for_each_method(case: impl Fn(&SweepMethod)) {
+        for m in &SWEEP_METHODS {
+            eprintln!("method: {}", m.name);
+            case(m);
+        }
+    }
+
+    #[test]
+    fn steps_are_monotone_finite_and_within_limits() {
+        for_each_method(|m| steps_are_monotone_finite_within_limits(m.make, 0.0, 0x1cab));
+    }
+
+    #[test]
+    fn unreachable_position_goals_settle() {
+        for_each_method(|m| unreachable_goals_settle(m.make, 0.0, 77));
+    }
+
+    #[test]
+    fn two_link_arm() {
+        for_each_method(|m| {
+            two_link(m.make);
+            two_link(m.plain);
+        });
+    }
+
+    #[test]
+    fn seven_dof_arm_reaches_positions() {
+        for_each_method(|m| {
+            let rig = arm7();
+            let flange = rig.find("flange").expect("flange");
+            reaches_reachable_goals(m.make, &rig, &[flange], false, 7, 20);
+        });
+    }
+
+    #[test]
+    fn branching_trees_with_two_to_four_effectors() {
+        for_each_method(|m| {
+            let rig = tree();
+            for effectors in [&[4, 8][..], &[4, 8, 12], &[4, 8, 12, 14]] {
+                reaches_reachable_goals(m.make, &rig, effectors, false, 9, 10);
+            }
+            let human = humanoid();
+            let ids: Vec<usize> = ["hand_l", "hand_r", "foot_l", "foot_r"]
+                .iter()
+                .map(|n| human.find(n).expect("joint"))
+                .collect();
+            reaches_reachable_goals(m.make, &human, &ids, false, 10, 10);
+        });
+    }
+
+    #[test]
+    fn degenerate_geometry_stays_finite() {
+        for_each_method(|m| degenerate_geometry(m.make));
+    }
+
+    #[test]
+    fn locked_joints_never_move() {
+        for_each_method(|m| {
+            let rig = planar(4, 0.5, None);
+            let goal = [Goal::position(4, DVec3::new(0.2, 1.1, 0.0))];
+            let locked = [false, true, false, false, false];
+            let mut p = Problem::new(&rig, &goal);
+            p.locked = &locked;
+            let mut q = vec![0.1, 0.7, -0.2, 0.3];
+            let r = ik::solve(m.solver().as_mut(), &p, &mut q, &SolveOptions::default())
+                .expect("valid");
+            assert!(r.converged, "{r:?}");
+            assert_eq!(q[1], 0.7);
+        });
+    }
+}

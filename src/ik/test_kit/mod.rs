@@ -10,7 +10,9 @@ use crate::ik::{self, limits, Goal, Problem, Solver};
 use crate::kinematics::{forward_kinematics, BallLimits, Joint, JointKind, Limits, Rig, Trs};
 
 mod rigs;
+mod sweeps;
 pub use rigs::*;
+pub use sweeps::*;
 
 pub fn unit(rng: &mut SmallRng) -> DVec3 {
     loop {
