@@ -7,6 +7,11 @@ mod common;
 mod contract;
 mod files;
 mod posing;
+mod posing_families;
+#[cfg(feature = "gui")]
+mod posing_screenshots;
+mod posing_shared;
+mod posing_solve;
 mod roles;
 mod rotation;
 mod unchanged;
