@@ -12,39 +12,7 @@ use ik_playground::kinematics::{forward_kinematics, Joint, JointKind, Limits, Ri
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
 
-/// A planar chain of pins about Z with the given link lengths and per-joint limits.
-fn planar(links: &[f64], limits: &[Option<Limits>]) -> Rig {
-    let mut joints = vec![];
-    for (i, lim) in limits.iter().enumerate() {
-        joints.push(Joint::new(
-            format!("j{i}"),
-            i.checked_sub(1),
-            Trs {
-                translation: if i == 0 {
-                    DVec3::ZERO
-                } else {
-                    DVec3::X * links[i - 1]
-                },
-                ..Trs::IDENTITY
-            },
-            JointKind::Revolute {
-                axis: DVec3::Z,
-                limits: *lim,
-            },
-        ));
-    }
-    let n = limits.len();
-    joints.push(Joint::new(
-        "tip",
-        Some(n - 1),
-        Trs {
-            translation: DVec3::X * links[n - 1],
-            ..Trs::IDENTITY
-        },
-        JointKind::Fixed,
-    ));
-    Rig::new(joints).expect("a valid chain")
-}
+use crate::common::planar;
 
 fn tip(rig: &Rig, q: &[f64]) -> DVec3 {
     let mut w = Vec::new();
@@ -332,12 +300,7 @@ fn solve_snake10_case(
     solver: &mut dyn Solver,
 ) -> Option<ik_playground::ik::SolveReport> {
     use ik_playground::io::bench::{self, DofMap, Targets};
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/bench/suite/snake10.targets.json");
-    if !path.is_file() {
-        eprintln!("skipped: {} not found", path.display());
-        return None;
-    }
+    let path = crate::common::shared_or_skip("bench/suite/snake10.targets.json")?;
     let targets = Targets::read(&path).expect("the suite's targets");
     let chain = targets.chain_path(&path, &[]).expect("the suite's chain");
     let rig = ik_playground::io::load_rig(&chain)

@@ -2,8 +2,6 @@
 //! animated ball joint's local rotation in the sampled pose is the keyframe's rotation, read
 //! straight from the file; between keyframes the pose moves continuously.
 
-use std::path::Path;
-
 use glam::{DAffine3, DQuat};
 use gltf::animation::util::ReadOutputs;
 use ik_playground::io::gltf::animation::{clips, pose_at};
@@ -12,11 +10,9 @@ use ik_playground::kinematics::{forward_kinematics, JointKind};
 
 #[test]
 fn keyframe_rotations_come_back_as_joint_values() {
-    let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/gltf"));
-    if !root.is_dir() {
-        eprintln!("skipped: ../shared/gltf is not there");
+    let Some(root) = crate::common::shared_or_skip("gltf") else {
         return;
-    }
+    };
     let mut checked = 0;
     for name in [
         "CesiumMan/CesiumMan.glb",
