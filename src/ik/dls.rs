@@ -149,10 +149,10 @@ impl Solver for DampedLeastSquares {
                 if st.null_space_gain > 0.0 {
                     add_null_space_motion(ws, &st, lambda2, &mut z, &mut step);
                 }
-                let biggest = ws.dq.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                let biggest = ws.sys.dq.iter().fold(0.0f64, |a, v| a.max(v.abs()));
                 if biggest > st.max_step {
                     let s = st.max_step / biggest;
-                    ws.dq.iter_mut().for_each(|v| *v *= s);
+                    ws.sys.dq.iter_mut().for_each(|v| *v *= s);
                 }
                 true
             },
@@ -168,7 +168,7 @@ fn damping_squared(ws: &JacobianWorkspace, st: &DlsSettings) -> f64 {
         Damping::Fixed(l) => l * l,
         Damping::Adaptive { max, threshold } => {
             // σ_min² is the smallest eigenvalue of the (undamped) Gram matrix
-            let eig = SymmetricEigen::new(ws.gram.clone());
+            let eig = SymmetricEigen::new(ws.sys.gram.clone());
             let smin = eig
                 .eigenvalues
                 .iter()
@@ -181,13 +181,13 @@ fn damping_squared(ws: &JacobianWorkspace, st: &DlsSettings) -> f64 {
                 // fading with the residual once it is below ε (Sugihara's
                 // error-dependent damping): Gauss–Newton, quadratic, close to a
                 // solution even at a singularity; as damped as ever far from one
-                let e2: f64 = ws.e.iter().map(|v| v * v).sum();
+                let e2: f64 = ws.sys.e.iter().map(|v| v * v).sum();
                 let fade = (e2 / (threshold * threshold)).min(1.0);
                 max * max * (1.0 - (smin / threshold).powi(2)) * fade
             }
         }
     };
-    let floor = RANK_LOSS_FLOOR * (1.0 + ws.gram.trace() / ws.gram.nrows().max(1) as f64);
+    let floor = RANK_LOSS_FLOOR * (1.0 + ws.sys.gram.trace() / ws.sys.gram.nrows().max(1) as f64);
     lambda2.max(floor)
 }
 
@@ -200,21 +200,21 @@ fn add_null_space_motion(
     z: &mut Vec<f64>,
     step: &mut Vec<f64>,
 ) {
-    z.resize(ws.dq.len(), 0.0);
+    z.resize(ws.sys.dq.len(), 0.0);
     ws.secondary_gradient(true, z);
     z.iter_mut().for_each(|v| *v *= -st.null_space_gain);
     step.clear();
-    step.extend_from_slice(&ws.dq);
+    step.extend_from_slice(&ws.sys.dq);
     ws.j_times(z);
-    let jz = ws.jdq.clone();
-    let saved = std::mem::replace(&mut ws.e, jz);
+    let jz = ws.sys.jdq.clone();
+    let saved = std::mem::replace(&mut ws.sys.e, jz);
     let ok = ws.damped_step(lambda2, f64::INFINITY);
-    ws.e = saved;
+    ws.sys.e = saved;
     if ok {
-        for ((d, zz), s) in ws.dq.iter_mut().zip(z.iter()).zip(step.iter()) {
+        for ((d, zz), s) in ws.sys.dq.iter_mut().zip(z.iter()).zip(step.iter()) {
             *d = s + (zz - *d);
         }
     } else {
-        ws.dq.copy_from_slice(step);
+        ws.sys.dq.copy_from_slice(step);
     }
 }

@@ -147,7 +147,7 @@ impl Memory {
         self.live = false;
     }
 
-    /// The direction of `rule` into `ws.dq` (see [`JtStepRule`]); `false` when there is none
+    /// The direction of `rule` into `ws.sys.dq` (see [`JtStepRule`]); `false` when there is none
     /// (a zero gradient, or one the linear model says cannot lower the cost).
     fn direction(&mut self, ws: &mut JacobianWorkspace, rule: JtStepRule) -> bool {
         let Memory {
@@ -162,19 +162,19 @@ impl Memory {
         } = self;
         ws.gradient_into_dq();
         scratch.clear();
-        scratch.extend_from_slice(&ws.dq);
+        scratch.extend_from_slice(&ws.sys.dq);
         ws.j_times(scratch);
-        let jg2: f64 = ws.jdq.iter().map(|v| v * v).sum();
-        let ejg: f64 = ws.e.iter().zip(&ws.jdq).map(|(a, b)| a * b).sum();
+        let jg2: f64 = ws.sys.jdq.iter().map(|v| v * v).sum();
+        let ejg: f64 = ws.sys.e.iter().zip(&ws.sys.jdq).map(|(a, b)| a * b).sum();
         if jg2 <= 0.0 || ejg <= 0.0 {
             return false;
         }
         let model_alpha = ejg / jg2;
         let mut alpha = model_alpha;
-        let new_iterate = ws.q_trial != *iter_q;
+        let new_iterate = ws.fk.q_trial != *iter_q;
         if new_iterate {
             iter_q.clear();
-            iter_q.extend_from_slice(&ws.q_trial);
+            iter_q.extend_from_slice(&ws.fk.q_trial);
             *k += 1;
             *cauchy_prev = *cauchy_cur;
         }
@@ -196,10 +196,16 @@ impl Memory {
             // steepest descent then)
             std::mem::swap(prev_d, cur_d);
             cur_d.clear();
-            cur_d.extend_from_slice(&ws.dq);
-            if let Some(beta) = hestenes_stiefel(&ws.applied, prev_d, &ws.dq) {
+            cur_d.extend_from_slice(&ws.sys.dq);
+            if let Some(beta) = hestenes_stiefel(&ws.sys.applied, prev_d, &ws.sys.dq) {
                 scratch.clear();
-                scratch.extend(ws.dq.iter().zip(&ws.applied).map(|(g, s)| g + beta * s));
+                scratch.extend(
+                    ws.sys
+                        .dq
+                        .iter()
+                        .zip(&ws.sys.applied)
+                        .map(|(g, s)| g + beta * s),
+                );
                 if conjugate_into_dq(ws, scratch, model_alpha) {
                     return true;
                 }
@@ -210,17 +216,17 @@ impl Memory {
                 // a new iterate: its gradient becomes the memory of the next
                 std::mem::swap(prev_d, cur_d);
                 cur_d.clear();
-                cur_d.extend_from_slice(&ws.dq);
+                cur_d.extend_from_slice(&ws.sys.dq);
             }
-            if let Some(a) = barzilai_borwein(&ws.applied, prev_d, &ws.dq) {
+            if let Some(a) = barzilai_borwein(&ws.sys.applied, prev_d, &ws.sys.dq) {
                 // the model's step stays as the fallback when this one is refused
                 let mut dq = ws.fallback_buffer();
-                dq.extend(ws.dq.iter().map(|v| v * model_alpha));
+                dq.extend(ws.sys.dq.iter().map(|v| v * model_alpha));
                 ws.fallback.push(Fallback { below: None, dq });
                 alpha = a;
             }
         }
-        ws.dq.iter_mut().for_each(|v| *v *= alpha);
+        ws.sys.dq.iter_mut().for_each(|v| *v *= alpha);
         true
     }
 }
@@ -258,28 +264,32 @@ fn hestenes_stiefel(s: &[f64], d_old: &[f64], d_new: &[f64]) -> Option<f64> {
     (sy > 0.0 && beta > 0.0 && beta.is_finite()).then_some(beta)
 }
 
-/// Sets `ws.dq` to the conjugate direction `d` scaled by the linear model's minimiser along
-/// it, with the steepest-descent step (`Jᵀe`, in `ws.dq`, times `model_alpha`) as the fallback;
-/// `false` (and `ws.dq` untouched) if `d` is not downhill.
+/// Sets `ws.sys.dq` to the conjugate direction `d` scaled by the linear model's minimiser along
+/// it, with the steepest-descent step (`Jᵀe`, in `ws.sys.dq`, times `model_alpha`) as the fallback;
+/// `false` (and `ws.sys.dq` untouched) if `d` is not downhill.
 fn conjugate_into_dq(ws: &mut JacobianWorkspace, d: &[f64], model_alpha: f64) -> bool {
-    let gd: f64 = d.iter().zip(&ws.dq).map(|(a, b)| a * b).sum();
+    let gd: f64 = d.iter().zip(&ws.sys.dq).map(|(a, b)| a * b).sum();
     if gd <= 0.0 || !gd.is_finite() {
         return false;
     }
     ws.j_times(d);
-    let jd2: f64 = ws.jdq.iter().map(|v| v * v).sum();
-    let ejd: f64 = ws.e.iter().zip(&ws.jdq).map(|(a, b)| a * b).sum();
+    let jd2: f64 = ws.sys.jdq.iter().map(|v| v * v).sum();
+    let ejd: f64 = ws.sys.e.iter().zip(&ws.sys.jdq).map(|(a, b)| a * b).sum();
     let alpha = ejd / jd2;
     if jd2 <= 0.0 || ejd <= 0.0 || !alpha.is_finite() {
         return false;
     }
     let mut steepest = ws.fallback_buffer();
-    steepest.extend(ws.dq.iter().map(|v| v * model_alpha));
+    steepest.extend(ws.sys.dq.iter().map(|v| v * model_alpha));
     ws.fallback.push(Fallback {
         below: None,
         dq: steepest,
     });
-    ws.dq.iter_mut().zip(d).for_each(|(v, d)| *v = alpha * d);
+    ws.sys
+        .dq
+        .iter_mut()
+        .zip(d)
+        .for_each(|(v, d)| *v = alpha * d);
     true
 }
 

@@ -256,8 +256,8 @@ impl Marquardt {
         if self.need_jacobian {
             ws.linearize(problem, q, &self.opts);
             if self.lambda <= 0.0 {
-                let k = ws.gram.nrows();
-                let dmax = (0..k).map(|i| ws.gram[(i, i)]).fold(0.0, f64::max);
+                let k = ws.sys.gram.nrows();
+                let dmax = (0..k).map(|i| ws.sys.gram[(i, i)]).fold(0.0, f64::max);
                 self.lambda = (st.initial_damping * dmax).max(st.min_damping);
             }
             self.need_jacobian = false;

@@ -121,7 +121,7 @@ impl Solver for PseudoInverse {
                         met_below: level_floor(&problem.tolerance),
                     });
                 }
-                let Some(svd) = super::svd::svd(&ws.j) else {
+                let Some(svd) = super::svd::svd(&ws.sys.j) else {
                     return false;
                 };
                 let smax = svd.singular_values.iter().fold(0.0f64, |a, &v| a.max(v));
@@ -130,9 +130,9 @@ impl Solver for PseudoInverse {
                 }
                 let (u, vt) = (&svd.u, &svd.v_t);
                 let eps = st.cutoff * smax;
-                let e = DVector::from_column_slice(&ws.e);
-                let n = ws.dq.len();
-                ws.dq.iter_mut().for_each(|v| *v = 0.0);
+                let e = DVector::from_column_slice(&ws.sys.e);
+                let n = ws.sys.dq.len();
+                ws.sys.dq.iter_mut().for_each(|v| *v = 0.0);
                 z.resize(n, 0.0);
                 if st.null_space_gain > 0.0 {
                     ws.secondary_gradient(true, &mut z);
@@ -148,11 +148,11 @@ impl Solver for PseudoInverse {
                     let coef = u.column(i).dot(&e) / s;
                     let vrow = vt.row(i);
                     let vz: f64 = vrow.iter().zip(&z).map(|(a, b)| a * b).sum();
-                    for (d, &vv) in ws.dq.iter_mut().zip(vrow.iter()) {
+                    for (d, &vv) in ws.sys.dq.iter_mut().zip(vrow.iter()) {
                         *d += vv * (coef - vz);
                     }
                 }
-                for (d, zz) in ws.dq.iter_mut().zip(&z) {
+                for (d, zz) in ws.sys.dq.iter_mut().zip(&z) {
                     *d += zz;
                 }
                 true

@@ -132,18 +132,18 @@ impl Solver for SelectivelyDampedLeastSquares {
             },
             orientation_weight,
             |ws| {
-                let (m, n) = (ws.j.nrows(), ws.j.ncols());
+                let (m, n) = (ws.sys.j.nrows(), ws.sys.j.ncols());
                 // ρ_j = Σ_ℓ ‖J_ℓj‖ over the 3-row blocks
                 rho.clear();
                 for c in 0..n {
-                    let col = ws.j.column(c);
+                    let col = ws.sys.j.column(c);
                     let mut r = 0.0;
                     for b in (0..m).step_by(3) {
                         r += (col[b].powi(2) + col[b + 1].powi(2) + col[b + 2].powi(2)).sqrt();
                     }
                     rho.push(r);
                 }
-                let Some(svd) = super::svd::svd(&ws.j) else {
+                let Some(svd) = super::svd::svd(&ws.sys.j) else {
                     return false;
                 };
                 let (u, vt) = (&svd.u, &svd.v_t);
@@ -151,13 +151,13 @@ impl Solver for SelectivelyDampedLeastSquares {
                 if smax.is_nan() || smax <= 0.0 {
                     return false;
                 }
-                let e = DVector::from_column_slice(&ws.e);
+                let e = DVector::from_column_slice(&ws.sys.e);
                 // Once one γ_max turn along J's strongest direction would cover the whole
                 // residual, the linear model is trusted as it is: the per-component clamps,
                 // there to keep far-off steps inside it, would only slow the last iterations
                 // (linear at a near-singular pose, quadratic without them).
                 let near = e.norm() < st.gamma_max * smax;
-                ws.dq.iter_mut().for_each(|v| *v = 0.0);
+                ws.sys.dq.iter_mut().for_each(|v| *v = 0.0);
                 phi.resize(n, 0.0);
                 for (i, &s) in svd.singular_values.iter().enumerate() {
                     if s <= SINGULAR_CUTOFF * smax {
@@ -181,11 +181,11 @@ impl Solver for SelectivelyDampedLeastSquares {
                         *p = alpha / s * vv;
                     }
                     clamp_max_abs(&mut phi, gamma);
-                    for (d, p) in ws.dq.iter_mut().zip(&phi) {
+                    for (d, p) in ws.sys.dq.iter_mut().zip(&phi) {
                         *d += p;
                     }
                 }
-                clamp_max_abs(&mut ws.dq, st.gamma_max);
+                clamp_max_abs(&mut ws.sys.dq, st.gamma_max);
                 true
             },
         )

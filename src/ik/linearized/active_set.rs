@@ -48,29 +48,37 @@ impl JacobianWorkspace {
     /// priority levels, "pushed" means by the first level not yet met: a lower level must not
     /// freeze a joint that a higher one needs to move off its bound.
     pub(super) fn freeze_active_set(&mut self, problem: &Problem, q: &[f64]) {
-        let masked: Option<Vec<f64>> = (self.level_rows.len() > 1).then(|| {
+        let masked: Option<Vec<f64>> = (self.layout.level_rows.len() > 1).then(|| {
             let floor = level_floor(&problem.tolerance);
             let driving = self
+                .layout
                 .level_rows
                 .iter()
-                .find(|rows| level_cost(&self.e, rows) >= floor)
-                .or(self.level_rows.last());
-            let mut ge = vec![0.0; self.e.len()];
+                .find(|rows| level_cost(&self.sys.e, rows) >= floor)
+                .or(self.layout.level_rows.last());
+            let mut ge = vec![0.0; self.sys.e.len()];
             for &r in driving.into_iter().flatten() {
-                ge[r] = self.e[r];
+                ge[r] = self.sys.e[r];
             }
             ge
         });
-        let ge: &[f64] = masked.as_deref().unwrap_or(&self.e);
-        for (c, dof, l) in bounded_scalars(&self.cols) {
-            let g: f64 = self.j.column(c).iter().zip(ge).map(|(a, b)| a * b).sum();
+        let ge: &[f64] = masked.as_deref().unwrap_or(&self.sys.e);
+        for (c, dof, l) in bounded_scalars(&self.layout.cols) {
+            let g: f64 = self
+                .sys
+                .j
+                .column(c)
+                .iter()
+                .zip(ge)
+                .map(|(a, b)| a * b)
+                .sum();
             if pushed_out(q[dof], g, l) {
-                self.j.column_mut(c).fill(0.0);
+                self.sys.j.column_mut(c).fill(0.0);
             }
         }
-        let m = self.plan.rows();
-        for g in &self.groups {
-            freeze_ball(&mut self.j, m, g, q, ge);
+        let m = self.layout.plan.rows();
+        for g in &self.layout.groups {
+            freeze_ball(&mut self.sys.j, m, g, q, ge);
         }
     }
 
@@ -78,8 +86,8 @@ impl JacobianWorkspace {
     /// "heavier" by 1 + |∂H/∂q| of the limit-proximity H = Σ (hi−lo)² / (4 (hi−q)(q−lo)), so
     /// redundant joints do the work and no joint runs into a bound it need not touch.
     pub(super) fn weigh_limits(&mut self, q: &[f64]) {
-        for (c, col) in self.cols.iter().enumerate() {
-            self.scale[c] = 1.0;
+        for (c, col) in self.layout.cols.iter().enumerate() {
+            self.sys.scale[c] = 1.0;
             let Col::Scalar {
                 dof,
                 limits: Some(l),
@@ -98,17 +106,18 @@ impl JacobianWorkspace {
             }
             let dh = range * range * (2.0 * q[dof] - l.hi - l.lo) / (4.0 * a * a * b * b);
             let g: f64 = self
+                .sys
                 .j
                 .column(c)
                 .iter()
-                .zip(&self.e)
+                .zip(&self.sys.e)
                 .map(|(x, y)| x * y)
                 .sum();
             // moving towards the bound that dh points at
             if dh * g > 0.0 {
                 let s = 1.0 / (1.0 + dh.abs()).sqrt();
-                self.scale[c] = s;
-                self.j.column_mut(c).iter_mut().for_each(|v| *v *= s);
+                self.sys.scale[c] = s;
+                self.sys.j.column_mut(c).iter_mut().for_each(|v| *v *= s);
             }
         }
     }
@@ -117,11 +126,11 @@ impl JacobianWorkspace {
     /// outwards (and whose column is not zero already); `true` if there was one.
     pub(crate) fn freeze_pushed_out(&mut self, q: &[f64]) -> bool {
         let mut any = false;
-        for (c, dof, l) in bounded_scalars(&self.cols) {
-            let d = self.dq[c];
+        for (c, dof, l) in bounded_scalars(&self.layout.cols) {
+            let d = self.sys.dq[c];
             let out = pushed_out(q[dof], d, l);
-            if out && self.j.column(c).iter().any(|v| *v != 0.0) {
-                self.j.column_mut(c).fill(0.0);
+            if out && self.sys.j.column(c).iter().any(|v| *v != 0.0) {
+                self.sys.j.column_mut(c).fill(0.0);
                 any = true;
             }
         }
@@ -131,10 +140,10 @@ impl JacobianWorkspace {
     /// `q_trial` = `q` moved by `t · dq` (ball joints through the tangent space) and projected
     /// onto the limits; `applied` receives the step the projection let through, in columns.
     pub(crate) fn retract(&mut self, q: &[f64], t: f64) {
-        self.q_trial.copy_from_slice(q);
-        for (c, col) in self.cols.iter().enumerate() {
-            let d = t * self.dq[c];
-            self.applied[c] = d;
+        self.fk.q_trial.copy_from_slice(q);
+        for (c, col) in self.layout.cols.iter().enumerate() {
+            let d = t * self.sys.dq[c];
+            self.sys.applied[c] = d;
             match *col {
                 Col::Scalar {
                     dof,
@@ -147,20 +156,24 @@ impl JacobianWorkspace {
                         Some(l) => l.clamp(want),
                         None => want,
                     };
-                    self.q_trial[dof] = got;
+                    self.fk.q_trial[dof] = got;
                     // A wrap by 2π is the same rotation: the model sees the full step.
                     let wrapped =
                         revolute && limits.is_some_and(|l| (got - want).abs() > l.hi - l.lo);
                     if got != want && !wrapped {
-                        self.applied[c] = got - q[dof];
+                        self.sys.applied[c] = got - q[dof];
                     }
                 }
-                Col::Translation { dof } => self.q_trial[dof] = q[dof] + d,
+                Col::Translation { dof } => self.fk.q_trial[dof] = q[dof] + d,
                 Col::Rotation => {}
             }
         }
-        for g in &self.groups {
-            let delta = DVec3::new(self.dq[g.col], self.dq[g.col + 1], self.dq[g.col + 2]) * t;
+        for g in &self.layout.groups {
+            let delta = DVec3::new(
+                self.sys.dq[g.col],
+                self.sys.dq[g.col + 1],
+                self.sys.dq[g.col + 2],
+            ) * t;
             let v = DVec3::new(q[g.dof], q[g.dof + 1], q[g.dof + 2]);
             let mut w = so3::log(so3::exp(delta) * so3::exp(v));
             if let Some(l) = &g.limits {
@@ -168,11 +181,11 @@ impl JacobianWorkspace {
                 if limited != w {
                     // the model sees the rotation the projection let through
                     let through = so3::log(so3::exp(limited) * so3::exp(v).inverse());
-                    self.applied[g.col..g.col + 3].copy_from_slice(&through.to_array());
+                    self.sys.applied[g.col..g.col + 3].copy_from_slice(&through.to_array());
                     w = limited;
                 }
             }
-            self.q_trial[g.dof..g.dof + 3].copy_from_slice(&w.to_array());
+            self.fk.q_trial[g.dof..g.dof + 3].copy_from_slice(&w.to_array());
         }
     }
 }

@@ -65,21 +65,21 @@ impl JacobianWorkspace {
     /// Jacobian at `q` (whose transforms are in `world`), weighted, with orientation rows mapped
     /// through `J_r⁻¹(φ)`, blocked entries frozen, optionally column-scaled; then the Gram matrix.
     pub(crate) fn linearize(&mut self, problem: &Problem, q: &[f64], opts: &LinearizeOptions) {
-        self.scale.iter_mut().for_each(|s| *s = 1.0);
-        self.plan.fill(
+        self.sys.scale.iter_mut().for_each(|s| *s = 1.0);
+        self.layout.plan.fill(
             problem.rig,
             q,
-            &self.world,
-            &self.frames,
+            &self.fk.world,
+            &self.fk.frames,
             JacobianSpace::Tangent,
-            &mut self.j,
+            &mut self.sys.j,
         );
         self.weigh_rows(problem, opts.orientation_weight);
         // A goal with a root sees only the joints from its root down.
-        for (r0, rows, cols) in &self.masked {
+        for (r0, rows, cols) in &self.layout.masked {
             for &c in cols {
                 for r in *r0..r0 + rows {
-                    self.j[(r, c)] = 0.0;
+                    self.sys.j[(r, c)] = 0.0;
                 }
             }
         }
@@ -98,14 +98,14 @@ impl JacobianWorkspace {
     /// The goals' rows of `j` weighted as their residual rows are: `√w` for positions,
     /// `√w · ow · J_r⁻¹(φ)` for orientations.
     fn weigh_rows(&mut self, problem: &Problem, orientation_weight: f64) {
-        let (m, n) = (self.plan.rows(), self.plan.cols());
+        let (m, n) = (self.layout.plan.rows(), self.layout.plan.cols());
         for (k, g) in problem.goals.iter().enumerate() {
-            let r0 = self.plan.row_offset(k);
+            let r0 = self.layout.plan.row_offset(k);
             let sw = g.weight.sqrt();
             let rot: Option<DMat3> = g
                 .orientation
-                .map(|_| so3::right_jacobian_inv(self.phi[k]) * (sw * orientation_weight));
-            let data = self.j.as_mut_slice();
+                .map(|_| so3::right_jacobian_inv(self.sys.phi[k]) * (sw * orientation_weight));
+            let data = self.sys.j.as_mut_slice();
             for c in 0..n {
                 let base = c * m + r0;
                 if sw != 1.0 {
@@ -125,24 +125,24 @@ impl JacobianWorkspace {
 
     /// Marquardt scaling: unit columns, so λ damps every entry alike.
     fn scale_columns(&mut self) {
-        let n = self.plan.cols();
+        let n = self.layout.plan.cols();
         let biggest = (0..n)
-            .map(|c| self.j.column(c).norm())
+            .map(|c| self.sys.j.column(c).norm())
             .fold(0.0f64, f64::max);
         let floor = COLUMN_FLOOR * biggest.max(1e-300);
         for c in 0..n {
-            let s = 1.0 / self.j.column(c).norm().max(floor);
-            self.scale[c] *= s;
-            self.j.column_mut(c).iter_mut().for_each(|v| *v *= s);
+            let s = 1.0 / self.sys.j.column(c).norm().max(floor);
+            self.sys.scale[c] *= s;
+            self.sys.j.column_mut(c).iter_mut().for_each(|v| *v *= s);
         }
     }
 
     /// The Gram matrix of `j` without damping: J Jᵀ (m × m) when there are more columns than
     /// rows, else Jᵀ J (n × n).
     pub(crate) fn update_gram(&mut self) {
-        let (m, n) = (self.plan.rows(), self.plan.cols());
-        let data = self.j.as_slice();
-        let gd = self.gram.as_mut_slice();
+        let (m, n) = (self.layout.plan.rows(), self.layout.plan.cols());
+        let data = self.sys.j.as_slice();
+        let gd = self.sys.gram.as_mut_slice();
         if n > m {
             gd.fill(0.0);
             for col in data.chunks_exact(m) {
@@ -176,48 +176,48 @@ impl JacobianWorkspace {
     /// The damped step `dq` for damping `lambda` (in unscaled entries, clamped to `max_step`).
     /// `false` if the system could not be solved (non-finite input).
     pub(crate) fn damped_step(&mut self, lambda: f64, max_step: f64) -> bool {
-        let (m, n) = (self.plan.rows(), self.plan.cols());
-        let k = self.gram.nrows();
-        self.a.copy_from(&self.gram);
+        let (m, n) = (self.layout.plan.rows(), self.layout.plan.cols());
+        let k = self.sys.gram.nrows();
+        self.sys.a.copy_from(&self.sys.gram);
         for i in 0..k {
-            self.a[(i, i)] += lambda;
+            self.sys.a[(i, i)] += lambda;
         }
-        let data = self.j.as_slice();
+        let data = self.sys.j.as_slice();
         if n > m {
-            self.b.as_mut_slice().copy_from_slice(&self.e);
+            self.sys.b.as_mut_slice().copy_from_slice(&self.sys.e);
         } else {
             for (c, col) in data.chunks_exact(m).enumerate() {
-                self.b[c] = col.iter().zip(&self.e).map(|(a, b)| a * b).sum();
+                self.sys.b[c] = col.iter().zip(&self.sys.e).map(|(a, b)| a * b).sum();
             }
         }
-        let a = std::mem::replace(&mut self.a, DMatrix::zeros(0, 0));
+        let a = std::mem::replace(&mut self.sys.a, DMatrix::zeros(0, 0));
         let Some(chol) = Cholesky::new(a) else {
-            self.a = DMatrix::zeros(k, k);
+            self.sys.a = DMatrix::zeros(k, k);
             return false;
         };
-        chol.solve_mut(&mut self.b);
-        self.a = chol.unpack_dirty();
+        chol.solve_mut(&mut self.sys.b);
+        self.sys.a = chol.unpack_dirty();
         if n > m {
             for (c, col) in data.chunks_exact(m).enumerate() {
-                self.dq[c] = col
+                self.sys.dq[c] = col
                     .iter()
-                    .zip(self.b.iter())
+                    .zip(self.sys.b.iter())
                     .map(|(a, b)| a * b)
                     .sum::<f64>()
-                    * self.scale[c];
+                    * self.sys.scale[c];
             }
         } else {
             for c in 0..n {
-                self.dq[c] = self.b[c] * self.scale[c];
+                self.sys.dq[c] = self.sys.b[c] * self.sys.scale[c];
             }
         }
-        let biggest = self.dq.iter().fold(0.0f64, |acc, v| acc.max(v.abs()));
+        let biggest = self.sys.dq.iter().fold(0.0f64, |acc, v| acc.max(v.abs()));
         if !biggest.is_finite() {
             return false;
         }
         if biggest > max_step {
             let s = max_step / biggest;
-            self.dq.iter_mut().for_each(|v| *v *= s);
+            self.sys.dq.iter_mut().for_each(|v| *v *= s);
         }
         true
     }
@@ -226,64 +226,70 @@ impl JacobianWorkspace {
     pub(crate) fn evaluate_trial(&mut self, problem: &Problem, ow: f64) -> Residual {
         forward_subset(
             problem.rig,
-            &self.q_trial,
-            self.plan.fk_joints(),
-            &mut self.world_trial,
-            &mut self.frames_trial,
+            &self.fk.q_trial,
+            self.layout.plan.fk_joints(),
+            &mut self.fk.world_trial,
+            &mut self.fk.frames_trial,
         );
         weighted_residual(
             problem,
-            &self.plan,
-            &self.world_trial,
+            &self.layout.plan,
+            &self.fk.world_trial,
             ow,
-            &mut self.e_trial,
-            &mut self.phi_trial,
+            &mut self.sys.e_trial,
+            &mut self.sys.phi_trial,
         )
     }
 
     /// Slope `e · J Δ` and curvature `½ |J Δ|²` of the linear model along the applied step Δ:
     /// the model predicts a cost reduction of `slope − curvature`.
     pub(crate) fn model_along_step(&mut self) -> (f64, f64) {
-        let m = self.plan.rows();
-        self.jdq.iter_mut().for_each(|v| *v = 0.0);
-        for (c, col) in self.j.as_slice().chunks_exact(m).enumerate() {
-            let d = self.applied[c] / self.scale[c];
+        let m = self.layout.plan.rows();
+        self.sys.jdq.iter_mut().for_each(|v| *v = 0.0);
+        for (c, col) in self.sys.j.as_slice().chunks_exact(m).enumerate() {
+            let d = self.sys.applied[c] / self.sys.scale[c];
             if d != 0.0 {
-                for (o, v) in self.jdq.iter_mut().zip(col) {
+                for (o, v) in self.sys.jdq.iter_mut().zip(col) {
                     *o += v * d;
                 }
             }
         }
-        let slope: f64 = self.e.iter().zip(&self.jdq).map(|(e, j)| e * j).sum();
-        let curv: f64 = 0.5 * self.jdq.iter().map(|j| j * j).sum::<f64>();
+        let slope: f64 = self
+            .sys
+            .e
+            .iter()
+            .zip(&self.sys.jdq)
+            .map(|(e, j)| e * j)
+            .sum();
+        let curv: f64 = 0.5 * self.sys.jdq.iter().map(|j| j * j).sum::<f64>();
         (slope, curv)
     }
 
     /// Makes the trial pose current.
     pub(crate) fn accept(&mut self, q: &mut [f64]) {
-        q.copy_from_slice(&self.q_trial);
-        std::mem::swap(&mut self.world, &mut self.world_trial);
-        std::mem::swap(&mut self.frames, &mut self.frames_trial);
-        std::mem::swap(&mut self.e, &mut self.e_trial);
-        std::mem::swap(&mut self.phi, &mut self.phi_trial);
+        q.copy_from_slice(&self.fk.q_trial);
+        std::mem::swap(&mut self.fk.world, &mut self.fk.world_trial);
+        std::mem::swap(&mut self.fk.frames, &mut self.fk.frames_trial);
+        std::mem::swap(&mut self.sys.e, &mut self.sys.e_trial);
+        std::mem::swap(&mut self.sys.phi, &mut self.sys.phi_trial);
     }
 
     /// The steepest-descent direction `Jᵀe` (of the conditioned Jacobian) into `dq`.
     pub(crate) fn gradient_into_dq(&mut self) {
-        let m = self.plan.rows();
-        for (c, col) in self.j.as_slice().chunks_exact(m).enumerate() {
-            self.dq[c] = col.iter().zip(&self.e).map(|(a, b)| a * b).sum();
+        let m = self.layout.plan.rows();
+        for (c, col) in self.sys.j.as_slice().chunks_exact(m).enumerate() {
+            self.sys.dq[c] = col.iter().zip(&self.sys.e).map(|(a, b)| a * b).sum();
         }
     }
 
     /// `J v` (m entries) for a column-space vector `v` (n entries) into `jdq`.
     pub(crate) fn j_times(&mut self, v: &[f64]) {
-        let m = self.plan.rows();
-        self.jdq.iter_mut().for_each(|x| *x = 0.0);
-        for (c, col) in self.j.as_slice().chunks_exact(m).enumerate() {
+        let m = self.layout.plan.rows();
+        self.sys.jdq.iter_mut().for_each(|x| *x = 0.0);
+        for (c, col) in self.sys.j.as_slice().chunks_exact(m).enumerate() {
             let d = v[c];
             if d != 0.0 {
-                for (o, a) in self.jdq.iter_mut().zip(col) {
+                for (o, a) in self.sys.jdq.iter_mut().zip(col) {
                     *o += a * d;
                 }
             }

@@ -49,8 +49,8 @@ impl JacobianWorkspace {
     /// above it unchanged (to first order); then the rest bias `Δq ← Δq + P·g·(rest − q)`. Fills
     /// `dq` (conditioned units); `false` when the Jacobian is not finite.
     pub(crate) fn prioritized_direction(&mut self, opts: &PriorityOptions) -> bool {
-        let n = self.plan.cols();
-        self.dq.iter_mut().for_each(|v| *v = 0.0);
+        let n = self.layout.plan.cols();
+        self.sys.dq.iter_mut().for_each(|v| *v = 0.0);
         if n == 0 {
             return false;
         }
@@ -60,31 +60,33 @@ impl JacobianWorkspace {
             above: Vec::new(),
         };
         self.clear_fallbacks();
-        for level in 0..self.level_rows.len() {
+        for level in 0..self.layout.level_rows.len() {
             if level > 0 {
                 // the step of the levels so far, kept as a fallback
                 push_unscaled(
                     &mut self.fallback,
                     &mut self.spare,
-                    &self.dq,
-                    &self.scale,
-                    Some(self.level_priority[level]),
+                    &self.sys.dq,
+                    &self.sys.scale,
+                    Some(self.layout.level_priority[level]),
                 );
             }
-            if self.level_rows[level].is_empty() {
+            if self.layout.level_rows[level].is_empty() {
                 continue;
             }
             if !self.add_level(level, opts, &mut projection) {
                 return false;
             }
-            projection.above.extend_from_slice(&self.level_rows[level]);
+            projection
+                .above
+                .extend_from_slice(&self.layout.level_rows[level]);
         }
         if opts.rest_gain > 0.0 {
             push_unscaled(
                 &mut self.fallback,
                 &mut self.spare,
-                &self.dq,
-                &self.scale,
+                &self.sys.dq,
+                &self.sys.scale,
                 None,
             );
             let mut z = vec![0.0; n];
@@ -92,24 +94,24 @@ impl JacobianWorkspace {
             z.iter_mut().for_each(|v| *v *= opts.rest_gain);
             match &projection.p {
                 None => {
-                    for (d, zz) in self.dq.iter_mut().zip(&z) {
+                    for (d, zz) in self.sys.dq.iter_mut().zip(&z) {
                         *d += zz;
                     }
                 }
                 Some(p) => {
                     let pz = p * DVector::from_vec(z);
-                    for (d, zz) in self.dq.iter_mut().zip(pz.iter()) {
+                    for (d, zz) in self.sys.dq.iter_mut().zip(pz.iter()) {
                         *d += zz;
                     }
                 }
             }
         }
-        for (d, s) in self.dq.iter_mut().zip(&self.scale) {
+        for (d, s) in self.sys.dq.iter_mut().zip(&self.sys.scale) {
             *d *= s;
         }
         // lowest level dropped first
         self.fallback.reverse();
-        self.dq.iter().all(|v| v.is_finite())
+        self.sys.dq.iter().all(|v| v.is_finite())
     }
 
     /// Adds level `level`'s step to `dq` in the null space `projection.p` of the levels above,
@@ -120,19 +122,19 @@ impl JacobianWorkspace {
         opts: &PriorityOptions,
         projection: &mut Projection,
     ) -> bool {
-        let n = self.plan.cols();
-        let rows = &self.level_rows[level];
+        let n = self.layout.plan.cols();
+        let rows = &self.layout.level_rows[level];
         let k = rows.len();
-        let jk = DMatrix::from_fn(k, n, |r, c| self.j[(rows[r], c)]);
-        let dq = DVector::from_column_slice(&self.dq);
+        let jk = DMatrix::from_fn(k, n, |r, c| self.sys.j[(rows[r], c)]);
+        let dq = DVector::from_column_slice(&self.sys.dq);
         // held below a quarter of the floor at which it counts as met: in between it is
         // still driven down (by a repair step if need be), so it never sits at the edge
-        let met = level_cost(&self.e, rows) < HELD_BELOW * opts.met_below;
-        let ek = DVector::from_fn(k, |r, _| if met { 0.0 } else { self.e[rows[r]] });
+        let met = level_cost(&self.sys.e, rows) < HELD_BELOW * opts.met_below;
+        let ek = DVector::from_fn(k, |r, _| if met { 0.0 } else { self.sys.e[rows[r]] });
         let r = ek - &jk * &dq;
         // A level whose goals all have roots moves only their limbs' joints: its step lives
         // in those columns, in the null space of the levels above restricted to them.
-        let cols = self.level_allowed[level].as_deref();
+        let cols = self.layout.level_allowed[level].as_deref();
         let Some(jhat) = self.level_jacobian(jk, cols, projection, opts.cutoff) else {
             return false;
         };
@@ -177,7 +179,7 @@ impl JacobianWorkspace {
                 }
             }
             let coef = u.column(i).dot(&r) * s / (s * s + lambda2);
-            for (d, &vv) in self.dq.iter_mut().zip(full.iter()) {
+            for (d, &vv) in self.sys.dq.iter_mut().zip(full.iter()) {
                 *d += coef * vv;
             }
             // P ← P − v vᵀ (v lies in the null space of the levels above, the range of P,
@@ -207,7 +209,7 @@ impl JacobianWorkspace {
                 let above = &projection.above;
                 let mut ps = DMatrix::<f64>::identity(na, na);
                 if !above.is_empty() {
-                    let b = DMatrix::from_fn(above.len(), na, |r, c| self.j[(above[r], ca[c])]);
+                    let b = DMatrix::from_fn(above.len(), na, |r, c| self.sys.j[(above[r], ca[c])]);
                     let bs = svd(&b)?;
                     let bcut = cutoff.max(1e-12) * projection.reference;
                     for (i, &s) in bs.singular_values.iter().enumerate() {
@@ -226,12 +228,12 @@ impl JacobianWorkspace {
     /// the unlocked rotation vectors: what the rest bias lowers.
     pub(crate) fn rest_distance(&self, q: &[f64]) -> f64 {
         let mut d = 0.0;
-        for col in &self.cols {
+        for col in &self.layout.cols {
             if let Col::Scalar { dof, .. } | Col::Translation { dof } = *col {
-                d += (q[dof] - self.rest[dof]).powi(2);
+                d += (q[dof] - self.layout.rest[dof]).powi(2);
             }
         }
-        for g in &self.groups {
+        for g in &self.layout.groups {
             d += (0..3).map(|k| q[g.dof + k].powi(2)).sum::<f64>();
         }
         d
@@ -241,19 +243,19 @@ impl JacobianWorkspace {
     /// `q_trial`: `rest − q` for pins, prisms and free translations, `−v` for a rotation vector
     /// `v` (exactly: `exp(−v)·exp(v)` is the rest orientation).
     pub(crate) fn rest_direction(&self, out: &mut [f64]) {
-        let q = &self.q_trial;
+        let q = &self.fk.q_trial;
         out.iter_mut().for_each(|x| *x = 0.0);
-        for (c, col) in self.cols.iter().enumerate() {
+        for (c, col) in self.layout.cols.iter().enumerate() {
             match *col {
                 Col::Scalar { dof, .. } | Col::Translation { dof } => {
-                    out[c] = (self.rest[dof] - q[dof]) / self.scale[c].max(1e-300);
+                    out[c] = (self.layout.rest[dof] - q[dof]) / self.sys.scale[c].max(1e-300);
                 }
                 Col::Rotation => {}
             }
         }
-        for g in &self.groups {
+        for g in &self.layout.groups {
             for k in 0..3 {
-                out[g.col + k] = -q[g.dof + k] / self.scale[g.col + k].max(1e-300);
+                out[g.col + k] = -q[g.dof + k] / self.sys.scale[g.col + k].max(1e-300);
             }
         }
     }
@@ -263,18 +265,18 @@ impl JacobianWorkspace {
     /// over the limited pins and prisms, and, with `rest_bias`, of `Σ v²` over ball rotation
     /// vectors (pulling them towards rest).
     pub(crate) fn secondary_gradient(&self, rest_bias: bool, out: &mut [f64]) {
-        let q = &self.q_trial;
+        let q = &self.fk.q_trial;
         out.iter_mut().for_each(|x| *x = 0.0);
-        for (c, dof, l) in bounded_scalars(&self.cols) {
+        for (c, dof, l) in bounded_scalars(&self.layout.cols) {
             let half = 0.5 * (l.hi - l.lo);
             if half > 0.0 {
                 out[c] = 2.0 * (q[dof] - 0.5 * (l.hi + l.lo))
                     / (half * half)
-                    / self.scale[c].max(1e-300);
+                    / self.sys.scale[c].max(1e-300);
             }
         }
         if rest_bias {
-            for g in &self.groups {
+            for g in &self.layout.groups {
                 for k in 0..3 {
                     out[g.col + k] = 2.0 * q[g.dof + k];
                 }

@@ -158,7 +158,7 @@ impl Reference {
 
 /// The loop of the methods that compute a direction and then search along it: linearise
 /// (orientation errors weighted by `ow`, no limit weighting or column scaling, the Gram matrix
-/// only if `direction` reads it), let `direction` fill `ws.dq` (tangent units; return `false`
+/// only if `direction` reads it), let `direction` fill `ws.sys.dq` (tangent units; return `false`
 /// when it has none), run the clamping loop if asked, clamp `dq` to `max_step`, and halve it
 /// until the cost drops (at most `backtracks` times; with a [`NonMonotone`] rule, until it
 /// drops below that rule's reference cost). A direction that nowhere lowers the cost ends the
@@ -174,7 +174,8 @@ pub(crate) fn search_along_directions(
     mut direction: impl FnMut(&mut JacobianWorkspace) -> bool,
 ) -> StepReport {
     let (mut report, work) = ws.begin(problem, q, ow);
-    let relax = how.rest_bias && report.converged && ws.plan.cols() > 0 && ws.plan.rows() > 0;
+    let relax =
+        how.rest_bias && report.converged && ws.layout.plan.cols() > 0 && ws.layout.plan.rows() > 0;
     if !work && !relax {
         return report;
     }
@@ -209,7 +210,7 @@ pub(crate) fn search_along_directions(
         // less than the start anyway). Its transforms are recomputed by the next search.
         q.copy_from_slice(&ws.best_q);
         res = best;
-        ws.world_valid = false;
+        ws.fk.world_valid = false;
     }
     report.converged = res.within(&tol);
     ws.finish(q);
@@ -324,7 +325,7 @@ impl Descent {
         if self.how.clamping_loop && !clamping_loop(ws, q, self.how.needs_gram, direction) {
             return Flow::Stalled;
         }
-        let Some(biggest) = clamp_step(&mut ws.dq, self.how.max_step) else {
+        let Some(biggest) = clamp_step(&mut ws.sys.dq, self.how.max_step) else {
             return Flow::Stalled;
         };
         let Some(Accepted { t, biggest, judge }) = self.line_search(ws, problem, q, biggest) else {
@@ -353,7 +354,7 @@ impl Descent {
         Flow::Go
     }
 
-    /// Searches back along `ws.dq` (largest entry `biggest`), then along each fallback in
+    /// Searches back along `ws.sys.dq` (largest entry `biggest`), then along each fallback in
     /// turn, until a trial is accepted: it becomes the current pose. `None` when none is.
     fn line_search(
         &mut self,
@@ -386,10 +387,10 @@ impl Descent {
                 ws.recycle(base);
                 ws.recycle(full);
             }
-            std::mem::swap(&mut ws.dq, &mut fallbacks[next_fallback].dq);
+            std::mem::swap(&mut ws.sys.dq, &mut fallbacks[next_fallback].dq);
             judge = fallbacks[next_fallback].below;
             next_fallback += 1;
-            let Some(b) = clamp_step(&mut ws.dq, self.how.max_step) else {
+            let Some(b) = clamp_step(&mut ws.sys.dq, self.how.max_step) else {
                 break;
             };
             biggest = b;
@@ -423,7 +424,7 @@ impl Descent {
                     base.iter_mut().for_each(|v| *v *= max_step / big);
                 }
                 let mut full = ws.fallback_buffer();
-                full.extend_from_slice(&ws.dq);
+                full.extend_from_slice(&ws.sys.dq);
                 Some((base, full))
             }
             _ => None,
@@ -456,7 +457,7 @@ impl Descent {
                         || (self.how.rest_bias
                             && res.within(&tol)
                             && trial.within(&self.strict)
-                            && ws.rest_distance(&ws.q_trial) < rest_now)
+                            && ws.rest_distance(&ws.fk.q_trial) < rest_now)
                 }
             };
             if better {
@@ -565,7 +566,7 @@ fn clamp_step(dq: &mut [f64], max_step: f64) -> Option<f64> {
 fn try_at(ws: &mut JacobianWorkspace, q: &[f64], split: &Option<(Vec<f64>, Vec<f64>)>, t: f64) {
     match split {
         Some((base, full)) => {
-            for ((d, b), f) in ws.dq.iter_mut().zip(base).zip(full) {
+            for ((d, b), f) in ws.sys.dq.iter_mut().zip(base).zip(full) {
                 *d = b + t * (f - b);
             }
             ws.retract(q, 1.0);
@@ -632,7 +633,7 @@ mod tests {
             let r = run_direction_method(&mut slot, &problem, &mut q, search, how, 1.0, |ws| {
                 let to = path[k.min(path.len() - 1)];
                 k += 1;
-                for (d, (t, now)) in ws.dq.iter_mut().zip(to.iter().zip(&ws.q_trial)) {
+                for (d, (t, now)) in ws.sys.dq.iter_mut().zip(to.iter().zip(&ws.fk.q_trial)) {
                     *d = t - now;
                 }
                 true
@@ -693,7 +694,7 @@ mod tests {
         };
         let search = Search::new(path.len(), mode);
         let r = run_direction_method(&mut slot, &problem, &mut q, search, how, 1.0, |ws| {
-            ws.dq[0] = path[k.min(path.len() - 1)] - ws.q_trial[0];
+            ws.sys.dq[0] = path[k.min(path.len() - 1)] - ws.fk.q_trial[0];
             k += 1;
             true
         })

@@ -38,6 +38,28 @@ pub(crate) struct RotGroup {
 /// Buffers for one goal layout, reused across iterations and calls.
 #[derive(Debug)]
 pub(crate) struct JacobianWorkspace {
+    /// What the problem's rows are: the layout of J for these goals on this rig.
+    pub(crate) layout: Layout,
+    /// The forward kinematics of the current pose and of a trial one.
+    pub(crate) fk: TrialFk,
+    /// J, its Gram matrix, the error and the step.
+    pub(crate) sys: LinearSystem,
+    /// Directions to try, in order, when no fraction of `dq` is accepted (the task-priority
+    /// step leaves here the step of every level but the lowest, then of every level but the two
+    /// lowest, …: a lower level's second-order effect must not stall a higher one).
+    pub(crate) fallback: Vec<Fallback>,
+    /// The buffers of spent fallbacks, for the next ones (no allocation per iteration).
+    pub(super) spare: Vec<Vec<f64>>,
+    /// A non-monotone search's reference cost.
+    pub(super) reference: Reference,
+    /// A non-monotone search's best pose so far.
+    pub(super) best_q: Vec<f64>,
+}
+
+/// The layout of a problem's rows and columns: which goals, of which priorities and chains,
+/// on which rig, with which joints locked (a workspace is reused while it matches).
+#[derive(Debug)]
+pub(crate) struct Layout {
     pub(crate) rig_id: u64,
     pub(crate) rows: Vec<EffectorRows>,
     /// Priority of each goal (part of the layout: it decides the levels).
@@ -60,6 +82,12 @@ pub(crate) struct JacobianWorkspace {
     pub(crate) plan: JacobianPlan,
     pub(crate) cols: Vec<Col>,
     pub(crate) groups: Vec<RotGroup>,
+}
+
+/// The world transforms of the pose the workspace linearised at, and of a trial pose (a step
+/// tried, kept or rejected).
+#[derive(Debug)]
+pub(crate) struct TrialFk {
     /// Pose whose world transforms are in `world` (to skip FK on a warm start).
     pub(crate) world_q: Vec<f64>,
     /// Whether `world` holds the transforms of `world_q` at all (a zero-DOF rig has an empty
@@ -69,6 +97,13 @@ pub(crate) struct JacobianWorkspace {
     pub(crate) world_trial: Vec<DAffine3>,
     pub(crate) frames: Vec<DMat3>,
     pub(crate) frames_trial: Vec<DMat3>,
+    pub(crate) q_trial: Vec<f64>,
+}
+
+/// The linear system of one iteration: J, its Gram matrix and the solve's buffers, the error
+/// (and a trial pose's), and the step.
+#[derive(Debug)]
+pub(crate) struct LinearSystem {
     pub(crate) j: DMatrix<f64>,
     pub(crate) gram: DMatrix<f64>,
     pub(crate) a: DMatrix<f64>,
@@ -82,17 +117,6 @@ pub(crate) struct JacobianWorkspace {
     pub(crate) scale: Vec<f64>,
     pub(crate) applied: Vec<f64>,
     pub(crate) jdq: Vec<f64>,
-    pub(crate) q_trial: Vec<f64>,
-    /// Directions to try, in order, when no fraction of `dq` is accepted (the task-priority
-    /// step leaves here the step of every level but the lowest, then of every level but the two
-    /// lowest, …: a lower level's second-order effect must not stall a higher one).
-    pub(crate) fallback: Vec<Fallback>,
-    /// The buffers of spent fallbacks, for the next ones (no allocation per iteration).
-    pub(super) spare: Vec<Vec<f64>>,
-    /// A non-monotone search's reference cost.
-    pub(super) reference: Reference,
-    /// A non-monotone search's best pose so far.
-    pub(super) best_q: Vec<f64>,
 }
 
 /// An empty buffer from `spare` (a new one when it has none).
@@ -145,64 +169,73 @@ impl JacobianWorkspace {
         let roots: Vec<Option<usize>> = problem.goals.iter().map(|g| g.root).collect();
         let masked = masked_columns(problem, &plan);
         Self {
-            rig_id: rig.id(),
-            rows,
-            priorities,
-            roots,
-            masked,
-            level_rows: levels.rows,
-            level_priority: levels.priority,
-            level_allowed: levels.allowed,
-            rest: rig.rest_pose(),
-            locked,
-            cols,
-            groups,
-            world_q: Vec::new(),
-            world_valid: false,
-            world: vec![DAffine3::IDENTITY; rig.len()],
-            world_trial: vec![DAffine3::IDENTITY; rig.len()],
-            frames: vec![DMat3::IDENTITY; rig.len()],
-            frames_trial: vec![DMat3::IDENTITY; rig.len()],
-            j: DMatrix::zeros(m, n),
-            gram: DMatrix::zeros(k, k),
-            a: DMatrix::zeros(k, k),
-            b: DVector::zeros(k),
-            e: vec![0.0; m],
-            e_trial: vec![0.0; m],
-            phi: vec![DVec3::ZERO; problem.goals.len()],
-            phi_trial: vec![DVec3::ZERO; problem.goals.len()],
-            dq: vec![0.0; n],
-            scale: vec![1.0; n],
-            applied: vec![0.0; n],
-            jdq: vec![0.0; m],
-            q_trial: Vec::new(),
+            layout: Layout {
+                rig_id: rig.id(),
+                rows,
+                priorities,
+                roots,
+                masked,
+                level_rows: levels.rows,
+                level_priority: levels.priority,
+                level_allowed: levels.allowed,
+                rest: rig.rest_pose(),
+                locked,
+                cols,
+                groups,
+                plan,
+            },
+            fk: TrialFk {
+                world_q: Vec::new(),
+                world_valid: false,
+                world: vec![DAffine3::IDENTITY; rig.len()],
+                world_trial: vec![DAffine3::IDENTITY; rig.len()],
+                frames: vec![DMat3::IDENTITY; rig.len()],
+                frames_trial: vec![DMat3::IDENTITY; rig.len()],
+                q_trial: Vec::new(),
+            },
+            sys: LinearSystem {
+                j: DMatrix::zeros(m, n),
+                gram: DMatrix::zeros(k, k),
+                a: DMatrix::zeros(k, k),
+                b: DVector::zeros(k),
+                e: vec![0.0; m],
+                e_trial: vec![0.0; m],
+                phi: vec![DVec3::ZERO; problem.goals.len()],
+                phi_trial: vec![DVec3::ZERO; problem.goals.len()],
+                dq: vec![0.0; n],
+                scale: vec![1.0; n],
+                applied: vec![0.0; n],
+                jdq: vec![0.0; m],
+            },
             fallback: Vec::new(),
             spare: Vec::new(),
             reference: Reference::default(),
             best_q: Vec::new(),
-            plan,
         }
     }
 
     pub(crate) fn matches(&self, problem: &Problem) -> bool {
-        self.rig_id == problem.rig.id()
-            && self.rows.len() == problem.goals.len()
+        self.layout.rig_id == problem.rig.id()
+            && self.layout.rows.len() == problem.goals.len()
             && self
+                .layout
                 .rows
                 .iter()
                 .zip(problem.goals)
                 .all(|(r, g)| *r == g.rows())
             && self
+                .layout
                 .priorities
                 .iter()
                 .zip(problem.goals)
                 .all(|(p, g)| *p == g.priority)
             && self
+                .layout
                 .roots
                 .iter()
                 .zip(problem.goals)
                 .all(|(r, g)| *r == g.root)
-            && (0..self.locked.len()).all(|j| self.locked[j] == problem.is_locked(j))
+            && (0..self.layout.locked.len()).all(|j| self.layout.locked[j] == problem.is_locked(j))
     }
 }
 
@@ -217,43 +250,43 @@ impl JacobianWorkspace {
         orientation_weight: f64,
     ) -> (StepReport, bool) {
         crate::ik::limits::project(problem.rig, q);
-        if !self.world_valid || self.world_q.as_slice() != &*q {
+        if !self.fk.world_valid || self.fk.world_q.as_slice() != &*q {
             forward_subset(
                 problem.rig,
                 q,
-                self.plan.fk_joints(),
-                &mut self.world,
-                &mut self.frames,
+                self.layout.plan.fk_joints(),
+                &mut self.fk.world,
+                &mut self.fk.frames,
             );
-            self.world_q.clear();
-            self.world_q.extend_from_slice(q);
-            self.world_valid = true;
+            self.fk.world_q.clear();
+            self.fk.world_q.extend_from_slice(q);
+            self.fk.world_valid = true;
         }
         let res = weighted_residual(
             problem,
-            &self.plan,
-            &self.world,
+            &self.layout.plan,
+            &self.fk.world,
             orientation_weight,
-            &mut self.e,
-            &mut self.phi,
+            &mut self.sys.e,
+            &mut self.sys.phi,
         );
         let converged = res.within(&problem.tolerance);
-        let nothing = self.plan.cols() == 0 || self.plan.rows() == 0;
+        let nothing = self.layout.plan.cols() == 0 || self.layout.plan.rows() == 0;
         let report = StepReport {
             iterations: 0,
             residual: res,
             converged,
             stalled: !converged && nothing,
         };
-        self.q_trial.clear();
-        self.q_trial.extend_from_slice(q);
+        self.fk.q_trial.clear();
+        self.fk.q_trial.extend_from_slice(q);
         (report, !converged && !nothing)
     }
 
     /// Ends a search on pose `q` (the next one may skip its first FK).
     pub(crate) fn finish(&mut self, q: &[f64]) {
-        self.world_q.clear();
-        self.world_q.extend_from_slice(q);
+        self.fk.world_q.clear();
+        self.fk.world_q.extend_from_slice(q);
     }
 
     /// The workspace for `problem`, made anew when the goal layout, locks or rig changed.
