@@ -6,7 +6,7 @@ use std::path::Path;
 
 use glam::{DQuat, DVec3};
 
-use super::command::{Command, LabSwitch};
+use super::command::Command;
 use super::document::{GoalEntry, GoalMode, Selection, Source};
 use super::{dialogs, Document, PlaygroundApp, SolverSettings};
 use crate::ik::{self, limits};
@@ -128,7 +128,7 @@ impl PlaygroundApp {
             Command::SetShowCollision(on) => self.viewport.show_collision = on,
             Command::SetHelpOpen(open) => self.panels.help_open = open,
             Command::ShowAllowedFolders => self.files.allowed_window.open = true,
-            Command::SetLab { switch, on } => self.set_lab(switch, on),
+            Command::SetLab { view, on } => self.lab.set_shown(view, on),
         }
     }
 
@@ -469,22 +469,6 @@ impl PlaygroundApp {
             }
             Err(e) => self.messages.error = Some(format!("exporting the pose failed: {e}")),
         }
-    }
-
-    // ---- the view
-
-    fn set_lab(&mut self, switch: LabSwitch, on: bool) {
-        let lab = &mut self.lab;
-        let flag = match switch {
-            LabSwitch::ResidualWindow => &mut lab.windows.residual,
-            LabSwitch::RaceWindow => &mut lab.windows.race,
-            LabSwitch::JacobianWindow => &mut lab.windows.jacobian,
-            LabSwitch::Ellipsoid => &mut lab.jacobian.show_ellipsoid,
-            LabSwitch::ColumnArrows => &mut lab.jacobian.show_arrows,
-            LabSwitch::TwoBoneGhosts => &mut lab.ghosts.enabled,
-            LabSwitch::ReachableWorkspace => &mut lab.cloud.enabled,
-        };
-        *flag = on;
     }
 }
 

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use glam::DVec3;
 
 use super::document::{GoalMode, Selection};
+use super::lab::LabView;
 use super::SolverSettings;
 use crate::kinematics::JointKind;
 
@@ -149,19 +150,7 @@ pub enum Command {
     ShowAllowedFolders,
     /// Show or hide one of the solver lab's windows or 3-D views (the Lab menu).
     SetLab {
-        switch: LabSwitch,
+        view: LabView,
         on: bool,
     },
-}
-
-/// A window or 3-D view of the solver lab.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum LabSwitch {
-    ResidualWindow,
-    RaceWindow,
-    JacobianWindow,
-    Ellipsoid,
-    ColumnArrows,
-    TwoBoneGhosts,
-    ReachableWorkspace,
 }

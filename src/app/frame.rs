@@ -6,8 +6,9 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use super::command::{Command, LabSwitch};
+use super::command::Command;
 use super::dump::DumpView;
+use super::lab::LabView;
 use super::{lab, menus, panels, PlaygroundApp, Selection};
 
 impl PlaygroundApp {
@@ -305,7 +306,7 @@ impl PlaygroundApp {
             });
         if open != self.lab.windows.residual {
             out.push(Command::SetLab {
-                switch: LabSwitch::ResidualWindow,
+                view: LabView::Residual,
                 on: open,
             });
         }
@@ -324,7 +325,7 @@ impl PlaygroundApp {
             });
         if open != self.lab.windows.race {
             out.push(Command::SetLab {
-                switch: LabSwitch::RaceWindow,
+                view: LabView::Race,
                 on: open,
             });
         }
@@ -351,7 +352,7 @@ impl PlaygroundApp {
             });
         if open != self.lab.windows.jacobian {
             out.push(Command::SetLab {
-                switch: LabSwitch::JacobianWindow,
+                view: LabView::Jacobian,
                 on: open,
             });
         }

@@ -1,8 +1,9 @@
 //! The menu bar: File, Rigs, Edit, View, Lab, Help. Menus only read the app's state and return
 //! [`Command`]s.
 
-use super::command::{Command, LabSwitch};
+use super::command::Command;
 use super::document::Source;
+use super::lab::LabView;
 use super::PlaygroundApp;
 use crate::io::builtin::BUILTINS;
 use crate::render::ViewMode;
@@ -152,60 +153,52 @@ fn view_menu(app: &PlaygroundApp, ui: &mut egui::Ui, out: &mut Vec<Command>) {
 
 /// The solver lab's windows and 3-D views (view state, not document changes).
 fn lab_menu(app: &PlaygroundApp, ui: &mut egui::Ui, out: &mut Vec<Command>) {
-    let lab = &app.lab;
-    let mut switch = |ui: &mut egui::Ui, on: bool, switch: LabSwitch, text: &str, tip: &str| {
-        let mut now = on;
-        if ui.checkbox(&mut now, text).on_hover_text(tip).changed() {
-            out.push(Command::SetLab { switch, on: now });
+    let mut switch = |ui: &mut egui::Ui, view: LabView, text: &str, tip: &str| {
+        let mut on = app.lab.shows(view);
+        if ui.checkbox(&mut on, text).on_hover_text(tip).changed() {
+            out.push(Command::SetLab { view, on });
         }
     };
     switch(
         ui,
-        lab.windows.residual,
-        LabSwitch::ResidualWindow,
+        LabView::Residual,
         "Residual plot",
         "the chase's error per iteration, live",
     );
     switch(
         ui,
-        lab.windows.race,
-        LabSwitch::RaceWindow,
+        LabView::Race,
         "Race",
         "every method from the current pose to the current goals",
     );
     switch(
         ui,
-        lab.windows.jacobian,
-        LabSwitch::JacobianWindow,
+        LabView::Jacobian,
         "Jacobian",
         "J as a heat map, its singular values and condition number",
     );
     ui.separator();
     switch(
         ui,
-        lab.jacobian.show_ellipsoid,
-        LabSwitch::Ellipsoid,
+        LabView::Ellipsoid,
         "Manipulability ellipsoid",
         "at the selected (or first) goal's effector",
     );
     switch(
         ui,
-        lab.jacobian.show_arrows,
-        LabSwitch::ColumnArrows,
+        LabView::Arrows,
         "Jacobian columns as arrows",
         "how each DOF moves the selected (or first) goal's effector",
     );
     switch(
         ui,
-        lab.ghosts.enabled,
-        LabSwitch::TwoBoneGhosts,
+        LabView::Ghosts,
         "Two-bone ghosts",
         "both analytic elbow solutions, for a single position goal",
     );
     switch(
         ui,
-        lab.cloud.enabled,
-        LabSwitch::ReachableWorkspace,
+        LabView::Workspace,
         "Reachable workspace",
         "where the selected (or first) goal's effector can be: random poses inside the limits",
     );

@@ -30,8 +30,9 @@ use std::time::Instant;
 
 use glam::DVec3;
 
-pub use command::{Command, LabSwitch};
+pub use command::Command;
 pub use document::{Document, GoalEntry, GoalMode, Selection, Source};
+pub use lab::LabView;
 pub use session::{read_session, Session};
 pub use settings::{DragPlane, EditOptions, SavedSettings, SolverSettings, SolverSettingsOf};
 pub use telemetry::Stats;

@@ -223,8 +223,8 @@ mod tests {
     use glam::{DQuat, DVec3};
 
     use super::*;
-    use crate::app::command::LabSwitch;
     use crate::app::document::GoalMode;
+    use crate::app::lab::LabView;
     use crate::app::{DragPlane, SolverSettings};
 
     fn doc() -> Document {
@@ -268,7 +268,7 @@ mod tests {
             dof(0, 0.1),
             Command::Select(Selection::None),
             Command::SetLab {
-                switch: LabSwitch::RaceWindow,
+                view: LabView::Race,
                 on: true,
             },
             dof(0, 0.2),
@@ -467,7 +467,7 @@ mod tests {
             (Command::ShowAllowedFolders, None),
             (
                 Command::SetLab {
-                    switch: LabSwitch::Ellipsoid,
+                    view: LabView::Ellipsoid,
                     on: true,
                 },
                 None,

@@ -53,39 +53,6 @@ impl From<ViewArg> for ViewMode {
     }
 }
 
-/// `--lab`: the solver-lab views `screenshot --window` can open.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum LabArg {
-    /// The live residual plot.
-    Residual,
-    /// The race of every method.
-    Race,
-    /// The Jacobian window.
-    Jacobian,
-    /// The manipulability ellipsoid in the viewport.
-    Ellipsoid,
-    /// The Jacobian columns as arrows in the viewport.
-    Arrows,
-    /// Both analytic two-bone solutions as ghosts.
-    Ghosts,
-    /// The reachable-workspace point cloud.
-    Workspace,
-}
-
-impl From<LabArg> for LabView {
-    fn from(v: LabArg) -> Self {
-        match v {
-            LabArg::Residual => LabView::Residual,
-            LabArg::Race => LabView::Race,
-            LabArg::Jacobian => LabView::Jacobian,
-            LabArg::Ellipsoid => LabView::Ellipsoid,
-            LabArg::Arrows => LabView::Arrows,
-            LabArg::Ghosts => LabView::Ghosts,
-            LabArg::Workspace => LabView::Workspace,
-        }
-    }
-}
-
 /// Arguments of `screenshot`.
 #[derive(Debug, Args)]
 pub struct ScreenshotArgs {
@@ -129,7 +96,7 @@ pub struct ScreenshotArgs {
     /// With `--window`: a solver-lab view to open (repeatable). `race` races every method from
     /// the rest pose to the goals before the solver chases them.
     #[arg(long = "lab", value_enum, value_name = "VIEW", requires = "window")]
-    pub lab: Vec<LabArg>,
+    pub lab: Vec<LabView>,
 }
 
 fn joint_index(rig: &Rig, name: &str, what: &str, label: &str) -> Result<usize> {
@@ -325,7 +292,7 @@ fn run_window(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
         goals: named(&a.goals),
         poles: named(&a.poles),
         select: a.select.clone(),
-        lab: a.lab.iter().map(|&v| v.into()).collect(),
+        lab: a.lab.clone(),
         allowed: allowed.to_vec(),
         collision: a.collision,
     })?;

@@ -149,8 +149,11 @@ pub struct LabWindows {
     pub jacobian: bool,
 }
 
-/// One of the lab's windows or 3D views, by name (what `screenshot --window --lab` opens).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// One of the lab's windows or 3D views, by name: what the Lab menu and the windows' close
+/// buttons switch ([`Command::SetLab`](super::Command::SetLab)) and what
+/// `screenshot --window --lab` opens. The CLI takes its values and their help from here, so a
+/// variant's name and doc line are part of the command line's contract.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum LabView {
     /// The live residual plot.
     Residual,
@@ -223,6 +226,35 @@ impl Lab {
             cloud: self.cloud.enabled,
             race_finished: self.race.results.as_ref().map(|r| r.elapsed_ms),
         }
+    }
+
+    /// Whether `view` is shown.
+    #[must_use]
+    pub fn shows(&self, view: LabView) -> bool {
+        match view {
+            LabView::Residual => self.windows.residual,
+            LabView::Race => self.windows.race,
+            LabView::Jacobian => self.windows.jacobian,
+            LabView::Ellipsoid => self.jacobian.show_ellipsoid,
+            LabView::Arrows => self.jacobian.show_arrows,
+            LabView::Ghosts => self.ghosts.enabled,
+            LabView::Workspace => self.cloud.enabled,
+        }
+    }
+
+    /// Shows or hides `view` (for [`Command::SetLab`](super::Command::SetLab) only: the one
+    /// place that switches the lab's views).
+    pub(in crate::app) fn set_shown(&mut self, view: LabView, on: bool) {
+        let flag = match view {
+            LabView::Residual => &mut self.windows.residual,
+            LabView::Race => &mut self.windows.race,
+            LabView::Jacobian => &mut self.windows.jacobian,
+            LabView::Ellipsoid => &mut self.jacobian.show_ellipsoid,
+            LabView::Arrows => &mut self.jacobian.show_arrows,
+            LabView::Ghosts => &mut self.ghosts.enabled,
+            LabView::Workspace => &mut self.cloud.enabled,
+        };
+        *flag = on;
     }
 
     /// Whether the 3D view needs the Jacobian.
