@@ -175,20 +175,12 @@ pub fn render_window(req: &WindowShot) -> Result<WindowImage> {
     })
 }
 
-/// Opens the solver-lab views of `--lab` (a race runs here, from the current pose, before the
-/// solver chases the goals).
+/// Opens the solver-lab views of `--lab` with the commands the Lab menu sends. A race runs
+/// here, from the current pose, before the solver chases the goals: the window's Run button
+/// starts one on a worker thread, and the capture must not come before its result.
 fn apply_lab_views(app: &mut PlaygroundApp, views: &[LabView]) {
-    let lab = &mut app.lab;
-    for v in views {
-        match v {
-            LabView::Residual => lab.windows.residual = true,
-            LabView::Race => lab.windows.race = true,
-            LabView::Jacobian => lab.windows.jacobian = true,
-            LabView::Ellipsoid => lab.jacobian.show_ellipsoid = true,
-            LabView::Arrows => lab.jacobian.show_arrows = true,
-            LabView::Ghosts => lab.ghosts.enabled = true,
-            LabView::Workspace => lab.cloud.enabled = true,
-        }
+    for &view in views {
+        app.apply(Command::SetLab { view, on: true });
     }
     if views.contains(&LabView::Race) {
         let setup = RaceSetup::from_document(&app.doc, &app.settings, app.lab.race.iterations);
