@@ -13,6 +13,8 @@ use crate::app::screenshot::{NamedPoint, WindowShot};
 use crate::ik::{self, Method, Problem, Restarts, SolveOptions};
 use crate::io::files::Outputs;
 use crate::io::gltf::skinning::read_body_hints;
+use crate::io::gltf::GltfAsset;
+use crate::io::RigFile;
 use crate::kinematics::{forward_kinematics, Rig};
 use crate::render::screenshot::{render_rig, RigShot};
 use crate::render::{GoalMarker, Up, ViewMode};
@@ -139,6 +141,13 @@ fn bad_extension(path: &std::path::Path) -> anyhow::Error {
     )
 }
 
+/// What a headless shot draws from: the file as the `gltf` crate reads it (its meshes), or the
+/// rig alone when that crate refuses the file.
+enum Drawn {
+    Asset(Box<GltfAsset>),
+    Skeleton(Box<RigFile>),
+}
+
 pub(super) fn run(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
     if a.window {
         return run_window(a, allowed);
@@ -147,18 +156,19 @@ pub(super) fn run(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
     // the meshes as the gltf crate reads them; a file it refuses is drawn as a skeleton
     let loaded = source.load_rig()?;
     let load_warnings = loaded.rig_file.warnings.clone();
-    let (asset, rig_file) = match loaded.into_asset() {
+    let drawn = match loaded.into_asset() {
         Ok(mut asset) => {
             read_body_hints(&mut asset);
-            (Some(asset), None)
+            Drawn::Asset(Box::new(asset))
         }
         Err((rf, e)) => {
             eprintln!("warning: {e}; drawing the skeleton only");
-            (None, Some(*rf))
+            Drawn::Skeleton(rf)
         }
     };
-    let Some(file) = asset.as_ref().map(|a| &a.rig_file).or(rig_file.as_ref()) else {
-        unreachable!("one of the two was loaded")
+    let (file, asset) = match &drawn {
+        Drawn::Asset(asset) => (&asset.rig_file, Some(asset.as_ref())),
+        Drawn::Skeleton(file) => (file.as_ref(), None),
     };
     let mut outputs = Outputs::new(file.inputs.iter().cloned());
     outputs.add(&a.out)?;
@@ -227,7 +237,7 @@ pub(super) fn run(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
         .collect();
     let shot = render_rig(&RigShot {
         rig_file: file,
-        asset: asset.as_ref(),
+        asset,
         q: &q,
         goals: &markers,
         selected,
