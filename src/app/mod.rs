@@ -1,6 +1,6 @@
 //! The eframe app: a thin shell over a persistent [`Document`] and the runtime [`chase`] (the
 //! solver, its settings, its progress), with one file per concern — [`apply`] (the one place
-//! that changes state), [`frame`] (one frame, in order), [`menus`], [`files`], [`telemetry`],
+//! that changes state), [`one_frame`] (one frame, in order), [`menus`], [`window_files`], [`telemetry`],
 //! [`dump`] — and one file per panel.
 //!
 //! Data flows one way each frame: input → commands → apply → IK step (bounded budget) → FK →
@@ -12,18 +12,18 @@ pub mod command;
 pub mod dialogs;
 pub mod document;
 pub mod dump;
-pub mod files;
-mod frame;
 pub mod lab;
 pub mod loader;
 mod menus;
+mod one_frame;
 pub mod panels;
-pub mod screenshot;
 pub mod session;
 pub mod settings;
 pub mod telemetry;
 pub mod undo;
 mod viewport;
+pub mod window_files;
+pub mod window_shot;
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -90,7 +90,7 @@ pub struct PlaygroundApp {
     pub stats: Stats,
     pub telemetry: telemetry::Telemetry,
     pub messages: Messages,
-    pub files: files::Files,
+    pub files: window_files::Files,
     pub viewport: viewport::Viewport,
     /// The solver lab's views (view state only; see [`lab`]).
     pub lab: lab::Lab,
@@ -114,13 +114,13 @@ impl PlaygroundApp {
         };
         let mut app = Self::with_document(
             default_document(),
-            files::Files::new(stored(files::RECENT_KEY), opts.in_window_dialogs),
+            window_files::Files::new(stored(window_files::RECENT_KEY), opts.in_window_dialogs),
             viewport::Viewport::new(cc.wgpu_render_state.as_ref()),
         );
         app.dump = dump::StateDump::new(opts.dump_state);
         app.telemetry = telemetry::Telemetry::new(opts.launched);
         // the folders allowed in earlier sessions, then those given now
-        let earlier = stored(files::ALLOWED_KEY)
+        let earlier = stored(window_files::ALLOWED_KEY)
             .into_iter()
             .filter(|d| d.is_dir());
         app.files.allow(earlier.chain(opts.allowed_dirs));
@@ -139,7 +139,11 @@ impl PlaygroundApp {
         app
     }
 
-    fn with_document(doc: Document, files: files::Files, viewport: viewport::Viewport) -> Self {
+    fn with_document(
+        doc: Document,
+        files: window_files::Files,
+        viewport: viewport::Viewport,
+    ) -> Self {
         let mut app = Self {
             doc,
             settings: SolverSettings::default(),
@@ -182,8 +186,8 @@ impl eframe::App for PlaygroundApp {
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
-        eframe::set_value(storage, files::RECENT_KEY, &self.files.recent);
-        eframe::set_value(storage, files::ALLOWED_KEY, &self.files.allowed_dirs);
+        eframe::set_value(storage, window_files::RECENT_KEY, &self.files.recent);
+        eframe::set_value(storage, window_files::ALLOWED_KEY, &self.files.allowed_dirs);
         eframe::set_value(storage, session::SESSION_KEY, &self.session());
     }
 }

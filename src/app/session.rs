@@ -55,7 +55,7 @@ pub fn read_session(
             let garbled = app_file
                 .and_then(|p| std::fs::metadata(p).ok())
                 .is_some_and(|m| m.is_file() && m.len() > 0)
-                && storage.is_none_or(|s| s.get_string(super::files::RECENT_KEY).is_none());
+                && storage.is_none_or(|s| s.get_string(super::window_files::RECENT_KEY).is_none());
             let msg = garbled.then(|| {
                 format!(
                     "the saved session in {} could not be read (the file is garbled or \

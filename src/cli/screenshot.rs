@@ -9,11 +9,11 @@ use clap::{Args, ValueEnum};
 use super::args::{image_format, parse_goal, parse_size, GoalArg, ImageFormat, ImageSize};
 use super::{goals_for, open_rig, tell_warnings};
 use crate::app::lab::LabView;
-use crate::app::screenshot::{NamedPoint, WindowShot};
+use crate::app::window_shot::{NamedPoint, WindowShot};
 use crate::ik::{self, Method, Problem, Restarts, SolveOptions};
 use crate::io::files::Outputs;
 use crate::kinematics::{forward_kinematics, Rig};
-use crate::render::screenshot::{render_rig, RigShot};
+use crate::render::rig_image::{render_rig, RigShot};
 use crate::render::{GoalMarker, Up, ViewMode};
 
 /// `--up` choices.
@@ -273,7 +273,7 @@ fn run_window(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
     if image_format(&a.out).is_none() {
         return Err(bad_extension(&a.out));
     }
-    let shot = crate::app::screenshot::render_window(&WindowShot {
+    let shot = crate::app::window_shot::render_window(&WindowShot {
         rig: a.rig.clone(),
         width: a.size.width,
         height: a.size.height,

@@ -23,7 +23,7 @@
 
 use glam::{DAffine3, DVec3};
 
-use super::frame::{frame_rotation, frame_similar};
+use super::frame_rotation::{frame_rotation, frame_similar};
 use crate::kinematics::{forward_kinematics, Rig};
 
 /// What a default goal stands for.

@@ -69,7 +69,7 @@ use glam::{DAffine3, DMat3, DQuat, DVec3};
 use super::chain::{
     effector_ancestors, propose, world_motion, Fit, JointFrame, Layout, MovingJoint,
 };
-use super::frame::proper_rotation;
+use super::frame_rotation::proper_rotation;
 use super::goal::Goal;
 use super::residual::{goal_cost, residual_at, Residual};
 use super::search::Search;

@@ -8,7 +8,7 @@
 use glam::{DMat3, DVec3};
 use nalgebra::Matrix3;
 
-use super::frame::{frame_similar, proper_rotation};
+use super::frame_rotation::{frame_similar, proper_rotation};
 use super::goal::Goal;
 use super::limits::{limit_ball, limit_revolute, wraps};
 use super::solver::Problem;

@@ -48,7 +48,7 @@ use glam::{DAffine3, DMat3, DVec3};
 use super::chain::{
     effector_ancestors, outer, propose, Fit, JointFrame, Layout, Motion, MovingJoint,
 };
-use super::frame::proper_rotation;
+use super::frame_rotation::proper_rotation;
 use super::residual::{residual_at, Residual};
 use super::search::Search;
 use super::solver::{Problem, Solver, StepReport};

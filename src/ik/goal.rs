@@ -2,7 +2,7 @@
 
 use glam::{DAffine3, DQuat, DVec3};
 
-use super::frame::frame_rotation;
+use super::frame_rotation::frame_rotation;
 use super::residual::goal_cost;
 use super::IkError;
 use crate::kinematics::{so3, EffectorRows, Rig};

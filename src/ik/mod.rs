@@ -22,7 +22,7 @@ mod ccd;
 mod chain;
 mod dls;
 mod fabrik;
-mod frame;
+mod frame_rotation;
 mod goal;
 mod jt;
 pub mod limits;

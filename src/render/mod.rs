@@ -76,8 +76,8 @@ pub mod offscreen;
 mod pick;
 mod pipelines;
 mod renderer;
+pub mod rig_image;
 mod scene;
-pub mod screenshot;
 mod skin_gpu;
 
 pub use camera::{Camera, Ray, Up};

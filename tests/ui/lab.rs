@@ -9,7 +9,7 @@ use egui_kittest::kittest::{NodeT, Queryable};
 use egui_kittest::Harness;
 use glam::{DMat3, DVec3, Vec3};
 use ik_playground::app::lab::{CLOUD_SAMPLES, GHOST_COLOURS};
-use ik_playground::app::panels::jacobian::format_condition;
+use ik_playground::app::panels::jacobian_view::format_condition;
 use ik_playground::app::{Command, GoalMode, PlaygroundApp, Selection};
 use ik_playground::ik::{self, Method, Problem};
 use ik_playground::kinematics::{forward_kinematics, jacobian, EffectorRows, JacobianSpace};

@@ -20,10 +20,10 @@
 
 mod ghosts;
 mod history;
-mod jacobian;
+mod jacobian_analysis;
 mod overlay;
 mod race;
-mod workspace;
+mod reach_cloud;
 
 use glam::DVec3;
 
@@ -33,7 +33,7 @@ use crate::render::Srgba;
 
 pub use ghosts::{two_bone_poses, GhostState, GHOST_COLOURS};
 pub use history::{ResidualHistory, HISTORY_LEN};
-pub use jacobian::{
+pub use jacobian_analysis::{
     condition_and_rank, EffectorBlock, JacobianAnalysis, JacobianState, DEFAULT_ARROW_SCALE,
     DEFAULT_DISPLAY_SCALE,
 };
@@ -42,7 +42,7 @@ pub use race::{
     run_race, RaceEntry, RaceOutcome, RaceResults, RaceRun, RaceSetup, RaceState,
     RACE_TIMING_REPEATS,
 };
-pub use workspace::{sample_workspace, CloudGoal, ReachCloud, CLOUD_SAMPLES};
+pub use reach_cloud::{sample_workspace, CloudGoal, ReachCloud, CLOUD_SAMPLES};
 
 /// Smallest residual the log-scale plots show (mm); exact zeros are drawn here.
 pub const PLOT_FLOOR_MM: f64 = 1e-7;

@@ -7,7 +7,7 @@ pub mod animation;
 pub mod goals;
 pub mod help;
 pub mod inspector;
-pub mod jacobian;
+pub mod jacobian_view;
 pub mod outliner;
 pub mod race;
 pub mod residual_plot;

@@ -13,13 +13,13 @@
 //!   and exposes both full poses for the UI's ghosts ([`TwoBoneSolver::solutions`]).
 //!
 //! The hinge equation is on [`TwoBone`] (`analytic.rs`); chain selection, poles and limits on
-//! [`TwoBoneSolver`] (`rig.rs`).
+//! [`TwoBoneSolver`] (`limb.rs`).
 
 mod analytic;
-mod rig;
+mod limb;
 
 pub use analytic::{RootJoint, TwoBone, TwoBoneOutput, TwoBoneSolution};
-pub use rig::{TwoBoneChain, TwoBoneSolver};
+pub use limb::{TwoBoneChain, TwoBoneSolver};
 
 use super::IkError;
 use crate::kinematics::so3;

@@ -1,7 +1,7 @@
 //! A file's animations as starting poses: sample a clip at a time (glTF's STEP, LINEAR — slerp
 //! for rotations — and CUBICSPLINE interpolation), take the sampled local transforms of the
 //! rig's joints, and read the joint values back from them (see
-//! [`super::rig::pose_from_trs`]). Translation and scale channels only count where the
+//! [`super::skeleton::pose_from_trs`]). Translation and scale channels only count where the
 //! joint can express them (a prism's travel, a free joint's translation); morph weights are
 //! not part of a pose.
 
@@ -9,7 +9,7 @@ use glam::{DQuat, DVec3};
 use gltf::animation::{Interpolation, Property};
 
 use super::guard::{contain, Panicked};
-use super::rig::pose_from_trs;
+use super::skeleton::pose_from_trs;
 use super::GltfAsset;
 use crate::kinematics::Trs;
 

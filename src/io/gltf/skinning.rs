@@ -6,7 +6,7 @@
 use glam::{DAffine3, DMat4, DVec3};
 
 use super::mesh::{primitives, Primitive};
-use super::rig::pose_from_trs;
+use super::skeleton::pose_from_trs;
 use super::{GltfAsset, RigFile, Skin};
 use crate::kinematics::{forward_kinematics, Trs};
 

@@ -3,7 +3,7 @@
 
 use glam::{Affine3A, DAffine3, DQuat, Mat3, Vec3};
 
-use super::rig::Posed;
+use super::bones::Posed;
 use super::{
     basis_y, palette, v3, Axis, GoalMarker, Highlights, MeshKind, PickShape, PickTarget, Pickable,
     SceneView, FLAG_OVERLAY,

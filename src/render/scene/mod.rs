@@ -14,11 +14,11 @@
 //! * `gizmos` — the goal handles and the selected joint's axis and limits;
 //! * `overlays` — the solver lab's 3D views (ellipsoids, arrows, ghosts, point clouds).
 
+mod bones;
 mod gizmos;
 mod instances;
 mod overlays;
 pub mod palette;
-mod rig;
 mod selection;
 
 use glam::{Affine3A, DAffine3, DMat3, DVec3, Mat3, Vec3};
@@ -26,10 +26,10 @@ use glam::{Affine3A, DAffine3, DMat3, DVec3, Mat3, Vec3};
 use super::camera::Up;
 use super::mesh::MeshKind;
 use crate::kinematics::Rig;
+pub use bones::guess_up;
 pub use instances::{
     LineInstance, MeshInstance, TriVertex, FLAG_GRID_FADE, FLAG_OVERLAY, FLAG_UNLIT,
 };
-pub use rig::guess_up;
 pub use selection::{
     Axis, GoalMarker, Highlights, PickShape, PickTarget, Pickable, RANK_HELPER, RANK_MOVING,
 };

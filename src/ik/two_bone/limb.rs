@@ -8,7 +8,7 @@ use glam::{DAffine3, DMat3, DQuat, DVec3};
 
 use super::analytic::{RootJoint, TwoBone};
 use super::{unsupported, wrap, zero_bone};
-use crate::ik::frame::{frame_rotation, frame_similar};
+use crate::ik::frame_rotation::{frame_rotation, frame_similar};
 use crate::ik::goal::Goal;
 use crate::ik::limits::{ball_within, limit_ball, limit_revolute};
 use crate::ik::residual::{goal_cost, Residual};

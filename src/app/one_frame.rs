@@ -348,7 +348,7 @@ impl PlaygroundApp {
             .default_pos(at)
             .default_width(width)
             .show(ctx, |ui| {
-                panels::jacobian::show(ui, jacobian, doc);
+                panels::jacobian_view::show(ui, jacobian, doc);
             });
         if open != self.lab.windows.jacobian {
             out.push(Command::SetLab {
