@@ -86,41 +86,7 @@ pub fn render_window(req: &WindowShot) -> Result<WindowImage> {
     let mut settings = h.state().settings.clone();
     settings.method = req.solver;
     h.state_mut().apply(Command::SetSolverSettings(settings));
-    // exactly the goals given (the default ones only when none are): each on its effector's
-    // grabbed point, moving the chain of the effector's default goal, as solve makes them
-    if !req.goals.is_empty() {
-        let app = h.state_mut();
-        let defaults: Vec<(usize, Option<usize>)> =
-            app.doc.goals.iter().map(|g| (g.effector, g.root)).collect();
-        while !app.doc.goals.is_empty() {
-            app.apply(Command::RemoveGoal(app.doc.goals.len() - 1));
-        }
-        for g in &req.goals {
-            let rig = app.doc.rig();
-            let effector = rig.find(&g.joint).with_context(|| {
-                format!("--goal: the rig has no joint '{}'", g.joint.escape_debug())
-            })?;
-            app.apply(Command::AddGoal { effector });
-            let k = app.doc.goals.len() - 1;
-            if let Some(&(_, root)) = defaults.iter().find(|(e, _)| *e == effector) {
-                app.apply(Command::SetGoalChain { goal: k, root });
-            }
-            app.apply(Command::MoveGoal {
-                goal: k,
-                position: g.position,
-            });
-        }
-    }
-    for p in &req.poles {
-        let app = h.state_mut();
-        let joint = app.doc.rig().find(&p.joint).with_context(|| {
-            format!("--pole: the rig has no joint '{}'", p.joint.escape_debug())
-        })?;
-        app.apply(Command::AddPoleOn {
-            joint,
-            position: p.position,
-        });
-    }
+    place_goals(h.state_mut(), req)?;
     if let Some(name) = &req.select {
         let app = h.state_mut();
         let j =
@@ -173,6 +139,44 @@ pub fn render_window(req: &WindowShot) -> Result<WindowImage> {
         residual_mm: stats.residual_mm,
         outcome,
     })
+}
+
+/// Exactly the goals given (the default ones only when none are): each on its effector's
+/// grabbed point, moving the chain of the effector's default goal, as solve makes them; then
+/// the poles given.
+fn place_goals(app: &mut PlaygroundApp, req: &WindowShot) -> Result<()> {
+    if !req.goals.is_empty() {
+        let defaults: Vec<(usize, Option<usize>)> =
+            app.doc.goals.iter().map(|g| (g.effector, g.root)).collect();
+        while !app.doc.goals.is_empty() {
+            app.apply(Command::RemoveGoal(app.doc.goals.len() - 1));
+        }
+        for g in &req.goals {
+            let rig = app.doc.rig();
+            let effector = rig.find(&g.joint).with_context(|| {
+                format!("--goal: the rig has no joint '{}'", g.joint.escape_debug())
+            })?;
+            app.apply(Command::AddGoal { effector });
+            let k = app.doc.goals.len() - 1;
+            if let Some(&(_, root)) = defaults.iter().find(|(e, _)| *e == effector) {
+                app.apply(Command::SetGoalChain { goal: k, root });
+            }
+            app.apply(Command::MoveGoal {
+                goal: k,
+                position: g.position,
+            });
+        }
+    }
+    for p in &req.poles {
+        let joint = app.doc.rig().find(&p.joint).with_context(|| {
+            format!("--pole: the rig has no joint '{}'", p.joint.escape_debug())
+        })?;
+        app.apply(Command::AddPoleOn {
+            joint,
+            position: p.position,
+        });
+    }
+    Ok(())
 }
 
 /// Opens the solver-lab views of `--lab` with the commands the Lab menu sends. A race runs

@@ -177,28 +177,8 @@ pub(super) fn run(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
         .map(|name| joint_index(rig, name, "--select", label))
         .transpose()?;
     let mut q = file.pose.clone().unwrap_or_else(|| rig.rest_pose());
-    let mut solved = String::new();
     let problem = Problem::new(rig, &goals);
-    if !goals.is_empty() {
-        let mut solver = a.solver.solver();
-        // as solve does: restarts within a budget when one search falls short
-        let opts = SolveOptions {
-            restarts: Some(Restarts::timed(std::time::Duration::from_millis(50), 1)),
-            ..SolveOptions::default()
-        };
-        let report = ik::solve(solver.as_mut(), &problem, &mut q, &opts)
-            .with_context(|| format!("{label}: solving towards the goals"))?;
-        solved = format!(
-            ", solver {}: {} after {} iterations",
-            a.solver,
-            if report.converged {
-                "reached"
-            } else {
-                "not reached"
-            },
-            report.iterations
-        );
-    }
+    let solved = solve_for_shot(a, &problem, &mut q, label)?;
     let mut world = Vec::new();
     forward_kinematics(rig, &q, &mut world);
     let markers: Vec<GoalMarker> = goals
@@ -253,6 +233,36 @@ pub(super) fn run(a: &ScreenshotArgs, allowed: &[PathBuf]) -> Result<()> {
         shot.adapter,
     );
     Ok(())
+}
+
+/// Solves `q` toward the shot's goals as `solve` does (restarts within a budget when one
+/// search falls short); what the summary line says of it (empty without goals).
+fn solve_for_shot(
+    a: &ScreenshotArgs,
+    problem: &Problem,
+    q: &mut [f64],
+    label: &str,
+) -> Result<String> {
+    if problem.goals.is_empty() {
+        return Ok(String::new());
+    }
+    let mut solver = a.solver.solver();
+    let opts = SolveOptions {
+        restarts: Some(Restarts::timed(std::time::Duration::from_millis(50), 1)),
+        ..SolveOptions::default()
+    };
+    let report = ik::solve(solver.as_mut(), problem, q, &opts)
+        .with_context(|| format!("{label}: solving towards the goals"))?;
+    Ok(format!(
+        ", solver {}: {} after {} iterations",
+        a.solver,
+        if report.converged {
+            "reached"
+        } else {
+            "not reached"
+        },
+        report.iterations
+    ))
 }
 
 fn named(points: &[GoalArg]) -> Vec<NamedPoint> {
