@@ -378,6 +378,59 @@ impl Chase {
         true
     }
 
+    /// The largest motion of a joint since the last frame (infinite on the first), remembering
+    /// this frame's positions.
+    fn motion_since_last(&mut self, world: &[glam::DAffine3]) -> f64 {
+        let motion = if self.last.len() == world.len() {
+            world
+                .iter()
+                .zip(&self.last)
+                .map(|(w, p)| (w.translation - *p).length())
+                .fold(0.0, f64::max)
+        } else {
+            f64::INFINITY
+        };
+        self.last.clear();
+        self.last.extend(world.iter().map(|w| w.translation));
+        motion
+    }
+
+    /// Settled: the limits in the way of each pose goal short of its orientation, and which
+    /// goals are marked unreachable (drawn red).
+    fn mark_settled(
+        &mut self,
+        doc: &Document,
+        enabled: &[usize],
+        goals: &[ik::Goal],
+        tolerance: ik::Tolerance,
+    ) {
+        let world = doc.world();
+        self.limited = vec![Vec::new(); doc.goals.len()];
+        for (&k, g) in enabled.iter().zip(goals) {
+            let e = g.error(doc.rig(), world);
+            let turned_short = e
+                .orientation
+                .is_some_and(|o| o.length() > tolerance.orientation);
+            if turned_short && !doc.goals[k].pole {
+                self.limited[k] = ik::limits::in_the_way(doc.rig(), g, &doc.q)
+                    .into_iter()
+                    .map(|l| l.described(|j| doc.rig().joint(j).name.clone()))
+                    .collect();
+            }
+        }
+        let tol = tolerance.position;
+        self.unreachable = doc
+            .goals
+            .iter()
+            .map(|g| {
+                g.enabled
+                    && !g.pole
+                    && (doc.world()[g.effector].transform_point3(g.point) - g.position).length()
+                        > tol
+            })
+            .collect();
+    }
+
     /// One frame: one search of up to `settings.iterations_per_frame` iterations towards the
     /// enabled goals (joint `hold` held still: a slider being dragged), continuing the last
     /// frame's search unless something changed since, each iteration's residual pushed to
@@ -424,33 +477,13 @@ impl Chase {
         let ik_us = t0.elapsed().as_secs_f64() * 1e6;
         let stuck = before == doc.q;
         doc.update_fk();
-        let world = doc.world();
-        let motion = if self.last.len() == world.len() {
-            world
-                .iter()
-                .zip(&self.last)
-                .map(|(w, p)| (w.translation - *p).length())
-                .fold(0.0, f64::max)
-        } else {
-            f64::INFINITY
-        };
-        self.last.clear();
-        self.last.extend(world.iter().map(|w| w.translation));
-        // the goals proper: their largest error, their cost, whether they are met
-        let (mut residual, mut cost, mut met) = (0.0f64, 0.0f64, true);
-        let mut pole_cost = None;
-        for (&k, g) in enabled.iter().zip(&goals) {
-            let e = g.error(doc.rig(), world);
-            if doc.goals[k].pole {
-                *pole_cost.get_or_insert(0.0) += e.cost(g.weight, 1.0);
-                continue;
-            }
-            let dp = e.position.length();
-            let da = e.orientation.map_or(0.0, DVec3::length);
-            residual = residual.max(dp);
-            cost += e.cost(g.weight, 1.0);
-            met &= dp <= tolerance.position && da <= tolerance.orientation;
-        }
+        let motion = self.motion_since_last(doc.world());
+        let Measure {
+            residual,
+            cost,
+            mut met,
+            pole_cost,
+        } = measure(doc, &enabled, &goals, tolerance);
         self.still = if motion < visible { self.still + 1 } else { 0 };
         self.costs.push(cost);
         if self.costs.len() > STALL_FRAMES + 1 {
@@ -471,31 +504,7 @@ impl Chase {
             self.position_wins(doc, &enabled, &goals, &locked, tolerance);
         }
         if settled {
-            let world = doc.world();
-            self.limited = vec![Vec::new(); doc.goals.len()];
-            for (&k, g) in enabled.iter().zip(&goals) {
-                let e = g.error(doc.rig(), world);
-                let turned_short = e
-                    .orientation
-                    .is_some_and(|o| o.length() > tolerance.orientation);
-                if turned_short && !doc.goals[k].pole {
-                    self.limited[k] = ik::limits::in_the_way(doc.rig(), g, &doc.q)
-                        .into_iter()
-                        .map(|l| l.described(|j| doc.rig().joint(j).name.clone()))
-                        .collect();
-                }
-            }
-            let tol = tolerance.position;
-            self.unreachable = doc
-                .goals
-                .iter()
-                .map(|g| {
-                    g.enabled
-                        && !g.pole
-                        && (doc.world()[g.effector].transform_point3(g.point) - g.position).length()
-                            > tol
-                })
-                .collect();
+            self.mark_settled(doc, &enabled, &goals, tolerance);
         }
         // a pole still turning its limb: its cost fell by more than 0.1 % this frame
         let turning = match (pole_cost, self.pole_cost) {
@@ -515,6 +524,43 @@ impl Chase {
             motion,
         })
     }
+}
+
+/// What a frame's pose gives the goals proper (poles apart): their largest position error,
+/// their summed cost, whether all are met; and the poles' summed cost, if there are poles.
+struct Measure {
+    residual: f64,
+    cost: f64,
+    met: bool,
+    pole_cost: Option<f64>,
+}
+
+fn measure(
+    doc: &Document,
+    enabled: &[usize],
+    goals: &[ik::Goal],
+    tolerance: ik::Tolerance,
+) -> Measure {
+    let world = doc.world();
+    let mut m = Measure {
+        residual: 0.0,
+        cost: 0.0,
+        met: true,
+        pole_cost: None,
+    };
+    for (&k, g) in enabled.iter().zip(goals) {
+        let e = g.error(doc.rig(), world);
+        if doc.goals[k].pole {
+            *m.pole_cost.get_or_insert(0.0) += e.cost(g.weight, 1.0);
+            continue;
+        }
+        let dp = e.position.length();
+        let da = e.orientation.map_or(0.0, DVec3::length);
+        m.residual = m.residual.max(dp);
+        m.cost += e.cost(g.weight, 1.0);
+        m.met &= dp <= tolerance.position && da <= tolerance.orientation;
+    }
+    m
 }
 
 /// `locked` with every joint locked that is not on the chain of an enabled goal still short of
