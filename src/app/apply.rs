@@ -30,24 +30,8 @@ impl PlaygroundApp {
             Command::RemoveGoal(k) => self.remove_goal(k),
             Command::MoveGoal { goal, position } => self.move_goal(goal, position),
             Command::SetGoalMode { goal, mode } => self.edit_goal(goal, true, |g| g.mode = mode),
-            Command::SetGoalWeight { goal, weight } => {
-                if weight.is_finite() && weight > 0.0 {
-                    self.edit_goal(goal, false, |g| g.weight = weight);
-                }
-            }
-            Command::SetGoalEnabled { goal, enabled } => {
-                // switched on, a goal holds its effector where it is now (never a jump back
-                // to a target set while it was off); a pole keeps its hint point
-                let off = self
-                    .doc
-                    .goals
-                    .get(goal)
-                    .is_some_and(|g| !g.enabled && !g.pole);
-                if enabled && off {
-                    self.doc.snap_goal(goal);
-                }
-                self.edit_goal(goal, true, |g| g.enabled = enabled);
-            }
+            Command::SetGoalWeight { goal, weight } => self.set_goal_weight(goal, weight),
+            Command::SetGoalEnabled { goal, enabled } => self.set_goal_enabled(goal, enabled),
             Command::SetGoalPriority { goal, priority } => {
                 self.edit_goal(goal, true, |g| g.priority = priority.min(ik::MAX_PRIORITY));
             }
@@ -91,18 +75,7 @@ impl PlaygroundApp {
             }
             Command::OpenDialog => self.open_dialog(),
             Command::SaveAs(path) => self.save_as(&path),
-            Command::Save => match &self.doc.source {
-                Source::File(_) if self.doc.urdf.is_some() => {
-                    self.messages.notice = Some(format!(
-                        "{} is a URDF, which is never written over: Save As writes the robot as \
-                         glTF",
-                        self.doc.name
-                    ));
-                    self.apply(Command::SaveAsDialog);
-                }
-                Source::File(p) => self.files.confirm_overwrite = Some(p.clone()),
-                Source::Builtin(_) => self.apply(Command::SaveAsDialog),
-            },
+            Command::Save => self.save(),
             Command::CancelSave => self.files.confirm_overwrite = None,
             Command::SaveOverSource => self.save_over_source(),
             Command::SaveAsDialog => self.save_as_dialog(),
@@ -112,16 +85,8 @@ impl PlaygroundApp {
             }
             Command::DismissError => self.messages = super::Messages::default(),
             // history
-            Command::Undo => {
-                if self.history.undo(&mut self.doc) {
-                    self.chase.restart();
-                }
-            }
-            Command::Redo => {
-                if self.history.redo(&mut self.doc) {
-                    self.chase.restart();
-                }
-            }
+            Command::Undo => self.undo(false),
+            Command::Redo => self.undo(true),
             // the view
             Command::FrameCamera => self.viewport.frame_rig(&self.doc),
             Command::SetViewMode(mode) => self.viewport.view = mode,
@@ -129,6 +94,56 @@ impl PlaygroundApp {
             Command::SetHelpOpen(open) => self.panels.help_open = open,
             Command::ShowAllowedFolders => self.files.allowed_window.open = true,
             Command::SetLab { view, on } => self.lab.set_shown(view, on),
+        }
+    }
+
+    // ---- small commands kept out of the dispatch
+
+    fn set_goal_weight(&mut self, goal: usize, weight: f64) {
+        if weight.is_finite() && weight > 0.0 {
+            self.edit_goal(goal, false, |g| g.weight = weight);
+        }
+    }
+
+    /// Switched on, a goal holds its effector where it is now (never a jump back to a target
+    /// set while it was off); a pole keeps its hint point.
+    fn set_goal_enabled(&mut self, goal: usize, enabled: bool) {
+        let off = self
+            .doc
+            .goals
+            .get(goal)
+            .is_some_and(|g| !g.enabled && !g.pole);
+        if enabled && off {
+            self.doc.snap_goal(goal);
+        }
+        self.edit_goal(goal, true, |g| g.enabled = enabled);
+    }
+
+    /// Save: over the source file after asking; a URDF (never written over) or a built-in rig
+    /// goes to Save As.
+    fn save(&mut self) {
+        match &self.doc.source {
+            Source::File(_) if self.doc.urdf.is_some() => {
+                self.messages.notice = Some(format!(
+                    "{} is a URDF, which is never written over: Save As writes the robot as glTF",
+                    self.doc.name
+                ));
+                self.apply(Command::SaveAsDialog);
+            }
+            Source::File(p) => self.files.confirm_overwrite = Some(p.clone()),
+            Source::Builtin(_) => self.apply(Command::SaveAsDialog),
+        }
+    }
+
+    /// Undo (or `redo`) one step; the chase starts over when anything changed.
+    fn undo(&mut self, redo: bool) {
+        let changed = if redo {
+            self.history.redo(&mut self.doc)
+        } else {
+            self.history.undo(&mut self.doc)
+        };
+        if changed {
+            self.chase.restart();
         }
     }
 

@@ -440,6 +440,18 @@ mod tests {
             (Command::SetSolverSettings(SolverSettings::default()), None),
             (Command::SetPlaying(false), None),
             (Command::StepOnce, None),
+        ];
+        for (cmd, recorded) in cases.into_iter().chain(file_history_and_view_cases(file)) {
+            let mut h = History::default();
+            h.before(&doc, &cmd);
+            let got = h.undo.first().map(|s| s.rig.is_some());
+            assert_eq!(got, recorded, "{cmd:?}");
+        }
+    }
+
+    /// The files', the history's and the view's commands: none is recorded.
+    fn file_history_and_view_cases(file: PathBuf) -> Vec<(Command, Option<bool>)> {
+        vec![
             (Command::Open(file.clone()), None),
             (Command::CancelLoad, None),
             (Command::AllowDir(PathBuf::from(".")), None),
@@ -472,12 +484,6 @@ mod tests {
                 },
                 None,
             ),
-        ];
-        for (cmd, recorded) in cases {
-            let mut h = History::default();
-            h.before(&doc, &cmd);
-            let got = h.undo.first().map(|s| s.rig.is_some());
-            assert_eq!(got, recorded, "{cmd:?}");
-        }
+        ]
     }
 }
