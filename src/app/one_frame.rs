@@ -289,7 +289,13 @@ impl PlaygroundApp {
             }
             return false;
         }
-        let content = self.rig_on_screen();
+        // the rig's place on screen, only while a window may need it
+        let windows = &self.lab.windows;
+        let content = if windows.residual || windows.race || windows.jacobian {
+            self.rig_on_screen()
+        } else {
+            None
+        };
         let place = |width: f32, height: f32, right: bool, bottom: bool| {
             beside(screen, content, egui::vec2(width, height), right, bottom)
         };

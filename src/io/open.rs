@@ -214,6 +214,16 @@ struct Input {
     urdf: Option<UrdfReport>,
 }
 
+impl Input {
+    /// Puts what reading found (the files read, the warnings) first in a rig file loaded from
+    /// these bytes, and its path.
+    fn add_to(&self, rf: &mut RigFile, path: &Path) {
+        rf.path = path.to_path_buf();
+        rf.inputs.splice(0..0, self.inputs.iter().cloned());
+        rf.warnings.splice(0..0, self.warnings.iter().cloned());
+    }
+}
+
 /// Reads the rig file at `path`: a glTF, GLB or VRM file as it is; a URDF converted.
 fn read_input(path: &Path, rules: &Rules<'_>) -> Result<Input, LoadError> {
     let label = path.display().to_string();
@@ -259,9 +269,7 @@ pub fn load_rig_allowing(path: &Path, allowed: &[PathBuf]) -> Result<RigFile, Lo
         },
     )?;
     let mut rf = gltf::load_rig_from_slice(&input.bytes, Some(&input.folders), &input.label)?;
-    rf.path = path.to_path_buf();
-    rf.inputs.splice(0..0, input.inputs);
-    rf.warnings.splice(0..0, input.warnings);
+    input.add_to(&mut rf, path);
     Ok(rf)
 }
 
@@ -281,9 +289,7 @@ pub fn load_gltf_allowing(path: &Path, allowed: &[PathBuf]) -> Result<GltfAsset,
         },
     )?;
     let mut asset = gltf::load_gltf_from_slice(&input.bytes, Some(&input.folders), &input.label)?;
-    asset.rig_file.path = path.to_path_buf();
-    asset.rig_file.inputs.splice(0..0, input.inputs);
-    asset.rig_file.warnings.splice(0..0, input.warnings);
+    input.add_to(&mut asset.rig_file, path);
     Ok(asset)
 }
 

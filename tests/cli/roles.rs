@@ -137,29 +137,7 @@ fn the_built_in_humanoid_has_a_head_goal() {
 /// own side.
 #[test]
 fn a_nameless_lopsided_character_gets_its_roles_from_its_shape() {
-    let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/humanoid.gltf");
-    let mut v: Value =
-        serde_json::from_str(&std::fs::read_to_string(&src).expect("reads")).expect("JSON");
-    let nodes = v["nodes"].as_array_mut().expect("nodes");
-    let hand = nodes
-        .iter()
-        .position(|n| n["name"] == "hand_l")
-        .expect("hand_l");
-    let first = nodes.len();
-    for (k, z) in [-0.03, 0.0, 0.03].into_iter().enumerate() {
-        nodes.push(serde_json::json!({"translation": [0.4, 0.0, z]}));
-        let kids = nodes[hand]
-            .as_object_mut()
-            .expect("node")
-            .entry("children")
-            .or_insert_with(|| Value::Array(Vec::new()));
-        kids.as_array_mut()
-            .expect("children")
-            .push((first + k).into());
-    }
-    for n in nodes.iter_mut() {
-        n.as_object_mut().expect("node").remove("name");
-    }
+    let mut v = crate::common::nameless_lopsided_humanoid();
     // the scene's roots under a Z-up node and its inverse, as COLLADA exporters wrap them
     let roots = v["scenes"][0]["nodes"].clone();
     let nodes = v["nodes"].as_array_mut().expect("nodes");

@@ -145,3 +145,33 @@ pub fn random_goals(rng: &mut SmallRng, rig: &Rig, reachable: bool) -> Vec<Goal>
         })
         .collect()
 }
+
+/// The built-in humanoid's glTF as BrainStem's exporter writes a character: every node's name
+/// removed, and three 0.4 m fingers on the left hand only (so the joints' box is lopsided).
+pub fn nameless_lopsided_humanoid() -> serde_json::Value {
+    use serde_json::Value;
+    let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/humanoid.gltf");
+    let mut v: Value =
+        serde_json::from_str(&std::fs::read_to_string(&src).expect("reads")).expect("JSON");
+    let nodes = v["nodes"].as_array_mut().expect("nodes");
+    let hand = nodes
+        .iter()
+        .position(|n| n["name"] == "hand_l")
+        .expect("hand_l");
+    let first = nodes.len();
+    for (k, z) in [-0.03, 0.0, 0.03].into_iter().enumerate() {
+        nodes.push(serde_json::json!({"translation": [0.4, 0.0, z]}));
+        let kids = nodes[hand]
+            .as_object_mut()
+            .expect("node")
+            .entry("children")
+            .or_insert_with(|| Value::Array(Vec::new()));
+        kids.as_array_mut()
+            .expect("children")
+            .push((first + k).into());
+    }
+    for n in nodes.iter_mut() {
+        n.as_object_mut().expect("node").remove("name");
+    }
+    v
+}

@@ -1569,30 +1569,7 @@ fn the_head_goal_switched_on_holds_the_head_where_it_is() {
 /// *mirror* copies the bent left arm onto the right, reflected across the mid-plane.
 #[test]
 fn a_nameless_character_mirrors_by_the_limbs_shape() {
-    use serde_json::Value;
-    let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/humanoid.gltf");
-    let mut v: Value =
-        serde_json::from_str(&std::fs::read_to_string(&src).expect("reads")).expect("JSON");
-    let nodes = v["nodes"].as_array_mut().expect("nodes");
-    let hand = nodes
-        .iter()
-        .position(|n| n["name"] == "hand_l")
-        .expect("hand_l");
-    let first = nodes.len();
-    for (k, z) in [-0.03, 0.0, 0.03].into_iter().enumerate() {
-        nodes.push(serde_json::json!({"translation": [0.4, 0.0, z]}));
-        let kids = nodes[hand]
-            .as_object_mut()
-            .expect("node")
-            .entry("children")
-            .or_insert_with(|| Value::Array(Vec::new()));
-        kids.as_array_mut()
-            .expect("children")
-            .push((first + k).into());
-    }
-    for n in nodes.iter_mut() {
-        n.as_object_mut().expect("node").remove("name");
-    }
+    let v = crate::common::nameless_lopsided_humanoid();
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("nameless.gltf");
     std::fs::write(&path, v.to_string()).expect("writes");
