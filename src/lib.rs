@@ -11,5 +11,6 @@ pub mod cli;
 pub mod ik;
 pub mod io;
 pub mod kinematics;
+pub mod motion;
 #[cfg(feature = "gui")]
 pub mod render;

@@ -495,6 +495,35 @@ impl Document {
         self.fk.frames()
     }
 
+    /// Every goal as the chase sees it, in order.
+    #[must_use]
+    pub fn chase_targets(&self) -> Vec<crate::motion::Target> {
+        self.goals
+            .iter()
+            .map(|g| crate::motion::Target {
+                goal: g.to_goal(),
+                enabled: g.enabled,
+                pole: g.pole,
+                pinned: g.pinned,
+            })
+            .collect()
+    }
+
+    /// The rig, its pose and `targets` (from [`Self::chase_targets`]) lent to the chase for a
+    /// frame.
+    pub fn chase_subject<'a>(
+        &'a mut self,
+        targets: &'a [crate::motion::Target],
+    ) -> crate::motion::Subject<'a> {
+        crate::motion::Subject {
+            rig: &self.file.rig,
+            q: &mut self.q,
+            fk: &mut self.fk,
+            goals: targets,
+            locked: &self.locked,
+        }
+    }
+
     /// The enabled goals as solver goals.
     #[must_use]
     pub fn solver_goals(&self) -> Vec<Goal> {

@@ -4,11 +4,11 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use super::chase::Chase;
 use super::document::Document;
 use super::loader::Loading;
 use super::viewport::Viewport;
 use crate::io::files::{self, FileRef};
+use crate::motion::Chase;
 
 /// At most this often (a pending change is written on a later frame).
 const INTERVAL: Duration = Duration::from_millis(100);

@@ -1,5 +1,5 @@
-//! The eframe app: a thin shell over a persistent [`Document`] and the runtime [`chase`] (the
-//! solver, its settings, its progress), with one file per concern — [`apply`] (the one place
+//! The eframe app: a thin shell over a persistent [`Document`] and the runtime chase
+//! ([`crate::motion::Chase`]: the solver, its settings, its progress), with one file per concern — [`apply`] (the one place
 //! that changes state), [`one_frame`] (one frame, in order), [`menus`], [`window_files`], [`telemetry`],
 //! [`dump`] — and one file per panel.
 //!
@@ -7,7 +7,6 @@
 //! GPU upload → draw. Panels, menus, dialogs and the viewport return [`Command`]s.
 
 mod apply;
-pub mod chase;
 pub mod command;
 pub mod dialogs;
 pub mod document;
@@ -85,7 +84,7 @@ pub struct PlaygroundApp {
     pub doc: Document,
     pub settings: SolverSettings,
     /// The solver chasing the goals, and its progress (runtime state, never saved).
-    pub chase: chase::Chase,
+    pub chase: crate::motion::Chase,
     /// What the status bar shows.
     pub stats: Stats,
     pub telemetry: telemetry::Telemetry,
@@ -147,7 +146,7 @@ impl PlaygroundApp {
         let mut app = Self {
             doc,
             settings: SolverSettings::default(),
-            chase: chase::Chase::new(Box::new(LevenbergMarquardt::default())),
+            chase: crate::motion::Chase::new(Box::new(LevenbergMarquardt::default())),
             stats: Stats::default(),
             telemetry: telemetry::Telemetry::new(None),
             messages: Messages::default(),

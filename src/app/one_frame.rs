@@ -247,12 +247,15 @@ impl PlaygroundApp {
     /// cannot take) pauses the chase and says why.
     pub(super) fn chase_step(&mut self) {
         let visible = 0.5 * self.viewport.world_per_pixel();
+        let targets = self.doc.chase_targets();
+        let history = &mut self.lab.history;
+        let mut plot = |r: &crate::ik::Residual| history.push(r.position * 1e3);
         let report = self.chase.step(
-            &mut self.doc,
-            &self.settings,
+            &mut self.doc.chase_subject(&targets),
+            &self.settings.chase(),
             self.panels.slider_joint,
             visible,
-            &mut self.lab.history,
+            Some(&mut plot),
         );
         match report {
             Ok(r) => {

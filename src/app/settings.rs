@@ -60,6 +60,16 @@ impl SolverSettings {
         })
     }
 
+    /// How the window's chase runs: these settings, with recovery from stalls.
+    #[must_use]
+    pub fn chase(&self) -> crate::motion::ChaseSettings {
+        crate::motion::ChaseSettings {
+            iterations_per_frame: self.iterations_per_frame,
+            tolerance: self.tolerance(),
+            recover: true,
+        }
+    }
+
     /// When a goal counts as reached.
     #[must_use]
     pub fn tolerance(&self) -> Tolerance {

@@ -14,7 +14,8 @@ use crate::ik::{self, Method, Problem, Restarts, SolveOptions};
 use crate::io::bench::{self, DofMap, Frames, Mode, Solutions, Targets, Track};
 use crate::io::files::{FileRef, Outputs};
 use crate::io::load_rig_allowing;
-use crate::kinematics::Rig;
+use crate::kinematics::{FkCache, Rig};
+use crate::motion::{Chase, ChaseSettings, Subject, Target};
 
 #[derive(Debug, Args)]
 pub struct BenchArgs {
@@ -212,15 +213,17 @@ pub(super) fn run_track(a: &TrackArgs, allowed: &[PathBuf]) -> Result<()> {
         );
     }
     let effectors = bench::effector_joints(&rig, &track.effectors, &a.track)?;
-    let mut solver = a.solver.solver();
+    let solver = a.solver.solver();
     let mut q = rig.rest_pose();
     map.to_rig(&track.start, &mut q);
-    let mut goals: Vec<ik::Goal> = effectors
+    let locked = map.locked();
+    let mut targets: Vec<Target> = effectors
         .iter()
-        .map(|&e| ik::Goal::position(e, glam::DVec3::ZERO))
+        .map(|&e| Target::new(ik::Goal::position(e, glam::DVec3::ZERO)))
         .collect();
+    let goals: Vec<ik::Goal> = targets.iter().map(|t| t.goal).collect();
     let mut problem = Problem::new(&rig, &goals);
-    problem.locked = map.locked();
+    problem.locked = locked;
     solver
         .check(&problem)
         .with_context(|| a.track.display().to_string())?;
@@ -229,31 +232,41 @@ pub(super) fn run_track(a: &TrackArgs, allowed: &[PathBuf]) -> Result<()> {
         solver: a.solver.name().to_string(),
         ..Default::default()
     };
-    let tolerance = ik::Tolerance {
-        position: a.tolerance,
-        orientation: 1e-4,
+    // the window's chase, without its recovery from stalls: a tracker's frames follow one
+    // another without jumps
+    let settings = ChaseSettings {
+        iterations_per_frame: a.iterations,
+        tolerance: ik::Tolerance {
+            position: a.tolerance,
+            orientation: 1e-4,
+        },
+        recover: false,
     };
+    let mut chase = Chase::new(solver);
+    let mut fk = FkCache::new();
     for (i, frame) in track.frames.iter().enumerate() {
         let t0 = Instant::now();
-        for (g, t) in goals.iter_mut().zip(frame) {
-            g.position = glam::DVec3::from_array(t.position);
+        for (g, t) in targets.iter_mut().zip(frame) {
+            g.goal.position = glam::DVec3::from_array(t.position);
         }
-        let mut problem = Problem::new(&rig, &goals);
-        problem.locked = map.locked();
-        problem.tolerance = tolerance;
         // a frame that holds the last frame's targets continues its search
         let held = i > 0
             && frame
                 .iter()
                 .map(|t| t.position)
                 .eq(track.frames[i - 1].iter().map(|t| t.position));
-        let start = if held {
-            ik::Start::Continue
-        } else {
-            ik::Start::Fresh
+        if !held {
+            chase.wake();
+        }
+        let mut subject = Subject {
+            rig: &rig,
+            q: &mut q,
+            fk: &mut fk,
+            goals: &targets,
+            locked,
         };
-        let search = ik::Search::budget(a.iterations).starting(start);
-        let report = ik::step_with(solver.as_mut(), &problem, &mut q, search)
+        let report = chase
+            .step(&mut subject, &settings, None, 0.0, None)
             .with_context(|| format!("{}: frame {i}", a.track.display()))?;
         let us = t0.elapsed().as_secs_f64() * 1e6;
         out.frames.push(map.from_rig(&q));

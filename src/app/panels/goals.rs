@@ -4,11 +4,11 @@
 
 use glam::{DQuat, DVec3, EulerRot};
 
-use crate::app::chase::Chase;
 use crate::app::command::Command;
 use crate::app::document::{Document, GoalMode, Selection};
 use crate::app::EditOptions;
 use crate::ik::body;
+use crate::motion::Chase;
 
 /// Draws the goals panel.
 pub fn show(

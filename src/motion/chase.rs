@@ -1,23 +1,28 @@
-//! The chase: the solver running every frame towards the document's goals, and what it knows of
-//! its own progress — runtime state, never saved with the session.
+//! The chase: a solver running every frame towards a subject's goals, and what it knows of its
+//! own progress — runtime state, never saved. The window chases its document's goals with it,
+//! `track` its chain's targets, and a bake its clip's goals, frame by frame; each lends its
+//! rig, pose and goals as a [`Subject`] for the frame.
 //!
 //! * **Converged** is judged on the goals proper: a pole (an elbow or knee hint) is rarely met
 //!   exactly and never keeps the status on "solving".
 //! * **Settled** (a goal out of reach): not converged, the pose no longer moves visibly (less
-//!   than half a pixel of the view per frame, for a few frames), and the goals' cost has not
-//!   fallen by 1 % over the last [`STALL_FRAMES`] frames — or the step cannot move at all.
-//!   Such a stall may be a stationary point that is no solution (a straight arm whose goal lies
-//!   along it: the gradient is zero there), so the pose is first perturbed a little (up to
-//!   [`KICKS`] times, while each gains); a stall that no perturbation improves gets one rescue —
-//!   a few random restarts of the goals' chains ([`RESCUE_SEARCHES`]), taken only when they
-//!   reach every goal (a straight arm pinned on its limits, as a robot opens at zero) — and
-//!   is then settled, the goals still short marked unreachable.
+//!   than the caller's `visible` motion per frame — half a pixel of the window's view — for a
+//!   few frames), and the goals' cost has not fallen by 1 % over the last [`STALL_FRAMES`]
+//!   frames — or the step cannot move at all.
+//! * **Recovery** ([`ChaseSettings::recover`], the window's): a stall may be a stationary point
+//!   that is no solution (a straight arm whose goal lies along it: the gradient is zero there),
+//!   so the pose is first perturbed a little (up to [`KICKS`] times, while each gains); a stall
+//!   that no perturbation improves gets one rescue — a few random restarts of the goals'
+//!   chains ([`RESCUE_SEARCHES`]), taken only when they reach every goal (a straight arm pinned
+//!   on its limits, as a robot opens at zero) — and is then settled, the goals still short
+//!   marked unreachable. A tracker turns recovery off: its frames must follow one another
+//!   without jumps.
 //! * The chase keeps running while the pose moves visibly even once converged, or while a pole
 //!   still turns its limb (the poles' cost falls by more than 0.1 % a frame, however slowly the
 //!   elbow moves), and idles when nothing moves.
 //! * Its state follows the goals: adding, removing or enabling a goal, changing a chain or the
 //!   solver restarts it (the solver's warm start, the stall detector, the marks); moving a goal
-//!   wakes it.
+//!   wakes it (the next frame's search starts afresh).
 
 use std::time::Instant;
 
@@ -25,15 +30,80 @@ use glam::{DQuat, DVec3};
 use rand::rngs::SmallRng;
 use rand::SeedableRng;
 
-use super::document::Document;
-use super::lab::ResidualHistory;
-use super::SolverSettings;
 use crate::ik::{self, Problem, Solver};
+use crate::kinematics::{FkCache, Rig};
 
 /// Frames over which the goals' cost must fall by 1 % for the chase to count as moving on.
 pub const STALL_FRAMES: usize = 10;
 /// Frames in a row without visible motion before a stall may be declared.
 const STILL_FRAMES: usize = 3;
+
+/// How the chase runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ChaseSettings {
+    /// The most solver iterations a frame takes.
+    pub iterations_per_frame: usize,
+    /// When a goal counts as reached (a frame's search stops early within it).
+    pub tolerance: ik::Tolerance,
+    /// Whether a stall short of the goals is first perturbed and rescued (see the module docs).
+    pub recover: bool,
+}
+
+/// One goal of a [`Subject`], as the chase sees it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Target {
+    pub goal: ik::Goal,
+    /// Whether it is chased at all (a disabled goal keeps its place in the order).
+    pub enabled: bool,
+    /// A pole (an elbow or knee hint): never judged met or unmet.
+    pub pole: bool,
+    /// Held where it was pinned: its orientation is never traded for its position.
+    pub pinned: bool,
+}
+
+impl Target {
+    /// An enabled goal that is neither a pole nor pinned.
+    #[must_use]
+    pub fn new(goal: ik::Goal) -> Self {
+        Self {
+            goal,
+            enabled: true,
+            pole: false,
+            pinned: false,
+        }
+    }
+}
+
+/// What the chase moves for one frame: a rig, its pose and world transforms, every goal in the
+/// caller's order (the chase's marks use that order), and the joints held still.
+pub struct Subject<'a> {
+    pub rig: &'a Rig,
+    pub q: &'a mut Vec<f64>,
+    /// World transforms of `q` (updated by the chase whenever it changes `q`).
+    pub fk: &'a mut FkCache,
+    pub goals: &'a [Target],
+    pub locked: &'a [bool],
+}
+
+impl Subject<'_> {
+    fn world(&self) -> &[glam::DAffine3] {
+        self.fk.world()
+    }
+
+    fn update_fk(&mut self) {
+        self.fk.update(self.rig, self.q);
+    }
+
+    /// Indices of the enabled goals, and those goals.
+    fn enabled(&self) -> (Vec<usize>, Vec<ik::Goal>) {
+        self.goals
+            .iter()
+            .enumerate()
+            .filter(|(_, t)| t.enabled)
+            .map(|(k, t)| (k, t.goal))
+            .unzip()
+    }
+}
 
 /// What one frame of the chase did.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -54,7 +124,7 @@ pub struct ChaseReport {
 /// The per-frame solver and its progress (see the module docs).
 pub struct Chase {
     solver: Box<dyn Solver>,
-    /// Per goal of the document (its order): marked unreachable when the chase settled short.
+    /// Per goal of the subject (its order): marked unreachable when the chase settled short.
     unreachable: Vec<bool>,
     /// The goals' cost over the last frames, newest last.
     costs: Vec<f64>,
@@ -77,10 +147,10 @@ pub struct Chase {
     /// How the next frame's search starts: continuing the last frame's, unless the goals, the
     /// pose or the solver changed since (a restart, a wake, a perturbation).
     start: ik::Start,
-    /// Per goal of the document: the orientation the solver chases now, on its way to the
+    /// Per goal of the subject: the orientation the solver chases now, on its way to the
     /// goal's own (see [`EASE_STEP`]).
     eased: Vec<Option<DQuat>>,
-    /// Per goal of the document: the limits that stop a pose goal's orientation where the
+    /// Per goal of the subject: the limits that stop a pose goal's orientation where the
     /// chase settled with its orientation short.
     limited: Vec<Vec<String>>,
 }
@@ -178,34 +248,34 @@ impl Chase {
         self.active
     }
 
-    /// Per goal (the document's indices): marked unreachable.
+    /// Per goal (the subject's order): marked unreachable.
     #[must_use]
     pub fn marks(&self) -> &[bool] {
         &self.unreachable
     }
 
-    /// The limits that stop pose goal `k`'s orientation (the document's index; empty unless the
+    /// The limits that stop pose goal `k`'s orientation (the subject's order; empty unless the
     /// chase settled with its orientation short).
     #[must_use]
     pub fn limited_by(&self, k: usize) -> &[String] {
         self.limited.get(k).map_or(&[], Vec::as_slice)
     }
 
-    /// Whether goal `k` (the document's index) was found out of reach.
+    /// Whether goal `k` (the subject's order) was found out of reach.
     #[must_use]
     pub fn is_unreachable(&self, k: usize) -> bool {
         self.unreachable.get(k).copied().unwrap_or(false)
     }
 
-    /// Moves each enabled pose goal's orientation in `goals` (the document's `enabled` goals, in
+    /// Moves each enabled pose goal's orientation in `goals` (the subject's enabled goals, in
     /// order) at most [`EASE_STEP`] from where the solver chased it last frame (or from the
     /// effector's own rotation, for a goal not seen before) toward its target; whether any is
     /// still on its way.
-    fn ease(&mut self, doc: &Document, enabled: &[usize], goals: &mut [ik::Goal]) -> bool {
-        if self.eased.len() != doc.goals.len() {
-            self.eased = vec![None; doc.goals.len()];
+    fn ease(&mut self, s: &Subject<'_>, enabled: &[usize], goals: &mut [ik::Goal]) -> bool {
+        if self.eased.len() != s.goals.len() {
+            self.eased = vec![None; s.goals.len()];
         }
-        let world = doc.world();
+        let world = s.world();
         let mut easing = false;
         for (&k, g) in enabled.iter().zip(goals.iter_mut()) {
             let Some(target) = g.orientation else {
@@ -239,7 +309,7 @@ impl Chase {
     /// and the last one gained; `true` while the chase goes on, `false` once settled.
     fn kick(
         &mut self,
-        doc: &mut Document,
+        s: &mut Subject<'_>,
         goals: &[ik::Goal],
         locked: &[bool],
         tolerance: ik::Tolerance,
@@ -253,8 +323,8 @@ impl Chase {
             if cost > before {
                 // worse than before the perturbation: back there, and the stall is judged
                 // again from there (never declared on the frame of a jump)
-                doc.q = q;
-                doc.update_fk();
+                *s.q = q;
+                s.update_fk();
                 self.start = ik::Start::Fresh;
                 self.kicks_left = 0;
                 self.costs.clear();
@@ -263,19 +333,19 @@ impl Chase {
             }
         }
         if !gained || self.kicks_left == 0 {
-            return self.rescue(doc, goals, locked, tolerance);
+            return self.rescue(s, goals, locked, tolerance);
         }
         self.kicks_left -= 1;
         let problem = Problem {
-            rig: &doc.file.rig,
+            rig: s.rig,
             goals,
             locked,
             tolerance,
         };
-        let mut q = doc.q.clone();
-        ik::perturb_pose(&problem, &doc.q, KICK_SIZE, &mut self.rng, &mut q);
-        self.kicked_from = Some((std::mem::replace(&mut doc.q, q), cost));
-        doc.update_fk();
+        let mut q = s.q.clone();
+        ik::perturb_pose(&problem, &*s.q, KICK_SIZE, &mut self.rng, &mut q);
+        self.kicked_from = Some((std::mem::replace(s.q, q), cost));
+        s.update_fk();
         self.solver.reset();
         self.start = ik::Start::Fresh;
         self.costs.clear();
@@ -290,35 +360,35 @@ impl Chase {
     /// and the orientation gets as close as the limits allow.
     fn position_wins(
         &mut self,
-        doc: &mut Document,
+        s: &mut Subject<'_>,
         enabled: &[usize],
         goals: &[ik::Goal],
         locked: &[bool],
         tolerance: ik::Tolerance,
     ) {
-        let short_of = |doc: &Document, goals: &[ik::Goal]| {
+        let short_of = |s: &Subject<'_>, goals: &[ik::Goal]| {
             enabled
                 .iter()
                 .zip(goals)
                 .filter(|&(&k, g)| {
-                    g.orientation.is_some() && !doc.goals[k].pole && !doc.goals[k].pinned
+                    g.orientation.is_some() && !s.goals[k].pole && !s.goals[k].pinned
                 })
-                .map(|(_, g)| g.error(doc.rig(), doc.world()).position.length())
+                .map(|(_, g)| g.error(s.rig, s.world()).position.length())
                 .fold(0.0, f64::max)
         };
-        let before = short_of(doc, goals);
+        let before = short_of(s, goals);
         if before <= tolerance.position {
             return;
         }
-        let split: Vec<bool> = enabled.iter().map(|&k| !doc.goals[k].pinned).collect();
+        let split: Vec<bool> = enabled.iter().map(|&k| !s.goals[k].pinned).collect();
         let layered = position_first(goals, &split);
         let problem = Problem {
-            rig: &doc.file.rig,
+            rig: s.rig,
             goals: &layered,
             locked,
             tolerance,
         };
-        let mut q = doc.q.clone();
+        let mut q = s.q.clone();
         let opts = ik::SolveOptions {
             max_iterations: Some(RESCUE_ITERATIONS),
             restarts: Some(ik::Restarts::counted(RESCUE_SEARCHES, 0x0050_5171)),
@@ -330,12 +400,12 @@ impl Chase {
             return;
         }
         self.solver.reset();
-        let kept = std::mem::replace(&mut doc.q, q);
-        doc.update_fk();
-        let after = short_of(doc, goals);
+        let kept = std::mem::replace(s.q, q);
+        s.update_fk();
+        let after = short_of(s, goals);
         if !(after <= tolerance.position || after <= 0.5 * before) {
-            doc.q = kept;
-            doc.update_fk();
+            *s.q = kept;
+            s.update_fk();
         }
     }
 
@@ -343,7 +413,7 @@ impl Chase {
     /// `true` (the chase goes on from the new pose) only when they reach every goal.
     fn rescue(
         &mut self,
-        doc: &mut Document,
+        s: &mut Subject<'_>,
         goals: &[ik::Goal],
         locked: &[bool],
         tolerance: ik::Tolerance,
@@ -353,12 +423,12 @@ impl Chase {
         }
         self.rescued = true;
         let problem = Problem {
-            rig: &doc.file.rig,
+            rig: s.rig,
             goals,
             locked,
             tolerance,
         };
-        let mut q = doc.q.clone();
+        let mut q = s.q.clone();
         let opts = ik::SolveOptions {
             max_iterations: Some(RESCUE_ITERATIONS),
             restarts: Some(ik::Restarts::counted(RESCUE_SEARCHES, 0x005e_5c0e)),
@@ -370,8 +440,8 @@ impl Chase {
         if !reached {
             return false;
         }
-        doc.q = q;
-        doc.update_fk();
+        *s.q = q;
+        s.update_fk();
         self.start = ik::Start::Fresh;
         self.costs.clear();
         self.still = 0;
@@ -399,52 +469,52 @@ impl Chase {
     /// goals are marked unreachable (drawn red).
     fn mark_settled(
         &mut self,
-        doc: &Document,
+        s: &Subject<'_>,
         enabled: &[usize],
         goals: &[ik::Goal],
         tolerance: ik::Tolerance,
     ) {
-        let world = doc.world();
-        self.limited = vec![Vec::new(); doc.goals.len()];
+        let world = s.world();
+        self.limited = vec![Vec::new(); s.goals.len()];
         for (&k, g) in enabled.iter().zip(goals) {
-            let e = g.error(doc.rig(), world);
+            let e = g.error(s.rig, world);
             let turned_short = e
                 .orientation
                 .is_some_and(|o| o.length() > tolerance.orientation);
-            if turned_short && !doc.goals[k].pole {
-                self.limited[k] = ik::limits::in_the_way(doc.rig(), g, &doc.q)
+            if turned_short && !s.goals[k].pole {
+                self.limited[k] = ik::limits::in_the_way(s.rig, g, &*s.q)
                     .into_iter()
-                    .map(|l| l.described(|j| doc.rig().joint(j).name.clone()))
+                    .map(|l| l.described(|j| s.rig.joint(j).name.clone()))
                     .collect();
             }
         }
         let tol = tolerance.position;
-        self.unreachable = doc
+        self.unreachable = s
             .goals
             .iter()
-            .map(|g| {
-                g.enabled
-                    && !g.pole
-                    && (doc.world()[g.effector].transform_point3(g.point) - g.position).length()
-                        > tol
+            .map(|t| {
+                let g = &t.goal;
+                t.enabled
+                    && !t.pole
+                    && (s.world()[g.effector].transform_point3(g.point) - g.position).length() > tol
             })
             .collect();
     }
 
     /// One frame: one search of up to `settings.iterations_per_frame` iterations towards the
     /// enabled goals (joint `hold` held still: a slider being dragged), continuing the last
-    /// frame's search unless something changed since, each iteration's residual pushed to
-    /// `history` by the search's observer; `visible` is the motion per frame (rig units) below
-    /// which the pose does not visibly move (half a pixel of the view).
+    /// frame's search unless something changed since, each iteration's residual shown to
+    /// `observer`; `visible` is the motion per frame (rig units) below which the pose does not
+    /// visibly move (half a pixel of the window's view).
     pub fn step(
         &mut self,
-        doc: &mut Document,
-        settings: &SolverSettings,
+        s: &mut Subject<'_>,
+        settings: &ChaseSettings,
         hold: Option<usize>,
         visible: f64,
-        history: &mut ResidualHistory,
+        observer: Option<&mut dyn FnMut(&ik::Residual)>,
     ) -> Result<ChaseReport, ik::IkError> {
-        let enabled = doc.enabled_goal_indices();
+        let (enabled, mut goals) = s.enabled();
         if enabled.is_empty() {
             self.active = false;
             return Ok(ChaseReport {
@@ -452,38 +522,37 @@ impl Chase {
                 ..ChaseReport::default()
             });
         }
-        let mut goals = doc.solver_goals();
-        let easing = self.ease(doc, &enabled, &mut goals);
-        let mut locked = doc.locked.clone();
+        let easing = self.ease(s, &enabled, &mut goals);
+        let mut locked = s.locked.to_vec();
         if let Some(l) = hold.and_then(|j| locked.get_mut(j)) {
             *l = true;
         }
-        let tolerance = settings.tolerance();
+        let tolerance = settings.tolerance;
         let problem = Problem {
-            rig: &doc.file.rig,
+            rig: s.rig,
             goals: &goals,
             locked: &locked,
             tolerance,
         };
-        let before = doc.q.clone();
+        let before = s.q.clone();
         let t0 = Instant::now();
-        let mut plot = |r: &ik::Residual| history.push(r.position * 1e3);
-        let search = ik::Search::budget(settings.iterations_per_frame.max(1))
-            .starting(self.start)
-            .observed(&mut plot);
-        let iterations =
-            ik::step_with(self.solver.as_mut(), &problem, &mut doc.q, search)?.iterations;
+        let mut search =
+            ik::Search::budget(settings.iterations_per_frame.max(1)).starting(self.start);
+        if let Some(o) = observer {
+            search = search.observed(o);
+        }
+        let iterations = ik::step_with(self.solver.as_mut(), &problem, s.q, search)?.iterations;
         self.start = ik::Start::Continue;
         let ik_us = t0.elapsed().as_secs_f64() * 1e6;
-        let stuck = before == doc.q;
-        doc.update_fk();
-        let motion = self.motion_since_last(doc.world());
+        let stuck = before == *s.q;
+        s.update_fk();
+        let motion = self.motion_since_last(s.world());
         let Measure {
             residual,
             cost,
             mut met,
             pole_cost,
-        } = measure(doc, &enabled, &goals, tolerance);
+        } = measure(s, &enabled, &goals, tolerance);
         self.still = if motion < visible { self.still + 1 } else { 0 };
         self.costs.push(cost);
         if self.costs.len() > STALL_FRAMES + 1 {
@@ -494,17 +563,18 @@ impl Chase {
         // a goal still easing toward its orientation is neither met nor settled
         met &= !easing;
         let mut settled = !easing && !met && (stuck || (self.still >= STILL_FRAMES && no_progress));
-        if settled && hold.is_none() {
+        let recover = settings.recover && hold.is_none();
+        if settled && recover {
             // perturbations and restarts vary only the chains of the goals still short: a limb
             // whose goal holds keeps its pose
-            let free = unmet_chains_only(doc, &enabled, &goals, &locked, tolerance);
-            settled = !self.kick(doc, &goals, &free, tolerance, cost);
+            let free = unmet_chains_only(s, &enabled, &goals, &locked, tolerance);
+            settled = !self.kick(s, &goals, &free, tolerance, cost);
         }
-        if settled && hold.is_none() {
-            self.position_wins(doc, &enabled, &goals, &locked, tolerance);
+        if settled && recover {
+            self.position_wins(s, &enabled, &goals, &locked, tolerance);
         }
         if settled {
-            self.mark_settled(doc, &enabled, &goals, tolerance);
+            self.mark_settled(s, &enabled, &goals, tolerance);
         }
         // a pole still turning its limb: its cost fell by more than 0.1 % this frame
         let turning = match (pole_cost, self.pole_cost) {
@@ -536,12 +606,12 @@ struct Measure {
 }
 
 fn measure(
-    doc: &Document,
+    s: &Subject<'_>,
     enabled: &[usize],
     goals: &[ik::Goal],
     tolerance: ik::Tolerance,
 ) -> Measure {
-    let world = doc.world();
+    let world = s.world();
     let mut m = Measure {
         residual: 0.0,
         cost: 0.0,
@@ -549,8 +619,8 @@ fn measure(
         pole_cost: None,
     };
     for (&k, g) in enabled.iter().zip(goals) {
-        let e = g.error(doc.rig(), world);
-        if doc.goals[k].pole {
+        let e = g.error(s.rig, world);
+        if s.goals[k].pole {
             *m.pole_cost.get_or_insert(0.0) += e.cost(g.weight, 1.0);
             continue;
         }
@@ -566,19 +636,19 @@ fn measure(
 /// `locked` with every joint locked that is not on the chain of an enabled goal still short of
 /// its target (poles aside): what a perturbation or a restart may vary.
 fn unmet_chains_only(
-    doc: &Document,
+    s: &Subject<'_>,
     enabled: &[usize],
     goals: &[ik::Goal],
     locked: &[bool],
     tolerance: ik::Tolerance,
 ) -> Vec<bool> {
-    let world = doc.world();
+    let world = s.world();
     let unmet: Vec<ik::Goal> = enabled
         .iter()
         .zip(goals)
         .filter(|&(&k, g)| {
-            let e = g.error(doc.rig(), world);
-            !doc.goals[k].pole
+            let e = g.error(s.rig, world);
+            !s.goals[k].pole
                 && (e.position.length() > tolerance.position
                     || e.orientation
                         .is_some_and(|o| o.length() > tolerance.orientation))
@@ -586,13 +656,13 @@ fn unmet_chains_only(
         .map(|(_, g)| *g)
         .collect();
     let on = Problem {
-        rig: &doc.file.rig,
+        rig: s.rig,
         goals: &unmet,
         locked,
         tolerance,
     }
     .on_chains();
-    (0..doc.file.rig.len())
+    (0..s.rig.len())
         .map(|i| locked.get(i).copied().unwrap_or(false) || !on[i])
         .collect()
 }
