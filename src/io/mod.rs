@@ -9,6 +9,7 @@ pub mod files;
 pub mod gltf;
 pub mod numbers;
 pub mod open;
+pub mod shapes;
 pub mod urdf;
 pub mod xml;
 

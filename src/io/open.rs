@@ -10,12 +10,16 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicU64;
+use std::sync::Arc;
+
+use glam::DVec3;
 
 use super::builtin::{self, Builtin};
 use super::files::{self, FileRef, Folders};
 use super::gltf::{self, GltfAsset, LoadError, RigFile};
 use super::urdf::{self, UrdfReport};
 use crate::ik::DefaultGoal;
+use crate::kinematics::{Body, Collider, Rig, Shape, TriangleMesh};
 
 /// How [`open`] may read.
 #[derive(Clone, Copy, Debug, Default)]
@@ -184,6 +188,10 @@ fn finish(
         if let Ok(prims) = &read {
             gltf::skinning::add_body_hints(&mut a.rig_file, prims);
             file.hints = a.rig_file.hints.clone();
+            let refused = add_collision_meshes(&mut a.rig_file.rig, prims);
+            a.rig_file.warnings.extend(refused.iter().cloned());
+            file.warnings.extend(refused);
+            file.rig = a.rig_file.rig.clone();
         }
         if keep_primitives {
             primitives = Some(read);
@@ -199,6 +207,44 @@ fn finish(
         label,
         origin,
     })
+}
+
+/// Adds each rigid primitive marked as collision geometry to the body of the joint it moves
+/// with, as a mesh shape (its vertices in the joint's frame); a warning for each body whose
+/// meshes cannot be used (non-finite vertices), which keeps the shapes it had.
+fn add_collision_meshes(rig: &mut Rig, prims: &[gltf::mesh::Primitive]) -> Vec<String> {
+    let mut bodies: Vec<Option<Body>> = vec![None; rig.len()];
+    for p in prims.iter().filter(|p| p.collision) {
+        let Some((j, offset)) = p.rigid else { continue };
+        let mesh = TriangleMesh {
+            vertices: p
+                .positions
+                .iter()
+                .map(|v| offset.transform_point3(DVec3::from_array(v.map(f64::from))))
+                .collect(),
+            triangles: p
+                .indices
+                .chunks_exact(3)
+                .map(|t| [t[0], t[1], t[2]])
+                .collect(),
+        };
+        if mesh.triangles.is_empty() {
+            continue;
+        }
+        let Some(body) = bodies.get_mut(j) else {
+            continue;
+        };
+        body.get_or_insert_with(|| rig.body(j).cloned().unwrap_or_default())
+            .colliders
+            .push(Collider::new(Shape::Mesh(Arc::new(mesh))));
+    }
+    let mut warnings = Vec::new();
+    for (j, body) in bodies.into_iter().enumerate() {
+        if let Some(Err(e)) = body.map(|b| rig.set_body(j, Some(b))) {
+            warnings.push(format!("{e}; its collision meshes are left out"));
+        }
+    }
+    warnings
 }
 
 /// A rig file read and ready to load: a glTF / GLB / VRM file's bytes, or a URDF converted to a

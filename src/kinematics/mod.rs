@@ -3,6 +3,7 @@
 //! Nothing here knows about glTF, wgpu or egui. Transforms are named by what they map:
 //! `world_from_joint[i]` maps joint `i`'s node frame to world.
 
+mod body;
 pub mod builtin;
 pub(crate) mod fk;
 mod jacobian;
@@ -10,6 +11,7 @@ mod rig;
 pub mod so3;
 
 use crate::io::numbers::{short, short_all};
+pub use body::{centre_of_mass, Body, Collider, Inertial, Shape, TriangleMesh};
 pub use fk::{
     forward_kinematics, forward_kinematics_frames, joint_motion, joint_values, local_transform,
     local_transform_at, FkCache,
@@ -44,6 +46,8 @@ pub enum KinematicsError {
     PoseLength { expected: usize, got: usize },
     #[error("joint '{joint}' cannot mimic: {reason}")]
     BadMimic { joint: String, reason: String },
+    #[error("joint '{joint}' has a bad body: {what}")]
+    BadBody { joint: String, what: String },
     #[error("pose entry {0} is not finite")]
     NonFinitePose(usize),
 }

@@ -304,6 +304,8 @@ pub struct Joint {
     pub kind: JointKind,
     /// Index of the node in the source file, when the rig came from one.
     pub source_node: Option<usize>,
+    /// What the link this joint moves is made of (collision shapes, mass), where known.
+    pub body: Option<std::sync::Arc<super::Body>>,
 }
 
 impl Joint {
@@ -315,6 +317,7 @@ impl Joint {
             rest,
             kind,
             source_node: None,
+            body: None,
         }
     }
 }
@@ -366,6 +369,12 @@ pub struct Rig {
     pub(crate) frame_scale: Vec<FrameScale>,
     /// Linear part of `world(joint)` itself (includes the joint's own scale).
     pub(crate) world_scale: Vec<FrameScale>,
+}
+
+/// A new rig identity (see [`Rig::id`]).
+fn next_id() -> u64 {
+    static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
 fn check_vec(v: DVec3, joint: &str, what: &'static str) -> Result<(), KinematicsError> {
@@ -503,6 +512,9 @@ impl Rig {
                 return Err(KinematicsError::ZeroScale(j.name.clone()));
             }
             check_kind(&mut j.kind, &j.name)?;
+            if let Some(b) = &j.body {
+                b.check(&j.name)?;
+            }
         }
         // followers: the leader must be another pin or prism of this rig
         for (i, j) in joints.iter().enumerate() {
@@ -515,9 +527,8 @@ impl Rig {
                 });
             }
         }
-        static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
         let mut rig = Rig {
-            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
+            id: next_id(),
             joints,
             dof_offset: Vec::new(),
             dof_count: 0,
@@ -584,6 +595,31 @@ impl Rig {
         j.kind = kind;
         *self = Rig::new(joints)?;
         Ok(())
+    }
+
+    /// Replaces the body of joint `index` (`None`: none); fails (leaving the rig unchanged) on
+    /// a body with bad numbers.
+    pub fn set_body(
+        &mut self,
+        index: usize,
+        body: Option<super::Body>,
+    ) -> Result<(), KinematicsError> {
+        let j = self
+            .joints
+            .get(index)
+            .ok_or(KinematicsError::NoSuchJoint(index.to_string()))?;
+        if let Some(b) = &body {
+            b.check(&j.name)?;
+        }
+        self.joints[index].body = body.filter(|b| !b.is_empty()).map(std::sync::Arc::new);
+        self.id = next_id();
+        Ok(())
+    }
+
+    /// The body of joint `i`'s link, if it has one.
+    #[must_use]
+    pub fn body(&self, i: usize) -> Option<&super::Body> {
+        self.joints.get(i)?.body.as_deref()
     }
 
     /// An identity for caches: equal ids mean equal contents.

@@ -431,13 +431,16 @@ impl MeshModel {
         Ok(Self::from_asset_primitives(asset, &prims))
     }
 
-    /// Like [`Self::from_asset`], with the asset's primitives already read.
+    /// Like [`Self::from_asset`], with the asset's primitives already read. Primitives marked
+    /// as collision geometry are not drawn as they are: the rig's bodies hold them, and every
+    /// body's shapes are drawn as collision geometry ([`crate::io::shapes::body_primitives`]).
     #[must_use]
     pub fn from_asset_primitives(asset: &GltfAsset, prims: &[Primitive]) -> Self {
         // the bytes of the image files read, against the rig's budget for them
         let mut read: u64 = 0;
+        let bodies = crate::io::shapes::body_primitives(&asset.rig_file.rig);
         Self::from_primitives(
-            prims,
+            prims.iter().filter(|p| !p.collision).chain(&bodies),
             &asset.rig_file.skins,
             |image| {
                 let (bytes, _mime) = image_bytes(asset, image)?;
@@ -456,8 +459,8 @@ impl MeshModel {
     }
 
     /// Builds the model from primitives; `decode` gives the pixels of a glTF image.
-    pub fn from_primitives(
-        prims: &[Primitive],
+    pub fn from_primitives<'p>(
+        prims: impl IntoIterator<Item = &'p Primitive>,
         skins: &[Skin],
         mut decode: impl FnMut(usize) -> Result<RgbaImage, String>,
         label: &str,

@@ -12,7 +12,7 @@ use std::process::{Command, Stdio};
 
 use glam::{DAffine3, DMat3, DVec3};
 use ik_playground::io::load_rig;
-use ik_playground::kinematics::Rig;
+use ik_playground::kinematics::{centre_of_mass, Rig};
 use serde_json::{json, Value};
 
 use crate::common::{run, shared, text, world};
@@ -197,6 +197,52 @@ fn every_shared_robot_has_pinocchios_counts_and_forward_kinematics() {
     }
     if shared("urdf").is_dir() {
         assert_eq!(robots.len(), URDFS.len(), "every shared robot was judged");
+    }
+}
+
+/// Every shared robot's total mass and centre of mass (the links' `<inertial>`s, now the rig's
+/// bodies) agree with Pinocchio's at 4 seeded random poses, to 1e-9.
+#[test]
+fn every_shared_robots_centre_of_mass_is_pinocchios() {
+    const POSES: usize = 4;
+    if !judge_available() {
+        return;
+    }
+    let mut robots = Vec::new();
+    let mut requests = Vec::new();
+    for rel in URDFS {
+        let Some(path) = robot(rel) else { continue };
+        let rig = load_rig(&path).unwrap_or_else(|e| panic!("{rel}: {e}")).rig;
+        let mut rng = Rng(0xc0_0000 + rel.len() as u64);
+        let poses: Vec<Vec<f64>> = (0..POSES).map(|_| random_pose(&rig, &mut rng)).collect();
+        for q in &poses {
+            requests.push(json!({"urdf": path, "op": "com", "values": joint_values(&rig, q)}));
+        }
+        robots.push((rel, rig, poses));
+    }
+    let answers = judge(&Value::Array(requests));
+    let answers = answers.as_array().expect("one answer per request");
+    assert_eq!(answers.len(), robots.len() * POSES);
+    for ((rel, rig, poses), answers) in robots.iter().zip(answers.chunks(POSES)) {
+        for (q, a) in poses.iter().zip(answers) {
+            let (mass, com) = centre_of_mass(rig, &world(rig, q))
+                .unwrap_or_else(|| panic!("{rel}: no link has a mass"));
+            let want_mass = a["mass"].as_f64().expect("mass");
+            let c = &a["com"];
+            let want = DVec3::new(
+                c[0].as_f64().expect("x"),
+                c[1].as_f64().expect("y"),
+                c[2].as_f64().expect("z"),
+            );
+            assert!(
+                (mass - want_mass).abs() <= 1e-9 * want_mass.max(1.0),
+                "{rel}: mass {mass} against {want_mass}"
+            );
+            assert!(
+                (com - want).length() < 1e-9,
+                "{rel} at {q:?}: centre {com} against {want}"
+            );
+        }
     }
 }
 

@@ -7,6 +7,7 @@ mod common;
 
 mod animation;
 mod assets;
+mod bodies;
 mod gltf_corpus;
 mod gltf_invalid;
 mod hostile;

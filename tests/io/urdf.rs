@@ -178,7 +178,7 @@ fn robot_with_mesh(dir: &Path, mesh: &str) -> PathBuf {
 }
 
 /// A binary STL of one triangle whose header starts with "solid".
-fn stl_bytes() -> Vec<u8> {
+pub(crate) fn stl_bytes() -> Vec<u8> {
     let mut b = b"solid but binary".to_vec();
     b.resize(80, b' ');
     b.extend_from_slice(&1u32.to_le_bytes());

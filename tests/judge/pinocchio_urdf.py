@@ -11,6 +11,10 @@ requests and writes the list of their answers (one process and one model per URD
           "links": [link names], "pinocchio": version}
   {"urdf": PATH, "op": "fk", "values": {joint: value, ...}, "links": [name, ...]}
       -> {"links": {name: 4x4 row-major world transform}}   ("links" left out: every link)
+  {"urdf": PATH, "op": "com", "values": {joint: value, ...}}
+      -> {"mass": the robot's total mass, "com": [x, y, z] its centre of mass in the base frame}
+      (the model built on a free-flyer root left at the identity, so that the root link's mass
+      counts, as it does for a robot standing on its feet; a fixed base would leave it out)
   {"urdf": PATH, "op": "open"}
       -> {"nv": dof count with mimic joints coupled} or {"refused": Pinocchio's message}
 
@@ -81,12 +85,11 @@ def op_model(req):
     }
 
 
-def op_fk(req):
-    model = model_of(req["urdf"])
-    data = model.createData()
+def q_of(model, values, first=1):
+    """The configuration with every joint from index `first` on at its value in "values" (see
+    the module docs), the joints before it at neutral."""
     q = pin.neutral(model)
-    values = req["values"]
-    for i in range(1, model.njoints):
+    for i in range(first, model.njoints):
         jm = model.joints[i]
         name = model.names[i]
         if jm.nq == 0:
@@ -107,6 +110,26 @@ def op_fk(req):
             q[s] = v if not isinstance(v, list) else v[0]
         else:
             raise SystemExit(f"joint {name}: {kind} is not judged here")
+    return q
+
+
+_FREE = {}
+
+
+def op_com(req):
+    path = req["urdf"]
+    if path not in _FREE:
+        _FREE[path] = pin.buildModelFromUrdf(path, pin.JointModelFreeFlyer())
+    model = _FREE[path]
+    data = model.createData()
+    com = pin.centerOfMass(model, data, q_of(model, req["values"], first=2))
+    return {"mass": pin.computeTotalMass(model), "com": [float(x) for x in com]}
+
+
+def op_fk(req):
+    model = model_of(req["urdf"])
+    data = model.createData()
+    q = q_of(model, req["values"])
     pin.forwardKinematics(model, data, q)
     pin.updateFramePlacements(model, data)
     out = {}
@@ -154,7 +177,7 @@ def mimic_of_text(text):
 
 
 def answer(req):
-    return {"model": op_model, "fk": op_fk, "open": op_open}[req["op"]](req)
+    return {"model": op_model, "fk": op_fk, "com": op_com, "open": op_open}[req["op"]](req)
 
 
 def main():

@@ -6,9 +6,18 @@ use serde_json::{json, Map, Value};
 
 use crate::kinematics::{JointKind, Mimic, Rig};
 
-/// `extras.ik` for joint `i` of `rig` (a mimic follower's `mimic` names its leader).
+/// `extras.ik` for joint `i` of `rig` (a mimic follower's `mimic` names its leader), with its
+/// body's shapes and mass ([`super::extras::body_json`]).
 #[must_use]
 pub fn ik_extras(rig: &Rig, i: usize) -> Value {
+    let mut v = kind_extras(rig, i);
+    if let Some(b) = rig.body(i).and_then(super::extras::body_json) {
+        v["body"] = b;
+    }
+    v
+}
+
+fn kind_extras(rig: &Rig, i: usize) -> Value {
     let kind = &rig.joint(i).kind;
     match kind {
         JointKind::Fixed => json!({"joint": "fixed"}),

@@ -7,7 +7,7 @@ use serde_json::Value;
 use super::error::quoted;
 use super::json::kind_name;
 use crate::io::numbers::{short, short_all};
-use crate::kinematics::{BallLimits, JointKind, Limits, Trs};
+use crate::kinematics::{BallLimits, Body, Collider, Inertial, JointKind, Limits, Shape, Trs};
 
 /// Whether a node's `extras` has an `ik` key.
 pub(super) fn has_ik(extras: Option<&Value>) -> bool {
@@ -131,6 +131,202 @@ pub(super) fn parse_ik_tip(node_label: &str, extras: &Value) -> Result<Option<DV
     Ok(Some(DVec3::from_array(out)))
 }
 
+/// `extras.ik.body`: what the joint's link is made of — its collision shapes and mass, in the
+/// node's frame (the schema is in `docs/gltf.md`). Mesh shapes are not listed here: they are
+/// the node's primitives marked as collision geometry, added to the body once the meshes are
+/// read. `Ok(None)` without one.
+pub(super) fn parse_ik_body(node_label: &str, extras: &Value) -> Result<Option<Body>, String> {
+    let Some(b) = extras
+        .as_object()
+        .and_then(|m| m.get("ik"))
+        .and_then(Value::as_object)
+        .and_then(|ik| ik.get("body"))
+    else {
+        return Ok(None);
+    };
+    let e = |m: String| format!("{node_label}: extras.ik.body: {m}");
+    let o = b
+        .as_object()
+        .ok_or_else(|| e(format!("must be an object, not {}", kind_name(b))))?;
+    let allowed = ["shapes", "mass", "com", "inertia"];
+    if let Some(k) = o.keys().find(|k| !allowed.contains(&k.as_str())) {
+        return Err(e(format!(
+            "unexpected key {} (allowed: {})",
+            quoted(k),
+            allowed.join(", ")
+        )));
+    }
+    let mut body = Body::default();
+    if let Some(shapes) = o.get("shapes") {
+        let shapes = shapes
+            .as_array()
+            .ok_or_else(|| e("shapes must be an array".into()))?;
+        for (k, s) in shapes.iter().enumerate() {
+            let c = collider(s).map_err(|m| e(format!("shapes[{k}]: {m}")))?;
+            body.colliders.push(c);
+        }
+    }
+    match (o.get("mass"), o.get("com"), o.get("inertia")) {
+        (None, None, None) => {}
+        (Some(m), com, inertia) => {
+            let mass = m
+                .as_f64()
+                .filter(|m| m.is_finite() && *m > 0.0)
+                .ok_or_else(|| e("mass must be a positive number".into()))?;
+            let com = match com {
+                None => DVec3::ZERO,
+                Some(c) => DVec3::from_array(numbers::<3>(c).map_err(|m| e(format!("com {m}")))?),
+            };
+            let inertia = match inertia {
+                None => glam::DMat3::ZERO,
+                Some(i) => {
+                    let [xx, xy, xz, yy, yz, zz] =
+                        numbers::<6>(i).map_err(|m| e(format!("inertia {m}")))?;
+                    glam::DMat3::from_cols_array(&[xx, xy, xz, xy, yy, yz, xz, yz, zz])
+                }
+            };
+            body.inertial = Some(Inertial { mass, com, inertia });
+        }
+        _ => return Err(e("com and inertia need a mass".into())),
+    }
+    match body.check(node_label) {
+        Err(crate::kinematics::KinematicsError::BadBody { what, .. }) => return Err(e(what)),
+        Err(other) => return Err(e(other.to_string())),
+        Ok(()) => {}
+    }
+    Ok((!body.is_empty()).then_some(body))
+}
+
+/// `N` finite numbers from a JSON array.
+fn numbers<const N: usize>(v: &Value) -> Result<[f64; N], String> {
+    let bad = || format!("must be an array of {N} finite numbers");
+    let a = v.as_array().filter(|a| a.len() == N).ok_or_else(bad)?;
+    let mut out = [0.0; N];
+    for (k, x) in a.iter().enumerate() {
+        out[k] = x.as_f64().filter(|f| f.is_finite()).ok_or_else(bad)?;
+    }
+    Ok(out)
+}
+
+/// One entry of `extras.ik.body.shapes`.
+fn collider(v: &Value) -> Result<Collider, String> {
+    let o = v
+        .as_object()
+        .ok_or_else(|| format!("must be an object, not {}", kind_name(v)))?;
+    let num = |key: &str| -> Result<f64, String> {
+        o.get(key)
+            .ok_or_else(|| format!("needs \"{key}\""))?
+            .as_f64()
+            .filter(|f| f.is_finite() && *f >= 0.0)
+            .ok_or_else(|| format!("{key} must be a number >= 0"))
+    };
+    let kind = o.get("shape").and_then(Value::as_str).unwrap_or_default();
+    let (shape, keys): (Shape, &[&str]) = match kind {
+        "sphere" => (
+            Shape::Sphere {
+                radius: num("radius")?,
+            },
+            &["radius"],
+        ),
+        "box" => {
+            let size = o.get("size").ok_or("needs \"size\"")?;
+            let size = numbers::<3>(size).map_err(|m| format!("size {m}"))?;
+            (
+                Shape::Box {
+                    size: DVec3::from_array(size),
+                },
+                &["size"],
+            )
+        }
+        "cylinder" => (
+            Shape::Cylinder {
+                radius: num("radius")?,
+                length: num("length")?,
+            },
+            &["radius", "length"],
+        ),
+        "capsule" => (
+            Shape::Capsule {
+                radius: num("radius")?,
+                length: num("length")?,
+            },
+            &["radius", "length"],
+        ),
+        _ => {
+            return Err(format!(
+                "shape must be sphere, box, cylinder or capsule, not {}",
+                o.get("shape")
+                    .map_or_else(|| "missing".to_string(), |s| s.to_string())
+            ))
+        }
+    };
+    if let Some(k) = o.keys().find(|k| {
+        !keys.contains(&k.as_str()) && !["shape", "translation", "rotation"].contains(&k.as_str())
+    }) {
+        return Err(format!("unexpected key {} for a {kind}", quoted(k)));
+    }
+    let translation = match o.get("translation") {
+        None => DVec3::ZERO,
+        Some(t) => DVec3::from_array(numbers::<3>(t).map_err(|m| format!("translation {m}"))?),
+    };
+    let rotation = match o.get("rotation") {
+        None => DQuat::IDENTITY,
+        Some(r) => {
+            let [x, y, z, w] = numbers::<4>(r).map_err(|m| format!("rotation {m}"))?;
+            let q = DQuat::from_xyzw(x, y, z, w);
+            let len = q.length();
+            if len < 1e-12 {
+                return Err("rotation has zero length".into());
+            }
+            q / len
+        }
+    };
+    Ok(Collider::new(shape).at(translation, rotation))
+}
+
+/// `extras.ik.body` for `body` (see [`parse_ik_body`]): its shapes other than meshes and its
+/// mass; `None` when that leaves nothing.
+#[must_use]
+pub fn body_json(body: &Body) -> Option<Value> {
+    let mut shapes = Vec::new();
+    for c in &body.colliders {
+        let mut s = match &c.shape {
+            Shape::Sphere { radius } => serde_json::json!({"shape": "sphere", "radius": radius}),
+            Shape::Box { size } => serde_json::json!({"shape": "box", "size": size.to_array()}),
+            Shape::Cylinder { radius, length } => {
+                serde_json::json!({"shape": "cylinder", "radius": radius, "length": length})
+            }
+            Shape::Capsule { radius, length } => {
+                serde_json::json!({"shape": "capsule", "radius": radius, "length": length})
+            }
+            Shape::Mesh(_) => continue,
+        };
+        if c.translation != DVec3::ZERO {
+            s["translation"] = serde_json::json!(c.translation.to_array());
+        }
+        if c.rotation != DQuat::IDENTITY {
+            s["rotation"] = serde_json::json!(c.rotation.to_array());
+        }
+        shapes.push(s);
+    }
+    let mut m = serde_json::Map::new();
+    if !shapes.is_empty() {
+        m.insert("shapes".into(), Value::Array(shapes));
+    }
+    if let Some(i) = &body.inertial {
+        let t = i.inertia;
+        m.insert("mass".into(), serde_json::json!(i.mass));
+        m.insert("com".into(), serde_json::json!(i.com.to_array()));
+        m.insert(
+            "inertia".into(),
+            serde_json::json!([
+                t.x_axis.x, t.y_axis.x, t.z_axis.x, t.y_axis.y, t.z_axis.y, t.z_axis.z
+            ]),
+        );
+    }
+    (!m.is_empty()).then_some(Value::Object(m))
+}
+
 /// `extras.ik.rest` of a file ik-playground saved posed: the node's rest transform (its TRS then
 /// holds the posed transform, which every other reader shows).
 pub(super) fn parse_ik_rest(node_label: &str, extras: &Value) -> Result<Option<Trs>, String> {
@@ -207,10 +403,18 @@ pub(super) fn parse_ik(
     };
     let allowed: &[&str] = match joint {
         "revolute" | "pin" | "prismatic" | "prism" => {
-            &["joint", "axis", "limits", "mimic", "rest", "tip"]
+            &["joint", "axis", "limits", "mimic", "rest", "tip", "body"]
         }
-        "ball" => &["joint", "swing", "twist", "twist_axis", "rest", "tip"],
-        "fixed" | "free" => &["joint", "rest", "tip"],
+        "ball" => &[
+            "joint",
+            "swing",
+            "twist",
+            "twist_axis",
+            "rest",
+            "tip",
+            "body",
+        ],
+        "fixed" | "free" => &["joint", "rest", "tip", "body"],
         other => {
             return Err(e(format!(
             "unknown joint type {} (expected revolute, prismatic, ball, fixed, free, pin or prism)",

@@ -93,7 +93,7 @@ use crate::ik::Hints;
 use crate::kinematics::Rig;
 
 pub use error::{LoadError, LoadErrorKind};
-pub use extras::{parse_ik_extras, parse_ik_mimic, MimicSpec};
+pub use extras::{body_json, parse_ik_extras, parse_ik_mimic, MimicSpec};
 pub(crate) use guard::contain;
 pub use guard::Panicked;
 pub use json::MAX_JSON_VALUES;

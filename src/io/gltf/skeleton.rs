@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use glam::DMat4;
 
 use super::error::{bad, quoted, LoadErrorKind, R};
-use super::extras::{has_ik, parse_ik, parse_ik_mimic, parse_ik_rest, MimicSpec};
+use super::extras::{has_ik, parse_ik, parse_ik_body, parse_ik_mimic, parse_ik_rest, MimicSpec};
 use super::parsed::Parsed;
 use super::{RigFile, Skin};
 use crate::ik::Hints;
@@ -238,6 +238,10 @@ impl Parsed<'_> {
                 Some(e) => parse_ik_rest(&nl, e).map_err(bad)?,
                 None => None,
             };
+            let body = match node.extras {
+                Some(e) => parse_ik_body(&nl, e).map_err(bad)?,
+                None => None,
+            };
             posed.push(saved_rest.map(|_| node.rest));
             joints.push(Joint {
                 name,
@@ -245,6 +249,7 @@ impl Parsed<'_> {
                 rest: saved_rest.unwrap_or(node.rest),
                 kind,
                 source_node: Some(i),
+                body: body.map(std::sync::Arc::new),
             });
             bone_axis.push(needs_axis);
         }

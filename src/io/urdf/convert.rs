@@ -12,9 +12,9 @@ use super::model::{self, Geometry, JointType};
 use super::packages::{resolve_in, split_package_uri, Packages};
 use super::parse::{type_name, Tree};
 use crate::io::files::{FileRef, Folders};
+use crate::kinematics::{Body, Collider, Inertial, Shape};
 
-/// The colour of collision shapes (the renderer tints and blends them).
-pub const COLLISION_COLOR: [f32; 4] = [0.9, 0.5, 0.2, 1.0];
+pub use crate::io::shapes::COLLISION_COLOR;
 
 /// The neutral grey of a visual with no colour of its own.
 pub const DEFAULT_COLOR: [f32; 4] = [0.7, 0.7, 0.7, 1.0];
@@ -317,7 +317,12 @@ impl Builder<'_> {
         if *node_name != link.name {
             urdf["link"] = json!(link.name);
         }
-        n.insert("extras".into(), json!({ "urdf": urdf }));
+        let mut extras = json!({ "urdf": urdf });
+        let body = link_body(link, &mut self.out.warnings);
+        if let Some(b) = crate::io::gltf::body_json(&body) {
+            extras["ik"] = json!({"joint": "fixed", "body": b});
+        }
+        n.insert("extras".into(), extras);
         let prims = link_primitives(
             link,
             robot,
@@ -494,9 +499,66 @@ fn unit_axis(a: [f64; 3]) -> DVec3 {
     (v / big).normalize()
 }
 
-/// The glTF primitives of a link's visuals and collision shapes (in the link's frame), each
-/// with its material; collision ones are marked `extras.urdf.collision` (the renderer draws them
-/// translucent, on request).
+/// A link's body: its `<collision>` boxes, cylinders, spheres and capsules as shapes (its
+/// collision meshes are primitives of its node, which the loader adds to the body), and its
+/// `<inertial>` (a massless link has none). A shape or inertial with unusable numbers is dropped
+/// with a warning.
+fn link_body(link: &model::Link, warnings: &mut Vec<String>) -> Body {
+    let mut body = Body::default();
+    let name = link.name.escape_debug();
+    for (ci, c) in link.collision.iter().enumerate() {
+        let shape = match c.geometry {
+            Geometry::Box { size } => Shape::Box {
+                size: DVec3::from_array(size),
+            },
+            Geometry::Cylinder { radius, length } => Shape::Cylinder { radius, length },
+            Geometry::Sphere { radius } => Shape::Sphere { radius },
+            Geometry::Capsule { radius, length } => Shape::Capsule { radius, length },
+            Geometry::Mesh { .. } => continue,
+        };
+        let (t, r) = pose(&c.origin);
+        let one = Body {
+            colliders: vec![Collider::new(shape).at(t, r)],
+            inertial: None,
+        };
+        match one.check(&link.name) {
+            Ok(()) => body.colliders.extend(one.colliders),
+            Err(_) => warnings.push(format!(
+                "link '{name}': collision {ci}: its size or origin is not positive and finite; \
+                 the shape is dropped"
+            )),
+        }
+    }
+    if let Some(i) = &link.inertial {
+        let (com, r) = pose(&i.origin);
+        let [xx, xy, xz, yy, yz, zz] = i.inertia;
+        let local = glam::DMat3::from_cols_array(&[xx, xy, xz, xy, yy, yz, xz, yz, zz]);
+        let rot = glam::DMat3::from_quat(r);
+        let inertial = Inertial {
+            mass: i.mass,
+            com,
+            inertia: rot * local * rot.transpose(),
+        };
+        let one = Body {
+            colliders: Vec::new(),
+            inertial: Some(inertial),
+        };
+        if i.mass != 0.0 {
+            match one.check(&link.name) {
+                Ok(()) => body.inertial = one.inertial,
+                Err(_) => warnings.push(format!(
+                    "link '{name}': <inertial>: its mass is not positive or its numbers are not \
+                     finite; ignored"
+                )),
+            }
+        }
+    }
+    body
+}
+
+/// The glTF primitives of a link's visuals and collision meshes (in the link's frame), each
+/// with its material; collision ones are marked `extras.urdf.collision` (the loader adds them to
+/// the link's body as mesh shapes; the renderer draws bodies translucent, on request).
 fn link_primitives(
     link: &model::Link,
     robot: &model::Robot,
@@ -516,7 +578,7 @@ fn link_primitives(
                     .and_then(|g| g.color)
             })
         });
-        let shape = Shape {
+        let shape = ShapeElement {
             what: format!("link '{}': visual {vi}", link.name.escape_debug()),
             origin: &visual.origin,
             geometry: &visual.geometry,
@@ -526,7 +588,11 @@ fn link_primitives(
         shape_primitives(&shape, files, out, w, materials, &mut prims);
     }
     for (ci, c) in link.collision.iter().enumerate() {
-        let shape = Shape {
+        if !matches!(c.geometry, Geometry::Mesh { .. }) {
+            // the link's body holds it as a shape
+            continue;
+        }
+        let shape = ShapeElement {
             what: format!("link '{}': collision {ci}", link.name.escape_debug()),
             origin: &c.origin,
             geometry: &c.geometry,
@@ -539,7 +605,7 @@ fn link_primitives(
 }
 
 /// One `<visual>` or `<collision>` element of a link.
-struct Shape<'a> {
+struct ShapeElement<'a> {
     /// How messages name it.
     what: String,
     origin: &'a model::Pose,
@@ -551,7 +617,7 @@ struct Shape<'a> {
 
 /// Appends the primitives of one shape to `prims`.
 fn shape_primitives(
-    shape: &Shape<'_>,
+    shape: &ShapeElement<'_>,
     files: &mut MeshFiles,
     out: &mut Built,
     w: &mut Writer,
