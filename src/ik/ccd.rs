@@ -64,7 +64,7 @@
 //! [`SearchMode::Patience`](super::SearchMode::Patience)`(n)` after `n` sweeps that fail to halve it (unless it is within a
 //! few tolerances of the goals: the same rule as the Jacobian methods').
 
-use glam::{DAffine3, DMat3, DQuat, DVec3};
+use glam::{DMat3, DQuat, DVec3};
 
 use super::chain::{
     effector_ancestors, propose, world_motion, Fit, JointFrame, Layout, MovingJoint,
@@ -75,6 +75,7 @@ use super::residual::{goal_cost, residual_at, Residual};
 use super::search::Search;
 use super::solver::{Problem, Solver, StepReport};
 use super::sweep::{Driver, Sweep, DECREASE_EPS};
+use super::trial_fk::TrialFk;
 use super::IkError;
 use crate::kinematics::fk::forward_subset;
 use crate::kinematics::so3;
@@ -124,13 +125,8 @@ struct CcdWorkspace {
     moves_for: Vec<bool>,
     /// Per goal: `similar_world` of its effector.
     effector_similar: Vec<Option<(f64, f64)>>,
-    world: Vec<DAffine3>,
-    frames: Vec<DMat3>,
-    world_trial: Vec<DAffine3>,
-    frames_trial: Vec<DMat3>,
-    /// The pose whose transforms are in `world`, when `world_valid`.
-    world_q: Vec<f64>,
-    world_valid: bool,
+    /// The pose's world transforms and frames, and a trial's.
+    fk: TrialFk,
     /// Orientation weight of the current call.
     ow: f64,
     targets: Vec<Target>,
@@ -183,12 +179,7 @@ impl CcdWorkspace {
                 .iter()
                 .map(|g| rig.similar_world(g.effector))
                 .collect(),
-            world: vec![DAffine3::IDENTITY; rig.len()],
-            frames: vec![DMat3::IDENTITY; rig.len()],
-            world_trial: vec![DAffine3::IDENTITY; rig.len()],
-            frames_trial: vec![DMat3::IDENTITY; rig.len()],
-            world_q: Vec::new(),
-            world_valid: false,
+            fk: TrialFk::new(rig.len()),
             ow: 1.0,
             targets: vec![Target::default(); n],
             tracked: vec![Tracked::default(); n],
@@ -203,8 +194,8 @@ impl CcdWorkspace {
             problem.rig,
             q,
             &self.fk_joints,
-            &mut self.world,
-            &mut self.frames,
+            &mut self.fk.world,
+            &mut self.fk.frames,
         );
     }
 }
@@ -214,7 +205,7 @@ impl Sweep for CcdWorkspace {
         track_from_world(self);
         let moved = ccd_sweep(self, q);
         self.fk(problem, q);
-        (residual_at(problem, &self.world, self.ow), moved)
+        (residual_at(problem, &self.fk.world, self.ow), moved)
     }
 
     fn evaluate_trial(&mut self, problem: &Problem, q: &[f64]) -> Residual {
@@ -222,15 +213,14 @@ impl Sweep for CcdWorkspace {
             problem.rig,
             q,
             &self.fk_joints,
-            &mut self.world_trial,
-            &mut self.frames_trial,
+            &mut self.fk.world_trial,
+            &mut self.fk.frames_trial,
         );
-        residual_at(problem, &self.world_trial, self.ow)
+        residual_at(problem, &self.fk.world_trial, self.ow)
     }
 
     fn accept_trial(&mut self) {
-        std::mem::swap(&mut self.world, &mut self.world_trial);
-        std::mem::swap(&mut self.frames, &mut self.frames_trial);
+        self.fk.accept();
     }
 }
 
@@ -275,7 +265,7 @@ impl Ccd {
     }
 }
 
-/// One CCD sweep over `q` (whose FK is in `ws.world`); returns whether any joint moved.
+/// One CCD sweep over `q` (whose FK is in `ws.fk.world`); returns whether any joint moved.
 fn ccd_sweep(ws: &mut CcdWorkspace, q: &mut [f64]) -> bool {
     let ow = ws.ow;
     let CcdWorkspace {
@@ -284,8 +274,7 @@ fn ccd_sweep(ws: &mut CcdWorkspace, q: &mut [f64]) -> bool {
         below,
         moves_for,
         effector_similar,
-        world,
-        frames,
+        fk,
         targets,
         tracked,
         trial,
@@ -293,6 +282,7 @@ fn ccd_sweep(ws: &mut CcdWorkspace, q: &mut [f64]) -> bool {
         frame_trial,
         ..
     } = ws;
+    let TrialFk { world, frames, .. } = fk;
     let mut moved = false;
     let mut old = [0.0; 6];
     let mut new = [0.0; 6];
@@ -376,13 +366,13 @@ fn ccd_sweep(ws: &mut CcdWorkspace, q: &mut [f64]) -> bool {
     moved
 }
 
-/// Fills the tracked effector states from `ws.world`.
+/// Fills the tracked effector states from `ws.fk.world`.
 fn track_from_world(ws: &mut CcdWorkspace) {
     let ow = ws.ow;
     for (g, s) in ws.tracked.iter_mut().enumerate() {
         let t = &ws.targets[g];
         let e = ws.layout.effectors[g];
-        let w = &ws.world[e];
+        let w = &ws.fk.world[e];
         s.position = w.transform_point3(t.point);
         let mut angle2 = None;
         if let Some(tr) = t.rotation {
@@ -449,13 +439,11 @@ impl Solver for Ccd {
             };
         }
         super::limits::project(problem.rig, q);
-        if !ws.world_valid || ws.world_q.as_slice() != &*q {
+        if !ws.fk.holds(q) {
             ws.fk(problem, q);
-            ws.world_q.clear();
-            ws.world_q.extend_from_slice(q);
-            ws.world_valid = true;
+            ws.fk.remember(q, true);
         }
-        let start = residual_at(problem, &ws.world, ow);
+        let start = residual_at(problem, &ws.fk.world, ow);
         if ws.joints.is_empty() {
             let converged = start.within(&problem.tolerance);
             return Ok(StepReport {
@@ -468,9 +456,7 @@ impl Solver for Ccd {
         ws.ow = ow;
         self.driver.extrapolate = self.extrapolate;
         let (report, current) = self.driver.search_loop(problem, ws, q, start, search);
-        ws.world_q.clear();
-        ws.world_q.extend_from_slice(q);
-        ws.world_valid = current;
+        ws.fk.remember(q, current);
         Ok(report)
     }
 }
@@ -627,7 +613,7 @@ mod tests {
         ik::step(&mut solver, &Problem::new(&rig, &goal), &mut q, 4).expect("valid");
         let ptr = |s: &Ccd| {
             s.ws.as_ref().map(|w| {
-                let mut v = [w.world.as_ptr(), w.world_trial.as_ptr()];
+                let mut v = [w.fk.world.as_ptr(), w.fk.world_trial.as_ptr()];
                 v.sort();
                 (v, w.tracked.as_ptr())
             })

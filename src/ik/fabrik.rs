@@ -53,6 +53,7 @@ use super::residual::{residual_at, Residual};
 use super::search::Search;
 use super::solver::{Problem, Solver, StepReport};
 use super::sweep::{Driver, Sweep};
+use super::trial_fk::TrialFk;
 use super::IkError;
 use crate::kinematics::fk::{eval_joint, forward_subset};
 use crate::kinematics::Limits;
@@ -126,13 +127,8 @@ struct FabrikWorkspace {
     old: Vec<DAffine3>,
     /// Lengths below this count as zero (a tiny fraction of the chain's size).
     tiny: f64,
-    world: Vec<DAffine3>,
-    frames: Vec<DMat3>,
-    world_trial: Vec<DAffine3>,
-    frames_trial: Vec<DMat3>,
-    /// The pose whose transforms are in `world`, when `world_valid`.
-    world_q: Vec<f64>,
-    world_valid: bool,
+    /// The pose's world transforms and frames, and a trial's.
+    fk: TrialFk,
 }
 
 /// A pin that turns a bone rigidly.
@@ -243,12 +239,7 @@ impl FabrikWorkspace {
             sums: vec![Sums::default(); n],
             old: vec![DAffine3::IDENTITY; n],
             tiny: 1e-9 * size.max(1e-300),
-            world: vec![DAffine3::IDENTITY; rig.len()],
-            frames: vec![DMat3::IDENTITY; rig.len()],
-            world_trial: vec![DAffine3::IDENTITY; rig.len()],
-            frames_trial: vec![DMat3::IDENTITY; rig.len()],
-            world_q: Vec::new(),
-            world_valid: false,
+            fk: TrialFk::new(rig.len()),
             nodes,
             node_joint,
             node_local,
@@ -257,7 +248,7 @@ impl FabrikWorkspace {
 
     /// Where node `k` is now.
     fn pos(&self, k: usize) -> DVec3 {
-        self.world[self.node_joint[k]].transform_point3(self.node_local[k])
+        self.fk.world[self.node_joint[k]].transform_point3(self.node_local[k])
     }
 
     fn children(&self, k: usize) -> std::ops::Range<usize> {
@@ -291,7 +282,7 @@ impl FabrikWorkspace {
             }
             Bone::Free => (0.0, f64::INFINITY),
             Bone::Prism { axis, dof, limits } => {
-                let a = self.frames[jc] * axis;
+                let a = self.fk.frames[jc] * axis;
                 let t = pc - a * q[dof] - pp;
                 let aa = a.length_squared();
                 if aa <= 0.0 || !aa.is_finite() {
@@ -330,7 +321,7 @@ impl FabrikWorkspace {
                 let proposal = if let Some(h) = self.hinge[c] {
                     // the bone keeps its angle to the pin's axis u: b·u = const, |b| = len;
                     // the parent goes to the nearest such place
-                    let u = (proper_rotation(self.frames[self.node_joint[h.node]], h.similar)
+                    let u = (proper_rotation(self.fk.frames[self.node_joint[h.node]], h.similar)
                         * h.axis)
                         .normalize_or_zero();
                     let bone = pc - pk;
@@ -359,7 +350,7 @@ impl FabrikWorkspace {
     /// Subtree sums of the current and backward-pass positions, relative to `origin`.
     fn sum_subtrees(&mut self, origin: DVec3) {
         for k in 0..self.node_joint.len() {
-            self.old[k] = self.world[self.node_joint[k]];
+            self.old[k] = self.fk.world[self.node_joint[k]];
             let x = self.pos(k) - origin;
             let b = self.back[k] - origin;
             let wk = self.weight[k];
@@ -388,11 +379,11 @@ impl FabrikWorkspace {
         let mut new = [0.0; 6];
         for k in 0..self.nodes.len() {
             let j = self.nodes[k];
-            eval_joint(rig, j, q, &mut self.world, &mut self.frames);
+            eval_joint(rig, j, q, &mut self.fk.world, &mut self.fk.frames);
             let Some(mj) = self.moving[k] else { continue };
-            let pre = self.world[j];
+            let pre = self.fk.world[j];
             let fit = carried_fit(&self.sums[k], pre * self.old[k].inverse(), origin, pre);
-            let jf = JointFrame::new(self.frames[j], mj.similar);
+            let jf = JointFrame::new(self.fk.frames[j], mj.similar);
             let n = mj.len();
             old[..n].copy_from_slice(&q[mj.dof..mj.dof + n]);
             let Some(delta) = propose(&mj, &fit, &old[..n], &jf) else {
@@ -401,7 +392,7 @@ impl FabrikWorkspace {
             delta.apply(&mj.motion, &old[..n], 1.0, &mut new[..n]);
             if new[..n] != old[..n] && new[..n].iter().all(|v| v.is_finite()) {
                 q[mj.dof..mj.dof + n].copy_from_slice(&new[..n]);
-                eval_joint(rig, j, q, &mut self.world, &mut self.frames);
+                eval_joint(rig, j, q, &mut self.fk.world, &mut self.fk.frames);
                 moved = true;
             }
         }
@@ -459,10 +450,10 @@ fn carried_fit(s: &Sums, moved_by: DAffine3, origin: DVec3, joint: DAffine3) -> 
 impl Sweep for FabrikWorkspace {
     fn sweep(&mut self, problem: &Problem, q: &mut [f64]) -> (Residual, bool) {
         self.backward(problem, q);
-        let origin = self.world[self.nodes[0]].translation;
+        let origin = self.fk.world[self.nodes[0]].translation;
         self.sum_subtrees(origin);
         let moved = self.forward(problem, q, origin);
-        (residual_at(problem, &self.world, 1.0), moved)
+        (residual_at(problem, &self.fk.world, 1.0), moved)
     }
 
     fn evaluate_trial(&mut self, problem: &Problem, q: &[f64]) -> Residual {
@@ -470,15 +461,14 @@ impl Sweep for FabrikWorkspace {
             problem.rig,
             q,
             &self.nodes,
-            &mut self.world_trial,
-            &mut self.frames_trial,
+            &mut self.fk.world_trial,
+            &mut self.fk.frames_trial,
         );
-        residual_at(problem, &self.world_trial, 1.0)
+        residual_at(problem, &self.fk.world_trial, 1.0)
     }
 
     fn accept_trial(&mut self) {
-        std::mem::swap(&mut self.world, &mut self.world_trial);
-        std::mem::swap(&mut self.frames, &mut self.frames_trial);
+        self.fk.accept();
     }
 }
 
@@ -574,13 +564,17 @@ impl Solver for Fabrik {
             unreachable!("workspace was just created")
         };
         super::limits::project(problem.rig, q);
-        if !ws.world_valid || ws.world_q.as_slice() != &*q {
-            forward_subset(problem.rig, q, &ws.nodes, &mut ws.world, &mut ws.frames);
-            ws.world_q.clear();
-            ws.world_q.extend_from_slice(q);
-            ws.world_valid = true;
+        if !ws.fk.holds(q) {
+            forward_subset(
+                problem.rig,
+                q,
+                &ws.nodes,
+                &mut ws.fk.world,
+                &mut ws.fk.frames,
+            );
+            ws.fk.remember(q, true);
         }
-        let start = residual_at(problem, &ws.world, 1.0);
+        let start = residual_at(problem, &ws.fk.world, 1.0);
         if ws.moving.iter().all(Option::is_none) {
             let converged = start.within(&problem.tolerance);
             return Ok(StepReport {
@@ -594,9 +588,7 @@ impl Solver for Fabrik {
         self.driver.non_improving = self.non_improving.max(1);
         self.driver.extrapolate = self.extrapolate;
         let (report, current) = self.driver.search_loop(problem, ws, q, start, search);
-        ws.world_q.clear();
-        ws.world_q.extend_from_slice(q);
-        ws.world_valid = current;
+        ws.fk.remember(q, current);
         Ok(report)
     }
 }
@@ -798,7 +790,7 @@ mod tests {
         ik::step(&mut solver, &Problem::new(&rig, &goal), &mut q, 4).expect("valid");
         let ptr = |s: &Fabrik| {
             s.ws.as_ref().map(|w| {
-                let mut v = [w.world.as_ptr(), w.world_trial.as_ptr()];
+                let mut v = [w.fk.world.as_ptr(), w.fk.world_trial.as_ptr()];
                 v.sort();
                 (v, w.sums.as_ptr(), w.back.as_ptr())
             })

@@ -38,6 +38,7 @@ pub(crate) mod svd;
 mod sweep;
 #[cfg(test)]
 mod test_kit;
+mod trial_fk;
 mod two_bone;
 
 /// Rig units per radian that weigh an orientation error like a position error of the same

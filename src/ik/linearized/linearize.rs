@@ -268,8 +268,7 @@ impl JacobianWorkspace {
     /// Makes the trial pose current.
     pub(crate) fn accept(&mut self, q: &mut [f64]) {
         q.copy_from_slice(&self.fk.q_trial);
-        std::mem::swap(&mut self.fk.world, &mut self.fk.world_trial);
-        std::mem::swap(&mut self.fk.frames, &mut self.fk.frames_trial);
+        self.fk.accept();
         std::mem::swap(&mut self.sys.e, &mut self.sys.e_trial);
         std::mem::swap(&mut self.sys.phi, &mut self.sys.phi_trial);
     }

@@ -2,13 +2,14 @@
 //! columns move, the rows of each priority level, the matrices and vectors every iteration
 //! reuses, and the start and end of a search on them.
 
-use glam::{DAffine3, DMat3, DVec3};
+use glam::DVec3;
 use nalgebra::{DMatrix, DVector};
 
 use super::linearize::weighted_residual;
 use super::search_loop::Reference;
 use crate::ik::goal::Goal;
 use crate::ik::solver::{Problem, StepReport};
+use crate::ik::trial_fk::TrialFk;
 use crate::kinematics::fk::forward_subset;
 use crate::kinematics::{BallLimits, EffectorRows, JacobianPlan, JointKind, Limits, Rig};
 
@@ -82,22 +83,6 @@ pub(crate) struct Layout {
     pub(crate) plan: JacobianPlan,
     pub(crate) cols: Vec<Col>,
     pub(crate) groups: Vec<RotGroup>,
-}
-
-/// The world transforms of the pose the workspace linearised at, and of a trial pose (a step
-/// tried, kept or rejected).
-#[derive(Debug)]
-pub(crate) struct TrialFk {
-    /// Pose whose world transforms are in `world` (to skip FK on a warm start).
-    pub(crate) world_q: Vec<f64>,
-    /// Whether `world` holds the transforms of `world_q` at all (a zero-DOF rig has an empty
-    /// pose from the start, which must not count as "already computed").
-    pub(crate) world_valid: bool,
-    pub(crate) world: Vec<DAffine3>,
-    pub(crate) world_trial: Vec<DAffine3>,
-    pub(crate) frames: Vec<DMat3>,
-    pub(crate) frames_trial: Vec<DMat3>,
-    pub(crate) q_trial: Vec<f64>,
 }
 
 /// The linear system of one iteration: J, its Gram matrix and the solve's buffers, the error
@@ -184,15 +169,7 @@ impl JacobianWorkspace {
                 groups,
                 plan,
             },
-            fk: TrialFk {
-                world_q: Vec::new(),
-                world_valid: false,
-                world: vec![DAffine3::IDENTITY; rig.len()],
-                world_trial: vec![DAffine3::IDENTITY; rig.len()],
-                frames: vec![DMat3::IDENTITY; rig.len()],
-                frames_trial: vec![DMat3::IDENTITY; rig.len()],
-                q_trial: Vec::new(),
-            },
+            fk: TrialFk::new(rig.len()),
             sys: LinearSystem {
                 j: DMatrix::zeros(m, n),
                 gram: DMatrix::zeros(k, k),
